@@ -1,0 +1,36 @@
+//! # poecal — local POE robot calibration with observability-driven pose selection
+//!
+//! poecal calibrates the local product-of-exponentials (local POE) kinematic model of a
+//! serial robot (I.M. Chen et al. 2001) from measured end poses, and chooses small,
+//! well-conditioned pose sets by maximising an observability index of the identification
+//! Jacobian (Arifin et al., "Poses selection using genetic algorithm to improve the local
+//! POE kinematics calibration").
+//!
+//! ## Conventions (used everywhere in this crate)
+//! - **SI units** inside: metres, radians, seconds; timestamps are `i64` nanoseconds. Names
+//!   carry units (`pos_m`, `rot_rad`, `t_ns`).
+//! - **Twists and tangent vectors are ordered (v, ω)**: translation first, rotation second.
+//! - A transform named `T_a_b` maps b-coordinates to a: x_a = R_a_b x_b + p_a_b.
+//! - Local POE frames T_{i-1,i}(0), i = 1..n+1; joint i turns about / slides along the local
+//!   z axis of the frame reached after T_{i-1,i}(0); the last frame is the tool.
+//!
+//! ## Modules
+//! - [`lie`]: SO(3)/SE(3) `hat`, `vee`, `exp`, `log`, `adjoint`, `inverse`.
+//! - [`model`]: the local POE model, its TOML file format and forward kinematics (eq. 1).
+//! - [`identification`]: gross errors (eq. 5), identification Jacobian (eqs. 6, 12), the
+//!   identifiable parameter set, iterative least-squares calibration (eqs. 7–8) and
+//!   deviation metrics (eqs. 9–11).
+//! - [`observability`]: observability indices O1–O5 (eqs. 15–18) over information matrices.
+//! - [`select`]: pose-selection strategies (GA, DETMAX, greedy, random, hybrid).
+//! - [`sim`]: seeded simulation building blocks (random poses, hidden errors, tracker noise).
+//! - [`table`]: Parquet/CSV tables of joints and poses (the only module doing file I/O
+//!   besides model loading).
+
+pub mod identification;
+pub mod lie;
+pub mod model;
+pub mod observability;
+pub mod schema;
+pub mod select;
+pub mod sim;
+pub mod table;

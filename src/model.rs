@@ -1,0 +1,465 @@
+//! Local product-of-exponentials (local POE) robot model (I.M. Chen et al. 2001).
+//!
+//! A serial chain of n joints with n + 1 initial local frames T_{i-1,i}(0) (the last one is
+//! the tool / T-Mac frame). Joint i turns about (revolute) or slides along (prismatic) the
+//! local z axis of the frame reached after T_{i-1,i}(0). Model files are TOML; their format
+//! is specified in `schemas/model.toml`.
+
+use crate::lie::{Se3, Twist};
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Errors of model loading and evaluation.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{path}: cannot read model file: {source}")]
+    Io {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("{path}: invalid model TOML: {message}")]
+    Parse { path: String, message: String },
+    #[error("{path}: {message}")]
+    Invalid { path: String, message: String },
+    #[error("joint vector has {got} values but the model has {expected} joints")]
+    JointCount { got: usize, expected: usize },
+}
+
+/// Kind of a joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JointKind {
+    Revolute,
+    Prismatic,
+}
+
+impl JointKind {
+    /// Local twist of the joint in (v, ω) order: revolute (0,0,0,0,0,1), prismatic (0,0,1,0,0,0).
+    pub fn twist(self) -> Twist {
+        match self {
+            JointKind::Revolute => Twist::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0),
+            JointKind::Prismatic => Twist::new(0.0, 0.0, 1.0, 0.0, 0.0, 0.0),
+        }
+    }
+}
+
+/// One joint: name, kind and limits (rad for revolute, m for prismatic).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// A local POE model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    pub name: String,
+    pub description: String,
+    pub joints: Vec<Joint>,
+    /// T_{i-1,i}(0) for i = 1..n+1.
+    pub frames: Vec<Se3>,
+    /// Names of the frames (same length as `frames`).
+    pub frame_names: Vec<String>,
+}
+
+/// Result of forward kinematics: the end pose and every intermediate frame.
+#[derive(Clone, Debug)]
+pub struct FkResult {
+    /// T_{0,n+1}: base to tool.
+    pub end: Se3,
+    /// `before_joint[i]` = T_{0,i-1}(q) T_{i-1,i}(0): the frame joint i+1 turns in
+    /// (i = 0..n), plus the tool frame at index n. Length n + 1; `before_joint[n] == end`.
+    pub frames: Vec<Se3>,
+}
+
+impl Model {
+    pub fn n_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Forward kinematics, eq. (1):
+    /// T = T_{0,1}(0) e^{ŝ1 q1} T_{1,2}(0) e^{ŝ2 q2} … e^{ŝn qn} T_{n,n+1}(0).
+    pub fn fk(&self, q: &[f64]) -> Result<FkResult, ModelError> {
+        if q.len() != self.joints.len() {
+            return Err(ModelError::JointCount {
+                got: q.len(),
+                expected: self.joints.len(),
+            });
+        }
+        Ok(self.fk_unchecked(q))
+    }
+
+    /// [`Model::fk`] without the length check (caller guarantees `q.len() == n`).
+    pub fn fk_unchecked(&self, q: &[f64]) -> FkResult {
+        let n = self.joints.len();
+        let mut frames = Vec::with_capacity(n + 1);
+        let mut t = Se3::identity();
+        for i in 0..n {
+            t = t * self.frames[i];
+            frames.push(t);
+            t = t * joint_motion(self.joints[i].kind, q[i]);
+        }
+        t = t * self.frames[n];
+        frames.push(t);
+        FkResult { end: t, frames }
+    }
+
+    /// Loads a model TOML file (format: `schemas/model.toml`).
+    pub fn from_toml_file(path: &Path) -> Result<Model, ModelError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Model::from_toml_str(&text, &p)
+    }
+
+    /// Parses model TOML; `origin` names the source in error messages.
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<Model, ModelError> {
+        let file: ModelFile = toml::from_str(text).map_err(|e| ModelError::Parse {
+            path: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        file.into_model(origin)
+    }
+
+    /// Serialises the model as TOML (frames as translation_m + quaternion_wxyz, full precision).
+    pub fn to_toml_string(&self) -> String {
+        let file = ModelFile {
+            format: FORMAT.to_string(),
+            version: VERSION,
+            name: self.name.clone(),
+            description: self.description.clone(),
+            joint: self
+                .joints
+                .iter()
+                .map(|j| JointEntry {
+                    name: j.name.clone(),
+                    kind: j.kind,
+                    limits_deg: match j.kind {
+                        JointKind::Revolute => Some([j.lower.to_degrees(), j.upper.to_degrees()]),
+                        JointKind::Prismatic => None,
+                    },
+                    limits_rad: None,
+                    limits_m: match j.kind {
+                        JointKind::Revolute => None,
+                        JointKind::Prismatic => Some([j.lower, j.upper]),
+                    },
+                })
+                .collect(),
+            frame: self
+                .frames
+                .iter()
+                .zip(&self.frame_names)
+                .map(|(f, name)| FrameEntry {
+                    name: name.clone(),
+                    translation_m: Some([f.trans.x, f.trans.y, f.trans.z]),
+                    quaternion_wxyz: Some(f.quat_wxyz()),
+                    dh: None,
+                    then_translation_m: None,
+                })
+                .collect(),
+        };
+        let mut s = String::from(
+            "# poecal local POE model (format: schemas/model.toml). Frames are T_{i-1,i}(0).\n",
+        );
+        s.push_str(&toml::to_string(&file).unwrap_or_default());
+        s
+    }
+}
+
+/// e^{ŝ q} for a joint along/about local z.
+pub fn joint_motion(kind: JointKind, q: f64) -> Se3 {
+    match kind {
+        JointKind::Revolute => {
+            let (s, c) = q.sin_cos();
+            Se3::new(
+                Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0),
+                Vector3::zeros(),
+            )
+        }
+        JointKind::Prismatic => Se3::from_translation(Vector3::new(0.0, 0.0, q)),
+    }
+}
+
+/// Standard DH transform Rz(θ) Tz(d) Tx(a) Rx(α).
+pub fn dh_standard(d_m: f64, theta_rad: f64, a_m: f64, alpha_rad: f64) -> Se3 {
+    let (st, ct) = theta_rad.sin_cos();
+    let (sa, ca) = alpha_rad.sin_cos();
+    Se3::new(
+        Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca),
+        Vector3::new(a_m * ct, a_m * st, d_m),
+    )
+}
+
+const FORMAT: &str = "poecal-model";
+const VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    format: String,
+    version: u32,
+    name: String,
+    #[serde(default)]
+    description: String,
+    joint: Vec<JointEntry>,
+    frame: Vec<FrameEntry>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointEntry {
+    name: String,
+    kind: JointKind,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    limits_deg: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    limits_rad: Option<[f64; 2]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    limits_m: Option<[f64; 2]>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FrameEntry {
+    name: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    translation_m: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    quaternion_wxyz: Option<[f64; 4]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dh: Option<DhEntry>,
+    /// Extra translation applied after the DH transform (e.g. a tool offset).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    then_translation_m: Option<[f64; 3]>,
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DhEntry {
+    d_m: f64,
+    a_m: f64,
+    alpha_deg: f64,
+    #[serde(default)]
+    theta_deg: f64,
+}
+
+impl ModelFile {
+    fn into_model(self, origin: &str) -> Result<Model, ModelError> {
+        let invalid = |message: String| ModelError::Invalid {
+            path: origin.to_string(),
+            message,
+        };
+        if self.format != FORMAT {
+            return Err(invalid(format!(
+                "format = \"{}\" but expected \"{FORMAT}\"",
+                self.format
+            )));
+        }
+        if self.version != VERSION {
+            return Err(invalid(format!(
+                "version = {} is not supported (this poecal reads version {VERSION})",
+                self.version
+            )));
+        }
+        if self.joint.is_empty() {
+            return Err(invalid("the model has no [[joint]] entries".into()));
+        }
+        if self.frame.len() != self.joint.len() + 1 {
+            return Err(invalid(format!(
+                "{} [[joint]] entries need {} [[frame]] entries (T_0_1 … T_n_n+1, the last is the tool), found {}",
+                self.joint.len(),
+                self.joint.len() + 1,
+                self.frame.len()
+            )));
+        }
+        let mut joints = Vec::with_capacity(self.joint.len());
+        for (i, j) in self.joint.into_iter().enumerate() {
+            let given = [
+                j.limits_deg.is_some(),
+                j.limits_rad.is_some(),
+                j.limits_m.is_some(),
+            ];
+            if given.iter().filter(|g| **g).count() != 1 {
+                return Err(invalid(format!(
+                    "joint {} ('{}'): give exactly one of limits_deg, limits_rad (revolute) or limits_m (prismatic)",
+                    i + 1,
+                    j.name
+                )));
+            }
+            let (lower, upper) = match (j.kind, j.limits_deg, j.limits_rad, j.limits_m) {
+                (JointKind::Revolute, Some(d), _, _) => (d[0].to_radians(), d[1].to_radians()),
+                (JointKind::Revolute, _, Some(r), _) => (r[0], r[1]),
+                (JointKind::Prismatic, _, _, Some(m)) => (m[0], m[1]),
+                _ => {
+                    return Err(invalid(format!(
+                        "joint {} ('{}'): a {:?} joint needs {} limits",
+                        i + 1,
+                        j.name,
+                        j.kind,
+                        if j.kind == JointKind::Revolute {
+                            "angular (limits_deg or limits_rad)"
+                        } else {
+                            "linear (limits_m)"
+                        }
+                    )));
+                }
+            };
+            if !(lower.is_finite() && upper.is_finite() && lower < upper) {
+                return Err(invalid(format!(
+                    "joint {} ('{}'): limits must be finite with lower < upper",
+                    i + 1,
+                    j.name
+                )));
+            }
+            joints.push(Joint {
+                name: j.name,
+                kind: j.kind,
+                lower,
+                upper,
+            });
+        }
+        let mut frames = Vec::new();
+        let mut frame_names = Vec::new();
+        for (i, f) in self.frame.into_iter().enumerate() {
+            let t = match (&f.dh, f.translation_m, f.quaternion_wxyz) {
+                (Some(dh), None, None) => dh_standard(
+                    dh.d_m,
+                    dh.theta_deg.to_radians(),
+                    dh.a_m,
+                    dh.alpha_deg.to_radians(),
+                ),
+                (None, Some(p), q) => {
+                    let q = q.unwrap_or([1.0, 0.0, 0.0, 0.0]);
+                    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
+                        return Err(invalid(format!(
+                            "frame {} ('{}'): quaternion_wxyz must have unit norm (found {n})",
+                            i + 1,
+                            f.name
+                        )));
+                    }
+                    Se3::from_quat_wxyz(q, Vector3::new(p[0], p[1], p[2]))
+                }
+                (None, None, None) => Se3::identity(),
+                _ => {
+                    return Err(invalid(format!(
+                        "frame {} ('{}'): give either dh = {{…}} or translation_m (+ quaternion_wxyz), not both",
+                        i + 1,
+                        f.name
+                    )));
+                }
+            };
+            let t = match f.then_translation_m {
+                Some(p) => t * Se3::from_translation(Vector3::new(p[0], p[1], p[2])),
+                None => t,
+            };
+            if !(t.trans.iter().all(|x| x.is_finite()) && t.rot.iter().all(|x| x.is_finite())) {
+                return Err(invalid(format!(
+                    "frame {} ('{}') is not finite",
+                    i + 1,
+                    f.name
+                )));
+            }
+            frames.push(t);
+            frame_names.push(f.name);
+        }
+        Ok(Model {
+            name: self.name,
+            description: self.description,
+            joints,
+            frames,
+            frame_names,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub(crate) fn pa10() -> Model {
+        Model::from_toml_str(
+            include_str!("../datasets/models/pa10.toml"),
+            "datasets/models/pa10.toml",
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn pa10_loads_and_matches_dh_chain() {
+        let m = pa10();
+        assert_eq!(m.n_joints(), 7);
+        assert_eq!(m.frames.len(), 8);
+        // Straight-up home: all DH alphas cancel in pairs, so the tool sits on the base z axis.
+        let fk = m.fk(&[0.0; 7]).unwrap();
+        let z = 0.317 + 0.450 + 0.480 + 0.070 + 0.100;
+        assert!((fk.end.trans - Vector3::new(0.0, 0.0, z)).norm() < 1e-12);
+        // The same pose from a plain DH product.
+        let d = [0.317, 0.0, 0.450, 0.0, 0.480, 0.0, 0.070];
+        let alpha = [-90.0f64, 90.0, -90.0, 90.0, -90.0, 90.0, 0.0];
+        let q = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6, -0.7];
+        let mut t = Se3::identity();
+        for i in 0..7 {
+            t = t * dh_standard(d[i], q[i], 0.0, alpha[i].to_radians());
+        }
+        t = t * Se3::from_translation(Vector3::new(0.0, 0.0, 0.1));
+        let fk = m.fk(&q).unwrap();
+        assert!((fk.end.to_matrix() - t.to_matrix()).abs().max() < 1e-12);
+    }
+
+    #[test]
+    fn toml_round_trip_preserves_model() {
+        let m = pa10();
+        let text = m.to_toml_string();
+        let back = Model::from_toml_str(&text, "roundtrip").unwrap();
+        for (a, b) in m.frames.iter().zip(&back.frames) {
+            assert!((a.to_matrix() - b.to_matrix()).abs().max() < 1e-15);
+        }
+        assert_eq!(m.joints.len(), back.joints.len());
+        assert!((m.joints[1].upper - back.joints[1].upper).abs() < 1e-15);
+    }
+
+    #[test]
+    fn bad_models_are_rejected_with_a_reason() {
+        let err = Model::from_toml_str(
+            "format='poecal-model'\nversion=1\nname='x'\njoint=[]\nframe=[]",
+            "m.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("m.toml") && err.contains("no [[joint]]"),
+            "{err}"
+        );
+        let two_frames = r#"
+format = "poecal-model"
+version = 1
+name = "x"
+[[joint]]
+name = "j1"
+kind = "prismatic"
+limits_deg = [-1, 1]
+[[frame]]
+name = "a"
+[[frame]]
+name = "b"
+"#;
+        let err = Model::from_toml_str(two_frames, "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("linear (limits_m)"), "{err}");
+        let m = pa10();
+        assert!(matches!(
+            m.fk(&[0.0; 3]),
+            Err(ModelError::JointCount {
+                got: 3,
+                expected: 7
+            })
+        ));
+    }
+}

@@ -1,0 +1,621 @@
+//! Observability indices of a pose set (paper eqs. 13–18) computed from information matrices.
+//!
+//! For a set of L poses with stacked reduced identification Jacobian A (6L × m), the
+//! singular values σ1 ≥ … ≥ σm of A are the square roots of the eigenvalues of the
+//! information matrix M = AᵀA = Σ_p K_pᵀ K_p. poecal precomputes G_p = K_pᵀ K_p once per
+//! candidate pose ([`InfoPool`]), sums L of them per set and reads the indices from the
+//! m × m sum (Cholesky log-determinant for O1, Householder tridiagonalisation + Sturm
+//! bisection for the extreme eigenvalues), never from an SVD of the 6L × m stack.
+//!
+//! Column scaling: `none` (the paper) mixes metres (translational components of δp) and
+//! radians (rotational ones) as they are, so the indices depend on the unit of length;
+//! `unit` scales every column of K to unit norm over the candidate pool, which makes the
+//! indices unit-free (columns then measure relative sensitivity).
+
+use crate::identification::{ParameterSet, jacobian_into};
+use crate::model::Model;
+use rayon::prelude::*;
+
+/// Errors of index and pool construction.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ObservabilityError {
+    #[error(
+        "unknown observability index '{0}': use one of O1, O2, O3, O4, O5 (or D, G, E, A, A-true)"
+    )]
+    UnknownIndex(String),
+    #[error("unknown column scaling '{0}': use 'none' or 'unit'")]
+    UnknownScaling(String),
+    #[error("pose {pose_id} (pool row {row}): joint value {col} is not finite")]
+    NonFinite {
+        pose_id: i64,
+        row: usize,
+        col: usize,
+    },
+    #[error("pose {pose_id} (pool row {row}): {got} joint values, the model has {expected}")]
+    JointCount {
+        pose_id: i64,
+        row: usize,
+        got: usize,
+        expected: usize,
+    },
+}
+
+/// An observability index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Index {
+    /// O1 = (σ1 σ2 … σm)^(1/m) / √L (eq. 15, "D-optimality").
+    O1,
+    /// O2 = σmin / σmax (eq. 16, "G-optimality").
+    O2,
+    /// O3 = σmin (eq. 17, "E-optimality").
+    O3,
+    /// O4 = σmin² / σmax (eq. 18, "A-optimality"; the noise amplification index).
+    O4,
+    /// O5 = 1 / Σ σi⁻² (true A-optimality; not in the paper).
+    O5,
+}
+
+impl Index {
+    pub const ALL: [Index; 5] = [Index::O1, Index::O2, Index::O3, Index::O4, Index::O5];
+
+    /// The O-number, e.g. "O2".
+    pub fn name(self) -> &'static str {
+        match self {
+            Index::O1 => "O1",
+            Index::O2 => "O2",
+            Index::O3 => "O3",
+            Index::O4 => "O4",
+            Index::O5 => "O5",
+        }
+    }
+
+    /// The paper's label for the index.
+    pub fn paper_label(self) -> &'static str {
+        match self {
+            Index::O1 => "D-optimality",
+            Index::O2 => "G-optimality",
+            Index::O3 => "E-optimality",
+            Index::O4 => "A-optimality (paper; noise amplification)",
+            Index::O5 => "A-optimality (true; not in the paper)",
+        }
+    }
+
+    /// Index from the eigenvalues of M: λ_min, λ_max and (for O1, O5) log det M and
+    /// trace(M⁻¹). `l` is the number of poses.
+    fn from_parts(self, lmin: f64, lmax: f64, logdet: f64, tr_inv: f64, m: usize, l: usize) -> f64 {
+        if !(lmin > 0.0) {
+            return 0.0;
+        }
+        match self {
+            Index::O1 => (logdet / (2.0 * m as f64)).exp() / (l as f64).sqrt(),
+            Index::O2 => (lmin / lmax).sqrt(),
+            Index::O3 => lmin.sqrt(),
+            Index::O4 => lmin / lmax.sqrt(),
+            Index::O5 => 1.0 / tr_inv,
+        }
+    }
+
+    /// Index from singular values (any order) of the stacked Jacobian of `l` poses.
+    pub fn from_singular_values(self, sv: &[f64], l: usize) -> f64 {
+        let m = sv.len();
+        let smin = sv.iter().cloned().fold(f64::INFINITY, f64::min);
+        let smax = sv.iter().cloned().fold(0.0, f64::max);
+        if !(smin > 0.0) {
+            return 0.0;
+        }
+        match self {
+            Index::O1 => {
+                (sv.iter().map(|s| s.ln()).sum::<f64>() / m as f64).exp() / (l as f64).sqrt()
+            }
+            Index::O2 => smin / smax,
+            Index::O3 => smin,
+            Index::O4 => smin * smin / smax,
+            Index::O5 => 1.0 / sv.iter().map(|s| 1.0 / (s * s)).sum::<f64>(),
+        }
+    }
+}
+
+impl std::str::FromStr for Index {
+    type Err = ObservabilityError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_uppercase().as_str() {
+            "O1" | "D" | "D-OPTIMALITY" => Ok(Index::O1),
+            "O2" | "G" | "G-OPTIMALITY" => Ok(Index::O2),
+            "O3" | "E" | "E-OPTIMALITY" => Ok(Index::O3),
+            "O4" | "A" | "A-OPTIMALITY" => Ok(Index::O4),
+            "O5" | "A-TRUE" => Ok(Index::O5),
+            _ => Err(ObservabilityError::UnknownIndex(s.to_string())),
+        }
+    }
+}
+
+impl std::fmt::Display for Index {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Column scaling of the identification Jacobian.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ColumnScaling {
+    /// Columns as they are (metres and radians mixed), as in the paper.
+    #[default]
+    None,
+    /// Every column scaled to unit norm over the candidate pool.
+    Unit,
+}
+
+impl std::str::FromStr for ColumnScaling {
+    type Err = ObservabilityError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "none" => Ok(ColumnScaling::None),
+            "unit" => Ok(ColumnScaling::Unit),
+            _ => Err(ObservabilityError::UnknownScaling(s.to_string())),
+        }
+    }
+}
+
+/// Candidate poses with their reduced Jacobians K_p (6 × m) and information matrices
+/// G_p = K_pᵀ K_p (m × m), both row-major.
+#[derive(Clone, Debug)]
+pub struct InfoPool {
+    pub m: usize,
+    pub pose_ids: Vec<i64>,
+    /// K_p, 6·m values per candidate.
+    pub k: Vec<f64>,
+    /// G_p, m·m values per candidate.
+    pub info: Vec<f64>,
+    /// The scale applied to each column (1 for `ColumnScaling::None`).
+    pub column_scale: Vec<f64>,
+}
+
+impl InfoPool {
+    /// Builds the pool: reduced K_p of every joint vector at the model, optional column scaling.
+    pub fn new(
+        model: &Model,
+        pose_ids: &[i64],
+        qs: &[Vec<f64>],
+        scaling: ColumnScaling,
+    ) -> Result<InfoPool, ObservabilityError> {
+        let n = model.n_joints();
+        for (row, (q, id)) in qs.iter().zip(pose_ids).enumerate() {
+            if q.len() != n {
+                return Err(ObservabilityError::JointCount {
+                    pose_id: *id,
+                    row,
+                    got: q.len(),
+                    expected: n,
+                });
+            }
+            if let Some(col) = q.iter().position(|x| !x.is_finite()) {
+                return Err(ObservabilityError::NonFinite {
+                    pose_id: *id,
+                    row,
+                    col: col + 1,
+                });
+            }
+        }
+        let params = ParameterSet::identifiable(model);
+        let m = params.len();
+        let mut k = vec![0.0; 6 * m * qs.len()];
+        k.par_chunks_mut(6 * m)
+            .zip(qs.par_iter())
+            .for_each(|(out, q)| jacobian_into(model, q, &params, out));
+        let mut column_scale = vec![1.0; m];
+        if scaling == ColumnScaling::Unit {
+            let mut ss = vec![0.0; m];
+            for kp in k.chunks(6 * m) {
+                for r in 0..6 {
+                    for c in 0..m {
+                        ss[c] += kp[r * m + c] * kp[r * m + c];
+                    }
+                }
+            }
+            for c in 0..m {
+                column_scale[c] = if ss[c] > 0.0 { 1.0 / ss[c].sqrt() } else { 1.0 };
+            }
+            for kp in k.chunks_mut(6 * m) {
+                for r in 0..6 {
+                    for c in 0..m {
+                        kp[r * m + c] *= column_scale[c];
+                    }
+                }
+            }
+        }
+        let mut info = vec![0.0; m * m * qs.len()];
+        info.par_chunks_mut(m * m)
+            .zip(k.par_chunks(6 * m))
+            .for_each(|(g, kp)| {
+                for i in 0..m {
+                    for j in 0..m {
+                        let mut s = 0.0;
+                        for r in 0..6 {
+                            s += kp[r * m + i] * kp[r * m + j];
+                        }
+                        g[i * m + j] = s;
+                    }
+                }
+            });
+        Ok(InfoPool {
+            m,
+            pose_ids: pose_ids.to_vec(),
+            k,
+            info,
+            column_scale,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.pose_ids.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pose_ids.is_empty()
+    }
+
+    /// G_p of candidate `p`.
+    pub fn info_of(&self, p: usize) -> &[f64] {
+        let mm = self.m * self.m;
+        &self.info[p * mm..(p + 1) * mm]
+    }
+
+    /// K_p of candidate `p` (6 × m row-major).
+    pub fn k_of(&self, p: usize) -> &[f64] {
+        let n = 6 * self.m;
+        &self.k[p * n..(p + 1) * n]
+    }
+
+    /// M = Σ_{p ∈ set} G_p into `out` (m × m).
+    pub fn sum_info(&self, set: &[usize], out: &mut [f64]) {
+        out.fill(0.0);
+        for &p in set {
+            add_assign(out, self.info_of(p), 1.0);
+        }
+    }
+
+    /// Index value of a set (by summing information matrices).
+    pub fn index_of(&self, set: &[usize], index: Index, ws: &mut Workspace) -> f64 {
+        let mut m_buf = std::mem::take(&mut ws.sum);
+        self.sum_info(set, &mut m_buf);
+        let v = index_of_info(&m_buf, self.m, set.len(), index, ws);
+        ws.sum = m_buf;
+        v
+    }
+
+    /// Stacked K of a set (6L × m row-major), for reference computations.
+    pub fn stacked(&self, set: &[usize]) -> nalgebra::DMatrix<f64> {
+        let m = self.m;
+        let mut data = Vec::with_capacity(6 * m * set.len());
+        for &p in set {
+            data.extend_from_slice(self.k_of(p));
+        }
+        nalgebra::DMatrix::from_row_slice(6 * set.len(), m, &data)
+    }
+}
+
+/// a += s · b.
+#[inline]
+pub fn add_assign(a: &mut [f64], b: &[f64], s: f64) {
+    for (x, y) in a.iter_mut().zip(b) {
+        *x += s * y;
+    }
+}
+
+/// Scratch buffers of index evaluation (one per thread).
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    sum: Vec<f64>,
+    a: Vec<f64>,
+    d: Vec<f64>,
+    e: Vec<f64>,
+    v: Vec<f64>,
+    w: Vec<f64>,
+}
+
+impl Workspace {
+    pub fn new(m: usize) -> Self {
+        Workspace {
+            sum: vec![0.0; m * m],
+            a: vec![0.0; m * m],
+            d: vec![0.0; m],
+            e: vec![0.0; m],
+            v: vec![0.0; m],
+            w: vec![0.0; m],
+        }
+    }
+}
+
+/// Index of a set with information matrix `info` (m × m, symmetric) and `l` poses.
+pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Workspace) -> f64 {
+    match index {
+        Index::O1 => match cholesky_logdet(info, m, &mut ws.a) {
+            Some(ld) => index.from_parts(1.0, 1.0, ld, 0.0, m, l),
+            None => 0.0,
+        },
+        Index::O5 => match cholesky_trace_inverse(info, m, &mut ws.a, &mut ws.v) {
+            Some(t) => index.from_parts(1.0, 1.0, 0.0, t, m, l),
+            None => 0.0,
+        },
+        _ => {
+            let (lmin, lmax) = extreme_eigenvalues(info, m, ws);
+            index.from_parts(lmin, lmax, 0.0, 0.0, m, l)
+        }
+    }
+}
+
+/// Cholesky factor of `a` into `l` (lower, row-major); false if not positive definite.
+fn cholesky(a: &[f64], m: usize, l: &mut [f64]) -> bool {
+    l[..m * m].copy_from_slice(&a[..m * m]);
+    for j in 0..m {
+        let (upper, lower) = l.split_at_mut((j + 1) * m);
+        let row_j = &mut upper[j * m..(j + 1) * m];
+        let mut d = row_j[j];
+        for k in 0..j {
+            d -= row_j[k] * row_j[k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        row_j[j] = d;
+        let inv = 1.0 / d;
+        let row_j = &row_j[..j];
+        // rows i > j: L[i][j] = (A[i][j] − Σ_k L[i][k] L[j][k]) / L[j][j]
+        for row_i in lower.chunks_exact_mut(m) {
+            let mut s = row_i[j];
+            for (x, y) in row_i[..j].iter().zip(row_j) {
+                s -= x * y;
+            }
+            row_i[j] = s * inv;
+        }
+    }
+    true
+}
+
+/// log det of a symmetric positive-definite matrix by Cholesky: 2 Σ ln L_ii.
+pub fn cholesky_logdet(a: &[f64], m: usize, scratch: &mut Vec<f64>) -> Option<f64> {
+    scratch.resize(m * m, 0.0);
+    if !cholesky(a, m, scratch) {
+        return None;
+    }
+    Some(2.0 * (0..m).map(|i| scratch[i * m + i].ln()).sum::<f64>())
+}
+
+/// trace(A⁻¹) = ‖L⁻¹‖_F² by Cholesky and forward substitution of each unit vector.
+pub fn cholesky_trace_inverse(
+    a: &[f64],
+    m: usize,
+    scratch: &mut Vec<f64>,
+    col: &mut Vec<f64>,
+) -> Option<f64> {
+    scratch.resize(m * m, 0.0);
+    col.resize(m, 0.0);
+    if !cholesky(a, m, scratch) {
+        return None;
+    }
+    let l = &scratch[..];
+    let mut total = 0.0;
+    for j in 0..m {
+        // solve L x = e_j; x[i] = 0 for i < j
+        col.fill(0.0);
+        for i in j..m {
+            let mut s = if i == j { 1.0 } else { 0.0 };
+            for k in j..i {
+                s -= l[i * m + k] * col[k];
+            }
+            col[i] = s / l[i * m + i];
+            total += col[i] * col[i];
+        }
+    }
+    Some(total)
+}
+
+/// Smallest and largest eigenvalue of a symmetric matrix: Householder tridiagonalisation
+/// (eigenvalues only), then Sturm-sequence bisection to full precision.
+pub fn extreme_eigenvalues(info: &[f64], m: usize, ws: &mut Workspace) -> (f64, f64) {
+    ws.a.resize(m * m, 0.0);
+    ws.d.resize(m, 0.0);
+    ws.e.resize(m, 0.0);
+    ws.v.resize(m, 0.0);
+    ws.w.resize(m, 0.0);
+    ws.a[..m * m].copy_from_slice(&info[..m * m]);
+    tridiagonalize(&mut ws.a, m, &mut ws.d, &mut ws.e, &mut ws.v, &mut ws.w);
+    let (d, e) = (&ws.d[..m], &ws.e[..m]);
+    // Gershgorin bounds of the tridiagonal matrix.
+    let mut lo = f64::INFINITY;
+    let mut hi = f64::NEG_INFINITY;
+    for i in 0..m {
+        let r = e[i].abs() + if i > 0 { e[i - 1].abs() } else { 0.0 };
+        lo = lo.min(d[i] - r);
+        hi = hi.max(d[i] + r);
+    }
+    let lmin = bisect_eigenvalue(d, e, 0, lo, hi);
+    let lmax = bisect_eigenvalue(d, e, m - 1, lo, hi);
+    (lmin, lmax)
+}
+
+/// Reduces symmetric `a` (row-major, destroyed) to tridiagonal form: diagonal `d`,
+/// off-diagonal `e` (e[i] couples i and i+1, e[m-1] = 0).
+fn tridiagonalize(
+    a: &mut [f64],
+    m: usize,
+    d: &mut [f64],
+    e: &mut [f64],
+    v: &mut [f64],
+    w: &mut [f64],
+) {
+    for k in 0..m.saturating_sub(2) {
+        let n = m - k - 1; // size of the trailing block
+        // x = a[k+1.., k]
+        let mut norm2 = 0.0;
+        for i in 0..n {
+            let x = a[(k + 1 + i) * m + k];
+            v[i] = x;
+            norm2 += x * x;
+        }
+        d[k] = a[k * m + k];
+        let norm = norm2.sqrt();
+        if norm == 0.0 {
+            e[k] = 0.0;
+            continue;
+        }
+        let alpha = if v[0] > 0.0 { -norm } else { norm };
+        e[k] = alpha;
+        v[0] -= alpha;
+        let vnorm2 = norm2 - 2.0 * alpha * (v[0] + alpha) + alpha * alpha; // |x - alpha e1|²
+        if vnorm2 == 0.0 {
+            continue;
+        }
+        let beta = 2.0 / vnorm2;
+        // p = beta · A_sub v
+        let off = k + 1;
+        for i in 0..n {
+            let row = &a[(off + i) * m + off..(off + i) * m + off + n];
+            let mut s = 0.0;
+            for j in 0..n {
+                s += row[j] * v[j];
+            }
+            w[i] = beta * s;
+        }
+        // w = p − (beta/2)(pᵀv) v
+        let mut pv = 0.0;
+        for i in 0..n {
+            pv += w[i] * v[i];
+        }
+        let kk = 0.5 * beta * pv;
+        for i in 0..n {
+            w[i] -= kk * v[i];
+        }
+        // A_sub −= v wᵀ + w vᵀ
+        for i in 0..n {
+            let (vi, wi) = (v[i], w[i]);
+            let row = &mut a[(off + i) * m + off..(off + i) * m + off + n];
+            for j in 0..n {
+                row[j] -= vi * w[j] + wi * v[j];
+            }
+        }
+    }
+    if m >= 2 {
+        d[m - 2] = a[(m - 2) * m + m - 2];
+        e[m - 2] = a[(m - 1) * m + m - 2];
+    }
+    d[m - 1] = a[(m - 1) * m + m - 1];
+    e[m - 1] = 0.0;
+}
+
+/// Number of eigenvalues of the tridiagonal (d, e) smaller than x (Sturm count).
+fn sturm_count(d: &[f64], e: &[f64], x: f64) -> usize {
+    let mut count = 0;
+    let mut q = 1.0;
+    for i in 0..d.len() {
+        let e2 = if i > 0 { e[i - 1] * e[i - 1] } else { 0.0 };
+        q = d[i] - x - if i > 0 { e2 / q } else { 0.0 };
+        if q == 0.0 {
+            q = -f64::EPSILON * (d[i].abs() + x.abs()).max(f64::MIN_POSITIVE);
+        }
+        if q < 0.0 {
+            count += 1;
+        }
+    }
+    count
+}
+
+/// The k-th smallest eigenvalue (0-based) of the tridiagonal (d, e) in [lo, hi] by bisection.
+fn bisect_eigenvalue(d: &[f64], e: &[f64], k: usize, mut lo: f64, mut hi: f64) -> f64 {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if sturm_count(d, e, mid) > k {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identification::tests::pa10;
+    use crate::sim;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    pub(crate) fn pool(n: usize, seed: u64, scaling: ColumnScaling) -> InfoPool {
+        let model = pa10();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let home = sim::paper_home_pose();
+        let qs: Vec<Vec<f64>> = (0..n)
+            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+            .collect();
+        let ids: Vec<i64> = (0..n as i64).collect();
+        InfoPool::new(&model, &ids, &qs, scaling).unwrap()
+    }
+
+    #[test]
+    fn indices_match_direct_svd_of_the_stack() {
+        for scaling in [ColumnScaling::None, ColumnScaling::Unit] {
+            let p = pool(200, 3, scaling);
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            let mut ws = Workspace::new(p.m);
+            for l in [6usize, 10, 20, 50] {
+                let set: Vec<usize> = rand::seq::index::sample(&mut rng, p.len(), l).into_vec();
+                let sv = p.stacked(&set).singular_values();
+                for idx in Index::ALL {
+                    let direct = idx.from_singular_values(sv.as_slice(), l);
+                    let fast = p.index_of(&set, idx, &mut ws);
+                    assert!(
+                        (direct - fast).abs() <= 1e-9 * direct.abs().max(1e-300),
+                        "{idx} L={l} {scaling:?}: svd {direct} vs info {fast}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rank_deficient_sets_score_zero() {
+        let p = pool(20, 5, ColumnScaling::None);
+        let mut ws = Workspace::new(p.m);
+        // 5 poses: 30 rows < 34 parameters.
+        for idx in Index::ALL {
+            assert_eq!(p.index_of(&[0, 1, 2, 3, 4], idx, &mut ws), 0.0, "{idx}");
+        }
+    }
+
+    #[test]
+    fn eigenvalues_of_random_symmetric_matrices() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for m in [1usize, 2, 3, 7, 34] {
+            let b = nalgebra::DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+            let a = &b * b.transpose();
+            let eig = a.clone().symmetric_eigenvalues();
+            let lmin = eig.iter().cloned().fold(f64::INFINITY, f64::min);
+            let lmax = eig.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let data: Vec<f64> = (0..m * m).map(|i| a[(i / m, i % m)]).collect();
+            let mut ws = Workspace::new(m);
+            let (fmin, fmax) = extreme_eigenvalues(&data, m, &mut ws);
+            assert!(
+                (fmin - lmin).abs() < 1e-10 * lmax,
+                "m={m}: {fmin} vs {lmin}"
+            );
+            assert!(
+                (fmax - lmax).abs() < 1e-10 * lmax,
+                "m={m}: {fmax} vs {lmax}"
+            );
+        }
+    }
+
+    #[test]
+    fn index_names_parse() {
+        assert_eq!("o2".parse::<Index>().unwrap(), Index::O2);
+        assert_eq!("G".parse::<Index>().unwrap(), Index::O2);
+        let err = "O9".parse::<Index>().unwrap_err();
+        assert!(err.to_string().contains("O9"));
+        assert!("bogus".parse::<ColumnScaling>().is_err());
+    }
+}

@@ -1,0 +1,218 @@
+//! Table schemas, loaded from the TOML files in `schemas/` (compiled in), so that the
+//! documentation (`poecal schema TABLE`), input validation and the Parquet key-value
+//! metadata all come from the same file.
+
+use serde::Deserialize;
+use std::sync::OnceLock;
+
+/// Errors of schema lookup.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum SchemaError {
+    #[error("unknown table '{0}': known tables are {1}")]
+    UnknownTable(String, String),
+    #[error("schemas/{file}: {message}")]
+    Invalid { file: String, message: String },
+}
+
+/// Column data type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ColumnType {
+    I64,
+    F64,
+    Str,
+    Bool,
+}
+
+/// One column (or a family of columns `q_{i}` repeated per joint).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColumnSpec {
+    pub name: String,
+    #[serde(rename = "type")]
+    pub dtype: ColumnType,
+    #[serde(default)]
+    pub unit: String,
+    pub nullable: bool,
+    pub description: String,
+    /// `"joint"`: the column repeats for i = 1..n joints, `{i}` in the name.
+    #[serde(default)]
+    pub repeat: Option<String>,
+}
+
+/// A table schema.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Schema {
+    pub table: String,
+    pub version: u32,
+    pub description: String,
+    pub column: Vec<ColumnSpec>,
+}
+
+/// A concrete column after expanding repeats.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Column<'a> {
+    pub name: String,
+    pub spec: &'a ColumnSpec,
+}
+
+impl Schema {
+    /// Columns for a model with `n_joints` joints, in order.
+    pub fn columns(&self, n_joints: usize) -> Vec<Column<'_>> {
+        let mut out = Vec::new();
+        for c in &self.column {
+            if c.repeat.is_some() {
+                for i in 1..=n_joints {
+                    out.push(Column {
+                        name: c.name.replace("{i}", &i.to_string()),
+                        spec: c,
+                    });
+                }
+            } else {
+                out.push(Column {
+                    name: c.name.clone(),
+                    spec: c,
+                });
+            }
+        }
+        out
+    }
+
+    /// Parquet key-value metadata: table, schema version, producing poecal version, and
+    /// the unit of every column (`col=unit;…`).
+    pub fn parquet_metadata(&self, n_joints: usize) -> Vec<(String, String)> {
+        let units: Vec<String> = self
+            .columns(n_joints)
+            .iter()
+            .map(|c| {
+                format!(
+                    "{}={}",
+                    c.name,
+                    if c.spec.unit.is_empty() {
+                        "-"
+                    } else {
+                        &c.spec.unit
+                    }
+                )
+            })
+            .collect();
+        vec![
+            ("poecal.table".into(), self.table.clone()),
+            ("poecal.schema_version".into(), self.version.to_string()),
+            ("poecal.version".into(), env!("CARGO_PKG_VERSION").into()),
+            ("poecal.units".into(), units.join(";")),
+            ("poecal.description".into(), self.description.clone()),
+        ]
+    }
+
+    /// Readable form for `poecal schema TABLE`.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "{} (schema version {})\n  {}\n\n",
+            self.table, self.version, self.description
+        );
+        s.push_str(&format!(
+            "  {:<20} {:<5} {:<16} {:<9} {}\n",
+            "column", "type", "unit", "nullable", "description"
+        ));
+        for c in &self.column {
+            let name = if c.repeat.is_some() {
+                format!("{} (i=1..n)", c.name)
+            } else {
+                c.name.clone()
+            };
+            s.push_str(&format!(
+                "  {:<20} {:<5} {:<16} {:<9} {}\n",
+                name,
+                format!("{:?}", c.dtype).to_lowercase(),
+                if c.unit.is_empty() { "-" } else { &c.unit },
+                if c.nullable { "yes" } else { "no" },
+                c.description
+            ));
+        }
+        s
+    }
+}
+
+const SOURCES: &[(&str, &str)] = &[
+    (
+        "calibration_iterations",
+        include_str!("../schemas/calibration_iterations.toml"),
+    ),
+    ("fk_poses", include_str!("../schemas/fk_poses.toml")),
+    ("joint_poses", include_str!("../schemas/joint_poses.toml")),
+    (
+        "measured_poses",
+        include_str!("../schemas/measured_poses.toml"),
+    ),
+    ("parameters", include_str!("../schemas/parameters.toml")),
+    ("selection", include_str!("../schemas/selection.toml")),
+    (
+        "selection_history",
+        include_str!("../schemas/selection_history.toml"),
+    ),
+];
+
+fn all_parsed() -> &'static Result<Vec<Schema>, SchemaError> {
+    static CELL: OnceLock<Result<Vec<Schema>, SchemaError>> = OnceLock::new();
+    CELL.get_or_init(|| {
+        SOURCES
+            .iter()
+            .map(|(name, text)| {
+                let s: Schema = toml::from_str(text).map_err(|e| SchemaError::Invalid {
+                    file: format!("{name}.toml"),
+                    message: e.to_string(),
+                })?;
+                if s.table != *name {
+                    return Err(SchemaError::Invalid {
+                        file: format!("{name}.toml"),
+                        message: format!("declares table '{}'", s.table),
+                    });
+                }
+                Ok(s)
+            })
+            .collect()
+    })
+}
+
+/// Names of all known tables, sorted.
+pub fn table_names() -> Vec<&'static str> {
+    SOURCES.iter().map(|(n, _)| *n).collect()
+}
+
+/// The schema of `table`.
+pub fn get(table: &str) -> Result<&'static Schema, SchemaError> {
+    let all = all_parsed().as_ref().map_err(|e| e.clone())?;
+    all.iter()
+        .find(|s| s.table == table)
+        .ok_or_else(|| SchemaError::UnknownTable(table.to_string(), table_names().join(", ")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_schema_parses_and_expands() {
+        for name in table_names() {
+            let s = get(name).unwrap();
+            assert!(!s.column.is_empty());
+            let cols = s.columns(7);
+            let mut names: Vec<&str> = cols.iter().map(|c| c.name.as_str()).collect();
+            names.sort();
+            let n = names.len();
+            names.dedup();
+            assert_eq!(n, names.len(), "{name}: duplicate columns");
+            assert!(s.describe().contains(&s.table));
+        }
+        let fk = get("fk_poses").unwrap();
+        assert!(fk.columns(7).iter().any(|c| c.name == "q_7"));
+        let md = fk.parquet_metadata(7);
+        assert!(
+            md.iter()
+                .any(|(k, v)| k == "poecal.units" && v.contains("x_m=m"))
+        );
+        assert!(matches!(get("nope"), Err(SchemaError::UnknownTable(..))));
+    }
+}

@@ -1,0 +1,330 @@
+//! The paper's genetic algorithm (Experiment 3, Fig. 1 and Fig. 6).
+//!
+//! An individual is a set of L distinct pool rows. Each generation the population is ranked
+//! by fitness (the chosen index); the fittest `(1 − offspring_fraction)` survive and the
+//! rest are replaced by offspring: one-point crossover of two surviving parents (exchange
+//! of pose subsets, Fig. 1) with duplicates repaired, then with probability
+//! `mutation_rate` a mutation swapping one pose for a pool pose not in the set.
+//! Survivors keep their fitness, so the best-so-far never decreases. Offspring are drawn on
+//! one thread and evaluated in parallel (pure), so results do not depend on thread count.
+
+use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request};
+use crate::observability::{Index, InfoPool, Workspace};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// GA parameters; [`Ga::paper`] gives the paper's settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ga {
+    pub population: usize,
+    pub generations: usize,
+    /// Fraction of the population replaced by offspring each generation.
+    pub offspring_fraction: f64,
+    /// Probability that an offspring is mutated.
+    pub mutation_rate: f64,
+    /// Individuals placed in the initial population before the random ones (pool rows).
+    pub seeds: Vec<Vec<usize>>,
+}
+
+impl Ga {
+    /// Population 200, 200 generations, 70 % offspring, 15 % mutation (the paper).
+    pub fn paper() -> Self {
+        Ga {
+            population: 200,
+            generations: 200,
+            offspring_fraction: 0.7,
+            mutation_rate: 0.15,
+            seeds: Vec::new(),
+        }
+    }
+
+    fn validate(&self) -> Result<(), SelectError> {
+        if self.population < 2 {
+            return Err(SelectError::InvalidParameter(format!(
+                "population = {} must be at least 2",
+                self.population
+            )));
+        }
+        if !(self.offspring_fraction > 0.0 && self.offspring_fraction < 1.0) {
+            return Err(SelectError::InvalidParameter(format!(
+                "offspring_fraction = {} must be in (0, 1)",
+                self.offspring_fraction
+            )));
+        }
+        if !(0.0..=1.0).contains(&self.mutation_rate) {
+            return Err(SelectError::InvalidParameter(format!(
+                "mutation_rate = {} must be in [0, 1]",
+                self.mutation_rate
+            )));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Individual {
+    genes: Vec<usize>,
+    fitness: f64,
+}
+
+fn evaluate(pool: &InfoPool, index: Index, inds: &mut [Individual]) {
+    inds.par_iter_mut().with_min_len(4).for_each_init(
+        || Workspace::new(pool.m),
+        |ws, ind| {
+            ind.fitness = pool.index_of(&ind.genes, index, ws);
+        },
+    );
+}
+
+/// Ranks best first; ties broken by the (sorted) gene list, so the order is total.
+fn rank(pop: &mut [Individual]) {
+    pop.sort_by(|a, b| {
+        b.fitness
+            .total_cmp(&a.fitness)
+            .then_with(|| a.genes.cmp(&b.genes))
+    });
+}
+
+fn record(
+    pop: &[Individual],
+    generation: usize,
+    evaluations: u64,
+    start: Instant,
+) -> GenerationRecord {
+    let n = pop.len() as f64;
+    GenerationRecord {
+        generation,
+        best: pop[0].fitness,
+        mean: pop.iter().map(|i| i.fitness).sum::<f64>() / n,
+        worst: pop[pop.len() - 1].fitness,
+        evaluations,
+        elapsed_s: start.elapsed().as_secs_f64(),
+    }
+}
+
+/// A random pose of the pool not in `stamp`.
+fn fresh_pose(rng: &mut ChaCha8Rng, pool_len: usize, stamp: &Stamp) -> usize {
+    loop {
+        let p = rng.random_range(0..pool_len);
+        if !stamp.contains(p) {
+            return p;
+        }
+    }
+}
+
+/// One-point crossover with repair: child = a[..cut] followed by b[cut..]; a pose of b
+/// already present is replaced by the next unused pose of b[..cut], then of a[cut..],
+/// and only then by a random pool pose.
+fn crossover(
+    rng: &mut ChaCha8Rng,
+    a: &[usize],
+    b: &[usize],
+    pool_len: usize,
+    stamp: &mut Stamp,
+) -> Vec<usize> {
+    let l = a.len();
+    let cut = if l > 1 { rng.random_range(1..l) } else { 0 };
+    stamp.clear();
+    let mut child = Vec::with_capacity(l);
+    for &p in &a[..cut] {
+        child.push(p);
+        stamp.insert(p);
+    }
+    let mut spare = b[..cut].iter().chain(a[cut..].iter());
+    for &p in &b[cut..] {
+        let p = if stamp.contains(p) {
+            match spare.by_ref().find(|&&s| !stamp.contains(s)) {
+                Some(&s) => s,
+                None => fresh_pose(rng, pool_len, stamp),
+            }
+        } else {
+            p
+        };
+        child.push(p);
+        stamp.insert(p);
+    }
+    child
+}
+
+impl Ga {
+    /// Runs the GA; also used by the hybrid strategy.
+    pub fn run(
+        &self,
+        pool: &InfoPool,
+        size: usize,
+        index: Index,
+        seed: u64,
+    ) -> Result<Selection, SelectError> {
+        check_request(pool, size)?;
+        self.validate()?;
+        let start = Instant::now();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut stamp = Stamp::new(pool.len());
+        let mut pop: Vec<Individual> = Vec::with_capacity(self.population);
+        for s in self.seeds.iter().take(self.population) {
+            if s.len() != size || s.iter().any(|&p| p >= pool.len()) {
+                return Err(SelectError::InvalidParameter(format!(
+                    "a seed individual has {} poses (need {size} distinct pool rows)",
+                    s.len()
+                )));
+            }
+            let mut genes = s.clone();
+            genes.sort_unstable();
+            pop.push(Individual {
+                genes,
+                fitness: 0.0,
+            });
+        }
+        while pop.len() < self.population {
+            pop.push(Individual {
+                genes: {
+                    let mut g = rand::seq::index::sample(&mut rng, pool.len(), size).into_vec();
+                    g.sort_unstable();
+                    g
+                },
+                fitness: 0.0,
+            });
+        }
+        evaluate(pool, index, &mut pop);
+        let mut evaluations = pop.len() as u64;
+        rank(&mut pop);
+        let mut history = vec![record(&pop, 0, evaluations, start)];
+        let n_off = ((self.population as f64 * self.offspring_fraction).round() as usize)
+            .clamp(1, self.population - 1);
+        let n_keep = self.population - n_off;
+        for generation in 1..=self.generations {
+            let mut children = Vec::with_capacity(n_off);
+            for _ in 0..n_off {
+                let ia = rng.random_range(0..n_keep);
+                let mut ib = rng.random_range(0..n_keep);
+                if n_keep > 1 && ib == ia {
+                    ib = (ib + 1 + rng.random_range(0..n_keep - 1)) % n_keep;
+                }
+                let mut genes = crossover(
+                    &mut rng,
+                    &pop[ia].genes,
+                    &pop[ib].genes,
+                    pool.len(),
+                    &mut stamp,
+                );
+                if rng.random_range(0.0..1.0) < self.mutation_rate && pool.len() > size {
+                    let slot = rng.random_range(0..size);
+                    let p = fresh_pose(&mut rng, pool.len(), &stamp);
+                    stamp.remove(genes[slot]);
+                    genes[slot] = p;
+                    stamp.insert(p);
+                }
+                genes.sort_unstable();
+                children.push(Individual {
+                    genes,
+                    fitness: 0.0,
+                });
+            }
+            evaluate(pool, index, &mut children);
+            evaluations += children.len() as u64;
+            pop.truncate(n_keep);
+            pop.extend(children);
+            rank(&mut pop);
+            history.push(record(&pop, generation, evaluations, start));
+        }
+        let set = pop[0].genes.clone();
+        Ok(Selection {
+            strategy: "ga",
+            index,
+            set,
+            value: pop[0].fitness,
+            history,
+            evaluations,
+        })
+    }
+}
+
+impl Selector for Ga {
+    fn name(&self) -> &'static str {
+        "ga"
+    }
+    fn select(
+        &self,
+        pool: &InfoPool,
+        size: usize,
+        index: Index,
+        seed: u64,
+    ) -> Result<Selection, SelectError> {
+        self.run(pool, size, index, seed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::select::tests::pool;
+
+    fn small() -> Ga {
+        Ga {
+            population: 40,
+            generations: 30,
+            ..Ga::paper()
+        }
+    }
+
+    #[test]
+    fn ga_sets_are_distinct_and_best_never_decreases() {
+        let p = pool(150, 3);
+        for idx in [Index::O1, Index::O2] {
+            let s = small().run(&p, 20, idx, 5).unwrap();
+            let mut d = s.set.clone();
+            d.dedup();
+            assert_eq!(d.len(), 20);
+            assert!(s.set.iter().all(|&x| x < p.len()));
+            for w in s.history.windows(2) {
+                assert!(w[1].best >= w[0].best, "best decreased: {w:?}");
+                assert!(w[1].worst <= w[1].mean && w[1].mean <= w[1].best);
+            }
+            let mut ws = Workspace::new(p.m);
+            assert_eq!(s.value, p.index_of(&s.set, idx, &mut ws));
+            assert!(s.history.last().unwrap().best > s.history[0].mean);
+        }
+    }
+
+    #[test]
+    fn crossover_repairs_duplicates() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut stamp = Stamp::new(50);
+        let a: Vec<usize> = (0..10).collect();
+        let b: Vec<usize> = (5..15).rev().collect();
+        for _ in 0..200 {
+            let mut c = crossover(&mut rng, &a, &b, 50, &mut stamp);
+            c.sort_unstable();
+            c.dedup();
+            assert_eq!(c.len(), 10);
+        }
+    }
+
+    #[test]
+    fn same_seed_same_result_across_thread_counts() {
+        let p = pool(120, 4);
+        let run = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| small().run(&p, 20, Index::O2, 9).unwrap())
+        };
+        let a = run(1);
+        let b = run(2);
+        let c = run(4);
+        for other in [&b, &c] {
+            assert_eq!(a.set, other.set);
+            assert_eq!(a.value, other.value);
+            let strip = |s: &Selection| {
+                s.history
+                    .iter()
+                    .map(|h| (h.best, h.mean, h.worst, h.evaluations))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(strip(&a), strip(other));
+        }
+    }
+}

@@ -1,0 +1,229 @@
+//! Pose-selection strategies behind one trait: the paper's genetic algorithm ([`ga`]),
+//! DETMAX exchange ([`detmax`]), greedy forward selection ([`greedy`]), random sets
+//! ([`random`]) and the hybrid GA + exchange ([`hybrid`]).
+//!
+//! Every strategy takes a candidate pool ([`InfoPool`]), a set size L, an index and a seed,
+//! and returns the chosen pool rows, their index value and a history. The same seed gives
+//! the same selection and history (but for the wall-clock `elapsed_s` column) whatever the
+//! number of threads: random draws happen on one thread, parallel work is pure.
+
+pub mod detmax;
+pub mod ga;
+pub mod greedy;
+pub mod hybrid;
+pub mod random;
+
+use crate::observability::{Index, InfoPool, Workspace};
+use rayon::prelude::*;
+
+/// Errors of pose selection.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SelectError {
+    #[error("the candidate pool has {pool} poses, fewer than the {size} poses per set requested")]
+    PoolTooSmall { pool: usize, size: usize },
+    #[error(
+        "{size} poses give {rows} equations, fewer than the {params} identifiable parameters: choose at least {min} poses per set"
+    )]
+    NotIdentifiable {
+        size: usize,
+        rows: usize,
+        params: usize,
+        min: usize,
+    },
+    #[error("unknown selection strategy '{0}': use ga, detmax, greedy, random or hybrid")]
+    UnknownStrategy(String),
+    #[error("invalid selection parameter: {0}")]
+    InvalidParameter(String),
+}
+
+/// One history row: a GA generation, or an exchange step of DETMAX / greedy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GenerationRecord {
+    pub generation: usize,
+    pub best: f64,
+    pub mean: f64,
+    pub worst: f64,
+    /// Cumulative number of index evaluations so far.
+    pub evaluations: u64,
+    /// Wall time since the start of the selection (s); the one non-deterministic column.
+    pub elapsed_s: f64,
+}
+
+/// Result of a selection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Selection {
+    pub strategy: &'static str,
+    pub index: Index,
+    /// Chosen pool rows, sorted ascending.
+    pub set: Vec<usize>,
+    pub value: f64,
+    pub history: Vec<GenerationRecord>,
+    pub evaluations: u64,
+}
+
+/// A selection strategy.
+pub trait Selector: Sync {
+    fn name(&self) -> &'static str;
+    /// Chooses `size` distinct poses of `pool` maximising `index`.
+    fn select(
+        &self,
+        pool: &InfoPool,
+        size: usize,
+        index: Index,
+        seed: u64,
+    ) -> Result<Selection, SelectError>;
+}
+
+/// Checks that a set of `size` poses can be chosen from `pool` and can be identifiable.
+pub fn check_request(pool: &InfoPool, size: usize) -> Result<(), SelectError> {
+    if pool.len() < size {
+        return Err(SelectError::PoolTooSmall {
+            pool: pool.len(),
+            size,
+        });
+    }
+    if 6 * size < pool.m {
+        return Err(SelectError::NotIdentifiable {
+            size,
+            rows: 6 * size,
+            params: pool.m,
+            min: pool.m.div_ceil(6),
+        });
+    }
+    Ok(())
+}
+
+/// Per-pose contribution: index(set) − index(set without the pose), and the rank of each
+/// pose in the set by contribution (1 = most important). Returned in the order of `set`.
+pub fn contributions(pool: &InfoPool, set: &[usize], index: Index) -> Vec<(f64, usize)> {
+    let mut ws = Workspace::new(pool.m);
+    let full = pool.index_of(set, index, &mut ws);
+    let contrib: Vec<f64> = (0..set.len())
+        .into_par_iter()
+        .map_init(
+            || Workspace::new(pool.m),
+            |ws, i| {
+                let rest: Vec<usize> = set
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, p)| *p)
+                    .collect();
+                full - pool.index_of(&rest, index, ws)
+            },
+        )
+        .collect();
+    let mut order: Vec<usize> = (0..set.len()).collect();
+    order.sort_by(|&a, &b| contrib[b].total_cmp(&contrib[a]).then(a.cmp(&b)));
+    let mut rank = vec![0; set.len()];
+    for (r, &i) in order.iter().enumerate() {
+        rank[i] = r + 1;
+    }
+    contrib.into_iter().zip(rank).collect()
+}
+
+/// Parses a strategy name into a selector with default parameters.
+pub fn strategy_by_name(name: &str) -> Result<Box<dyn Selector>, SelectError> {
+    match name.to_ascii_lowercase().as_str() {
+        "ga" => Ok(Box::new(ga::Ga::paper())),
+        "detmax" => Ok(Box::new(detmax::Detmax::default())),
+        "greedy" => Ok(Box::new(greedy::Greedy)),
+        "random" => Ok(Box::new(random::RandomSet)),
+        "hybrid" => Ok(Box::new(hybrid::Hybrid::default())),
+        _ => Err(SelectError::UnknownStrategy(name.to_string())),
+    }
+}
+
+/// Membership stamps over pool rows: O(1) "is p in the current set" without clearing.
+pub(crate) struct Stamp {
+    marks: Vec<u32>,
+    current: u32,
+}
+
+impl Stamp {
+    pub(crate) fn new(n: usize) -> Self {
+        Stamp {
+            marks: vec![0; n],
+            current: 0,
+        }
+    }
+    /// Starts a new empty set.
+    pub(crate) fn clear(&mut self) {
+        self.current = self.current.wrapping_add(1);
+        if self.current == 0 {
+            self.marks.fill(0);
+            self.current = 1;
+        }
+    }
+    pub(crate) fn insert(&mut self, p: usize) {
+        self.marks[p] = self.current;
+    }
+    pub(crate) fn remove(&mut self, p: usize) {
+        self.marks[p] = 0;
+    }
+    pub(crate) fn contains(&self, p: usize) -> bool {
+        self.marks[p] == self.current
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::identification::tests::pa10;
+    use crate::observability::ColumnScaling;
+    use crate::sim;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    pub(crate) fn pool(n: usize, seed: u64) -> InfoPool {
+        let model = pa10();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let home = sim::paper_home_pose();
+        let qs: Vec<Vec<f64>> = (0..n)
+            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+            .collect();
+        let ids: Vec<i64> = (0..n as i64).map(|i| 1000 + i).collect();
+        InfoPool::new(&model, &ids, &qs, ColumnScaling::None).unwrap()
+    }
+
+    #[test]
+    fn bad_requests_are_rejected() {
+        let p = pool(10, 1);
+        assert_eq!(
+            check_request(&p, 20),
+            Err(SelectError::PoolTooSmall { pool: 10, size: 20 })
+        );
+        let err = check_request(&p, 5).unwrap_err();
+        assert!(matches!(
+            err,
+            SelectError::NotIdentifiable {
+                size: 5,
+                rows: 30,
+                params: 34,
+                min: 6
+            }
+        ));
+        assert!(err.to_string().contains("at least 6 poses"));
+        assert!(strategy_by_name("annealing").is_err());
+        for s in ["ga", "detmax", "greedy", "random", "hybrid"] {
+            assert!(
+                strategy_by_name(s)
+                    .unwrap()
+                    .select(&p, 20, Index::O1, 1)
+                    .is_err()
+            );
+        }
+    }
+
+    #[test]
+    fn contributions_rank_every_pose() {
+        let p = pool(60, 2);
+        let set: Vec<usize> = (0..20).collect();
+        let c = contributions(&p, &set, Index::O1);
+        let mut ranks: Vec<usize> = c.iter().map(|x| x.1).collect();
+        ranks.sort();
+        assert_eq!(ranks, (1..=20).collect::<Vec<_>>());
+        let best = c.iter().find(|x| x.1 == 1).unwrap().0;
+        assert!(c.iter().all(|x| x.0 <= best));
+    }
+}
