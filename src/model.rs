@@ -462,4 +462,29 @@ name = "b"
             })
         ));
     }
+
+    /// External oracle: Modern Robotics' FKinSpace on the PA-10 built from its DH table.
+    #[test]
+    fn fk_agrees_with_modern_robotics_fkinspace() {
+        let t: toml::Table = include_str!("../tests/fixtures/modern_robotics.toml")
+            .parse()
+            .unwrap();
+        let m = pa10();
+        let cases = t["fk_pa10"].as_array().unwrap();
+        assert_eq!(cases.len(), 10);
+        for c in cases {
+            let f = |k: &str| -> Vec<f64> {
+                c[k].as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_float().unwrap())
+                    .collect()
+            };
+            let expected = nalgebra::Matrix4::from_row_slice(&f("matrix"));
+            let d = (m.fk(&f("q")).unwrap().end.to_matrix() - expected)
+                .abs()
+                .max();
+            assert!(d < 1e-12, "FK differs from FKinSpace by {d}");
+        }
+    }
 }

@@ -5,7 +5,7 @@
 //! information matrix M = AᵀA = Σ_p K_pᵀ K_p. poecal precomputes G_p = K_pᵀ K_p once per
 //! candidate pose ([`InfoPool`]), sums L of them per set and reads the indices from the
 //! m × m sum (Cholesky log-determinant for O1, Householder tridiagonalisation + Sturm
-//! bisection for the extreme eigenvalues), never from an SVD of the 6L × m stack.
+//! Laguerre iteration for the extreme eigenvalues), never from an SVD of the 6L × m stack.
 //!
 //! Column scaling: `none` (the paper) mixes metres (translational components of δp) and
 //! radians (rotational ones) as they are, so the indices depend on the unit of length;
@@ -156,15 +156,26 @@ impl std::str::FromStr for ColumnScaling {
     }
 }
 
-/// Candidate poses with their reduced Jacobians K_p (6 × m) and information matrices
-/// G_p = K_pᵀ K_p (m × m), both row-major.
+/// Number of stored values of a packed symmetric m × m matrix (lower triangle by rows).
+pub const fn packed_len(m: usize) -> usize {
+    m * (m + 1) / 2
+}
+
+/// Offset of row i in a packed lower triangle: element (i, j ≤ i) is at `row_offset(i) + j`.
+#[inline]
+pub const fn row_offset(i: usize) -> usize {
+    i * (i + 1) / 2
+}
+
+/// Candidate poses with their reduced Jacobians K_p (6 × m, row-major) and information
+/// matrices G_p = K_pᵀ K_p (symmetric m × m, packed lower triangle by rows).
 #[derive(Clone, Debug)]
 pub struct InfoPool {
     pub m: usize,
     pub pose_ids: Vec<i64>,
     /// K_p, 6·m values per candidate.
     pub k: Vec<f64>,
-    /// G_p, m·m values per candidate.
+    /// G_p, `packed_len(m)` values per candidate.
     pub info: Vec<f64>,
     /// The scale applied to each column (1 for `ColumnScaling::None`).
     pub column_scale: Vec<f64>,
@@ -223,17 +234,18 @@ impl InfoPool {
                 }
             }
         }
-        let mut info = vec![0.0; m * m * qs.len()];
-        info.par_chunks_mut(m * m)
+        let pl = packed_len(m);
+        let mut info = vec![0.0; pl * qs.len()];
+        info.par_chunks_mut(pl)
             .zip(k.par_chunks(6 * m))
             .for_each(|(g, kp)| {
                 for i in 0..m {
-                    for j in 0..m {
+                    for j in 0..=i {
                         let mut s = 0.0;
                         for r in 0..6 {
                             s += kp[r * m + i] * kp[r * m + j];
                         }
-                        g[i * m + j] = s;
+                        g[row_offset(i) + j] = s;
                     }
                 }
             });
@@ -254,10 +266,15 @@ impl InfoPool {
         self.pose_ids.is_empty()
     }
 
-    /// G_p of candidate `p`.
+    /// G_p of candidate `p` (packed).
     pub fn info_of(&self, p: usize) -> &[f64] {
-        let mm = self.m * self.m;
-        &self.info[p * mm..(p + 1) * mm]
+        let pl = packed_len(self.m);
+        &self.info[p * pl..(p + 1) * pl]
+    }
+
+    /// A zeroed packed m × m buffer.
+    pub fn new_info(&self) -> Vec<f64> {
+        vec![0.0; packed_len(self.m)]
     }
 
     /// K_p of candidate `p` (6 × m row-major).
@@ -266,7 +283,7 @@ impl InfoPool {
         &self.k[p * n..(p + 1) * n]
     }
 
-    /// M = Σ_{p ∈ set} G_p into `out` (m × m).
+    /// M = Σ_{p ∈ set} G_p into `out` (packed).
     pub fn sum_info(&self, set: &[usize], out: &mut [f64]) {
         out.fill(0.0);
         for &p in set {
@@ -316,8 +333,8 @@ pub struct Workspace {
 impl Workspace {
     pub fn new(m: usize) -> Self {
         Workspace {
-            sum: vec![0.0; m * m],
-            a: vec![0.0; m * m],
+            sum: vec![0.0; packed_len(m)],
+            a: vec![0.0; packed_len(m)],
             d: vec![0.0; m],
             e: vec![0.0; m],
             v: vec![0.0; m],
@@ -326,7 +343,7 @@ impl Workspace {
     }
 }
 
-/// Index of a set with information matrix `info` (m × m, symmetric) and `l` poses.
+/// Index of a set with information matrix `info` (packed symmetric m × m) and `l` poses.
 pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Workspace) -> f64 {
     match index {
         Index::O1 => match cholesky_logdet(info, m, &mut ws.a) {
@@ -344,42 +361,44 @@ pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Wo
     }
 }
 
-/// Cholesky factor of `a` into `l` (lower, row-major); false if not positive definite.
+/// Cholesky factor of packed `a` into packed `l` (lower, by rows); false if not positive
+/// definite.
 fn cholesky(a: &[f64], m: usize, l: &mut [f64]) -> bool {
-    l[..m * m].copy_from_slice(&a[..m * m]);
-    for j in 0..m {
-        let (upper, lower) = l.split_at_mut((j + 1) * m);
-        let row_j = &mut upper[j * m..(j + 1) * m];
-        let mut d = row_j[j];
-        for k in 0..j {
-            d -= row_j[k] * row_j[k];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return false;
-        }
-        let d = d.sqrt();
-        row_j[j] = d;
-        let inv = 1.0 / d;
-        let row_j = &row_j[..j];
-        // rows i > j: L[i][j] = (A[i][j] − Σ_k L[i][k] L[j][k]) / L[j][j]
-        for row_i in lower.chunks_exact_mut(m) {
+    let pl = packed_len(m);
+    l[..pl].copy_from_slice(&a[..pl]);
+    for i in 0..m {
+        let oi = row_offset(i);
+        let (before, rest) = l.split_at_mut(oi);
+        let row_i = &mut rest[..=i];
+        for j in 0..i {
+            let oj = row_offset(j);
+            let row_j = &before[oj..oj + j];
             let mut s = row_i[j];
             for (x, y) in row_i[..j].iter().zip(row_j) {
                 s -= x * y;
             }
-            row_i[j] = s * inv;
+            row_i[j] = s / before[oj + j];
         }
+        let mut d = row_i[i];
+        for x in &row_i[..i] {
+            d -= x * x;
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        row_i[i] = d.sqrt();
     }
     true
 }
 
-/// log det of a symmetric positive-definite matrix by Cholesky: 2 Σ ln L_ii.
+/// log det of a packed symmetric positive-definite matrix by Cholesky: 2 Σ ln L_ii.
+/// `scratch` receives the packed factor.
 pub fn cholesky_logdet(a: &[f64], m: usize, scratch: &mut Vec<f64>) -> Option<f64> {
-    scratch.resize(m * m, 0.0);
+    scratch.resize(packed_len(m), 0.0);
     if !cholesky(a, m, scratch) {
         return None;
     }
-    Some(2.0 * (0..m).map(|i| scratch[i * m + i].ln()).sum::<f64>())
+    Some(2.0 * (0..m).map(|i| scratch[row_offset(i) + i].ln()).sum::<f64>())
 }
 
 /// trace(A⁻¹) = ‖L⁻¹‖_F² by Cholesky and forward substitution of each unit vector.
@@ -389,7 +408,7 @@ pub fn cholesky_trace_inverse(
     scratch: &mut Vec<f64>,
     col: &mut Vec<f64>,
 ) -> Option<f64> {
-    scratch.resize(m * m, 0.0);
+    scratch.resize(packed_len(m), 0.0);
     col.resize(m, 0.0);
     if !cholesky(a, m, scratch) {
         return None;
@@ -398,119 +417,61 @@ pub fn cholesky_trace_inverse(
     let mut total = 0.0;
     for j in 0..m {
         // solve L x = e_j; x[i] = 0 for i < j
-        col.fill(0.0);
         for i in j..m {
+            let oi = row_offset(i);
             let mut s = if i == j { 1.0 } else { 0.0 };
             for k in j..i {
-                s -= l[i * m + k] * col[k];
+                s -= l[oi + k] * col[k];
             }
-            col[i] = s / l[i * m + i];
+            col[i] = s / l[oi + i];
             total += col[i] * col[i];
         }
     }
     Some(total)
 }
 
-/// Smallest and largest eigenvalue of a symmetric matrix: Householder tridiagonalisation
-/// (eigenvalues only), then Sturm-sequence bisection to full precision.
+/// Smallest and largest eigenvalue of a packed symmetric matrix: Householder
+/// tridiagonalisation (eigenvalues only, on the packed lower triangle), then Laguerre's
+/// iteration on the characteristic polynomial of the tridiagonal matrix from outside the
+/// Gershgorin interval (monotone and cubically convergent for a real-rooted polynomial).
 pub fn extreme_eigenvalues(info: &[f64], m: usize, ws: &mut Workspace) -> (f64, f64) {
-    ws.a.resize(m * m, 0.0);
+    let pl = packed_len(m);
+    ws.a.resize(pl, 0.0);
     ws.d.resize(m, 0.0);
     ws.e.resize(m, 0.0);
     ws.v.resize(m, 0.0);
     ws.w.resize(m, 0.0);
-    ws.a[..m * m].copy_from_slice(&info[..m * m]);
-    tridiagonalize(&mut ws.a, m, &mut ws.d, &mut ws.e, &mut ws.v, &mut ws.w);
+    ws.a.copy_from_slice(&info[..pl]);
+    tridiagonalize_packed(&mut ws.a, m, &mut ws.d, &mut ws.e, &mut ws.v, &mut ws.w);
     let (d, e) = (&ws.d[..m], &ws.e[..m]);
-    // Gershgorin bounds of the tridiagonal matrix.
-    let mut lo = f64::INFINITY;
+    // Start points outside the spectrum: M is positive semi-definite, so 0 bounds λ_min
+    // from below; the Gershgorin bound and ‖T‖_F bound λ_max from above.
     let mut hi = f64::NEG_INFINITY;
+    let mut frob2 = 0.0;
     for i in 0..m {
         let r = e[i].abs() + if i > 0 { e[i - 1].abs() } else { 0.0 };
-        lo = lo.min(d[i] - r);
         hi = hi.max(d[i] + r);
+        frob2 += d[i] * d[i] + 2.0 * e[i] * e[i];
     }
-    let lmin = bisect_eigenvalue(d, e, 0, lo, hi);
-    let lmax = bisect_eigenvalue(d, e, m - 1, lo, hi);
+    let hi = hi.min(frob2.sqrt());
+    let pad = 1e-12 * hi.abs().max(f64::MIN_POSITIVE);
+    let lmin = if sturm_count(d, e, -pad) == 0 {
+        laguerre_extreme(d, e, -pad, hi)
+    } else {
+        // An eigenvalue below zero: the set is (numerically) rank-deficient.
+        -pad
+    };
+    let lmax = laguerre_extreme(d, e, hi + pad, hi);
     (lmin, lmax)
 }
 
-/// Reduces symmetric `a` (row-major, destroyed) to tridiagonal form: diagonal `d`,
-/// off-diagonal `e` (e[i] couples i and i+1, e[m-1] = 0).
-fn tridiagonalize(
-    a: &mut [f64],
-    m: usize,
-    d: &mut [f64],
-    e: &mut [f64],
-    v: &mut [f64],
-    w: &mut [f64],
-) {
-    for k in 0..m.saturating_sub(2) {
-        let n = m - k - 1; // size of the trailing block
-        // x = a[k+1.., k]
-        let mut norm2 = 0.0;
-        for i in 0..n {
-            let x = a[(k + 1 + i) * m + k];
-            v[i] = x;
-            norm2 += x * x;
-        }
-        d[k] = a[k * m + k];
-        let norm = norm2.sqrt();
-        if norm == 0.0 {
-            e[k] = 0.0;
-            continue;
-        }
-        let alpha = if v[0] > 0.0 { -norm } else { norm };
-        e[k] = alpha;
-        v[0] -= alpha;
-        let vnorm2 = norm2 - 2.0 * alpha * (v[0] + alpha) + alpha * alpha; // |x - alpha e1|²
-        if vnorm2 == 0.0 {
-            continue;
-        }
-        let beta = 2.0 / vnorm2;
-        // p = beta · A_sub v
-        let off = k + 1;
-        for i in 0..n {
-            let row = &a[(off + i) * m + off..(off + i) * m + off + n];
-            let mut s = 0.0;
-            for j in 0..n {
-                s += row[j] * v[j];
-            }
-            w[i] = beta * s;
-        }
-        // w = p − (beta/2)(pᵀv) v
-        let mut pv = 0.0;
-        for i in 0..n {
-            pv += w[i] * v[i];
-        }
-        let kk = 0.5 * beta * pv;
-        for i in 0..n {
-            w[i] -= kk * v[i];
-        }
-        // A_sub −= v wᵀ + w vᵀ
-        for i in 0..n {
-            let (vi, wi) = (v[i], w[i]);
-            let row = &mut a[(off + i) * m + off..(off + i) * m + off + n];
-            for j in 0..n {
-                row[j] -= vi * w[j] + wi * v[j];
-            }
-        }
-    }
-    if m >= 2 {
-        d[m - 2] = a[(m - 2) * m + m - 2];
-        e[m - 2] = a[(m - 1) * m + m - 2];
-    }
-    d[m - 1] = a[(m - 1) * m + m - 1];
-    e[m - 1] = 0.0;
-}
-
-/// Number of eigenvalues of the tridiagonal (d, e) smaller than x (Sturm count).
+/// Number of eigenvalues of the tridiagonal (d, e) below x (Sturm sequence count).
 fn sturm_count(d: &[f64], e: &[f64], x: f64) -> usize {
     let mut count = 0;
     let mut q = 1.0;
     for i in 0..d.len() {
-        let e2 = if i > 0 { e[i - 1] * e[i - 1] } else { 0.0 };
-        q = d[i] - x - if i > 0 { e2 / q } else { 0.0 };
+        let b = if i > 0 { e[i - 1] * e[i - 1] } else { 0.0 };
+        q = d[i] - x - if i > 0 { b / q } else { 0.0 };
         if q == 0.0 {
             q = -f64::EPSILON * (d[i].abs() + x.abs()).max(f64::MIN_POSITIVE);
         }
@@ -521,20 +482,159 @@ fn sturm_count(d: &[f64], e: &[f64], x: f64) -> usize {
     count
 }
 
-/// The k-th smallest eigenvalue (0-based) of the tridiagonal (d, e) in [lo, hi] by bisection.
-fn bisect_eigenvalue(d: &[f64], e: &[f64], k: usize, mut lo: f64, mut hi: f64) -> f64 {
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if mid <= lo || mid >= hi {
-            break;
+/// Dot product with four accumulators (lets the compiler vectorise the reduction).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    s
+}
+
+/// Reduces a packed symmetric matrix (lower triangle by rows, destroyed) to tridiagonal
+/// form: diagonal `d`, off-diagonal `e` (e[i] couples i and i+1, e[m-1] = 0). Householder
+/// reflections H = I − β v vᵀ applied as A ← A − v wᵀ − w vᵀ, w = p − (β/2)(pᵀv) v,
+/// p = β A v, touching only the lower triangle (as LAPACK's dsytd2).
+pub fn tridiagonalize_packed(
+    a: &mut [f64],
+    m: usize,
+    d: &mut [f64],
+    e: &mut [f64],
+    v: &mut [f64],
+    w: &mut [f64],
+) {
+    for k in 0..m.saturating_sub(2) {
+        let t0 = k + 1; // first row/column of the trailing block
+        let n = m - t0;
+        let mut norm2 = 0.0;
+        for i in 0..n {
+            let x = a[row_offset(t0 + i) + k];
+            v[i] = x;
+            norm2 += x * x;
         }
-        if sturm_count(d, e, mid) > k {
-            hi = mid;
-        } else {
-            lo = mid;
+        d[k] = a[row_offset(k) + k];
+        let norm = norm2.sqrt();
+        if norm == 0.0 {
+            e[k] = 0.0;
+            continue;
+        }
+        let alpha = if v[0] > 0.0 { -norm } else { norm };
+        e[k] = alpha;
+        v[0] -= alpha;
+        let vnorm2 = 2.0 * (norm2 - alpha * (v[0] + alpha));
+        if !(vnorm2 > 0.0) {
+            continue;
+        }
+        let beta = 2.0 / vnorm2;
+        let (v, w) = (&mut v[..n], &mut w[..n]);
+        // p = A_t v using the lower triangle: row i contributes dot(row, v) to p_i and
+        // row · v_i to p_j, j < i.
+        w.fill(0.0);
+        for i in 0..n {
+            let start = row_offset(t0 + i) + t0;
+            let row = &a[start..start + i + 1];
+            let vi = v[i];
+            let (off, diag) = row.split_at(i);
+            let (wl, wr) = w.split_at_mut(i);
+            for (wj, r) in wl.iter_mut().zip(off) {
+                *wj += r * vi;
+            }
+            wr[0] += dot(off, &v[..i]) + diag[0] * vi;
+        }
+        let mut pv = 0.0;
+        for i in 0..n {
+            w[i] *= beta;
+            pv += w[i] * v[i];
+        }
+        let kk = 0.5 * beta * pv;
+        for i in 0..n {
+            w[i] -= kk * v[i];
+        }
+        for i in 0..n {
+            let start = row_offset(t0 + i) + t0;
+            let row = &mut a[start..start + i + 1];
+            let (vi, wi) = (v[i], w[i]);
+            for ((r, vj), wj) in row.iter_mut().zip(&v[..=i]).zip(&w[..=i]) {
+                *r -= vi * wj + wi * vj;
+            }
         }
     }
-    0.5 * (lo + hi)
+    if m >= 2 {
+        d[m - 2] = a[row_offset(m - 2) + m - 2];
+        e[m - 2] = a[row_offset(m - 1) + m - 2];
+    }
+    d[m - 1] = a[row_offset(m - 1) + m - 1];
+    e[m - 1] = 0.0;
+}
+
+/// p'/p and p''/p of p(x) = det(T − x I) for the tridiagonal (d, e), by the three-term
+/// recurrences of p, p', p'' (rescaled to stay in range).
+pub fn char_poly_ratios(d: &[f64], e: &[f64], x: f64) -> (f64, f64) {
+    let (mut p0, mut p1) = (1.0f64, d[0] - x);
+    let (mut dp0, mut dp1) = (0.0f64, -1.0f64);
+    let (mut ddp0, mut ddp1) = (0.0f64, 0.0f64);
+    for i in 1..d.len() {
+        let a = d[i] - x;
+        let b = e[i - 1] * e[i - 1];
+        let p2 = a * p1 - b * p0;
+        let dp2 = a * dp1 - p1 - b * dp0;
+        let ddp2 = a * ddp1 - 2.0 * dp1 - b * ddp0;
+        p0 = p1;
+        p1 = p2;
+        dp0 = dp1;
+        dp1 = dp2;
+        ddp0 = ddp1;
+        ddp1 = ddp2;
+        let s = p1.abs().max(dp1.abs()).max(ddp1.abs());
+        if s > 1e100 || (s < 1e-100 && s > 0.0) {
+            let k = 1.0 / s;
+            p0 *= k;
+            p1 *= k;
+            dp0 *= k;
+            dp1 *= k;
+            ddp0 *= k;
+            ddp1 *= k;
+        }
+    }
+    (dp1 / p1, ddp1 / p1)
+}
+
+/// The eigenvalue of the tridiagonal (d, e) nearest to `x0`, where `x0` lies outside the
+/// spectrum (below it for λ_min, above for λ_max); `span` is the Gershgorin width.
+pub fn laguerre_extreme(d: &[f64], e: &[f64], x0: f64, span: f64) -> f64 {
+    let n = d.len() as f64;
+    let mut x = x0;
+    for _ in 0..100 {
+        let (g, h2) = char_poly_ratios(d, e, x);
+        if !g.is_finite() {
+            break; // x is (numerically) an eigenvalue
+        }
+        let h = g * g - h2;
+        let sq = ((n - 1.0) * (n * h - g * g)).max(0.0).sqrt();
+        let denom = if g >= 0.0 { g + sq } else { g - sq };
+        if denom == 0.0 {
+            break;
+        }
+        let step = n / denom;
+        x -= step;
+        if step.abs() <= 4.0 * f64::EPSILON * (x.abs() + 1e-3 * span) {
+            break;
+        }
+    }
+    x
 }
 
 #[cfg(test)]
@@ -596,7 +696,12 @@ mod tests {
             let eig = a.clone().symmetric_eigenvalues();
             let lmin = eig.iter().cloned().fold(f64::INFINITY, f64::min);
             let lmax = eig.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            let data: Vec<f64> = (0..m * m).map(|i| a[(i / m, i % m)]).collect();
+            let mut data = vec![0.0; packed_len(m)];
+            for i in 0..m {
+                for j in 0..=i {
+                    data[row_offset(i) + j] = a[(i, j)];
+                }
+            }
             let mut ws = Workspace::new(m);
             let (fmin, fmax) = extreme_eigenvalues(&data, m, &mut ws);
             assert!(

@@ -331,6 +331,105 @@ pub fn frame_from(columns: Vec<polars::prelude::Column>) -> Result<DataFrame, Ta
     DataFrame::new(h, columns).map_err(|e| io_err(Path::new("<table>"), e))
 }
 
+/// `calibration_iterations` table of a calibration.
+pub fn iterations_frame(
+    its: &[crate::identification::IterationRecord],
+) -> Result<DataFrame, TableError> {
+    let f = |g: fn(&crate::identification::IterationRecord) -> f64| {
+        its.iter().map(g).collect::<Vec<f64>>()
+    };
+    frame_from(vec![
+        polars::prelude::Column::new(
+            "iteration".into(),
+            its.iter().map(|r| r.iteration as i64).collect::<Vec<_>>(),
+        ),
+        col_f64("mean_pos_err_m", f(|r| r.summary.mean_pos_m)),
+        col_f64("rms_pos_err_m", f(|r| r.summary.rms_pos_m)),
+        col_f64("max_pos_err_m", f(|r| r.summary.max_pos_m)),
+        col_f64("mean_rot_err_rad", f(|r| r.summary.mean_rot_rad)),
+        col_f64("rms_rot_err_rad", f(|r| r.summary.rms_rot_rad)),
+        col_f64("max_rot_err_rad", f(|r| r.summary.max_rot_rad)),
+        col_f64("step_norm", f(|r| r.step_norm)),
+        col_f64("condition_number", f(|r| r.condition_number)),
+    ])
+}
+
+/// `parameters` table of a calibration.
+pub fn parameters_frame(
+    ps: &[crate::identification::ParameterEstimate],
+) -> Result<DataFrame, TableError> {
+    frame_from(vec![
+        polars::prelude::Column::new(
+            "name".into(),
+            ps.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+        ),
+        polars::prelude::Column::new(
+            "frame".into(),
+            ps.iter().map(|p| p.frame as i64 + 1).collect::<Vec<_>>(),
+        ),
+        polars::prelude::Column::new(
+            "component".into(),
+            ps.iter()
+                .map(|p| crate::identification::COMPONENT_NAMES[p.component].to_string())
+                .collect::<Vec<_>>(),
+        ),
+        col_f64("value", ps.iter().map(|p| p.value).collect()),
+        col_f64("std", ps.iter().map(|p| p.std).collect()),
+    ])
+}
+
+/// `selection` table: one row per chosen pose, sorted by pose_id.
+pub fn selection_frame(
+    sel: &crate::select::Selection,
+    pose_ids: &[i64],
+    contributions: &[(f64, usize)],
+) -> Result<DataFrame, TableError> {
+    let n = sel.set.len();
+    let mut rows: Vec<(i64, usize, f64)> = sel
+        .set
+        .iter()
+        .zip(contributions)
+        .map(|(&p, &(c, r))| (pose_ids[p], r, c))
+        .collect();
+    rows.sort_by_key(|r| r.0);
+    frame_from(vec![
+        polars::prelude::Column::new(
+            "pose_id".into(),
+            rows.iter().map(|r| r.0).collect::<Vec<_>>(),
+        ),
+        polars::prelude::Column::new(
+            "rank".into(),
+            rows.iter().map(|r| r.1 as i64).collect::<Vec<_>>(),
+        ),
+        col_f64("contribution", rows.iter().map(|r| r.2).collect()),
+        polars::prelude::Column::new("index".into(), vec![sel.index.name().to_string(); n]),
+        polars::prelude::Column::new(
+            "index_label".into(),
+            vec![sel.index.paper_label().to_string(); n],
+        ),
+        col_f64("index_value", vec![sel.value; n]),
+        polars::prelude::Column::new("strategy".into(), vec![sel.strategy.to_string(); n]),
+    ])
+}
+
+/// `selection_history` table.
+pub fn history_frame(h: &[crate::select::GenerationRecord]) -> Result<DataFrame, TableError> {
+    frame_from(vec![
+        polars::prelude::Column::new(
+            "generation".into(),
+            h.iter().map(|r| r.generation as i64).collect::<Vec<_>>(),
+        ),
+        col_f64("best", h.iter().map(|r| r.best).collect()),
+        col_f64("mean", h.iter().map(|r| r.mean).collect()),
+        col_f64("worst", h.iter().map(|r| r.worst).collect()),
+        polars::prelude::Column::new(
+            "evaluations".into(),
+            h.iter().map(|r| r.evaluations as i64).collect::<Vec<_>>(),
+        ),
+        col_f64("elapsed_s", h.iter().map(|r| r.elapsed_s).collect()),
+    ])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@
 //! indices take the extreme eigenvalues of the updated m × m matrix.
 
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request, greedy};
-use crate::observability::{Index, InfoPool, Workspace, add_assign, index_of_info};
+use crate::observability::{Index, InfoPool, Workspace, add_assign, index_of_info, row_offset};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -87,7 +87,7 @@ pub(crate) fn score_updates(
         .par_iter()
         .with_min_len(16)
         .map_init(
-            || (Workspace::new(m), vec![0.0; m * m]),
+            || (Workspace::new(m), pool.new_info()),
             |(ws, buf), &c| {
                 buf.copy_from_slice(info);
                 add_assign(buf, pool.info_of(c), sign);
@@ -112,7 +112,7 @@ impl Cholesky {
 
     pub(crate) fn logdet(&self) -> f64 {
         2.0 * (0..self.m)
-            .map(|i| self.l[i * self.m + i].ln())
+            .map(|i| self.l[row_offset(i) + i].ln())
             .sum::<f64>()
     }
 
@@ -125,12 +125,13 @@ impl Cholesky {
             let col = &mut w[r * m..(r + 1) * m];
             let kr = &k[r * m..(r + 1) * m];
             for i in 0..m {
-                let row = &self.l[i * m..i * m + i];
+                let oi = row_offset(i);
+                let row = &self.l[oi..oi + i];
                 let mut acc = kr[i];
                 for (a, b) in row.iter().zip(&col[..i]) {
                     acc -= a * b;
                 }
-                col[i] = acc / self.l[i * m + i];
+                col[i] = acc / self.l[oi + i];
             }
         }
         let mut g = [[0.0f64; 6]; 6];
@@ -189,7 +190,7 @@ impl Detmax {
         let m = pool.m;
         let l = start.len();
         let mut set = start;
-        let mut info = vec![0.0; m * m];
+        let mut info = pool.new_info();
         pool.sum_info(&set, &mut info);
         let mut ws = Workspace::new(m);
         let mut value = index_of_info(&info, m, l, index, &mut ws);
@@ -349,7 +350,7 @@ mod tests {
     fn rank6_scores_match_recomputation() {
         let p = pool(80, 6);
         let set: Vec<usize> = (0..20).collect();
-        let mut info = vec![0.0; p.m * p.m];
+        let mut info = p.new_info();
         p.sum_info(&set, &mut info);
         let cands: Vec<usize> = (20..80).collect();
         let mut ws = Workspace::new(p.m);

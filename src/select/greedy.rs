@@ -5,7 +5,7 @@
 
 use super::detmax::score_updates;
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request};
-use crate::observability::{Index, InfoPool, Workspace, add_assign};
+use crate::observability::{Index, InfoPool, Workspace, add_assign, row_offset};
 use std::time::Instant;
 
 /// Greedy forward selection (deterministic: ties go to the lowest pool row).
@@ -22,12 +22,12 @@ fn greedy_run(pool: &InfoPool, size: usize, index: Index) -> (Vec<usize>, Vec<(f
     let mut mean_diag = 0.0;
     for p in 0..pool.len() {
         let g = pool.info_of(p);
-        mean_diag += (0..m).map(|i| g[i * m + i]).sum::<f64>() / (m * pool.len()) as f64;
+        mean_diag += (0..m).map(|i| g[row_offset(i) + i]).sum::<f64>() / (m * pool.len()) as f64;
     }
     let eps = 1e-9 * mean_diag.max(f64::MIN_POSITIVE);
-    let mut info = vec![0.0; m * m];
+    let mut info = pool.new_info();
     for i in 0..m {
-        info[i * m + i] = eps;
+        info[row_offset(i) + i] = eps;
     }
     let mut stamp = Stamp::new(pool.len());
     stamp.clear();

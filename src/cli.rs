@@ -1,0 +1,189 @@
+//! Command-line arguments (clap derive). Units are in the option names and help texts.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+/// poecal: local POE robot calibration with observability-driven pose selection.
+#[derive(Parser, Debug)]
+#[command(name = "poecal", version, about, long_about = None)]
+pub struct Cli {
+    /// Only print warnings and errors (for cron).
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Calibration round trip on the bundled nominal PA-10: hidden errors, simulated tracker
+    /// measurements, calibration, verification on unseen poses.
+    Roundtrip(RoundtripArgs),
+    /// Forward kinematics: model + joint_poses table -> fk_poses table.
+    Fk(FkArgs),
+    /// Iterative local POE calibration: model + measured_poses -> calibrated model and
+    /// calibration_iterations / parameters tables.
+    Calibrate(CalibrateArgs),
+    /// Choose a pose set maximising an observability index.
+    Select(SelectArgs),
+    /// Benchmarks (wall time, throughput, quality) printed as tables.
+    Bench(BenchArgs),
+    /// Print the schema of a table (all tables when none is named).
+    Schema {
+        /// Table name, e.g. selection_history.
+        table: Option<String>,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct RoundtripArgs {
+    /// Nominal model file.
+    #[arg(long, default_value = "datasets/models/pa10.toml")]
+    pub model: PathBuf,
+    /// Seed of the hidden errors, poses and noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of random calibration poses (the paper's Experiment 1: 50).
+    #[arg(long, default_value_t = 50)]
+    pub poses: usize,
+    /// Number of random verification poses (the paper: 60).
+    #[arg(long, default_value_t = 60)]
+    pub verify: usize,
+    /// Joint range around the home pose (deg), the paper's laser-tracker constraint.
+    #[arg(long, default_value_t = 15.0)]
+    pub range_deg: f64,
+    /// Hidden geometric error per translational component of every frame (m, 1 sigma).
+    #[arg(long, default_value_t = 0.002)]
+    pub frame_error_m: f64,
+    /// Hidden geometric error per rotational component of every frame (rad, 1 sigma).
+    #[arg(long, default_value_t = 0.002)]
+    pub frame_error_rad: f64,
+    /// Tracker position noise per axis (m); 0 for exact measurements.
+    #[arg(long, default_value_t = 15e-6)]
+    pub noise_pos_m: f64,
+    /// Tracker orientation noise per axis (deg); 0 for exact measurements.
+    #[arg(long, default_value_t = 0.01)]
+    pub noise_rot_deg: f64,
+    /// Output folder for the calibrated model and tables.
+    #[arg(long, default_value = "out/roundtrip")]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct FkArgs {
+    /// Model file (TOML, schemas/model.toml).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// joint_poses table (.parquet or .csv): pose_id, q_1..q_n (rad / m).
+    #[arg(long)]
+    pub joints: PathBuf,
+    /// Output fk_poses table (.parquet or .csv).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct CalibrateArgs {
+    /// Starting (nominal) model file.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// measured_poses table: pose_id, q_1..q_n, x_m, y_m, z_m, qw, qx, qy, qz (base frame).
+    #[arg(long)]
+    pub poses: PathBuf,
+    /// Output calibrated model (TOML).
+    #[arg(long)]
+    pub out_model: PathBuf,
+    /// Output calibration_iterations table (.parquet or .csv).
+    #[arg(long)]
+    pub iterations: Option<PathBuf>,
+    /// Output parameters table (.parquet or .csv).
+    #[arg(long)]
+    pub parameters: Option<PathBuf>,
+    /// Stop when the mean pose errors change by less than this (m and rad).
+    #[arg(long, default_value_t = 1e-9)]
+    pub tolerance: f64,
+    /// Maximum number of least-squares iterations.
+    #[arg(long, default_value_t = 10)]
+    pub max_iterations: usize,
+    /// Row weight of the translational rows (1 = unweighted, as in the paper).
+    #[arg(long, default_value_t = 1.0)]
+    pub weight_position: f64,
+    /// Row weight of the rotational rows (1 = unweighted, as in the paper).
+    #[arg(long, default_value_t = 1.0)]
+    pub weight_orientation: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct SelectArgs {
+    /// Model file at which the identification Jacobians are evaluated.
+    #[arg(long)]
+    pub model: PathBuf,
+    /// Candidate pool: any table with pose_id, q_1..q_n (joint_poses, measured_poses, ...).
+    #[arg(long)]
+    pub poses: PathBuf,
+    /// Observability index: O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A).
+    #[arg(long, default_value = "O2")]
+    pub index: String,
+    /// Number of poses per set (L).
+    #[arg(long, default_value_t = 20)]
+    pub poses_per_set: usize,
+    /// Strategy: hybrid (default), ga (the paper's), detmax, greedy, random.
+    #[arg(long, default_value = "hybrid")]
+    pub strategy: String,
+    /// Seed of the random choices.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Column scaling of the Jacobian: none (the paper) or unit.
+    #[arg(long, default_value = "none")]
+    pub scaling: String,
+    /// GA population (ga strategy).
+    #[arg(long, default_value_t = 200)]
+    pub population: usize,
+    /// GA generations (ga strategy).
+    #[arg(long, default_value_t = 200)]
+    pub generations: usize,
+    /// Fraction of the population replaced by offspring per generation (ga strategy).
+    #[arg(long, default_value_t = 0.7)]
+    pub offspring: f64,
+    /// Probability that an offspring is mutated (ga strategy).
+    #[arg(long, default_value_t = 0.15)]
+    pub mutation: f64,
+    /// Output selection table (.parquet or .csv).
+    #[arg(long)]
+    pub out_selection: PathBuf,
+    /// Output selection_history table (.parquet or .csv).
+    #[arg(long)]
+    pub out_history: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: BenchWhat,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BenchWhat {
+    /// Pose selection in the paper configuration: pool of random PA-10 poses within ±15° of
+    /// home, L = 20, GA population 200 × 200 generations; O1–O5; GA, DETMAX, hybrid, random.
+    Select {
+        /// Candidate pool size.
+        #[arg(long, default_value_t = 1000)]
+        pool: usize,
+        /// Poses per set.
+        #[arg(long, default_value_t = 20)]
+        poses_per_set: usize,
+        /// Timed repetitions per strategy and index (the minimum and median are reported).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
+        /// Random sets drawn for the baseline mean.
+        #[arg(long, default_value_t = 1000)]
+        random_sets: usize,
+        /// Seed of the pool and the strategies.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Model file.
+        #[arg(long, default_value = "datasets/models/pa10.toml")]
+        model: PathBuf,
+    },
+}

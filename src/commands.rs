@@ -1,0 +1,380 @@
+//! Subcommand implementations: validated arguments in, library calls, files and reports out.
+
+use crate::cli::{BenchWhat, CalibrateArgs, Cli, Command, FkArgs, RoundtripArgs, SelectArgs};
+use anyhow::{Context, Result, bail};
+use poecal::identification::{self, CalibOptions, DeviationSummary, Measurement};
+use poecal::model::Model;
+use poecal::observability::{ColumnScaling, Index, InfoPool, Workspace};
+use poecal::select::{self, Selector, ga::Ga};
+use poecal::{schema, sim, table};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use std::time::Instant;
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Roundtrip(a) => roundtrip(a),
+        Command::Fk(a) => fk(a),
+        Command::Calibrate(a) => calibrate(a),
+        Command::Select(a) => select_cmd(a),
+        Command::Bench(b) => match b.what {
+            BenchWhat::Select {
+                pool,
+                poses_per_set,
+                repeats,
+                random_sets,
+                seed,
+                model,
+            } => bench_select(
+                &model,
+                pool,
+                poses_per_set,
+                repeats.max(1),
+                random_sets,
+                seed,
+            ),
+        },
+        Command::Schema { table } => {
+            match table {
+                Some(t) => print!("{}", schema::get(&t)?.describe()),
+                None => {
+                    for t in schema::table_names() {
+                        println!("{}", schema::get(t)?.describe());
+                    }
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn load_model(path: &Path) -> Result<Model> {
+    Ok(Model::from_toml_file(path)?)
+}
+
+fn fk(a: FkArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let (ids, qs) = table::read_joint_poses(&a.joints, model.n_joints())?;
+    let poses: Vec<_> = qs.iter().map(|q| model.fk_unchecked(q).end).collect();
+    let mut df = table::poses_frame(&ids, &qs, &poses)?;
+    table::write_table(&mut df, &a.out, schema::get("fk_poses")?, model.n_joints())?;
+    tracing::info!("wrote {} poses to {}", ids.len(), a.out.display());
+    Ok(())
+}
+
+fn print_iterations(its: &[identification::IterationRecord]) {
+    println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
+    for r in its {
+        println!(
+            "  {:>4}   {:>12.6}   {:>11.6}   {:>13.3e}   {:>12.3e}   {:>7.1}",
+            r.iteration,
+            r.summary.mean_pos_m * 1e3,
+            r.summary.max_pos_m * 1e3,
+            r.summary.mean_rot_rad,
+            r.summary.max_rot_rad,
+            r.condition_number
+        );
+    }
+}
+
+fn calibrate(a: CalibrateArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let poses = table::read_measured_poses(&a.poses, model.n_joints())?;
+    let opts = CalibOptions {
+        tolerance: a.tolerance,
+        max_iterations: a.max_iterations,
+        weight_position: a.weight_position,
+        weight_orientation: a.weight_orientation,
+        ..CalibOptions::default()
+    };
+    if !(opts.weight_position > 0.0 && opts.weight_orientation > 0.0) {
+        bail!("--weight-position and --weight-orientation must be positive");
+    }
+    let cal = identification::calibrate(&model, &poses, &opts).with_context(|| {
+        format!(
+            "calibrating {} from {}",
+            a.model.display(),
+            a.poses.display()
+        )
+    })?;
+    println!(
+        "calibrated {} from {} poses: rank {}/{}, {} iterations{}",
+        model.name,
+        poses.len(),
+        cal.rank,
+        cal.n_params,
+        cal.iterations.len() - 1,
+        if cal.converged {
+            ""
+        } else {
+            " (max iterations reached)"
+        }
+    );
+    print_iterations(&cal.iterations);
+    let mut out = cal.model.clone();
+    out.name = format!("{}-calibrated", model.name);
+    table::write_text_atomic(&a.out_model, &out.to_toml_string())?;
+    if let Some(p) = &a.iterations {
+        let mut df = table::iterations_frame(&cal.iterations)?;
+        table::write_table(
+            &mut df,
+            p,
+            schema::get("calibration_iterations")?,
+            model.n_joints(),
+        )?;
+    }
+    if let Some(p) = &a.parameters {
+        let mut df = table::parameters_frame(&cal.parameters)?;
+        table::write_table(&mut df, p, schema::get("parameters")?, model.n_joints())?;
+    }
+    Ok(())
+}
+
+fn roundtrip(a: RoundtripArgs) -> Result<()> {
+    let nominal = load_model(&a.model)?;
+    if a.poses == 0 || a.verify == 0 {
+        bail!("--poses and --verify must be at least 1");
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let profile = sim::ErrorProfile {
+        trans_std_m: a.frame_error_m,
+        rot_std_rad: a.frame_error_rad,
+    };
+    let actual = sim::perturb_model(&nominal, &mut rng, &profile);
+    let home = sim::paper_home_pose();
+    if home.len() != nominal.n_joints() {
+        bail!(
+            "{}: the round trip's home pose is for a 7-joint arm, the model has {} joints",
+            a.model.display(),
+            nominal.n_joints()
+        );
+    }
+    let noise = sim::MeasurementNoise {
+        pos_std_m: a.noise_pos_m,
+        rot_std_rad: a.noise_rot_deg.to_radians(),
+    };
+    let range = a.range_deg.to_radians();
+    let mut draw = |n: usize, noisy: bool, first_id: i64| -> Vec<Measurement> {
+        (0..n)
+            .map(|i| {
+                let q = sim::random_joints_near(&mut rng, &nominal, &home, range);
+                let t = actual.fk_unchecked(&q).end;
+                let t_meas = if noisy {
+                    sim::add_noise(&mut rng, &t, &noise)
+                } else {
+                    t
+                };
+                Measurement {
+                    pose_id: first_id + i as i64,
+                    q,
+                    t_meas,
+                }
+            })
+            .collect()
+    };
+    let cal_poses = draw(a.poses, true, 0);
+    // Verification against the actual robot's true poses (what a perfect tracker would see).
+    let ver_poses = draw(a.verify, false, 100_000);
+    let t0 = Instant::now();
+    let cal = identification::calibrate(&nominal, &cal_poses, &CalibOptions::default())?;
+    let dt = t0.elapsed();
+    println!(
+        "poecal round trip: {} with hidden frame errors ({} m, {} rad per component, seed {}),",
+        nominal.name, a.frame_error_m, a.frame_error_rad, a.seed
+    );
+    println!(
+        "{} calibration poses within ±{}° of home, tracker noise {} µm / {}°, {} verification poses",
+        a.poses,
+        a.range_deg,
+        a.noise_pos_m * 1e6,
+        a.noise_rot_deg,
+        a.verify
+    );
+    println!(
+        "\ncalibration: rank {}/{}, {} iterations in {:.1} ms",
+        cal.rank,
+        cal.n_params,
+        cal.iterations.len() - 1,
+        dt.as_secs_f64() * 1e3
+    );
+    print_iterations(&cal.iterations);
+    let before = DeviationSummary::from_deviations(&identification::evaluate(&nominal, &ver_poses));
+    let after =
+        DeviationSummary::from_deviations(&identification::evaluate(&cal.model, &ver_poses));
+    println!(
+        "\nverification on {} unseen poses (true poses of the actual robot):",
+        a.verify
+    );
+    println!("             ΔP mean (mm)  ΔP max (mm)  ΔR mean (rad)  ΔR max (rad)");
+    for (name, s) in [("nominal", before), ("calibrated", after)] {
+        println!(
+            "  {:<10} {:>12.6}  {:>11.6}  {:>13.3e}  {:>12.3e}",
+            name,
+            s.mean_pos_m * 1e3,
+            s.max_pos_m * 1e3,
+            s.mean_rot_rad,
+            s.max_rot_rad
+        );
+    }
+    let mut out = cal.model.clone();
+    out.name = format!("{}-calibrated", nominal.name);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    table::write_text_atomic(&a.out.join("calibrated_model.toml"), &out.to_toml_string())?;
+    table::write_text_atomic(&a.out.join("actual_model.toml"), &actual.to_toml_string())?;
+    let n = nominal.n_joints();
+    table::write_table(
+        &mut table::iterations_frame(&cal.iterations)?,
+        &a.out.join("calibration_iterations.parquet"),
+        schema::get("calibration_iterations")?,
+        n,
+    )?;
+    table::write_table(
+        &mut table::parameters_frame(&cal.parameters)?,
+        &a.out.join("parameters.parquet"),
+        schema::get("parameters")?,
+        n,
+    )?;
+    println!(
+        "\nwrote {}/{{calibrated_model.toml, actual_model.toml, calibration_iterations.parquet, parameters.parquet}}",
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn selector_for(a: &SelectArgs) -> Result<Box<dyn Selector>> {
+    if a.strategy.eq_ignore_ascii_case("ga") {
+        return Ok(Box::new(Ga {
+            population: a.population,
+            generations: a.generations,
+            offspring_fraction: a.offspring,
+            mutation_rate: a.mutation,
+            seeds: Vec::new(),
+        }));
+    }
+    Ok(select::strategy_by_name(&a.strategy)?)
+}
+
+fn select_cmd(a: SelectArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let index: Index = a.index.parse()?;
+    let scaling: ColumnScaling = a.scaling.parse()?;
+    let selector = selector_for(&a)?;
+    let (ids, qs) = table::read_joint_poses(&a.poses, model.n_joints())?;
+    let pool = InfoPool::new(&model, &ids, &qs, scaling)
+        .with_context(|| format!("reading {}", a.poses.display()))?;
+    let t0 = Instant::now();
+    let sel = selector.select(&pool, a.poses_per_set, index, a.seed)?;
+    let dt = t0.elapsed().as_secs_f64();
+    println!(
+        "{} selected {} of {} poses: {} ({}) = {:.6} in {:.3} s ({} index evaluations)",
+        sel.strategy,
+        sel.set.len(),
+        pool.len(),
+        index,
+        index.paper_label(),
+        sel.value,
+        dt,
+        sel.evaluations
+    );
+    let contrib = select::contributions(&pool, &sel.set, index);
+    let n = model.n_joints();
+    table::write_table(
+        &mut table::selection_frame(&sel, &ids, &contrib)?,
+        &a.out_selection,
+        schema::get("selection")?,
+        n,
+    )?;
+    if let Some(p) = &a.out_history {
+        table::write_table(
+            &mut table::history_frame(&sel.history)?,
+            p,
+            schema::get("selection_history")?,
+            n,
+        )?;
+    }
+    Ok(())
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn bench_select(
+    model_path: &Path,
+    pool_size: usize,
+    l: usize,
+    repeats: usize,
+    random_sets: usize,
+    seed: u64,
+) -> Result<()> {
+    let model = load_model(model_path)?;
+    let home = sim::paper_home_pose();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let qs: Vec<Vec<f64>> = (0..pool_size)
+        .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+        .collect();
+    let ids: Vec<i64> = (0..pool_size as i64).collect();
+    let t0 = Instant::now();
+    let pool = InfoPool::new(&model, &ids, &qs, ColumnScaling::None)?;
+    let t_pool = t0.elapsed().as_secs_f64();
+    println!(
+        "bench select: pool {} random {} poses within ±15° of home, L = {}, m = {} parameters, unscaled columns, {} threads",
+        pool_size,
+        model.name,
+        l,
+        pool.m,
+        rayon::current_num_threads()
+    );
+    println!(
+        "pool set-up (Jacobians + information matrices): {:.1} ms\n",
+        t_pool * 1e3
+    );
+    let mut ws = Workspace::new(pool.m);
+    println!("random baseline over {random_sets} sets (mean ± std):");
+    for idx in Index::ALL {
+        let (mean, std, _, max) =
+            select::random::random_stats(&pool, l, idx, random_sets, seed + 1);
+        println!("  {idx}: {mean:.5} ± {std:.5} (best {max:.5})");
+    }
+    println!();
+    println!(
+        "{:<7} {:<4} {:>10} {:>10} {:>12} {:>11} {:>9} {:>9} {:>8}",
+        "strategy", "idx", "min ms", "median ms", "evals", "evals/s", "value", "its O1", "its O2"
+    );
+    let strategies: Vec<Box<dyn Selector>> = vec![
+        Box::new(Ga::paper()),
+        Box::new(select::detmax::Detmax::default()),
+        Box::new(select::hybrid::Hybrid::default()),
+        Box::new(select::greedy::Greedy),
+    ];
+    for idx in Index::ALL {
+        for s in &strategies {
+            let mut times = Vec::with_capacity(repeats);
+            let mut last = None;
+            for _ in 0..repeats {
+                let t = Instant::now();
+                let sel = s.select(&pool, l, idx, seed)?;
+                times.push(t.elapsed().as_secs_f64());
+                last = Some(sel);
+            }
+            let sel = last.context("no repetition ran")?;
+            let tmin = times.iter().cloned().fold(f64::INFINITY, f64::min);
+            let tmed = median(&mut times);
+            println!(
+                "{:<8} {:<4} {:>9.1} {:>10.1} {:>12} {:>11.0} {:>9.5} {:>9.5} {:>8.5}",
+                s.name(),
+                idx.name(),
+                tmin * 1e3,
+                tmed * 1e3,
+                sel.evaluations,
+                sel.evaluations as f64 / tmed,
+                sel.value,
+                pool.index_of(&sel.set, Index::O1, &mut ws),
+                pool.index_of(&sel.set, Index::O2, &mut ws),
+            );
+        }
+    }
+    Ok(())
+}
