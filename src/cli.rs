@@ -127,8 +127,8 @@ pub struct SelectArgs {
     /// Number of poses per set (L).
     #[arg(long, default_value_t = 20)]
     pub poses_per_set: usize,
-    /// Strategy: hybrid (default), ga (the paper's), detmax, greedy, random.
-    #[arg(long, default_value = "hybrid")]
+    /// Strategy: ga (the paper's GA, default), detmax, hybrid (GA + exchange), greedy, random.
+    #[arg(long, default_value = "ga")]
     pub strategy: String,
     /// Seed of the random choices.
     #[arg(long, default_value_t = 1)]
@@ -185,5 +185,8 @@ pub enum BenchWhat {
         /// Model file.
         #[arg(long, default_value = "datasets/models/pa10.toml")]
         model: PathBuf,
+        /// Only these strategies (comma-separated: ga, detmax, hybrid, greedy).
+        #[arg(long, value_delimiter = ',')]
+        only: Vec<String>,
     },
 }

@@ -26,6 +26,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 random_sets,
                 seed,
                 model,
+                only,
             } => bench_select(
                 &model,
                 pool,
@@ -33,6 +34,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 repeats.max(1),
                 random_sets,
                 seed,
+                &only,
             ),
         },
         Command::Schema { table } => {
@@ -91,13 +93,8 @@ fn calibrate(a: CalibrateArgs) -> Result<()> {
     if !(opts.weight_position > 0.0 && opts.weight_orientation > 0.0) {
         bail!("--weight-position and --weight-orientation must be positive");
     }
-    let cal = identification::calibrate(&model, &poses, &opts).with_context(|| {
-        format!(
-            "calibrating {} from {}",
-            a.model.display(),
-            a.poses.display()
-        )
-    })?;
+    let cal = identification::calibrate(&model, &poses, &opts)
+        .with_context(|| format!("calibrating {} from {}", a.model.display(), a.poses.display()))?;
     println!(
         "calibrated {} from {} poses: rank {}/{}, {} iterations{}",
         model.name,
@@ -200,8 +197,7 @@ fn roundtrip(a: RoundtripArgs) -> Result<()> {
     );
     print_iterations(&cal.iterations);
     let before = DeviationSummary::from_deviations(&identification::evaluate(&nominal, &ver_poses));
-    let after =
-        DeviationSummary::from_deviations(&identification::evaluate(&cal.model, &ver_poses));
+    let after = DeviationSummary::from_deviations(&identification::evaluate(&cal.model, &ver_poses));
     println!(
         "\nverification on {} unseen poses (true poses of the actual robot):",
         a.verify
@@ -308,6 +304,7 @@ fn bench_select(
     repeats: usize,
     random_sets: usize,
     seed: u64,
+    only: &[String],
 ) -> Result<()> {
     let model = load_model(model_path)?;
     let home = sim::paper_home_pose();
@@ -334,8 +331,7 @@ fn bench_select(
     let mut ws = Workspace::new(pool.m);
     println!("random baseline over {random_sets} sets (mean ± std):");
     for idx in Index::ALL {
-        let (mean, std, _, max) =
-            select::random::random_stats(&pool, l, idx, random_sets, seed + 1);
+        let (mean, std, _, max) = select::random::random_stats(&pool, l, idx, random_sets, seed + 1);
         println!("  {idx}: {mean:.5} ± {std:.5} (best {max:.5})");
     }
     println!();
@@ -343,12 +339,16 @@ fn bench_select(
         "{:<7} {:<4} {:>10} {:>10} {:>12} {:>11} {:>9} {:>9} {:>8}",
         "strategy", "idx", "min ms", "median ms", "evals", "evals/s", "value", "its O1", "its O2"
     );
-    let strategies: Vec<Box<dyn Selector>> = vec![
+    let all: Vec<Box<dyn Selector>> = vec![
         Box::new(Ga::paper()),
         Box::new(select::detmax::Detmax::default()),
         Box::new(select::hybrid::Hybrid::default()),
         Box::new(select::greedy::Greedy),
     ];
+    let strategies: Vec<Box<dyn Selector>> = all
+        .into_iter()
+        .filter(|s| only.is_empty() || only.iter().any(|o| o.eq_ignore_ascii_case(s.name())))
+        .collect();
     for idx in Index::ALL {
         for s in &strategies {
             let mut times = Vec::with_capacity(repeats);

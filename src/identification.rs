@@ -90,9 +90,7 @@ impl ParameterSet {
     pub fn full(model: &Model) -> Self {
         let n_frames = model.n_joints() + 1;
         ParameterSet {
-            columns: (0..n_frames)
-                .flat_map(|f| (0..6).map(move |c| (f, c)))
-                .collect(),
+            columns: (0..n_frames).flat_map(|f| (0..6).map(move |c| (f, c))).collect(),
             n_frames,
         }
     }
@@ -358,12 +356,7 @@ fn rank_and_condition(sv: &DVector<f64>, rel_tol: f64) -> (usize, f64) {
 }
 
 /// Rank and condition number of the stacked reduced Jacobian of a pose set.
-pub fn identifiability(
-    model: &Model,
-    qs: &[Vec<f64>],
-    params: &ParameterSet,
-    rel_tol: f64,
-) -> (usize, f64) {
+pub fn identifiability(model: &Model, qs: &[Vec<f64>], params: &ParameterSet, rel_tol: f64) -> (usize, f64) {
     let m = params.len();
     let mut a = DMatrix::zeros(6 * qs.len(), m);
     let mut buf = vec![0.0; 6 * m];
@@ -587,10 +580,7 @@ pub(crate) mod tests {
             .retain(|&(f, c)| !(f >= 1 && f <= 7 && (c == 2 || c == 5)));
         assert_eq!(wrong.len(), 34);
         let (rank_wrong, _) = identifiability(&model, &qs, &wrong, 1e-10);
-        assert_eq!(
-            rank_wrong, 32,
-            "dropping from δp_(i+1) loses two directions"
-        );
+        assert_eq!(rank_wrong, 32, "dropping from δp_(i+1) loses two directions");
     }
 
     #[test]
@@ -634,10 +624,7 @@ pub(crate) mod tests {
         let cal_poses = measure(&actual, &random_qs(&nominal, 50, 1));
         let ver_poses = measure(&actual, &random_qs(&nominal, 60, 2));
         let before = DeviationSummary::from_deviations(&evaluate(&nominal, &ver_poses));
-        assert!(
-            before.mean_pos_m > 1e-3,
-            "perturbation too small: {before:?}"
-        );
+        assert!(before.mean_pos_m > 1e-3, "perturbation too small: {before:?}");
         let cal = calibrate(&nominal, &cal_poses, &CalibOptions::default()).unwrap();
         assert!(cal.converged);
         assert!(
@@ -669,11 +656,7 @@ pub(crate) mod tests {
         assert!(after.mean_pos_m < 1e-4, "{after:?}");
         assert!(after.mean_rot_rad < 3e-4, "{after:?}");
         // Standard deviations are finite and small relative to the corrections.
-        assert!(
-            cal.parameters
-                .iter()
-                .all(|p| p.std.is_finite() && p.std < 1e-3)
-        );
+        assert!(cal.parameters.iter().all(|p| p.std.is_finite() && p.std < 1e-3));
     }
 
     #[test]

@@ -59,11 +59,7 @@ fn exp_coefficients_closed(theta: f64) -> (f64, f64, f64) {
     let t2 = theta * theta;
     let s = theta.sin();
     let half = (0.5 * theta).sin();
-    (
-        s / theta,
-        2.0 * half * half / t2,
-        (theta - s) / (t2 * theta),
-    )
+    (s / theta, 2.0 * half * half / t2, (theta - s) / (t2 * theta))
 }
 
 /// θ/sinθ = 1 + θ²/6 + 7θ⁴/360 + 31θ⁶/15120 (series used below [`SMALL_ANGLE_RAD`]).

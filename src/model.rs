@@ -14,10 +14,7 @@ use std::path::Path;
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error("{path}: cannot read model file: {source}")]
-    Io {
-        path: String,
-        source: std::io::Error,
-    },
+    Io { path: String, source: std::io::Error },
     #[error("{path}: invalid model TOML: {message}")]
     Parse { path: String, message: String },
     #[error("{path}: {message}")]
@@ -163,9 +160,8 @@ impl Model {
                 })
                 .collect(),
         };
-        let mut s = String::from(
-            "# poecal local POE model (format: schemas/model.toml). Frames are T_{i-1,i}(0).\n",
-        );
+        let mut s =
+            String::from("# poecal local POE model (format: schemas/model.toml). Frames are T_{i-1,i}(0).\n");
         s.push_str(&toml::to_string(&file).unwrap_or_default());
         s
     }
@@ -359,11 +355,7 @@ impl ModelFile {
                 None => t,
             };
             if !(t.trans.iter().all(|x| x.is_finite()) && t.rot.iter().all(|x| x.is_finite())) {
-                return Err(invalid(format!(
-                    "frame {} ('{}') is not finite",
-                    i + 1,
-                    f.name
-                )));
+                return Err(invalid(format!("frame {} ('{}') is not finite", i + 1, f.name)));
             }
             frames.push(t);
             frame_names.push(f.name);
@@ -432,10 +424,7 @@ mod tests {
         )
         .unwrap_err()
         .to_string();
-        assert!(
-            err.contains("m.toml") && err.contains("no [[joint]]"),
-            "{err}"
-        );
+        assert!(err.contains("m.toml") && err.contains("no [[joint]]"), "{err}");
         let two_frames = r#"
 format = "poecal-model"
 version = 1
@@ -456,10 +445,7 @@ name = "b"
         let m = pa10();
         assert!(matches!(
             m.fk(&[0.0; 3]),
-            Err(ModelError::JointCount {
-                got: 3,
-                expected: 7
-            })
+            Err(ModelError::JointCount { got: 3, expected: 7 })
         ));
     }
 
@@ -481,9 +467,7 @@ name = "b"
                     .collect()
             };
             let expected = nalgebra::Matrix4::from_row_slice(&f("matrix"));
-            let d = (m.fk(&f("q")).unwrap().end.to_matrix() - expected)
-                .abs()
-                .max();
+            let d = (m.fk(&f("q")).unwrap().end.to_matrix() - expected).abs().max();
             assert!(d < 1e-12, "FK differs from FKinSpace by {d}");
         }
     }

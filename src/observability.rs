@@ -19,18 +19,12 @@ use rayon::prelude::*;
 /// Errors of index and pool construction.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ObservabilityError {
-    #[error(
-        "unknown observability index '{0}': use one of O1, O2, O3, O4, O5 (or D, G, E, A, A-true)"
-    )]
+    #[error("unknown observability index '{0}': use one of O1, O2, O3, O4, O5 (or D, G, E, A, A-true)")]
     UnknownIndex(String),
     #[error("unknown column scaling '{0}': use 'none' or 'unit'")]
     UnknownScaling(String),
     #[error("pose {pose_id} (pool row {row}): joint value {col} is not finite")]
-    NonFinite {
-        pose_id: i64,
-        row: usize,
-        col: usize,
-    },
+    NonFinite { pose_id: i64, row: usize, col: usize },
     #[error("pose {pose_id} (pool row {row}): {got} joint values, the model has {expected}")]
     JointCount {
         pose_id: i64,
@@ -104,9 +98,7 @@ impl Index {
             return 0.0;
         }
         match self {
-            Index::O1 => {
-                (sv.iter().map(|s| s.ln()).sum::<f64>() / m as f64).exp() / (l as f64).sqrt()
-            }
+            Index::O1 => (sv.iter().map(|s| s.ln()).sum::<f64>() / m as f64).exp() / (l as f64).sqrt(),
             Index::O2 => smin / smax,
             Index::O3 => smin,
             Index::O4 => smin * smin / smax,
@@ -372,17 +364,10 @@ fn cholesky(a: &[f64], m: usize, l: &mut [f64]) -> bool {
         let row_i = &mut rest[..=i];
         for j in 0..i {
             let oj = row_offset(j);
-            let row_j = &before[oj..oj + j];
-            let mut s = row_i[j];
-            for (x, y) in row_i[..j].iter().zip(row_j) {
-                s -= x * y;
-            }
+            let s = row_i[j] - dot(&row_i[..j], &before[oj..oj + j]);
             row_i[j] = s / before[oj + j];
         }
-        let mut d = row_i[i];
-        for x in &row_i[..i] {
-            d -= x * x;
-        }
+        let d = row_i[i] - dot(&row_i[..i], &row_i[..i]);
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
@@ -401,31 +386,40 @@ pub fn cholesky_logdet(a: &[f64], m: usize, scratch: &mut Vec<f64>) -> Option<f6
     Some(2.0 * (0..m).map(|i| scratch[row_offset(i) + i].ln()).sum::<f64>())
 }
 
-/// trace(A⁻¹) = ‖L⁻¹‖_F² by Cholesky and forward substitution of each unit vector.
+/// trace(A⁻¹) = ‖L⁻¹‖_F² by Cholesky: the rows of X = L⁻¹ (packed) come from
+/// X_i = (e_i − Σ_{k<i} L_ik X_k) / L_ii, row operations that vectorise.
 pub fn cholesky_trace_inverse(
     a: &[f64],
     m: usize,
     scratch: &mut Vec<f64>,
     col: &mut Vec<f64>,
 ) -> Option<f64> {
-    scratch.resize(packed_len(m), 0.0);
-    col.resize(m, 0.0);
+    let pl = packed_len(m);
+    scratch.resize(pl, 0.0);
+    col.resize(pl, 0.0);
     if !cholesky(a, m, scratch) {
         return None;
     }
-    let l = &scratch[..];
+    let (l, x) = (&scratch[..], &mut col[..]);
     let mut total = 0.0;
-    for j in 0..m {
-        // solve L x = e_j; x[i] = 0 for i < j
-        for i in j..m {
-            let oi = row_offset(i);
-            let mut s = if i == j { 1.0 } else { 0.0 };
-            for k in j..i {
-                s -= l[oi + k] * col[k];
+    for i in 0..m {
+        let oi = row_offset(i);
+        let (done, rest) = x.split_at_mut(oi);
+        let row = &mut rest[..=i];
+        row.fill(0.0);
+        row[i] = 1.0;
+        for k in 0..i {
+            let lik = l[oi + k];
+            let ok = row_offset(k);
+            for (r, xk) in row[..=k].iter_mut().zip(&done[ok..ok + k + 1]) {
+                *r -= lik * xk;
             }
-            col[i] = s / l[oi + i];
-            total += col[i] * col[i];
         }
+        let inv = 1.0 / l[oi + i];
+        for r in row.iter_mut() {
+            *r *= inv;
+        }
+        total += dot(row, row);
     }
     Some(total)
 }
@@ -465,6 +459,76 @@ pub fn extreme_eigenvalues(info: &[f64], m: usize, ws: &mut Workspace) -> (f64, 
     (lmin, lmax)
 }
 
+/// Solves L Lᵀ x = b in place for a packed Cholesky factor L.
+fn cholesky_solve(l: &[f64], m: usize, x: &mut [f64]) {
+    for i in 0..m {
+        let oi = row_offset(i);
+        let s = x[i] - dot(&l[oi..oi + i], &x[..i]);
+        x[i] = s / l[oi + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = x[i];
+        for k in (i + 1)..m {
+            s -= l[row_offset(k) + i] * x[k];
+        }
+        x[i] = s / l[row_offset(i) + i];
+    }
+}
+
+/// Unit eigenvectors (u, w) of the smallest and largest eigenvalue of a packed symmetric
+/// matrix, by shifted inverse iteration at the eigenvalues of [`extreme_eigenvalues`]
+/// (shift δ = 1e-8·λ_max outside the spectrum, so each shifted matrix is positive
+/// definite). Approximate vectors are fine for Rayleigh-quotient bounds: any unit vector
+/// gives a valid bound. None when a shifted factorisation fails.
+pub fn extreme_eigenvectors(a: &[f64], m: usize, ws: &mut Workspace) -> Option<(Vec<f64>, Vec<f64>)> {
+    let (lmin, lmax) = extreme_eigenvalues(a, m, ws);
+    let delta = 1e-8 * lmax.abs().max(f64::MIN_POSITIVE);
+    let pl = packed_len(m);
+    let mut shifted = a[..pl].to_vec();
+    let mut l = vec![0.0; pl];
+    let mut vectors = Vec::with_capacity(2);
+    for (sign, shift) in [(1.0, lmin - delta), (-1.0, lmax + delta)] {
+        // sign·(A − shift·I) is positive definite.
+        for i in 0..m {
+            let oi = row_offset(i);
+            for j in 0..=i {
+                shifted[oi + j] = sign * a[oi + j];
+            }
+            shifted[oi + i] -= sign * shift;
+        }
+        if !cholesky(&shifted, m, &mut l) {
+            return None;
+        }
+        let mut x: Vec<f64> = (0..m).map(|i| 1.0 + 0.01 * i as f64).collect();
+        for _ in 0..3 {
+            cholesky_solve(&l, m, &mut x);
+            let n = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if !(n > 0.0 && n.is_finite()) {
+                return None;
+            }
+            x.iter_mut().for_each(|v| *v /= n);
+        }
+        vectors.push(x);
+    }
+    let w = vectors.pop()?;
+    let u = vectors.pop()?;
+    Some((u, w))
+}
+
+/// y = A x for a packed symmetric A.
+pub fn packed_matvec(a: &[f64], m: usize, x: &[f64], y: &mut [f64]) {
+    y[..m].fill(0.0);
+    for i in 0..m {
+        let row = &a[row_offset(i)..row_offset(i) + i + 1];
+        let (off, diag) = row.split_at(i);
+        y[i] += dot(off, &x[..i]) + diag[0] * x[i];
+        let xi = x[i];
+        for (yj, r) in y[..i].iter_mut().zip(off) {
+            *yj += r * xi;
+        }
+    }
+}
+
 /// Number of eigenvalues of the tridiagonal (d, e) below x (Sturm sequence count).
 fn sturm_count(d: &[f64], e: &[f64], x: f64) -> usize {
     let mut count = 0;
@@ -484,7 +548,7 @@ fn sturm_count(d: &[f64], e: &[f64], x: f64) -> usize {
 
 /// Dot product with four accumulators (lets the compiler vectorise the reduction).
 #[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 4];
@@ -508,7 +572,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// form: diagonal `d`, off-diagonal `e` (e[i] couples i and i+1, e[m-1] = 0). Householder
 /// reflections H = I − β v vᵀ applied as A ← A − v wᵀ − w vᵀ, w = p − (β/2)(pᵀv) v,
 /// p = β A v, touching only the lower triangle (as LAPACK's dsytd2).
-pub fn tridiagonalize_packed(
+fn tridiagonalize_packed(
     a: &mut [f64],
     m: usize,
     d: &mut [f64],
@@ -582,7 +646,7 @@ pub fn tridiagonalize_packed(
 
 /// p'/p and p''/p of p(x) = det(T − x I) for the tridiagonal (d, e), by the three-term
 /// recurrences of p, p', p'' (rescaled to stay in range).
-pub fn char_poly_ratios(d: &[f64], e: &[f64], x: f64) -> (f64, f64) {
+fn char_poly_ratios(d: &[f64], e: &[f64], x: f64) -> (f64, f64) {
     let (mut p0, mut p1) = (1.0f64, d[0] - x);
     let (mut dp0, mut dp1) = (0.0f64, -1.0f64);
     let (mut ddp0, mut ddp1) = (0.0f64, 0.0f64);
@@ -614,7 +678,7 @@ pub fn char_poly_ratios(d: &[f64], e: &[f64], x: f64) -> (f64, f64) {
 
 /// The eigenvalue of the tridiagonal (d, e) nearest to `x0`, where `x0` lies outside the
 /// spectrum (below it for λ_min, above for λ_max); `span` is the Gershgorin width.
-pub fn laguerre_extreme(d: &[f64], e: &[f64], x0: f64, span: f64) -> f64 {
+fn laguerre_extreme(d: &[f64], e: &[f64], x0: f64, span: f64) -> f64 {
     let n = d.len() as f64;
     let mut x = x0;
     for _ in 0..100 {
@@ -704,14 +768,8 @@ mod tests {
             }
             let mut ws = Workspace::new(m);
             let (fmin, fmax) = extreme_eigenvalues(&data, m, &mut ws);
-            assert!(
-                (fmin - lmin).abs() < 1e-10 * lmax,
-                "m={m}: {fmin} vs {lmin}"
-            );
-            assert!(
-                (fmax - lmax).abs() < 1e-10 * lmax,
-                "m={m}: {fmax} vs {lmax}"
-            );
+            assert!((fmin - lmin).abs() < 1e-10 * lmax, "m={m}: {fmin} vs {lmin}");
+            assert!((fmax - lmax).abs() < 1e-10 * lmax, "m={m}: {fmax} vs {lmax}");
         }
     }
 

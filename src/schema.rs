@@ -89,11 +89,7 @@ impl Schema {
                 format!(
                     "{}={}",
                     c.name,
-                    if c.spec.unit.is_empty() {
-                        "-"
-                    } else {
-                        &c.spec.unit
-                    }
+                    if c.spec.unit.is_empty() { "-" } else { &c.spec.unit }
                 )
             })
             .collect();
@@ -142,10 +138,7 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("fk_poses", include_str!("../schemas/fk_poses.toml")),
     ("joint_poses", include_str!("../schemas/joint_poses.toml")),
-    (
-        "measured_poses",
-        include_str!("../schemas/measured_poses.toml"),
-    ),
+    ("measured_poses", include_str!("../schemas/measured_poses.toml")),
     ("parameters", include_str!("../schemas/parameters.toml")),
     ("selection", include_str!("../schemas/selection.toml")),
     (
@@ -209,10 +202,7 @@ mod tests {
         let fk = get("fk_poses").unwrap();
         assert!(fk.columns(7).iter().any(|c| c.name == "q_7"));
         let md = fk.parquet_metadata(7);
-        assert!(
-            md.iter()
-                .any(|(k, v)| k == "poecal.units" && v.contains("x_m=m"))
-        );
+        assert!(md.iter().any(|(k, v)| k == "poecal.units" && v.contains("x_m=m")));
         assert!(matches!(get("nope"), Err(SchemaError::UnknownTable(..))));
     }
 }

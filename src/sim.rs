@@ -24,12 +24,7 @@ pub fn std_normal(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 /// Uniform random joint vector within ±`range` of `home`, clipped to the joint limits.
-pub fn random_joints_near(
-    rng: &mut ChaCha8Rng,
-    model: &Model,
-    home: &[f64],
-    range: f64,
-) -> Vec<f64> {
+pub fn random_joints_near(rng: &mut ChaCha8Rng, model: &Model, home: &[f64], range: f64) -> Vec<f64> {
     model
         .joints
         .iter()

@@ -145,12 +145,7 @@ fn tmp_path(path: &Path) -> PathBuf {
 }
 
 /// Checks that `df` has every column of `schema` with a compatible type.
-pub fn validate(
-    df: &DataFrame,
-    schema: &Schema,
-    n_joints: usize,
-    path: &Path,
-) -> Result<(), TableError> {
+pub fn validate(df: &DataFrame, schema: &Schema, n_joints: usize, path: &Path) -> Result<(), TableError> {
     let cols = schema.columns(n_joints);
     let expected = cols
         .iter()
@@ -243,10 +238,7 @@ fn check_unique(ids: &[i64], path: &Path) -> Result<(), TableError> {
 }
 
 /// Reads a `joint_poses` table (pose_id, q_1..q_n).
-pub fn read_joint_poses(
-    path: &Path,
-    n_joints: usize,
-) -> Result<(Vec<i64>, Vec<Vec<f64>>), TableError> {
+pub fn read_joint_poses(path: &Path, n_joints: usize) -> Result<(Vec<i64>, Vec<Vec<f64>>), TableError> {
     let df = read_table(path)?;
     validate(&df, schema::get("joint_poses")?, n_joints, path)?;
     let ids = i64_column(&df, "pose_id", path)?;
@@ -279,10 +271,7 @@ pub fn read_measured_poses(path: &Path, n_joints: usize) -> Result<Vec<Measureme
         out.push(Measurement {
             pose_id: ids[r],
             q: qs[r].clone(),
-            t_meas: Se3::from_quat_wxyz(
-                [qw[r], qx[r], qy[r], qz[r]],
-                Vector3::new(x[r], y[r], z[r]),
-            ),
+            t_meas: Se3::from_quat_wxyz([qw[r], qx[r], qy[r], qz[r]], Vector3::new(x[r], y[r], z[r])),
         });
     }
     Ok(out)
@@ -332,12 +321,8 @@ pub fn frame_from(columns: Vec<polars::prelude::Column>) -> Result<DataFrame, Ta
 }
 
 /// `calibration_iterations` table of a calibration.
-pub fn iterations_frame(
-    its: &[crate::identification::IterationRecord],
-) -> Result<DataFrame, TableError> {
-    let f = |g: fn(&crate::identification::IterationRecord) -> f64| {
-        its.iter().map(g).collect::<Vec<f64>>()
-    };
+pub fn iterations_frame(its: &[crate::identification::IterationRecord]) -> Result<DataFrame, TableError> {
+    let f = |g: fn(&crate::identification::IterationRecord) -> f64| its.iter().map(g).collect::<Vec<f64>>();
     frame_from(vec![
         polars::prelude::Column::new(
             "iteration".into(),
@@ -355,9 +340,7 @@ pub fn iterations_frame(
 }
 
 /// `parameters` table of a calibration.
-pub fn parameters_frame(
-    ps: &[crate::identification::ParameterEstimate],
-) -> Result<DataFrame, TableError> {
+pub fn parameters_frame(ps: &[crate::identification::ParameterEstimate]) -> Result<DataFrame, TableError> {
     frame_from(vec![
         polars::prelude::Column::new(
             "name".into(),
@@ -393,20 +376,11 @@ pub fn selection_frame(
         .collect();
     rows.sort_by_key(|r| r.0);
     frame_from(vec![
-        polars::prelude::Column::new(
-            "pose_id".into(),
-            rows.iter().map(|r| r.0).collect::<Vec<_>>(),
-        ),
-        polars::prelude::Column::new(
-            "rank".into(),
-            rows.iter().map(|r| r.1 as i64).collect::<Vec<_>>(),
-        ),
+        polars::prelude::Column::new("pose_id".into(), rows.iter().map(|r| r.0).collect::<Vec<_>>()),
+        polars::prelude::Column::new("rank".into(), rows.iter().map(|r| r.1 as i64).collect::<Vec<_>>()),
         col_f64("contribution", rows.iter().map(|r| r.2).collect()),
         polars::prelude::Column::new("index".into(), vec![sel.index.name().to_string(); n]),
-        polars::prelude::Column::new(
-            "index_label".into(),
-            vec![sel.index.paper_label().to_string(); n],
-        ),
+        polars::prelude::Column::new("index_label".into(), vec![sel.index.paper_label().to_string(); n]),
         col_f64("index_value", vec![sel.value; n]),
         polars::prelude::Column::new("strategy".into(), vec![sel.strategy.to_string(); n]),
     ])
@@ -465,12 +439,7 @@ mod tests {
             let back = read_measured_poses(&p, 2).unwrap();
             assert_eq!(back.len(), 3);
             assert_eq!(back[0].pose_id, 3);
-            assert!(
-                (back[2].t_meas.to_matrix() - poses[2].to_matrix())
-                    .abs()
-                    .max()
-                    < 1e-12
-            );
+            assert!((back[2].t_meas.to_matrix() - poses[2].to_matrix()).abs().max() < 1e-12);
         }
         // no temporary files are left behind
         let leftovers: Vec<_> = std::fs::read_dir(&dir)
@@ -502,9 +471,7 @@ mod tests {
         std::fs::write(&p, "pose_id,q_1,q_2\n1,0.1,0.2\n1,0.3,0.2\n").unwrap();
         let err = read_joint_poses(&p, 2).unwrap_err().to_string();
         assert!(err.contains("pose_id 1 repeats"), "{err}");
-        let err = read_joint_poses(&dir.join("x.txt"), 2)
-            .unwrap_err()
-            .to_string();
+        let err = read_joint_poses(&dir.join("x.txt"), 2).unwrap_err().to_string();
         assert!(err.contains("extension"), "{err}");
     }
 }

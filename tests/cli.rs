@@ -43,13 +43,7 @@ fn write_joints(path: &Path, n: usize, seed: u64, first_id: i64) {
         .collect();
     let ids: Vec<i64> = (0..n as i64).map(|i| first_id + i).collect();
     let mut df = table::joint_poses_frame(&ids, &qs).unwrap();
-    table::write_table(
-        &mut df,
-        path,
-        poecal::schema::get("joint_poses").unwrap(),
-        7,
-    )
-    .unwrap();
+    table::write_table(&mut df, path, poecal::schema::get("joint_poses").unwrap(), 7).unwrap();
 }
 
 #[test]
@@ -88,10 +82,7 @@ fn fk_then_calibrate_recovers_the_actual_robot_through_the_cli() {
     assert!(out.contains("rank 34/34"), "{out}");
     let its = table::read_table(&d.join("iterations.parquet")).unwrap();
     let mean = its.column("mean_pos_err_m").unwrap().f64().unwrap().clone();
-    assert!(
-        mean.get(0).unwrap() > 1e-3,
-        "the nominal model should be mm off"
-    );
+    assert!(mean.get(0).unwrap() > 1e-3, "the nominal model should be mm off");
     assert!(
         mean.get(its.height() - 1).unwrap() < 1e-10,
         "exact data: the error must vanish"
@@ -184,10 +175,7 @@ fn bad_input_gives_clear_errors() {
         s(&sel),
     ];
     let (ok, _, err) = poecal(&[&base[..], &["--index", "O9"]].concat());
-    assert!(
-        !ok && err.contains("unknown observability index 'O9'"),
-        "{err}"
-    );
+    assert!(!ok && err.contains("unknown observability index 'O9'"), "{err}");
     let (ok, _, err) = poecal(&[&base[..], &["--strategy", "annealing"]].concat());
     assert!(!ok && err.contains("unknown selection strategy"), "{err}");
     let (ok, _, err) = poecal(&[&base[..], &["--poses-per-set", "40"]].concat());
@@ -251,10 +239,7 @@ fn select_writes_selection_and_history() {
             .unwrap()
             .into_no_null_iter()
             .collect();
-        assert!(
-            ids.windows(2).all(|w| w[0] < w[1]),
-            "sorted, distinct pose ids"
-        );
+        assert!(ids.windows(2).all(|w| w[0] < w[1]), "sorted, distinct pose ids");
         assert!(ids.iter().all(|i| (500..620).contains(i)));
         ids.dedup();
         assert_eq!(ids.len(), 20);
@@ -266,17 +251,13 @@ fn select_writes_selection_and_history() {
             .unwrap()
             .into_no_null_iter()
             .collect();
+        // Greedy's history rows are growing sets (an index need not grow with the set);
+        // every other strategy improves one fixed-size set and never loses its best.
         assert!(
-            best.windows(2).all(|w| w[1] >= w[0] * (1.0 - 1e-12)),
+            strategy == "greedy" || best.windows(2).all(|w| w[1] >= w[0] * (1.0 - 1e-12)),
             "{strategy}: best decreased"
         );
-        let value = df
-            .column("index_value")
-            .unwrap()
-            .f64()
-            .unwrap()
-            .get(0)
-            .unwrap();
+        let value = df.column("index_value").unwrap().f64().unwrap().get(0).unwrap();
         assert!(
             (value - best[best.len() - 1]).abs() <= 1e-12 * value,
             "{strategy}: {value} vs {best:?}"

@@ -12,7 +12,10 @@
 //! indices take the extreme eigenvalues of the updated m × m matrix.
 
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request, greedy};
-use crate::observability::{Index, InfoPool, Workspace, add_assign, index_of_info, row_offset};
+use crate::observability::{
+    Index, InfoPool, Workspace, add_assign, dot, extreme_eigenvectors, index_of_info, packed_matvec,
+    row_offset,
+};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -74,9 +77,7 @@ pub(crate) fn score_updates(
                 .map_init(
                     || vec![0.0; 6 * m],
                     |w, &c| match chol.lemma_logdet_ratio(pool.k_of(c), sign, w) {
-                        Some(r) => {
-                            ((logdet + r) / (2.0 * m as f64)).exp() / (l_after as f64).sqrt()
-                        }
+                        Some(r) => ((logdet + r) / (2.0 * m as f64)).exp() / (l_after as f64).sqrt(),
                         None => 0.0,
                     },
                 )
@@ -97,6 +98,134 @@ pub(crate) fn score_updates(
         .collect()
 }
 
+/// Relative safety margin on the Rayleigh-quotient bounds (rounding of bound vs. value).
+const BOUND_MARGIN: f64 = 1e-9;
+
+/// The best candidate c for f(A + G_c) over `l_after` poses: (position in `cands`, value,
+/// number of exact evaluations). Only candidates whose value could exceed `floor` count;
+/// None when none does.
+///
+/// Exact, but for O2–O4 most candidates are skipped by upper bounds: for unit vectors u, w
+/// (the eigenvectors of λ_min and λ_max of A), λ_min(A + G_c) ≤ uᵀAu + ‖K_c u‖² and
+/// λ_max(A + G_c) ≥ wᵀAw + ‖K_c w‖² (Rayleigh quotients), which bound each index from
+/// above. Candidates are evaluated exactly in decreasing order of their bound until the bound
+/// falls below the best value found. Ties go to the lowest position, as in a full scan.
+pub(crate) fn best_addition(
+    pool: &InfoPool,
+    a: &[f64],
+    l_after: usize,
+    cands: &[usize],
+    index: Index,
+    floor: f64,
+) -> (Option<(usize, f64)>, u64) {
+    if cands.is_empty() {
+        return (None, 0);
+    }
+    if matches!(index, Index::O1 | Index::O5) {
+        let scores = score_updates(pool, a, l_after, cands, 1.0, index);
+        let best = argmax(&scores)
+            .filter(|&i| scores[i] > floor)
+            .map(|i| (i, scores[i]));
+        return (best, cands.len() as u64);
+    }
+    let m = pool.m;
+    let mut ws = Workspace::new(m);
+    let (u, w) = match extreme_eigenvectors(a, m, &mut ws) {
+        Some(uw) => uw,
+        None => {
+            let full = nalgebra::DMatrix::from_fn(m, m, |i, j| {
+                let (r, c) = if i >= j { (i, j) } else { (j, i) };
+                a[row_offset(r) + c]
+            });
+            let eig = nalgebra::SymmetricEigen::new(full);
+            let (mut imin, mut imax) = (0, 0);
+            for k in 0..m {
+                if eig.eigenvalues[k] < eig.eigenvalues[imin] {
+                    imin = k;
+                }
+                if eig.eigenvalues[k] > eig.eigenvalues[imax] {
+                    imax = k;
+                }
+            }
+            (
+                eig.eigenvectors.column(imin).iter().cloned().collect(),
+                eig.eigenvectors.column(imax).iter().cloned().collect(),
+            )
+        }
+    };
+    let mut tmp = vec![0.0; m];
+    let mut rayleigh = |x: &[f64]| -> f64 {
+        packed_matvec(a, m, x, &mut tmp);
+        x.iter().zip(&tmp).map(|(p, q)| p * q).sum::<f64>() / x.iter().map(|v| v * v).sum::<f64>()
+    };
+    let (ru, rw) = (rayleigh(&u), rayleigh(&w));
+    let (nu, nw) = (
+        u.iter().map(|x| x * x).sum::<f64>(),
+        w.iter().map(|x| x * x).sum::<f64>(),
+    );
+    let bounds: Vec<f64> = cands
+        .par_iter()
+        .with_min_len(64)
+        .map(|&c| {
+            let k = pool.k_of(c);
+            let (mut ku, mut kw) = (0.0, 0.0);
+            for r in 0..6 {
+                let row = &k[r * m..(r + 1) * m];
+                let a = dot(row, &u);
+                let b = dot(row, &w);
+                ku += a * a;
+                kw += b * b;
+            }
+            let lmin_ub = (ru + ku / nu).max(0.0);
+            let lmax_lb = rw + kw / nw;
+            let ub = match index {
+                Index::O2 => (lmin_ub / lmax_lb).sqrt(),
+                Index::O3 => lmin_ub.sqrt(),
+                _ => lmin_ub / lmax_lb.sqrt(),
+            };
+            ub * (1.0 + BOUND_MARGIN)
+        })
+        .collect();
+    let mut order: Vec<usize> = (0..cands.len()).collect();
+    order.sort_by(|&x, &y| bounds[y].total_cmp(&bounds[x]).then(x.cmp(&y)));
+    let mut best: Option<(usize, f64)> = None;
+    let mut evaluations = 0u64;
+    // Evaluate in chunks so the exact evaluations can run in parallel.
+    let chunk = 8 * rayon::current_num_threads().max(1);
+    let mut start = 0;
+    while start < order.len() {
+        let threshold = best.map_or(floor, |b| b.1.max(floor));
+        if bounds[order[start]] < threshold || (best.is_none() && bounds[order[start]] <= floor) {
+            break;
+        }
+        let end = (start + chunk).min(order.len());
+        let batch: Vec<usize> = order[start..end]
+            .iter()
+            .cloned()
+            .filter(|&i| bounds[i] >= threshold)
+            .collect();
+        let values: Vec<f64> = batch
+            .par_iter()
+            .map_init(
+                || (Workspace::new(m), pool.new_info()),
+                |(ws, buf), &i| {
+                    buf.copy_from_slice(a);
+                    add_assign(buf, pool.info_of(cands[i]), 1.0);
+                    index_of_info(buf, m, l_after, index, ws)
+                },
+            )
+            .collect();
+        evaluations += batch.len() as u64;
+        for (&i, &v) in batch.iter().zip(&values) {
+            if v > floor && best.is_none_or(|(bi, bv)| v > bv || (v == bv && i < bi)) {
+                best = Some((i, v));
+            }
+        }
+        start = end;
+    }
+    (best, evaluations)
+}
+
 /// Cholesky factor of M for determinant-lemma updates.
 pub(crate) struct Cholesky {
     l: Vec<f64>,
@@ -111,9 +240,7 @@ impl Cholesky {
     }
 
     pub(crate) fn logdet(&self) -> f64 {
-        2.0 * (0..self.m)
-            .map(|i| self.l[row_offset(i) + i].ln())
-            .sum::<f64>()
+        2.0 * (0..self.m).map(|i| self.l[row_offset(i) + i].ln()).sum::<f64>()
     }
 
     /// ln det(I₆ + s·WᵀW), W = L⁻¹ Kᵀ, i.e. ln det(M + s·KᵀK) − ln det(M);
@@ -126,22 +253,14 @@ impl Cholesky {
             let kr = &k[r * m..(r + 1) * m];
             for i in 0..m {
                 let oi = row_offset(i);
-                let row = &self.l[oi..oi + i];
-                let mut acc = kr[i];
-                for (a, b) in row.iter().zip(&col[..i]) {
-                    acc -= a * b;
-                }
+                let acc = kr[i] - dot(&self.l[oi..oi + i], &col[..i]);
                 col[i] = acc / self.l[oi + i];
             }
         }
         let mut g = [[0.0f64; 6]; 6];
         for a in 0..6 {
             for b in a..6 {
-                let x: f64 = w[a * m..(a + 1) * m]
-                    .iter()
-                    .zip(&w[b * m..(b + 1) * m])
-                    .map(|(p, q)| p * q)
-                    .sum();
+                let x = dot(&w[a * m..(a + 1) * m], &w[b * m..(b + 1) * m]);
                 g[a][b] = s * x;
                 g[b][a] = s * x;
             }
@@ -216,9 +335,9 @@ impl Detmax {
             if outside.is_empty() {
                 break;
             }
-            let add_scores = score_updates(pool, &info, l + 1, &outside, 1.0, index);
-            evaluations += outside.len() as u64;
-            let c = outside[argmax(&add_scores).unwrap_or(0)];
+            let (found, evals) = best_addition(pool, &info, l + 1, &outside, index, f64::NEG_INFINITY);
+            evaluations += evals;
+            let c = outside[found.map_or(0, |f| f.0)];
             let mut bigger = info.clone();
             add_assign(&mut bigger, pool.info_of(c), 1.0);
             let mut members = set.clone();
@@ -235,7 +354,8 @@ impl Detmax {
             let (take, out, inn) = if r != c && next_value > value * (1.0 + MIN_GAIN) {
                 (true, r, c)
             } else if self.full_swap_check {
-                match self.best_swap(pool, &info, &set, &outside, index, &mut evaluations) {
+                let floor = value * (1.0 + MIN_GAIN);
+                match self.best_swap(pool, &info, &set, &outside, index, floor, &mut evaluations) {
                     Some((out, inn, v)) if v > value * (1.0 + MIN_GAIN) => (true, out, inn),
                     _ => (false, 0, 0),
                 }
@@ -278,7 +398,9 @@ impl Detmax {
         }
     }
 
-    /// The best single exchange (out, in, value) over all members and outside candidates.
+    /// The best single exchange (out, in, value) over all members and outside candidates
+    /// that beats `floor` (the current value), found with [`best_addition`] per member.
+    #[allow(clippy::too_many_arguments)]
     fn best_swap(
         &self,
         pool: &InfoPool,
@@ -286,23 +408,23 @@ impl Detmax {
         set: &[usize],
         outside: &[usize],
         index: Index,
+        floor: f64,
         evaluations: &mut u64,
     ) -> Option<(usize, usize, f64)> {
-        let m = pool.m;
         let l = set.len();
         let mut best: Option<(usize, usize, f64)> = None;
         for &r in set {
             let mut reduced = info.to_vec();
             add_assign(&mut reduced, pool.info_of(r), -1.0);
-            let scores = score_updates(pool, &reduced, l, outside, 1.0, index);
-            *evaluations += outside.len() as u64;
-            if let Some(i) = argmax(&scores) {
-                if best.is_none_or(|b| scores[i] > b.2) {
-                    best = Some((r, outside[i], scores[i]));
+            let threshold = best.map_or(floor, |b| b.2);
+            let (found, evals) = best_addition(pool, &reduced, l, outside, index, threshold);
+            *evaluations += evals;
+            if let Some((i, v)) = found {
+                if best.is_none_or(|b| v > b.2) {
+                    best = Some((r, outside[i], v));
                 }
             }
         }
-        let _ = m;
         best
     }
 }

@@ -7,12 +7,15 @@
 //! `mutation_rate` a mutation swapping one pose for a pool pose not in the set.
 //! Survivors keep their fitness, so the best-so-far never decreases. Offspring are drawn on
 //! one thread and evaluated in parallel (pure), so results do not depend on thread count.
+//! A set that was evaluated before (a child identical to an earlier individual, common once
+//! the population converges) takes its fitness from a cache instead of a new evaluation.
 
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request};
 use crate::observability::{Index, InfoPool, Workspace};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::time::Instant;
 
 /// GA parameters; [`Ga::paper`] gives the paper's settings.
@@ -69,13 +72,35 @@ struct Individual {
     fitness: f64,
 }
 
-fn evaluate(pool: &InfoPool, index: Index, inds: &mut [Individual]) {
-    inds.par_iter_mut().with_min_len(4).for_each_init(
-        || Workspace::new(pool.m),
-        |ws, ind| {
-            ind.fitness = pool.index_of(&ind.genes, index, ws);
-        },
-    );
+/// Fitness of every individual: sets seen before come from `cache`; the distinct new ones
+/// are evaluated in parallel. Returns the number of index evaluations done.
+fn evaluate(
+    pool: &InfoPool,
+    index: Index,
+    inds: &mut [Individual],
+    cache: &mut HashMap<Vec<usize>, f64>,
+) -> u64 {
+    let mut todo: Vec<Vec<usize>> = Vec::new();
+    let mut pending: HashMap<&[usize], usize> = HashMap::new();
+    for ind in inds.iter() {
+        if !cache.contains_key(&ind.genes) && !pending.contains_key(ind.genes.as_slice()) {
+            pending.insert(&ind.genes, todo.len());
+            todo.push(ind.genes.clone());
+        }
+    }
+    let values: Vec<f64> = todo
+        .par_iter()
+        .with_min_len(4)
+        .map_init(|| Workspace::new(pool.m), |ws, g| pool.index_of(g, index, ws))
+        .collect();
+    let n = todo.len() as u64;
+    for (g, v) in todo.into_iter().zip(values) {
+        cache.insert(g, v);
+    }
+    for ind in inds.iter_mut() {
+        ind.fitness = cache[&ind.genes];
+    }
+    n
 }
 
 /// Ranks best first; ties broken by the (sorted) gene list, so the order is total.
@@ -87,12 +112,7 @@ fn rank(pop: &mut [Individual]) {
     });
 }
 
-fn record(
-    pop: &[Individual],
-    generation: usize,
-    evaluations: u64,
-    start: Instant,
-) -> GenerationRecord {
+fn record(pop: &[Individual], generation: usize, evaluations: u64, start: Instant) -> GenerationRecord {
     let n = pop.len() as f64;
     GenerationRecord {
         generation,
@@ -149,7 +169,7 @@ fn crossover(
 }
 
 impl Ga {
-    /// Runs the GA; also used by the hybrid strategy.
+    /// Runs the GA.
     pub fn run(
         &self,
         pool: &InfoPool,
@@ -157,6 +177,18 @@ impl Ga {
         index: Index,
         seed: u64,
     ) -> Result<Selection, SelectError> {
+        Ok(self.run_with_finalists(pool, size, index, seed, 0)?.0)
+    }
+
+    /// Runs the GA and also returns the best `k` distinct sets of the final population.
+    pub fn run_with_finalists(
+        &self,
+        pool: &InfoPool,
+        size: usize,
+        index: Index,
+        seed: u64,
+        k: usize,
+    ) -> Result<(Selection, Vec<Vec<usize>>), SelectError> {
         check_request(pool, size)?;
         self.validate()?;
         let start = Instant::now();
@@ -172,10 +204,7 @@ impl Ga {
             }
             let mut genes = s.clone();
             genes.sort_unstable();
-            pop.push(Individual {
-                genes,
-                fitness: 0.0,
-            });
+            pop.push(Individual { genes, fitness: 0.0 });
         }
         while pop.len() < self.population {
             pop.push(Individual {
@@ -187,8 +216,8 @@ impl Ga {
                 fitness: 0.0,
             });
         }
-        evaluate(pool, index, &mut pop);
-        let mut evaluations = pop.len() as u64;
+        let mut cache: HashMap<Vec<usize>, f64> = HashMap::new();
+        let mut evaluations = evaluate(pool, index, &mut pop, &mut cache);
         rank(&mut pop);
         let mut history = vec![record(&pop, 0, evaluations, start)];
         let n_off = ((self.population as f64 * self.offspring_fraction).round() as usize)
@@ -202,13 +231,7 @@ impl Ga {
                 if n_keep > 1 && ib == ia {
                     ib = (ib + 1 + rng.random_range(0..n_keep - 1)) % n_keep;
                 }
-                let mut genes = crossover(
-                    &mut rng,
-                    &pop[ia].genes,
-                    &pop[ib].genes,
-                    pool.len(),
-                    &mut stamp,
-                );
+                let mut genes = crossover(&mut rng, &pop[ia].genes, &pop[ib].genes, pool.len(), &mut stamp);
                 if rng.random_range(0.0..1.0) < self.mutation_rate && pool.len() > size {
                     let slot = rng.random_range(0..size);
                     let p = fresh_pose(&mut rng, pool.len(), &stamp);
@@ -217,27 +240,33 @@ impl Ga {
                     stamp.insert(p);
                 }
                 genes.sort_unstable();
-                children.push(Individual {
-                    genes,
-                    fitness: 0.0,
-                });
+                children.push(Individual { genes, fitness: 0.0 });
             }
-            evaluate(pool, index, &mut children);
-            evaluations += children.len() as u64;
+            evaluations += evaluate(pool, index, &mut children, &mut cache);
             pop.truncate(n_keep);
             pop.extend(children);
             rank(&mut pop);
             history.push(record(&pop, generation, evaluations, start));
         }
         let set = pop[0].genes.clone();
-        Ok(Selection {
+        let mut finalists: Vec<Vec<usize>> = Vec::with_capacity(k);
+        for ind in &pop {
+            if finalists.len() >= k {
+                break;
+            }
+            if !finalists.contains(&ind.genes) {
+                finalists.push(ind.genes.clone());
+            }
+        }
+        let sel = Selection {
             strategy: "ga",
             index,
             set,
             value: pop[0].fitness,
             history,
             evaluations,
-        })
+        };
+        Ok((sel, finalists))
     }
 }
 

@@ -1,9 +1,11 @@
 //! Greedy forward selection: start from an empty set and add, one at a time, the candidate
-//! that most improves the index. Until the set is identifiable the information matrix is
-//! regularised by ε·I (ε = 1e-9 · mean diagonal of the pool's G_p) so that the scores
-//! stay informative; the reported value is that of the unregularised final set.
+//! that most improves the index. The information matrix is regularised by ε·I
+//! (ε = 1e-9 · mean diagonal of the pool's G_p); while 6·(k+1) < m (the set cannot yet be
+//! identifiable) candidates are ranked by the regularised log-determinant (O1), whatever
+//! the index, because every other index is then dominated by ε. The reported value is that
+//! of the unregularised final set.
 
-use super::detmax::score_updates;
+use super::detmax::best_addition;
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request};
 use crate::observability::{Index, InfoPool, Workspace, add_assign, row_offset};
 use std::time::Instant;
@@ -36,19 +38,17 @@ fn greedy_run(pool: &InfoPool, size: usize, index: Index) -> (Vec<usize>, Vec<(f
     let mut evaluations = 0u64;
     for k in 0..size {
         let outside: Vec<usize> = (0..pool.len()).filter(|&c| !stamp.contains(c)).collect();
-        let scores = score_updates(pool, &info, k + 1, &outside, 1.0, index);
-        evaluations += outside.len() as u64;
-        let mut best = 0;
-        for i in 1..scores.len() {
-            if scores[i] > scores[best] {
-                best = i;
-            }
-        }
+        // Until the set can be identifiable, every O2–O5 score is dominated by the ε·I
+        // regularisation; the regularised log-determinant (O1) still ranks candidates.
+        let step_index = if 6 * (k + 1) < m { Index::O1 } else { index };
+        let (found, evals) = best_addition(pool, &info, k + 1, &outside, step_index, f64::NEG_INFINITY);
+        evaluations += evals;
+        let (best, score) = found.unwrap_or((0, 0.0));
         let c = outside[best];
         set.push(c);
         stamp.insert(c);
         add_assign(&mut info, pool.info_of(c), 1.0);
-        trace.push((scores[best], evaluations));
+        trace.push((score, evaluations));
     }
     (set, trace)
 }

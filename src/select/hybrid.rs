@@ -1,20 +1,27 @@
-//! Hybrid selection: a GA whose initial population holds the greedy set and DETMAX optima
-//! (from the greedy set and from a random set), and whose best individual is finished by
-//! DETMAX exchange with the full-swap check on the chosen index. poecal's default strategy.
+//! Hybrid selection: a short GA explores the pool, then exchange finishes its best
+//! individuals.
+//!
+//! 1. For O1 (cheap rank-6 updates) the initial population also holds the greedy set.
+//! 2. A GA with a smaller budget than the paper's (population 100, 60 generations) runs.
+//! 3. DETMAX with the full-swap check starts from the best `finishers` distinct individuals
+//!    of the final population; the best local optimum wins.
+//!
+//! Every exchange step is exact (see [`super::detmax`]), so the result is a local optimum
+//! of the chosen index: no single exchange improves it.
 
 use super::detmax::Detmax;
 use super::ga::Ga;
 use super::{SelectError, Selection, Selector, check_request, greedy};
 use crate::observability::{Index, InfoPool};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::time::Instant;
 
 /// Hybrid GA + exchange parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Hybrid {
-    /// The GA run between seeding and finishing (its `seeds` are filled in here).
+    /// The GA run before the exchange (its `seeds` are filled in here).
     pub ga: Ga,
+    /// How many of the GA's best distinct individuals are finished by exchange.
+    pub finishers: usize,
 }
 
 impl Default for Hybrid {
@@ -25,6 +32,7 @@ impl Default for Hybrid {
                 generations: 60,
                 ..Ga::paper()
             },
+            finishers: 2,
         }
     }
 }
@@ -42,30 +50,34 @@ impl Selector for Hybrid {
     ) -> Result<Selection, SelectError> {
         check_request(pool, size)?;
         let t0 = Instant::now();
-        let dm = Detmax {
-            full_swap_check: false,
-            ..Detmax::default()
-        };
-        let g = greedy::greedy_set(pool, size, index);
-        let from_greedy = dm.run_from(pool, g.clone(), index);
-        let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9_7f4a_7c15);
-        let r = rand::seq::index::sample(&mut rng, pool.len(), size).into_vec();
-        let from_random = dm.run_from(pool, r, index);
         let mut ga = self.ga.clone();
-        ga.seeds = vec![from_greedy.set.clone(), from_random.set.clone(), g];
-        let evolved = ga.run(pool, size, index, seed)?;
-        let finished = Detmax::default().run_from(pool, evolved.set.clone(), index);
+        let mut evaluations = 0;
+        if index == Index::O1 {
+            ga.seeds = vec![greedy::greedy_set(pool, size, index)];
+            evaluations += (size * pool.len()) as u64;
+        }
+        let (evolved, finalists) = ga.run_with_finalists(pool, size, index, seed, self.finishers.max(1))?;
+        evaluations += evolved.evaluations;
         let mut history = evolved.history.clone();
-        let offset = history.len();
-        let base_evals = evolved.evaluations + from_greedy.evaluations + from_random.evaluations;
+        let mut best: Option<Selection> = None;
+        for start in finalists {
+            let s = Detmax::default().run_from(pool, start, index);
+            evaluations += s.evaluations;
+            if best.as_ref().is_none_or(|b| s.value > b.value) {
+                best = Some(s);
+            }
+        }
+        let finished =
+            best.ok_or_else(|| SelectError::InvalidParameter("no GA individual to finish".into()))?;
+        let offset = history.len() - 1;
         for h in finished.history.iter().skip(1) {
             let mut h = h.clone();
-            h.generation += offset - 1;
-            h.evaluations += base_evals;
+            h.generation += offset;
+            h.evaluations = evaluations;
             h.elapsed_s = t0.elapsed().as_secs_f64();
             history.push(h);
         }
-        let evaluations = base_evals + finished.evaluations;
+        // The exchange never lowers the value, so the history's best is non-decreasing.
         Ok(Selection {
             strategy: "hybrid",
             index,
@@ -80,29 +92,37 @@ impl Selector for Hybrid {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observability::Workspace;
     use crate::select::tests::pool;
 
     #[test]
-    fn hybrid_is_at_least_as_good_as_its_parts() {
-        let p = pool(150, 9);
+    fn hybrid_is_a_local_optimum_at_least_as_good_as_the_ga() {
+        let p = pool(80, 9);
         let h = Hybrid {
             ga: Ga {
                 population: 40,
                 generations: 20,
                 ..Ga::paper()
             },
+            finishers: 2,
         };
         for idx in [Index::O1, Index::O3] {
             let s = h.select(&p, 20, idx, 2).unwrap();
-            let d = Detmax::default().select(&p, 20, idx, 2).unwrap();
-            let gr = greedy::Greedy.select(&p, 20, idx, 2).unwrap();
+            let g = h.ga.run(&p, 20, idx, 2).unwrap();
             assert!(
-                s.value >= gr.value * (1.0 - 1e-12),
-                "{idx}: hybrid {} < greedy {}",
+                s.value >= g.value,
+                "{idx}: hybrid {} < its GA {}",
                 s.value,
-                gr.value
+                g.value
             );
-            assert!(s.value > 0.0 && d.value > 0.0);
+            let mut ws = Workspace::new(p.m);
+            for i in 0..20 {
+                for c in (0..p.len()).filter(|c| !s.set.contains(c)) {
+                    let mut t = s.set.clone();
+                    t[i] = c;
+                    assert!(p.index_of(&t, idx, &mut ws) <= s.value * (1.0 + 1e-9));
+                }
+            }
         }
     }
 }

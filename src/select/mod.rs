@@ -65,13 +65,8 @@ pub struct Selection {
 pub trait Selector: Sync {
     fn name(&self) -> &'static str;
     /// Chooses `size` distinct poses of `pool` maximising `index`.
-    fn select(
-        &self,
-        pool: &InfoPool,
-        size: usize,
-        index: Index,
-        seed: u64,
-    ) -> Result<Selection, SelectError>;
+    fn select(&self, pool: &InfoPool, size: usize, index: Index, seed: u64)
+    -> Result<Selection, SelectError>;
 }
 
 /// Checks that a set of `size` poses can be chosen from `pool` and can be identifiable.
@@ -206,12 +201,7 @@ pub(crate) mod tests {
         assert!(err.to_string().contains("at least 6 poses"));
         assert!(strategy_by_name("annealing").is_err());
         for s in ["ga", "detmax", "greedy", "random", "hybrid"] {
-            assert!(
-                strategy_by_name(s)
-                    .unwrap()
-                    .select(&p, 20, Index::O1, 1)
-                    .is_err()
-            );
+            assert!(strategy_by_name(s).unwrap().select(&p, 20, Index::O1, 1).is_err());
         }
     }
 

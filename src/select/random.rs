@@ -60,10 +60,7 @@ pub fn random_stats(
         .collect();
     let values: Vec<f64> = sets
         .par_iter()
-        .map_init(
-            || Workspace::new(pool.m),
-            |ws, s| pool.index_of(s, index, ws),
-        )
+        .map_init(|| Workspace::new(pool.m), |ws, s| pool.index_of(s, index, ws))
         .collect();
     let n = values.len().max(1) as f64;
     let mean = values.iter().sum::<f64>() / n;
