@@ -26,6 +26,9 @@ pub enum Command {
     Calibrate(CalibrateArgs),
     /// Choose a pose set maximising an observability index.
     Select(SelectArgs),
+    /// Simulate a recorded calibration session: raw joint and tracker logs (CSV) plus the
+    /// hidden truth, from a session config (see datasets/pa10-sim/simulate.toml).
+    Simulate(SimulateArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
     /// Print the schema of a table (all tables when none is named).
@@ -67,6 +70,26 @@ pub struct RoundtripArgs {
     /// Output folder for the calibrated model and tables.
     #[arg(long, default_value = "out/roundtrip")]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Session config (TOML). Every key has a default; units are in the key names
+    /// (n_poses, joint_rate_hz, tracker_rate_hz, dwell_s, range_deg, frame_trans_std_m,
+    /// tool_rot_std_rad, compliance_rad_per_nm, encoder_noise_deg, tracker_format = tmac|smr3,
+    /// tracker_distance_m, tracker_pos_noise_um, tracker_rot_noise_deg, clock_offset_ms,
+    /// clock_drift_ppm, dropouts_per_min, outlier_probability, outlier_mm, ...).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Output folder (default: the config's folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override the config's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Override the config's number of dwell poses.
+    #[arg(long)]
+    pub poses: Option<usize>,
 }
 
 #[derive(Args, Debug)]

@@ -1,6 +1,6 @@
 //! Subcommand implementations: validated arguments in, library calls, files and reports out.
 
-use crate::cli::{BenchWhat, CalibrateArgs, Cli, Command, FkArgs, RoundtripArgs, SelectArgs};
+use crate::cli::{BenchWhat, CalibrateArgs, Cli, Command, FkArgs, RoundtripArgs, SelectArgs, SimulateArgs};
 use anyhow::{Context, Result, bail};
 use poecal::identification::{self, CalibOptions, DeviationSummary, Measurement};
 use poecal::model::Model;
@@ -16,6 +16,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Roundtrip(a) => roundtrip(a),
         Command::Fk(a) => fk(a),
+        Command::Simulate(a) => simulate(a),
         Command::Calibrate(a) => calibrate(a),
         Command::Select(a) => select_cmd(a),
         Command::Bench(b) => match b.what {
@@ -374,6 +375,77 @@ fn bench_select(
                 pool.index_of(&sel.set, Index::O1, &mut ws),
                 pool.index_of(&sel.set, Index::O2, &mut ws),
             );
+        }
+    }
+    Ok(())
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    use poecal::sim::session::{self, SessionConfig};
+    let text =
+        std::fs::read_to_string(&a.config).with_context(|| format!("reading {}", a.config.display()))?;
+    let mut cfg: SessionConfig =
+        toml::from_str(&text).with_context(|| format!("{}: invalid session config", a.config.display()))?;
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(n) = a.poses {
+        cfg.n_poses = n;
+    }
+    let dir = a.config.parent().unwrap_or(Path::new("."));
+    let model_path = dir.join(&cfg.model);
+    let nominal = load_model(&model_path)?;
+    let t0 = Instant::now();
+    let s = session::simulate(&nominal, &cfg)?;
+    let out = a.out.clone().unwrap_or_else(|| dir.to_path_buf());
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let files = poecal::sim::files::render(&s);
+    for (name, body) in &files {
+        table::write_text_atomic(&out.join(name), body)?;
+    }
+    let dt = t0.elapsed().as_secs_f64();
+    println!(
+        "simulated {} dwell poses, {:.0} s of motion: {} joint samples, {} tracker samples ({} in {} beam breaks, {} outliers) in {:.2} s",
+        s.dwells.len(),
+        *s.joint_t_ns.last().unwrap_or(&0) as f64 * 1e-9,
+        s.joint_t_ns.len(),
+        s.tracker.len(),
+        s.tracker.iter().filter(|x| x.status != 0).count(),
+        s.dropouts.len(),
+        s.outliers.len(),
+        dt
+    );
+    for (name, body) in &files {
+        println!("  {:<18} {:>9} bytes", name, body.len());
+    }
+    // A truth-only check of the error profile: calibrate on the true dwell poses.
+    let meas: Vec<Measurement> = s
+        .dwells
+        .iter()
+        .map(|d| Measurement {
+            pose_id: d.pose_id,
+            q: d.q_cmd.clone(),
+            t_meas: d.t_base_tool,
+        })
+        .collect();
+    let n_ver = (meas.len() / 5).min(60);
+    if meas.len() >= n_ver + 10 && n_ver > 0 {
+        let (cal, ver) = meas.split_at(meas.len() - n_ver);
+        let before = DeviationSummary::from_deviations(&identification::evaluate(&nominal, ver));
+        match identification::calibrate(&nominal, cal, &CalibOptions::default()) {
+            Ok(c) => {
+                let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+                println!(
+                    "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
+                    cal.len(),
+                    ver.len(),
+                    before.mean_pos_m * 1e3,
+                    after.mean_pos_m * 1e3,
+                    before.mean_rot_rad,
+                    after.mean_rot_rad
+                );
+            }
+            Err(e) => println!("truth check skipped: {e}"),
         }
     }
     Ok(())

@@ -300,3 +300,50 @@ fn schema_command_describes_tables() {
     let (ok, _, err) = poecal(&["schema", "nope"]);
     assert!(!ok && err.contains("unknown table 'nope'"), "{err}");
 }
+
+/// The bundled sessions are exactly what their committed configs generate.
+#[test]
+fn bundled_sessions_regenerate_byte_identical() {
+    for name in ["pa10-sim", "pa10-sim-smr"] {
+        let d = tmp(&format!("sim-{name}"));
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets").join(name);
+        let (ok, out, err) = poecal(&[
+            "simulate",
+            "--config",
+            s(&dir.join("simulate.toml")),
+            "--out",
+            s(&d),
+        ]);
+        assert!(ok, "{err}");
+        assert!(out.contains("truth check"), "{out}");
+        for f in [
+            "joints.csv",
+            "tracker.csv",
+            "truth.toml",
+            "truth_model.toml",
+            "truth_poses.csv",
+        ] {
+            let a = std::fs::read(d.join(f)).unwrap();
+            let b = std::fs::read(dir.join(f)).unwrap_or_else(|_| panic!("datasets/{name}/{f} is missing"));
+            assert!(
+                a == b,
+                "datasets/{name}/{f} differs from what simulate.toml generates"
+            );
+        }
+    }
+}
+
+#[test]
+fn simulate_rejects_bad_configs() {
+    let d = tmp("simbad");
+    let cfg = d.join("bad.toml");
+    std::fs::write(&cfg, format!("model = \"{PA10}\"\nn_poses = 0\n")).unwrap();
+    let (ok, _, err) = poecal(&["simulate", "--config", s(&cfg), "--out", s(&d)]);
+    assert!(!ok && err.contains("n_poses must be at least 1"), "{err}");
+    std::fs::write(&cfg, "n_posez = 3\n").unwrap();
+    let (ok, _, err) = poecal(&["simulate", "--config", s(&cfg), "--out", s(&d)]);
+    assert!(
+        !ok && err.contains("bad.toml") && err.contains("n_posez"),
+        "{err}"
+    );
+}

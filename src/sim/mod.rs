@@ -1,5 +1,9 @@
-//! Simulation building blocks: random poses near a home pose, hidden geometric errors of an
-//! "actual" robot, and laser-tracker measurement noise. All seeded by the caller's RNG.
+//! Simulation: building blocks (random poses near a home pose, hidden geometric errors of an
+//! "actual" robot, laser-tracker noise), all seeded by the caller's RNG, and whole recorded
+//! sessions ([`session`]).
+
+pub mod files;
+pub mod session;
 
 use crate::lie::{Se3, Twist};
 use crate::model::Model;
@@ -51,20 +55,21 @@ impl Default for ErrorProfile {
     }
 }
 
+/// T e^{δ̂} with δ ~ N(0, σ) per component: σ_t (m) for v, σ_r (rad) for ω.
+pub fn perturb_frame(t: &Se3, rng: &mut ChaCha8Rng, trans_std_m: f64, rot_std_rad: f64) -> Se3 {
+    let mut d = Twist::zeros();
+    for c in 0..6 {
+        let s = if c < 3 { trans_std_m } else { rot_std_rad };
+        d[c] = s * std_normal(rng);
+    }
+    *t * Se3::exp(&d)
+}
+
 /// The "actual" robot: every frame T_{i-1,i}(0) e^{δ̂}, δ ~ N(0, profile) per component.
 pub fn perturb_model(nominal: &Model, rng: &mut ChaCha8Rng, profile: &ErrorProfile) -> Model {
     let mut actual = nominal.clone();
     for f in &mut actual.frames {
-        let mut d = Twist::zeros();
-        for c in 0..6 {
-            let s = if c < 3 {
-                profile.trans_std_m
-            } else {
-                profile.rot_std_rad
-            };
-            d[c] = s * std_normal(rng);
-        }
-        *f = *f * Se3::exp(&d);
+        *f = perturb_frame(f, rng, profile.trans_std_m, profile.rot_std_rad);
     }
     actual.name = format!("{}-actual", nominal.name);
     actual
