@@ -29,6 +29,12 @@ pub enum Command {
     /// Simulate a recorded calibration session: raw joint and tracker logs (CSV) plus the
     /// hidden truth, from a session config (see datasets/pa10-sim/simulate.toml).
     Simulate(SimulateArgs),
+    /// Stage ingest alone: import a session's joint and tracker logs (as its session.toml
+    /// declares them) into SI tables joints, tracker and quarantine.
+    Ingest(IngestArgs),
+    /// Stage poses alone: dwell windows, tracker clock offset/drift and one averaged pose per
+    /// dwell, from the tables `poecal ingest` wrote.
+    Poses(PosesArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
     /// Print the schema of a table (all tables when none is named).
@@ -90,6 +96,27 @@ pub struct SimulateArgs {
     /// Override the config's number of dwell poses.
     #[arg(long)]
     pub poses: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct IngestArgs {
+    /// The session's session.toml (log files, column mapping, units, model).
+    #[arg(long)]
+    pub session: PathBuf,
+    /// Output folder: joints.parquet, tracker.parquet, quarantine.parquet.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct PosesArgs {
+    /// The session's session.toml (model and [poses] parameters).
+    #[arg(long)]
+    pub session: PathBuf,
+    /// Folder with joints.parquet and tracker.parquet; poses.parquet and
+    /// poses_quarantine.parquet are written here too.
+    #[arg(long)]
+    pub dir: PathBuf,
 }
 
 #[derive(Args, Debug)]

@@ -1,6 +1,9 @@
 //! Subcommand implementations: validated arguments in, library calls, files and reports out.
 
-use crate::cli::{BenchWhat, CalibrateArgs, Cli, Command, FkArgs, RoundtripArgs, SelectArgs, SimulateArgs};
+use crate::cli::{
+    BenchWhat, CalibrateArgs, Cli, Command, FkArgs, IngestArgs, PosesArgs, RoundtripArgs, SelectArgs,
+    SimulateArgs,
+};
 use anyhow::{Context, Result, bail};
 use poecal::identification::{self, CalibOptions, DeviationSummary, Measurement};
 use poecal::model::Model;
@@ -17,6 +20,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Roundtrip(a) => roundtrip(a),
         Command::Fk(a) => fk(a),
         Command::Simulate(a) => simulate(a),
+        Command::Ingest(a) => ingest_cmd(a).map(|_| ()),
+        Command::Poses(a) => poses_cmd(a).map(|_| ()),
         Command::Calibrate(a) => calibrate(a),
         Command::Select(a) => select_cmd(a),
         Command::Bench(b) => match b.what {
@@ -449,4 +454,102 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         }
     }
     Ok(())
+}
+
+fn session_dir(session: &Path) -> &Path {
+    session
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+fn count_reasons(q: &[poecal::ingest::QuarantineRow]) -> String {
+    let mut m: std::collections::BTreeMap<&str, usize> = std::collections::BTreeMap::new();
+    for r in q {
+        *m.entry(r.reason).or_default() += 1;
+    }
+    if m.is_empty() {
+        return "none".into();
+    }
+    m.iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Stage ingest; returns (joint rows, tracker rows, quarantined rows).
+fn ingest_cmd(a: IngestArgs) -> Result<(usize, usize, usize)> {
+    use poecal::ingest;
+    let sf = ingest::SessionFile::load(&a.session)?;
+    let dir = session_dir(&a.session);
+    let model = load_model(&dir.join(&sf.model))?;
+    let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
+    let mut q = Vec::new();
+    let joints = ingest::ingest_joints(dir, &sf.joints, &limits, &mut q)?;
+    let tracker = ingest::ingest_tracker(dir, &sf.tracker, &mut q)?;
+    let n = model.n_joints();
+    table::write_table(
+        &mut table::joints_frame(&joints)?,
+        &a.out.join("joints.parquet"),
+        schema::get("joints")?,
+        n,
+    )?;
+    table::write_table(
+        &mut table::tracker_frame(&tracker)?,
+        &a.out.join("tracker.parquet"),
+        schema::get("tracker")?,
+        n,
+    )?;
+    table::write_table(
+        &mut table::quarantine_frame(&q)?,
+        &a.out.join("quarantine.parquet"),
+        schema::get("quarantine")?,
+        n,
+    )?;
+    println!(
+        "ingest {}: {} joint samples, {} tracker samples ({} flagged invalid); quarantined {} rows: {}",
+        sf.robot,
+        joints.t_ns.len(),
+        tracker.t_ns.len(),
+        tracker.invalid_t_ns.len(),
+        q.len(),
+        count_reasons(&q)
+    );
+    Ok((joints.t_ns.len(), tracker.t_ns.len(), q.len()))
+}
+
+/// Stage poses; returns the number of poses.
+fn poses_cmd(a: PosesArgs) -> Result<usize> {
+    use poecal::ingest;
+    let sf = ingest::SessionFile::load(&a.session)?;
+    let dir = session_dir(&a.session);
+    let model = load_model(&dir.join(&sf.model))?;
+    let n = model.n_joints();
+    let joints = table::read_joints(&a.dir.join("joints.parquet"), n)?;
+    let tracker = table::read_tracker(&a.dir.join("tracker.parquet"))?;
+    let mut q = Vec::new();
+    let res = ingest::poses::extract_poses(&model, &joints, &tracker, &sf.poses, &sf.tracker.path, &mut q)?;
+    table::write_table(
+        &mut table::poses_table(&res.poses)?,
+        &a.dir.join("poses.parquet"),
+        schema::get("poses")?,
+        n,
+    )?;
+    table::write_table(
+        &mut table::quarantine_frame(&q)?,
+        &a.dir.join("poses_quarantine.parquet"),
+        schema::get("quarantine")?,
+        n,
+    )?;
+    println!(
+        "poses {}: {} dwells found, {} poses, quarantined: {}; tracker clock offset {:.3} ms, drift {:.2} ppm (speed correlation {:.4})",
+        sf.robot,
+        res.n_dwells,
+        res.poses.len(),
+        count_reasons(&q),
+        res.clock.offset_ns * 1e-6,
+        res.clock.drift * 1e6,
+        res.clock.correlation
+    );
+    Ok(res.poses.len())
 }

@@ -22,11 +22,14 @@
 //!   deviation metrics (eqs. 9–11).
 //! - [`observability`]: observability indices O1–O5 (eqs. 15–18) over information matrices.
 //! - [`select`]: pose-selection strategies (GA, DETMAX, greedy, random, hybrid).
-//! - [`sim`]: seeded simulation building blocks (random poses, hidden errors, tracker noise).
+//! - [`sim`]: seeded simulation: building blocks and whole recorded sessions with hidden truth.
+//! - [`ingest`]: stages `ingest` (validated log import, quarantine) and `poses` (dwells,
+//!   tracker clock alignment, averaged poses).
 //! - [`table`]: Parquet/CSV tables of joints and poses (the only module doing file I/O
 //!   besides model loading).
 
 pub mod identification;
+pub mod ingest;
 pub mod lie;
 pub mod model;
 pub mod observability;

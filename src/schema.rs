@@ -138,13 +138,30 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("fk_poses", include_str!("../schemas/fk_poses.toml")),
     ("joint_poses", include_str!("../schemas/joint_poses.toml")),
+    ("joints", include_str!("../schemas/joints.toml")),
     ("measured_poses", include_str!("../schemas/measured_poses.toml")),
     ("parameters", include_str!("../schemas/parameters.toml")),
+    ("poses", include_str!("../schemas/poses.toml")),
+    ("quarantine", include_str!("../schemas/quarantine.toml")),
+    ("raw_joint_log", include_str!("../schemas/raw_joint_log.toml")),
+    (
+        "raw_tracker_smr1",
+        include_str!("../schemas/raw_tracker_smr1.toml"),
+    ),
+    (
+        "raw_tracker_smr3",
+        include_str!("../schemas/raw_tracker_smr3.toml"),
+    ),
+    (
+        "raw_tracker_tmac",
+        include_str!("../schemas/raw_tracker_tmac.toml"),
+    ),
     ("selection", include_str!("../schemas/selection.toml")),
     (
         "selection_history",
         include_str!("../schemas/selection_history.toml"),
     ),
+    ("tracker", include_str!("../schemas/tracker.toml")),
 ];
 
 fn all_parsed() -> &'static Result<Vec<Schema>, SchemaError> {

@@ -404,6 +404,177 @@ pub fn history_frame(h: &[crate::select::GenerationRecord]) -> Result<DataFrame,
     ])
 }
 
+fn opt_f64(name: &str, v: Vec<Option<f64>>) -> polars::prelude::Column {
+    polars::prelude::Column::new(name.into(), v)
+}
+
+fn col_i64(name: &str, v: Vec<i64>) -> polars::prelude::Column {
+    polars::prelude::Column::new(name.into(), v)
+}
+
+/// `joints` table.
+pub fn joints_frame(j: &crate::ingest::Joints) -> Result<DataFrame, TableError> {
+    let mut cols = vec![col_i64("t_ns", j.t_ns.clone())];
+    for (i, q) in j.q.iter().enumerate() {
+        cols.push(col_f64(&format!("q_{}", i + 1), q.clone()));
+    }
+    cols.push(col_i64("source_row", j.source_row.clone()));
+    frame_from(cols)
+}
+
+/// Reads a `joints` table back.
+pub fn read_joints(path: &Path, n_joints: usize) -> Result<crate::ingest::Joints, TableError> {
+    let df = read_table(path)?;
+    validate(&df, schema::get("joints")?, n_joints, path)?;
+    Ok(crate::ingest::Joints {
+        t_ns: i64_column(&df, "t_ns", path)?,
+        source_row: i64_column(&df, "source_row", path)?,
+        q: (1..=n_joints)
+            .map(|i| f64_column(&df, &format!("q_{i}"), path))
+            .collect::<Result<_, _>>()?,
+    })
+}
+
+/// `tracker` table: valid samples and flagged ones (valid = false, null values), by time.
+pub fn tracker_frame(t: &crate::ingest::Tracker) -> Result<DataFrame, TableError> {
+    let mut rows: Vec<(i64, i64, Option<usize>)> = t
+        .t_ns
+        .iter()
+        .zip(&t.source_row)
+        .enumerate()
+        .map(|(k, (&tn, &r))| (tn, r, Some(k)))
+        .collect();
+    for (&tn, &r) in t.invalid_t_ns.iter().zip(&t.invalid_source_row) {
+        rows.push((tn, r, None));
+    }
+    rows.sort_by_key(|r| (r.0, r.1));
+    let pos = |ax: usize| {
+        rows.iter()
+            .map(|r| r.2.map(|k| t.pos_m[k][ax]))
+            .collect::<Vec<_>>()
+    };
+    let quat = |c: usize| {
+        rows.iter()
+            .map(|r| r.2.and_then(|k| t.quat_wxyz.as_ref().map(|q| q[k][c])))
+            .collect::<Vec<_>>()
+    };
+    frame_from(vec![
+        col_i64("t_ns", rows.iter().map(|r| r.0).collect()),
+        opt_f64("x_m", pos(0)),
+        opt_f64("y_m", pos(1)),
+        opt_f64("z_m", pos(2)),
+        opt_f64("qw", quat(0)),
+        opt_f64("qx", quat(1)),
+        opt_f64("qy", quat(2)),
+        opt_f64("qz", quat(3)),
+        polars::prelude::Column::new(
+            "valid".into(),
+            rows.iter().map(|r| r.2.is_some()).collect::<Vec<bool>>(),
+        ),
+        col_i64("source_row", rows.iter().map(|r| r.1).collect()),
+    ])
+}
+
+/// Reads a `tracker` table back.
+pub fn read_tracker(path: &Path) -> Result<crate::ingest::Tracker, TableError> {
+    let df = read_table(path)?;
+    validate(&df, schema::get("tracker")?, 0, path)?;
+    let t_ns = i64_column(&df, "t_ns", path)?;
+    let rows = i64_column(&df, "source_row", path)?;
+    let valid: Vec<bool> = df
+        .column("valid")
+        .map_err(|e| io_err(path, e))?
+        .bool()
+        .map_err(|e| io_err(path, e))?
+        .iter()
+        .map(|v| v.unwrap_or(false))
+        .collect();
+    let opt = |name: &str| -> Result<Vec<Option<f64>>, TableError> {
+        let c = df
+            .column(name)
+            .map_err(|e| io_err(path, e))?
+            .cast(&DataType::Float64)
+            .map_err(|e| io_err(path, e))?;
+        Ok(c.f64().map_err(|e| io_err(path, e))?.iter().collect())
+    };
+    let (x, y, z) = (opt("x_m")?, opt("y_m")?, opt("z_m")?);
+    let (qw, qx, qy, qz) = (opt("qw")?, opt("qx")?, opt("qy")?, opt("qz")?);
+    let mut out = crate::ingest::Tracker::default();
+    let has_quat = qw.iter().zip(&valid).any(|(q, v)| *v && q.is_some());
+    let mut quats = Vec::new();
+    for k in 0..t_ns.len() {
+        if !valid[k] {
+            out.invalid_t_ns.push(t_ns[k]);
+            out.invalid_source_row.push(rows[k]);
+            continue;
+        }
+        let (Some(a), Some(b), Some(c)) = (x[k], y[k], z[k]) else {
+            return Err(bad(path, k, "x_m", "a valid sample has no position".into()));
+        };
+        out.t_ns.push(t_ns[k]);
+        out.source_row.push(rows[k]);
+        out.pos_m.push(Vector3::new(a, b, c));
+        if has_quat {
+            match (qw[k], qx[k], qy[k], qz[k]) {
+                (Some(w), Some(i), Some(j), Some(l)) => quats.push([w, i, j, l]),
+                _ => return Err(bad(path, k, "qw", "a valid sample has no orientation".into())),
+            }
+        }
+    }
+    if has_quat {
+        out.quat_wxyz = Some(quats);
+    }
+    Ok(out)
+}
+
+/// `quarantine` table.
+pub fn quarantine_frame(q: &[crate::ingest::QuarantineRow]) -> Result<DataFrame, TableError> {
+    let s = |f: fn(&crate::ingest::QuarantineRow) -> String| q.iter().map(f).collect::<Vec<String>>();
+    frame_from(vec![
+        polars::prelude::Column::new("source".into(), s(|r| r.source.clone())),
+        col_i64("row", q.iter().map(|r| r.row).collect()),
+        polars::prelude::Column::new("column".into(), s(|r| r.column.clone())),
+        polars::prelude::Column::new("reason".into(), s(|r| r.reason.to_string())),
+        polars::prelude::Column::new("raw".into(), s(|r| r.raw.clone())),
+    ])
+}
+
+/// `poses` table.
+pub fn poses_table(p: &[crate::ingest::poses::DwellPose]) -> Result<DataFrame, TableError> {
+    let n = p.first().map(|x| x.q.len()).unwrap_or(0);
+    let mut cols = vec![
+        col_i64("pose_id", p.iter().map(|x| x.pose_id).collect()),
+        col_i64("t_start_ns", p.iter().map(|x| x.t_start_ns).collect()),
+        col_i64("t_end_ns", p.iter().map(|x| x.t_end_ns).collect()),
+    ];
+    for i in 0..n {
+        cols.push(col_f64(
+            &format!("q_{}", i + 1),
+            p.iter().map(|x| x.q[i]).collect(),
+        ));
+    }
+    for (ax, name) in ["x_m", "y_m", "z_m"].iter().enumerate() {
+        cols.push(col_f64(name, p.iter().map(|x| x.pos_m[ax]).collect()));
+    }
+    for (c, name) in ["qw", "qx", "qy", "qz"].iter().enumerate() {
+        cols.push(opt_f64(
+            name,
+            p.iter().map(|x| x.quat_wxyz.map(|q| q[c])).collect(),
+        ));
+    }
+    cols.push(col_i64(
+        "n_joint_samples",
+        p.iter().map(|x| x.n_joint_samples as i64).collect(),
+    ));
+    cols.push(col_i64(
+        "n_tracker_samples",
+        p.iter().map(|x| x.n_tracker_samples as i64).collect(),
+    ));
+    cols.push(col_f64("std_pos_m", p.iter().map(|x| x.std_pos_m).collect()));
+    cols.push(col_f64("std_rot_rad", p.iter().map(|x| x.std_rot_rad).collect()));
+    frame_from(cols)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,584 @@
+//! Stage `poses`: dwell windows in the joint log, the tracker clock offset and drift
+//! estimated from the data, and one averaged pose per dwell.
+//!
+//! 1. **Dwells**: every joint's speed (central difference over `speed_window_s`) below
+//!    `max_speed_rad_s` for at least `min_dwell_s`; `trim_start_s` / `trim_end_s` cut the
+//!    settling at both ends.
+//! 2. **Clock**: the tool speed is frame-independent, so the speed of the nominal-FK tool
+//!    path (controller clock t) is correlated with the speed of the tracked point (tracker
+//!    clock τ). A coarse then fine search of the offset, and local fits over segments, give
+//!    τ = a + (1 + b)·t (offset a, drift b), refined to sub-sample precision by a parabola
+//!    through the correlation peak.
+//! 3. **Per dwell**: tracker samples mapped into the window; a dwell with a beam break, too
+//!    few samples or a dispersion above the thresholds is quarantined; single-sample outliers
+//!    (far from the dwell median) are quarantined and left out; the pose is the mean position
+//!    and the eigen-mean of the quaternions (largest eigenvector of Σ q qᵀ).
+
+use super::{Joints, QuarantineRow, Tracker};
+use crate::model::Model;
+use nalgebra::{Matrix4, Vector3};
+
+/// Parameters of the `poses` stage.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PosesParams {
+    pub speed_window_s: f64,
+    pub max_speed_rad_s: f64,
+    pub min_dwell_s: f64,
+    pub trim_start_s: f64,
+    pub trim_end_s: f64,
+    /// Fewest tracker samples a dwell needs.
+    pub min_tracker_samples: usize,
+    /// A tracker sample farther than this from the dwell median is an outlier (m).
+    pub outlier_m: f64,
+    /// Largest RMS position / orientation dispersion of a dwell (m / rad).
+    pub max_std_pos_m: f64,
+    pub max_std_rot_rad: f64,
+    /// Clock offset search range around the difference of the first timestamps (s).
+    pub clock_search_s: f64,
+}
+
+impl Default for PosesParams {
+    fn default() -> Self {
+        PosesParams {
+            speed_window_s: 0.2,
+            max_speed_rad_s: 0.1f64.to_radians(),
+            min_dwell_s: 0.5,
+            trim_start_s: 0.2,
+            trim_end_s: 0.1,
+            min_tracker_samples: 5,
+            outlier_m: 1e-3,
+            max_std_pos_m: 2e-4,
+            max_std_rot_rad: 3e-3,
+            clock_search_s: 5.0,
+        }
+    }
+}
+
+/// Estimated tracker clock: τ = offset_ns + (1 + drift)·t.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClockFit {
+    pub offset_ns: f64,
+    pub drift: f64,
+    /// Peak correlation of the speed profiles (1 = identical shape).
+    pub correlation: f64,
+}
+
+impl ClockFit {
+    /// Controller time of a tracker time.
+    pub fn to_controller(&self, tau_ns: i64) -> f64 {
+        (tau_ns as f64 - self.offset_ns) / (1.0 + self.drift)
+    }
+}
+
+/// One averaged dwell pose (tracker frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DwellPose {
+    pub pose_id: i64,
+    pub t_start_ns: i64,
+    pub t_end_ns: i64,
+    pub q: Vec<f64>,
+    pub pos_m: Vector3<f64>,
+    pub quat_wxyz: Option<[f64; 4]>,
+    pub n_joint_samples: usize,
+    pub n_tracker_samples: usize,
+    pub std_pos_m: f64,
+    pub std_rot_rad: f64,
+}
+
+/// Result of the stage.
+#[derive(Clone, Debug)]
+pub struct PosesResult {
+    pub poses: Vec<DwellPose>,
+    pub clock: ClockFit,
+    /// Number of dwell windows found (poses + quarantined dwells).
+    pub n_dwells: usize,
+}
+
+/// Errors of the stage.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum PosesError {
+    #[error(
+        "no dwell windows found in the joint log: the robot never stood still for {min_dwell_s} s (speed threshold {max_speed_rad_s} rad/s); check the joint log or the thresholds"
+    )]
+    NoDwells { min_dwell_s: f64, max_speed_rad_s: f64 },
+    #[error(
+        "cannot align the tracker clock: the tool speed profiles do not match (best correlation {0:.3}); check that both logs are of the same session"
+    )]
+    NoClock(f64),
+}
+
+/// Dwell windows [t_start, t_end] (controller ns) of a joint log.
+pub fn dwell_windows(j: &Joints, p: &PosesParams) -> Vec<(i64, i64)> {
+    let n = j.t_ns.len();
+    if n < 3 {
+        return Vec::new();
+    }
+    let mut dts: Vec<i64> = j.t_ns.windows(2).map(|w| w[1] - w[0]).collect();
+    dts.sort_unstable();
+    let dt = dts[dts.len() / 2].max(1) as f64;
+    let h = ((p.speed_window_s * 1e9 / dt / 2.0).round() as usize).max(1);
+    let gap = 5.0 * dt;
+    let mut still = vec![false; n];
+    for k in h..n.saturating_sub(h) {
+        let span = (j.t_ns[k + h] - j.t_ns[k - h]) as f64;
+        if span > gap * (2 * h) as f64 {
+            continue; // samples missing here: do not call it still
+        }
+        still[k] =
+            j.q.iter()
+                .all(|q| ((q[k + h] - q[k - h]) / (span * 1e-9)).abs() < p.max_speed_rad_s);
+    }
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < n {
+        if !still[k] {
+            k += 1;
+            continue;
+        }
+        let start = k;
+        while k + 1 < n && still[k + 1] && ((j.t_ns[k + 1] - j.t_ns[k]) as f64) < gap {
+            k += 1;
+        }
+        let (a, b) = (j.t_ns[start], j.t_ns[k]);
+        if ((b - a) as f64) * 1e-9 >= p.min_dwell_s {
+            let a2 = a + (p.trim_start_s * 1e9) as i64;
+            let b2 = b - (p.trim_end_s * 1e9) as i64;
+            if b2 > a2 {
+                out.push((a2, b2));
+            }
+        }
+        k += 1;
+    }
+    out
+}
+
+/// Speed (m/s) of a sampled point path at the midpoints of consecutive samples; pairs
+/// across a gap longer than `max_gap_ns` are skipped.
+fn speed_profile(t_ns: &[i64], pos: &[Vector3<f64>], max_gap_ns: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut t = Vec::with_capacity(t_ns.len());
+    let mut v = Vec::with_capacity(t_ns.len());
+    for k in 1..t_ns.len() {
+        let dt = (t_ns[k] - t_ns[k - 1]) as f64;
+        if dt <= 0.0 || dt > max_gap_ns {
+            continue;
+        }
+        t.push(0.5 * (t_ns[k] + t_ns[k - 1]) as f64);
+        v.push((pos[k] - pos[k - 1]).norm() / (dt * 1e-9));
+    }
+    // Median of three: a single outlier sample makes two speed spikes; this removes them.
+    let m = v.len();
+    let mut f = v.clone();
+    for k in 1..m.saturating_sub(1) {
+        let mut w = [v[k - 1], v[k], v[k + 1]];
+        w.sort_by(|a, b| a.total_cmp(b));
+        f[k] = w[1];
+    }
+    (t, f)
+}
+
+/// Linear interpolation of (t, v) at x; None outside or across a gap.
+struct Interp<'a> {
+    t: &'a [f64],
+    v: &'a [f64],
+    max_gap: f64,
+}
+
+impl Interp<'_> {
+    fn at(&self, x: f64, hint: &mut usize) -> Option<f64> {
+        let t = self.t;
+        if t.len() < 2 || x < t[0] || x > t[t.len() - 1] {
+            return None;
+        }
+        let mut i = (*hint).min(t.len() - 2);
+        while i > 0 && t[i] > x {
+            i -= 1;
+        }
+        while i + 2 < t.len() && t[i + 1] < x {
+            i += 1;
+        }
+        *hint = i;
+        let (t0, t1) = (t[i], t[i + 1]);
+        if t1 - t0 > self.max_gap {
+            return None;
+        }
+        let w = if t1 > t0 { (x - t0) / (t1 - t0) } else { 0.0 };
+        Some(self.v[i] * (1.0 - w) + self.v[i + 1] * w)
+    }
+}
+
+/// Pearson correlation of s_fk(t_i) with s_tr(a + (1 + b)·t_i) over a grid.
+fn correlation(grid: &[f64], fk: &[Option<f64>], tr: &Interp, a: f64, b: f64) -> f64 {
+    let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut hint = 0;
+    for (t, x) in grid.iter().zip(fk) {
+        let Some(x) = *x else { continue };
+        let Some(y) = tr.at(a + (1.0 + b) * t, &mut hint) else {
+            continue;
+        };
+        n += 1.0;
+        sx += x;
+        sy += y;
+        sxx += x * x;
+        syy += y * y;
+        sxy += x * y;
+    }
+    if n < 10.0 {
+        return -1.0;
+    }
+    let cov = sxy - sx * sy / n;
+    let vx = sxx - sx * sx / n;
+    let vy = syy - sy * sy / n;
+    if vx <= 0.0 || vy <= 0.0 {
+        -1.0
+    } else {
+        cov / (vx * vy).sqrt()
+    }
+}
+
+/// Best offset by a scan of `steps` over [lo, hi] followed by a parabola through the peak.
+fn scan_offset(
+    grid: &[f64],
+    fk: &[Option<f64>],
+    tr: &Interp,
+    lo: f64,
+    hi: f64,
+    steps: usize,
+    b: f64,
+) -> (f64, f64) {
+    let step = (hi - lo) / steps as f64;
+    let scores: Vec<f64> = (0..=steps)
+        .map(|i| correlation(grid, fk, tr, lo + step * i as f64, b))
+        .collect();
+    let mut best = 0;
+    for i in 1..scores.len() {
+        if scores[i] > scores[best] {
+            best = i;
+        }
+    }
+    let mut a = lo + step * best as f64;
+    if best > 0 && best < steps {
+        let (y0, y1, y2) = (scores[best - 1], scores[best], scores[best + 1]);
+        let denom = y0 - 2.0 * y1 + y2;
+        if denom < 0.0 {
+            a += 0.5 * step * (y0 - y2) / denom;
+        }
+    }
+    (a, scores[best])
+}
+
+/// Estimates the tracker clock against the controller clock from the tool speed profiles.
+pub fn estimate_clock(
+    model: &Model,
+    j: &Joints,
+    tr: &Tracker,
+    p: &PosesParams,
+) -> Result<ClockFit, PosesError> {
+    let n = model.n_joints();
+    let mut q = vec![0.0; n];
+    let fk_pos: Vec<Vector3<f64>> = (0..j.t_ns.len())
+        .map(|k| {
+            for (i, qi) in q.iter_mut().enumerate() {
+                *qi = j.q[i][k];
+            }
+            model.fk_unchecked(&q).end.trans
+        })
+        .collect();
+    let med_dt = |t: &[i64]| {
+        let mut d: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        d.sort_unstable();
+        d.get(d.len() / 2).copied().unwrap_or(1) as f64
+    };
+    let (dt_j, dt_t) = (med_dt(&j.t_ns), med_dt(&tr.t_ns));
+    let (tf, vf) = speed_profile(&j.t_ns, &fk_pos, 3.0 * dt_j);
+    let (tt, vt) = speed_profile(&tr.t_ns, &tr.pos_m, 3.0 * dt_t);
+    let fk_i = Interp {
+        t: &tf,
+        v: &vf,
+        max_gap: 3.0 * dt_j,
+    };
+    let tr_i = Interp {
+        t: &tt,
+        v: &vt,
+        max_gap: 3.0 * dt_t,
+    };
+    let (t0, t1) = (j.t_ns[0] as f64, j.t_ns[j.t_ns.len() - 1] as f64);
+    let make_grid = |step: f64, lo: f64, hi: f64| -> (Vec<f64>, Vec<Option<f64>>) {
+        let mut g = Vec::new();
+        let mut x = lo;
+        while x <= hi {
+            g.push(x);
+            x += step;
+        }
+        let mut hint = 0;
+        let v = g.iter().map(|&x| fk_i.at(x, &mut hint)).collect();
+        (g, v)
+    };
+    // Coarse: 20 ms over ±clock_search_s around the difference of first timestamps.
+    let a0 = (tr.t_ns[0] - j.t_ns[0]) as f64;
+    let range = p.clock_search_s * 1e9;
+    let (g, gv) = make_grid(50e6, t0, t1);
+    let steps = ((2.0 * range) / 20e6).ceil() as usize;
+    let (a_coarse, c_coarse) = scan_offset(&g, &gv, &tr_i, a0 - range, a0 + range, steps, 0.0);
+    if c_coarse < 0.5 {
+        return Err(PosesError::NoClock(c_coarse));
+    }
+    // Fine: local offsets on four segments give offset and drift.
+    let (g, gv) = make_grid(5e6, t0, t1);
+    let segs = 4;
+    let mut pts = Vec::new();
+    for s in 0..segs {
+        let lo = g.len() * s / segs;
+        let hi = g.len() * (s + 1) / segs;
+        let (a, c) = scan_offset(
+            &g[lo..hi],
+            &gv[lo..hi],
+            &tr_i,
+            a_coarse - 40e6,
+            a_coarse + 40e6,
+            160,
+            0.0,
+        );
+        if c > 0.5 {
+            let tm = 0.5 * (g[lo] + g[hi - 1]);
+            pts.push((tm, a));
+        }
+    }
+    // local offset(t) = a + b·t (least squares); fall back to no drift with < 2 segments.
+    let (a, b) = if pts.len() >= 2 {
+        let m = pts.len() as f64;
+        let st: f64 = pts.iter().map(|p| p.0).sum();
+        let sa: f64 = pts.iter().map(|p| p.1).sum();
+        let stt: f64 = pts.iter().map(|p| p.0 * p.0).sum();
+        let sta: f64 = pts.iter().map(|p| p.0 * p.1).sum();
+        let b = (m * sta - st * sa) / (m * stt - st * st);
+        ((sa - b * st) / m, b)
+    } else {
+        (a_coarse, 0.0)
+    };
+    // Final refinement of the offset with the drift fixed, over the whole session.
+    let (a, c) = scan_offset(&g, &gv, &tr_i, a - 2e6, a + 2e6, 40, b);
+    Ok(ClockFit {
+        offset_ns: a,
+        drift: b,
+        correlation: c,
+    })
+}
+
+/// Eigen-mean of unit quaternions: the eigenvector of the largest eigenvalue of Σ q qᵀ.
+pub fn mean_quaternion(qs: &[[f64; 4]]) -> [f64; 4] {
+    let mut m = Matrix4::zeros();
+    for q in qs {
+        let v = nalgebra::Vector4::new(q[0], q[1], q[2], q[3]);
+        m += v * v.transpose();
+    }
+    let eig = nalgebra::SymmetricEigen::new(m);
+    let mut best = 0;
+    for i in 1..4 {
+        if eig.eigenvalues[i] > eig.eigenvalues[best] {
+            best = i;
+        }
+    }
+    let v = eig.eigenvectors.column(best);
+    let s = if v[0] < 0.0 { -1.0 } else { 1.0 };
+    [s * v[0], s * v[1], s * v[2], s * v[3]]
+}
+
+fn quat_angle(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
+        .abs()
+        .min(1.0);
+    2.0 * d.acos()
+}
+
+/// Runs the stage: dwells, clock, one pose per usable dwell; quarantines the rest.
+pub fn extract_poses(
+    model: &Model,
+    j: &Joints,
+    tr: &Tracker,
+    p: &PosesParams,
+    tracker_source: &str,
+    quarantine: &mut Vec<QuarantineRow>,
+) -> Result<PosesResult, PosesError> {
+    let windows = dwell_windows(j, p);
+    if windows.is_empty() {
+        return Err(PosesError::NoDwells {
+            min_dwell_s: p.min_dwell_s,
+            max_speed_rad_s: p.max_speed_rad_s,
+        });
+    }
+    let clock = estimate_clock(model, j, tr, p)?;
+    let t_ctrl: Vec<f64> = tr.t_ns.iter().map(|&t| clock.to_controller(t)).collect();
+    let invalid_ctrl: Vec<f64> = tr.invalid_t_ns.iter().map(|&t| clock.to_controller(t)).collect();
+    let n = model.n_joints();
+    let mut poses = Vec::new();
+    let mut jk = 0;
+    let mut tk = 0;
+    for (id, &(a, b)) in windows.iter().enumerate() {
+        let pose_id = id as i64;
+        let dwell_q = |reason: &'static str, detail: String| QuarantineRow {
+            source: "poses".into(),
+            row: pose_id,
+            column: String::new(),
+            reason,
+            raw: format!("pose_id={pose_id} t_start_ns={a} t_end_ns={b} {detail}"),
+        };
+        // Joint mean.
+        while jk < j.t_ns.len() && j.t_ns[jk] < a {
+            jk += 1;
+        }
+        let mut q = vec![0.0; n];
+        let mut nj = 0;
+        let mut k = jk;
+        while k < j.t_ns.len() && j.t_ns[k] <= b {
+            for (i, qi) in q.iter_mut().enumerate() {
+                *qi += j.q[i][k];
+            }
+            nj += 1;
+            k += 1;
+        }
+        q.iter_mut().for_each(|x| *x /= nj.max(1) as f64);
+        // Beam breaks inside the window.
+        let breaks = invalid_ctrl
+            .iter()
+            .filter(|&&t| t >= a as f64 && t <= b as f64)
+            .count();
+        if breaks > 0 {
+            quarantine.push(dwell_q(
+                "dwell_dropout",
+                format!("{breaks} invalid tracker samples in the window"),
+            ));
+            continue;
+        }
+        while tk < t_ctrl.len() && t_ctrl[tk] < a as f64 {
+            tk += 1;
+        }
+        let mut idx = Vec::new();
+        let mut k = tk;
+        while k < t_ctrl.len() && t_ctrl[k] <= b as f64 {
+            idx.push(k);
+            k += 1;
+        }
+        // Outliers: far from the per-axis median.
+        let med = {
+            let mut c = [Vec::new(), Vec::new(), Vec::new()];
+            for &i in &idx {
+                for (ax, v) in c.iter_mut().enumerate() {
+                    v.push(tr.pos_m[i][ax]);
+                }
+            }
+            let mut m = Vector3::zeros();
+            for (ax, v) in c.iter_mut().enumerate() {
+                v.sort_by(|x, y| x.total_cmp(y));
+                m[ax] = if v.is_empty() { 0.0 } else { v[v.len() / 2] };
+            }
+            m
+        };
+        let mut kept = Vec::with_capacity(idx.len());
+        for &i in &idx {
+            if (tr.pos_m[i] - med).norm() > p.outlier_m {
+                quarantine.push(QuarantineRow {
+                    source: tracker_source.to_string(),
+                    row: tr.source_row[i],
+                    column: String::new(),
+                    reason: "tracker_outlier",
+                    raw: format!(
+                        "pose_id={pose_id} {:.3} mm from the dwell median",
+                        (tr.pos_m[i] - med).norm() * 1e3
+                    ),
+                });
+            } else {
+                kept.push(i);
+            }
+        }
+        if kept.len() < p.min_tracker_samples {
+            quarantine.push(dwell_q(
+                "dwell_few_samples",
+                format!("{} tracker samples, {} needed", kept.len(), p.min_tracker_samples),
+            ));
+            continue;
+        }
+        let mut mean = Vector3::zeros();
+        for &i in &kept {
+            mean += tr.pos_m[i];
+        }
+        mean /= kept.len() as f64;
+        let std_pos = (kept
+            .iter()
+            .map(|&i| (tr.pos_m[i] - mean).norm_squared())
+            .sum::<f64>()
+            / kept.len() as f64)
+            .sqrt();
+        let (quat, std_rot) = match &tr.quat_wxyz {
+            Some(qs) => {
+                let sel: Vec<[f64; 4]> = kept.iter().map(|&i| qs[i]).collect();
+                let m = mean_quaternion(&sel);
+                let s =
+                    (sel.iter().map(|x| quat_angle(x, &m).powi(2)).sum::<f64>() / sel.len() as f64).sqrt();
+                (Some(m), s)
+            }
+            None => (None, 0.0),
+        };
+        if std_pos > p.max_std_pos_m || std_rot > p.max_std_rot_rad {
+            quarantine.push(dwell_q(
+                "dwell_dispersion",
+                format!("std_pos_m={std_pos:.3e} std_rot_rad={std_rot:.3e}"),
+            ));
+            continue;
+        }
+        poses.push(DwellPose {
+            pose_id,
+            t_start_ns: a,
+            t_end_ns: b,
+            q,
+            pos_m: mean,
+            quat_wxyz: quat,
+            n_joint_samples: nj,
+            n_tracker_samples: kept.len(),
+            std_pos_m: std_pos,
+            std_rot_rad: std_rot,
+        });
+    }
+    Ok(PosesResult {
+        poses,
+        clock,
+        n_dwells: windows.len(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn eigen_mean_of_quaternions() {
+        let q = crate::lie::Se3::exp(&crate::lie::Twist::new(0.0, 0.0, 0.0, 0.3, -0.2, 0.1)).quat_wxyz();
+        // the same rotation with both signs averages to itself
+        let neg = q.map(|x| -x);
+        let m = mean_quaternion(&[q, neg, q]);
+        assert!(quat_angle(&m, &q) < 1e-7);
+    }
+
+    #[test]
+    fn dwell_windows_of_a_step_profile() {
+        // 100 Hz: still 0–2 s, move 2–3 s, still 3–5 s.
+        let mut j = Joints::default();
+        let mut q = Vec::new();
+        for k in 0..500 {
+            let t = k as f64 * 0.01;
+            j.t_ns.push((t * 1e9) as i64);
+            j.source_row.push(k + 1);
+            q.push(if t < 2.0 {
+                0.0
+            } else if t < 3.0 {
+                (t - 2.0) * 0.5
+            } else {
+                0.5
+            });
+        }
+        j.q = vec![q];
+        let w = dwell_windows(&j, &PosesParams::default());
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(w[0].1 < 2_000_000_000 && w[1].0 > 3_000_000_000);
+    }
+}
