@@ -10,6 +10,9 @@ pub struct Cli {
     /// Only print warnings and errors (for cron).
     #[arg(long, short, global = true)]
     pub quiet: bool,
+    /// Print the process's peak resident memory (VmHWM) to stderr at exit (for benchmarks).
+    #[arg(long, global = true, hide = true)]
+    pub report_peak_memory: bool,
     #[command(subcommand)]
     pub command: Command,
 }
@@ -214,6 +217,22 @@ pub struct BenchArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum BenchWhat {
+    /// Ingest + poses on a simulated long session (default: 1 hour, joint log and tracker at
+    /// 1 kHz): wall time, CSV throughput and peak memory of each stage (run as child processes).
+    Ingest {
+        /// Session length (s).
+        #[arg(long, default_value_t = 3600.0)]
+        duration_s: f64,
+        /// Joint log and tracker rate (Hz).
+        #[arg(long, default_value_t = 1000.0)]
+        rate_hz: f64,
+        /// Scratch folder for the generated logs and tables (removed afterwards unless --keep).
+        #[arg(long, default_value = "out/bench-ingest")]
+        dir: PathBuf,
+        /// Keep the generated files.
+        #[arg(long)]
+        keep: bool,
+    },
     /// Pose selection in the paper configuration: pool of random PA-10 poses within ±15° of
     /// home, L = 20, GA population 200 × 200 generations; O1–O5; GA, DETMAX, hybrid, random.
     Select {

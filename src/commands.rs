@@ -25,6 +25,12 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Calibrate(a) => calibrate(a),
         Command::Select(a) => select_cmd(a),
         Command::Bench(b) => match b.what {
+            BenchWhat::Ingest {
+                duration_s,
+                rate_hz,
+                dir,
+                keep,
+            } => bench_ingest(duration_s, rate_hz, &dir, keep),
             BenchWhat::Select {
                 pool,
                 poses_per_set,
@@ -484,12 +490,27 @@ fn ingest_cmd(a: IngestArgs) -> Result<(usize, usize, usize)> {
     let dir = session_dir(&a.session);
     let model = load_model(&dir.join(&sf.model))?;
     let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let mut q = Vec::new();
-    let joints = ingest::ingest_joints(dir, &sf.joints, &limits, &mut q)?;
-    let tracker = ingest::ingest_tracker(dir, &sf.tracker, &mut q)?;
+    // The two logs are independent: parse them on two threads; quarantine rows are merged
+    // in a fixed order (joints first), so the output does not depend on scheduling.
+    let (jr, tr) = std::thread::scope(|s| {
+        let j = s.spawn(|| {
+            let mut q = Vec::new();
+            ingest::ingest_joints(dir, &sf.joints, &limits, &mut q).map(|j| (j, q))
+        });
+        let t = s.spawn(|| {
+            let mut q = Vec::new();
+            ingest::ingest_tracker(dir, &sf.tracker, &mut q).map(|t| (t, q))
+        });
+        (j.join(), t.join())
+    });
+    let (joints, mut q) = jr.map_err(|_| anyhow::anyhow!("the joint-log reader panicked"))??;
+    let (tracker, qt) = tr.map_err(|_| anyhow::anyhow!("the tracker-log reader panicked"))??;
+    q.extend(qt);
     let n = model.n_joints();
+    let (n_joint_rows, n_tracker_rows, n_invalid) =
+        (joints.t_ns.len(), tracker.t_ns.len(), tracker.invalid_t_ns.len());
     table::write_table(
-        &mut table::joints_frame(&joints)?,
+        &mut table::joints_frame(joints)?,
         &a.out.join("joints.parquet"),
         schema::get("joints")?,
         n,
@@ -509,13 +530,13 @@ fn ingest_cmd(a: IngestArgs) -> Result<(usize, usize, usize)> {
     println!(
         "ingest {}: {} joint samples, {} tracker samples ({} flagged invalid); quarantined {} rows: {}",
         sf.robot,
-        joints.t_ns.len(),
-        tracker.t_ns.len(),
-        tracker.invalid_t_ns.len(),
+        n_joint_rows,
+        n_tracker_rows,
+        n_invalid,
         q.len(),
         count_reasons(&q)
     );
-    Ok((joints.t_ns.len(), tracker.t_ns.len(), q.len()))
+    Ok((n_joint_rows, n_tracker_rows, q.len()))
 }
 
 /// Stage poses; returns the number of poses.
@@ -552,4 +573,113 @@ fn poses_cmd(a: PosesArgs) -> Result<usize> {
         res.clock.correlation
     );
     Ok(res.poses.len())
+}
+
+/// Peak resident set size of this process (kB), from /proc/self/status.
+pub fn peak_rss_kb() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))
+        .and_then(|l| l.split_whitespace().nth(1))
+        .and_then(|v| v.parse().ok())
+}
+
+/// Runs this binary as a child; returns (wall s, stdout, peak RSS kB).
+fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
+    let exe = std::env::current_exe().context("locating the poecal binary")?;
+    let t0 = Instant::now();
+    let out = std::process::Command::new(exe)
+        .args(args)
+        .arg("--report-peak-memory")
+        .output()
+        .context("running a child poecal")?;
+    let dt = t0.elapsed().as_secs_f64();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        bail!("child poecal {:?} failed: {stderr}", args);
+    }
+    let kb = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("peak_rss_kb="))
+        .and_then(|v| v.parse().ok());
+    Ok((dt, String::from_utf8_lossy(&out.stdout).into_owned(), kb))
+}
+
+fn bench_ingest(duration_s: f64, rate_hz: f64, dir: &Path, keep: bool) -> Result<()> {
+    use poecal::sim::session::{self, SessionConfig};
+    let model_path = Path::new("datasets/models/pa10.toml");
+    let nominal = load_model(model_path)?;
+    // About 3.3 s per pose (2 s dwell on average + the move).
+    let n_poses = ((duration_s / 3.3).round() as usize).max(2);
+    let cfg = SessionConfig {
+        seed: 7,
+        n_poses,
+        joint_rate_hz: rate_hz,
+        tracker_rate_hz: rate_hz,
+        ..SessionConfig::default()
+    };
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let t0 = Instant::now();
+    let s = session::simulate(&nominal, &cfg)?;
+    let files = poecal::sim::files::render(&s);
+    let mut csv_bytes = 0usize;
+    for (name, body) in &files {
+        if name == "joints.csv" || name == "tracker.csv" {
+            csv_bytes += body.len();
+            table::write_text_atomic(&dir.join(name), body)?;
+        }
+    }
+    drop(files);
+    let t_sim = t0.elapsed().as_secs_f64();
+    let model_abs = std::fs::canonicalize(model_path).context("locating datasets/models/pa10.toml")?;
+    let session_text = std::fs::read_to_string("datasets/pa10-sim/session.toml")
+        .context("reading datasets/pa10-sim/session.toml")?
+        .replace("../models/pa10.toml", &model_abs.display().to_string());
+    table::write_text_atomic(&dir.join("session.toml"), &session_text)?;
+    println!(
+        "bench ingest: simulated {:.0} s session, {} dwells, joint log and tracker at {} Hz: {} + {} rows, {:.1} MB of CSV ({:.1} s to generate)",
+        *s.joint_t_ns.last().unwrap_or(&0) as f64 * 1e-9,
+        s.dwells.len(),
+        rate_hz,
+        s.joint_t_ns.len(),
+        s.tracker.len(),
+        csv_bytes as f64 / 1e6,
+        t_sim
+    );
+    drop(s);
+    let session = dir.join("session.toml");
+    let out = dir.join("tables");
+    let (t_ing, o1, m1) = timed_child(&[
+        "ingest",
+        "--session",
+        &session.display().to_string(),
+        "--out",
+        &out.display().to_string(),
+    ])?;
+    let (t_pos, o2, m2) = timed_child(&[
+        "poses",
+        "--session",
+        &session.display().to_string(),
+        "--dir",
+        &out.display().to_string(),
+    ])?;
+    print!("{o1}{o2}");
+    let mb = |kb: Option<u64>| kb.map_or("n/a".to_string(), |k| format!("{:.0} MB", k as f64 / 1024.0));
+    println!("  stage    wall s   throughput       peak RSS");
+    println!(
+        "  ingest   {:>6.2}   {:>7.1} MB/s CSV   {}",
+        t_ing,
+        csv_bytes as f64 / 1e6 / t_ing,
+        mb(m1)
+    );
+    println!("  poses    {:>6.2}   {:>15}   {}", t_pos, "", mb(m2));
+    println!(
+        "  total    {:>6.2}   {:>7.1} MB/s CSV",
+        t_ing + t_pos,
+        csv_bytes as f64 / 1e6 / (t_ing + t_pos)
+    );
+    if !keep {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    Ok(())
 }

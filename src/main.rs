@@ -20,7 +20,14 @@ fn main() -> std::process::ExitCode {
         .with_target(false)
         .without_time()
         .init();
-    match commands::run(args) {
+    let report = args.report_peak_memory;
+    let result = commands::run(args);
+    if report {
+        if let Some(kb) = commands::peak_rss_kb() {
+            eprintln!("peak_rss_kb={kb}");
+        }
+    }
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

@@ -102,7 +102,9 @@ pub fn write_table(
         match format {
             Format::Parquet => {
                 let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints));
+                // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB).
                 ParquetWriter::new(&mut f)
+                    .with_compression(ParquetCompression::Snappy)
                     .with_key_value_metadata(Some(md))
                     .finish(df)
                     .map_err(|e| io_err(path, e))?;
@@ -180,8 +182,13 @@ pub fn validate(df: &DataFrame, schema: &Schema, n_joints: usize, path: &Path) -
 /// A numeric column as f64 values; nulls and non-finite values are errors naming the row.
 pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
     let col = df.column(name).map_err(|e| io_err(path, e))?;
-    let cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
-    let ca = cast.f64().map_err(|e| io_err(path, e))?;
+    let cast;
+    let ca = if col.dtype() == &DataType::Float64 {
+        col.f64().map_err(|e| io_err(path, e))?
+    } else {
+        cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+        cast.f64().map_err(|e| io_err(path, e))?
+    };
     ca.iter()
         .enumerate()
         .map(|(row, v)| match v {
@@ -405,6 +412,7 @@ pub fn history_frame(h: &[crate::select::GenerationRecord]) -> Result<DataFrame,
 }
 
 fn opt_f64(name: &str, v: Vec<Option<f64>>) -> polars::prelude::Column {
+    // (small tables only; large ones build chunked arrays from iterators)
     polars::prelude::Column::new(name.into(), v)
 }
 
@@ -412,13 +420,13 @@ fn col_i64(name: &str, v: Vec<i64>) -> polars::prelude::Column {
     polars::prelude::Column::new(name.into(), v)
 }
 
-/// `joints` table.
-pub fn joints_frame(j: &crate::ingest::Joints) -> Result<DataFrame, TableError> {
-    let mut cols = vec![col_i64("t_ns", j.t_ns.clone())];
-    for (i, q) in j.q.iter().enumerate() {
-        cols.push(col_f64(&format!("q_{}", i + 1), q.clone()));
+/// `joints` table (consumes the columns).
+pub fn joints_frame(j: crate::ingest::Joints) -> Result<DataFrame, TableError> {
+    let mut cols = vec![col_i64("t_ns", j.t_ns)];
+    for (i, q) in j.q.into_iter().enumerate() {
+        cols.push(col_f64(&format!("q_{}", i + 1), q));
     }
-    cols.push(col_i64("source_row", j.source_row.clone()));
+    cols.push(col_i64("source_row", j.source_row));
     frame_from(cols)
 }
 
@@ -489,33 +497,37 @@ pub fn read_tracker(path: &Path) -> Result<crate::ingest::Tracker, TableError> {
         .iter()
         .map(|v| v.unwrap_or(false))
         .collect();
-    let opt = |name: &str| -> Result<Vec<Option<f64>>, TableError> {
-        let c = df
-            .column(name)
-            .map_err(|e| io_err(path, e))?
-            .cast(&DataType::Float64)
-            .map_err(|e| io_err(path, e))?;
-        Ok(c.f64().map_err(|e| io_err(path, e))?.iter().collect())
+    let col = |name: &str| -> Result<Float64Chunked, TableError> {
+        let c = df.column(name).map_err(|e| io_err(path, e))?;
+        let c = c.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+        Ok(c.f64().map_err(|e| io_err(path, e))?.clone())
     };
-    let (x, y, z) = (opt("x_m")?, opt("y_m")?, opt("z_m")?);
-    let (qw, qx, qy, qz) = (opt("qw")?, opt("qx")?, opt("qy")?, opt("qz")?);
+    let (x, y, z) = (col("x_m")?, col("y_m")?, col("z_m")?);
+    let (qw, qx, qy, qz) = (col("qw")?, col("qx")?, col("qy")?, col("qz")?);
+    drop(df);
     let mut out = crate::ingest::Tracker::default();
     let has_quat = qw.iter().zip(&valid).any(|(q, v)| *v && q.is_some());
     let mut quats = Vec::new();
+    let mut it = x
+        .iter()
+        .zip(y.iter())
+        .zip(z.iter())
+        .zip(qw.iter().zip(qx.iter()).zip(qy.iter().zip(qz.iter())));
     for k in 0..t_ns.len() {
+        let (((xv, yv), zv), ((wv, iv), (jv, lv))) = it.next().unwrap_or_default();
         if !valid[k] {
             out.invalid_t_ns.push(t_ns[k]);
             out.invalid_source_row.push(rows[k]);
             continue;
         }
-        let (Some(a), Some(b), Some(c)) = (x[k], y[k], z[k]) else {
+        let (Some(a), Some(b), Some(c)) = (xv, yv, zv) else {
             return Err(bad(path, k, "x_m", "a valid sample has no position".into()));
         };
         out.t_ns.push(t_ns[k]);
         out.source_row.push(rows[k]);
         out.pos_m.push(Vector3::new(a, b, c));
         if has_quat {
-            match (qw[k], qx[k], qy[k], qz[k]) {
+            match (wv, iv, jv, lv) {
                 (Some(w), Some(i), Some(j), Some(l)) => quats.push([w, i, j, l]),
                 _ => return Err(bad(path, k, "qw", "a valid sample has no orientation".into())),
             }

@@ -594,7 +594,9 @@ pub fn ingest_tracker(
     };
     let names_t = [cfg.time_column.clone()];
     let mut last = None;
-    let mut accepted: Vec<(i64, i64, Vec<f64>)> = Vec::new(); // (row, t_ns, values)
+    // Accepted rows, flat: row numbers, times and `width` values per row.
+    let width = value_cols.len();
+    let (mut acc_rows, mut acc_t, mut acc_v) = (Vec::new(), Vec::new(), Vec::<f64>::new());
     let mut invalid_t_ns = Vec::new();
     let mut invalid_source_row = Vec::new();
     while let Some((row, cells)) = rows.next_row(quarantine)? {
@@ -630,7 +632,9 @@ pub fn ingest_tracker(
         if !check_time(t_ns, &mut last, &src, *row, &cfg.time_column, cells, quarantine) {
             continue;
         }
-        accepted.push((*row, t_ns, v));
+        acc_rows.push(*row);
+        acc_t.push(t_ns);
+        acc_v.extend_from_slice(&v);
     }
     let mut out = Tracker {
         invalid_t_ns,
@@ -638,10 +642,12 @@ pub fn ingest_tracker(
         ..Tracker::default()
     };
     let to_m = |x: f64| cfg.length_unit.to_m(x);
+    let accepted =
+        || (0..acc_rows.len()).map(|k| (acc_rows[k], acc_t[k], &acc_v[k * width..(k + 1) * width]));
     match cfg.format {
         TrackerKind::Tmac | TrackerKind::Smr1 => {
             let mut quats = Vec::new();
-            for (row, t, v) in accepted {
+            for (row, t, v) in accepted() {
                 if cfg.format == TrackerKind::Tmac {
                     let q = match cfg.quaternion_order {
                         QuatOrder::Wxyz => [v[3], v[4], v[5], v[6]],
@@ -654,7 +660,7 @@ pub fn ingest_tracker(
                             row,
                             column: cfg.quaternion.join("/"),
                             reason: "quaternion_norm",
-                            raw: join_values(t, &v),
+                            raw: join_values(t, v),
                         });
                         continue;
                     }
@@ -669,8 +675,7 @@ pub fn ingest_tracker(
             }
         }
         TrackerKind::Smr3 => {
-            let pts: Vec<[Vector3<f64>; 3]> = accepted
-                .iter()
+            let pts: Vec<[Vector3<f64>; 3]> = accepted()
                 .map(|(_, _, v)| {
                     [
                         Vector3::new(to_m(v[0]), to_m(v[1]), to_m(v[2])),
@@ -687,23 +692,23 @@ pub fn ingest_tracker(
                 *m = median(&mut v);
             }
             let mut quats = Vec::new();
-            for ((row, t, v), p) in accepted.iter().zip(&pts) {
+            for ((row, t, v), p) in accepted().zip(&pts) {
                 let d = dist(p);
                 let worst = (0..3).map(|k| (d[k] - med[k]).abs()).fold(0.0, f64::max);
                 let frame = nest_frame(&p[0], &p[1], &p[2]);
                 match frame {
                     Some(f) if worst <= cfg.nest_tolerance_m => {
-                        out.t_ns.push(*t);
-                        out.source_row.push(*row);
+                        out.t_ns.push(t);
+                        out.source_row.push(row);
                         out.pos_m.push(f.trans);
                         quats.push(f.quat_wxyz());
                     }
                     _ => quarantine.push(QuarantineRow {
                         source: src.clone(),
-                        row: *row,
+                        row,
                         column: "P1/P2/P3".into(),
                         reason: "nest_shape",
-                        raw: join_values(*t, v),
+                        raw: join_values(t, v),
                     }),
                 }
             }

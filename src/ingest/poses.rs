@@ -153,20 +153,37 @@ pub fn dwell_windows(j: &Joints, p: &PosesParams) -> Vec<(i64, i64)> {
     out
 }
 
-/// Speed (m/s) of a sampled point path at the midpoints of consecutive samples; pairs
-/// across a gap longer than `max_gap_ns` are skipped.
-fn speed_profile(t_ns: &[i64], pos: &[Vector3<f64>], max_gap_ns: f64) -> (Vec<f64>, Vec<f64>) {
-    let mut t = Vec::with_capacity(t_ns.len());
-    let mut v = Vec::with_capacity(t_ns.len());
-    for k in 1..t_ns.len() {
-        let dt = (t_ns[k] - t_ns[k - 1]) as f64;
+/// Indices of a decimated series: samples at least `min_step_ns` apart (high-rate logs
+/// would otherwise turn position noise into speed noise).
+fn decimate(t_ns: &[i64], min_step_ns: i64) -> Vec<usize> {
+    let mut out = Vec::with_capacity(t_ns.len().min(
+        1 + (t_ns.last().copied().unwrap_or(0) - t_ns.first().copied().unwrap_or(0)).max(0) as usize
+            / min_step_ns.max(1) as usize,
+    ));
+    let mut last = i64::MIN;
+    for (k, &t) in t_ns.iter().enumerate() {
+        if last == i64::MIN || t - last >= min_step_ns {
+            out.push(k);
+            last = t;
+        }
+    }
+    out
+}
+
+/// Speed (m/s) of a point path sampled at `idx` (midpoint times); pairs across a gap
+/// longer than `max_gap_ns` are skipped; a median of three removes single-sample spikes.
+fn speed_profile(t_ns: &[i64], pos: &[Vector3<f64>], idx: &[usize], max_gap_ns: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut t = Vec::with_capacity(idx.len());
+    let mut v = Vec::with_capacity(idx.len());
+    for w in idx.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let dt = (t_ns[b] - t_ns[a]) as f64;
         if dt <= 0.0 || dt > max_gap_ns {
             continue;
         }
-        t.push(0.5 * (t_ns[k] + t_ns[k - 1]) as f64);
-        v.push((pos[k] - pos[k - 1]).norm() / (dt * 1e-9));
+        t.push(0.5 * (t_ns[b] + t_ns[a]) as f64);
+        v.push((pos[b] - pos[a]).norm() / (dt * 1e-9));
     }
-    // Median of three: a single outlier sample makes two speed spikes; this removes them.
     let m = v.len();
     let mut f = v.clone();
     for k in 1..m.saturating_sub(1) {
@@ -275,23 +292,28 @@ pub fn estimate_clock(
     p: &PosesParams,
 ) -> Result<ClockFit, PosesError> {
     let n = model.n_joints();
-    let mut q = vec![0.0; n];
-    let fk_pos: Vec<Vector3<f64>> = (0..j.t_ns.len())
-        .map(|k| {
-            for (i, qi) in q.iter_mut().enumerate() {
-                *qi = j.q[i][k];
-            }
-            model.fk_unchecked(&q).end.trans
-        })
-        .collect();
     let med_dt = |t: &[i64]| {
         let mut d: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
         d.sort_unstable();
         d.get(d.len() / 2).copied().unwrap_or(1) as f64
     };
+    // Speeds over at least 40 ms (or the sample spacing if coarser).
     let (dt_j, dt_t) = (med_dt(&j.t_ns), med_dt(&tr.t_ns));
-    let (tf, vf) = speed_profile(&j.t_ns, &fk_pos, 3.0 * dt_j);
-    let (tt, vt) = speed_profile(&tr.t_ns, &tr.pos_m, 3.0 * dt_t);
+    let step_j = (40e6f64).max(dt_j) as i64;
+    let step_t = (40e6f64).max(dt_t) as i64;
+    let idx_j = decimate(&j.t_ns, step_j);
+    let idx_t = decimate(&tr.t_ns, step_t);
+    let mut q = vec![0.0; n];
+    let mut fk_pos = vec![Vector3::zeros(); j.t_ns.len()];
+    for &k in &idx_j {
+        for (i, qi) in q.iter_mut().enumerate() {
+            *qi = j.q[i][k];
+        }
+        fk_pos[k] = model.fk_unchecked(&q).end.trans;
+    }
+    let (dt_j, dt_t) = (step_j as f64 * 1.5, step_t as f64 * 1.5);
+    let (tf, vf) = speed_profile(&j.t_ns, &fk_pos, &idx_j, 3.0 * dt_j);
+    let (tt, vt) = speed_profile(&tr.t_ns, &tr.pos_m, &idx_t, 3.0 * dt_t);
     let fk_i = Interp {
         t: &tf,
         v: &vf,
