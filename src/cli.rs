@@ -19,6 +19,15 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
+    /// Run a pipeline (default: pipelines/default.toml, the bundled session end to end).
+    Run(RunArgs),
+    /// List the stage kinds with their parameters and tables.
+    Stages,
+    /// What a run wrote: every table in a folder with rows, columns and metadata.
+    Tables {
+        /// Output folder, e.g. out/default.
+        dir: PathBuf,
+    },
     /// Calibration round trip on the bundled nominal PA-10: hidden errors, simulated tracker
     /// measurements, calibration, verification on unseen poses.
     Roundtrip(RoundtripArgs),
@@ -79,6 +88,25 @@ pub struct RoundtripArgs {
     /// Output folder for the calibrated model and tables.
     #[arg(long, default_value = "out/roundtrip")]
     pub out: PathBuf,
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Pipeline file.
+    #[arg(default_value = "pipelines/default.toml")]
+    pub pipeline: PathBuf,
+    /// Output folder (default: out/<pipeline name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override a stage parameter: --set select.index=O1 (repeatable).
+    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
+    pub set: Vec<String>,
+    /// Run every stage, whatever the lock file says.
+    #[arg(long)]
+    pub force: bool,
+    /// Run this stage and everything downstream of it.
+    #[arg(long)]
+    pub from: Option<String>,
 }
 
 #[derive(Args, Debug)]

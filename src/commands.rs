@@ -1,8 +1,8 @@
 //! Subcommand implementations: validated arguments in, library calls, files and reports out.
 
 use crate::cli::{
-    BenchWhat, CalibrateArgs, Cli, Command, FkArgs, IngestArgs, PosesArgs, RoundtripArgs, SelectArgs,
-    SimulateArgs,
+    BenchWhat, CalibrateArgs, Cli, Command, FkArgs, IngestArgs, PosesArgs, RoundtripArgs, RunArgs,
+    SelectArgs, SimulateArgs,
 };
 use anyhow::{Context, Result, bail};
 use poecal::identification::{self, CalibOptions, DeviationSummary, Measurement};
@@ -17,6 +17,27 @@ use std::time::Instant;
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
+        Command::Run(a) => run_pipeline(a),
+        Command::Stages => {
+            for k in poecal::stages::kinds() {
+                println!("{:<12} {}", k.name, k.summary);
+                println!(
+                    "  uses:   {}",
+                    if k.uses.is_empty() {
+                        "(session files)".to_string()
+                    } else {
+                        k.uses.join(", ")
+                    }
+                );
+                println!("  writes: {}", k.writes.join(", "));
+                for (name, default, meaning) in k.params {
+                    println!("  param {name} = {default}: {meaning}");
+                }
+                println!();
+            }
+            Ok(())
+        }
+        Command::Tables { dir } => list_tables(&dir),
         Command::Roundtrip(a) => roundtrip(a),
         Command::Fk(a) => fk(a),
         Command::Simulate(a) => simulate(a),
@@ -680,6 +701,176 @@ fn bench_ingest(duration_s: f64, rate_hz: f64, dir: &Path, keep: bool) -> Result
     );
     if !keep {
         let _ = std::fs::remove_dir_all(dir);
+    }
+    Ok(())
+}
+
+fn run_pipeline(a: RunArgs) -> Result<()> {
+    let opts = poecal::pipeline::RunOptions {
+        out: a.out.clone(),
+        force: a.force,
+        from: a.from.clone(),
+        set: a.set.clone(),
+    };
+    let t0 = Instant::now();
+    let report = poecal::pipeline::run(&a.pipeline, &opts)?;
+    let ran = report.stages.iter().filter(|s| s.ran).count();
+    println!(
+        "pipeline {}: {} stage instances, {} ran, {} skipped (unchanged) in {:.2} s; tables in {}",
+        report.pipeline,
+        report.stages.len(),
+        ran,
+        report.stages.len() - ran,
+        t0.elapsed().as_secs_f64(),
+        report.out.display()
+    );
+    print_summary(&report.out)?;
+    Ok(())
+}
+
+/// The short summary of a run folder: whatever of the standard tables it holds.
+fn print_summary(out: &Path) -> Result<()> {
+    let get = |name: &str| -> Option<polars::prelude::DataFrame> {
+        let p = out.join(format!("{name}.parquet"));
+        p.exists().then(|| table::read_table(&p).ok()).flatten()
+    };
+    let count_poses = |name: &str| {
+        get(name).map(|q| {
+            let r = q.column("source").and_then(|c| c.str().cloned()).ok();
+            r.map(|r| r.iter().filter(|s| *s == Some("poses")).count())
+                .unwrap_or(0)
+        })
+    };
+    if let Some(p) = get("poses") {
+        println!(
+            "  poses: {} found, {} dwells quarantined, {} rows quarantined at ingest",
+            p.height(),
+            count_poses("poses_quarantine").unwrap_or(0),
+            get("quarantine").map(|q| q.height()).unwrap_or(0)
+        );
+    }
+    if let Some(r) = get("registration") {
+        let v = table::f64_column(&r, "rms_residual_m", Path::new("registration"))?;
+        println!(
+            "  registration residual (nominal FK vs measured, RMS): {:.3} mm",
+            v[0] * 1e3
+        );
+    }
+    if let Some(s) = get("selection") {
+        let v = table::f64_column(&s, "index_value", Path::new("selection"))?;
+        let idx = s
+            .column("index")
+            .ok()
+            .and_then(|c| c.str().ok().and_then(|x| x.get(0).map(|s| s.to_string())));
+        println!(
+            "  selection: {} poses, {} = {:.6}",
+            s.height(),
+            idx.unwrap_or_default(),
+            v.first().copied().unwrap_or(f64::NAN)
+        );
+    }
+    if let Some(v) = get("verification_summary") {
+        let path = Path::new("verification_summary");
+        let set = v
+            .column("set")
+            .and_then(|c| c.str().cloned())
+            .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        let model = v
+            .column("model")
+            .and_then(|c| c.str().cloned())
+            .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        let n = table::i64_column(&v, "n_poses", path)?;
+        let dp = table::f64_column(&v, "mean_pos_err_m", path)?;
+        let dr = table::f64_column(&v, "mean_rot_err_rad", path)?;
+        println!(
+            "  {:<13} {:<11} {:>5} {:>12} {:>13}",
+            "set", "model", "poses", "ΔP mean (mm)", "ΔR mean (rad)"
+        );
+        for k in 0..v.height() {
+            println!(
+                "  {:<13} {:<11} {:>5} {:>12.4} {:>13.6}",
+                set.get(k).unwrap_or(""),
+                model.get(k).unwrap_or(""),
+                n[k],
+                dp[k] * 1e3,
+                dr[k]
+            );
+        }
+    }
+    if let Some(t) = get("paper_table1") {
+        println!("\n  paper_table1:");
+        print_table1(&t)?;
+    }
+    Ok(())
+}
+
+fn print_table1(t: &polars::prelude::DataFrame) -> Result<()> {
+    let path = Path::new("paper_table1");
+    let ty = t
+        .column("type")
+        .and_then(|c| c.str().cloned())
+        .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+    let n = table::i64_column(t, "n_calibration_poses", path)?;
+    let f = |c: &str| table::f64_column(t, c, path);
+    let (a, b, c, d) = (
+        f("calibration_pos_err_mm")?,
+        f("calibration_rot_err_rad")?,
+        f("verification_pos_err_mm")?,
+        f("verification_rot_err_rad")?,
+    );
+    println!(
+        "  {:<20} {:>5} | {:>14} {:>15} | {:>14} {:>15}",
+        "type", "poses", "cal ΔP (mm)", "cal ΔR (rad)", "ver ΔP (mm)", "ver ΔR (rad)"
+    );
+    for k in 0..t.height() {
+        println!(
+            "  {:<20} {:>5} | {:>14.4} {:>15.6} | {:>14.4} {:>15.6}",
+            ty.get(k).unwrap_or(""),
+            n[k],
+            a[k],
+            b[k],
+            c[k],
+            d[k]
+        );
+    }
+    Ok(())
+}
+
+fn list_tables(dir: &Path) -> Result<()> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("reading {}", dir.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    files.sort();
+    for p in files {
+        let f = std::fs::File::open(&p)?;
+        let mut reader = <polars::prelude::ParquetReader<_> as polars::prelude::SerReader<_>>::new(f);
+        let md = reader
+            .get_metadata()
+            .ok()
+            .and_then(|m| m.key_value_metadata().clone());
+        let df = table::read_table(&p)?;
+        let name = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        println!("{name}: {} rows × {} columns", df.height(), df.width());
+        let cols: Vec<String> = df
+            .columns()
+            .iter()
+            .map(|c| format!("{} {}", c.name(), c.dtype()))
+            .collect();
+        println!("  columns: {}", cols.join(", "));
+        if let Some(kv) = md {
+            for e in kv
+                .iter()
+                .filter(|e| e.key.starts_with("poecal.") && e.key != "poecal.units")
+            {
+                println!("  {} = {}", e.key, e.value.clone().unwrap_or_default());
+            }
+        }
     }
     Ok(())
 }

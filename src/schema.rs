@@ -133,13 +133,20 @@ impl Schema {
 
 const SOURCES: &[(&str, &str)] = &[
     (
+        "calibrated_frames",
+        include_str!("../schemas/calibrated_frames.toml"),
+    ),
+    (
         "calibration_iterations",
         include_str!("../schemas/calibration_iterations.toml"),
     ),
     ("fk_poses", include_str!("../schemas/fk_poses.toml")),
+    ("frames", include_str!("../schemas/frames.toml")),
+    ("gross_errors", include_str!("../schemas/gross_errors.toml")),
     ("joint_poses", include_str!("../schemas/joint_poses.toml")),
     ("joints", include_str!("../schemas/joints.toml")),
     ("measured_poses", include_str!("../schemas/measured_poses.toml")),
+    ("paper_table1", include_str!("../schemas/paper_table1.toml")),
     ("parameters", include_str!("../schemas/parameters.toml")),
     ("poses", include_str!("../schemas/poses.toml")),
     ("quarantine", include_str!("../schemas/quarantine.toml")),
@@ -156,12 +163,18 @@ const SOURCES: &[(&str, &str)] = &[
         "raw_tracker_tmac",
         include_str!("../schemas/raw_tracker_tmac.toml"),
     ),
+    ("registration", include_str!("../schemas/registration.toml")),
     ("selection", include_str!("../schemas/selection.toml")),
     (
         "selection_history",
         include_str!("../schemas/selection_history.toml"),
     ),
     ("tracker", include_str!("../schemas/tracker.toml")),
+    ("verification", include_str!("../schemas/verification.toml")),
+    (
+        "verification_summary",
+        include_str!("../schemas/verification_summary.toml"),
+    ),
 ];
 
 fn all_parsed() -> &'static Result<Vec<Schema>, SchemaError> {
@@ -184,6 +197,17 @@ fn all_parsed() -> &'static Result<Vec<Schema>, SchemaError> {
             })
             .collect()
     })
+}
+
+/// The schema of an output declared as `declared` by a stage kind (several outputs share
+/// a schema: a pool and verification poses are `measured_poses` tables).
+pub fn schema_of_output(declared: &str) -> &str {
+    match declared {
+        "pool" | "verification_poses" => "measured_poses",
+        "fk_nominal" => "fk_poses",
+        "poses_quarantine" => "quarantine",
+        other => other,
+    }
 }
 
 /// Names of all known tables, sorted.

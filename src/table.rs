@@ -256,7 +256,16 @@ pub fn read_joint_poses(path: &Path, n_joints: usize) -> Result<(Vec<i64>, Vec<V
 /// Reads a `measured_poses` table into measurements (quaternions are normalised; a
 /// quaternion far from unit norm is an error).
 pub fn read_measured_poses(path: &Path, n_joints: usize) -> Result<Vec<Measurement>, TableError> {
-    let df = read_table(path)?;
+    measurements_from_df(&read_table(path)?, n_joints, path)
+}
+
+/// Measurements from a `measured_poses`-shaped table; `path` names it in errors.
+pub fn measurements_from_df(
+    df: &DataFrame,
+    n_joints: usize,
+    path: &Path,
+) -> Result<Vec<Measurement>, TableError> {
+    let df = df.clone();
     validate(&df, schema::get("measured_poses")?, n_joints, path)?;
     let ids = i64_column(&df, "pose_id", path)?;
     check_unique(&ids, path)?;
@@ -432,8 +441,16 @@ pub fn joints_frame(j: crate::ingest::Joints) -> Result<DataFrame, TableError> {
 
 /// Reads a `joints` table back.
 pub fn read_joints(path: &Path, n_joints: usize) -> Result<crate::ingest::Joints, TableError> {
-    let df = read_table(path)?;
-    validate(&df, schema::get("joints")?, n_joints, path)?;
+    joints_from_df(&read_table(path)?, n_joints, path)
+}
+
+/// Joints from a `joints` table.
+pub fn joints_from_df(
+    df: &DataFrame,
+    n_joints: usize,
+    path: &Path,
+) -> Result<crate::ingest::Joints, TableError> {
+    validate(df, schema::get("joints")?, n_joints, path)?;
     Ok(crate::ingest::Joints {
         t_ns: i64_column(&df, "t_ns", path)?,
         source_row: i64_column(&df, "source_row", path)?,
@@ -485,7 +502,11 @@ pub fn tracker_frame(t: &crate::ingest::Tracker) -> Result<DataFrame, TableError
 
 /// Reads a `tracker` table back.
 pub fn read_tracker(path: &Path) -> Result<crate::ingest::Tracker, TableError> {
-    let df = read_table(path)?;
+    tracker_from_df(read_table(path)?, path)
+}
+
+/// Tracker samples from a `tracker` table (consumed to keep the peak memory low).
+pub fn tracker_from_df(df: DataFrame, path: &Path) -> Result<crate::ingest::Tracker, TableError> {
     validate(&df, schema::get("tracker")?, 0, path)?;
     let t_ns = i64_column(&df, "t_ns", path)?;
     let rows = i64_column(&df, "source_row", path)?;
