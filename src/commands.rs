@@ -797,6 +797,20 @@ fn print_summary(out: &Path) -> Result<()> {
             );
         }
     }
+    if let Some(t) = get("exp2_summary") {
+        println!("\n  exp2_summary (Fig. 5: random sets of each size; means):");
+        let ty = t
+            .column("type")
+            .and_then(|c| c.str().cloned())
+            .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        let keep: Vec<u32> = (0..t.height() as u32)
+            .filter(|&k| ty.get(k as usize).is_some_and(|s| s.starts_with("mean")))
+            .collect();
+        let means = t
+            .take(&polars::prelude::IdxCa::from_vec("k".into(), keep))
+            .map_err(|e| anyhow::anyhow!(e.to_string()))?;
+        print_table1(&means)?;
+    }
     if let Some(t) = get("paper_table1") {
         println!("\n  paper_table1:");
         print_table1(&t)?;

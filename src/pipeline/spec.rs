@@ -33,7 +33,8 @@ pub struct StageDef {
     pub uses: Vec<String>,
     #[serde(default)]
     pub writes: Vec<String>,
-    /// Parameter lists to expand over: one instance per combination.
+    /// Lists to expand over: one instance per combination. Keys fill `{key}` in table names
+    /// and set the parameter of the same name when the kind has one.
     #[serde(default)]
     pub matrix: BTreeMap<String, Vec<toml::Value>>,
 }
@@ -140,7 +141,7 @@ pub fn expand_and_check(p: &Pipeline, origin: &str) -> Result<Vec<Instance>, Str
             )));
         };
         let known: Vec<&str> = kind.params.iter().map(|p| p.0).collect();
-        for key in d.params.keys().chain(d.matrix.keys()) {
+        for key in d.params.keys() {
             if !known.contains(&key.as_str()) {
                 let hint = stages::did_you_mean(key, known.iter().copied())
                     .map(|s| format!(" (did you mean '{s}'?)"))
@@ -211,9 +212,13 @@ pub fn expand_and_check(p: &Pipeline, origin: &str) -> Result<Vec<Instance>, Str
                 }
                 s
             };
+            // Matrix keys name the instances and fill `{key}` in table names; a key that is
+            // also a parameter of the kind sets that parameter.
             let mut params = d.params.clone();
             for (k, v) in &combo {
-                params.insert(k.clone(), v.clone());
+                if known.contains(&k.as_str()) {
+                    params.insert(k.clone(), v.clone());
+                }
             }
             let name = if combo.is_empty() {
                 d.name.clone()
@@ -243,6 +248,33 @@ pub fn expand_and_check(p: &Pipeline, origin: &str) -> Result<Vec<Instance>, Str
                 line,
             });
         }
+    }
+    // `uses` patterns with one '*' stand for every written table that matches, in order.
+    let written: Vec<String> = instances.iter().flat_map(|i| i.writes.iter().cloned()).collect();
+    for inst in instances.iter_mut() {
+        let mut uses = Vec::new();
+        for u in &inst.uses {
+            match u.split_once('*') {
+                Some((pre, post)) => {
+                    let m: Vec<String> = written
+                        .iter()
+                        .filter(|w| {
+                            w.len() >= pre.len() + post.len() && w.starts_with(pre) && w.ends_with(post)
+                        })
+                        .cloned()
+                        .collect();
+                    if m.is_empty() {
+                        return Err(format!(
+                            "{origin}:{}: stage '{}': no table matches '{u}'",
+                            inst.line, inst.name
+                        ));
+                    }
+                    uses.extend(m);
+                }
+                None => uses.push(u.clone()),
+            }
+        }
+        inst.uses = uses;
     }
     // Writers.
     let mut writer: BTreeMap<&str, &Instance> = BTreeMap::new();

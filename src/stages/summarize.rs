@@ -11,11 +11,14 @@ pub fn kind() -> Kind {
     Kind {
         name: "summarize",
         summary: "one row per verification_summary table: calibrated ΔP, ΔR on calibration and verification poses",
-        params: &[(
-            "labels",
-            "table names",
-            "row labels, one per used table, e.g. [\"A-Optimality\", …]",
-        )],
+        params: &[
+            ("labels", "table names", "row labels, one per used table"),
+            (
+                "means_by_size",
+                "false",
+                "append one row per calibration-set size with the means (Fig. 5)",
+            ),
+        ],
         uses: &["verification_summary…"],
         writes: &["paper_table1"],
         run,
@@ -71,10 +74,23 @@ fn run(ctx: &StageCtx, inputs: &Tables, p: &Params) -> Result<Tables, StageError
             pick(df, name, "verification", "calibrated", "mean_rot_err_rad")?,
         ]);
     }
+    let mut labels = labels;
+    let mut sources = ctx.uses.clone();
+    if p.bool("means_by_size", false)? {
+        let sizes: std::collections::BTreeSet<i64> = rows.iter().map(|r| r[0] as i64).collect();
+        for n in sizes.into_iter().rev() {
+            let g: Vec<&[f64; 5]> = rows.iter().filter(|r| r[0] as i64 == n).collect();
+            let mean = |k: usize| g.iter().map(|r| r[k]).sum::<f64>() / g.len() as f64;
+            let row = [n as f64, mean(1), mean(2), mean(3), mean(4)];
+            labels.push(format!("mean of {} sets of {n}", g.len()));
+            sources.push(String::new());
+            rows.push(row);
+        }
+    }
     let col = |k: usize| rows.iter().map(|r| r[k]).collect::<Vec<f64>>();
     let out = table::frame_from(vec![
         Column::new("type".into(), labels),
-        Column::new("source".into(), ctx.uses.clone()),
+        Column::new("source".into(), sources),
         Column::new(
             "n_calibration_poses".into(),
             rows.iter().map(|r| r[0] as i64).collect::<Vec<_>>(),

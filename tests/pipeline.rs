@@ -1,0 +1,231 @@
+//! The pipeline runner through the CLI: incremental reruns, kill -9 safety, determinism
+//! across thread counts, bad pipeline files.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn cmd(args: &[&str], envs: &[(&str, &str)]) -> (bool, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_poecal"));
+    c.args(args).current_dir(root());
+    for (k, v) in envs {
+        c.env(k, v);
+    }
+    let out = c.output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poecal-pipe-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Content hashes of every table in a run folder.
+fn hashes(dir: &Path) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "parquet") {
+            let name = p.file_name().unwrap().to_string_lossy().into_owned();
+            m.insert(name, poecal::pipeline::lock::hash_file(&p).unwrap());
+        }
+    }
+    m
+}
+
+fn ran(stdout: &str) -> usize {
+    // "pipeline default: 9 stage instances, N ran, ..."
+    let after = stdout.split(" stage instances, ").nth(1).unwrap_or("");
+    after
+        .split(' ')
+        .next()
+        .unwrap_or("0")
+        .parse()
+        .unwrap_or(usize::MAX)
+}
+
+#[test]
+fn skips_unchanged_and_reruns_only_affected_stages() {
+    let out = tmp("incr");
+    let (ok, o, e) = cmd(&["run", "--out", s(&out)], &[]);
+    assert!(ok, "{e}");
+    assert_eq!(ran(&o), 9, "{o}");
+    assert!(o.contains("verification  calibrated"), "{o}");
+    let first = hashes(&out);
+    assert_eq!(first.len(), 19, "{first:?}");
+    let (ok, o, e) = cmd(&["run", "--out", s(&out)], &[]);
+    assert!(ok, "{e}");
+    assert_eq!(ran(&o), 0, "an unchanged rerun runs nothing: {o}");
+    assert!(
+        e.contains("skip calibrate") && e.contains("unchanged"),
+        "every skip is explained: {e}"
+    );
+    // A changed parameter reruns that stage and what depends on its outputs.
+    let (ok, o, e) = cmd(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
+    assert!(ok, "{e}");
+    assert_eq!(ran(&o), 3, "select, calibrate, verify: {o}");
+    assert!(
+        e.contains("run  select") && e.contains("definition or params changed"),
+        "{e}"
+    );
+    assert!(e.contains("input 'selection' changed"), "{e}");
+    // A modified output is detected and rebuilt.
+    std::fs::write(out.join("gross_errors.parquet"), b"garbage").unwrap();
+    let (ok, _, e) = cmd(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
+    assert!(ok, "{e}");
+    assert!(e.contains("output 'gross_errors' was modified"), "{e}");
+    let (ok, o, _) = cmd(
+        &[
+            "run",
+            "--out",
+            s(&out),
+            "--from",
+            "calibrate",
+            "--set",
+            "select.index=O1",
+        ],
+        &[],
+    );
+    assert!(ok);
+    assert_eq!(ran(&o), 2, "--from calibrate runs calibrate and verify: {o}");
+}
+
+#[test]
+fn identical_tables_whatever_the_thread_count() {
+    let a = tmp("t1");
+    let b = tmp("t2");
+    let (ok, _, e) = cmd(&["run", "--out", s(&a)], &[("RAYON_NUM_THREADS", "1")]);
+    assert!(ok, "{e}");
+    let (ok, _, e) = cmd(&["run", "--out", s(&b)], &[("RAYON_NUM_THREADS", "2")]);
+    assert!(ok, "{e}");
+    assert_eq!(hashes(&a), hashes(&b));
+}
+
+#[test]
+fn kill_9_then_rerun_gives_the_same_tables() {
+    let reference = tmp("ref");
+    let (ok, _, e) = cmd(&["run", "--out", s(&reference)], &[]);
+    assert!(ok, "{e}");
+    let want = hashes(&reference);
+    for (i, delay_ms) in [60u64, 150, 250, 400].into_iter().enumerate() {
+        let out = tmp(&format!("kill{i}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_poecal"))
+            .args(["run", "-q", "--out", s(&out)])
+            .current_dir(root())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(delay_ms));
+        let _ = child.kill(); // SIGKILL
+        let _ = child.wait();
+        // Whatever was written is a complete table or nothing (no temporary file survives
+        // the next run), and the rerun finishes the job.
+        let (ok, _, e) = cmd(&["run", "-q", "--out", s(&out)], &[]);
+        assert!(ok, "{e}");
+        assert_eq!(hashes(&out), want, "after a kill at {delay_ms} ms");
+        let leftovers: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .collect();
+        assert!(leftovers.is_empty());
+    }
+}
+
+#[test]
+fn bad_pipelines_fail_before_any_stage_runs() {
+    let d = tmp("bad");
+    std::fs::create_dir_all(&d).unwrap();
+    let good = std::fs::read_to_string(root().join("pipelines/default.toml"))
+        .unwrap()
+        .replace(
+            "../datasets/pa10-sim/session.toml",
+            s(&root().join("datasets/pa10-sim/session.toml")),
+        );
+    let cases = [
+        (
+            good.replace("kind = \"gross_error\"", "kind = \"gross_eror\""),
+            "did you mean 'gross_error'",
+        ),
+        (
+            good.replace("verify = 60, seed = 1", "verfy = 60, seed = 1"),
+            "unknown parameter 'verfy'",
+        ),
+        (
+            good.replace(
+                "uses = [\"pool\", \"selection\"]",
+                "uses = [\"pool\", \"selektion\"]",
+            ),
+            "which no stage writes",
+        ),
+        (
+            good.replace("writes = [\"gross_errors\"]", "writes = [\"selection\"]"),
+            "is written by both",
+        ),
+        (
+            good.replace("datasets/pa10-sim/session.toml", "datasets/nowhere/session.toml"),
+            "nowhere/session.toml",
+        ),
+    ];
+    for (i, (text, expect)) in cases.iter().enumerate() {
+        let p = d.join(format!("p{i}.toml"));
+        std::fs::write(&p, text).unwrap();
+        let out = d.join(format!("out{i}"));
+        let (ok, _, e) = cmd(&["run", s(&p), "--out", s(&out)], &[]);
+        assert!(!ok, "case {i} should fail");
+        assert!(e.contains(expect), "case {i}: {e}");
+        if i < 4 {
+            assert!(e.contains(&format!("p{i}.toml:")), "case {i} names the line: {e}");
+        }
+        assert!(!out.exists(), "case {i}: no output folder");
+    }
+    // Too few poses for the identifiable parameters: a clear stage error.
+    let p = d.join("few.toml");
+    std::fs::write(&p, good.replace("poses_per_set = 20", "poses_per_set = 5")).unwrap();
+    let (ok, _, e) = cmd(&["run", s(&p), "--out", s(&d.join("few"))], &[]);
+    assert!(
+        !ok && e.contains("stage 'select'") && e.contains("at least 6 poses"),
+        "{e}"
+    );
+}
+
+#[test]
+fn paper_pipeline_writes_table1() {
+    let out = tmp("paper");
+    let (ok, o, e) = cmd(&["run", "pipelines/paper.toml", "--out", s(&out), "-q"], &[]);
+    assert!(ok, "{e}");
+    assert!(
+        o.contains("paper_table1") && o.contains("G-Optimality") && o.contains("50 Random Pose"),
+        "{o}"
+    );
+    let t = poecal::table::read_table(&out.join("paper_table1.parquet")).unwrap();
+    assert_eq!(t.height(), 5);
+    let ver = poecal::table::f64_column(&t, "verification_pos_err_mm", Path::new("t")).unwrap();
+    // Calibration lowers the error far below the ~2 mm of the registered nominal model.
+    assert!(ver.iter().all(|v| *v > 0.01 && *v < 1.0), "{ver:?}");
+    let e2 = poecal::table::read_table(&out.join("exp2_summary.parquet")).unwrap();
+    assert_eq!(e2.height(), 49 + 7);
+    let (ok, o, _) = cmd(&["tables", s(&out)], &[]);
+    assert!(
+        ok && o.contains("paper_table1: 5 rows") && o.contains("poecal.schema_version = 1"),
+        "{o}"
+    );
+    let (ok, o, _) = cmd(&["stages"], &[]);
+    assert!(
+        ok && o.contains("register") && o.contains("param verify = 60"),
+        "{o}"
+    );
+}
