@@ -17,7 +17,7 @@ use std::time::Instant;
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run(a) => run_pipeline(a),
+        Command::Run(a) => run_pipeline(a, cli.quiet),
         Command::Stages => {
             for k in poecal::stages::kinds() {
                 println!("{:<12} {}", k.name, k.summary);
@@ -705,7 +705,7 @@ fn bench_ingest(duration_s: f64, rate_hz: f64, dir: &Path, keep: bool) -> Result
     Ok(())
 }
 
-fn run_pipeline(a: RunArgs) -> Result<()> {
+fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
     let opts = poecal::pipeline::RunOptions {
         out: a.out.clone(),
         force: a.force,
@@ -713,7 +713,23 @@ fn run_pipeline(a: RunArgs) -> Result<()> {
         set: a.set.clone(),
     };
     let t0 = Instant::now();
-    let report = poecal::pipeline::run(&a.pipeline, &opts)?;
+    // A progress bar across stage instances on a terminal (hidden for --quiet and pipes).
+    let bar = if quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let report = poecal::pipeline::run_with_progress(&a.pipeline, &opts, &mut |done, total, name| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(name.to_string());
+    })?;
+    bar.finish_and_clear();
     let ran = report.stages.iter().filter(|s| s.ran).count();
     println!(
         "pipeline {}: {} stage instances, {} ran, {} skipped (unchanged) in {:.2} s; tables in {}",

@@ -100,6 +100,15 @@ fn clean_temporaries(dir: &Path) {
 
 /// Runs a pipeline file.
 pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
+    run_with_progress(path, opts, &mut |_, _, _| {})
+}
+
+/// [`run`], calling `progress(done, total, instance)` before each stage instance.
+pub fn run_with_progress(
+    path: &Path,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<RunReport, PipelineError> {
     let (p, instances) = load(path, &opts.set)?;
     let base = path
         .parent()
@@ -159,7 +168,9 @@ pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
     let kinds = stages::kinds();
     let mut reports = Vec::new();
     let mut ran_tables: BTreeSet<String> = BTreeSet::new();
-    for inst in &instances {
+    let total = instances.len();
+    for (done, inst) in instances.iter().enumerate() {
+        progress(done, total, &inst.name);
         let kind = kinds
             .iter()
             .find(|k| k.name == inst.kind)
@@ -260,6 +271,7 @@ pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
             seconds: secs,
         });
     }
+    progress(total, total, "");
     // Entries of stages no longer in the pipeline are dropped from the lock.
     let names: BTreeSet<&str> = instances.iter().map(|i| i.name.as_str()).collect();
     let before = lk.entries.len();
