@@ -107,6 +107,16 @@ pub struct RunArgs {
     /// Run this stage and everything downstream of it.
     #[arg(long)]
     pub from: Option<String>,
+    /// Run the pipeline once per session below this folder (every folder with a
+    /// session.toml) into one Hive-partitioned dataset under --out.
+    #[arg(long)]
+    pub sessions: Option<PathBuf>,
+    /// Sessions processed in parallel (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Process only shard K of N (0-based K; stable hash of robot/date/session).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
 }
 
 #[derive(Args, Debug)]

@@ -12,7 +12,7 @@ use poecal::select::{self, Selector, ga::Ga};
 use poecal::{schema, sim, table};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -705,12 +705,64 @@ fn bench_ingest(duration_s: f64, rate_hz: f64, dir: &Path, keep: bool) -> Result
     Ok(())
 }
 
+fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
+    use poecal::fleet;
+    let name = poecal::pipeline::load(&a.pipeline, &a.set)?.0.name;
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let opts = fleet::FleetOptions {
+        out: out.clone(),
+        jobs: a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
+        shard: a.shard.as_deref().map(fleet::parse_shard).transpose()?,
+        force: a.force,
+        set: a.set.clone(),
+    };
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let bar = if quiet || !tty { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
+    let t0 = Instant::now();
+    let outcomes = fleet::run_fleet(&a.pipeline, root, &opts, &|done, total, o| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        let line = format!("{:<8} {:<40} {:.2} s  {}", o.status, o.session.key(), o.wall_s, o.reason);
+        if quiet {
+            if o.status == "failed" {
+                eprintln!("{line}");
+            }
+        } else if tty {
+            bar.println(line);
+        } else {
+            println!("{line}");
+        }
+    })?;
+    bar.finish_and_clear();
+    let count = |s: &str| outcomes.iter().filter(|o| o.status == s).count();
+    println!(
+        "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed in {:.2} s; dataset in {}",
+        name,
+        outcomes.len(),
+        a.shard.as_deref().map(|s| format!(" (shard {s})")).unwrap_or_default(),
+        count("ok"),
+        count("skipped"),
+        count("failed"),
+        t0.elapsed().as_secs_f64(),
+        out.display()
+    );
+    if count("failed") > 0 {
+        bail!("{} of {} sessions failed (see the sessions table)", count("failed"), outcomes.len());
+    }
+    Ok(())
+}
+
 fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
+    if let Some(root) = a.sessions.clone() {
+        return run_fleet_cmd(&a, &root, quiet);
+    }
     let opts = poecal::pipeline::RunOptions {
         out: a.out.clone(),
         force: a.force,
         from: a.from.clone(),
         set: a.set.clone(),
+        session: None,
+        quiet_stages: false,
     };
     let t0 = Instant::now();
     // A progress bar across stage instances on a terminal (hidden for --quiet and pipes).

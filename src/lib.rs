@@ -28,6 +28,7 @@
 //! - [`table`]: Parquet/CSV tables of joints and poses (the only module doing file I/O
 //!   besides model loading).
 
+pub mod fleet;
 pub mod identification;
 pub mod ingest;
 pub mod lie;

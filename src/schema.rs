@@ -169,6 +169,7 @@ const SOURCES: &[(&str, &str)] = &[
         "selection_history",
         include_str!("../schemas/selection_history.toml"),
     ),
+    ("sessions", include_str!("../schemas/sessions.toml")),
     ("tracker", include_str!("../schemas/tracker.toml")),
     ("verification", include_str!("../schemas/verification.toml")),
     (

@@ -53,6 +53,10 @@ pub struct RunOptions {
     pub from: Option<String>,
     /// `stage.param=value` overrides.
     pub set: Vec<String>,
+    /// Use this session.toml instead of the pipeline's `session`.
+    pub session: Option<PathBuf>,
+    /// Log each stage's run/skip at debug level instead of info (many sessions at once).
+    pub quiet_stages: bool,
 }
 
 /// What happened to one stage instance.
@@ -68,6 +72,8 @@ pub struct StageReport {
 #[derive(Clone, Debug)]
 pub struct RunReport {
     pub pipeline: String,
+    /// Hash of the pipeline file's text after overrides (the definition of the run).
+    pub pipeline_hash: String,
     pub out: PathBuf,
     pub stages: Vec<StageReport>,
 }
@@ -114,7 +120,10 @@ pub fn run_with_progress(
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let session_path = base.join(&p.session);
+    let session_path = match &opts.session {
+        Some(sp) => sp.clone(),
+        None => base.join(&p.session),
+    };
     let session = SessionFile::load(&session_path).map_err(|e| PipelineError::Spec(e.to_string()))?;
     let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let model_path = session_dir.join(&session.model);
@@ -205,10 +214,14 @@ pub fn run_with_progress(
             lk.stale_reason(&inst.name, &def_hash, &inputs, &out)
         };
         let Some(reason) = reason else {
-            tracing::info!(
-                "skip {:<40} unchanged (definition, params, inputs and outputs match the lock)",
-                inst.name
-            );
+            if opts.quiet_stages {
+                tracing::debug!("skip {} unchanged", inst.name);
+            } else {
+                tracing::info!(
+                    "skip {:<40} unchanged (definition, params, inputs and outputs match the lock)",
+                    inst.name
+                );
+            }
             reports.push(StageReport {
                 instance: inst.name.clone(),
                 ran: false,
@@ -217,7 +230,11 @@ pub fn run_with_progress(
             });
             continue;
         };
-        tracing::info!("run  {:<40} {reason}", inst.name);
+        if opts.quiet_stages {
+            tracing::debug!("run  {} {reason}", inst.name);
+        } else {
+            tracing::info!("run  {:<40} {reason}", inst.name);
+        }
         let t0 = Instant::now();
         let mut tables: Tables = BTreeMap::new();
         for t in &inst.uses {
@@ -279,7 +296,10 @@ pub fn run_with_progress(
     if lk.entries.len() != before {
         lk.save(&lock_path).map_err(io)?;
     }
+    let mut defs: Vec<String> = instances.iter().map(|i| format!("{}={}", i.name, i.definition_hash())).collect();
+    defs.sort();
     Ok(RunReport {
+        pipeline_hash: format!("{:016x}", lock::fnv1a(defs.join(";").as_bytes(), lock::FNV_OFFSET)),
         pipeline: p.name.clone(),
         out,
         stages: reports,

@@ -39,6 +39,9 @@ pub enum TrackerFormat {
 pub struct SessionConfig {
     /// Seed of every random draw.
     pub seed: u64,
+    /// Seed of the hidden geometric errors only, so that several sessions of one robot share
+    /// its geometry (default: drawn from `seed` like everything else).
+    pub robot_seed: Option<u64>,
     /// Nominal model file, relative to the config file.
     pub model: String,
     /// Number of dwell poses.
@@ -99,6 +102,7 @@ impl Default for SessionConfig {
     fn default() -> Self {
         SessionConfig {
             seed: 1,
+            robot_seed: None,
             model: "../models/pa10.toml".into(),
             n_poses: 300,
             home_deg: vec![0.0, 30.0, 0.0, 60.0, 0.0, 30.0, 0.0],
@@ -262,6 +266,7 @@ pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimErro
     cfg.validate(n)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     // The actual robot.
+    let mut robot_rng = cfg.robot_seed.map(ChaCha8Rng::seed_from_u64);
     let mut actual = nominal.clone();
     for (i, f) in actual.frames.iter_mut().enumerate() {
         let (ts, rs) = if i == n {
@@ -269,7 +274,7 @@ pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimErro
         } else {
             (cfg.frame_trans_std_m, cfg.frame_rot_std_rad)
         };
-        *f = perturb_frame(f, &mut rng, ts, rs);
+        *f = perturb_frame(f, robot_rng.as_mut().unwrap_or(&mut rng), ts, rs);
     }
     actual.name = format!("{}-actual", nominal.name);
     // The tracker: a few metres away, looking roughly at the robot, arbitrary orientation.
