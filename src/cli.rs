@@ -255,6 +255,22 @@ pub struct BenchArgs {
 
 #[derive(Subcommand, Debug)]
 pub enum BenchWhat {
+    /// A simulated fleet (robots × days of small sessions) through pipelines/nightly.toml:
+    /// first full run, no-change rerun, and --jobs 1 vs --jobs 2.
+    Fleet {
+        #[arg(long, default_value_t = 3)]
+        robots: usize,
+        #[arg(long, default_value_t = 20)]
+        days: usize,
+        /// Dwell poses per session.
+        #[arg(long, default_value_t = 40)]
+        poses: usize,
+        /// Scratch folder (removed afterwards unless --keep).
+        #[arg(long, default_value = "out/bench-fleet")]
+        dir: PathBuf,
+        #[arg(long)]
+        keep: bool,
+    },
     /// Ingest + poses on a simulated long session (default: 1 hour, joint log and tracker at
     /// 1 kHz): wall time, CSV throughput and peak memory of each stage (run as child processes).
     Ingest {

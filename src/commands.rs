@@ -46,6 +46,13 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Calibrate(a) => calibrate(a),
         Command::Select(a) => select_cmd(a),
         Command::Bench(b) => match b.what {
+            BenchWhat::Fleet {
+                robots,
+                days,
+                poses,
+                dir,
+                keep,
+            } => bench_fleet(robots, days, poses, &dir, keep),
             BenchWhat::Ingest {
                 duration_s,
                 rate_hz,
@@ -711,18 +718,30 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
     let opts = fleet::FleetOptions {
         out: out.clone(),
-        jobs: a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
+        jobs: a
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
         shard: a.shard.as_deref().map(fleet::parse_shard).transpose()?,
         force: a.force,
         set: a.set.clone(),
     };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let bar = if quiet || !tty { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
+    let bar = if quiet || !tty {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(0)
+    };
     let t0 = Instant::now();
     let outcomes = fleet::run_fleet(&a.pipeline, root, &opts, &|done, total, o| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
-        let line = format!("{:<8} {:<40} {:.2} s  {}", o.status, o.session.key(), o.wall_s, o.reason);
+        let line = format!(
+            "{:<8} {:<40} {:.2} s  {}",
+            o.status,
+            o.session.key(),
+            o.wall_s,
+            o.reason
+        );
         if quiet {
             if o.status == "failed" {
                 eprintln!("{line}");
@@ -739,7 +758,10 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed in {:.2} s; dataset in {}",
         name,
         outcomes.len(),
-        a.shard.as_deref().map(|s| format!(" (shard {s})")).unwrap_or_default(),
+        a.shard
+            .as_deref()
+            .map(|s| format!(" (shard {s})"))
+            .unwrap_or_default(),
         count("ok"),
         count("skipped"),
         count("failed"),
@@ -747,7 +769,11 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         out.display()
     );
     if count("failed") > 0 {
-        bail!("{} of {} sessions failed (see the sessions table)", count("failed"), outcomes.len());
+        bail!(
+            "{} of {} sessions failed (see the sessions table)",
+            count("failed"),
+            outcomes.len()
+        );
     }
     Ok(())
 }
@@ -953,6 +979,90 @@ fn list_tables(dir: &Path) -> Result<()> {
                 println!("  {} = {}", e.key, e.value.clone().unwrap_or_default());
             }
         }
+    }
+    Ok(())
+}
+
+fn bench_fleet(robots: usize, days: usize, poses: usize, dir: &Path, keep: bool) -> Result<()> {
+    use poecal::sim::session::{self, SessionConfig};
+    let model_path = Path::new("datasets/models/pa10.toml");
+    let nominal = load_model(model_path)?;
+    let model_abs = std::fs::canonicalize(model_path)?;
+    let session_tpl = std::fs::read_to_string("datasets/pa10-sim/session.toml")?;
+    let _ = std::fs::remove_dir_all(dir);
+    let root = dir.join("sessions");
+    let t0 = Instant::now();
+    for r in 0..robots {
+        for d in 0..days {
+            let date = format!("2026-11-{:02}", d + 1);
+            let sdir = root
+                .join(format!("robot=pa10-{:02}", r + 1))
+                .join(format!("date={date}"))
+                .join("session=a");
+            let cfg = SessionConfig {
+                seed: 10_000 + (r * 100 + d) as u64,
+                robot_seed: Some(r as u64 + 1),
+                n_poses: poses,
+                joint_rate_hz: 20.0,
+                tracker_rate_hz: 10.0,
+                dwell_s: [1.0, 2.0],
+                ..SessionConfig::default()
+            };
+            let s = session::simulate(&nominal, &cfg)?;
+            std::fs::create_dir_all(&sdir)?;
+            for (name, body) in poecal::sim::files::render(&s) {
+                if name == "joints.csv" || name == "tracker.csv" {
+                    table::write_text_atomic(&sdir.join(name), &body)?;
+                }
+            }
+            let text = session_tpl
+                .replace("../models/pa10.toml", &model_abs.display().to_string())
+                .replace("pa10-sim-01", &format!("pa10-{:02}", r + 1))
+                .replace("2026-12-14", &date);
+            table::write_text_atomic(&sdir.join("session.toml"), &text)?;
+        }
+    }
+    let n = robots * days;
+    println!(
+        "bench fleet: {robots} robots × {days} days = {n} sessions of {poses} dwells ({:.1} s to simulate)",
+        t0.elapsed().as_secs_f64()
+    );
+    let run = |out: &Path, jobs: usize| -> Result<f64> {
+        let (t, o, _) = timed_child(&[
+            "run",
+            "pipelines/nightly.toml",
+            "--sessions",
+            &root.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+            "--jobs",
+            &jobs.to_string(),
+            "-q",
+        ])?;
+        print!(
+            "  {}",
+            o.lines().last().map(|l| format!("{l}\n")).unwrap_or_default()
+        );
+        Ok(t)
+    };
+    let t2 = run(&dir.join("out-jobs2"), 2)?;
+    println!(
+        "  first full run, --jobs 2: {t2:.2} s ({:.0} sessions/min)",
+        n as f64 / t2 * 60.0
+    );
+    let tr = run(&dir.join("out-jobs2"), 2)?;
+    println!(
+        "  no-change rerun:          {tr:.3} s ({:.1} ms per session)",
+        tr * 1e3 / n as f64
+    );
+    let t1 = run(&dir.join("out-jobs1"), 1)?;
+    println!(
+        "  first full run, --jobs 1: {t1:.2} s ({:.0} sessions/min); speed-up with 2 jobs: {:.2}x",
+        n as f64 / t1 * 60.0,
+        t1 / t2
+    );
+    if !keep {
+        let _ = std::fs::remove_dir_all(dir);
     }
     Ok(())
 }

@@ -56,7 +56,10 @@ pub fn shard_of(key: &str, n: u32) -> u32 {
 /// Parses `K/N`.
 pub fn parse_shard(s: &str) -> Result<(u32, u32), FleetError> {
     let (k, n) = s.split_once('/').ok_or_else(|| FleetError::Shard(s.into()))?;
-    let (k, n): (u32, u32) = (k.parse().map_err(|_| FleetError::Shard(s.into()))?, n.parse().map_err(|_| FleetError::Shard(s.into()))?);
+    let (k, n): (u32, u32) = (
+        k.parse().map_err(|_| FleetError::Shard(s.into()))?,
+        n.parse().map_err(|_| FleetError::Shard(s.into()))?,
+    );
     if n == 0 || k >= n {
         return Err(FleetError::Shard(s.into()));
     }
@@ -153,8 +156,12 @@ fn read_opt(dir: &Path, name: &str) -> Option<DataFrame> {
 /// Figures of a finished session for its `sessions` row.
 fn figures(work: &Path) -> (i64, i64, [f64; 4], f64) {
     let n_poses = read_opt(work, "poses").map(|d| d.height() as i64).unwrap_or(0);
-    let n_q = read_opt(work, "quarantine").map(|d| d.height() as i64).unwrap_or(0)
-        + read_opt(work, "poses_quarantine").map(|d| d.height() as i64).unwrap_or(0);
+    let n_q = read_opt(work, "quarantine")
+        .map(|d| d.height() as i64)
+        .unwrap_or(0)
+        + read_opt(work, "poses_quarantine")
+            .map(|d| d.height() as i64)
+            .unwrap_or(0);
     let mut f = [f64::NAN; 4];
     if let Some(v) = read_opt(work, "verification_summary") {
         let p = Path::new("verification_summary");
@@ -190,7 +197,12 @@ fn figures(work: &Path) -> (i64, i64, [f64; 4], f64) {
 
 fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> SessionOutcome {
     let t0 = Instant::now();
-    let work = opts.out.join("_runs").join(&s.robot).join(&s.date).join(&s.session);
+    let work = opts
+        .out
+        .join("_runs")
+        .join(&s.robot)
+        .join(&s.date)
+        .join(&s.session);
     let ro = RunOptions {
         out: Some(work.clone()),
         force: opts.force,
@@ -222,10 +234,17 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
             let mut published = 0;
             let mut err = None;
             if let Ok(rd) = std::fs::read_dir(&work) {
-                let mut files: Vec<PathBuf> = rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "parquet")).collect();
+                let mut files: Vec<PathBuf> = rd
+                    .flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "parquet"))
+                    .collect();
                 files.sort();
                 for f in files {
-                    let name = f.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                    let name = f
+                        .file_stem()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default();
                     let dst = opts.out.join(&name).join(s.partition()).join("part-0.parquet");
                     match copy_atomic(&f, &dst) {
                         Ok(true) => published += 1,
@@ -250,7 +269,8 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
                 }
                 None => {
                     outcome.status = "ok";
-                    outcome.reason = format!("{} stages ran, {published} tables published", outcome.stages_ran);
+                    outcome.reason =
+                        format!("{} stages ran, {published} tables published", outcome.stages_ran);
                 }
             }
         }
@@ -274,7 +294,10 @@ fn sessions_row(o: &SessionOutcome) -> Result<DataFrame, table::TableError> {
         c("dr_before_rad", o.dr_before_rad),
         c("dr_after_rad", o.dr_after_rad),
         c("index_value", o.index_value),
-        Column::new("poecal_version".into(), vec![env!("CARGO_PKG_VERSION").to_string()]),
+        Column::new(
+            "poecal_version".into(),
+            vec![env!("CARGO_PKG_VERSION").to_string()],
+        ),
         Column::new("pipeline_hash".into(), vec![o.pipeline_hash.clone()]),
         c("wall_s", o.wall_s),
     ])
@@ -306,8 +329,14 @@ pub fn run_fleet(
                         break;
                     }
                     let mut o = run_one(pipeline_path, &sessions[i], opts);
-                    let dst = opts.out.join("sessions").join(sessions[i].partition()).join("part-0.parquet");
-                    if let Err(e) = sessions_row(&o).and_then(|mut df| table::write_table(&mut df, &dst, sch, 0)) {
+                    let dst = opts
+                        .out
+                        .join("sessions")
+                        .join(sessions[i].partition())
+                        .join("part-0.parquet");
+                    if let Err(e) =
+                        sessions_row(&o).and_then(|mut df| table::write_table(&mut df, &dst, sch, 0))
+                    {
                         o.status = "failed";
                         o.reason = format!("writing the sessions row: {e}");
                     }
@@ -320,7 +349,9 @@ pub fn run_fleet(
             });
         }
     });
-    let mut r = results.into_inner().map_err(|_| FleetError::Io("a worker panicked".into()))?;
+    let mut r = results
+        .into_inner()
+        .map_err(|_| FleetError::Io("a worker panicked".into()))?;
     r.sort_by_key(|x| x.0);
     Ok(r.into_iter().map(|x| x.1).collect())
 }
@@ -338,7 +369,10 @@ pub fn read_dataset(out: &Path, table_name: &str) -> Result<DataFrame, FleetErro
             let p = e.path();
             if p.is_dir() {
                 stack.push(p);
-            } else if p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("part-")) {
+            } else if p
+                .file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("part-"))
+            {
                 files.push(p);
             }
         }
@@ -350,7 +384,8 @@ pub fn read_dataset(out: &Path, table_name: &str) -> Result<DataFrame, FleetErro
         let h = df.height();
         for key in ["robot", "date", "session"] {
             let v = component(f.parent().unwrap_or(&root), key).unwrap_or_default();
-            df.with_column(Column::new(key.into(), vec![v; h])).map_err(|e| FleetError::Io(e.to_string()))?;
+            df.with_column(Column::new(key.into(), vec![v; h]))
+                .map_err(|e| FleetError::Io(e.to_string()))?;
         }
         acc = Some(match acc {
             None => df,
@@ -366,7 +401,9 @@ mod tests {
 
     #[test]
     fn shards_partition_the_keys() {
-        let keys: Vec<String> = (0..50).map(|i| format!("r{}/2026-12-{:02}/s", i % 3, i)).collect();
+        let keys: Vec<String> = (0..50)
+            .map(|i| format!("r{}/2026-12-{:02}/s", i % 3, i))
+            .collect();
         let n = 4;
         let mut count = 0;
         for k in 0..n {
@@ -375,5 +412,113 @@ mod tests {
         assert_eq!(count, keys.len());
         assert_eq!(parse_shard("1/4").unwrap(), (1, 4));
         assert!(parse_shard("4/4").is_err() && parse_shard("x").is_err());
+    }
+}
+
+/// The three analyst queries of the README, in eager polars over the dataset.
+pub mod queries {
+    use super::{FleetError, read_dataset};
+    use polars::prelude::*;
+    use std::collections::BTreeMap;
+    use std::path::Path;
+
+    fn err(e: PolarsError) -> FleetError {
+        FleetError::Io(e.to_string())
+    }
+
+    fn strs(df: &DataFrame, c: &str) -> Result<Vec<String>, FleetError> {
+        Ok(df
+            .column(c)
+            .map_err(err)?
+            .str()
+            .map_err(err)?
+            .iter()
+            .map(|s| s.unwrap_or("").to_string())
+            .collect())
+    }
+
+    fn f64s(df: &DataFrame, c: &str) -> Result<Vec<f64>, FleetError> {
+        Ok(df
+            .column(c)
+            .map_err(err)?
+            .f64()
+            .map_err(err)?
+            .iter()
+            .map(|v| v.unwrap_or(f64::NAN))
+            .collect())
+    }
+
+    /// 1. Drift of the calibrated verification error per robot over dates:
+    /// (robot, date, mean_pos_err_m), sorted by robot and date.
+    pub fn verification_drift(out: &Path) -> Result<DataFrame, FleetError> {
+        let df = read_dataset(out, "verification_summary")?;
+        let set = df.column("set").map_err(err)?.str().map_err(err)?.clone();
+        let model = df.column("model").map_err(err)?.str().map_err(err)?.clone();
+        let mask: BooleanChunked = set
+            .iter()
+            .zip(model.iter())
+            .map(|(s, m)| Some(s == Some("verification") && m == Some("calibrated")))
+            .collect();
+        let f = df.filter(&mask).map_err(err)?;
+        let f = f
+            .select(["robot", "date", "session", "mean_pos_err_m"])
+            .map_err(err)?;
+        f.sort(["robot", "date", "session"], SortMultipleOptions::default())
+            .map_err(err)
+    }
+
+    /// 2. Sessions whose calibration got worse than the robot's previous session:
+    /// (robot, date, dp_after_m, previous_dp_after_m).
+    pub fn got_worse(out: &Path) -> Result<DataFrame, FleetError> {
+        let df = read_dataset(out, "sessions")?
+            .sort(["robot", "date", "session"], SortMultipleOptions::default())
+            .map_err(err)?;
+        let (robot, date, dp) = (strs(&df, "robot")?, strs(&df, "date")?, f64s(&df, "dp_after_m")?);
+        let (mut r, mut d, mut now, mut before) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for k in 1..df.height() {
+            if robot[k] == robot[k - 1] && dp[k] > dp[k - 1] {
+                r.push(robot[k].clone());
+                d.push(date[k].clone());
+                now.push(dp[k]);
+                before.push(dp[k - 1]);
+            }
+        }
+        DataFrame::new(
+            r.len(),
+            vec![
+                Column::new("robot".into(), r),
+                Column::new("date".into(), d),
+                Column::new("dp_after_m".into(), now),
+                Column::new("previous_dp_after_m".into(), before),
+            ],
+        )
+        .map_err(err)
+    }
+
+    /// 3. Quarantine reasons by robot, over ingest and poses quarantines:
+    /// (robot, reason, count), sorted.
+    pub fn quarantine_by_robot(out: &Path) -> Result<DataFrame, FleetError> {
+        let mut counts: BTreeMap<(String, String), i64> = BTreeMap::new();
+        for t in ["quarantine", "poses_quarantine"] {
+            let Ok(df) = read_dataset(out, t) else { continue };
+            for (robot, reason) in strs(&df, "robot")?.into_iter().zip(strs(&df, "reason")?) {
+                *counts.entry((robot, reason)).or_default() += 1;
+            }
+        }
+        let (mut r, mut q, mut c) = (Vec::new(), Vec::new(), Vec::new());
+        for ((robot, reason), n) in counts {
+            r.push(robot);
+            q.push(reason);
+            c.push(n);
+        }
+        DataFrame::new(
+            r.len(),
+            vec![
+                Column::new("robot".into(), r),
+                Column::new("reason".into(), q),
+                Column::new("count".into(), c),
+            ],
+        )
+        .map_err(err)
     }
 }

@@ -11,7 +11,11 @@ fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();
     // A fleet run reports one line per session; stage logs would drown them.
     let fleet = matches!(&args.command, cli::Command::Run(r) if r.sessions.is_some());
-    let level = if args.quiet || fleet { tracing::Level::WARN } else { tracing::Level::INFO };
+    let level = if args.quiet || fleet {
+        tracing::Level::WARN
+    } else {
+        tracing::Level::INFO
+    };
     tracing_subscriber::fmt()
         .with_max_level(level)
         .with_writer(std::io::stderr)

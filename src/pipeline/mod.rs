@@ -296,10 +296,16 @@ pub fn run_with_progress(
     if lk.entries.len() != before {
         lk.save(&lock_path).map_err(io)?;
     }
-    let mut defs: Vec<String> = instances.iter().map(|i| format!("{}={}", i.name, i.definition_hash())).collect();
+    let mut defs: Vec<String> = instances
+        .iter()
+        .map(|i| format!("{}={}", i.name, i.definition_hash()))
+        .collect();
     defs.sort();
     Ok(RunReport {
-        pipeline_hash: format!("{:016x}", lock::fnv1a(defs.join(";").as_bytes(), lock::FNV_OFFSET)),
+        pipeline_hash: format!(
+            "{:016x}",
+            lock::fnv1a(defs.join(";").as_bytes(), lock::FNV_OFFSET)
+        ),
         pipeline: p.name.clone(),
         out,
         stages: reports,
