@@ -458,15 +458,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         println!("  {:<18} {:>9} bytes", name, body.len());
     }
     // A truth-only check of the error profile: calibrate on the true dwell poses.
-    let meas: Vec<Measurement> = s
-        .dwells
-        .iter()
-        .map(|d| Measurement {
-            pose_id: d.pose_id,
-            q: d.q_cmd.clone(),
-            t_meas: d.t_base_tool,
-        })
-        .collect();
+    let meas = s.truth_measurements();
     let n_ver = (meas.len() / 5).min(60);
     if meas.len() >= n_ver + 10 && n_ver > 0 {
         let (cal, ver) = meas.split_at(meas.len() - n_ver);

@@ -1,37 +1,15 @@
 //! Integration tests: run the `poecal` binary on small data and read back what it wrote.
 
+mod common;
+use common::{poecal, s, tmp};
+
 use poecal::model::Model;
 use poecal::{sim, table};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 const PA10: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/models/pa10.toml");
-
-fn poecal(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_poecal"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run poecal");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poecal-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Writes `n` random joint vectors near the paper's home pose as a joint_poses CSV.
 fn write_joints(path: &Path, n: usize, seed: u64, first_id: i64) {

@@ -1,38 +1,13 @@
 //! The pipeline runner through the CLI: incremental reruns, kill -9 safety, determinism
 //! across thread counts, bad pipeline files.
 
+mod common;
+use common::{poecal_env, root, s, tmp};
+
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn cmd(args: &[&str], envs: &[(&str, &str)]) -> (bool, String, String) {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_poecal"));
-    c.args(args).current_dir(root());
-    for (k, v) in envs {
-        c.env(k, v);
-    }
-    let out = c.output().unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poecal-pipe-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Content hashes of every table in a run folder.
 fn hashes(dir: &Path) -> BTreeMap<String, String> {
@@ -61,13 +36,13 @@ fn ran(stdout: &str) -> usize {
 #[test]
 fn skips_unchanged_and_reruns_only_affected_stages() {
     let out = tmp("incr");
-    let (ok, o, e) = cmd(&["run", "--out", s(&out)], &[]);
+    let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
     assert!(ok, "{e}");
     assert_eq!(ran(&o), 9, "{o}");
     assert!(o.contains("verification  calibrated"), "{o}");
     let first = hashes(&out);
     assert_eq!(first.len(), 19, "{first:?}");
-    let (ok, o, e) = cmd(&["run", "--out", s(&out)], &[]);
+    let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
     assert!(ok, "{e}");
     assert_eq!(ran(&o), 0, "an unchanged rerun runs nothing: {o}");
     assert!(
@@ -75,7 +50,7 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
         "every skip is explained: {e}"
     );
     // A changed parameter reruns that stage and what depends on its outputs.
-    let (ok, o, e) = cmd(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
+    let (ok, o, e) = poecal_env(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
     assert!(ok, "{e}");
     assert_eq!(ran(&o), 3, "select, calibrate, verify: {o}");
     assert!(
@@ -85,10 +60,10 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
     assert!(e.contains("input 'selection' changed"), "{e}");
     // A modified output is detected and rebuilt.
     std::fs::write(out.join("gross_errors.parquet"), b"garbage").unwrap();
-    let (ok, _, e) = cmd(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
+    let (ok, _, e) = poecal_env(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
     assert!(ok, "{e}");
     assert!(e.contains("output 'gross_errors' was modified"), "{e}");
-    let (ok, o, _) = cmd(
+    let (ok, o, _) = poecal_env(
         &[
             "run",
             "--out",
@@ -108,9 +83,9 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
 fn identical_tables_whatever_the_thread_count() {
     let a = tmp("t1");
     let b = tmp("t2");
-    let (ok, _, e) = cmd(&["run", "--out", s(&a)], &[("RAYON_NUM_THREADS", "1")]);
+    let (ok, _, e) = poecal_env(&["run", "--out", s(&a)], &[("RAYON_NUM_THREADS", "1")]);
     assert!(ok, "{e}");
-    let (ok, _, e) = cmd(&["run", "--out", s(&b)], &[("RAYON_NUM_THREADS", "2")]);
+    let (ok, _, e) = poecal_env(&["run", "--out", s(&b)], &[("RAYON_NUM_THREADS", "2")]);
     assert!(ok, "{e}");
     assert_eq!(hashes(&a), hashes(&b));
 }
@@ -118,7 +93,7 @@ fn identical_tables_whatever_the_thread_count() {
 #[test]
 fn kill_9_then_rerun_gives_the_same_tables() {
     let reference = tmp("ref");
-    let (ok, _, e) = cmd(&["run", "--out", s(&reference)], &[]);
+    let (ok, _, e) = poecal_env(&["run", "--out", s(&reference)], &[]);
     assert!(ok, "{e}");
     let want = hashes(&reference);
     for (i, delay_ms) in [60u64, 150, 250, 400].into_iter().enumerate() {
@@ -133,7 +108,7 @@ fn kill_9_then_rerun_gives_the_same_tables() {
         let _ = child.wait();
         // Whatever was written is a complete table or nothing (no temporary file survives
         // the next run), and the rerun finishes the job.
-        let (ok, _, e) = cmd(&["run", "-q", "--out", s(&out)], &[]);
+        let (ok, _, e) = poecal_env(&["run", "-q", "--out", s(&out)], &[]);
         assert!(ok, "{e}");
         assert_eq!(hashes(&out), want, "after a kill at {delay_ms} ms");
         let leftovers: Vec<_> = std::fs::read_dir(&out)
@@ -184,7 +159,7 @@ fn bad_pipelines_fail_before_any_stage_runs() {
         let p = d.join(format!("p{i}.toml"));
         std::fs::write(&p, text).unwrap();
         let out = d.join(format!("out{i}"));
-        let (ok, _, e) = cmd(&["run", s(&p), "--out", s(&out)], &[]);
+        let (ok, _, e) = poecal_env(&["run", s(&p), "--out", s(&out)], &[]);
         assert!(!ok, "case {i} should fail");
         assert!(e.contains(expect), "case {i}: {e}");
         if i < 4 {
@@ -195,7 +170,7 @@ fn bad_pipelines_fail_before_any_stage_runs() {
     // Too few poses for the identifiable parameters: a clear stage error.
     let p = d.join("few.toml");
     std::fs::write(&p, good.replace("poses_per_set = 20", "poses_per_set = 5")).unwrap();
-    let (ok, _, e) = cmd(&["run", s(&p), "--out", s(&d.join("few"))], &[]);
+    let (ok, _, e) = poecal_env(&["run", s(&p), "--out", s(&d.join("few"))], &[]);
     assert!(
         !ok && e.contains("stage 'select'") && e.contains("at least 6 poses"),
         "{e}"
@@ -205,7 +180,7 @@ fn bad_pipelines_fail_before_any_stage_runs() {
 #[test]
 fn paper_pipeline_writes_table1() {
     let out = tmp("paper");
-    let (ok, o, e) = cmd(&["run", "pipelines/paper.toml", "--out", s(&out), "-q"], &[]);
+    let (ok, o, e) = poecal_env(&["run", "pipelines/paper.toml", "--out", s(&out), "-q"], &[]);
     assert!(ok, "{e}");
     assert!(
         o.contains("paper_table1") && o.contains("G-Optimality") && o.contains("50 Random Pose"),
@@ -218,12 +193,12 @@ fn paper_pipeline_writes_table1() {
     assert!(ver.iter().all(|v| *v > 0.01 && *v < 1.0), "{ver:?}");
     let e2 = poecal::table::read_table(&out.join("exp2_summary.parquet")).unwrap();
     assert_eq!(e2.height(), 49 + 7);
-    let (ok, o, _) = cmd(&["tables", s(&out)], &[]);
+    let (ok, o, _) = poecal_env(&["tables", s(&out)], &[]);
     assert!(
         ok && o.contains("paper_table1: 5 rows") && o.contains("poecal.schema_version = 1"),
         "{o}"
     );
-    let (ok, o, _) = cmd(&["stages"], &[]);
+    let (ok, o, _) = poecal_env(&["stages"], &[]);
     assert!(
         ok && o.contains("register") && o.contains("param verify = 60"),
         "{o}"

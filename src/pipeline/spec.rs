@@ -402,7 +402,7 @@ writes = ["poses", "pq"]
         let bad_kind = OK.replace("kind = \"split\"", "kind = \"splt\"");
         let e = expand_and_check(&parse(&bad_kind, "t.toml").unwrap(), "t.toml").unwrap_err();
         assert!(
-            e.contains("t.toml:20") && e.contains("did you mean 'split'"),
+            e.contains("t.toml:17") && e.contains("did you mean 'split'"),
             "{e}"
         );
         let bad_param = OK.replace("matrix = { index", "params = { seeed = 3 }\nmatrix = { index");

@@ -188,6 +188,21 @@ pub struct Session {
     pub outliers: Vec<f64>,
 }
 
+impl Session {
+    /// The true dwell poses as calibration measurements (commanded joints, true base-frame
+    /// tool pose): for truth checks that bypass ingest.
+    pub fn truth_measurements(&self) -> Vec<crate::identification::Measurement> {
+        self.dwells
+            .iter()
+            .map(|d| crate::identification::Measurement {
+                pose_id: d.pose_id,
+                q: d.q_cmd.clone(),
+                t_meas: d.t_base_tool,
+            })
+            .collect()
+    }
+}
+
 /// Gravity (m/s²) along −z of the robot base.
 const G: f64 = 9.81;
 
@@ -496,7 +511,7 @@ pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimErro
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::identification::{self, CalibOptions, DeviationSummary, Measurement};
+    use crate::identification::{self, CalibOptions, DeviationSummary};
 
     fn pa10() -> Model {
         Model::from_toml_str(include_str!("../../datasets/models/pa10.toml"), "pa10").unwrap()
@@ -595,15 +610,7 @@ mod tests {
             ..SessionConfig::default()
         };
         let s = simulate(&m, &cfg).unwrap();
-        let meas: Vec<Measurement> = s
-            .dwells
-            .iter()
-            .map(|d| Measurement {
-                pose_id: d.pose_id,
-                q: d.q_cmd.clone(),
-                t_meas: d.t_base_tool,
-            })
-            .collect();
+        let meas = s.truth_measurements();
         let (cal, ver) = meas.split_at(50);
         let before = DeviationSummary::from_deviations(&identification::evaluate(&m, ver));
         assert!(
@@ -628,15 +635,7 @@ mod tests {
             },
         )
         .unwrap();
-        let meas: Vec<Measurement> = exact
-            .dwells
-            .iter()
-            .map(|d| Measurement {
-                pose_id: d.pose_id,
-                q: d.q_cmd.clone(),
-                t_meas: d.t_base_tool,
-            })
-            .collect();
+        let meas = exact.truth_measurements();
         let c = identification::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
         let e = DeviationSummary::from_deviations(&identification::evaluate(&c.model, &meas[50..]));
         assert!(e.max_pos_m < 1e-9, "{e:?}");

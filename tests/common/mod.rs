@@ -1,0 +1,43 @@
+//! Helpers shared by the integration tests: run the binary, scratch folders.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The repository root (tests run the binary from here).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs `poecal ARGS` with extra environment variables: (success, stdout, stderr).
+pub fn poecal_env(args: &[&str], envs: &[(&str, &str)]) -> (bool, String, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_poecal"));
+    c.args(args).current_dir(root());
+    for (k, v) in envs {
+        c.env(k, v);
+    }
+    let out = c.output().expect("run poecal");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Runs `poecal ARGS`.
+pub fn poecal(args: &[&str]) -> (bool, String, String) {
+    poecal_env(args, &[])
+}
+
+/// A fresh, empty scratch folder unique to this test process.
+pub fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poecal-it-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create scratch folder");
+    d
+}
+
+/// A path as &str.
+pub fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
