@@ -134,10 +134,10 @@ pub struct SessionOutcome {
 }
 
 fn copy_atomic(src: &Path, dst: &Path) -> Result<bool, String> {
-    if let (Ok(a), Ok(b)) = (lock::hash_file(src), lock::hash_file(dst)) {
-        if a == b {
-            return Ok(false);
-        }
+    if let (Ok(a), Ok(b)) = (lock::hash_file(src), lock::hash_file(dst))
+        && a == b
+    {
+        return Ok(false);
     }
     if let Some(d) = dst.parent() {
         std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
@@ -448,8 +448,8 @@ pub mod queries {
             .collect())
     }
 
-    /// 1. Drift of the calibrated verification error per robot over dates:
-    /// (robot, date, mean_pos_err_m), sorted by robot and date.
+    /// Query 1, drift of the calibrated verification error per robot over dates: returns
+    /// robot, date, session and mean_pos_err_m, sorted by robot and date.
     pub fn verification_drift(out: &Path) -> Result<DataFrame, FleetError> {
         let df = read_dataset(out, "verification_summary")?;
         let set = df.column("set").map_err(err)?.str().map_err(err)?.clone();
@@ -467,8 +467,8 @@ pub mod queries {
             .map_err(err)
     }
 
-    /// 2. Sessions whose calibration got worse than the robot's previous session:
-    /// (robot, date, dp_after_m, previous_dp_after_m).
+    /// Query 2, sessions whose calibration got worse than the robot's previous session:
+    /// returns robot, date, dp_after_m and previous_dp_after_m.
     pub fn got_worse(out: &Path) -> Result<DataFrame, FleetError> {
         let df = read_dataset(out, "sessions")?
             .sort(["robot", "date", "session"], SortMultipleOptions::default())
@@ -495,8 +495,8 @@ pub mod queries {
         .map_err(err)
     }
 
-    /// 3. Quarantine reasons by robot, over ingest and poses quarantines:
-    /// (robot, reason, count), sorted.
+    /// Query 3, quarantine reasons by robot over the ingest and poses quarantines: returns
+    /// robot, reason and count, sorted.
     pub fn quarantine_by_robot(out: &Path) -> Result<DataFrame, FleetError> {
         let mut counts: BTreeMap<(String, String), i64> = BTreeMap::new();
         for t in ["quarantine", "poses_quarantine"] {

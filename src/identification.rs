@@ -577,7 +577,7 @@ pub(crate) mod tests {
         let mut wrong = ParameterSet::full(&model);
         wrong
             .columns
-            .retain(|&(f, c)| !(f >= 1 && f <= 7 && (c == 2 || c == 5)));
+            .retain(|&(f, c)| !((1..=7).contains(&f) && (c == 2 || c == 5)));
         assert_eq!(wrong.len(), 34);
         let (rank_wrong, _) = identifiability(&model, &qs, &wrong, 1e-10);
         assert_eq!(rank_wrong, 32, "dropping from δp_(i+1) loses two directions");

@@ -28,6 +28,11 @@
 //! - [`table`]: Parquet/CSV tables of joints and poses (the only module doing file I/O
 //!   besides model loading).
 
+// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops mirror the matrix formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod fleet;
 pub mod identification;
 pub mod ingest;

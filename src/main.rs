@@ -25,10 +25,8 @@ fn main() -> std::process::ExitCode {
         .init();
     let report = args.report_peak_memory;
     let result = commands::run(args);
-    if report {
-        if let Some(kb) = commands::peak_rss_kb() {
-            eprintln!("peak_rss_kb={kb}");
-        }
+    if report && let Some(kb) = commands::peak_rss_kb() {
+        eprintln!("peak_rss_kb={kb}");
     }
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

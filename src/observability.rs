@@ -76,7 +76,7 @@ impl Index {
 
     /// Index from the eigenvalues of M: λ_min, λ_max and (for O1, O5) log det M and
     /// trace(M⁻¹). `l` is the number of poses.
-    fn from_parts(self, lmin: f64, lmax: f64, logdet: f64, tr_inv: f64, m: usize, l: usize) -> f64 {
+    fn value_from_parts(self, lmin: f64, lmax: f64, logdet: f64, tr_inv: f64, m: usize, l: usize) -> f64 {
         if !(lmin > 0.0) {
             return 0.0;
         }
@@ -339,16 +339,16 @@ impl Workspace {
 pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Workspace) -> f64 {
     match index {
         Index::O1 => match cholesky_logdet(info, m, &mut ws.a) {
-            Some(ld) => index.from_parts(1.0, 1.0, ld, 0.0, m, l),
+            Some(ld) => index.value_from_parts(1.0, 1.0, ld, 0.0, m, l),
             None => 0.0,
         },
         Index::O5 => match cholesky_trace_inverse(info, m, &mut ws.a, &mut ws.v) {
-            Some(t) => index.from_parts(1.0, 1.0, 0.0, t, m, l),
+            Some(t) => index.value_from_parts(1.0, 1.0, 0.0, t, m, l),
             None => 0.0,
         },
         _ => {
             let (lmin, lmax) = extreme_eigenvalues(info, m, ws);
-            index.from_parts(lmin, lmax, 0.0, 0.0, m, l)
+            index.value_from_parts(lmin, lmax, 0.0, 0.0, m, l)
         }
     }
 }

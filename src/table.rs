@@ -452,10 +452,10 @@ pub fn joints_from_df(
 ) -> Result<crate::ingest::Joints, TableError> {
     validate(df, schema::get("joints")?, n_joints, path)?;
     Ok(crate::ingest::Joints {
-        t_ns: i64_column(&df, "t_ns", path)?,
-        source_row: i64_column(&df, "source_row", path)?,
+        t_ns: i64_column(df, "t_ns", path)?,
+        source_row: i64_column(df, "source_row", path)?,
         q: (1..=n_joints)
-            .map(|i| f64_column(&df, &format!("q_{i}"), path))
+            .map(|i| f64_column(df, &format!("q_{i}"), path))
             .collect::<Result<_, _>>()?,
     })
 }

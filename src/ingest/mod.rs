@@ -415,21 +415,21 @@ fn check_time(
     raw: &[&str],
     q: &mut Vec<QuarantineRow>,
 ) -> bool {
-    if let Some(l) = *last {
-        if t <= l {
-            q.push(QuarantineRow {
-                source: src.to_string(),
-                row,
-                column: col.to_string(),
-                reason: if t == l {
-                    "time_duplicate"
-                } else {
-                    "time_not_monotonic"
-                },
-                raw: raw.join(","),
-            });
-            return false;
-        }
+    if let Some(l) = *last
+        && t <= l
+    {
+        q.push(QuarantineRow {
+            source: src.to_string(),
+            row,
+            column: col.to_string(),
+            reason: if t == l {
+                "time_duplicate"
+            } else {
+                "time_not_monotonic"
+            },
+            raw: raw.join(","),
+        });
+        return false;
     }
     *last = Some(t);
     true

@@ -34,7 +34,7 @@ pub enum PipelineError {
     #[error("stage '{stage}': {source}")]
     Stage {
         stage: String,
-        source: stages::StageError,
+        source: Box<stages::StageError>,
     },
     #[error("{0}")]
     Io(String),
@@ -250,14 +250,14 @@ pub fn run_with_progress(
         let produced =
             (kind.run)(&ctx, &tables, &Params(&inst.params)).map_err(|source| PipelineError::Stage {
                 stage: inst.name.clone(),
-                source,
+                source: Box::new(source),
             })?;
         drop(tables);
         let mut outputs = BTreeMap::new();
         for (i, name) in inst.writes.iter().enumerate() {
             let mut df = produced.get(name).cloned().ok_or_else(|| PipelineError::Stage {
                 stage: inst.name.clone(),
-                source: stages::StageError::Other(format!("did not produce '{name}'")),
+                source: Box::new(stages::StageError::Other(format!("did not produce '{name}'"))),
             })?;
             let declared = kind.writes.get(i).copied().unwrap_or(name.as_str());
             let declared = declared.trim_end_matches('…');

@@ -68,21 +68,21 @@ pub(crate) fn score_updates(
     index: Index,
 ) -> Vec<f64> {
     let m = pool.m;
-    if index == Index::O1 {
-        if let Some(chol) = Cholesky::new(info, m) {
-            let logdet = chol.logdet();
-            return cands
-                .par_iter()
-                .with_min_len(16)
-                .map_init(
-                    || vec![0.0; 6 * m],
-                    |w, &c| match chol.lemma_logdet_ratio(pool.k_of(c), sign, w) {
-                        Some(r) => ((logdet + r) / (2.0 * m as f64)).exp() / (l_after as f64).sqrt(),
-                        None => 0.0,
-                    },
-                )
-                .collect();
-        }
+    if index == Index::O1
+        && let Some(chol) = Cholesky::new(info, m)
+    {
+        let logdet = chol.logdet();
+        return cands
+            .par_iter()
+            .with_min_len(16)
+            .map_init(
+                || vec![0.0; 6 * m],
+                |w, &c| match chol.lemma_logdet_ratio(pool.k_of(c), sign, w) {
+                    Some(r) => ((logdet + r) / (2.0 * m as f64)).exp() / (l_after as f64).sqrt(),
+                    None => 0.0,
+                },
+            )
+            .collect();
     }
     cands
         .par_iter()
@@ -419,10 +419,10 @@ impl Detmax {
             let threshold = best.map_or(floor, |b| b.2);
             let (found, evals) = best_addition(pool, &reduced, l, outside, index, threshold);
             *evaluations += evals;
-            if let Some((i, v)) = found {
-                if best.is_none_or(|b| v > b.2) {
-                    best = Some((r, outside[i], v));
-                }
+            if let Some((i, v)) = found
+                && best.is_none_or(|b| v > b.2)
+            {
+                best = Some((r, outside[i], v));
             }
         }
         best

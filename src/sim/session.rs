@@ -590,11 +590,11 @@ mod tests {
         };
         let mut n = 0;
         for smp in &s.tracker {
-            if let Some(p) = &smp.points {
-                if !s.outliers.contains(&smp.time_s) {
-                    assert!(((p[0] - p[1]).norm() - d12).abs() < 4e-4);
-                    n += 1;
-                }
+            if let Some(p) = &smp.points
+                && !s.outliers.contains(&smp.time_s)
+            {
+                assert!(((p[0] - p[1]).norm() - d12).abs() < 4e-4);
+                n += 1;
             }
         }
         assert!(n > 1000);
