@@ -107,6 +107,9 @@ pub struct RunArgs {
     /// Run this stage and everything downstream of it.
     #[arg(long)]
     pub from: Option<String>,
+    /// Run on this session.toml instead of the pipeline's `session`.
+    #[arg(long, conflicts_with = "sessions")]
+    pub session: Option<PathBuf>,
     /// Run the pipeline once per session below this folder (every folder with a
     /// session.toml) into one Hive-partitioned dataset under --out.
     #[arg(long)]

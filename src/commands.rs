@@ -779,7 +779,7 @@ fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
         force: a.force,
         from: a.from.clone(),
         set: a.set.clone(),
-        session: None,
+        session: a.session.clone(),
         quiet_stages: false,
     };
     let t0 = Instant::now();

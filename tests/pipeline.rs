@@ -204,3 +204,28 @@ fn paper_pipeline_writes_table1() {
         "{o}"
     );
 }
+
+#[test]
+fn smr_session_calibrates_with_a_tool_offset() {
+    let out = tmp("smr");
+    let (ok, o, e) = poecal_env(
+        &[
+            "run",
+            "--session",
+            "datasets/pa10-sim-smr/session.toml",
+            "--out",
+            s(&out),
+            "--set",
+            "split.verify=12",
+            "--set",
+            "register.tool_offset=true",
+            "-q",
+        ],
+        &[],
+    );
+    assert!(ok, "{e}");
+    let v = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
+    let dp = poecal::table::f64_column(&v, "mean_pos_err_m", Path::new("v")).unwrap();
+    // rows: calibration nominal, calibration calibrated, verification nominal, verification calibrated
+    assert!(dp[3] < 5e-4 && dp[2] > 10.0 * dp[3], "{o}");
+}
