@@ -107,6 +107,10 @@ pub struct RunArgs {
     /// Run this stage and everything downstream of it.
     #[arg(long)]
     pub from: Option<String>,
+    /// Rerun recording: save:PATH, spawn (start a viewer), connect[:URL] (a running viewer)
+    /// or off. Default: OUT/recording.rrd when poecal is built with the `viewer` feature.
+    #[arg(long, value_name = "SINK")]
+    pub rerun: Option<String>,
     /// Run on this session.toml instead of the pipeline's `session`.
     #[arg(long, conflicts_with = "sessions")]
     pub session: Option<PathBuf>,

@@ -794,11 +794,12 @@ fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
         );
         b
     };
-    let report = poecal::pipeline::run_with_progress(&a.pipeline, &opts, &mut |done, total, name| {
+    let mut progress = |done: usize, total: usize, name: &str| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(name.to_string());
-    })?;
+    };
+    let report = run_with_recording(&a, &opts, &mut progress)?;
     bar.finish_and_clear();
     let ran = report.stages.iter().filter(|s| s.ran).count();
     println!(
@@ -1057,4 +1058,83 @@ fn bench_fleet(robots: usize, days: usize, poses: usize, dir: &Path, keep: bool)
         let _ = std::fs::remove_dir_all(dir);
     }
     Ok(())
+}
+
+/// Runs the pipeline, streaming every table to Rerun when built with `viewer`.
+#[cfg(feature = "viewer")]
+fn run_with_recording(
+    a: &RunArgs,
+    opts: &poecal::pipeline::RunOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<poecal::pipeline::RunReport> {
+    use poecal::viewer::{Sink, Viewer};
+    let name = poecal::pipeline::load(&a.pipeline, &a.set)?.0.name;
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let sink: Sink = match a.rerun.as_deref() {
+        None => Sink::Save(out.join("recording.rrd")),
+        Some(s) => s.parse()?,
+    };
+    // The recording is opened with the first table, so that a pipeline rejected before any
+    // stage runs leaves no output folder behind.
+    let mut viewer: Option<Viewer> = None;
+    let t0 = Instant::now();
+    let mut failure: Option<anyhow::Error> = None;
+    let app = format!("poecal-{name}");
+    let mut observer =
+        |declared: &str, table: &str, df: &polars::prelude::DataFrame, model: &poecal::model::Model| {
+            if failure.is_some() || sink == Sink::Off {
+                return;
+            }
+            if viewer.is_none() {
+                match Viewer::new(&sink, &app) {
+                    Ok(v) => viewer = v,
+                    Err(e) => {
+                        failure = Some(anyhow::anyhow!("opening the recording: {e}"));
+                        return;
+                    }
+                }
+            }
+            if let Some(v) = &viewer
+                && let Err(e) = v.on_table(declared, table, df, model)
+            {
+                failure.get_or_insert_with(|| anyhow::anyhow!("recording table {table}: {e}"));
+            }
+        };
+    let report = poecal::pipeline::run_observed(&a.pipeline, opts, progress, Some(&mut observer))?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    if let Some(v) = viewer {
+        let ran = report.stages.iter().filter(|s| s.ran).count();
+        v.log_text(&format!(
+            "pipeline {}: {} stage instances, {ran} ran",
+            report.pipeline,
+            report.stages.len()
+        ))?;
+        v.finish()?;
+        tracing::info!(
+            "recording ({:?}) took {:.3} s of the run",
+            sink,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    Ok(report)
+}
+
+/// Runs the pipeline (this build has no `viewer` feature: `--rerun` other than off is an error).
+#[cfg(not(feature = "viewer"))]
+fn run_with_recording(
+    a: &RunArgs,
+    opts: &poecal::pipeline::RunOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<poecal::pipeline::RunReport> {
+    if let Some(s) = a.rerun.as_deref().filter(|s| *s != "off") {
+        bail!(
+            "--rerun {s}: this poecal was built without the `viewer` feature (cargo build --release --features viewer)"
+        );
+    }
+    Ok(poecal::pipeline::run_with_progress(&a.pipeline, opts, progress)?)
 }

@@ -45,3 +45,5 @@ pub mod select;
 pub mod sim;
 pub mod stages;
 pub mod table;
+#[cfg(feature = "viewer")]
+pub mod viewer;

@@ -115,6 +115,21 @@ pub fn run_with_progress(
     opts: &RunOptions,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<RunReport, PipelineError> {
+    run_observed(path, opts, progress, None)
+}
+
+/// Observer of every table of a run: (table kind as declared by the stage kind, table name,
+/// table, nominal model). Called after a stage's outputs are written, and for the outputs of
+/// skipped stages too (read back), so that a recording always shows the whole run.
+pub type TableObserver<'a> = &'a mut dyn FnMut(&str, &str, &polars::prelude::DataFrame, &Model);
+
+/// [`run_with_progress`] with an optional table observer (the Rerun hooks).
+pub fn run_observed(
+    path: &Path,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
+    mut observer: Option<TableObserver>,
+) -> Result<RunReport, PipelineError> {
     let (p, instances) = load(path, &opts.set)?;
     let base = path
         .parent()
@@ -222,6 +237,18 @@ pub fn run_with_progress(
                     inst.name
                 );
             }
+            if let Some(obs) = observer.as_mut() {
+                for (i, name) in inst.writes.iter().enumerate() {
+                    let declared = kind
+                        .writes
+                        .get(i)
+                        .copied()
+                        .unwrap_or(name.as_str())
+                        .trim_end_matches('…');
+                    let df = table::read_table(&out.join(format!("{name}.parquet")))?;
+                    obs(declared, name, &df, &model);
+                }
+            }
             reports.push(StageReport {
                 instance: inst.name.clone(),
                 ran: false,
@@ -266,6 +293,9 @@ pub fn run_with_progress(
             table::validate(&df, sch, model.n_joints(), &file)?;
             table::write_table(&mut df, &file, sch, model.n_joints())?;
             outputs.insert(name.clone(), hash_file(&file).map_err(io)?);
+            if let Some(obs) = observer.as_mut() {
+                obs(declared, name, &df, &model);
+            }
             ran_tables.insert(name.clone());
         }
         let secs = t0.elapsed().as_secs_f64();
