@@ -191,7 +191,6 @@ pub fn run_observed(
     };
     let kinds = stages::kinds();
     let mut reports = Vec::new();
-    let mut ran_tables: BTreeSet<String> = BTreeSet::new();
     let total = instances.len();
     for (done, inst) in instances.iter().enumerate() {
         progress(done, total, &inst.name);
@@ -296,7 +295,6 @@ pub fn run_observed(
             if let Some(obs) = observer.as_mut() {
                 obs(declared, name, &df, &model);
             }
-            ran_tables.insert(name.clone());
         }
         let secs = t0.elapsed().as_secs_f64();
         lk.entries.insert(

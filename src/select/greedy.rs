@@ -69,9 +69,8 @@ impl Selector for Greedy {
         let (mut set, trace) = greedy_run(pool, size, index);
         let mut ws = Workspace::new(pool.m);
         let mut history: Vec<GenerationRecord> = Vec::new();
-        for (k, (score, evals)) in trace.iter().enumerate() {
+        for (k, (_score, evals)) in trace.iter().enumerate() {
             let v = pool.index_of(&set[..=k], index, &mut ws);
-            let _ = score;
             history.push(GenerationRecord {
                 generation: k + 1,
                 best: v,

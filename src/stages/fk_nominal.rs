@@ -3,7 +3,6 @@
 use super::{Kind, Params, StageCtx, StageError, Tables};
 use crate::table;
 use polars::prelude::*;
-use std::path::Path;
 
 pub fn kind() -> Kind {
     Kind {
@@ -47,7 +46,6 @@ fn run(ctx: &StageCtx, inputs: &Tables, _p: &Params) -> Result<Tables, StageErro
     for (n, v) in names.iter().zip(vals) {
         cols.push(Column::new((*n).into(), v));
     }
-    let _ = Path::new("");
     ctx.outputs(vec![
         table::poses_frame(&ids, &qs, &ends)?,
         table::frame_from(cols)?,
