@@ -195,8 +195,29 @@ fn figures(work: &Path) -> (i64, i64, [f64; 4], f64) {
     (n_poses, n_q, f, idx)
 }
 
+/// Removes temporary files a killed run left in this session's partitions. Only the
+/// session's own partitions are swept: another shard may be writing its own right now.
+fn clean_partitions(out: &Path, s: &SessionRef) {
+    let Ok(tables) = std::fs::read_dir(out) else {
+        return;
+    };
+    for t in tables.flatten() {
+        let dir = t.path().join(s.partition());
+        let Ok(files) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for f in files.flatten() {
+            let name = f.file_name().to_string_lossy().into_owned();
+            if name.starts_with('.') && name.contains(".tmp-") {
+                let _ = std::fs::remove_file(f.path());
+            }
+        }
+    }
+}
+
 fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> SessionOutcome {
     let t0 = Instant::now();
+    clean_partitions(&opts.out, s);
     let work = opts
         .out
         .join("_runs")
