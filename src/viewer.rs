@@ -11,7 +11,10 @@
 //! | `cell/tracker` | T_base_tracker from `register` | static |
 //! | `cell/robot/nominal` | nominal link frames of each pose as a line strip | `pose` |
 //! | `cell/tracker/measured` | the measured T-Mac position of each pose | `pose` |
-//! | `cell/robot/selected` | nominal tool positions of the selected poses | static |
+//! | `cell/robot/selected/<table>` | nominal tool positions of the selected poses (yellow) | static |
+//! | `cell/robot/gross_error` | gross position error as an arrow at the tool, 20× | `pose` |
+//! | `cell/verification/<table>` | verification residuals, green → red by size | static |
+//! | `cell/tracker/quarantined/<table>` | quarantined tracker outliers, red, labelled | `time` |
 //! | `gross_error/err_pos_mm` | ‖l‖ position part per pose | `pose` |
 //! | `selection/<table>/{best,mean,worst}` | GA fitness (Fig. 6), `send_columns` | `generation` |
 //! | `calibration/<table>/{dP_mm,dR_rad}` | per-iteration errors (Fig. 4) | `iteration` |
@@ -72,8 +75,18 @@ impl std::str::FromStr for Sink {
 /// A live recording.
 pub struct Viewer {
     rec: rerun::RecordingStream,
+    /// What later hooks need from earlier tables (hooks run in dependency order).
+    state: std::sync::Mutex<State>,
     /// (temporary file, final path) of a saved recording, renamed on [`Viewer::finish`].
     save: Option<(PathBuf, PathBuf)>,
+}
+
+/// Positions remembered across tables, by pose_id (base frame) and tracker source row.
+#[derive(Default)]
+struct State {
+    nominal_tool: std::collections::BTreeMap<i64, [f32; 3]>,
+    measured_tool: std::collections::BTreeMap<i64, [f32; 3]>,
+    tracker_rows: std::collections::BTreeMap<i64, (i64, [f32; 3])>,
 }
 
 fn blueprint() -> Blueprint {
@@ -142,7 +155,11 @@ impl Viewer {
             Sink::Connect(None) => (b.connect_grpc().map_err(rr)?, None),
             Sink::Connect(Some(url)) => (b.connect_grpc_opts(url.clone()).map_err(rr)?, None),
         };
-        Ok(Some(Viewer { rec, save }))
+        Ok(Some(Viewer {
+            rec,
+            state: Default::default(),
+            save,
+        }))
     }
 
     /// A line of the run log.
@@ -176,6 +193,8 @@ impl Viewer {
             "tracker" => self.tracker(df),
             "quarantine" | "poses_quarantine" => self.quarantine(name, df),
             "poses" => self.poses(df, model),
+            "fk_nominal" => self.remember(df, true),
+            "pool" | "verification_poses" | "measured_poses" => self.remember(df, false),
             "registration" => self.registration(df),
             "gross_errors" => self.gross_errors(df),
             "selection_history" => self.history(name, df),
@@ -214,13 +233,18 @@ impl Viewer {
             Ok(df.column(c).map_err(rr)?.f64().map_err(rr)?.iter().collect())
         };
         let (x, y, z) = (get("x_m")?, get("y_m")?, get("z_m")?);
+        let rows = icol(df, "source_row")?;
         let (mut times, mut pts) = (Vec::new(), Vec::new());
+        let mut st = self.state.lock().map_err(rr)?;
         for k in 0..t.len() {
             if let (true, Some(a), Some(b), Some(c)) = (valid[k], x[k], y[k], z[k]) {
                 times.push(t[k]);
                 pts.push([a as f32, b as f32, c as f32]);
+                st.tracker_rows
+                    .insert(rows[k], (t[k], [a as f32, b as f32, c as f32]));
             }
         }
+        drop(st);
         let tc = rerun::TimeColumn::new_duration_nanos("time", times);
         let cols = rerun::Points3D::new(pts).columns_of_unit_batches().map_err(rr)?;
         self.rec
@@ -245,7 +269,51 @@ impl Viewer {
                 format!("log/{name}"),
                 &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::WARN),
             )
-            .map_err(rr)
+            .map_err(rr)?;
+        // Quarantined tracker samples that have a position: red points labelled with the reason.
+        let rows = icol(df, "row")?;
+        let st = self.state.lock().map_err(rr)?;
+        let (mut times, mut pts, mut labels) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, r) in reasons.iter().enumerate() {
+            if let (Some(reason), Some((t, p))) = (r, st.tracker_rows.get(&rows[k])) {
+                if reason == "tracker_outlier" {
+                    times.push(*t);
+                    pts.push(*p);
+                    labels.push(reason.to_string());
+                }
+            }
+        }
+        drop(st);
+        if !pts.is_empty() {
+            let n = pts.len();
+            let tc = rerun::TimeColumn::new_duration_nanos("time", times);
+            let cols = rerun::Points3D::new(pts)
+                .with_colors(vec![rerun::Color::from_rgb(230, 40, 40); n])
+                .with_labels(labels)
+                .with_radii(vec![0.006f32; n])
+                .columns_of_unit_batches()
+                .map_err(rr)?;
+            self.rec
+                .send_columns(format!("cell/tracker/quarantined/{name}"), [tc], cols)
+                .map_err(rr)?;
+        }
+        Ok(())
+    }
+
+    /// Remembers tool positions by pose (nominal FK or measured, base frame).
+    fn remember(&self, df: &DataFrame, nominal: bool) -> Result<(), ViewerError> {
+        let ids = icol(df, "pose_id")?;
+        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
+        let mut st = self.state.lock().map_err(rr)?;
+        let map = if nominal {
+            &mut st.nominal_tool
+        } else {
+            &mut st.measured_tool
+        };
+        for k in 0..ids.len() {
+            map.insert(ids[k], f32s([x[k], y[k], z[k]]));
+        }
+        Ok(())
     }
 
     fn poses(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
@@ -298,13 +366,28 @@ impl Viewer {
     fn gross_errors(&self, df: &DataFrame) -> Result<(), ViewerError> {
         let ids = icol(df, "pose_id")?;
         let e = col(df, "err_pos_m")?;
-        let tc = rerun::TimeColumn::new_sequence("pose", ids);
+        let tc = rerun::TimeColumn::new_sequence("pose", ids.iter().copied());
         let cols = rerun::Scalars::new(e.iter().map(|v| v * 1e3))
             .columns_of_unit_batches()
             .map_err(rr)?;
         self.rec
             .send_columns("gross_error/err_pos_mm", [tc], cols)
-            .map_err(rr)
+            .map_err(rr)?;
+        // The gross position error as an arrow at the nominal tool (drawn 20× longer).
+        let st = self.state.lock().map_err(rr)?;
+        for id in &ids {
+            if let (Some(n), Some(m)) = (st.nominal_tool.get(id), st.measured_tool.get(id)) {
+                let v = [20.0 * (m[0] - n[0]), 20.0 * (m[1] - n[1]), 20.0 * (m[2] - n[2])];
+                self.rec.set_time_sequence("pose", *id);
+                self.rec
+                    .log(
+                        "cell/robot/gross_error",
+                        &rerun::Arrows3D::from_vectors([v]).with_origins([*n]),
+                    )
+                    .map_err(rr)?;
+            }
+        }
+        Ok(())
     }
 
     fn history(&self, name: &str, df: &DataFrame) -> Result<(), ViewerError> {
@@ -322,6 +405,22 @@ impl Viewer {
 
     fn selection(&self, name: &str, df: &DataFrame) -> Result<(), ViewerError> {
         let v = col(df, "index_value")?;
+        let ids = icol(df, "pose_id")?;
+        let st = self.state.lock().map_err(rr)?;
+        let pts: Vec<[f32; 3]> = ids
+            .iter()
+            .filter_map(|id| st.nominal_tool.get(id).copied())
+            .collect();
+        drop(st);
+        let n = pts.len();
+        self.rec
+            .log_static(
+                format!("cell/robot/selected/{name}"),
+                &rerun::Points3D::new(pts)
+                    .with_colors(vec![rerun::Color::from_rgb(250, 200, 0); n])
+                    .with_radii(vec![0.012f32; n]),
+            )
+            .map_err(rr)?;
         self.log_text(&format!(
             "{name}: {} poses, index value {:.6}",
             df.height(),
@@ -359,12 +458,36 @@ impl Viewer {
     fn verification(&self, name: &str, df: &DataFrame) -> Result<(), ViewerError> {
         let ids = icol(df, "pose_id")?;
         let e = col(df, "calibrated_err_pos_m")?;
-        let tc = rerun::TimeColumn::new_sequence("pose", ids);
+        let tc = rerun::TimeColumn::new_sequence("pose", ids.iter().copied());
         let cols = rerun::Scalars::new(e.iter().map(|v| v * 1e3))
             .columns_of_unit_batches()
             .map_err(rr)?;
         self.rec
             .send_columns(format!("verification/{name}/calibrated_err_pos_mm"), [tc], cols)
+            .map_err(rr)?;
+        // Residuals in 3D at the measured tool positions, green (small) to red (largest).
+        let max = e.iter().cloned().fold(0.0f64, f64::max).max(f64::MIN_POSITIVE);
+        let st = self.state.lock().map_err(rr)?;
+        let (mut pts, mut colors) = (Vec::new(), Vec::new());
+        for (id, err) in ids.iter().zip(&e) {
+            if let Some(p) = st.measured_tool.get(id) {
+                let f = (err / max).clamp(0.0, 1.0);
+                pts.push(*p);
+                colors.push(rerun::Color::from_rgb(
+                    (255.0 * f) as u8,
+                    (255.0 * (1.0 - f)) as u8,
+                    60,
+                ));
+            }
+        }
+        drop(st);
+        self.rec
+            .log_static(
+                format!("cell/verification/{name}"),
+                &rerun::Points3D::new(pts)
+                    .with_colors(colors)
+                    .with_radii([0.008f32]),
+            )
             .map_err(rr)
     }
 }

@@ -110,6 +110,22 @@ fn default_run_writes_a_recording_the_pinned_viewer_reads() {
         );
     }
     assert!(rows.contains_key("/log/run") && rows.contains_key("/log/quarantine"));
+    let outliers = {
+        let q = poecal::table::read_table(&out.join("poses_quarantine.parquet")).unwrap();
+        q.column("reason")
+            .unwrap()
+            .str()
+            .unwrap()
+            .iter()
+            .filter(|r| *r == Some("tracker_outlier"))
+            .count()
+    };
+    assert!(outliers > 0);
+    assert_eq!(
+        rows.get("/cell/tracker/quarantined/poses_quarantine").copied(),
+        Some(outliers),
+        "quarantined samples in red"
+    );
     assert!(
         rows.keys().any(|k| k.starts_with("/view/")) && rows.contains_key("/viewport"),
         "the blueprint is recorded"
