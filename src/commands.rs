@@ -510,22 +510,7 @@ fn ingest_cmd(a: IngestArgs) -> Result<(usize, usize, usize)> {
     let dir = session_dir(&a.session);
     let model = load_model(&dir.join(&sf.model))?;
     let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    // The two logs are independent: parse them on two threads; quarantine rows are merged
-    // in a fixed order (joints first), so the output does not depend on scheduling.
-    let (jr, tr) = std::thread::scope(|s| {
-        let j = s.spawn(|| {
-            let mut q = Vec::new();
-            ingest::ingest_joints(dir, &sf.joints, &limits, &mut q).map(|j| (j, q))
-        });
-        let t = s.spawn(|| {
-            let mut q = Vec::new();
-            ingest::ingest_tracker(dir, &sf.tracker, &mut q).map(|t| (t, q))
-        });
-        (j.join(), t.join())
-    });
-    let (joints, mut q) = jr.map_err(|_| anyhow::anyhow!("the joint-log reader panicked"))??;
-    let (tracker, qt) = tr.map_err(|_| anyhow::anyhow!("the tracker-log reader panicked"))??;
-    q.extend(qt);
+    let (joints, tracker, q) = ingest::ingest_session(dir, &sf, &limits)?;
     let n = model.n_joints();
     let (n_joint_rows, n_tracker_rows, n_invalid) =
         (joints.t_ns.len(), tracker.t_ns.len(), tracker.invalid_t_ns.len());

@@ -45,6 +45,16 @@ fn truth_clock(dir: &Path) -> (f64, f64) {
     )
 }
 
+/// The clock fit of a session through the library (ingest + estimate_clock).
+fn fitted_clock(session: &Path) -> poses::ClockFit {
+    let dir = session.parent().unwrap();
+    let sf = SessionFile::load(session).unwrap();
+    let model = Model::from_toml_file(&dir.join(&sf.model)).unwrap();
+    let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
+    let (j, tr, _) = ingest::ingest_session(dir, &sf, &limits).unwrap();
+    poses::estimate_clock(&model, &j, &tr, &sf.poses).unwrap()
+}
+
 /// Runs ingest + poses through the CLI on a session folder; returns the output folder.
 fn run_cli(session: &Path, tag: &str) -> PathBuf {
     let out = tmp(tag);
@@ -123,13 +133,7 @@ fn check_session(name: &str, pos_tol_m: f64, rot_tol_rad: f64) {
         "{name}: too many dwells quarantined"
     );
     // Clock offset and drift through the library.
-    let sf = SessionFile::load(&session).unwrap();
-    let model = Model::from_toml_file(&dir.join(&sf.model)).unwrap();
-    let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let mut qv = Vec::new();
-    let j = ingest::ingest_joints(&dir, &sf.joints, &limits, &mut qv).unwrap();
-    let tr = ingest::ingest_tracker(&dir, &sf.tracker, &mut qv).unwrap();
-    let clock = poses::estimate_clock(&model, &j, &tr, &sf.poses).unwrap();
+    let clock = fitted_clock(&session);
     let (offset_s, drift) = truth_clock(&dir);
     let err_ms = (clock.offset_ns * 1e-6 - offset_s * 1e3).abs();
     assert!(err_ms <= 1.0, "{name}: clock offset off by {err_ms} ms");
@@ -163,13 +167,7 @@ fn smr_session_matches_truth() {
         .collect();
     found.sort_unstable();
     assert_eq!(found, (0..truth.len() as i64).collect::<Vec<_>>());
-    let sf = SessionFile::load(&dir.join("session.toml")).unwrap();
-    let model = Model::from_toml_file(&dir.join(&sf.model)).unwrap();
-    let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let mut qv = Vec::new();
-    let j = ingest::ingest_joints(&dir, &sf.joints, &limits, &mut qv).unwrap();
-    let tr = ingest::ingest_tracker(&dir, &sf.tracker, &mut qv).unwrap();
-    let clock = poses::estimate_clock(&model, &j, &tr, &sf.poses).unwrap();
+    let clock = fitted_clock(&dir.join("session.toml"));
     let (offset_s, _) = truth_clock(&dir);
     assert!((clock.offset_ns * 1e-6 - offset_s * 1e3).abs() <= 1.0);
     // Injected outliers on P1 deform the nest and are caught.

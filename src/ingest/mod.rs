@@ -526,6 +526,35 @@ pub fn ingest_joints(
     Ok(out)
 }
 
+/// Imports both logs of a session. The two are independent, so they are parsed on two
+/// threads; quarantine rows are merged in a fixed order (joint log first), so the result does
+/// not depend on scheduling.
+pub fn ingest_session(
+    dir: &Path,
+    session: &SessionFile,
+    limits: &[(f64, f64)],
+) -> Result<(Joints, Tracker, Vec<QuarantineRow>), IngestError> {
+    let (jr, tr) = std::thread::scope(|s| {
+        let j = s.spawn(|| {
+            let mut q = Vec::new();
+            ingest_joints(dir, &session.joints, limits, &mut q).map(|j| (j, q))
+        });
+        let t = s.spawn(|| {
+            let mut q = Vec::new();
+            ingest_tracker(dir, &session.tracker, &mut q).map(|t| (t, q))
+        });
+        (j.join(), t.join())
+    });
+    let panicked = |what: &str| IngestError::Unusable {
+        path: dir.display().to_string(),
+        message: format!("the {what} reader panicked"),
+    };
+    let (joints, mut q) = jr.map_err(|_| panicked("joint-log"))??;
+    let (tracker, qt) = tr.map_err(|_| panicked("tracker-log"))??;
+    q.extend(qt);
+    Ok((joints, tracker, q))
+}
+
 /// Frame of an SMR nest: origin at P1, x towards P2, P3 in the xy-plane.
 pub fn nest_frame(p1: &Vector3<f64>, p2: &Vector3<f64>, p3: &Vector3<f64>) -> Option<Se3> {
     let x = (p2 - p1).try_normalize(1e-9)?;

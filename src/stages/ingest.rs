@@ -17,21 +17,7 @@ pub fn kind() -> Kind {
 
 fn run(ctx: &StageCtx, _inputs: &Tables, _p: &Params) -> Result<Tables, StageError> {
     let limits: Vec<(f64, f64)> = ctx.model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let dir = ctx.session_dir.as_path();
-    let (jr, tr) = std::thread::scope(|s| {
-        let j = s.spawn(|| {
-            let mut q = Vec::new();
-            ingest::ingest_joints(dir, &ctx.session.joints, &limits, &mut q).map(|j| (j, q))
-        });
-        let t = s.spawn(|| {
-            let mut q = Vec::new();
-            ingest::ingest_tracker(dir, &ctx.session.tracker, &mut q).map(|t| (t, q))
-        });
-        (j.join(), t.join())
-    });
-    let (joints, mut q) = jr.map_err(|_| StageError::Other("the joint-log reader panicked".into()))??;
-    let (tracker, qt) = tr.map_err(|_| StageError::Other("the tracker-log reader panicked".into()))??;
-    q.extend(qt);
+    let (joints, tracker, q) = ingest::ingest_session(&ctx.session_dir, ctx.session, &limits)?;
     ctx.outputs(vec![
         table::joints_frame(joints)?,
         table::tracker_frame(&tracker)?,
