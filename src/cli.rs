@@ -165,6 +165,9 @@ pub struct PosesArgs {
     /// poses_quarantine.parquet are written here too.
     #[arg(long)]
     pub dir: PathBuf,
+    /// The parameters of stage `poses` (unset: the session's [poses] values).
+    #[command(flatten)]
+    pub params: poecal::stages::poses::PosesFlags,
 }
 
 #[derive(Args, Debug)]
@@ -197,18 +200,9 @@ pub struct CalibrateArgs {
     /// Output parameters table (.parquet or .csv).
     #[arg(long)]
     pub parameters: Option<PathBuf>,
-    /// Stop when the mean pose errors change by less than this (m and rad).
-    #[arg(long, default_value_t = 1e-9)]
-    pub tolerance: f64,
-    /// Maximum number of least-squares iterations.
-    #[arg(long, default_value_t = 10)]
-    pub max_iterations: usize,
-    /// Row weight of the translational rows (1 = unweighted, as in the paper).
-    #[arg(long, default_value_t = 1.0)]
-    pub weight_position: f64,
-    /// Row weight of the rotational rows (1 = unweighted, as in the paper).
-    #[arg(long, default_value_t = 1.0)]
-    pub weight_orientation: f64,
+    /// The parameters of stage `calibrate`.
+    #[command(flatten)]
+    pub params: poecal::stages::calibrate::CalibrateFlags,
 }
 
 #[derive(Args, Debug)]
@@ -219,39 +213,15 @@ pub struct SelectArgs {
     /// Candidate pool: any table with pose_id, q_1..q_n (joint_poses, measured_poses, ...).
     #[arg(long)]
     pub poses: PathBuf,
-    /// Observability index: O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A).
-    #[arg(long, default_value = "O2")]
-    pub index: String,
-    /// Number of poses per set (L).
-    #[arg(long, default_value_t = 20)]
-    pub poses_per_set: usize,
-    /// Strategy: ga (the paper's GA, default), detmax, hybrid (GA + exchange), greedy, random.
-    #[arg(long, default_value = "ga")]
-    pub strategy: String,
-    /// Seed of the random choices.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
-    /// Column scaling of the Jacobian: none (the paper) or unit.
-    #[arg(long, default_value = "none")]
-    pub scaling: String,
-    /// GA population (ga strategy).
-    #[arg(long, default_value_t = 200)]
-    pub population: usize,
-    /// GA generations (ga strategy).
-    #[arg(long, default_value_t = 200)]
-    pub generations: usize,
-    /// Fraction of the population replaced by offspring per generation (ga strategy).
-    #[arg(long, default_value_t = 0.7)]
-    pub offspring: f64,
-    /// Probability that an offspring is mutated (ga strategy).
-    #[arg(long, default_value_t = 0.15)]
-    pub mutation: f64,
     /// Output selection table (.parquet or .csv).
     #[arg(long)]
     pub out_selection: PathBuf,
     /// Output selection_history table (.parquet or .csv).
     #[arg(long)]
     pub out_history: Option<PathBuf>,
+    /// The parameters of stage `select`.
+    #[command(flatten)]
+    pub params: poecal::stages::select::SelectFlags,
 }
 
 #[derive(Args, Debug)]
@@ -264,59 +234,68 @@ pub struct BenchArgs {
 pub enum BenchWhat {
     /// A simulated fleet (robots × days of small sessions) through pipelines/nightly.toml:
     /// first full run, no-change rerun, and --jobs 1 vs --jobs 2.
-    Fleet {
-        #[arg(long, default_value_t = 3)]
-        robots: usize,
-        #[arg(long, default_value_t = 20)]
-        days: usize,
-        /// Dwell poses per session.
-        #[arg(long, default_value_t = 40)]
-        poses: usize,
-        /// Scratch folder (removed afterwards unless --keep).
-        #[arg(long, default_value = "out/bench-fleet")]
-        dir: PathBuf,
-        #[arg(long)]
-        keep: bool,
-    },
+    Fleet(BenchFleetArgs),
     /// Ingest + poses on a simulated long session (default: 1 hour, joint log and tracker at
     /// 1 kHz): wall time, CSV throughput and peak memory of each stage (run as child processes).
-    Ingest {
-        /// Session length (s).
-        #[arg(long, default_value_t = 3600.0)]
-        duration_s: f64,
-        /// Joint log and tracker rate (Hz).
-        #[arg(long, default_value_t = 1000.0)]
-        rate_hz: f64,
-        /// Scratch folder for the generated logs and tables (removed afterwards unless --keep).
-        #[arg(long, default_value = "out/bench-ingest")]
-        dir: PathBuf,
-        /// Keep the generated files.
-        #[arg(long)]
-        keep: bool,
-    },
+    Ingest(BenchIngestArgs),
     /// Pose selection in the paper configuration: pool of random PA-10 poses within ±15° of
     /// home, L = 20, GA population 200 × 200 generations; O1–O5; GA, DETMAX, hybrid, random.
-    Select {
-        /// Candidate pool size.
-        #[arg(long, default_value_t = 1000)]
-        pool: usize,
-        /// Poses per set.
-        #[arg(long, default_value_t = 20)]
-        poses_per_set: usize,
-        /// Timed repetitions per strategy and index (the minimum and median are reported).
-        #[arg(long, default_value_t = 3)]
-        repeats: usize,
-        /// Random sets drawn for the baseline mean.
-        #[arg(long, default_value_t = 1000)]
-        random_sets: usize,
-        /// Seed of the pool and the strategies.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Model file.
-        #[arg(long, default_value = "datasets/models/pa10.toml")]
-        model: PathBuf,
-        /// Only these strategies (comma-separated: ga, detmax, hybrid, greedy).
-        #[arg(long, value_delimiter = ',')]
-        only: Vec<String>,
-    },
+    Select(BenchSelectArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchFleetArgs {
+    #[arg(long, default_value_t = 3)]
+    pub robots: usize,
+    #[arg(long, default_value_t = 20)]
+    pub days: usize,
+    /// Dwell poses per session.
+    #[arg(long, default_value_t = 40)]
+    pub poses: usize,
+    /// Scratch folder (removed afterwards unless --keep).
+    #[arg(long, default_value = "out/bench-fleet")]
+    pub dir: PathBuf,
+    #[arg(long)]
+    pub keep: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchIngestArgs {
+    /// Session length (s).
+    #[arg(long, default_value_t = 3600.0)]
+    pub duration_s: f64,
+    /// Joint log and tracker rate (Hz).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate_hz: f64,
+    /// Scratch folder for the generated logs and tables (removed afterwards unless --keep).
+    #[arg(long, default_value = "out/bench-ingest")]
+    pub dir: PathBuf,
+    /// Keep the generated files.
+    #[arg(long)]
+    pub keep: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchSelectArgs {
+    /// Candidate pool size.
+    #[arg(long, default_value_t = 1000)]
+    pub pool: usize,
+    /// Poses per set.
+    #[arg(long, default_value_t = 20)]
+    pub poses_per_set: usize,
+    /// Timed repetitions per strategy and index (the minimum and median are reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Random sets drawn for the baseline mean.
+    #[arg(long, default_value_t = 1000)]
+    pub random_sets: usize,
+    /// Seed of the pool and the strategies.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Model file.
+    #[arg(long, default_value = "datasets/models/pa10.toml")]
+    pub model: PathBuf,
+    /// Only these strategies (comma-separated: ga, detmax, hybrid, greedy).
+    #[arg(long, value_delimiter = ',')]
+    pub only: Vec<String>,
 }

@@ -25,15 +25,22 @@
 //! - [`sim`]: seeded simulation: building blocks and whole recorded sessions with hidden truth.
 //! - [`ingest`]: stages `ingest` (validated log import, quarantine) and `poses` (dwells,
 //!   tracker clock alignment, averaged poses).
-//! - [`table`]: Parquet/CSV tables of joints and poses (the only module doing file I/O
-//!   besides model loading).
+//! - [`geometry`]: rigid fits and rotation averages (Umeyama, SO(3) projection, quaternion mean).
+//! - [`table`]: Parquet/CSV I/O validated against `schemas/`; [`table::codec`] turns domain
+//!   types into tables and back.
+//! - [`catalog`]: where tables live (a run folder, the fleet's partitioned dataset), atomic
+//!   writes, temporary-file sweeping, content hashes.
+//! - [`stages`]: the stage kinds (typed params, named ports, a run function each);
+//!   [`pipeline`]: pipeline files, the graph, the lock, the runner; [`fleet`]: many sessions.
 
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod catalog;
 pub mod fleet;
+pub mod geometry;
 pub mod identification;
 pub mod ingest;
 pub mod lie;

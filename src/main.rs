@@ -1,6 +1,6 @@
 //! `poecal` command-line interface: a thin layer over the library. Raw arguments are parsed
 //! by clap ([`cli`]) and turned into library calls in [`commands`]; errors are reported
-//! once, here, with their chain of causes.
+//! once, here, with the causes their message does not already quote.
 
 mod cli;
 mod commands;
@@ -31,9 +31,15 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // Each cause once: many messages already quote their source.
+            let mut shown = e.to_string();
+            eprintln!("error: {shown}");
             for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                let c = cause.to_string();
+                if !shown.contains(&c) {
+                    eprintln!("  caused by: {c}");
+                    shown.push_str(&c);
+                }
             }
             std::process::ExitCode::from(2)
         }

@@ -21,6 +21,12 @@ pub enum ModelError {
     Invalid { path: String, message: String },
     #[error("joint vector has {got} values but the model has {expected} joints")]
     JointCount { got: usize, expected: usize },
+    #[error("serialising model {name}: {source}")]
+    Serialize {
+        name: String,
+        #[source]
+        source: toml::ser::Error,
+    },
 }
 
 /// Kind of a joint.
@@ -124,7 +130,7 @@ impl Model {
     }
 
     /// Serialises the model as TOML (frames as translation_m + quaternion_wxyz, full precision).
-    pub fn to_toml_string(&self) -> String {
+    pub fn to_toml_string(&self) -> Result<String, ModelError> {
         let file = ModelFile {
             format: FORMAT.to_string(),
             version: VERSION,
@@ -162,8 +168,11 @@ impl Model {
         };
         let mut s =
             String::from("# poecal local POE model (format: schemas/model.toml). Frames are T_{i-1,i}(0).\n");
-        s.push_str(&toml::to_string(&file).unwrap_or_default());
-        s
+        s.push_str(&toml::to_string(&file).map_err(|source| ModelError::Serialize {
+            name: self.name.clone(),
+            source,
+        })?);
+        Ok(s)
     }
 }
 
@@ -407,7 +416,7 @@ mod tests {
     #[test]
     fn toml_round_trip_preserves_model() {
         let m = pa10();
-        let text = m.to_toml_string();
+        let text = m.to_toml_string().unwrap();
         let back = Model::from_toml_str(&text, "roundtrip").unwrap();
         for (a, b) in m.frames.iter().zip(&back.frames) {
             assert!((a.to_matrix() - b.to_matrix()).abs().max() < 1e-15);

@@ -137,6 +137,15 @@ pub enum ColumnScaling {
     Unit,
 }
 
+impl ColumnScaling {
+    pub fn name(self) -> &'static str {
+        match self {
+            ColumnScaling::None => "none",
+            ColumnScaling::Unit => "unit",
+        }
+    }
+}
+
 impl std::str::FromStr for ColumnScaling {
     type Err = ObservabilityError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {

@@ -38,6 +38,9 @@ pub struct ColumnSpec {
     /// `"joint"`: the column repeats for i = 1..n joints, `{i}` in the name.
     #[serde(default)]
     pub repeat: Option<String>,
+    /// For a string column: the only values it may hold (an enumeration), if any.
+    #[serde(default)]
+    pub values: Vec<String>,
 }
 
 /// A table schema.
@@ -79,6 +82,16 @@ impl Schema {
         out
     }
 
+    /// Whether a table of this schema serves where `other` is needed: it has every column of
+    /// `other` with the same type (it may have more).
+    pub fn provides(&self, other: &Schema) -> bool {
+        other.column.iter().all(|c| {
+            self.column
+                .iter()
+                .any(|d| d.name == c.name && d.dtype == c.dtype && d.repeat == c.repeat)
+        })
+    }
+
     /// Parquet key-value metadata: table, schema version, producing poecal version, and
     /// the unit of every column (`col=unit;…`).
     pub fn parquet_metadata(&self, n_joints: usize) -> Vec<(String, String)> {
@@ -118,8 +131,13 @@ impl Schema {
             } else {
                 c.name.clone()
             };
+            let values = if c.values.is_empty() {
+                String::new()
+            } else {
+                format!(" (one of {})", c.values.join(", "))
+            };
             s.push_str(&format!(
-                "  {:<20} {:<5} {:<16} {:<9} {}\n",
+                "  {:<20} {:<5} {:<16} {:<9} {}{values}\n",
                 name,
                 format!("{:?}", c.dtype).to_lowercase(),
                 if c.unit.is_empty() { "-" } else { &c.unit },
@@ -164,6 +182,7 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../schemas/raw_tracker_tmac.toml"),
     ),
     ("registration", include_str!("../schemas/registration.toml")),
+    ("run_summary", include_str!("../schemas/run_summary.toml")),
     ("selection", include_str!("../schemas/selection.toml")),
     (
         "selection_history",
@@ -198,17 +217,6 @@ fn all_parsed() -> &'static Result<Vec<Schema>, SchemaError> {
             })
             .collect()
     })
-}
-
-/// The schema of an output declared as `declared` by a stage kind (several outputs share
-/// a schema: a pool and verification poses are `measured_poses` tables).
-pub fn schema_of_output(declared: &str) -> &str {
-    match declared {
-        "pool" | "verification_poses" => "measured_poses",
-        "fk_nominal" => "fk_poses",
-        "poses_quarantine" => "quarantine",
-        other => other,
-    }
 }
 
 /// Names of all known tables, sorted.

@@ -180,21 +180,21 @@ impl Viewer {
         Ok(())
     }
 
-    /// The hook of one table: `declared` is the table kind (its schema), `name` the table.
+    /// The hook of one table, chosen by its schema; `name` is the table.
     pub fn on_table(
         &self,
-        declared: &str,
+        schema: &str,
         name: &str,
         df: &DataFrame,
         model: &Model,
     ) -> Result<(), ViewerError> {
-        match declared {
+        match schema {
             "joints" => self.joints(df, model),
             "tracker" => self.tracker(df),
-            "quarantine" | "poses_quarantine" => self.quarantine(name, df),
+            "quarantine" => self.quarantine(name, df),
             "poses" => self.poses(df, model),
-            "fk_nominal" => self.remember(df, true),
-            "pool" | "verification_poses" | "measured_poses" => self.remember(df, false),
+            "fk_poses" => self.remember(df, true),
+            "measured_poses" => self.remember(df, false),
             "registration" => self.registration(df),
             "gross_errors" => self.gross_errors(df),
             "selection_history" => self.history(name, df),

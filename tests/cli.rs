@@ -4,12 +4,17 @@ mod common;
 use common::{poecal, s, tmp};
 
 use poecal::model::Model;
+use poecal::table::codec;
 use poecal::{sim, table};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
 const PA10: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/models/pa10.toml");
+
+fn read_measured(p: &Path) -> Vec<poecal::identification::Measurement> {
+    codec::decode_measurements(&table::read_table(p).unwrap(), 7, p).unwrap()
+}
 
 /// Writes `n` random joint vectors near the paper's home pose as a joint_poses CSV.
 fn write_joints(path: &Path, n: usize, seed: u64, first_id: i64) {
@@ -20,7 +25,7 @@ fn write_joints(path: &Path, n: usize, seed: u64, first_id: i64) {
         .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
         .collect();
     let ids: Vec<i64> = (0..n as i64).map(|i| first_id + i).collect();
-    let mut df = table::joint_poses_frame(&ids, &qs).unwrap();
+    let mut df = codec::JointPoses { ids, qs }.encode().unwrap();
     table::write_table(&mut df, path, poecal::schema::get("joint_poses").unwrap(), 7).unwrap();
 }
 
@@ -83,8 +88,8 @@ fn fk_then_calibrate_recovers_the_actual_robot_through_the_cli() {
         ]);
         assert!(ok, "{err}");
     }
-    let a = table::read_measured_poses(&d.join("act.parquet"), 7).unwrap();
-    let c = table::read_measured_poses(&d.join("cal.parquet"), 7).unwrap();
+    let a = read_measured(&d.join("act.parquet"));
+    let c = read_measured(&d.join("cal.parquet"));
     for (x, y) in a.iter().zip(&c) {
         assert_eq!(x.pose_id, y.pose_id);
         assert!((x.t_meas.trans - y.t_meas.trans).norm() < 1e-9);

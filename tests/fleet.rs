@@ -53,7 +53,7 @@ fn dataset(out: &Path) -> BTreeMap<String, String> {
             if p.is_dir() {
                 stack.push(p);
             } else {
-                m.insert(rel, poecal::pipeline::lock::hash_file(&p).unwrap());
+                m.insert(rel, poecal::catalog::hash_file(&p).unwrap());
             }
         }
     }
@@ -89,8 +89,8 @@ fn skip_rerun_on_change_and_queries() {
     let (ok, o, e) = nightly(&f, &out, &["--set", "select.index=O1"]);
     assert!(ok, "{e}");
     assert!(
-        o.contains("6 ok") && o.contains("3 stages ran"),
-        "only select, calibrate, verify rerun: {o}"
+        o.contains("6 ok") && o.contains("4 stages ran"),
+        "only select, calibrate, verify and the run summary rerun: {o}"
     );
     // The dataset reads back as one partitioned table per name.
     let vs = fleet::read_dataset(&out, "verification_summary").unwrap();

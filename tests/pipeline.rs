@@ -16,7 +16,7 @@ fn hashes(dir: &Path) -> BTreeMap<String, String> {
         let p = e.path();
         if p.extension().is_some_and(|x| x == "parquet") {
             let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            m.insert(name, poecal::pipeline::lock::hash_file(&p).unwrap());
+            m.insert(name, poecal::catalog::hash_file(&p).unwrap());
         }
     }
     m
@@ -38,10 +38,10 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
     let out = tmp("incr");
     let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
     assert!(ok, "{e}");
-    assert_eq!(ran(&o), 9, "{o}");
+    assert_eq!(ran(&o), 10, "{o}");
     assert!(o.contains("verification  calibrated"), "{o}");
     let first = hashes(&out);
-    assert_eq!(first.len(), 19, "{first:?}");
+    assert_eq!(first.len(), 20, "{first:?}");
     let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
     assert!(ok, "{e}");
     assert_eq!(ran(&o), 0, "an unchanged rerun runs nothing: {o}");
@@ -52,7 +52,7 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
     // A changed parameter reruns that stage and what depends on its outputs.
     let (ok, o, e) = poecal_env(&["run", "--out", s(&out), "--set", "select.index=O1"], &[]);
     assert!(ok, "{e}");
-    assert_eq!(ran(&o), 3, "select, calibrate, verify: {o}");
+    assert_eq!(ran(&o), 4, "select, calibrate, verify, summary: {o}");
     assert!(
         e.contains("run  select") && e.contains("definition or params changed"),
         "{e}"
@@ -76,7 +76,11 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
         &[],
     );
     assert!(ok);
-    assert_eq!(ran(&o), 2, "--from calibrate runs calibrate and verify: {o}");
+    assert_eq!(
+        ran(&o),
+        3,
+        "--from calibrate runs calibrate, verify and summary: {o}"
+    );
 }
 
 #[test]
@@ -137,7 +141,7 @@ fn bad_pipelines_fail_before_any_stage_runs() {
         ),
         (
             good.replace("verify = 60, seed = 1", "verfy = 60, seed = 1"),
-            "unknown parameter 'verfy'",
+            "parameter 'verfy': unknown parameter (did you mean 'verify'?)",
         ),
         (
             good.replace(
@@ -148,7 +152,7 @@ fn bad_pipelines_fail_before_any_stage_runs() {
         ),
         (
             good.replace("writes = [\"gross_errors\"]", "writes = [\"selection\"]"),
-            "is written by both",
+            "is also written by",
         ),
         (
             good.replace("datasets/pa10-sim/session.toml", "datasets/nowhere/session.toml"),
@@ -200,7 +204,7 @@ fn paper_pipeline_writes_table1() {
     );
     let (ok, o, _) = poecal_env(&["stages"], &[]);
     assert!(
-        ok && o.contains("register") && o.contains("param verify = 60"),
+        ok && o.contains("register") && o.contains("param verify (usize) = 60"),
         "{o}"
     );
 }

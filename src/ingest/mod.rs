@@ -11,8 +11,7 @@
 
 pub mod poses;
 
-use crate::lie::Se3;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -555,12 +554,19 @@ pub fn ingest_session(
     Ok((joints, tracker, q))
 }
 
-/// Frame of an SMR nest: origin at P1, x towards P2, P3 in the xy-plane.
-pub fn nest_frame(p1: &Vector3<f64>, p2: &Vector3<f64>, p3: &Vector3<f64>) -> Option<Se3> {
-    let x = (p2 - p1).try_normalize(1e-9)?;
-    let z = x.cross(&(p3 - p1)).try_normalize(1e-9)?;
-    let y = z.cross(&x);
-    Some(Se3::new(Matrix3::from_columns(&[x, y, z]), *p1))
+/// Quarantine counts by reason, e.g. `tracker_status 560, field_count 1` (or `none`).
+pub fn count_reasons(q: &[QuarantineRow]) -> String {
+    let mut m: std::collections::BTreeMap<&str, usize> = std::collections::BTreeMap::new();
+    for r in q {
+        *m.entry(r.reason).or_default() += 1;
+    }
+    if m.is_empty() {
+        return "none".into();
+    }
+    m.iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// Raw text for a row rejected after parsing: time (ns) and the parsed values.
@@ -724,7 +730,7 @@ pub fn ingest_tracker(
             for ((row, t, v), p) in accepted().zip(&pts) {
                 let d = dist(p);
                 let worst = (0..3).map(|k| (d[k] - med[k]).abs()).fold(0.0, f64::max);
-                let frame = nest_frame(&p[0], &p[1], &p[2]);
+                let frame = crate::geometry::frame_of_three_points(&p[0], &p[1], &p[2]);
                 match frame {
                     Some(f) if worst <= cfg.nest_tolerance_m => {
                         out.t_ns.push(t);
@@ -836,15 +842,15 @@ mod tests {
 
     #[test]
     fn nest_frame_is_right_handed_and_checks_shape() {
-        let f = nest_frame(
+        let f = crate::geometry::frame_of_three_points(
             &Vector3::zeros(),
             &Vector3::new(2.0, 0.0, 0.0),
             &Vector3::new(0.5, 1.0, 0.0),
         )
         .unwrap();
-        assert!((f.rot - Matrix3::identity()).abs().max() < 1e-15);
+        assert!((f.rot - nalgebra::Matrix3::identity()).abs().max() < 1e-15);
         assert!(
-            nest_frame(
+            crate::geometry::frame_of_three_points(
                 &Vector3::zeros(),
                 &Vector3::new(1.0, 0.0, 0.0),
                 &Vector3::new(2.0, 0.0, 0.0)

@@ -16,7 +16,7 @@
 
 use super::{Joints, QuarantineRow, Tracker};
 use crate::model::Model;
-use nalgebra::{Matrix4, Vector3};
+use nalgebra::Vector3;
 
 /// Parameters of the `poses` stage.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -387,32 +387,6 @@ pub fn estimate_clock(
     })
 }
 
-/// Eigen-mean of unit quaternions: the eigenvector of the largest eigenvalue of Σ q qᵀ.
-pub fn mean_quaternion(qs: &[[f64; 4]]) -> [f64; 4] {
-    let mut m = Matrix4::zeros();
-    for q in qs {
-        let v = nalgebra::Vector4::new(q[0], q[1], q[2], q[3]);
-        m += v * v.transpose();
-    }
-    let eig = nalgebra::SymmetricEigen::new(m);
-    let mut best = 0;
-    for i in 1..4 {
-        if eig.eigenvalues[i] > eig.eigenvalues[best] {
-            best = i;
-        }
-    }
-    let v = eig.eigenvectors.column(best);
-    let s = if v[0] < 0.0 { -1.0 } else { 1.0 };
-    [s * v[0], s * v[1], s * v[2], s * v[3]]
-}
-
-fn quat_angle(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    let d = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
-        .abs()
-        .min(1.0);
-    2.0 * d.acos()
-}
-
 /// Runs the stage: dwells, clock, one pose per usable dwell; quarantines the rest.
 pub fn extract_poses(
     model: &Model,
@@ -534,9 +508,13 @@ pub fn extract_poses(
         let (quat, std_rot) = match &tr.quat_wxyz {
             Some(qs) => {
                 let sel: Vec<[f64; 4]> = kept.iter().map(|&i| qs[i]).collect();
-                let m = mean_quaternion(&sel);
-                let s =
-                    (sel.iter().map(|x| quat_angle(x, &m).powi(2)).sum::<f64>() / sel.len() as f64).sqrt();
+                let m = crate::geometry::mean_quaternion(&sel);
+                let s = (sel
+                    .iter()
+                    .map(|x| crate::geometry::quat_angle(x, &m).powi(2))
+                    .sum::<f64>()
+                    / sel.len() as f64)
+                    .sqrt();
                 (Some(m), s)
             }
             None => (None, 0.0),
@@ -577,8 +555,8 @@ mod tests {
         let q = crate::lie::Se3::exp(&crate::lie::Twist::new(0.0, 0.0, 0.0, 0.3, -0.2, 0.1)).quat_wxyz();
         // the same rotation with both signs averages to itself
         let neg = q.map(|x| -x);
-        let m = mean_quaternion(&[q, neg, q]);
-        assert!(quat_angle(&m, &q) < 1e-7);
+        let m = crate::geometry::mean_quaternion(&[q, neg, q]);
+        assert!(crate::geometry::quat_angle(&m, &q) < 1e-7);
     }
 
     #[test]

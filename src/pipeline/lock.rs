@@ -1,11 +1,22 @@
 //! The lock file `poecal.lock` of an output folder: per stage instance, its kind, the hash
-//! of its definition, the params it read, the content hashes of its inputs and outputs and
-//! the poecal version. TOML, written atomically.
+//! of its definition, the (resolved) params, the content hashes of its inputs and outputs
+//! and the poecal version. TOML, written atomically.
 
+use crate::catalog::{IoError, RunFolder, atomic};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::io::Read;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Errors of the lock file.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error("{}: {message} (delete it to rebuild)", path.display())]
+    Parse { path: PathBuf, message: String },
+    #[error(transparent)]
+    Io(#[from] IoError),
+    #[error("serialising the lock file: {0}")]
+    Serialize(#[from] toml::ser::Error),
+}
 
 /// One stage instance's record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,49 +36,24 @@ pub struct Lock {
     pub entries: BTreeMap<String, LockEntry>,
 }
 
-/// FNV-1a (64 bit) of bytes, as 16 hex digits. Not cryptographic: it detects changes.
-pub fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-
-/// Content hash of a file.
-pub fn hash_file(path: &Path) -> std::io::Result<String> {
-    let mut f = std::fs::File::open(path)?;
-    let mut buf = vec![0u8; 1 << 20];
-    let mut h = FNV_OFFSET;
-    loop {
-        let n = f.read(&mut buf)?;
-        if n == 0 {
-            break;
-        }
-        h = fnv1a(&buf[..n], h);
-    }
-    Ok(format!("{h:016x}"))
-}
-
 impl Lock {
-    pub fn load(path: &Path) -> Result<Lock, String> {
+    pub fn load(path: &Path) -> Result<Lock, LockError> {
         match std::fs::read_to_string(path) {
-            Ok(text) => {
-                toml::from_str(&text).map_err(|e| format!("{}: {e} (delete it to rebuild)", path.display()))
-            }
+            Ok(text) => toml::from_str(&text).map_err(|e| LockError::Parse {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            }),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Lock::default()),
-            Err(e) => Err(format!("{}: {e}", path.display())),
+            Err(e) => Err(IoError::new(path, e).into()),
         }
     }
 
-    pub fn save(&self, path: &Path) -> Result<(), String> {
+    pub fn save(&self, path: &Path) -> Result<(), LockError> {
         let text = format!(
             "# poecal lock file: what each stage instance read and wrote (do not edit)\n{}",
-            toml::to_string(self).map_err(|e| e.to_string())?
+            toml::to_string(self)?
         );
-        crate::table::write_text_atomic(path, &text).map_err(|e| e.to_string())
+        Ok(atomic::write_text(path, &text)?)
     }
 
     /// Why the instance must run, or None when its lock entry still holds.
@@ -76,7 +62,7 @@ impl Lock {
         name: &str,
         definition: &str,
         inputs: &BTreeMap<String, String>,
-        out: &Path,
+        folder: &RunFolder,
     ) -> Option<String> {
         let Some(e) = self.entries.get(name) else {
             return Some("no lock entry (first run)".into());
@@ -102,7 +88,7 @@ impl Lock {
             return Some("inputs changed".into());
         }
         for (t, h) in &e.outputs {
-            match hash_file(&out.join(format!("{t}.parquet"))) {
+            match folder.hash(t) {
                 Ok(now) if &now == h => {}
                 Ok(_) => return Some(format!("output '{t}' was modified")),
                 Err(_) => return Some(format!("output '{t}' is missing")),

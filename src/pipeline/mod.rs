@@ -1,27 +1,30 @@
 //! The declarative pipeline runner: stages as data, the graph derived from the tables each
-//! stage declares it `uses` and `writes`, every table a Parquet file under the output
-//! folder, and a lock file (like `dvc.lock`) that makes reruns incremental.
+//! stage declares it `uses` and `writes`, every table a Parquet file in a run folder
+//! ([`crate::catalog::RunFolder`]), and a lock file (like `dvc.lock`) that makes reruns
+//! incremental.
 //!
-//! A pipeline file (`pipelines/*.toml`) names a session and lists `[[stage]]`s with `name`,
-//! `kind`, `params`, `uses`, `writes` and an optional `matrix` (each combination of its
-//! values is one stage instance; `{key}` in table names is replaced by the value). The runner
-//! rejects unknown kinds and parameters ("did you mean"), duplicate writers, tables used but
-//! never written and cycles — naming the line — before any stage runs; then runs the
-//! instances in dependency order. A stage instance is skipped when its definition, params,
-//! inputs and the poecal version match the lock entry and its outputs are intact; every run
-//! or skip is explained. Outputs are written atomically and the lock is updated only after
-//! all of a stage's outputs are complete, so a killed run leaves no half-written table and
-//! a rerun finishes the job. This module is the only one besides the commands that does I/O.
+//! A pipeline file (`pipelines/*.toml`, see [`spec`]) names a session and lists
+//! `[[stage]]`s; [`expand`] turns it into checked stage instances in dependency order
+//! before anything runs. Then each instance is planned and executed in turn: it is skipped
+//! when its definition (kind, resolved params, tables), its inputs (tables, the model file,
+//! the external files its kind declares) and the poecal version match the lock entry and
+//! its outputs are intact — every run or skip is explained — otherwise it runs, its outputs
+//! are written atomically, and the lock is updated only after all of them are complete, so a
+//! killed run leaves no half-written table and a rerun finishes the job.
 
+pub mod expand;
 pub mod lock;
 pub mod spec;
 
+use crate::catalog::{self, IoError, RunFolder};
 use crate::ingest::SessionFile;
 use crate::model::Model;
-use crate::stages::{self, Params, StageCtx, Tables};
-use crate::{schema, table};
-use lock::{Lock, LockEntry, hash_file};
-use spec::{Instance, Pipeline};
+use crate::schema;
+use crate::stages::{self, External, SessionCtx, StageCtx};
+use crate::table::TableError;
+pub use expand::{Binding, Instance};
+use lock::{Lock, LockEntry, LockError};
+use spec::{Pipeline, SpecError};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -29,17 +32,32 @@ use std::time::Instant;
 /// Errors of a pipeline run.
 #[derive(Debug, thiserror::Error)]
 pub enum PipelineError {
-    #[error("{0}")]
-    Spec(String),
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    #[error(transparent)]
+    Session(#[from] crate::ingest::IngestError),
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
     #[error("stage '{stage}': {source}")]
     Stage {
         stage: String,
+        #[source]
         source: Box<stages::StageError>,
     },
-    #[error("{0}")]
-    Io(String),
+    #[error("stage '{stage}': input table '{table}' is missing from {} (its writer did not run?)", dir.display())]
+    MissingInput {
+        stage: String,
+        table: String,
+        dir: PathBuf,
+    },
+    #[error("--from {name}: no such stage{hint}")]
+    From { name: String, hint: String },
     #[error(transparent)]
-    Table(#[from] table::TableError),
+    Io(#[from] IoError),
+    #[error(transparent)]
+    Table(#[from] TableError),
+    #[error(transparent)]
+    Lock(#[from] LockError),
 }
 
 /// Options of a run.
@@ -72,58 +90,50 @@ pub struct StageReport {
 #[derive(Clone, Debug)]
 pub struct RunReport {
     pub pipeline: String,
-    /// Hash of the pipeline file's text after overrides (the definition of the run).
+    /// Hash of the stage instances' definitions (the definition of the run).
     pub pipeline_hash: String,
     pub out: PathBuf,
     pub stages: Vec<StageReport>,
+    /// Every table the pipeline writes, with its schema, in run order.
+    pub tables: Vec<(String, &'static str)>,
 }
 
-fn io(e: impl std::fmt::Display) -> PipelineError {
-    PipelineError::Io(e.to_string())
+impl RunReport {
+    /// The tables of schema `schema`, in run order.
+    pub fn tables_of(&self, schema: &str) -> Vec<&str> {
+        self.tables
+            .iter()
+            .filter(|t| t.1 == schema)
+            .map(|t| t.0.as_str())
+            .collect()
+    }
 }
 
 /// Loads, validates and expands a pipeline file, with `--set` overrides applied.
 pub fn load(path: &Path, set: &[String]) -> Result<(Pipeline, Vec<Instance>), PipelineError> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| PipelineError::Spec(format!("{}: {e}", path.display())))?;
-    let mut p = spec::parse(&text, &path.display().to_string()).map_err(PipelineError::Spec)?;
-    spec::apply_overrides(&mut p, set).map_err(PipelineError::Spec)?;
-    let instances = spec::expand_and_check(&p, &path.display().to_string()).map_err(PipelineError::Spec)?;
+    let origin = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+        path: origin.clone(),
+        source,
+    })?;
+    let mut p = spec::parse(&text, &origin)?;
+    spec::apply_overrides(&mut p, set)?;
+    let instances = expand::expand_and_check(&p, &origin)?;
     Ok((p, instances))
 }
 
-/// Removes temporary files a killed run may have left.
-fn clean_temporaries(dir: &Path) {
-    if let Ok(rd) = std::fs::read_dir(dir) {
-        for e in rd.flatten() {
-            let name = e.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') && name.contains(".tmp-") {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
-}
+/// Observer of every table of a run: (its schema, table name, table, nominal model). Called
+/// after a stage's outputs are written, and for the outputs of skipped stages too (read
+/// back), so that a recording always shows the whole run.
+pub type TableObserver<'a> = &'a mut dyn FnMut(&str, &str, &polars::prelude::DataFrame, &Model);
 
 /// Runs a pipeline file.
 pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
-    run_with_progress(path, opts, &mut |_, _, _| {})
+    run_observed(path, opts, &mut |_, _, _| {}, None)
 }
 
-/// [`run`], calling `progress(done, total, instance)` before each stage instance.
-pub fn run_with_progress(
-    path: &Path,
-    opts: &RunOptions,
-    progress: &mut dyn FnMut(usize, usize, &str),
-) -> Result<RunReport, PipelineError> {
-    run_observed(path, opts, progress, None)
-}
-
-/// Observer of every table of a run: (table kind as declared by the stage kind, table name,
-/// table, nominal model). Called after a stage's outputs are written, and for the outputs of
-/// skipped stages too (read back), so that a recording always shows the whole run.
-pub type TableObserver<'a> = &'a mut dyn FnMut(&str, &str, &polars::prelude::DataFrame, &Model);
-
-/// [`run_with_progress`] with an optional table observer (the Rerun hooks).
+/// [`run`], calling `progress(done, total, instance)` before each stage instance, and the
+/// table observer (the Rerun hooks) for every table.
 pub fn run_observed(
     path: &Path,
     opts: &RunOptions,
@@ -131,176 +141,212 @@ pub fn run_observed(
     mut observer: Option<TableObserver>,
 ) -> Result<RunReport, PipelineError> {
     let (p, instances) = load(path, &opts.set)?;
-    let base = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let session_path = match &opts.session {
-        Some(sp) => sp.clone(),
-        None => base.join(&p.session),
-    };
-    let session = SessionFile::load(&session_path).map_err(|e| PipelineError::Spec(e.to_string()))?;
-    let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let model_path = session_dir.join(&session.model);
-    let model = Model::from_toml_file(&model_path).map_err(|e| PipelineError::Spec(e.to_string()))?;
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("out").join(&p.name));
-    std::fs::create_dir_all(&out).map_err(|e| io(format!("creating {}: {e}", out.display())))?;
-    clean_temporaries(&out);
-    let lock_path = out.join("poecal.lock");
-    let mut lk = Lock::load(&lock_path).map_err(io)?;
-    // Files every stage depends on (the model), and the raw inputs of `ingest`.
-    let model_hash = hash_file(&model_path).map_err(io)?;
-    let mut raw_inputs = BTreeMap::new();
-    raw_inputs.insert("session.toml".to_string(), hash_file(&session_path).map_err(io)?);
-    raw_inputs.insert(
-        session.joints.path.clone(),
-        hash_file(&session_dir.join(&session.joints.path)).map_err(io)?,
-    );
-    raw_inputs.insert(
-        session.tracker.path.clone(),
-        hash_file(&session_dir.join(&session.tracker.path)).map_err(io)?,
-    );
-    // --from: the named stage and everything downstream of it.
-    let forced: BTreeSet<String> = match &opts.from {
-        None => BTreeSet::new(),
-        Some(name) => {
-            let roots: Vec<&Instance> = instances
-                .iter()
-                .filter(|i| &i.stage == name || &i.name == name)
-                .collect();
-            if roots.is_empty() {
-                let names: Vec<&str> = instances.iter().map(|i| i.stage.as_str()).collect();
-                let hint = stages::did_you_mean(name, names)
-                    .map(|s| format!(" (did you mean '{s}'?)"))
-                    .unwrap_or_default();
-                return Err(PipelineError::Spec(format!("--from {name}: no such stage{hint}")));
-            }
-            let mut set: BTreeSet<String> = roots.iter().map(|i| i.name.clone()).collect();
-            let mut tables: BTreeSet<String> = roots.iter().flat_map(|i| i.writes.iter().cloned()).collect();
-            for inst in &instances {
-                if inst.uses.iter().any(|t| tables.contains(t)) {
-                    set.insert(inst.name.clone());
-                    tables.extend(inst.writes.iter().cloned());
-                }
-            }
-            set
-        }
-    };
-    let kinds = stages::kinds();
-    let mut reports = Vec::new();
-    let total = instances.len();
+    let mut run = Run::prepare(path, &p, &instances, opts)?;
+    let mut stages = Vec::with_capacity(instances.len());
     for (done, inst) in instances.iter().enumerate() {
-        progress(done, total, &inst.name);
-        let kind = kinds
+        progress(done, instances.len(), &inst.name);
+        stages.push(run.step(inst, &mut observer)?);
+    }
+    progress(instances.len(), instances.len(), "");
+    run.drop_stale_entries(&instances)?;
+    let mut defs: Vec<String> = instances
+        .iter()
+        .map(|i| format!("{}={}", i.name, i.definition_hash()))
+        .collect();
+    defs.sort();
+    Ok(RunReport {
+        pipeline_hash: catalog::hash_str(&defs.join(";")),
+        pipeline: p.name.clone(),
+        out: run.folder.root().to_path_buf(),
+        stages,
+        tables: instances
             .iter()
-            .find(|k| k.name == inst.kind)
-            .ok_or_else(|| PipelineError::Spec(format!("unknown kind {}", inst.kind)))?;
-        let def_hash = inst.definition_hash();
-        let mut inputs = BTreeMap::new();
-        inputs.insert(format!("model:{}", session.model), model_hash.clone());
-        if inst.kind == "ingest" {
-            inputs.extend(raw_inputs.clone());
+            .flat_map(|i| {
+                i.outputs
+                    .iter()
+                    .flat_map(|b| b.tables.iter().map(|t| (t.clone(), b.schema)))
+            })
+            .collect(),
+    })
+}
+
+/// The stage instances `--from NAME` forces: the named one and everything downstream.
+fn downstream_of(instances: &[Instance], name: &str) -> Result<BTreeSet<String>, PipelineError> {
+    let roots: Vec<&Instance> = instances
+        .iter()
+        .filter(|i| i.stage == name || i.name == name)
+        .collect();
+    if roots.is_empty() {
+        let hint = stages::did_you_mean(name, instances.iter().map(|i| i.stage.as_str()))
+            .map(|s| format!(" (did you mean '{s}'?)"))
+            .unwrap_or_default();
+        return Err(PipelineError::From {
+            name: name.into(),
+            hint,
+        });
+    }
+    let mut set: BTreeSet<String> = roots.iter().map(|i| i.name.clone()).collect();
+    let mut tables: BTreeSet<String> = roots.iter().flat_map(|i| i.writes().cloned()).collect();
+    for inst in instances {
+        if inst.uses().any(|t| tables.contains(t)) {
+            set.insert(inst.name.clone());
+            tables.extend(inst.writes().cloned());
         }
-        let mut missing_input = None;
-        for t in &inst.uses {
-            match hash_file(&out.join(format!("{t}.parquet"))) {
-                Ok(h) => {
-                    inputs.insert(t.clone(), h);
-                }
-                Err(_) => missing_input = Some(t.clone()),
-            }
-        }
-        if let Some(t) = missing_input {
-            return Err(PipelineError::Spec(format!(
-                "stage '{}': input table '{t}' is missing from {} (its writer did not run?)",
-                inst.name,
-                out.display()
-            )));
-        }
-        let reason = if opts.force {
-            Some("--force".to_string())
-        } else if forced.contains(&inst.name) {
-            Some(format!("--from {}", opts.from.clone().unwrap_or_default()))
-        } else {
-            lk.stale_reason(&inst.name, &def_hash, &inputs, &out)
+    }
+    Ok(set)
+}
+
+/// The state of one run: where it reads and writes, what it depends on, its lock.
+struct Run<'o> {
+    opts: &'o RunOptions,
+    folder: RunFolder,
+    session: SessionFile,
+    session_dir: PathBuf,
+    model: Model,
+    /// Hashes every instance depends on (the model file).
+    common: BTreeMap<String, String>,
+    /// Hashes of each external input kind.
+    external: BTreeMap<&'static str, BTreeMap<String, String>>,
+    lock: Lock,
+    lock_path: PathBuf,
+    forced: BTreeSet<String>,
+}
+
+fn hash(path: &Path) -> Result<String, IoError> {
+    catalog::hash_file(path).map_err(|e| IoError::new(path, e))
+}
+
+impl<'o> Run<'o> {
+    fn prepare(
+        path: &Path,
+        p: &Pipeline,
+        instances: &[Instance],
+        opts: &'o RunOptions,
+    ) -> Result<Self, PipelineError> {
+        let base = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let session_path = opts.session.clone().unwrap_or_else(|| base.join(&p.session));
+        let session = SessionFile::load(&session_path)?;
+        let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let model_path = session_dir.join(&session.model);
+        let model = Model::from_toml_file(&model_path)?;
+        let forced = match &opts.from {
+            Some(name) => downstream_of(instances, name)?,
+            None => BTreeSet::new(),
         };
-        let Some(reason) = reason else {
-            if opts.quiet_stages {
-                tracing::debug!("skip {} unchanged", inst.name);
-            } else {
-                tracing::info!(
-                    "skip {:<40} unchanged (definition, params, inputs and outputs match the lock)",
-                    inst.name
-                );
-            }
+        let root = opts
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("out").join(&p.name));
+        let folder = RunFolder::open(&root)?;
+        let lock_path = folder.file("poecal.lock");
+        let lock = Lock::load(&lock_path)?;
+        let common = BTreeMap::from([(format!("model:{}", session.model), hash(&model_path)?)]);
+        let mut logs = BTreeMap::new();
+        logs.insert("session.toml".to_string(), hash(&session_path)?);
+        for f in [&session.joints.path, &session.tracker.path] {
+            logs.insert(f.clone(), hash(&session_dir.join(f))?);
+        }
+        let external = BTreeMap::from([(external_key(External::SessionLogs), logs)]);
+        Ok(Run {
+            opts,
+            folder,
+            session,
+            session_dir,
+            model,
+            common,
+            external,
+            lock,
+            lock_path,
+            forced,
+        })
+    }
+
+    /// The content hashes an instance depends on.
+    fn input_hashes(
+        &self,
+        inst: &Instance,
+        kind: &dyn stages::Kind,
+    ) -> Result<BTreeMap<String, String>, PipelineError> {
+        let mut inputs = self.common.clone();
+        for e in kind.external() {
+            inputs.extend(self.external[external_key(*e)].clone());
+        }
+        for t in inst.uses() {
+            let h = self.folder.hash(t).map_err(|_| PipelineError::MissingInput {
+                stage: inst.name.clone(),
+                table: t.clone(),
+                dir: self.folder.root().to_path_buf(),
+            })?;
+            inputs.insert(t.clone(), h);
+        }
+        Ok(inputs)
+    }
+
+    /// Why `inst` must run, or None when it can be skipped.
+    fn stale_reason(
+        &self,
+        inst: &Instance,
+        def_hash: &str,
+        inputs: &BTreeMap<String, String>,
+    ) -> Option<String> {
+        if self.opts.force {
+            Some("--force".into())
+        } else if self.forced.contains(&inst.name) {
+            Some(format!("--from {}", self.opts.from.clone().unwrap_or_default()))
+        } else {
+            self.lock.stale_reason(&inst.name, def_hash, inputs, &self.folder)
+        }
+    }
+
+    fn log(&self, line: &str) {
+        if self.opts.quiet_stages {
+            tracing::debug!("{line}");
+        } else {
+            tracing::info!("{line}");
+        }
+    }
+
+    /// Plans and executes one instance: skip it, or run it and write its outputs.
+    fn step(
+        &mut self,
+        inst: &Instance,
+        observer: &mut Option<TableObserver>,
+    ) -> Result<StageReport, PipelineError> {
+        let kind = stages::kind(inst.kind).ok_or_else(|| SpecError::Graph {
+            origin: inst.name.clone(),
+            message: format!("unknown kind {}", inst.kind),
+        })?;
+        let def_hash = inst.definition_hash();
+        let inputs = self.input_hashes(inst, kind)?;
+        let Some(reason) = self.stale_reason(inst, &def_hash, &inputs) else {
+            self.log(&format!(
+                "skip {:<40} unchanged (definition, params, inputs and outputs match the lock)",
+                inst.name
+            ));
             if let Some(obs) = observer.as_mut() {
-                for (i, name) in inst.writes.iter().enumerate() {
-                    let declared = kind
-                        .writes
-                        .get(i)
-                        .copied()
-                        .unwrap_or(name.as_str())
-                        .trim_end_matches('…');
-                    let df = table::read_table(&out.join(format!("{name}.parquet")))?;
-                    obs(declared, name, &df, &model);
+                for b in &inst.outputs {
+                    for t in &b.tables {
+                        obs(b.schema, t, &self.folder.read(t)?, &self.model);
+                    }
                 }
             }
-            reports.push(StageReport {
+            return Ok(StageReport {
                 instance: inst.name.clone(),
                 ran: false,
                 reason: "unchanged".into(),
                 seconds: 0.0,
             });
-            continue;
         };
-        if opts.quiet_stages {
-            tracing::debug!("run  {} {reason}", inst.name);
-        } else {
-            tracing::info!("run  {:<40} {reason}", inst.name);
-        }
+        self.log(&format!("run  {:<40} {reason}", inst.name));
         let t0 = Instant::now();
-        let mut tables: Tables = BTreeMap::new();
-        for t in &inst.uses {
-            tables.insert(t.clone(), table::read_table(&out.join(format!("{t}.parquet")))?);
-        }
-        let ctx = StageCtx {
-            session_dir: session_dir.clone(),
-            session: &session,
-            model: &model,
-            uses: inst.uses.clone(),
-            writes: inst.writes.clone(),
-        };
-        let produced =
-            (kind.run)(&ctx, &tables, &Params(&inst.params)).map_err(|source| PipelineError::Stage {
-                stage: inst.name.clone(),
-                source: Box::new(source),
-            })?;
-        drop(tables);
-        let mut outputs = BTreeMap::new();
-        for (i, name) in inst.writes.iter().enumerate() {
-            let mut df = produced.get(name).cloned().ok_or_else(|| PipelineError::Stage {
-                stage: inst.name.clone(),
-                source: Box::new(stages::StageError::Other(format!("did not produce '{name}'"))),
-            })?;
-            let declared = kind.writes.get(i).copied().unwrap_or(name.as_str());
-            let declared = declared.trim_end_matches('…');
-            let sch = schema::get(schema::schema_of_output(declared)).map_err(|e| io(e.to_string()))?;
-            let file = out.join(format!("{name}.parquet"));
-            table::validate(&df, sch, model.n_joints(), &file)?;
-            table::write_table(&mut df, &file, sch, model.n_joints())?;
-            outputs.insert(name.clone(), hash_file(&file).map_err(io)?);
-            if let Some(obs) = observer.as_mut() {
-                obs(declared, name, &df, &model);
-            }
-        }
-        let secs = t0.elapsed().as_secs_f64();
-        lk.entries.insert(
+        let outputs = self.execute(inst, kind, observer)?;
+        self.lock.entries.insert(
             inst.name.clone(),
             LockEntry {
-                kind: inst.kind.clone(),
+                kind: inst.kind.to_string(),
                 definition: def_hash,
                 params: inst.params.clone(),
                 inputs,
@@ -308,34 +354,73 @@ pub fn run_observed(
                 poecal_version: env!("CARGO_PKG_VERSION").to_string(),
             },
         );
-        lk.save(&lock_path).map_err(io)?;
-        reports.push(StageReport {
+        self.lock.save(&self.lock_path)?;
+        Ok(StageReport {
             instance: inst.name.clone(),
             ran: true,
             reason,
-            seconds: secs,
-        });
+            seconds: t0.elapsed().as_secs_f64(),
+        })
     }
-    progress(total, total, "");
-    // Entries of stages no longer in the pipeline are dropped from the lock.
-    let names: BTreeSet<&str> = instances.iter().map(|i| i.name.as_str()).collect();
-    let before = lk.entries.len();
-    lk.entries.retain(|k, _| names.contains(k.as_str()));
-    if lk.entries.len() != before {
-        lk.save(&lock_path).map_err(io)?;
+
+    /// Runs the kind on the instance's inputs and writes its outputs; returns their hashes.
+    fn execute(
+        &self,
+        inst: &Instance,
+        kind: &dyn stages::Kind,
+        observer: &mut Option<TableObserver>,
+    ) -> Result<BTreeMap<String, String>, PipelineError> {
+        let session = SessionCtx {
+            dir: &self.session_dir,
+            file: &self.session,
+        };
+        let mut ctx = StageCtx::new(kind.name(), &self.model, Some(session));
+        for b in &inst.inputs {
+            for t in &b.tables {
+                let path = self.folder.table_path(t);
+                ctx = ctx.with_input(b.role, path.display().to_string(), self.folder.read(t)?);
+            }
+        }
+        let stage_err = |source| PipelineError::Stage {
+            stage: inst.name.clone(),
+            source: Box::new(source),
+        };
+        let mut produced = kind.run(&ctx, &inst.params).map_err(stage_err)?;
+        drop(ctx);
+        for note in &produced.notes {
+            self.log(note);
+        }
+        let mut hashes = BTreeMap::new();
+        for b in &inst.outputs {
+            let (Some(t), Some(mut df)) = (b.tables.first(), produced.take(b.role)) else {
+                continue;
+            };
+            let sch = schema::get(b.schema).map_err(TableError::from)?;
+            hashes.insert(
+                t.clone(),
+                self.folder.write(t, &mut df, sch, self.model.n_joints())?,
+            );
+            if let Some(obs) = observer.as_mut() {
+                obs(b.schema, t, &df, &self.model);
+            }
+        }
+        Ok(hashes)
     }
-    let mut defs: Vec<String> = instances
-        .iter()
-        .map(|i| format!("{}={}", i.name, i.definition_hash()))
-        .collect();
-    defs.sort();
-    Ok(RunReport {
-        pipeline_hash: format!(
-            "{:016x}",
-            lock::fnv1a(defs.join(";").as_bytes(), lock::FNV_OFFSET)
-        ),
-        pipeline: p.name.clone(),
-        out,
-        stages: reports,
-    })
+
+    /// Entries of stages no longer in the pipeline are dropped from the lock.
+    fn drop_stale_entries(&mut self, instances: &[Instance]) -> Result<(), PipelineError> {
+        let names: BTreeSet<&str> = instances.iter().map(|i| i.name.as_str()).collect();
+        let before = self.lock.entries.len();
+        self.lock.entries.retain(|k, _| names.contains(k.as_str()));
+        if self.lock.entries.len() != before {
+            self.lock.save(&self.lock_path)?;
+        }
+        Ok(())
+    }
+}
+
+fn external_key(e: External) -> &'static str {
+    match e {
+        External::SessionLogs => "session_logs",
+    }
 }

@@ -452,9 +452,10 @@ impl Selector for Detmax {
                 d.sort_unstable();
                 d.dedup();
                 if d.len() != size || d.iter().any(|&p| p >= pool.len()) {
-                    return Err(SelectError::InvalidParameter(format!(
-                        "the start set must hold {size} distinct pool rows"
-                    )));
+                    return Err(SelectError::InvalidParameter {
+                        name: "start",
+                        message: format!("the start set must hold {size} distinct pool rows"),
+                    });
                 }
                 s.clone()
             }

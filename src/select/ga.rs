@@ -43,24 +43,20 @@ impl Ga {
         }
     }
 
-    fn validate(&self) -> Result<(), SelectError> {
+    /// Checks the settings (the error names the offending one).
+    pub fn validate(&self) -> Result<(), SelectError> {
+        let bad = |name, message| Err(SelectError::InvalidParameter { name, message });
         if self.population < 2 {
-            return Err(SelectError::InvalidParameter(format!(
-                "population = {} must be at least 2",
-                self.population
-            )));
+            return bad("population", format!("{} must be at least 2", self.population));
         }
         if !(self.offspring_fraction > 0.0 && self.offspring_fraction < 1.0) {
-            return Err(SelectError::InvalidParameter(format!(
-                "offspring_fraction = {} must be in (0, 1)",
-                self.offspring_fraction
-            )));
+            return bad(
+                "offspring",
+                format!("{} must be in (0, 1)", self.offspring_fraction),
+            );
         }
         if !(0.0..=1.0).contains(&self.mutation_rate) {
-            return Err(SelectError::InvalidParameter(format!(
-                "mutation_rate = {} must be in [0, 1]",
-                self.mutation_rate
-            )));
+            return bad("mutation", format!("{} must be in [0, 1]", self.mutation_rate));
         }
         Ok(())
     }
@@ -197,10 +193,13 @@ impl Ga {
         let mut pop: Vec<Individual> = Vec::with_capacity(self.population);
         for s in self.seeds.iter().take(self.population) {
             if s.len() != size || s.iter().any(|&p| p >= pool.len()) {
-                return Err(SelectError::InvalidParameter(format!(
-                    "a seed individual has {} poses (need {size} distinct pool rows)",
-                    s.len()
-                )));
+                return Err(SelectError::InvalidParameter {
+                    name: "seeds",
+                    message: format!(
+                        "a seed individual has {} poses (need {size} distinct pool rows)",
+                        s.len()
+                    ),
+                });
             }
             let mut genes = s.clone();
             genes.sort_unstable();

@@ -67,8 +67,10 @@ impl Selector for Hybrid {
                 best = Some(s);
             }
         }
-        let finished =
-            best.ok_or_else(|| SelectError::InvalidParameter("no GA individual to finish".into()))?;
+        let finished = best.ok_or_else(|| SelectError::InvalidParameter {
+            name: "finishers",
+            message: "no GA individual to finish".into(),
+        })?;
         let offset = history.len() - 1;
         for h in finished.history.iter().skip(1) {
             let mut h = h.clone();

@@ -32,8 +32,8 @@ pub enum SelectError {
     },
     #[error("unknown selection strategy '{0}': use ga, detmax, greedy, random or hybrid")]
     UnknownStrategy(String),
-    #[error("invalid selection parameter: {0}")]
-    InvalidParameter(String),
+    #[error("invalid selection parameter '{name}': {message}")]
+    InvalidParameter { name: &'static str, message: String },
 }
 
 /// One history row: a GA generation, or an exchange step of DETMAX / greedy.
@@ -117,16 +117,61 @@ pub fn contributions(pool: &InfoPool, set: &[usize], index: Index) -> Vec<(f64, 
     contrib.into_iter().zip(rank).collect()
 }
 
+/// A selection strategy by name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Strategy {
+    Ga,
+    Detmax,
+    Greedy,
+    Random,
+    Hybrid,
+}
+
+impl Strategy {
+    pub const ALL: [Strategy; 5] = [
+        Strategy::Ga,
+        Strategy::Detmax,
+        Strategy::Greedy,
+        Strategy::Random,
+        Strategy::Hybrid,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Strategy::Ga => "ga",
+            Strategy::Detmax => "detmax",
+            Strategy::Greedy => "greedy",
+            Strategy::Random => "random",
+            Strategy::Hybrid => "hybrid",
+        }
+    }
+
+    /// The selector: `ga` as given (the GA settings are parameters), the others with their
+    /// defaults.
+    pub fn selector(self, ga: &ga::Ga) -> Box<dyn Selector> {
+        match self {
+            Strategy::Ga => Box::new(ga.clone()),
+            Strategy::Detmax => Box::new(detmax::Detmax::default()),
+            Strategy::Greedy => Box::new(greedy::Greedy),
+            Strategy::Random => Box::new(random::RandomSet),
+            Strategy::Hybrid => Box::new(hybrid::Hybrid::default()),
+        }
+    }
+}
+
+impl std::str::FromStr for Strategy {
+    type Err = SelectError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Strategy::ALL
+            .into_iter()
+            .find(|x| x.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| SelectError::UnknownStrategy(s.to_string()))
+    }
+}
+
 /// Parses a strategy name into a selector with default parameters.
 pub fn strategy_by_name(name: &str) -> Result<Box<dyn Selector>, SelectError> {
-    match name.to_ascii_lowercase().as_str() {
-        "ga" => Ok(Box::new(ga::Ga::paper())),
-        "detmax" => Ok(Box::new(detmax::Detmax::default())),
-        "greedy" => Ok(Box::new(greedy::Greedy)),
-        "random" => Ok(Box::new(random::RandomSet)),
-        "hybrid" => Ok(Box::new(hybrid::Hybrid::default())),
-        _ => Err(SelectError::UnknownStrategy(name.to_string())),
-    }
+    Ok(name.parse::<Strategy>()?.selector(&ga::Ga::paper()))
 }
 
 /// Membership stamps over pool rows: O(1) "is p in the current set" without clearing.

@@ -10,16 +10,16 @@ use serde::Serialize;
 use std::fmt::Write;
 
 /// (file name, contents), sorted by name.
-pub fn render(s: &Session) -> Vec<(String, String)> {
+pub fn render(s: &Session) -> Result<Vec<(String, String)>, super::session::SimError> {
     let mut files = vec![
         ("joints.csv".to_string(), joints_csv(s)),
         ("tracker.csv".to_string(), tracker_csv(s)),
-        ("truth.toml".to_string(), truth_toml(s)),
-        ("truth_model.toml".to_string(), s.actual.to_toml_string()),
+        ("truth.toml".to_string(), truth_toml(s)?),
+        ("truth_model.toml".to_string(), s.actual.to_toml_string()?),
         ("truth_poses.csv".to_string(), truth_poses_csv(s)),
     ];
     files.sort_by(|a, b| a.0.cmp(&b.0));
-    files
+    Ok(files)
 }
 
 fn joints_csv(s: &Session) -> String {
@@ -137,7 +137,7 @@ struct Truth {
     config: super::session::SessionConfig,
 }
 
-fn truth_toml(s: &Session) -> String {
+fn truth_toml(s: &Session) -> Result<String, super::session::SimError> {
     let t = Truth {
         note: "Hidden ground truth of a simulated session: tests and reports compare against it; the pipeline never reads it. The actual robot is truth_model.toml; per-dwell truth is truth_poses.csv.",
         seed: s.config.seed,
@@ -158,10 +158,13 @@ fn truth_toml(s: &Session) -> String {
         outliers_s: s.outliers.clone(),
         config: s.config.clone(),
     };
-    format!(
-        "# poecal simulated session truth (written by `poecal simulate`; do not edit)\n{}",
-        toml::to_string(&t).unwrap_or_default()
-    )
+    let body = toml::to_string(&t).map_err(|source| super::session::SimError::Render {
+        file: "truth.toml",
+        source,
+    })?;
+    Ok(format!(
+        "# poecal simulated session truth (written by `poecal simulate`; do not edit)\n{body}"
+    ))
 }
 
 #[cfg(test)]
@@ -179,8 +182,8 @@ mod tests {
                 tracker_format: format,
                 ..SessionConfig::default()
             };
-            let a = render(&simulate(&m, &cfg).unwrap());
-            let b = render(&simulate(&m, &cfg).unwrap());
+            let a = render(&simulate(&m, &cfg).unwrap()).unwrap();
+            let b = render(&simulate(&m, &cfg).unwrap()).unwrap();
             assert_eq!(a, b);
             let tracker = &a.iter().find(|f| f.0 == "tracker.csv").unwrap().1;
             let cols = tracker.lines().next().unwrap().split(',').count();

@@ -139,10 +139,18 @@ impl Default for SessionConfig {
 }
 
 /// Errors of session simulation.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 pub enum SimError {
     #[error("invalid simulation config: {0}")]
     Config(String),
+    #[error("rendering {file}: {source}")]
+    Render {
+        file: &'static str,
+        #[source]
+        source: toml::ser::Error,
+    },
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
 }
 
 /// One true dwell (controller clock).

@@ -1,77 +1,117 @@
-//! Stage `calibrate`: iterative least squares (eqs. 7–8) on the selected poses.
+//! Stage `calibrate`: iterative least squares (eqs. 7–8) on the selected poses of a pool
+//! (all of them without a selection).
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
-use crate::identification::{self, CalibOptions};
-use crate::table;
-use polars::prelude::*;
-use std::path::Path;
+use super::params::{Check, ParamError};
+use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use crate::identification::{self, CalibOptions, Measurement};
+use crate::table::codec;
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "calibrate",
-        summary: "iterative local POE calibration on the selected poses",
-        params: &[
-            ("max_iterations", "10", "least-squares iterations at most"),
-            (
-                "tolerance",
-                "1e-9",
-                "stop when the mean pose errors change less (m, rad)",
-            ),
-            ("weight_position", "1", "row weight of the translational rows"),
-            ("weight_orientation", "1", "row weight of the rotational rows"),
-        ],
-        uses: &["pool", "selection"],
-        writes: &["calibration_iterations", "calibrated_frames", "parameters"],
-        run,
+crate::stage_params! {
+    /// Parameters of stage `calibrate`.
+    pub struct CalibrateParams, cli = CalibrateFlags {
+        max_iterations: usize = 10 => "least-squares iterations at most",
+        tolerance: f64 = 1e-9 => "stop when the mean pose errors change less than this (m and rad)",
+        weight_position: f64 = 1.0 => "row weight of the translational rows (1 = unweighted, as in the paper)",
+        weight_orientation: f64 = 1.0 => "row weight of the rotational rows (1 = unweighted, as in the paper)",
     }
 }
 
-/// The measurements of `pool` whose pose_id is in `selection`.
-pub(crate) fn selected(
-    ctx: &StageCtx,
-    inputs: &Tables,
-) -> Result<Vec<identification::Measurement>, StageError> {
-    let pool = super::measurements(ctx, ctx.input(inputs, 0)?, &ctx.uses[0])?;
-    let sel = ctx.input(inputs, 1)?;
-    let ids = table::i64_column(sel, "pose_id", Path::new(&ctx.uses[1]))?;
-    let set: std::collections::BTreeSet<i64> = ids.into_iter().collect();
-    Ok(pool.into_iter().filter(|m| set.contains(&m.pose_id)).collect())
+impl Check for CalibrateParams {
+    fn check(&self) -> Result<(), ParamError> {
+        for (name, w) in [
+            ("weight_position", self.weight_position),
+            ("weight_orientation", self.weight_orientation),
+        ] {
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(ParamError::new(
+                    name,
+                    format!("must be a positive number, got {w}"),
+                ));
+            }
+        }
+        if !(self.tolerance >= 0.0) {
+            return Err(ParamError::new(
+                "tolerance",
+                format!("must be zero or positive, got {}", self.tolerance),
+            ));
+        }
+        Ok(())
+    }
 }
 
-fn run(ctx: &StageCtx, inputs: &Tables, p: &Params) -> Result<Tables, StageError> {
-    let poses = selected(ctx, inputs)?;
-    let opts = CalibOptions {
-        max_iterations: p.usize("max_iterations", 10)?,
-        tolerance: p.f64("tolerance", 1e-9)?,
-        weight_position: p.f64("weight_position", 1.0)?,
-        weight_orientation: p.f64("weight_orientation", 1.0)?,
-        ..CalibOptions::default()
+impl CalibrateParams {
+    pub fn options(&self) -> CalibOptions {
+        CalibOptions {
+            max_iterations: self.max_iterations,
+            tolerance: self.tolerance,
+            weight_position: self.weight_position,
+            weight_orientation: self.weight_orientation,
+            ..CalibOptions::default()
+        }
+    }
+}
+
+/// Stage kind `calibrate`.
+pub struct Calibrate;
+
+/// The measurements of input `pool` whose pose_id is in input `selection` (every pose of the
+/// pool when `selection` is not given).
+pub(crate) fn selected(ctx: &StageCtx, pool: &str, selection: &str) -> Result<Vec<Measurement>, StageError> {
+    let p = ctx.input(pool)?;
+    let all = codec::decode_measurements(&p.df, ctx.model.n_joints(), p.path())?;
+    let Some(sel) = ctx.optional(selection) else {
+        return Ok(all);
     };
-    let cal = identification::calibrate(ctx.model, &poses, &opts)?;
-    let last = cal.iterations.last().map(|r| r.summary).unwrap_or_default();
-    tracing::info!(
-        "calibrate: {} poses, {} iterations, ΔP {:.4} mm, ΔR {:.6} rad on the calibration poses",
-        poses.len(),
-        cal.iterations.len() - 1,
-        last.mean_pos_m * 1e3,
-        last.mean_rot_rad
-    );
-    let f = &cal.model.frames;
-    let q: Vec<[f64; 4]> = f.iter().map(|t| t.quat_wxyz()).collect();
-    let frames = table::frame_from(vec![
-        Column::new("frame".into(), (1..=f.len() as i64).collect::<Vec<_>>()),
-        Column::new("name".into(), cal.model.frame_names.clone()),
-        Column::new("tx_m".into(), f.iter().map(|t| t.trans.x).collect::<Vec<_>>()),
-        Column::new("ty_m".into(), f.iter().map(|t| t.trans.y).collect::<Vec<_>>()),
-        Column::new("tz_m".into(), f.iter().map(|t| t.trans.z).collect::<Vec<_>>()),
-        Column::new("qw".into(), q.iter().map(|x| x[0]).collect::<Vec<_>>()),
-        Column::new("qx".into(), q.iter().map(|x| x[1]).collect::<Vec<_>>()),
-        Column::new("qy".into(), q.iter().map(|x| x[2]).collect::<Vec<_>>()),
-        Column::new("qz".into(), q.iter().map(|x| x[3]).collect::<Vec<_>>()),
-    ])?;
-    ctx.outputs(vec![
-        table::iterations_frame(&cal.iterations)?,
-        frames,
-        table::parameters_frame(&cal.parameters)?,
-    ])
+    let ids: std::collections::BTreeSet<i64> = codec::SelectedSet::decode(&sel.df, sel.path())?
+        .pose_ids
+        .into_iter()
+        .collect();
+    Ok(all.into_iter().filter(|m| ids.contains(&m.pose_id)).collect())
+}
+
+impl StageKind for Calibrate {
+    type Params = CalibrateParams;
+    const NAME: &'static str = "calibrate";
+    const SUMMARY: &'static str = "iterative local POE calibration on the selected poses";
+    const INPUTS: &'static [Port] = &[
+        Port::one("pool", "measured_poses"),
+        Port::optional("selection", "selection"),
+    ];
+    const OUTPUTS: &'static [Port] = &[
+        Port::one("calibration_iterations", "calibration_iterations"),
+        Port::one("calibrated_frames", "calibrated_frames"),
+        Port::one("parameters", "parameters"),
+    ];
+
+    fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
+        let poses = selected(ctx, "pool", "selection")?;
+        let cal = identification::calibrate(ctx.model, &poses, &p.options())?;
+        let last = cal.iterations.last().map(|r| r.summary).unwrap_or_default();
+        let n_it = cal.iterations.len() - 1;
+        Ok(Outputs::new()
+            .table(
+                "calibration_iterations",
+                codec::encode_iterations(&cal.iterations)?,
+            )
+            .table("calibrated_frames", codec::encode_calibrated_frames(&cal.model)?)
+            .table("parameters", codec::encode_parameters(&cal.parameters)?)
+            .note(format!(
+                "calibrated {} from {} poses: rank {}/{}, {n_it} iterations{}",
+                ctx.model.name,
+                poses.len(),
+                cal.rank,
+                cal.n_params,
+                if cal.converged {
+                    ""
+                } else {
+                    " (max iterations reached)"
+                }
+            ))
+            .note(format!(
+                "calibrate: {} poses, {n_it} iterations, ΔP {:.4} mm, ΔR {:.6} rad on the calibration poses",
+                poses.len(),
+                last.mean_pos_m * 1e3,
+                last.mean_rot_rad
+            )))
+    }
 }

@@ -1,53 +1,34 @@
 //! Stage `fk_nominal`: nominal end pose and every link frame per pose (eq. 1).
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
-use crate::table;
-use polars::prelude::*;
+use super::params::Check;
+use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use crate::table::codec::{self, JointPoses};
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "fk_nominal",
-        summary: "nominal forward kinematics: end pose and every link frame per pose",
-        params: &[],
-        uses: &["pool"],
-        writes: &["fk_nominal", "frames"],
-        run,
-    }
+crate::stage_params! {
+    /// Parameters of stage `fk_nominal` (none).
+    pub struct FkNominalParams, cli = FkNominalFlags {}
 }
 
-fn run(ctx: &StageCtx, inputs: &Tables, _p: &Params) -> Result<Tables, StageError> {
-    let df = ctx.input(inputs, 0)?;
-    let m = super::measurements(ctx, df, &ctx.uses[0])?;
-    let ids: Vec<i64> = m.iter().map(|x| x.pose_id).collect();
-    let qs: Vec<Vec<f64>> = m.iter().map(|x| x.q.clone()).collect();
-    let fks: Vec<_> = qs.iter().map(|q| ctx.model.fk_unchecked(q)).collect();
-    let ends: Vec<_> = fks.iter().map(|f| f.end).collect();
-    let mut pid = Vec::new();
-    let mut frame = Vec::new();
-    let mut vals: [Vec<f64>; 7] = Default::default();
-    for (id, f) in ids.iter().zip(&fks) {
-        for (k, t) in f.frames.iter().enumerate() {
-            pid.push(*id);
-            frame.push(k as i64 + 1);
-            let q = t.quat_wxyz();
-            for (c, v) in [t.trans.x, t.trans.y, t.trans.z, q[0], q[1], q[2], q[3]]
-                .into_iter()
-                .enumerate()
-            {
-                vals[c].push(v);
-            }
-        }
+impl Check for FkNominalParams {}
+
+/// Stage kind `fk_nominal`.
+pub struct FkNominal;
+
+impl StageKind for FkNominal {
+    type Params = FkNominalParams;
+    const NAME: &'static str = "fk_nominal";
+    const SUMMARY: &'static str = "nominal forward kinematics: end pose and every link frame per pose";
+    const INPUTS: &'static [Port] = &[Port::one("poses", "joint_poses")];
+    const OUTPUTS: &'static [Port] = &[Port::one("fk", "fk_poses"), Port::one("frames", "frames")];
+
+    fn run(ctx: &StageCtx, _p: &FkNominalParams) -> Result<Outputs, StageError> {
+        let input = ctx.input("poses")?;
+        let JointPoses { ids, qs } = JointPoses::decode(&input.df, ctx.model.n_joints(), input.path())?;
+        let fks: Vec<_> = qs.iter().map(|q| ctx.model.fk_unchecked(q)).collect();
+        let ends: Vec<_> = fks.iter().map(|f| f.end).collect();
+        let frames: Vec<Vec<_>> = fks.into_iter().map(|f| f.frames).collect();
+        Ok(Outputs::new()
+            .table("fk", codec::encode_poses(&ids, &qs, &ends)?)
+            .table("frames", codec::encode_link_frames(&ids, &frames)?))
     }
-    let names = ["x_m", "y_m", "z_m", "qw", "qx", "qy", "qz"];
-    let mut cols = vec![
-        Column::new("pose_id".into(), pid),
-        Column::new("frame".into(), frame),
-    ];
-    for (n, v) in names.iter().zip(vals) {
-        cols.push(Column::new((*n).into(), v));
-    }
-    ctx.outputs(vec![
-        table::poses_frame(&ids, &qs, &ends)?,
-        table::frame_from(cols)?,
-    ])
 }

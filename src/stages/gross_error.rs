@@ -1,45 +1,44 @@
 //! Stage `gross_error`: l = log(T_a T_n⁻¹)^∨ per pose, eq. (5), with its position and
 //! orientation magnitudes.
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
+use super::params::Check;
+use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::identification::{deviation, gross_error};
-use crate::table;
-use polars::prelude::*;
+use crate::table::codec::{self, GrossErrorRow};
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "gross_error",
-        summary: "gross kinematic error l per pose, eq. (5)",
-        params: &[],
-        uses: &["pool"],
-        writes: &["gross_errors"],
-        run,
-    }
+crate::stage_params! {
+    /// Parameters of stage `gross_error` (none).
+    pub struct GrossErrorParams, cli = GrossErrorFlags {}
 }
 
-fn run(ctx: &StageCtx, inputs: &Tables, _p: &Params) -> Result<Tables, StageError> {
-    let m = super::measurements(ctx, ctx.input(inputs, 0)?, &ctx.uses[0])?;
-    let mut l: [Vec<f64>; 6] = Default::default();
-    let (mut dp, mut dr) = (Vec::new(), Vec::new());
-    for x in &m {
-        let nominal = ctx.model.fk_unchecked(&x.q).end;
-        let g = gross_error(&x.t_meas, &nominal);
-        for c in 0..6 {
-            l[c].push(g[c]);
-        }
-        let d = deviation(&x.t_meas, &nominal);
-        dp.push(d.pos_m);
-        dr.push(d.rot_rad);
+impl Check for GrossErrorParams {}
+
+/// Stage kind `gross_error`.
+pub struct GrossError;
+
+impl StageKind for GrossError {
+    type Params = GrossErrorParams;
+    const NAME: &'static str = "gross_error";
+    const SUMMARY: &'static str = "gross kinematic error l per pose, eq. (5)";
+    const INPUTS: &'static [Port] = &[Port::one("poses", "measured_poses")];
+    const OUTPUTS: &'static [Port] = &[Port::one("gross_errors", "gross_errors")];
+
+    fn run(ctx: &StageCtx, _p: &GrossErrorParams) -> Result<Outputs, StageError> {
+        let input = ctx.input("poses")?;
+        let m = codec::decode_measurements(&input.df, ctx.model.n_joints(), input.path())?;
+        let rows: Vec<GrossErrorRow> = m
+            .iter()
+            .map(|x| {
+                let nominal = ctx.model.fk_unchecked(&x.q).end;
+                let d = deviation(&x.t_meas, &nominal);
+                GrossErrorRow {
+                    pose_id: x.pose_id,
+                    l: gross_error(&x.t_meas, &nominal),
+                    err_pos_m: d.pos_m,
+                    err_rot_rad: d.rot_rad,
+                }
+            })
+            .collect();
+        Ok(Outputs::new().table("gross_errors", codec::encode_gross_errors(&rows)?))
     }
-    let names = ["l_vx", "l_vy", "l_vz", "l_wx", "l_wy", "l_wz"];
-    let mut cols = vec![Column::new(
-        "pose_id".into(),
-        m.iter().map(|x| x.pose_id).collect::<Vec<_>>(),
-    )];
-    for (n, v) in names.iter().zip(l) {
-        cols.push(Column::new((*n).into(), v));
-    }
-    cols.push(Column::new("err_pos_m".into(), dp));
-    cols.push(Column::new("err_rot_rad".into(), dr));
-    ctx.outputs(vec![table::frame_from(cols)?])
 }

@@ -1,26 +1,51 @@
 //! Stage `ingest`: the session's raw joint and tracker logs → `joints`, `tracker`,
 //! `quarantine` (see [`crate::ingest`]).
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
-use crate::{ingest, table};
+use super::params::Check;
+use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
+use crate::ingest;
+use crate::table::codec;
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "ingest",
-        summary: "validated import of the session's joint and tracker logs (files from session.toml)",
-        params: &[],
-        uses: &[],
-        writes: &["joints", "tracker", "quarantine"],
-        run,
-    }
+crate::stage_params! {
+    /// Parameters of stage `ingest` (none: the session file says what to read).
+    pub struct IngestParams, cli = IngestFlags {}
 }
 
-fn run(ctx: &StageCtx, _inputs: &Tables, _p: &Params) -> Result<Tables, StageError> {
-    let limits: Vec<(f64, f64)> = ctx.model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let (joints, tracker, q) = ingest::ingest_session(&ctx.session_dir, ctx.session, &limits)?;
-    ctx.outputs(vec![
-        table::joints_frame(joints)?,
-        table::tracker_frame(&tracker)?,
-        table::quarantine_frame(&q)?,
-    ])
+impl Check for IngestParams {}
+
+/// Stage kind `ingest`.
+pub struct Ingest;
+
+impl StageKind for Ingest {
+    type Params = IngestParams;
+    const NAME: &'static str = "ingest";
+    const SUMMARY: &'static str =
+        "validated import of the session's joint and tracker logs (files from session.toml)";
+    const INPUTS: &'static [Port] = &[];
+    const OUTPUTS: &'static [Port] = &[
+        Port::one("joints", "joints"),
+        Port::one("tracker", "tracker"),
+        Port::one("quarantine", "quarantine"),
+    ];
+    const EXTERNAL: &'static [External] = &[External::SessionLogs];
+
+    fn run(ctx: &StageCtx, _p: &IngestParams) -> Result<Outputs, StageError> {
+        let s = ctx.session()?;
+        let limits: Vec<(f64, f64)> = ctx.model.joints.iter().map(|j| (j.lower, j.upper)).collect();
+        let (joints, tracker, q) = ingest::ingest_session(s.dir, s.file, &limits)?;
+        let note = format!(
+            "ingest {}: {} joint samples, {} tracker samples ({} flagged invalid); quarantined {} rows: {}",
+            s.file.robot,
+            joints.t_ns.len(),
+            tracker.t_ns.len(),
+            tracker.invalid_t_ns.len(),
+            q.len(),
+            ingest::count_reasons(&q)
+        );
+        Ok(Outputs::new()
+            .table("joints", codec::encode_joints(joints)?)
+            .table("tracker", codec::encode_tracker(&tracker)?)
+            .table("quarantine", codec::encode_quarantine(&q)?)
+            .note(note))
+    }
 }

@@ -1,158 +1,312 @@
-//! Pipeline stage kinds: one module each, one interface. A stage is a function from its
-//! input tables and parameters to its output tables; only the runner ([`crate::pipeline`])
-//! reads and writes files.
+//! Pipeline stage kinds: one module each, one interface ([`StageKind`]).
+//!
+//! A kind declares
+//! - its typed parameters ([`params`], one struct per kind, declared with
+//!   [`stage_params!`](crate::stage_params)),
+//! - its named ports: the input and output tables by role, each with the schema it needs or
+//!   writes ([`Port`]), and the files outside the pipeline it reads ([`External`]),
+//! - a `run` from its inputs ([`StageCtx`]) and parameters to its outputs ([`Outputs`]).
+//!
+//! Kinds never touch files: the pipeline runner ([`crate::pipeline`]) and the single-stage
+//! commands read the inputs and write the outputs, through the same kinds. To add a kind:
+//! write its module (params, ports, run) and add it to [`KINDS`].
 
 pub mod calibrate;
 pub mod fk_nominal;
 pub mod gross_error;
 pub mod ingest;
+pub mod params;
 pub mod poses;
 pub mod register;
 pub mod select;
 pub mod split;
 pub mod summarize;
+pub mod summary;
 pub mod verify;
 
+use crate::ingest::SessionFile;
 use crate::model::Model;
+use params::{ParamDoc, ParamError, StageParams};
 use polars::prelude::DataFrame;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::Path;
 
-/// Tables by name.
-pub type Tables = BTreeMap<String, DataFrame>;
-
-/// Errors of a stage run (each names the stage instance in the runner's message).
+/// Errors of a stage run (the runner adds the stage instance's name).
 #[derive(Debug, thiserror::Error)]
 pub enum StageError {
-    #[error("{0}")]
+    #[error(transparent)]
     Table(#[from] crate::table::TableError),
-    #[error("{0}")]
+    #[error(transparent)]
     Ingest(#[from] crate::ingest::IngestError),
-    #[error("{0}")]
+    #[error(transparent)]
     Poses(#[from] crate::ingest::poses::PosesError),
-    #[error("{0}")]
+    #[error(transparent)]
     Calib(#[from] crate::identification::CalibError),
-    #[error("{0}")]
+    #[error(transparent)]
     Select(#[from] crate::select::SelectError),
-    #[error("{0}")]
+    #[error(transparent)]
     Observability(#[from] crate::observability::ObservabilityError),
-    #[error("parameter '{name}': {message}")]
-    Param { name: String, message: String },
-    #[error("{0}")]
-    Other(String),
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    #[error("input '{role}': {message}")]
+    Input { role: String, message: String },
+    #[error("stage kind '{kind}' needs a session (session.toml), and none was given")]
+    NoSession { kind: &'static str },
+    #[error("{table}: {message}")]
+    Data { table: String, message: String },
 }
 
-/// What every stage can see besides its tables: the session folder and file, the nominal
-/// model and the declared names of its input and output tables (in `uses` / `writes` order).
+/// How many tables a port takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Arity {
+    /// Exactly one table.
+    One,
+    /// One table or none.
+    Optional,
+    /// One or more tables (`uses = ["prefix*"]` patterns fill it).
+    Many,
+}
+
+/// A named input or output of a stage kind, with the schema of its table.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Port {
+    pub role: &'static str,
+    /// The table schema (`schemas/<schema>.toml`). An input port accepts any table whose
+    /// schema has at least these columns (a `measured_poses` table serves as `joint_poses`).
+    pub schema: &'static str,
+    pub arity: Arity,
+}
+
+impl Port {
+    pub const fn one(role: &'static str, schema: &'static str) -> Port {
+        Port {
+            role,
+            schema,
+            arity: Arity::One,
+        }
+    }
+    pub const fn optional(role: &'static str, schema: &'static str) -> Port {
+        Port {
+            role,
+            schema,
+            arity: Arity::Optional,
+        }
+    }
+    pub const fn many(role: &'static str, schema: &'static str) -> Port {
+        Port {
+            role,
+            schema,
+            arity: Arity::Many,
+        }
+    }
+}
+
+/// Files outside the pipeline that a kind reads; the runner hashes them for the lock (the
+/// nominal model file is an input of every kind).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum External {
+    /// The session file and the raw logs it names.
+    SessionLogs,
+}
+
+/// A stage kind (see the module docs).
+pub trait StageKind: 'static {
+    type Params: StageParams;
+    const NAME: &'static str;
+    const SUMMARY: &'static str;
+    const INPUTS: &'static [Port];
+    const OUTPUTS: &'static [Port];
+    const EXTERNAL: &'static [External] = &[];
+    fn run(ctx: &StageCtx, p: &Self::Params) -> Result<Outputs, StageError>;
+}
+
+/// A stage kind behind a trait object, for the registry.
+pub trait Kind: Sync {
+    fn name(&self) -> &'static str;
+    fn summary(&self) -> &'static str;
+    fn inputs(&self) -> &'static [Port];
+    fn outputs(&self) -> &'static [Port];
+    fn external(&self) -> &'static [External];
+    fn param_docs(&self) -> Vec<ParamDoc>;
+    /// Parses and checks `params`; returns them resolved (every parameter with its value).
+    fn resolve(&self, params: &toml::Table) -> Result<toml::Table, ParamError>;
+    fn run(&self, ctx: &StageCtx, params: &toml::Table) -> Result<Outputs, StageError>;
+}
+
+struct Registered<K>(std::marker::PhantomData<fn() -> K>);
+
+impl<K: StageKind> Kind for Registered<K> {
+    fn name(&self) -> &'static str {
+        K::NAME
+    }
+    fn summary(&self) -> &'static str {
+        K::SUMMARY
+    }
+    fn inputs(&self) -> &'static [Port] {
+        K::INPUTS
+    }
+    fn outputs(&self) -> &'static [Port] {
+        K::OUTPUTS
+    }
+    fn external(&self) -> &'static [External] {
+        K::EXTERNAL
+    }
+    fn param_docs(&self) -> Vec<ParamDoc> {
+        K::Params::docs()
+    }
+    fn resolve(&self, params: &toml::Table) -> Result<toml::Table, ParamError> {
+        K::Params::from_table(params).map(|p| p.to_table())
+    }
+    fn run(&self, ctx: &StageCtx, params: &toml::Table) -> Result<Outputs, StageError> {
+        let p = K::Params::from_table(params)?;
+        run_kind::<K>(ctx, &p)
+    }
+}
+
+const fn reg<K: StageKind>() -> Registered<K> {
+    Registered(std::marker::PhantomData)
+}
+
+/// Every stage kind, sorted by name.
+pub static KINDS: &[&dyn Kind] = &[
+    &reg::<calibrate::Calibrate>(),
+    &reg::<fk_nominal::FkNominal>(),
+    &reg::<gross_error::GrossError>(),
+    &reg::<ingest::Ingest>(),
+    &reg::<poses::Poses>(),
+    &reg::<register::Register>(),
+    &reg::<select::Select>(),
+    &reg::<split::Split>(),
+    &reg::<summarize::Summarize>(),
+    &reg::<summary::Summary>(),
+    &reg::<verify::Verify>(),
+];
+
+/// The kind named `name`.
+pub fn kind(name: &str) -> Option<&'static dyn Kind> {
+    KINDS.iter().copied().find(|k| k.name() == name)
+}
+
+/// Runs kind `K` and checks that it produced exactly its declared outputs.
+pub fn run_kind<K: StageKind>(ctx: &StageCtx, p: &K::Params) -> Result<Outputs, StageError> {
+    let out = K::run(ctx, p)?;
+    for port in K::OUTPUTS {
+        if !out.tables.contains_key(port.role) {
+            return Err(StageError::Data {
+                table: port.role.into(),
+                message: format!("stage kind '{}' did not produce its output", K::NAME),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// One input table: its name for messages (the file it came from) and its content.
+#[derive(Clone, Debug)]
+pub struct Input {
+    pub name: String,
+    pub df: DataFrame,
+}
+
+impl Input {
+    /// The table's name as a path, for errors that name the file.
+    pub fn path(&self) -> &Path {
+        Path::new(&self.name)
+    }
+}
+
+/// The session a stage runs on: its folder and file.
+#[derive(Clone, Copy, Debug)]
+pub struct SessionCtx<'a> {
+    pub dir: &'a Path,
+    pub file: &'a SessionFile,
+}
+
+/// What a stage sees: the nominal model, the session (when there is one) and its input
+/// tables by role.
 pub struct StageCtx<'a> {
-    pub session_dir: PathBuf,
-    pub session: &'a crate::ingest::SessionFile,
     pub model: &'a Model,
-    pub uses: Vec<String>,
-    pub writes: Vec<String>,
+    session: Option<SessionCtx<'a>>,
+    kind: &'static str,
+    inputs: BTreeMap<String, Vec<Input>>,
 }
 
-impl StageCtx<'_> {
-    /// The input table declared at position `i` of `uses`.
-    pub fn input<'t>(&self, tables: &'t Tables, i: usize) -> Result<&'t DataFrame, StageError> {
-        let name = self.uses.get(i).ok_or_else(|| {
-            StageError::Other(format!(
-                "the stage needs at least {} input tables in `uses`",
-                i + 1
-            ))
-        })?;
-        tables
-            .get(name)
-            .ok_or_else(|| StageError::Other(format!("input table '{name}' was not loaded")))
-    }
-
-    /// Output map with the declared output names, from tables in declaration order.
-    pub fn outputs(&self, tables: Vec<DataFrame>) -> Result<Tables, StageError> {
-        if tables.len() != self.writes.len() {
-            return Err(StageError::Other(format!(
-                "the stage writes {} tables but `writes` declares {}",
-                tables.len(),
-                self.writes.len()
-            )));
+impl<'a> StageCtx<'a> {
+    pub fn new(kind: &'static str, model: &'a Model, session: Option<SessionCtx<'a>>) -> Self {
+        StageCtx {
+            model,
+            session,
+            kind,
+            inputs: BTreeMap::new(),
         }
-        Ok(self.writes.iter().cloned().zip(tables).collect())
     }
-}
 
-/// Typed access to stage parameters (a TOML table), with defaults and clear errors.
-pub struct Params<'a>(pub &'a toml::Table);
+    /// Adds a table to the input `role`.
+    pub fn with_input(mut self, role: &str, name: impl Into<String>, df: DataFrame) -> Self {
+        self.inputs.entry(role.to_string()).or_default().push(Input {
+            name: name.into(),
+            df,
+        });
+        self
+    }
 
-impl Params<'_> {
-    pub fn f64(&self, name: &str, default: f64) -> Result<f64, StageError> {
-        match self.0.get(name) {
-            None => Ok(default),
-            Some(toml::Value::Float(x)) => Ok(*x),
-            Some(toml::Value::Integer(x)) => Ok(*x as f64),
-            Some(v) => Err(StageError::Param {
-                name: name.into(),
-                message: format!("expected a number, found {v}"),
+    /// The session, or an error for kinds that cannot run without one.
+    pub fn session(&self) -> Result<SessionCtx<'a>, StageError> {
+        self.session.ok_or(StageError::NoSession { kind: self.kind })
+    }
+
+    /// The one table of input `role`.
+    pub fn input(&self, role: &str) -> Result<&Input, StageError> {
+        match self.inputs.get(role).map(|v| v.as_slice()) {
+            Some([one]) => Ok(one),
+            Some(many) if many.len() > 1 => Err(StageError::Input {
+                role: role.into(),
+                message: format!("{} tables given, the port takes one", many.len()),
+            }),
+            _ => Err(StageError::Input {
+                role: role.into(),
+                message: "no table given".into(),
             }),
         }
     }
-    pub fn usize(&self, name: &str, default: usize) -> Result<usize, StageError> {
-        match self.0.get(name) {
-            None => Ok(default),
-            Some(toml::Value::Integer(x)) if *x >= 0 => Ok(*x as usize),
-            Some(v) => Err(StageError::Param {
-                name: name.into(),
-                message: format!("expected a non-negative integer, found {v}"),
-            }),
-        }
+
+    /// The table of optional input `role`, if one was given.
+    pub fn optional(&self, role: &str) -> Option<&Input> {
+        self.inputs.get(role).and_then(|v| v.first())
     }
-    pub fn u64(&self, name: &str, default: u64) -> Result<u64, StageError> {
-        Ok(self.usize(name, default as usize)? as u64)
-    }
-    pub fn str(&self, name: &str, default: &str) -> Result<String, StageError> {
-        match self.0.get(name) {
-            None => Ok(default.to_string()),
-            Some(toml::Value::String(s)) => Ok(s.clone()),
-            Some(v) => Err(StageError::Param {
-                name: name.into(),
-                message: format!("expected a string, found {v}"),
-            }),
-        }
-    }
-    pub fn bool(&self, name: &str, default: bool) -> Result<bool, StageError> {
-        match self.0.get(name) {
-            None => Ok(default),
-            Some(toml::Value::Boolean(b)) => Ok(*b),
-            Some(v) => Err(StageError::Param {
-                name: name.into(),
-                message: format!("expected true or false, found {v}"),
-            }),
-        }
+
+    /// Every table of input `role`, in binding order.
+    pub fn inputs(&self, role: &str) -> &[Input] {
+        self.inputs.get(role).map(|v| v.as_slice()).unwrap_or(&[])
     }
 }
 
-/// A stage kind: its name, parameters (name, default, meaning) and tables.
-pub struct Kind {
-    pub name: &'static str,
-    pub summary: &'static str,
-    pub params: &'static [(&'static str, &'static str, &'static str)],
-    pub uses: &'static [&'static str],
-    pub writes: &'static [&'static str],
-    pub run: fn(&StageCtx, &Tables, &Params) -> Result<Tables, StageError>,
+/// The output tables of a stage run by role, and lines of summary for the log.
+#[derive(Debug, Default)]
+pub struct Outputs {
+    tables: BTreeMap<&'static str, DataFrame>,
+    /// One-line summaries of what the stage did (logged by the runner, printed by commands).
+    pub notes: Vec<String>,
 }
 
-/// All stage kinds, sorted by name.
-pub fn kinds() -> Vec<Kind> {
-    vec![
-        calibrate::kind(),
-        fk_nominal::kind(),
-        gross_error::kind(),
-        ingest::kind(),
-        poses::kind(),
-        register::kind(),
-        select::kind(),
-        split::kind(),
-        summarize::kind(),
-        verify::kind(),
-    ]
+impl Outputs {
+    pub fn new() -> Self {
+        Outputs::default()
+    }
+    /// Sets the table of output `role`.
+    pub fn table(mut self, role: &'static str, df: DataFrame) -> Self {
+        self.tables.insert(role, df);
+        self
+    }
+    /// Adds a summary line.
+    pub fn note(mut self, line: String) -> Self {
+        self.notes.push(line);
+        self
+    }
+    /// Takes the table of output `role`.
+    pub fn take(&mut self, role: &str) -> Option<DataFrame> {
+        self.tables.remove(role)
+    }
 }
 
 /// Edit distance, for "did you mean" suggestions.
@@ -181,15 +335,29 @@ pub fn did_you_mean<'a>(word: &str, options: impl IntoIterator<Item = &'a str>) 
         .map(|(_, o)| o)
 }
 
-/// Measurements (base frame) of a `measured_poses` table.
-pub(crate) fn measurements(
-    ctx: &StageCtx,
-    df: &DataFrame,
-    name: &str,
-) -> Result<Vec<crate::identification::Measurement>, StageError> {
-    Ok(crate::table::measurements_from_df(
-        df,
-        ctx.model.n_joints(),
-        std::path::Path::new(name),
-    )?)
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn registry_is_sorted_and_ports_name_known_schemas() {
+        let names: Vec<&str> = KINDS.iter().map(|k| k.name()).collect();
+        let mut sorted = names.clone();
+        sorted.sort();
+        assert_eq!(names, sorted);
+        for k in KINDS {
+            for p in k.inputs().iter().chain(k.outputs()) {
+                assert!(
+                    crate::schema::get(p.schema).is_ok(),
+                    "{}: port {} names unknown schema {}",
+                    k.name(),
+                    p.role,
+                    p.schema
+                );
+            }
+            assert!(k.outputs().iter().all(|p| p.arity == Arity::One));
+            // Every kind's defaults are valid parameters.
+            k.resolve(&toml::Table::new()).unwrap();
+        }
+    }
 }

@@ -1,57 +1,97 @@
 //! Stage `poses`: `joints` + `tracker` → `poses` (tracker frame) and `poses_quarantine`
-//! (see [`crate::ingest::poses`]). Parameters default to the session's `[poses]` section.
+//! (see [`crate::ingest::poses`]). Unset parameters come from the session's `[poses]`
+//! section, then from [`PosesParams::default`](crate::ingest::poses::PosesParams).
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
-use crate::{ingest::poses, table};
-use std::path::Path;
+use super::params::Check;
+use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use crate::ingest::{self, poses};
+use crate::table::codec;
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "poses",
-        summary: "dwell windows, tracker clock offset/drift, one averaged pose per dwell",
-        params: &[
-            (
-                "max_speed_rad_s",
-                "0.001745",
-                "joint speed below which the robot stands still",
-            ),
-            ("min_dwell_s", "0.5", "shortest dwell"),
-            ("max_std_pos_m", "2e-4", "largest position dispersion of a dwell"),
-            (
-                "max_std_rot_rad",
-                "3e-3",
-                "largest orientation dispersion of a dwell",
-            ),
-        ],
-        uses: &["joints", "tracker"],
-        writes: &["poses", "poses_quarantine"],
-        run,
+crate::stage_params! {
+    /// Parameters of stage `poses` (unset: the session's `[poses]` value).
+    pub struct PosesStageParams, cli = PosesFlags {
+        max_speed_rad_s: Option<f64> = None => "joint speed below which the robot stands still (rad/s; session default 0.001745)",
+        min_dwell_s: Option<f64> = None => "shortest dwell (s; session default 0.5)",
+        max_std_pos_m: Option<f64> = None => "largest position dispersion of a dwell (m; session default 2e-4)",
+        max_std_rot_rad: Option<f64> = None => "largest orientation dispersion of a dwell (rad; session default 3e-3)",
     }
 }
 
-fn run(ctx: &StageCtx, inputs: &Tables, p: &Params) -> Result<Tables, StageError> {
-    let n = ctx.model.n_joints();
-    let j = table::joints_from_df(ctx.input(inputs, 0)?, n, Path::new(&ctx.uses[0]))?;
-    let tr = table::tracker_from_df(ctx.input(inputs, 1)?.clone(), Path::new(&ctx.uses[1]))?;
-    let d = &ctx.session.poses;
-    let params = poses::PosesParams {
-        max_speed_rad_s: p.f64("max_speed_rad_s", d.max_speed_rad_s)?,
-        min_dwell_s: p.f64("min_dwell_s", d.min_dwell_s)?,
-        max_std_pos_m: p.f64("max_std_pos_m", d.max_std_pos_m)?,
-        max_std_rot_rad: p.f64("max_std_rot_rad", d.max_std_rot_rad)?,
-        ..d.clone()
-    };
-    let mut q = Vec::new();
-    let res = poses::extract_poses(ctx.model, &j, &tr, &params, &ctx.session.tracker.path, &mut q)?;
-    tracing::info!(
-        "poses: {} dwells, {} poses; tracker clock offset {:.3} ms, drift {:.2} ppm",
-        res.n_dwells,
-        res.poses.len(),
-        res.clock.offset_ns * 1e-6,
-        res.clock.drift * 1e6
-    );
-    ctx.outputs(vec![
-        table::poses_table(&res.poses)?,
-        table::quarantine_frame(&q)?,
-    ])
+impl Check for PosesStageParams {
+    fn check(&self) -> Result<(), super::params::ParamError> {
+        for (name, v) in [
+            ("max_speed_rad_s", self.max_speed_rad_s),
+            ("min_dwell_s", self.min_dwell_s),
+            ("max_std_pos_m", self.max_std_pos_m),
+            ("max_std_rot_rad", self.max_std_rot_rad),
+        ] {
+            if let Some(x) = v
+                && !(x > 0.0 && x.is_finite())
+            {
+                return Err(super::params::ParamError::new(
+                    name,
+                    format!("must be a positive number, got {x}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl PosesStageParams {
+    /// The session's parameters with these overrides.
+    pub fn resolve(&self, session: &poses::PosesParams) -> poses::PosesParams {
+        poses::PosesParams {
+            max_speed_rad_s: self.max_speed_rad_s.unwrap_or(session.max_speed_rad_s),
+            min_dwell_s: self.min_dwell_s.unwrap_or(session.min_dwell_s),
+            max_std_pos_m: self.max_std_pos_m.unwrap_or(session.max_std_pos_m),
+            max_std_rot_rad: self.max_std_rot_rad.unwrap_or(session.max_std_rot_rad),
+            ..session.clone()
+        }
+    }
+}
+
+/// Stage kind `poses`.
+pub struct Poses;
+
+impl StageKind for Poses {
+    type Params = PosesStageParams;
+    const NAME: &'static str = "poses";
+    const SUMMARY: &'static str = "dwell windows, tracker clock offset/drift, one averaged pose per dwell";
+    const INPUTS: &'static [Port] = &[Port::one("joints", "joints"), Port::one("tracker", "tracker")];
+    const OUTPUTS: &'static [Port] = &[
+        Port::one("poses", "poses"),
+        Port::one("poses_quarantine", "quarantine"),
+    ];
+
+    fn run(ctx: &StageCtx, p: &PosesStageParams) -> Result<Outputs, StageError> {
+        let s = ctx.session()?;
+        let (j, t) = (ctx.input("joints")?, ctx.input("tracker")?);
+        let joints = codec::decode_joints(&j.df, ctx.model.n_joints(), j.path())?;
+        let tracker = codec::decode_tracker(t.df.clone(), t.path())?;
+        let params = p.resolve(&s.file.poses);
+        let mut q = Vec::new();
+        let res = poses::extract_poses(
+            ctx.model,
+            &joints,
+            &tracker,
+            &params,
+            &s.file.tracker.path,
+            &mut q,
+        )?;
+        let note = format!(
+            "poses {}: {} dwells found, {} poses, quarantined: {}; tracker clock offset {:.3} ms, drift {:.2} ppm (speed correlation {:.4})",
+            s.file.robot,
+            res.n_dwells,
+            res.poses.len(),
+            ingest::count_reasons(&q),
+            res.clock.offset_ns * 1e-6,
+            res.clock.drift * 1e6,
+            res.clock.correlation
+        );
+        Ok(Outputs::new()
+            .table("poses", codec::encode_dwell_poses(&res.poses)?)
+            .table("poses_quarantine", codec::encode_quarantine(&q)?)
+            .note(note))
+    }
 }

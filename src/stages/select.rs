@@ -1,70 +1,96 @@
 //! Stage `select`: any selection strategy on the candidate pool (see [`crate::select`]).
-//! `selection_history.elapsed_s` is left null here: pipeline tables are deterministic.
+//! `selection_history.elapsed_s` is null unless `elapsed = true`: pipeline tables are
+//! deterministic.
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
+use super::params::{Check, ParamError};
+use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::observability::{ColumnScaling, Index, InfoPool};
-use crate::select::{self, Selector, ga::Ga};
-use crate::table;
-use polars::prelude::*;
+use crate::select::{self, SelectError, Strategy, ga::Ga};
+use crate::table::codec::{self, JointPoses};
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "select",
-        summary: "choose a pose set maximising an observability index",
-        params: &[
-            ("strategy", "ga", "ga, detmax, greedy, random or hybrid"),
-            (
-                "index",
-                "O2",
-                "O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A)",
-            ),
-            ("poses_per_set", "20", "set size L"),
-            ("seed", "1", "seed"),
-            ("scaling", "none", "column scaling: none or unit"),
-            ("population", "200", "GA population"),
-            ("generations", "200", "GA generations"),
-            ("offspring", "0.7", "GA offspring fraction"),
-            ("mutation", "0.15", "GA mutation rate"),
-        ],
-        uses: &["pool"],
-        writes: &["selection", "selection_history"],
-        run,
+crate::param_value_via_str!(Index, |x| x.name());
+crate::param_value_via_str!(ColumnScaling, |x| x.name());
+crate::param_value_via_str!(Strategy, |x| x.name());
+
+crate::stage_params! {
+    /// Parameters of stage `select` (the GA settings default to the paper's, [`Ga::paper`]).
+    pub struct SelectParams, cli = SelectFlags {
+        strategy: Strategy = Strategy::Ga => "ga (the paper's GA), detmax, greedy, random or hybrid (GA + exchange)",
+        index: Index = Index::O2 => "O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A)",
+        poses_per_set: usize = 20 => "set size L",
+        seed: u64 = 1 => "seed of the random choices",
+        scaling: ColumnScaling = ColumnScaling::None => "column scaling of the Jacobian: none (the paper) or unit",
+        population: usize = Ga::paper().population => "GA population (strategy ga)",
+        generations: usize = Ga::paper().generations => "GA generations (strategy ga)",
+        offspring: f64 = Ga::paper().offspring_fraction => "fraction of the GA population replaced by offspring per generation",
+        mutation: f64 = Ga::paper().mutation_rate => "probability that a GA offspring is mutated",
+        elapsed: bool = false => "record wall time per generation in selection_history.elapsed_s (not deterministic)",
     }
 }
 
-fn run(ctx: &StageCtx, inputs: &Tables, p: &Params) -> Result<Tables, StageError> {
-    let m = super::measurements(ctx, ctx.input(inputs, 0)?, &ctx.uses[0])?;
-    let ids: Vec<i64> = m.iter().map(|x| x.pose_id).collect();
-    let qs: Vec<Vec<f64>> = m.iter().map(|x| x.q.clone()).collect();
-    let index: Index = p.str("index", "O2")?.parse()?;
-    let scaling: ColumnScaling = p.str("scaling", "none")?.parse()?;
-    let strategy = p.str("strategy", "ga")?;
-    let selector: Box<dyn Selector> = if strategy.eq_ignore_ascii_case("ga") {
-        Box::new(Ga {
-            population: p.usize("population", 200)?,
-            generations: p.usize("generations", 200)?,
-            offspring_fraction: p.f64("offspring", 0.7)?,
-            mutation_rate: p.f64("mutation", 0.15)?,
+impl SelectParams {
+    pub fn ga(&self) -> Ga {
+        Ga {
+            population: self.population,
+            generations: self.generations,
+            offspring_fraction: self.offspring,
+            mutation_rate: self.mutation,
             seeds: Vec::new(),
-        })
-    } else {
-        select::strategy_by_name(&strategy)?
-    };
-    let pool = InfoPool::new(ctx.model, &ids, &qs, scaling)?;
-    let l = p.usize("poses_per_set", 20)?;
-    let sel = selector.select(&pool, l, index, p.u64("seed", 1)?)?;
-    tracing::info!(
-        "select: {} {} = {:.6} from {} poses",
-        sel.strategy,
-        index,
-        sel.value,
-        pool.len()
-    );
-    let contrib = select::contributions(&pool, &sel.set, index);
-    let mut history = table::history_frame(&sel.history)?;
-    let nulls = Float64Chunked::full_null("elapsed_s".into(), history.height());
-    history
-        .with_column(Column::from(nulls.into_series()))
-        .map_err(|e| StageError::Other(e.to_string()))?;
-    ctx.outputs(vec![table::selection_frame(&sel, &ids, &contrib)?, history])
+        }
+    }
+}
+
+impl Check for SelectParams {
+    fn check(&self) -> Result<(), ParamError> {
+        if self.poses_per_set == 0 {
+            return Err(ParamError::new("poses_per_set", "must be at least 1"));
+        }
+        match self.ga().validate() {
+            Err(SelectError::InvalidParameter { name, message }) => Err(ParamError::new(name, message)),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Stage kind `select`.
+pub struct Select;
+
+impl StageKind for Select {
+    type Params = SelectParams;
+    const NAME: &'static str = "select";
+    const SUMMARY: &'static str = "choose a pose set maximising an observability index";
+    const INPUTS: &'static [Port] = &[Port::one("pool", "joint_poses")];
+    const OUTPUTS: &'static [Port] = &[
+        Port::one("selection", "selection"),
+        Port::one("selection_history", "selection_history"),
+    ];
+
+    fn run(ctx: &StageCtx, p: &SelectParams) -> Result<Outputs, StageError> {
+        let input = ctx.input("pool")?;
+        let JointPoses { ids, qs } = JointPoses::decode(&input.df, ctx.model.n_joints(), input.path())?;
+        let pool = InfoPool::new(ctx.model, &ids, &qs, p.scaling)?;
+        let t0 = std::time::Instant::now();
+        let sel = p
+            .strategy
+            .selector(&p.ga())
+            .select(&pool, p.poses_per_set, p.index, p.seed)?;
+        let dt = t0.elapsed().as_secs_f64();
+        let contrib = select::contributions(&pool, &sel.set, p.index);
+        Ok(Outputs::new()
+            .table("selection", codec::encode_selection(&sel, &ids, &contrib)?)
+            .table(
+                "selection_history",
+                codec::encode_history(&sel.history, p.elapsed)?,
+            )
+            .note(format!(
+                "{} selected {} of {} poses: {} ({}) = {:.6} in {dt:.3} s ({} index evaluations)",
+                sel.strategy,
+                sel.set.len(),
+                pool.len(),
+                p.index,
+                p.index.paper_label(),
+                sel.value,
+                sel.evaluations
+            )))
+    }
 }

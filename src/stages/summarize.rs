@@ -2,109 +2,89 @@
 //! model's mean ΔP / ΔR on its calibration poses and on the verification poses. With the
 //! paper's experiments as inputs this is the layout of Table 1 (`paper_table1`).
 
-use super::{Kind, Params, StageCtx, StageError, Tables};
-use crate::table;
-use polars::prelude::*;
-use std::path::Path;
+use super::params::{Check, ParamError};
+use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use crate::table::codec::{self, Table1Row, VerificationSummary};
 
-pub fn kind() -> Kind {
-    Kind {
-        name: "summarize",
-        summary: "one row per verification_summary table: calibrated ΔP, ΔR on calibration and verification poses",
-        params: &[
-            ("labels", "table names", "row labels, one per used table"),
-            (
-                "means_by_size",
-                "false",
-                "append one row per calibration-set size with the means (Fig. 5)",
-            ),
-        ],
-        uses: &["verification_summary…"],
-        writes: &["paper_table1"],
-        run,
+crate::stage_params! {
+    /// Parameters of stage `summarize`.
+    pub struct SummarizeParams, cli = SummarizeFlags {
+        labels: Vec<String> = Vec::new() => "row labels, one per used table (empty: the table names)",
+        means_by_size: bool = false => "append one row per calibration-set size with the means (Fig. 5)",
     }
 }
 
-fn pick(df: &DataFrame, name: &str, set: &str, model: &str, col: &str) -> Result<f64, StageError> {
-    let path = Path::new(name);
-    let sets = df
-        .column("set")
-        .and_then(|c| c.str().cloned())
-        .map_err(|e| StageError::Other(e.to_string()))?;
-    let models = df
-        .column("model")
-        .and_then(|c| c.str().cloned())
-        .map_err(|e| StageError::Other(e.to_string()))?;
-    let vals = table::f64_column(df, col, path)?;
-    for k in 0..df.height() {
-        if sets.get(k) == Some(set) && models.get(k) == Some(model) {
-            return Ok(vals[k]);
+impl Check for SummarizeParams {}
+
+/// Stage kind `summarize`.
+pub struct Summarize;
+
+impl StageKind for Summarize {
+    type Params = SummarizeParams;
+    const NAME: &'static str = "summarize";
+    const SUMMARY: &'static str =
+        "one row per verification_summary table: calibrated ΔP, ΔR on calibration and verification poses";
+    const INPUTS: &'static [Port] = &[Port::many("summaries", "verification_summary")];
+    const OUTPUTS: &'static [Port] = &[Port::one("table", "paper_table1")];
+
+    fn run(ctx: &StageCtx, p: &SummarizeParams) -> Result<Outputs, StageError> {
+        let inputs = ctx.inputs("summaries");
+        let table_name = |i: &super::Input| {
+            i.path()
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| i.name.clone())
+        };
+        let labels: Vec<String> = if p.labels.is_empty() {
+            inputs.iter().map(table_name).collect()
+        } else {
+            p.labels.clone()
+        };
+        if labels.len() != inputs.len() {
+            return Err(ParamError::new(
+                "labels",
+                format!("{} labels for {} tables", labels.len(), inputs.len()),
+            )
+            .into());
         }
-    }
-    Err(StageError::Other(format!(
-        "{name}: no row set = {set}, model = {model}"
-    )))
-}
-
-fn run(ctx: &StageCtx, inputs: &Tables, p: &Params) -> Result<Tables, StageError> {
-    let labels: Vec<String> = match p.0.get("labels") {
-        Some(toml::Value::Array(a)) => a.iter().map(|v| v.as_str().unwrap_or("").to_string()).collect(),
-        Some(v) => {
-            return Err(StageError::Param {
-                name: "labels".into(),
-                message: format!("expected a list of strings, found {v}"),
+        let mut rows = Vec::new();
+        for (input, label) in inputs.iter().zip(labels) {
+            let s = VerificationSummary::decode(&input.df, input.path())?;
+            let get = |set: &str| {
+                s.get(set, "calibrated").copied().ok_or_else(|| StageError::Data {
+                    table: input.name.clone(),
+                    message: format!("no row set = {set}, model = calibrated"),
+                })
+            };
+            let (cal, ver) = (get("calibration")?, get("verification")?);
+            rows.push(Table1Row {
+                label,
+                source: table_name(input),
+                n_calibration_poses: cal.n_poses as i64,
+                calibration_pos_err_m: cal.mean_pos_m,
+                calibration_rot_err_rad: cal.mean_rot_rad,
+                verification_pos_err_m: ver.mean_pos_m,
+                verification_rot_err_rad: ver.mean_rot_rad,
             });
         }
-        None => ctx.uses.clone(),
-    };
-    if labels.len() != ctx.uses.len() {
-        return Err(StageError::Param {
-            name: "labels".into(),
-            message: format!("{} labels for {} tables", labels.len(), ctx.uses.len()),
-        });
-    }
-    let mut rows: Vec<[f64; 5]> = Vec::new();
-    for (i, name) in ctx.uses.iter().enumerate() {
-        let df = ctx.input(inputs, i)?;
-        rows.push([
-            pick(df, name, "calibration", "calibrated", "n_poses")?,
-            pick(df, name, "calibration", "calibrated", "mean_pos_err_m")?,
-            pick(df, name, "calibration", "calibrated", "mean_rot_err_rad")?,
-            pick(df, name, "verification", "calibrated", "mean_pos_err_m")?,
-            pick(df, name, "verification", "calibrated", "mean_rot_err_rad")?,
-        ]);
-    }
-    let mut labels = labels;
-    let mut sources = ctx.uses.clone();
-    if p.bool("means_by_size", false)? {
-        let sizes: std::collections::BTreeSet<i64> = rows.iter().map(|r| r[0] as i64).collect();
-        for n in sizes.into_iter().rev() {
-            let g: Vec<&[f64; 5]> = rows.iter().filter(|r| r[0] as i64 == n).collect();
-            let mean = |k: usize| g.iter().map(|r| r[k]).sum::<f64>() / g.len() as f64;
-            let row = [n as f64, mean(1), mean(2), mean(3), mean(4)];
-            labels.push(format!("mean of {} sets of {n}", g.len()));
-            sources.push(String::new());
-            rows.push(row);
+        if p.means_by_size {
+            let sizes: std::collections::BTreeSet<i64> = rows.iter().map(|r| r.n_calibration_poses).collect();
+            let mut means = Vec::new();
+            for n in sizes.into_iter().rev() {
+                let g: Vec<&Table1Row> = rows.iter().filter(|r| r.n_calibration_poses == n).collect();
+                let mean = |f: fn(&Table1Row) -> f64| g.iter().map(|r| f(r)).sum::<f64>() / g.len() as f64;
+                means.push(Table1Row {
+                    label: format!("mean of {} sets of {n}", g.len()),
+                    source: String::new(),
+                    n_calibration_poses: n,
+                    calibration_pos_err_m: mean(|r| r.calibration_pos_err_m),
+                    calibration_rot_err_rad: mean(|r| r.calibration_rot_err_rad),
+                    verification_pos_err_m: mean(|r| r.verification_pos_err_m),
+                    verification_rot_err_rad: mean(|r| r.verification_rot_err_rad),
+                });
+            }
+            rows.extend(means);
         }
+        Ok(Outputs::new().table("table", codec::encode_table1(&rows)?))
     }
-    let col = |k: usize| rows.iter().map(|r| r[k]).collect::<Vec<f64>>();
-    let out = table::frame_from(vec![
-        Column::new("type".into(), labels),
-        Column::new("source".into(), sources),
-        Column::new(
-            "n_calibration_poses".into(),
-            rows.iter().map(|r| r[0] as i64).collect::<Vec<_>>(),
-        ),
-        Column::new(
-            "calibration_pos_err_mm".into(),
-            col(1).iter().map(|x| x * 1e3).collect::<Vec<_>>(),
-        ),
-        Column::new("calibration_rot_err_rad".into(), col(2)),
-        Column::new(
-            "verification_pos_err_mm".into(),
-            col(3).iter().map(|x| x * 1e3).collect::<Vec<_>>(),
-        ),
-        Column::new("verification_rot_err_rad".into(), col(4)),
-    ])?;
-    ctx.outputs(vec![out])
 }

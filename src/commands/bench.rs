@@ -1,0 +1,275 @@
+//! `poecal bench …`: benchmarks that print comparisons measured in the same run. They use
+//! the repository's bundled model, session and pipelines (run them from the repository root,
+//! or pass `--model`).
+
+use super::load_model;
+use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchSelectArgs};
+use anyhow::{Context, Result, bail};
+use poecal::ingest::SessionFile;
+use poecal::observability::{ColumnScaling, Index, InfoPool, Workspace};
+use poecal::select::{self, Selector, ga::Ga};
+use poecal::sim::session::{self, SessionConfig};
+use poecal::{catalog, sim};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use std::time::Instant;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// The bundled session's file with its logs and model replaced: the template of the
+/// benchmarks' generated sessions.
+fn session_file(model: &Path, robot: &str, date: &str) -> Result<String> {
+    let tpl = Path::new("datasets/pa10-sim/session.toml");
+    let mut sf = SessionFile::load(tpl).context("the benchmarks run from the repository root")?;
+    sf.model = std::fs::canonicalize(model)
+        .with_context(|| format!("locating {}", model.display()))?
+        .display()
+        .to_string();
+    sf.robot = robot.to_string();
+    sf.recorded_at = date.to_string();
+    Ok(toml::to_string(&sf)?)
+}
+
+/// Runs this binary as a child; returns (wall s, stdout, peak RSS kB).
+fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
+    let exe = std::env::current_exe().context("locating the poecal binary")?;
+    let t0 = Instant::now();
+    let out = std::process::Command::new(exe)
+        .args(args)
+        .arg("--report-peak-memory")
+        .output()
+        .context("running a child poecal")?;
+    let dt = t0.elapsed().as_secs_f64();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        bail!("child poecal {:?} failed: {stderr}", args);
+    }
+    let kb = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("peak_rss_kb="))
+        .and_then(|v| v.parse().ok());
+    Ok((dt, String::from_utf8_lossy(&out.stdout).into_owned(), kb))
+}
+
+pub fn select(a: BenchSelectArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let (l, repeats, seed) = (a.poses_per_set, a.repeats.max(1), a.seed);
+    let home = sim::paper_home_pose();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let qs: Vec<Vec<f64>> = (0..a.pool)
+        .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+        .collect();
+    let ids: Vec<i64> = (0..a.pool as i64).collect();
+    let t0 = Instant::now();
+    let pool = InfoPool::new(&model, &ids, &qs, ColumnScaling::None)?;
+    let t_pool = t0.elapsed().as_secs_f64();
+    println!(
+        "bench select: pool {} random {} poses within ±15° of home, L = {}, m = {} parameters, unscaled columns, {} threads",
+        a.pool,
+        model.name,
+        l,
+        pool.m,
+        rayon::current_num_threads()
+    );
+    println!(
+        "pool set-up (Jacobians + information matrices): {:.1} ms\n",
+        t_pool * 1e3
+    );
+    let mut ws = Workspace::new(pool.m);
+    println!("random baseline over {} sets (mean ± std):", a.random_sets);
+    for idx in Index::ALL {
+        let (mean, std, _, max) = select::random::random_stats(&pool, l, idx, a.random_sets, seed + 1);
+        println!("  {idx}: {mean:.5} ± {std:.5} (best {max:.5})");
+    }
+    println!();
+    println!(
+        "{:<7} {:<4} {:>10} {:>10} {:>12} {:>11} {:>9} {:>9} {:>8}",
+        "strategy", "idx", "min ms", "median ms", "evals", "evals/s", "value", "its O1", "its O2"
+    );
+    let all: Vec<Box<dyn Selector>> = vec![
+        Box::new(Ga::paper()),
+        Box::new(select::detmax::Detmax::default()),
+        Box::new(select::hybrid::Hybrid::default()),
+        Box::new(select::greedy::Greedy),
+    ];
+    let strategies: Vec<Box<dyn Selector>> = all
+        .into_iter()
+        .filter(|s| a.only.is_empty() || a.only.iter().any(|o| o.eq_ignore_ascii_case(s.name())))
+        .collect();
+    for idx in Index::ALL {
+        for s in &strategies {
+            let mut times = Vec::with_capacity(repeats);
+            let mut last = None;
+            for _ in 0..repeats {
+                let t = Instant::now();
+                let sel = s.select(&pool, l, idx, seed)?;
+                times.push(t.elapsed().as_secs_f64());
+                last = Some(sel);
+            }
+            let sel = last.context("no repetition ran")?;
+            let tmin = times.iter().cloned().fold(f64::INFINITY, f64::min);
+            let tmed = median(&mut times);
+            println!(
+                "{:<8} {:<4} {:>9.1} {:>10.1} {:>12} {:>11.0} {:>9.5} {:>9.5} {:>8.5}",
+                s.name(),
+                idx.name(),
+                tmin * 1e3,
+                tmed * 1e3,
+                sel.evaluations,
+                sel.evaluations as f64 / tmed,
+                sel.value,
+                pool.index_of(&sel.set, Index::O1, &mut ws),
+                pool.index_of(&sel.set, Index::O2, &mut ws),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Writes a simulated session's logs and session file into `dir`; returns the CSV bytes.
+fn write_session(s: &session::Session, dir: &Path, session_toml: &str) -> Result<usize> {
+    let mut csv_bytes = 0;
+    for (name, body) in poecal::sim::files::render(s)? {
+        if name == "joints.csv" || name == "tracker.csv" {
+            csv_bytes += body.len();
+            catalog::atomic::write_text(&dir.join(name), &body)?;
+        }
+    }
+    catalog::atomic::write_text(&dir.join("session.toml"), session_toml)?;
+    Ok(csv_bytes)
+}
+
+pub fn ingest(a: BenchIngestArgs) -> Result<()> {
+    let model_path = Path::new("datasets/models/pa10.toml");
+    let nominal = load_model(model_path)?;
+    // About 3.3 s per pose (2 s dwell on average + the move).
+    let n_poses = ((a.duration_s / 3.3).round() as usize).max(2);
+    let cfg = SessionConfig {
+        seed: 7,
+        n_poses,
+        joint_rate_hz: a.rate_hz,
+        tracker_rate_hz: a.rate_hz,
+        ..SessionConfig::default()
+    };
+    let dir = &a.dir;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let t0 = Instant::now();
+    let s = session::simulate(&nominal, &cfg)?;
+    let csv_bytes = write_session(&s, dir, &session_file(model_path, "pa10-sim-01", "2026-12-14")?)?;
+    let t_sim = t0.elapsed().as_secs_f64();
+    println!(
+        "bench ingest: simulated {:.0} s session, {} dwells, joint log and tracker at {} Hz: {} + {} rows, {:.1} MB of CSV ({:.1} s to generate)",
+        *s.joint_t_ns.last().unwrap_or(&0) as f64 * 1e-9,
+        s.dwells.len(),
+        a.rate_hz,
+        s.joint_t_ns.len(),
+        s.tracker.len(),
+        csv_bytes as f64 / 1e6,
+        t_sim
+    );
+    drop(s);
+    let session = dir.join("session.toml").display().to_string();
+    let out = dir.join("tables").display().to_string();
+    let (t_ing, o1, m1) = timed_child(&["ingest", "--session", &session, "--out", &out])?;
+    let (t_pos, o2, m2) = timed_child(&["poses", "--session", &session, "--dir", &out])?;
+    print!("{o1}{o2}");
+    let mb = |kb: Option<u64>| kb.map_or("n/a".to_string(), |k| format!("{:.0} MB", k as f64 / 1024.0));
+    println!("  stage    wall s   throughput       peak RSS");
+    println!(
+        "  ingest   {:>6.2}   {:>7.1} MB/s CSV   {}",
+        t_ing,
+        csv_bytes as f64 / 1e6 / t_ing,
+        mb(m1)
+    );
+    println!("  poses    {:>6.2}   {:>15}   {}", t_pos, "", mb(m2));
+    println!(
+        "  total    {:>6.2}   {:>7.1} MB/s CSV",
+        t_ing + t_pos,
+        csv_bytes as f64 / 1e6 / (t_ing + t_pos)
+    );
+    if !a.keep {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    Ok(())
+}
+
+pub fn fleet(a: BenchFleetArgs) -> Result<()> {
+    let model_path = Path::new("datasets/models/pa10.toml");
+    let nominal = load_model(model_path)?;
+    let (dir, n) = (&a.dir, a.robots * a.days);
+    let _ = std::fs::remove_dir_all(dir);
+    let root = dir.join("sessions");
+    let t0 = Instant::now();
+    for r in 0..a.robots {
+        for d in 0..a.days {
+            let (robot, date) = (format!("pa10-{:02}", r + 1), format!("2026-11-{:02}", d + 1));
+            let sdir = root
+                .join(format!("robot={robot}"))
+                .join(format!("date={date}"))
+                .join("session=a");
+            let cfg = SessionConfig {
+                seed: 10_000 + (r * 100 + d) as u64,
+                robot_seed: Some(r as u64 + 1),
+                n_poses: a.poses,
+                joint_rate_hz: 20.0,
+                tracker_rate_hz: 10.0,
+                dwell_s: [1.0, 2.0],
+                ..SessionConfig::default()
+            };
+            let s = session::simulate(&nominal, &cfg)?;
+            std::fs::create_dir_all(&sdir)?;
+            write_session(&s, &sdir, &session_file(model_path, &robot, &date)?)?;
+        }
+    }
+    println!(
+        "bench fleet: {} robots × {} days = {n} sessions of {} dwells ({:.1} s to simulate)",
+        a.robots,
+        a.days,
+        a.poses,
+        t0.elapsed().as_secs_f64()
+    );
+    let run = |out: &Path, jobs: usize| -> Result<f64> {
+        let (root, out) = (root.display().to_string(), out.display().to_string());
+        let args = [
+            "run",
+            "pipelines/nightly.toml",
+            "--sessions",
+            &root,
+            "--out",
+            &out,
+            "--jobs",
+            &jobs.to_string(),
+            "-q",
+        ];
+        let (t, o, _) = timed_child(&args)?;
+        print!(
+            "  {}",
+            o.lines().last().map(|l| format!("{l}\n")).unwrap_or_default()
+        );
+        Ok(t)
+    };
+    let t2 = run(&dir.join("out-jobs2"), 2)?;
+    println!(
+        "  first full run, --jobs 2: {t2:.2} s ({:.0} sessions/min)",
+        n as f64 / t2 * 60.0
+    );
+    let tr = run(&dir.join("out-jobs2"), 2)?;
+    println!(
+        "  no-change rerun:          {tr:.3} s ({:.1} ms per session)",
+        tr * 1e3 / n as f64
+    );
+    let t1 = run(&dir.join("out-jobs1"), 1)?;
+    println!(
+        "  first full run, --jobs 1: {t1:.2} s ({:.0} sessions/min); speed-up with 2 jobs: {:.2}x",
+        n as f64 / t1 * 60.0,
+        t1 / t2
+    );
+    if !a.keep {
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    Ok(())
+}

@@ -1,0 +1,283 @@
+//! `poecal run`: one pipeline on one session (with the Rerun recording and the end-of-run
+//! summary), or a nightly fleet over a sessions root.
+
+use crate::cli::RunArgs;
+use anyhow::{Result, bail};
+use poecal::catalog::RunFolder;
+use poecal::fleet;
+use poecal::pipeline::{self, RunOptions, RunReport};
+use poecal::table::codec::{self, RunSummary, SessionStatus};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
+    if let Some(root) = a.sessions.clone() {
+        return run_fleet(&a, &root, quiet);
+    }
+    let opts = RunOptions {
+        out: a.out.clone(),
+        force: a.force,
+        from: a.from.clone(),
+        set: a.set.clone(),
+        session: a.session.clone(),
+        quiet_stages: false,
+    };
+    let t0 = Instant::now();
+    // A progress bar across stage instances on a terminal (hidden for --quiet and pipes).
+    let bar = if quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        indicatif::ProgressBar::hidden()
+    } else {
+        let b = indicatif::ProgressBar::new(0);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b
+    };
+    let mut progress = |done: usize, total: usize, name: &str| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        bar.set_message(name.to_string());
+    };
+    let report = run_with_recording(&a, &opts, &mut progress)?;
+    bar.finish_and_clear();
+    let ran = report.stages.iter().filter(|s| s.ran).count();
+    println!(
+        "pipeline {}: {} stage instances, {} ran, {} skipped (unchanged) in {:.2} s; tables in {}",
+        report.pipeline,
+        report.stages.len(),
+        ran,
+        report.stages.len() - ran,
+        t0.elapsed().as_secs_f64(),
+        report.out.display()
+    );
+    print_summary(&report)
+}
+
+/// The end-of-run summary, from the tables the pipeline declares: its `run_summary` and
+/// `paper_table1` tables.
+fn print_summary(report: &RunReport) -> Result<()> {
+    let folder = RunFolder::at(&report.out);
+    for name in report.tables_of("run_summary") {
+        if let Some(df) = folder.read_opt(name) {
+            print_run_summary(&RunSummary::decode(&df, &folder.table_path(name))?);
+        }
+    }
+    for name in report.tables_of("paper_table1") {
+        if let Some(df) = folder.read_opt(name) {
+            let mut rows = codec::decode_table1(&df, &folder.table_path(name))?;
+            if rows.iter().any(|r| r.label.starts_with("mean of")) {
+                rows.retain(|r| r.label.starts_with("mean of"));
+                println!("\n  {name} (means by calibration-set size):");
+            } else {
+                println!("\n  {name}:");
+            }
+            print_table1(&rows);
+        }
+    }
+    Ok(())
+}
+
+fn print_run_summary(s: &RunSummary) {
+    if let Some(n) = s.n_poses {
+        println!(
+            "  poses: {n} found, {} dwells quarantined, {} rows quarantined at ingest",
+            s.n_dwells_quarantined.unwrap_or(0),
+            s.n_rows_quarantined_ingest.unwrap_or(0)
+        );
+    }
+    if let Some(rms) = s.registration_rms_m {
+        println!(
+            "  registration residual (nominal FK vs measured, RMS): {:.3} mm",
+            rms * 1e3
+        );
+    }
+    if let (Some(n), Some(v)) = (s.n_selected, s.index_value) {
+        println!(
+            "  selection: {n} poses, {} = {v:.6}",
+            s.index.as_deref().unwrap_or("")
+        );
+    }
+    let sets = [("calibration", s.calibration), ("verification", s.verification)];
+    if sets.iter().any(|x| x.1.is_some()) {
+        println!(
+            "  {:<13} {:<11} {:>5} {:>12} {:>13}",
+            "set", "model", "poses", "ΔP mean (mm)", "ΔR mean (rad)"
+        );
+    }
+    for (set, ba) in sets {
+        let Some(ba) = ba else { continue };
+        for (model, d) in [("nominal", ba.before), ("calibrated", ba.after)] {
+            println!(
+                "  {:<13} {:<11} {:>5} {:>12.4} {:>13.6}",
+                set,
+                model,
+                ba.n_poses,
+                d.mean_pos_m * 1e3,
+                d.mean_rot_rad
+            );
+        }
+    }
+}
+
+fn print_table1(rows: &[codec::Table1Row]) {
+    println!(
+        "  {:<20} {:>5} | {:>14} {:>15} | {:>14} {:>15}",
+        "type", "poses", "cal ΔP (mm)", "cal ΔR (rad)", "ver ΔP (mm)", "ver ΔR (rad)"
+    );
+    for r in rows {
+        println!(
+            "  {:<20} {:>5} | {:>14.4} {:>15.6} | {:>14.4} {:>15.6}",
+            r.label,
+            r.n_calibration_poses,
+            r.calibration_pos_err_m * 1e3,
+            r.calibration_rot_err_rad,
+            r.verification_pos_err_m * 1e3,
+            r.verification_rot_err_rad
+        );
+    }
+}
+
+fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
+    let name = pipeline::load(&a.pipeline, &a.set)?.0.name;
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let opts = fleet::FleetOptions {
+        out: out.clone(),
+        jobs: a
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1)),
+        shard: a.shard.as_deref().map(fleet::parse_shard).transpose()?,
+        force: a.force,
+        set: a.set.clone(),
+    };
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let bar = if quiet || !tty {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(0)
+    };
+    let t0 = Instant::now();
+    let outcomes = fleet::run_fleet(&a.pipeline, root, &opts, &|done, total, o| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+        let line = format!(
+            "{:<8} {:<40} {:.2} s  {}",
+            o.row.status,
+            o.session.key(),
+            o.row.wall_s,
+            o.row.reason
+        );
+        if quiet {
+            if o.row.status == SessionStatus::Failed {
+                eprintln!("{line}");
+            }
+        } else if tty {
+            bar.println(line);
+        } else {
+            println!("{line}");
+        }
+    })?;
+    bar.finish_and_clear();
+    let count = |s: SessionStatus| outcomes.iter().filter(|o| o.row.status == s).count();
+    println!(
+        "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed in {:.2} s; dataset in {}",
+        name,
+        outcomes.len(),
+        a.shard
+            .as_deref()
+            .map(|s| format!(" (shard {s})"))
+            .unwrap_or_default(),
+        count(SessionStatus::Ok),
+        count(SessionStatus::Skipped),
+        count(SessionStatus::Failed),
+        t0.elapsed().as_secs_f64(),
+        out.display()
+    );
+    let failed = count(SessionStatus::Failed);
+    if failed > 0 {
+        bail!(
+            "{failed} of {} sessions failed (see the sessions table)",
+            outcomes.len()
+        );
+    }
+    Ok(())
+}
+
+/// Runs the pipeline, streaming every table to Rerun when built with `viewer`.
+#[cfg(feature = "viewer")]
+fn run_with_recording(
+    a: &RunArgs,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<RunReport> {
+    use poecal::viewer::{Sink, Viewer};
+    let name = pipeline::load(&a.pipeline, &a.set)?.0.name;
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&name));
+    let sink: Sink = match a.rerun.as_deref() {
+        None => Sink::Save(RunFolder::at(&out).file("recording.rrd")),
+        Some(s) => s.parse()?,
+    };
+    // The recording is opened with the first table, so that a pipeline rejected before any
+    // stage runs leaves no output folder behind.
+    let mut viewer: Option<Viewer> = None;
+    let t0 = Instant::now();
+    let mut failure: Option<anyhow::Error> = None;
+    let app = format!("poecal-{name}");
+    let mut observer =
+        |schema: &str, table: &str, df: &polars::prelude::DataFrame, model: &poecal::model::Model| {
+            if failure.is_some() || sink == Sink::Off {
+                return;
+            }
+            if viewer.is_none() {
+                match Viewer::new(&sink, &app) {
+                    Ok(v) => viewer = v,
+                    Err(e) => {
+                        failure = Some(anyhow::anyhow!("opening the recording: {e}"));
+                        return;
+                    }
+                }
+            }
+            if let Some(v) = &viewer
+                && let Err(e) = v.on_table(schema, table, df, model)
+            {
+                failure.get_or_insert_with(|| anyhow::anyhow!("recording table {table}: {e}"));
+            }
+        };
+    let report = pipeline::run_observed(&a.pipeline, opts, progress, Some(&mut observer))?;
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    if let Some(v) = viewer {
+        let ran = report.stages.iter().filter(|s| s.ran).count();
+        v.log_text(&format!(
+            "pipeline {}: {} stage instances, {ran} ran",
+            report.pipeline,
+            report.stages.len()
+        ))?;
+        v.finish()?;
+        tracing::info!(
+            "recording ({:?}) took {:.3} s of the run",
+            sink,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    Ok(report)
+}
+
+/// Runs the pipeline (this build has no `viewer` feature: `--rerun` other than off is an error).
+#[cfg(not(feature = "viewer"))]
+fn run_with_recording(
+    a: &RunArgs,
+    opts: &RunOptions,
+    progress: &mut dyn FnMut(usize, usize, &str),
+) -> Result<RunReport> {
+    if let Some(s) = a.rerun.as_deref().filter(|s| *s != "off") {
+        bail!(
+            "--rerun {s}: this poecal was built without the `viewer` feature (cargo build --release --features viewer)"
+        );
+    }
+    Ok(pipeline::run_observed(&a.pipeline, opts, progress, None)?)
+}

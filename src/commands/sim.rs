@@ -1,0 +1,214 @@
+//! `poecal simulate` (a recorded session with hidden truth) and `poecal roundtrip` (a
+//! calibration round trip on simulated measurements).
+
+use super::load_model;
+use crate::cli::{RoundtripArgs, SimulateArgs};
+use anyhow::{Context, Result, bail};
+use poecal::identification::{self, CalibOptions, Calibration, DeviationSummary, Measurement};
+use poecal::model::Model;
+use poecal::table::codec;
+use poecal::{catalog, schema, sim, table};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use std::time::Instant;
+
+/// `n` random poses of the actual robot within the round trip's joint range, noisy or exact.
+fn draw_poses(
+    rng: &mut ChaCha8Rng,
+    nominal: &Model,
+    actual: &Model,
+    a: &RoundtripArgs,
+    n: usize,
+    noisy: bool,
+    first_id: i64,
+) -> Vec<Measurement> {
+    let home = sim::paper_home_pose();
+    let noise = sim::MeasurementNoise {
+        pos_std_m: a.noise_pos_m,
+        rot_std_rad: a.noise_rot_deg.to_radians(),
+    };
+    (0..n)
+        .map(|i| {
+            let q = sim::random_joints_near(rng, nominal, &home, a.range_deg.to_radians());
+            let t = actual.fk_unchecked(&q).end;
+            let t_meas = if noisy { sim::add_noise(rng, &t, &noise) } else { t };
+            Measurement {
+                pose_id: first_id + i as i64,
+                q,
+                t_meas,
+            }
+        })
+        .collect()
+}
+
+fn print_iterations(its: &[identification::IterationRecord]) {
+    println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
+    for r in its {
+        println!(
+            "  {:>4}   {:>12.6}   {:>11.6}   {:>13.3e}   {:>12.3e}   {:>7.1}",
+            r.iteration,
+            r.summary.mean_pos_m * 1e3,
+            r.summary.max_pos_m * 1e3,
+            r.summary.mean_rot_rad,
+            r.summary.max_rot_rad,
+            r.condition_number
+        );
+    }
+}
+
+fn write_roundtrip(a: &RoundtripArgs, nominal: &Model, actual: &Model, cal: &Calibration) -> Result<()> {
+    let mut out = cal.model.clone();
+    out.name = format!("{}-calibrated", nominal.name);
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    catalog::atomic::write_text(&a.out.join("calibrated_model.toml"), &out.to_toml_string()?)?;
+    catalog::atomic::write_text(&a.out.join("actual_model.toml"), &actual.to_toml_string()?)?;
+    let n = nominal.n_joints();
+    table::write_table(
+        &mut codec::encode_iterations(&cal.iterations)?,
+        &a.out.join("calibration_iterations.parquet"),
+        schema::get("calibration_iterations")?,
+        n,
+    )?;
+    table::write_table(
+        &mut codec::encode_parameters(&cal.parameters)?,
+        &a.out.join("parameters.parquet"),
+        schema::get("parameters")?,
+        n,
+    )?;
+    println!(
+        "\nwrote {}/{{calibrated_model.toml, actual_model.toml, calibration_iterations.parquet, parameters.parquet}}",
+        a.out.display()
+    );
+    Ok(())
+}
+
+pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
+    let nominal = load_model(&a.model)?;
+    if a.poses == 0 || a.verify == 0 {
+        bail!("--poses and --verify must be at least 1");
+    }
+    if sim::paper_home_pose().len() != nominal.n_joints() {
+        bail!(
+            "{}: the round trip's home pose is for a 7-joint arm, the model has {} joints",
+            a.model.display(),
+            nominal.n_joints()
+        );
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(a.seed);
+    let profile = sim::ErrorProfile {
+        trans_std_m: a.frame_error_m,
+        rot_std_rad: a.frame_error_rad,
+    };
+    let actual = sim::perturb_model(&nominal, &mut rng, &profile);
+    let cal_poses = draw_poses(&mut rng, &nominal, &actual, &a, a.poses, true, 0);
+    // Verification against the actual robot's true poses (what a perfect tracker would see).
+    let ver_poses = draw_poses(&mut rng, &nominal, &actual, &a, a.verify, false, 100_000);
+    let t0 = Instant::now();
+    let cal = identification::calibrate(&nominal, &cal_poses, &CalibOptions::default())?;
+    let dt = t0.elapsed();
+    println!(
+        "poecal round trip: {} with hidden frame errors ({} m, {} rad per component, seed {}),",
+        nominal.name, a.frame_error_m, a.frame_error_rad, a.seed
+    );
+    println!(
+        "{} calibration poses within ±{}° of home, tracker noise {} µm / {}°, {} verification poses",
+        a.poses,
+        a.range_deg,
+        a.noise_pos_m * 1e6,
+        a.noise_rot_deg,
+        a.verify
+    );
+    println!(
+        "\ncalibration: rank {}/{}, {} iterations in {:.1} ms",
+        cal.rank,
+        cal.n_params,
+        cal.iterations.len() - 1,
+        dt.as_secs_f64() * 1e3
+    );
+    print_iterations(&cal.iterations);
+    let before = DeviationSummary::from_deviations(&identification::evaluate(&nominal, &ver_poses));
+    let after = DeviationSummary::from_deviations(&identification::evaluate(&cal.model, &ver_poses));
+    println!(
+        "\nverification on {} unseen poses (true poses of the actual robot):",
+        a.verify
+    );
+    println!("             ΔP mean (mm)  ΔP max (mm)  ΔR mean (rad)  ΔR max (rad)");
+    for (name, s) in [("nominal", before), ("calibrated", after)] {
+        println!(
+            "  {:<10} {:>12.6}  {:>11.6}  {:>13.3e}  {:>12.3e}",
+            name,
+            s.mean_pos_m * 1e3,
+            s.max_pos_m * 1e3,
+            s.mean_rot_rad,
+            s.max_rot_rad
+        );
+    }
+    write_roundtrip(&a, &nominal, &actual, &cal)
+}
+
+/// A truth-only check of the error profile: calibrate on the true dwell poses.
+fn truth_check(nominal: &Model, s: &sim::session::Session) {
+    let meas = s.truth_measurements();
+    let n_ver = (meas.len() / 5).min(60);
+    if meas.len() < n_ver + 10 || n_ver == 0 {
+        return;
+    }
+    let (cal, ver) = meas.split_at(meas.len() - n_ver);
+    let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
+    match identification::calibrate(nominal, cal, &CalibOptions::default()) {
+        Ok(c) => {
+            let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+            println!(
+                "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
+                cal.len(),
+                ver.len(),
+                before.mean_pos_m * 1e3,
+                after.mean_pos_m * 1e3,
+                before.mean_rot_rad,
+                after.mean_rot_rad
+            );
+        }
+        Err(e) => println!("truth check skipped: {e}"),
+    }
+}
+
+pub fn simulate(a: SimulateArgs) -> Result<()> {
+    use poecal::sim::session::{self, SessionConfig};
+    let text =
+        std::fs::read_to_string(&a.config).with_context(|| format!("reading {}", a.config.display()))?;
+    let mut cfg: SessionConfig =
+        toml::from_str(&text).with_context(|| format!("{}: invalid session config", a.config.display()))?;
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(n) = a.poses {
+        cfg.n_poses = n;
+    }
+    let dir = a.config.parent().unwrap_or(Path::new("."));
+    let nominal = load_model(&dir.join(&cfg.model))?;
+    let t0 = Instant::now();
+    let s = session::simulate(&nominal, &cfg)?;
+    let out = a.out.clone().unwrap_or_else(|| dir.to_path_buf());
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let files = poecal::sim::files::render(&s)?;
+    for (name, body) in &files {
+        catalog::atomic::write_text(&out.join(name), body)?;
+    }
+    println!(
+        "simulated {} dwell poses, {:.0} s of motion: {} joint samples, {} tracker samples ({} in {} beam breaks, {} outliers) in {:.2} s",
+        s.dwells.len(),
+        *s.joint_t_ns.last().unwrap_or(&0) as f64 * 1e-9,
+        s.joint_t_ns.len(),
+        s.tracker.len(),
+        s.tracker.iter().filter(|x| x.status != 0).count(),
+        s.dropouts.len(),
+        s.outliers.len(),
+        t0.elapsed().as_secs_f64()
+    );
+    for (name, body) in &files {
+        println!("  {:<18} {:>9} bytes", name, body.len());
+    }
+    truth_check(&nominal, &s);
+    Ok(())
+}

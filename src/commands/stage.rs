@@ -1,0 +1,181 @@
+//! The single-stage commands: `fk`, `calibrate`, `select`, `ingest`, `poses`. Each reads its
+//! input files, runs the stage kind through [`poecal::stages::run_kind`] — the same code the
+//! pipeline runs — and writes the outputs asked for.
+
+use super::load_model;
+use crate::cli::{CalibrateArgs, FkArgs, IngestArgs, PosesArgs, SelectArgs};
+use anyhow::{Context, Result};
+use poecal::identification::IterationRecord;
+use poecal::ingest::SessionFile;
+use poecal::stages::calibrate::Calibrate;
+use poecal::stages::fk_nominal::{FkNominal, FkNominalParams};
+use poecal::stages::ingest::{Ingest, IngestParams};
+use poecal::stages::poses::Poses;
+use poecal::stages::select::Select;
+use poecal::stages::{Outputs, SessionCtx, StageCtx, StageKind, run_kind};
+use poecal::table::{self, codec};
+use poecal::{catalog, schema};
+use std::path::Path;
+
+/// Writes output `role` of kind `K` to `path` (validated against the port's schema).
+fn write_output<K: StageKind>(out: &mut Outputs, role: &str, path: &Path, n_joints: usize) -> Result<()> {
+    let port = K::OUTPUTS
+        .iter()
+        .find(|p| p.role == role)
+        .with_context(|| format!("stage kind {} has no output {role}", K::NAME))?;
+    let mut df = out
+        .take(role)
+        .with_context(|| format!("stage kind {} did not produce {role}", K::NAME))?;
+    let sch = schema::get(port.schema)?;
+    table::validate(&df, sch, n_joints, path)?;
+    table::write_table(&mut df, path, sch, n_joints)?;
+    Ok(())
+}
+
+/// An input table read from a file, for the stage context.
+fn read(path: &Path) -> Result<polars::prelude::DataFrame> {
+    Ok(table::read_table(path)?)
+}
+
+fn session_dir(session: &Path) -> &Path {
+    session
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+pub fn fk(a: FkArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let ctx = StageCtx::new(FkNominal::NAME, &model, None).with_input(
+        "poses",
+        a.joints.display().to_string(),
+        read(&a.joints)?,
+    );
+    let mut out = run_kind::<FkNominal>(&ctx, &FkNominalParams::default())?;
+    write_output::<FkNominal>(&mut out, "fk", &a.out, model.n_joints())?;
+    tracing::info!(
+        "wrote the nominal FK of {} to {}",
+        a.joints.display(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn print_iterations(its: &[IterationRecord]) {
+    println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
+    for r in its {
+        println!(
+            "  {:>4}   {:>12.6}   {:>11.6}   {:>13.3e}   {:>12.3e}   {:>7.1}",
+            r.iteration,
+            r.summary.mean_pos_m * 1e3,
+            r.summary.max_pos_m * 1e3,
+            r.summary.mean_rot_rad,
+            r.summary.max_rot_rad,
+            r.condition_number
+        );
+    }
+}
+
+pub fn calibrate(a: CalibrateArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let params = a.params.into_params()?;
+    let ctx = StageCtx::new(Calibrate::NAME, &model, None).with_input(
+        "pool",
+        a.poses.display().to_string(),
+        read(&a.poses)?,
+    );
+    let mut out = run_kind::<Calibrate>(&ctx, &params)
+        .with_context(|| format!("calibrating {} from {}", a.model.display(), a.poses.display()))?;
+    if let Some(line) = out.notes.first() {
+        println!("{line}");
+    }
+    let n = model.n_joints();
+    let its = out
+        .take("calibration_iterations")
+        .context("no calibration_iterations")?;
+    print_iterations(&codec::decode_iterations(
+        &its,
+        Path::new("calibration_iterations"),
+    )?);
+    let frames = out.take("calibrated_frames").context("no calibrated_frames")?;
+    let calibrated = codec::decode_calibrated_frames(&model, &frames, Path::new("calibrated_frames"))?;
+    catalog::atomic::write_text(&a.out_model, &calibrated.to_toml_string()?)?;
+    let mut out = out.table("calibration_iterations", its);
+    if let Some(p) = &a.iterations {
+        write_output::<Calibrate>(&mut out, "calibration_iterations", p, n)?;
+    }
+    if let Some(p) = &a.parameters {
+        write_output::<Calibrate>(&mut out, "parameters", p, n)?;
+    }
+    Ok(())
+}
+
+pub fn select(a: SelectArgs) -> Result<()> {
+    let model = load_model(&a.model)?;
+    let mut params = a.params.into_params()?;
+    // The command reports wall times (pipeline tables leave them null: they are not
+    // deterministic).
+    params.elapsed = true;
+    let ctx = StageCtx::new(Select::NAME, &model, None).with_input(
+        "pool",
+        a.poses.display().to_string(),
+        read(&a.poses)?,
+    );
+    let mut out =
+        run_kind::<Select>(&ctx, &params).with_context(|| format!("selecting from {}", a.poses.display()))?;
+    for line in &out.notes {
+        println!("{line}");
+    }
+    let n = model.n_joints();
+    write_output::<Select>(&mut out, "selection", &a.out_selection, n)?;
+    if let Some(p) = &a.out_history {
+        write_output::<Select>(&mut out, "selection_history", p, n)?;
+    }
+    Ok(())
+}
+
+pub fn ingest(a: IngestArgs) -> Result<()> {
+    let sf = SessionFile::load(&a.session)?;
+    let dir = session_dir(&a.session);
+    let model = load_model(&dir.join(&sf.model))?;
+    let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
+    let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
+    for role in ["joints", "tracker", "quarantine"] {
+        write_output::<Ingest>(
+            &mut out,
+            role,
+            &a.out.join(format!("{role}.parquet")),
+            model.n_joints(),
+        )?;
+    }
+    for line in &out.notes {
+        println!("{line}");
+    }
+    Ok(())
+}
+
+pub fn poses(a: PosesArgs) -> Result<()> {
+    let sf = SessionFile::load(&a.session)?;
+    let dir = session_dir(&a.session);
+    let model = load_model(&dir.join(&sf.model))?;
+    let params = a.params.into_params()?;
+    let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
+    for role in ["joints", "tracker"] {
+        let p = a.dir.join(format!("{role}.parquet"));
+        ctx = ctx.with_input(role, p.display().to_string(), read(&p)?);
+    }
+    let mut out = run_kind::<Poses>(&ctx, &params)?;
+    drop(ctx);
+    for role in ["poses", "poses_quarantine"] {
+        write_output::<Poses>(
+            &mut out,
+            role,
+            &a.dir.join(format!("{role}.parquet")),
+            model.n_joints(),
+        )?;
+    }
+    for line in &out.notes {
+        println!("{line}");
+    }
+    Ok(())
+}

@@ -1,0 +1,80 @@
+//! Stage `summary`: one `run_summary` row from whatever of the run's main tables the
+//! pipeline binds — poses found and quarantined, the registration residual, the selection,
+//! and the errors before and after calibration. The CLI's end-of-run summary and the fleet's
+//! `sessions` table read it, so neither knows a pipeline's table names.
+
+use super::params::Check;
+use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use crate::table::codec::{BeforeAfter, Registration, RunSummary, SelectedSet, VerificationSummary};
+use crate::table::{self, TableError};
+
+crate::stage_params! {
+    /// Parameters of stage `summary` (none).
+    pub struct SummaryParams, cli = SummaryFlags {}
+}
+
+impl Check for SummaryParams {}
+
+/// Stage kind `summary`.
+pub struct Summary;
+
+fn before_after(s: &VerificationSummary, set: &str) -> Option<BeforeAfter> {
+    let (b, a) = (s.get(set, "nominal")?, s.get(set, "calibrated")?);
+    Some(BeforeAfter {
+        n_poses: a.n_poses as i64,
+        before: *b,
+        after: *a,
+    })
+}
+
+/// Rows of a quarantine table whose source is the poses stage (rejected dwells).
+fn dwell_rows(q: &Input) -> Result<i64, TableError> {
+    let sources = table::str_column(&q.df, "source", q.path())?;
+    Ok(sources.iter().filter(|s| *s == "poses").count() as i64)
+}
+
+impl StageKind for Summary {
+    type Params = SummaryParams;
+    const NAME: &'static str = "summary";
+    const SUMMARY: &'static str =
+        "one run_summary row: poses, quarantine counts, registration, selection, errors before/after";
+    const INPUTS: &'static [Port] = &[
+        Port::optional("poses", "poses"),
+        Port::optional("quarantine", "quarantine"),
+        Port::optional("poses_quarantine", "quarantine"),
+        Port::optional("registration", "registration"),
+        Port::optional("selection", "selection"),
+        Port::optional("verification_summary", "verification_summary"),
+    ];
+    const OUTPUTS: &'static [Port] = &[Port::one("run_summary", "run_summary")];
+
+    fn run(ctx: &StageCtx, _p: &SummaryParams) -> Result<Outputs, StageError> {
+        let mut s = RunSummary {
+            n_poses: ctx.optional("poses").map(|p| p.df.height() as i64),
+            ..Default::default()
+        };
+        let ingest_q = ctx.optional("quarantine").map(|q| q.df.height() as i64);
+        let poses_q = ctx.optional("poses_quarantine");
+        s.n_rows_quarantined_ingest = ingest_q;
+        s.n_dwells_quarantined = poses_q.map(dwell_rows).transpose()?;
+        if ingest_q.is_some() || poses_q.is_some() {
+            s.n_quarantined =
+                Some(ingest_q.unwrap_or(0) + poses_q.map(|q| q.df.height() as i64).unwrap_or(0));
+        }
+        if let Some(r) = ctx.optional("registration") {
+            s.registration_rms_m = Some(Registration::decode(&r.df, r.path())?.rms_residual_m);
+        }
+        if let Some(sel) = ctx.optional("selection") {
+            let set = SelectedSet::decode(&sel.df, sel.path())?;
+            s.n_selected = Some(set.pose_ids.len() as i64);
+            s.index = Some(set.index);
+            s.index_value = Some(set.index_value);
+        }
+        if let Some(v) = ctx.optional("verification_summary") {
+            let vs = VerificationSummary::decode(&v.df, v.path())?;
+            s.calibration = before_after(&vs, "calibration");
+            s.verification = before_after(&vs, "verification");
+        }
+        Ok(Outputs::new().table("run_summary", s.encode()?))
+    }
+}

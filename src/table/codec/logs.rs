@@ -1,0 +1,241 @@
+//! Logs and their products ↔ tables: `joints`, `tracker`, `quarantine`, `poses`.
+
+use crate::ingest::poses::DwellPose;
+use crate::ingest::{Joints, QuarantineRow, Tracker};
+use crate::schema;
+use crate::table::{TableError, bad, f64_column, frame_from, i64_column, io_err, validate};
+use nalgebra::Vector3;
+use polars::prelude::*;
+use std::path::Path;
+
+fn col_f64(name: &str, v: Vec<f64>) -> Column {
+    Column::new(name.into(), v)
+}
+
+fn col_i64(name: &str, v: Vec<i64>) -> Column {
+    Column::new(name.into(), v)
+}
+
+fn opt_f64(name: &str, v: Vec<Option<f64>>) -> Column {
+    Column::new(name.into(), v)
+}
+
+/// `joints` table (consumes the columns).
+pub fn encode_joints(j: Joints) -> Result<DataFrame, TableError> {
+    let mut cols = vec![col_i64("t_ns", j.t_ns)];
+    for (i, q) in j.q.into_iter().enumerate() {
+        cols.push(col_f64(&format!("q_{}", i + 1), q));
+    }
+    cols.push(col_i64("source_row", j.source_row));
+    frame_from(cols)
+}
+
+/// Joints from a `joints` table.
+pub fn decode_joints(df: &DataFrame, n_joints: usize, path: &Path) -> Result<Joints, TableError> {
+    validate(df, schema::get("joints")?, n_joints, path)?;
+    Ok(Joints {
+        t_ns: i64_column(df, "t_ns", path)?,
+        source_row: i64_column(df, "source_row", path)?,
+        q: (1..=n_joints)
+            .map(|i| f64_column(df, &format!("q_{i}"), path))
+            .collect::<Result<_, _>>()?,
+    })
+}
+
+/// `tracker` table: valid samples and flagged ones (valid = false, null values), by time.
+pub fn encode_tracker(t: &Tracker) -> Result<DataFrame, TableError> {
+    let mut rows: Vec<(i64, i64, Option<usize>)> = t
+        .t_ns
+        .iter()
+        .zip(&t.source_row)
+        .enumerate()
+        .map(|(k, (&tn, &r))| (tn, r, Some(k)))
+        .collect();
+    for (&tn, &r) in t.invalid_t_ns.iter().zip(&t.invalid_source_row) {
+        rows.push((tn, r, None));
+    }
+    rows.sort_by_key(|r| (r.0, r.1));
+    let pos = |ax: usize| {
+        rows.iter()
+            .map(|r| r.2.map(|k| t.pos_m[k][ax]))
+            .collect::<Vec<_>>()
+    };
+    let quat = |c: usize| {
+        rows.iter()
+            .map(|r| r.2.and_then(|k| t.quat_wxyz.as_ref().map(|q| q[k][c])))
+            .collect::<Vec<_>>()
+    };
+    frame_from(vec![
+        col_i64("t_ns", rows.iter().map(|r| r.0).collect()),
+        opt_f64("x_m", pos(0)),
+        opt_f64("y_m", pos(1)),
+        opt_f64("z_m", pos(2)),
+        opt_f64("qw", quat(0)),
+        opt_f64("qx", quat(1)),
+        opt_f64("qy", quat(2)),
+        opt_f64("qz", quat(3)),
+        Column::new(
+            "valid".into(),
+            rows.iter().map(|r| r.2.is_some()).collect::<Vec<bool>>(),
+        ),
+        col_i64("source_row", rows.iter().map(|r| r.1).collect()),
+    ])
+}
+
+/// Tracker samples from a `tracker` table (consumed to keep the peak memory low).
+pub fn decode_tracker(df: DataFrame, path: &Path) -> Result<Tracker, TableError> {
+    validate(&df, schema::get("tracker")?, 0, path)?;
+    let t_ns = i64_column(&df, "t_ns", path)?;
+    let rows = i64_column(&df, "source_row", path)?;
+    let valid: Vec<bool> = df
+        .column("valid")
+        .map_err(|e| io_err(path, e))?
+        .bool()
+        .map_err(|e| io_err(path, e))?
+        .iter()
+        .map(|v| v.unwrap_or(false))
+        .collect();
+    let col = |name: &str| -> Result<Float64Chunked, TableError> {
+        let c = df.column(name).map_err(|e| io_err(path, e))?;
+        let c = c.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+        Ok(c.f64().map_err(|e| io_err(path, e))?.clone())
+    };
+    let (x, y, z) = (col("x_m")?, col("y_m")?, col("z_m")?);
+    let (qw, qx, qy, qz) = (col("qw")?, col("qx")?, col("qy")?, col("qz")?);
+    drop(df);
+    let mut out = Tracker::default();
+    let has_quat = qw.iter().zip(&valid).any(|(q, v)| *v && q.is_some());
+    let mut quats = Vec::new();
+    let mut it = x
+        .iter()
+        .zip(y.iter())
+        .zip(z.iter())
+        .zip(qw.iter().zip(qx.iter()).zip(qy.iter().zip(qz.iter())));
+    for k in 0..t_ns.len() {
+        let (((xv, yv), zv), ((wv, iv), (jv, lv))) = it.next().unwrap_or_default();
+        if !valid[k] {
+            out.invalid_t_ns.push(t_ns[k]);
+            out.invalid_source_row.push(rows[k]);
+            continue;
+        }
+        let (Some(a), Some(b), Some(c)) = (xv, yv, zv) else {
+            return Err(bad(path, k, "x_m", "a valid sample has no position".into()));
+        };
+        out.t_ns.push(t_ns[k]);
+        out.source_row.push(rows[k]);
+        out.pos_m.push(Vector3::new(a, b, c));
+        if has_quat {
+            match (wv, iv, jv, lv) {
+                (Some(w), Some(i), Some(j), Some(l)) => quats.push([w, i, j, l]),
+                _ => return Err(bad(path, k, "qw", "a valid sample has no orientation".into())),
+            }
+        }
+    }
+    if has_quat {
+        out.quat_wxyz = Some(quats);
+    }
+    Ok(out)
+}
+
+/// `quarantine` table.
+pub fn encode_quarantine(q: &[QuarantineRow]) -> Result<DataFrame, TableError> {
+    let s = |f: fn(&QuarantineRow) -> String| q.iter().map(f).collect::<Vec<String>>();
+    frame_from(vec![
+        Column::new("source".into(), s(|r| r.source.clone())),
+        col_i64("row", q.iter().map(|r| r.row).collect()),
+        Column::new("column".into(), s(|r| r.column.clone())),
+        Column::new("reason".into(), s(|r| r.reason.to_string())),
+        Column::new("raw".into(), s(|r| r.raw.clone())),
+    ])
+}
+
+/// `poses` table.
+pub fn encode_dwell_poses(p: &[DwellPose]) -> Result<DataFrame, TableError> {
+    let n = p.first().map(|x| x.q.len()).unwrap_or(0);
+    let mut cols = vec![
+        col_i64("pose_id", p.iter().map(|x| x.pose_id).collect()),
+        col_i64("t_start_ns", p.iter().map(|x| x.t_start_ns).collect()),
+        col_i64("t_end_ns", p.iter().map(|x| x.t_end_ns).collect()),
+    ];
+    for i in 0..n {
+        cols.push(col_f64(
+            &format!("q_{}", i + 1),
+            p.iter().map(|x| x.q[i]).collect(),
+        ));
+    }
+    for (ax, name) in ["x_m", "y_m", "z_m"].iter().enumerate() {
+        cols.push(col_f64(name, p.iter().map(|x| x.pos_m[ax]).collect()));
+    }
+    for (c, name) in ["qw", "qx", "qy", "qz"].iter().enumerate() {
+        cols.push(opt_f64(
+            name,
+            p.iter().map(|x| x.quat_wxyz.map(|q| q[c])).collect(),
+        ));
+    }
+    cols.push(col_i64(
+        "n_joint_samples",
+        p.iter().map(|x| x.n_joint_samples as i64).collect(),
+    ));
+    cols.push(col_i64(
+        "n_tracker_samples",
+        p.iter().map(|x| x.n_tracker_samples as i64).collect(),
+    ));
+    cols.push(col_f64("std_pos_m", p.iter().map(|x| x.std_pos_m).collect()));
+    cols.push(col_f64("std_rot_rad", p.iter().map(|x| x.std_rot_rad).collect()));
+    frame_from(cols)
+}
+
+/// Dwell poses from a `poses` table (orientation None where the tracker measured none).
+pub fn decode_dwell_poses(
+    df: &DataFrame,
+    n_joints: usize,
+    path: &Path,
+) -> Result<Vec<DwellPose>, TableError> {
+    validate(df, schema::get("poses")?, n_joints, path)?;
+    let ids = i64_column(df, "pose_id", path)?;
+    let (t0, t1) = (
+        i64_column(df, "t_start_ns", path)?,
+        i64_column(df, "t_end_ns", path)?,
+    );
+    let qs = crate::table::joint_matrix(df, n_joints, path)?;
+    let (x, y, z) = (
+        f64_column(df, "x_m", path)?,
+        f64_column(df, "y_m", path)?,
+        f64_column(df, "z_m", path)?,
+    );
+    let opt = |name: &str| -> Result<Vec<Option<f64>>, TableError> {
+        let c = df.column(name).map_err(|e| io_err(path, e))?;
+        let c = c.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+        Ok(c.f64().map_err(|e| io_err(path, e))?.iter().collect())
+    };
+    let quat: Vec<Vec<Option<f64>>> = ["qw", "qx", "qy", "qz"]
+        .iter()
+        .map(|n| opt(n))
+        .collect::<Result<_, _>>()?;
+    let (nj, nt) = (
+        i64_column(df, "n_joint_samples", path)?,
+        i64_column(df, "n_tracker_samples", path)?,
+    );
+    let (sp, sr) = (
+        f64_column(df, "std_pos_m", path)?,
+        f64_column(df, "std_rot_rad", path)?,
+    );
+    Ok((0..ids.len())
+        .zip(qs)
+        .map(|(k, q)| DwellPose {
+            pose_id: ids[k],
+            t_start_ns: t0[k],
+            t_end_ns: t1[k],
+            q,
+            pos_m: Vector3::new(x[k], y[k], z[k]),
+            quat_wxyz: match (quat[0][k], quat[1][k], quat[2][k], quat[3][k]) {
+                (Some(w), Some(a), Some(b), Some(c)) => Some([w, a, b, c]),
+                _ => None,
+            },
+            n_joint_samples: nj[k].max(0) as usize,
+            n_tracker_samples: nt[k].max(0) as usize,
+            std_pos_m: sp[k],
+            std_rot_rad: sr[k],
+        })
+        .collect())
+}

@@ -1,0 +1,27 @@
+//! Table codecs: the one place where domain types become table columns and tables become
+//! domain types again. Each codec writes exactly the columns of its schema in `schemas/`, in
+//! order (a test checks every one), and its decoder validates a table against the schema
+//! before reading it, so errors name the file, the row and the column.
+
+mod logs;
+mod poses;
+mod results;
+mod summary;
+
+pub use logs::{
+    decode_dwell_poses, decode_joints, decode_tracker, encode_dwell_poses, encode_joints, encode_quarantine,
+    encode_tracker,
+};
+pub use poses::{
+    GrossErrorRow, JointPoses, Registration, decode_calibrated_frames, decode_measurements,
+    encode_calibrated_frames, encode_gross_errors, encode_link_frames, encode_poses,
+};
+pub use results::{
+    SelectedSet, Table1Row, VerificationRow, VerificationSummary, decode_iterations, decode_table1,
+    encode_history, encode_iterations, encode_parameters, encode_selection, encode_table1,
+    encode_verification,
+};
+pub use summary::{BeforeAfter, RunSummary, SessionRow, SessionStatus};
+
+#[cfg(test)]
+mod tests;

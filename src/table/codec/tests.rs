@@ -1,0 +1,310 @@
+//! Codec round trips, and every encoder against its schema (exact columns, in order).
+
+use super::*;
+use crate::identification::{
+    DeviationSummary, IterationRecord, Measurement, ParameterEstimate, PoseDeviation,
+};
+use crate::lie::{Se3, Twist};
+use crate::schema;
+use crate::table::{read_table, validate, write_table};
+use polars::prelude::DataFrame;
+use std::path::{Path, PathBuf};
+
+fn tmpdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("poecal-codec-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The table has exactly the schema's columns, in the schema's order, and validates.
+fn exact(df: &DataFrame, table: &str, n_joints: usize) {
+    let s = schema::get(table).unwrap();
+    let want: Vec<String> = s.columns(n_joints).iter().map(|c| c.name.clone()).collect();
+    let got: Vec<String> = df.get_column_names().iter().map(|c| c.to_string()).collect();
+    assert_eq!(got, want, "{table}: columns differ from schemas/{table}.toml");
+    validate(df, s, n_joints, Path::new(table)).unwrap();
+}
+
+fn poses(n: usize) -> Vec<Se3> {
+    (0..n)
+        .map(|i| Se3::exp(&Twist::new(0.1 * i as f64, 0.2, 0.3, 0.4, -0.1, 0.2 * i as f64)))
+        .collect()
+}
+
+fn summary(x: f64) -> DeviationSummary {
+    DeviationSummary {
+        n_poses: 3,
+        mean_pos_m: x,
+        rms_pos_m: 2.0 * x,
+        max_pos_m: 3.0 * x,
+        mean_rot_rad: 4.0 * x,
+        rms_rot_rad: 5.0 * x,
+        max_rot_rad: 6.0 * x,
+    }
+}
+
+#[test]
+fn pose_codecs_match_schemas_and_round_trip() {
+    let ids = vec![3i64, 1, 2];
+    let qs = vec![vec![0.1, 0.2], vec![0.3, 0.4], vec![-0.5, 0.6]];
+    let p = poses(3);
+    let df = encode_poses(&ids, &qs, &p).unwrap();
+    exact(&df, "measured_poses", 2);
+    exact(&df, "fk_poses", 2);
+    let back = decode_measurements(&df, 2, Path::new("m")).unwrap();
+    assert_eq!(back.len(), 3);
+    assert_eq!(back[0].pose_id, 3);
+    assert!((back[2].t_meas.to_matrix() - p[2].to_matrix()).abs().max() < 1e-12);
+    let jp = JointPoses {
+        ids: ids.clone(),
+        qs: qs.clone(),
+    };
+    let df = jp.encode().unwrap();
+    exact(&df, "joint_poses", 2);
+    assert_eq!(JointPoses::decode(&df, 2, Path::new("j")).unwrap(), jp);
+    exact(
+        &encode_link_frames(&ids, &[p.clone(), p.clone(), p.clone()]).unwrap(),
+        "frames",
+        2,
+    );
+    let model = crate::identification::tests::pa10();
+    let df = encode_calibrated_frames(&model).unwrap();
+    exact(&df, "calibrated_frames", 7);
+    let m = decode_calibrated_frames(&model, &df, Path::new("f")).unwrap();
+    for (a, b) in m.frames.iter().zip(&model.frames) {
+        assert!((a.to_matrix() - b.to_matrix()).abs().max() < 1e-12);
+    }
+    let reg = Registration {
+        n_poses: 5,
+        t_base_tracker: p[1],
+        rms_residual_m: 1e-3,
+        max_residual_m: 2e-3,
+        tool_offset: p[2],
+    };
+    let df = reg.encode().unwrap();
+    exact(&df, "registration", 0);
+    let back = Registration::decode(&df, Path::new("r")).unwrap();
+    assert!(
+        (back.tool_offset.to_matrix() - reg.tool_offset.to_matrix())
+            .abs()
+            .max()
+            < 1e-12
+    );
+    assert_eq!(back.n_poses, 5);
+    let rows = vec![GrossErrorRow {
+        pose_id: 1,
+        l: Twist::new(1.0, 2.0, 3.0, 4.0, 5.0, 6.0),
+        err_pos_m: 0.1,
+        err_rot_rad: 0.2,
+    }];
+    exact(&encode_gross_errors(&rows).unwrap(), "gross_errors", 0);
+}
+
+#[test]
+fn result_codecs_match_schemas_and_round_trip() {
+    let its = vec![IterationRecord {
+        iteration: 0,
+        summary: summary(1e-3),
+        step_norm: 0.0,
+        condition_number: 0.0,
+    }];
+    let df = encode_iterations(&its).unwrap();
+    exact(&df, "calibration_iterations", 0);
+    assert_eq!(
+        decode_iterations(&df, Path::new("i")).unwrap()[0]
+            .summary
+            .rms_pos_m,
+        2e-3
+    );
+    let ps = vec![ParameterEstimate {
+        name: "T_0_1.vx".into(),
+        frame: 0,
+        component: 0,
+        value: 1e-3,
+        std: 1e-5,
+    }];
+    exact(&encode_parameters(&ps).unwrap(), "parameters", 0);
+    let sel = crate::select::Selection {
+        strategy: "ga",
+        index: crate::observability::Index::O2,
+        set: vec![0, 2],
+        value: 0.5,
+        history: vec![crate::select::GenerationRecord {
+            generation: 0,
+            best: 1.0,
+            mean: 0.5,
+            worst: 0.1,
+            evaluations: 10,
+            elapsed_s: 0.01,
+        }],
+        evaluations: 10,
+    };
+    let df = encode_selection(&sel, &[10, 11, 12], &[(0.1, 2), (0.2, 1)]).unwrap();
+    exact(&df, "selection", 0);
+    let set = SelectedSet::decode(&df, Path::new("s")).unwrap();
+    assert_eq!(
+        (set.pose_ids, set.index.as_str(), set.index_value),
+        (vec![10, 12], "O2", 0.5)
+    );
+    for elapsed in [true, false] {
+        let h = encode_history(&sel.history, elapsed).unwrap();
+        exact(&h, "selection_history", 0);
+        assert_eq!(h.column("elapsed_s").unwrap().null_count(), usize::from(!elapsed));
+    }
+    let d = PoseDeviation {
+        pos_m: 1.0,
+        rot_rad: 2.0,
+    };
+    let rows = vec![VerificationRow {
+        pose_id: 1,
+        set: "verification".into(),
+        nominal: d,
+        calibrated: d,
+    }];
+    exact(&encode_verification(&rows).unwrap(), "verification", 0);
+    let vs = VerificationSummary {
+        rows: vec![("verification".into(), "calibrated".into(), summary(1e-4))],
+    };
+    let df = vs.encode().unwrap();
+    exact(&df, "verification_summary", 0);
+    assert_eq!(VerificationSummary::decode(&df, Path::new("v")).unwrap(), vs);
+    assert!(vs.get("verification", "nominal").is_none());
+    let t1 = vec![Table1Row {
+        label: "G-Optimality".into(),
+        source: "verification_summary_ga_O2".into(),
+        n_calibration_poses: 20,
+        calibration_pos_err_m: 1e-4,
+        calibration_rot_err_rad: 1e-4,
+        verification_pos_err_m: 2e-4,
+        verification_rot_err_rad: 2e-4,
+    }];
+    let df = encode_table1(&t1).unwrap();
+    exact(&df, "paper_table1", 0);
+    let back = decode_table1(&df, Path::new("t")).unwrap();
+    assert!((back[0].verification_pos_err_m - 2e-4).abs() < 1e-15);
+}
+
+#[test]
+fn summary_codecs_match_schemas_and_round_trip() {
+    let empty = RunSummary::default();
+    let df = empty.encode().unwrap();
+    exact(&df, "run_summary", 0);
+    assert_eq!(RunSummary::decode(&df, Path::new("r")).unwrap(), empty);
+    let ba = BeforeAfter {
+        n_poses: 60,
+        before: DeviationSummary {
+            mean_pos_m: 2e-3,
+            mean_rot_rad: 0.06,
+            ..Default::default()
+        },
+        after: DeviationSummary {
+            mean_pos_m: 1e-4,
+            mean_rot_rad: 1e-4,
+            ..Default::default()
+        },
+    };
+    let full = RunSummary {
+        n_poses: Some(278),
+        n_dwells_quarantined: Some(22),
+        n_rows_quarantined_ingest: Some(560),
+        n_quarantined: Some(603),
+        registration_rms_m: Some(2.8e-3),
+        n_selected: Some(20),
+        index: Some("O2".into()),
+        index_value: Some(0.027),
+        calibration: Some(ba),
+        verification: Some(ba),
+    };
+    assert_eq!(
+        RunSummary::decode(&full.encode().unwrap(), Path::new("r")).unwrap(),
+        full
+    );
+    let row = SessionRow {
+        status: SessionStatus::Ok,
+        reason: "10 stages ran".into(),
+        stages_ran: 10,
+        summary: full,
+        poecal_version: "0.1.0".into(),
+        pipeline_hash: "abc".into(),
+        wall_s: 1.0,
+    };
+    let df = row.encode().unwrap();
+    exact(&df, "sessions", 0);
+    // The status column is an enumeration: other values are rejected.
+    let mut bad = df.clone();
+    bad.with_column(polars::prelude::Column::new("status".into(), vec!["maybe"]))
+        .unwrap();
+    let e = validate(&bad, schema::get("sessions").unwrap(), 0, Path::new("s.parquet")).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("'maybe' is not one of ok, skipped, failed"),
+        "{e}"
+    );
+}
+
+#[test]
+fn log_codecs_match_schemas() {
+    let j = crate::ingest::Joints {
+        t_ns: vec![0, 10],
+        q: vec![vec![0.1, 0.2], vec![0.3, 0.4]],
+        source_row: vec![1, 2],
+    };
+    let df = encode_joints(j.clone()).unwrap();
+    exact(&df, "joints", 2);
+    assert_eq!(decode_joints(&df, 2, Path::new("j")).unwrap(), j);
+    let q = vec![crate::ingest::QuarantineRow {
+        source: "tracker.csv".into(),
+        row: 3,
+        column: "status".into(),
+        reason: "tracker_status",
+        raw: "1,2,3".into(),
+    }];
+    exact(&encode_quarantine(&q).unwrap(), "quarantine", 0);
+}
+
+#[test]
+fn files_round_trip_parquet_and_csv_and_errors_name_file_row_column() {
+    let dir = tmpdir("rt");
+    let m: Vec<Measurement> = poses(3)
+        .into_iter()
+        .enumerate()
+        .map(|(i, t_meas)| Measurement {
+            pose_id: i as i64,
+            q: vec![0.1 * i as f64, 0.2],
+            t_meas,
+        })
+        .collect();
+    let ids: Vec<i64> = m.iter().map(|x| x.pose_id).collect();
+    let qs: Vec<Vec<f64>> = m.iter().map(|x| x.q.clone()).collect();
+    let ts: Vec<Se3> = m.iter().map(|x| x.t_meas).collect();
+    for ext in ["parquet", "csv"] {
+        let p = dir.join(format!("m.{ext}"));
+        let mut df = encode_poses(&ids, &qs, &ts).unwrap();
+        write_table(&mut df, &p, schema::get("measured_poses").unwrap(), 2).unwrap();
+        let back = decode_measurements(&read_table(&p).unwrap(), 2, &p).unwrap();
+        assert!((back[2].t_meas.to_matrix() - ts[2].to_matrix()).abs().max() < 1e-12);
+    }
+    assert_eq!(
+        crate::catalog::atomic::sweep(&dir),
+        0,
+        "no temporary files are left behind"
+    );
+    let p = dir.join("j.csv");
+    let read = |text: &str| {
+        std::fs::write(&p, text).unwrap();
+        JointPoses::decode(&read_table(&p).unwrap(), 2, &p)
+            .unwrap_err()
+            .to_string()
+    };
+    let err = read("pose_id,q_1\n1,0.1\n2,0.2\n");
+    assert!(err.contains("j.csv") && err.contains("q_2"), "{err}");
+    let err = read("pose_id,q_1,q_2\n1,0.1,0.2\n2,NaN,0.2\n");
+    assert!(
+        err.contains("row 2") && err.contains("q_1") && err.contains("not finite"),
+        "{err}"
+    );
+    let err = read("pose_id,q_1,q_2\n1,0.1,0.2\n1,0.3,0.2\n");
+    assert!(err.contains("pose_id 1 repeats"), "{err}");
+    let err = read_table(&dir.join("x.txt")).unwrap_err().to_string();
+    assert!(err.contains("extension"), "{err}");
+}

@@ -1,0 +1,256 @@
+//! Tables on disk: Parquet or CSV (by file extension) through polars, validated against
+//! the schemas in `schemas/`, written atomically (through [`crate::catalog::atomic`]) with the
+//! schema's key-value metadata in Parquet files. [`codec`] turns domain types into tables and
+//! back.
+
+pub mod codec;
+
+use crate::schema::{self, ColumnType, Schema};
+use polars::prelude::*;
+use std::path::Path;
+
+/// Errors of table I/O and validation. Every variant names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+    #[error(
+        "{path}: missing column '{column}' (table '{table}' needs: {expected}); rename the column or fix the export"
+    )]
+    MissingColumn {
+        path: String,
+        table: String,
+        column: String,
+        expected: String,
+    },
+    #[error("{path}: column '{column}' has type {found}, expected {expected}")]
+    WrongType {
+        path: String,
+        column: String,
+        found: String,
+        expected: String,
+    },
+    #[error("{path}: row {row}, column '{column}': {message}")]
+    BadValue {
+        path: String,
+        row: usize,
+        column: String,
+        message: String,
+    },
+    #[error("{path}: unsupported file extension (use .parquet or .csv)")]
+    Extension { path: String },
+    #[error(transparent)]
+    Schema(#[from] schema::SchemaError),
+    #[error(transparent)]
+    File(#[from] crate::catalog::IoError),
+}
+
+pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> TableError {
+    TableError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+enum Format {
+    Parquet,
+    Csv,
+}
+
+fn format_of(path: &Path) -> Result<Format, TableError> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+    {
+        Some(e) if e == "parquet" || e == "pq" => Ok(Format::Parquet),
+        Some(e) if e == "csv" => Ok(Format::Csv),
+        _ => Err(TableError::Extension {
+            path: path.display().to_string(),
+        }),
+    }
+}
+
+/// Reads a Parquet or CSV file.
+pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
+    match format_of(path)? {
+        Format::Parquet => {
+            let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+            ParquetReader::new(f).finish().map_err(|e| io_err(path, e))
+        }
+        Format::Csv => CsvReadOptions::default()
+            .with_has_header(true)
+            .with_infer_schema_length(None)
+            .try_into_reader_with_file_path(Some(path.to_path_buf()))
+            .and_then(|r| r.finish())
+            .map_err(|e| io_err(path, e)),
+    }
+}
+
+/// Writes `df` atomically to `path` (Parquet with the schema's metadata, or CSV).
+pub fn write_table(
+    df: &mut DataFrame,
+    path: &Path,
+    schema: &Schema,
+    n_joints: usize,
+) -> Result<(), TableError> {
+    let format = format_of(path)?;
+    crate::catalog::atomic::write_with(path, |f| match format {
+        Format::Parquet => {
+            let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints));
+            // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB).
+            ParquetWriter::new(f)
+                .with_compression(ParquetCompression::Snappy)
+                .with_key_value_metadata(Some(md))
+                .finish(df)
+                .map(|_| ())
+                .map_err(|e| io_err(path, e))
+        }
+        Format::Csv => CsvWriter::new(f)
+            .include_header(true)
+            .finish(df)
+            .map_err(|e| io_err(path, e)),
+    })
+}
+
+/// Checks that `df` has every column of `schema` with a compatible type.
+pub fn validate(df: &DataFrame, schema: &Schema, n_joints: usize, path: &Path) -> Result<(), TableError> {
+    let cols = schema.columns(n_joints);
+    let expected = cols
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    for c in &cols {
+        let col = df.column(&c.name).map_err(|_| TableError::MissingColumn {
+            path: path.display().to_string(),
+            table: schema.table.clone(),
+            column: c.name.clone(),
+            expected: expected.clone(),
+        })?;
+        let ok = match c.spec.dtype {
+            ColumnType::I64 => col.dtype().is_integer(),
+            ColumnType::F64 => col.dtype().is_primitive_numeric(),
+            ColumnType::Str => matches!(col.dtype(), DataType::String),
+            ColumnType::Bool => matches!(col.dtype(), DataType::Boolean),
+        };
+        if !ok {
+            return Err(TableError::WrongType {
+                path: path.display().to_string(),
+                column: c.name.clone(),
+                found: col.dtype().to_string(),
+                expected: format!("{:?}", c.spec.dtype).to_lowercase(),
+            });
+        }
+        if !c.spec.values.is_empty()
+            && let Ok(ca) = col.str()
+            && let Some((row, v)) = ca.iter().enumerate().find_map(|(r, v)| {
+                v.filter(|v| !c.spec.values.iter().any(|x| x == v))
+                    .map(|v| (r, v))
+            })
+        {
+            return Err(bad(
+                path,
+                row,
+                &c.name,
+                format!("value '{v}' is not one of {}", c.spec.values.join(", ")),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A numeric column as f64 values; nulls and non-finite values are errors naming the row.
+pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
+    let col = df.column(name).map_err(|e| io_err(path, e))?;
+    let cast;
+    let ca = if col.dtype() == &DataType::Float64 {
+        col.f64().map_err(|e| io_err(path, e))?
+    } else {
+        cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+        cast.f64().map_err(|e| io_err(path, e))?
+    };
+    ca.iter()
+        .enumerate()
+        .map(|(row, v)| match v {
+            Some(x) if x.is_finite() => Ok(x),
+            Some(x) => Err(bad(path, row, name, format!("value {x} is not finite"))),
+            None => Err(bad(path, row, name, "value is missing".into())),
+        })
+        .collect()
+}
+
+/// An integer column as i64 values (no nulls).
+pub fn i64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<i64>, TableError> {
+    let col = df.column(name).map_err(|e| io_err(path, e))?;
+    let cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
+    let ca = cast.i64().map_err(|e| io_err(path, e))?;
+    ca.iter()
+        .enumerate()
+        .map(|(row, v)| v.ok_or_else(|| bad(path, row, name, "value is missing".into())))
+        .collect()
+}
+
+pub(crate) fn bad(path: &Path, row: usize, column: &str, message: String) -> TableError {
+    TableError::BadValue {
+        path: path.display().to_string(),
+        // 1-based data row, as a spreadsheet or `sed -n` would count it after the header
+        row: row + 1,
+        column: column.to_string(),
+        message,
+    }
+}
+
+pub(crate) fn joint_matrix(df: &DataFrame, n: usize, path: &Path) -> Result<Vec<Vec<f64>>, TableError> {
+    let cols: Vec<Vec<f64>> = (1..=n)
+        .map(|i| f64_column(df, &format!("q_{i}"), path))
+        .collect::<Result<_, _>>()?;
+    Ok((0..df.height())
+        .map(|r| cols.iter().map(|c| c[r]).collect())
+        .collect())
+}
+
+pub(crate) fn check_unique(ids: &[i64], path: &Path) -> Result<(), TableError> {
+    let mut seen = std::collections::HashMap::with_capacity(ids.len());
+    for (row, id) in ids.iter().enumerate() {
+        if let Some(first) = seen.insert(*id, row) {
+            return Err(bad(
+                path,
+                row,
+                "pose_id",
+                format!("pose_id {id} repeats row {}", first + 1),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A string column as values (nulls are errors naming the row).
+pub fn str_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<String>, TableError> {
+    let col = df.column(name).map_err(|e| io_err(path, e))?;
+    let ca = col.str().map_err(|e| io_err(path, e))?;
+    ca.iter()
+        .enumerate()
+        .map(|(row, v)| {
+            v.map(|s| s.to_string())
+                .ok_or_else(|| bad(path, row, name, "value is missing".into()))
+        })
+        .collect()
+}
+
+/// A boolean column as values (nulls read as false).
+pub fn bool_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<bool>, TableError> {
+    let col = df.column(name).map_err(|e| io_err(path, e))?;
+    Ok(col
+        .bool()
+        .map_err(|e| io_err(path, e))?
+        .iter()
+        .map(|v| v.unwrap_or(false))
+        .collect())
+}
+
+/// A table from named columns of equal length.
+pub fn frame_from(columns: Vec<Column>) -> Result<DataFrame, TableError> {
+    let h = columns.first().map(|c| c.len()).unwrap_or(0);
+    DataFrame::new(h, columns).map_err(|e| io_err(Path::new("<table>"), e))
+}
