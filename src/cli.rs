@@ -47,6 +47,8 @@ pub enum Command {
     /// Stage poses alone: dwell windows, tracker clock offset/drift and one averaged pose per
     /// dwell, from the tables `poecal ingest` wrote.
     Poses(PosesArgs),
+    /// Robot models in and out: from a URDF, from a DH table, calibrated model to URDF.
+    Model(crate::commands::model::ModelArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
     /// Print the schema of a table (all tables when none is named).

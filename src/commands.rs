@@ -1,5 +1,7 @@
 //! Subcommand implementations: validated arguments in, library calls, files and reports out.
 
+pub mod model;
+
 use crate::cli::{
     BenchWhat, CalibrateArgs, Cli, Command, FkArgs, IngestArgs, PosesArgs, RoundtripArgs, RunArgs,
     SelectArgs, SimulateArgs,
@@ -45,6 +47,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Poses(a) => poses_cmd(a).map(|_| ()),
         Command::Calibrate(a) => calibrate(a),
         Command::Select(a) => select_cmd(a),
+        Command::Model(a) => model::run(a),
         Command::Bench(b) => match b.what {
             BenchWhat::Fleet {
                 robots,

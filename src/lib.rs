@@ -25,6 +25,7 @@
 //! - [`sim`]: seeded simulation: building blocks and whole recorded sessions with hidden truth.
 //! - [`ingest`]: stages `ingest` (validated log import, quarantine) and `poses` (dwells,
 //!   tracker clock alignment, averaged poses).
+//! - [`robot`]: URDF import, DH tables, calibrated URDF export.
 //! - [`table`]: Parquet/CSV tables of joints and poses (the only module doing file I/O
 //!   besides model loading).
 
@@ -40,6 +41,7 @@ pub mod lie;
 pub mod model;
 pub mod observability;
 pub mod pipeline;
+pub mod robot;
 pub mod schema;
 pub mod select;
 pub mod sim;

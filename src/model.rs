@@ -3,7 +3,10 @@
 //! A serial chain of n joints with n + 1 initial local frames T_{i-1,i}(0) (the last one is
 //! the tool / T-Mac frame). Joint i turns about (revolute) or slides along (prismatic) the
 //! local z axis of the frame reached after T_{i-1,i}(0). Model files are TOML; their format
-//! is specified in `schemas/model.toml`.
+//! is specified in `schemas/model.toml`. A model imported from a URDF or a DH table also
+//! records where it came from ([`source::ModelSource`]), so that an export can refer back.
+
+pub mod source;
 
 use crate::lie::{Se3, Twist};
 use nalgebra::{Matrix3, Vector3};
@@ -41,13 +44,21 @@ impl JointKind {
     }
 }
 
-/// One joint: name, kind and limits (rad for revolute, m for prismatic).
+/// One joint: name, kind and limits (rad for revolute, m for prismatic). A continuous
+/// (unlimited) revolute joint has `lower = -inf`, `upper = +inf` ([`Joint::is_continuous`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
     pub name: String,
     pub kind: JointKind,
     pub lower: f64,
     pub upper: f64,
+}
+
+impl Joint {
+    /// A revolute joint without limits (URDF `continuous`): both limits infinite.
+    pub fn is_continuous(&self) -> bool {
+        self.kind == JointKind::Revolute && self.lower == f64::NEG_INFINITY && self.upper == f64::INFINITY
+    }
 }
 
 /// A local POE model.
@@ -60,6 +71,8 @@ pub struct Model {
     pub frames: Vec<Se3>,
     /// Names of the frames (same length as `frames`).
     pub frame_names: Vec<String>,
+    /// Where the model came from (URDF or DH table), if it was imported.
+    pub source: Option<source::ModelSource>,
 }
 
 /// Result of forward kinematics: the end pose and every intermediate frame.
@@ -136,9 +149,12 @@ impl Model {
                 .map(|j| JointEntry {
                     name: j.name.clone(),
                     kind: j.kind,
+                    continuous: j.is_continuous().then_some(true),
                     limits_deg: match j.kind {
-                        JointKind::Revolute => Some([j.lower.to_degrees(), j.upper.to_degrees()]),
-                        JointKind::Prismatic => None,
+                        JointKind::Revolute if !j.is_continuous() => {
+                            Some([j.lower.to_degrees(), j.upper.to_degrees()])
+                        }
+                        _ => None,
                     },
                     limits_rad: None,
                     limits_m: match j.kind {
@@ -159,6 +175,7 @@ impl Model {
                     then_translation_m: None,
                 })
                 .collect(),
+            source: self.source.clone(),
         };
         let mut s =
             String::from("# poecal local POE model (format: schemas/model.toml). Frames are T_{i-1,i}(0).\n");
@@ -204,6 +221,8 @@ struct ModelFile {
     description: String,
     joint: Vec<JointEntry>,
     frame: Vec<FrameEntry>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    source: Option<source::ModelSource>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -211,6 +230,9 @@ struct ModelFile {
 struct JointEntry {
     name: String,
     kind: JointKind,
+    /// `true`: a revolute joint without limits (then no limits_* key).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    continuous: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
     limits_deg: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -275,43 +297,8 @@ impl ModelFile {
         }
         let mut joints = Vec::with_capacity(self.joint.len());
         for (i, j) in self.joint.into_iter().enumerate() {
-            let given = [
-                j.limits_deg.is_some(),
-                j.limits_rad.is_some(),
-                j.limits_m.is_some(),
-            ];
-            if given.iter().filter(|g| **g).count() != 1 {
-                return Err(invalid(format!(
-                    "joint {} ('{}'): give exactly one of limits_deg, limits_rad (revolute) or limits_m (prismatic)",
-                    i + 1,
-                    j.name
-                )));
-            }
-            let (lower, upper) = match (j.kind, j.limits_deg, j.limits_rad, j.limits_m) {
-                (JointKind::Revolute, Some(d), _, _) => (d[0].to_radians(), d[1].to_radians()),
-                (JointKind::Revolute, _, Some(r), _) => (r[0], r[1]),
-                (JointKind::Prismatic, _, _, Some(m)) => (m[0], m[1]),
-                _ => {
-                    return Err(invalid(format!(
-                        "joint {} ('{}'): a {:?} joint needs {} limits",
-                        i + 1,
-                        j.name,
-                        j.kind,
-                        if j.kind == JointKind::Revolute {
-                            "angular (limits_deg or limits_rad)"
-                        } else {
-                            "linear (limits_m)"
-                        }
-                    )));
-                }
-            };
-            if !(lower.is_finite() && upper.is_finite() && lower < upper) {
-                return Err(invalid(format!(
-                    "joint {} ('{}'): limits must be finite with lower < upper",
-                    i + 1,
-                    j.name
-                )));
-            }
+            let (lower, upper) =
+                joint_limits(&j).map_err(|m| invalid(format!("joint {} ('{}'): {m}", i + 1, j.name)))?;
             joints.push(Joint {
                 name: j.name,
                 kind: j.kind,
@@ -360,14 +347,63 @@ impl ModelFile {
             frames.push(t);
             frame_names.push(f.name);
         }
+        if let Some(src) = &self.source {
+            src.validate(&frame_names).map_err(invalid)?;
+        }
         Ok(Model {
             name: self.name,
             description: self.description,
             joints,
             frames,
             frame_names,
+            source: self.source,
         })
     }
+}
+
+/// Limits (rad or m) of a joint entry: exactly one of limits_deg / limits_rad (revolute),
+/// limits_m (prismatic), or `continuous = true` (revolute, ±inf).
+fn joint_limits(j: &JointEntry) -> Result<(f64, f64), String> {
+    if j.continuous == Some(true) {
+        if j.kind != JointKind::Revolute {
+            return Err("only a revolute joint can be continuous".into());
+        }
+        if j.limits_deg.is_some() || j.limits_rad.is_some() || j.limits_m.is_some() {
+            return Err("a continuous joint has no limits: remove limits_* or continuous".into());
+        }
+        return Ok((f64::NEG_INFINITY, f64::INFINITY));
+    }
+    let given = [
+        j.limits_deg.is_some(),
+        j.limits_rad.is_some(),
+        j.limits_m.is_some(),
+    ];
+    if given.iter().filter(|g| **g).count() != 1 {
+        return Err(
+            "give exactly one of limits_deg, limits_rad (revolute) or limits_m (prismatic), or continuous = true (revolute without limits)"
+                .into(),
+        );
+    }
+    let (lower, upper) = match (j.kind, j.limits_deg, j.limits_rad, j.limits_m) {
+        (JointKind::Revolute, Some(d), _, _) => (d[0].to_radians(), d[1].to_radians()),
+        (JointKind::Revolute, _, Some(r), _) => (r[0], r[1]),
+        (JointKind::Prismatic, _, _, Some(m)) => (m[0], m[1]),
+        _ => {
+            return Err(format!(
+                "a {:?} joint needs {} limits",
+                j.kind,
+                if j.kind == JointKind::Revolute {
+                    "angular (limits_deg or limits_rad)"
+                } else {
+                    "linear (limits_m)"
+                }
+            ));
+        }
+    };
+    if !(lower.is_finite() && upper.is_finite() && lower < upper) {
+        return Err("limits must be finite with lower < upper".into());
+    }
+    Ok((lower, upper))
 }
 
 #[cfg(test)]

@@ -171,6 +171,7 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("sessions", include_str!("../schemas/sessions.toml")),
     ("tracker", include_str!("../schemas/tracker.toml")),
+    ("urdf_changes", include_str!("../schemas/urdf_changes.toml")),
     ("verification", include_str!("../schemas/verification.toml")),
     (
         "verification_summary",

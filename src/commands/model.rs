@@ -1,0 +1,399 @@
+//! `poecal model …`: robots in (URDF, DH table) and calibrated robots out (URDF, with the
+//! per-joint changes as a table). Arguments and the file handling; the work is in
+//! `poecal::robot`.
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Subcommand};
+use poecal::lie::Se3;
+use poecal::model::Model;
+use poecal::robot::{self, dh, export, urdf};
+use poecal::{schema, table};
+use polars::prelude::Column;
+use std::path::{Component, Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct ModelArgs {
+    #[command(subcommand)]
+    pub what: ModelWhat,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ModelWhat {
+    /// Import the chain BASE → TIP of a URDF as a local POE model (revolute, continuous,
+    /// prismatic joints with any axis; fixed joints folded in).
+    FromUrdf {
+        /// The URDF file (expand a .xacro first: `xacro robot.urdf.xacro > robot.urdf`).
+        urdf: PathBuf,
+        /// Base link of the chain.
+        #[arg(long)]
+        base: String,
+        /// Tip link of the chain (e.g. tool0 or the flange).
+        #[arg(long)]
+        tip: String,
+        /// Tool offset after the tip: "x y z roll pitch yaw" (m, rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
+        #[arg(long, value_name = "X Y Z R P Y")]
+        tool: Option<String>,
+        /// Model name (default: the URDF's robot name).
+        #[arg(long)]
+        name: Option<String>,
+        /// Output model file (TOML, schemas/model.toml).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Build a model from a DH table (TOML or CSV; columns name, kind, a_m|a_mm,
+    /// alpha_deg|alpha_rad, d_m|d_mm, theta_deg|theta_rad, lower_*/upper_* with units).
+    FromDh {
+        /// The table (.toml with [[joint]] entries, or .csv).
+        table: PathBuf,
+        /// standard: Rz(θ+q) Tz(d) Tx(a) Rx(α); modified (Craig): Rx(α_{i-1}) Tx(a_{i-1}) Rz(θ+q) Tz(d).
+        #[arg(long)]
+        convention: String,
+        /// Tool offset after the last frame: "x y z roll pitch yaw" (m, rad).
+        #[arg(long, value_name = "X Y Z R P Y")]
+        tool: Option<String>,
+        /// Model name (default: the table's `name`, else the file name).
+        #[arg(long)]
+        name: Option<String>,
+        /// Output model file (TOML).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write a calibrated model as a URDF: into the original URDF (--template; only the
+    /// chain's joint origins change) or as a new kinematic URDF (axes along local z).
+    ToUrdf {
+        /// Calibrated model (.toml), or a calibrated_frames table (.parquet/.csv) with --model.
+        calibrated: PathBuf,
+        /// The nominal model, when CALIBRATED is a calibrated_frames table.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// The original URDF: everything but the chain's joint origins is kept byte for byte.
+        #[arg(long)]
+        template: Option<PathBuf>,
+        /// Leave the tool frame (the fixed joints after the last moving joint) as it was: its
+        /// correction also contains the measuring target's mounting error.
+        #[arg(long)]
+        keep_tip: bool,
+        /// Per-joint changes relative to the template (.parquet or .csv; default:
+        /// OUT_STEM_changes.parquet next to --out). Needs --template.
+        #[arg(long)]
+        changes: Option<PathBuf>,
+        /// Output URDF.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+pub fn run(a: ModelArgs) -> Result<()> {
+    match a.what {
+        ModelWhat::FromUrdf {
+            urdf,
+            base,
+            tip,
+            tool,
+            name,
+            out,
+        } => from_urdf(&urdf, &base, &tip, tool.as_deref(), name, &out),
+        ModelWhat::FromDh {
+            table,
+            convention,
+            tool,
+            name,
+            out,
+        } => from_dh(&table, &convention, tool.as_deref(), name, &out),
+        ModelWhat::ToUrdf {
+            calibrated,
+            model,
+            template,
+            keep_tip,
+            changes,
+            out,
+        } => to_urdf(
+            &calibrated,
+            model.as_deref(),
+            template.as_deref(),
+            keep_tip,
+            changes,
+            &out,
+        ),
+    }
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    String::from_utf8(bytes).map_err(|e| anyhow::anyhow!("{}: not UTF-8 text ({e})", path.display()))
+}
+
+/// `target` relative to the folder of `out` (both as given on the command line, made
+/// absolute); falls back to `target` as given.
+fn relative_to_out(target: &Path, out: &Path) -> String {
+    let abs = |p: &Path| std::path::absolute(p).ok();
+    let (Some(t), Some(o)) = (abs(target), abs(out)) else {
+        return target.display().to_string();
+    };
+    let t = normalise(&t);
+    let dir = normalise(o.parent().unwrap_or(Path::new("/")));
+    let (tc, dc): (Vec<_>, Vec<_>) = (t.components().collect(), dir.components().collect());
+    let common = tc.iter().zip(&dc).take_while(|(a, b)| a == b).count();
+    let mut rel = PathBuf::new();
+    for _ in common..dc.len() {
+        rel.push("..");
+    }
+    for c in &tc[common..] {
+        rel.push(c.as_os_str());
+    }
+    rel.display().to_string()
+}
+
+fn normalise(p: &Path) -> PathBuf {
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::ParentDir => {
+                out.pop();
+            }
+            Component::CurDir => {}
+            other => out.push(other.as_os_str()),
+        }
+    }
+    out
+}
+
+fn print_model(m: &Model) {
+    println!("  joint                      kind         lower        upper");
+    for j in &m.joints {
+        let (lo, hi, unit) = match j.kind {
+            poecal::model::JointKind::Prismatic => (j.lower * 1e3, j.upper * 1e3, "mm"),
+            _ => (j.lower.to_degrees(), j.upper.to_degrees(), "deg"),
+        };
+        let kind = if j.is_continuous() {
+            "continuous"
+        } else if j.kind == poecal::model::JointKind::Prismatic {
+            "prismatic"
+        } else {
+            "revolute"
+        };
+        if j.is_continuous() {
+            println!("  {:<26} {:<10} {:>12} {:>12}", j.name, kind, "-", "-");
+        } else {
+            println!(
+                "  {:<26} {:<10} {:>9.3} {unit} {:>9.3} {unit}",
+                j.name, kind, lo, hi
+            );
+        }
+    }
+    let home = m.fk_unchecked(&vec![0.0; m.n_joints()]).end.trans;
+    println!("  tool at q = 0: ({:.4}, {:.4}, {:.4}) m", home.x, home.y, home.z);
+}
+
+fn write_model(m: &Model, out: &Path) -> Result<()> {
+    table::write_text_atomic(out, &m.to_toml_string())?;
+    // What is written must load back.
+    Model::from_toml_file(out).with_context(|| format!("re-reading {}", out.display()))?;
+    Ok(())
+}
+
+fn tool_arg(tool: Option<&str>) -> Result<Option<[f64; 6]>> {
+    tool.map(robot::parse_tool)
+        .transpose()
+        .map_err(anyhow::Error::msg)
+}
+
+fn from_urdf(
+    path: &Path,
+    base: &str,
+    tip: &str,
+    tool: Option<&str>,
+    name: Option<String>,
+    out: &Path,
+) -> Result<()> {
+    let tool = tool_arg(tool)?;
+    let p = path.display().to_string();
+    let text = if p.ends_with(".xacro") {
+        String::new()
+    } else {
+        read_text(path)?
+    };
+    let spec = urdf::ImportSpec {
+        base,
+        tip,
+        tool,
+        source_path: relative_to_out(path, out),
+    };
+    let mut m = urdf::import(&text, &p, &spec)?;
+    if let Some(n) = name {
+        m.name = n;
+    }
+    write_model(&m, out)?;
+    let src = m
+        .source
+        .as_ref()
+        .map(|s| s.frame.iter().map(|f| f.urdf_joints.len()).sum::<usize>());
+    println!(
+        "{}: {} moving joints from {base} to {tip} ({} URDF joints in the chain) -> {}",
+        p,
+        m.n_joints(),
+        src.unwrap_or(0),
+        out.display()
+    );
+    print_model(&m);
+    Ok(())
+}
+
+fn from_dh(
+    path: &Path,
+    convention: &str,
+    tool: Option<&str>,
+    name: Option<String>,
+    out: &Path,
+) -> Result<()> {
+    let conv = dh::Convention::parse(convention).map_err(anyhow::Error::msg)?;
+    let tool = tool_arg(tool)?;
+    let text = read_text(path)?;
+    let p = path.display().to_string();
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut m = dh::import(&text, &p, conv, tool, &stem, &relative_to_out(path, out))?;
+    if let Some(n) = name {
+        m.name = n;
+    }
+    write_model(&m, out)?;
+    println!(
+        "{p}: {} joints, {} DH -> {}",
+        m.n_joints(),
+        conv.name(),
+        out.display()
+    );
+    print_model(&m);
+    Ok(())
+}
+
+/// A calibrated model: a model file, or the nominal with a calibrated_frames table's frames.
+fn load_calibrated(path: &Path, nominal: Option<&Path>) -> Result<Model> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    if ext == "toml" {
+        return Ok(Model::from_toml_file(path)?);
+    }
+    let Some(nominal) = nominal else {
+        bail!(
+            "{}: a calibrated_frames table needs the nominal model: add --model MODEL.toml",
+            path.display()
+        );
+    };
+    let mut m = Model::from_toml_file(nominal)?;
+    let df = table::read_table(path)?;
+    let f = |c: &str| table::f64_column(&df, c, path);
+    let (x, y, z) = (f("tx_m")?, f("ty_m")?, f("tz_m")?);
+    let (qw, qx, qy, qz) = (f("qw")?, f("qx")?, f("qy")?, f("qz")?);
+    if x.len() != m.frames.len() {
+        bail!(
+            "{} has {} frames, the model {} has {}",
+            path.display(),
+            x.len(),
+            nominal.display(),
+            m.frames.len()
+        );
+    }
+    for k in 0..x.len() {
+        m.frames[k] = Se3::from_quat_wxyz(
+            [qw[k], qx[k], qy[k], qz[k]],
+            nalgebra::Vector3::new(x[k], y[k], z[k]),
+        );
+    }
+    m.name = format!("{}-calibrated", m.name);
+    Ok(m)
+}
+
+fn to_urdf(
+    cal: &Path,
+    nominal: Option<&Path>,
+    template: Option<&Path>,
+    keep_tip: bool,
+    changes: Option<PathBuf>,
+    out: &Path,
+) -> Result<()> {
+    let model = load_calibrated(cal, nominal)?;
+    let Some(template) = template else {
+        if changes.is_some() || keep_tip {
+            bail!("--changes and --keep-tip need --template ORIGINAL.urdf (the changes are relative to it)");
+        }
+        table::write_text_atomic(out, &export::fresh_urdf(&model, &cal.display().to_string()))?;
+        println!(
+            "{}: {} joints as a kinematic URDF (joint origins = local frames, axes along z) -> {}",
+            cal.display(),
+            model.n_joints(),
+            out.display()
+        );
+        return Ok(());
+    };
+    let text = read_text(template)?;
+    let p = export::patch_template(&text, &template.display().to_string(), &model, keep_tip)?;
+    table::write_text_atomic(out, &p.text)?;
+    for n in &p.notes {
+        tracing::warn!("{n}");
+    }
+    let changes = changes.unwrap_or_else(|| {
+        let stem = out
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        out.with_file_name(format!("{stem}_changes.parquet"))
+    });
+    let mut df = changes_frame(&p.changes)?;
+    table::write_table(&mut df, &changes, schema::get("urdf_changes")?, model.n_joints())?;
+    println!(
+        "{}: {} joint origins of {} rewritten -> {} (changes: {})",
+        cal.display(),
+        p.changes.iter().filter(|c| c.written).count(),
+        template.display(),
+        out.display(),
+        changes.display()
+    );
+    println!(
+        "  {:<6} {:<28} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "frame", "URDF joint", "dx (mm)", "dy (mm)", "dz (mm)", "|dp| (mm)", "|dR| (deg)"
+    );
+    for c in &p.changes {
+        let n = (c.dp_m[0].powi(2) + c.dp_m[1].powi(2) + c.dp_m[2].powi(2)).sqrt();
+        let r = (c.dr_rad[0].powi(2) + c.dr_rad[1].powi(2) + c.dr_rad[2].powi(2)).sqrt();
+        println!(
+            "  {:<6} {:<28} {:>9.4} {:>9.4} {:>9.4} {:>9.4} {:>10.5}{}",
+            c.frame_name,
+            c.urdf_joint,
+            c.dp_m[0] * 1e3,
+            c.dp_m[1] * 1e3,
+            c.dp_m[2] * 1e3,
+            n * 1e3,
+            r.to_degrees(),
+            if c.written { "" } else { "  (kept: --keep-tip)" }
+        );
+    }
+    Ok(())
+}
+
+/// The `urdf_changes` table (schemas/urdf_changes.toml).
+fn changes_frame(ch: &[export::JointChange]) -> Result<polars::prelude::DataFrame> {
+    let s = |f: fn(&export::JointChange) -> String| ch.iter().map(f).collect::<Vec<_>>();
+    let v = |f: &dyn Fn(&export::JointChange) -> f64| ch.iter().map(f).collect::<Vec<f64>>();
+    let norm = |a: &[f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+    Ok(table::frame_from(vec![
+        Column::new(
+            "frame".into(),
+            ch.iter().map(|c| c.frame as i64).collect::<Vec<_>>(),
+        ),
+        Column::new("frame_name".into(), s(|c| c.frame_name.clone())),
+        Column::new("urdf_joint".into(), s(|c| c.urdf_joint.clone())),
+        Column::new("parent_link".into(), s(|c| c.parent_link.clone())),
+        Column::new("child_link".into(), s(|c| c.child_link.clone())),
+        Column::new("written".into(), ch.iter().map(|c| c.written).collect::<Vec<_>>()),
+        Column::new("dx_mm".into(), v(&|c| c.dp_m[0] * 1e3)),
+        Column::new("dy_mm".into(), v(&|c| c.dp_m[1] * 1e3)),
+        Column::new("dz_mm".into(), v(&|c| c.dp_m[2] * 1e3)),
+        Column::new("dpos_mm".into(), v(&|c| norm(&c.dp_m) * 1e3)),
+        Column::new("drx_deg".into(), v(&|c| c.dr_rad[0].to_degrees())),
+        Column::new("dry_deg".into(), v(&|c| c.dr_rad[1].to_degrees())),
+        Column::new("drz_deg".into(), v(&|c| c.dr_rad[2].to_degrees())),
+        Column::new("drot_deg".into(), v(&|c| norm(&c.dr_rad).to_degrees())),
+    ])?)
+}

@@ -1,0 +1,148 @@
+use super::*;
+
+const PA10_CSV: &str = "\
+# PA-10 7C, standard DH (mm, deg)
+name,kind,a_mm,alpha_deg,d_mm,theta_deg,lower_deg,upper_deg
+S1,revolute,0,-90,317,0,-177,177
+S2,revolute,0,90,0,0,-91,91
+S3,revolute,0,-90,450,0,-174,174
+E1,revolute,0,90,0,0,-137,137
+E2,revolute,0,-90,480,0,-255,255
+W1,revolute,0,90,0,0,-165,165
+W2,revolute,0,0,70,0,-255,255
+";
+
+fn err(text: &str, path: &str) -> String {
+    import(text, path, Convention::Standard, None, "x", path)
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn standard_table_reproduces_the_bundled_pa10() {
+    let m = import(
+        PA10_CSV,
+        "pa10_dh.csv",
+        Convention::Standard,
+        Some([0.0, 0.0, 0.1, 0.0, 0.0, 0.0]),
+        "pa10",
+        "pa10_dh.csv",
+    )
+    .unwrap();
+    let pa10 = Model::from_toml_str(include_str!("../../../datasets/models/pa10.toml"), "pa10").unwrap();
+    assert_eq!(m.n_joints(), 7);
+    assert!((m.joints[1].upper - 91f64.to_radians()).abs() < 1e-15);
+    for q in [[0.0; 7], [0.1, -0.2, 0.3, 0.4, -0.5, 0.6, -0.7]] {
+        let d = (m.fk(&q).unwrap().end.to_matrix() - pa10.fk(&q).unwrap().end.to_matrix())
+            .abs()
+            .max();
+        assert!(d < 1e-15, "{d}");
+    }
+    let src = m.source.as_ref().unwrap();
+    assert_eq!(src.convention.as_deref(), Some("standard"));
+    let back = Model::from_toml_str(&m.to_toml_string(), "m.toml").unwrap();
+    assert_eq!(back.source, m.source);
+}
+
+/// Modified DH: FK = Π Rx(α_{i-1}) Tx(a_{i-1}) Rz(θ_i + q_i) Tz(d_i + q_i·[prismatic]), in TOML
+/// with metres, radians and a prismatic joint.
+#[test]
+fn modified_table_in_toml_with_a_prismatic_joint() {
+    let text = r#"
+name = "craig"
+convention = "modified"
+[[joint]]
+name = "q1"
+a_m = 0.0
+alpha_rad = 0.0
+d_m = 0.4
+theta_deg = 10
+lower_deg = -170
+upper_deg = 170
+[[joint]]
+name = "slide"
+kind = "prismatic"
+a_mm = 50
+alpha_deg = -90
+d_mm = 100
+lower_mm = 0
+upper_mm = 300
+[[joint]]
+name = "q3"
+kind = "continuous"
+a_m = 0.3
+alpha_deg = 90
+d_m = 0.05
+"#;
+    let m = import(text, "craig.toml", Convention::Modified, None, "x", "craig.toml").unwrap();
+    assert_eq!(m.name, "craig");
+    assert_eq!(m.joints[1].kind, JointKind::Prismatic);
+    assert!((m.joints[1].upper - 0.3).abs() < 1e-15);
+    assert!(m.joints[2].is_continuous());
+    let rows = [
+        (0.0, 0.0, 0.4, 10f64.to_radians(), false),
+        (0.05, -std::f64::consts::FRAC_PI_2, 0.1, 0.0, true),
+        (0.3, std::f64::consts::FRAC_PI_2, 0.05, 0.0, false),
+    ];
+    let q = [0.3, 0.12, -1.1];
+    let mut t = Se3::identity();
+    for ((a, al, d, th, pris), qi) in rows.iter().zip(q) {
+        let (th, d) = if *pris { (*th, d + qi) } else { (th + qi, *d) };
+        t = t * dh_modified(*a, *al, d, th);
+    }
+    let e = (m.fk(&q).unwrap().end.to_matrix() - t.to_matrix()).abs().max();
+    assert!(e < 1e-15, "{e}");
+    let e = import(text, "craig.toml", Convention::Standard, None, "x", "c")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("convention = \"modified\" but --convention standard"),
+        "{e}"
+    );
+}
+
+#[test]
+fn bad_tables_name_the_row_and_column() {
+    let e = err(&PA10_CSV.replace("alpha_deg", "alpha_dg"), "t.csv");
+    assert!(
+        e.contains("t.csv: row 1, column 'alpha_dg'") && e.contains("did you mean 'alpha_deg'"),
+        "{e}"
+    );
+    let e = err(&PA10_CSV.replace("a_mm", "a"), "t.csv");
+    assert!(
+        e.contains("column 'a'") && e.contains("put the unit in the name"),
+        "{e}"
+    );
+    let e = err(
+        &PA10_CSV.replace("E1,revolute,0,90,0,0", "E1,revolute,0,ninety,0,0"),
+        "t.csv",
+    );
+    assert!(
+        e.contains("row 4, column 'alpha_deg': 'ninety' is not a number"),
+        "{e}"
+    );
+    let e = err(
+        &PA10_CSV.replace("W1,revolute,0,90,0,0,-165,165", "W1,revolute,0,90,0,0,-165"),
+        "t.csv",
+    );
+    assert!(e.contains("row 6") && e.contains("line 8 has 7 fields"), "{e}");
+    let e = err(&PA10_CSV.replace("S2,revolute", "S2,prismatic"), "t.csv");
+    assert!(
+        e.contains("row 2, column 'lower'") && e.contains("lower_m or lower_mm"),
+        "{e}"
+    );
+    let e = err(&PA10_CSV.replace("S3,revolute", "S3,spherical"), "t.csv");
+    assert!(e.contains("row 3, column 'kind'"), "{e}");
+    let e = err(&PA10_CSV.replace("-137,137", "137,-137"), "t.csv");
+    assert!(e.contains("row 4, column 'upper'"), "{e}");
+    let e = err(
+        "[[joint]]\nname = \"a\"\nalpha_deg = 0\nd_m = 0\nlower_deg = -1\nupper_deg = 1\n",
+        "t.toml",
+    );
+    assert!(
+        e.contains("t.toml: row 1, column 'a_m': missing (give a_m or a_mm)"),
+        "{e}"
+    );
+    let e = err("jont = []\n", "t.toml");
+    assert!(e.contains("unknown or mistyped key 'jont'"), "{e}");
+}
