@@ -445,3 +445,97 @@ fn cli_from_urdf_calibrate_to_urdf_keeps_the_template() {
 }
 
 const PA10: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/models/pa10.toml");
+
+/// The bundled UR10e session regenerates byte for byte from its simulate.toml.
+#[test]
+fn ur10e_session_regenerates_byte_identical() {
+    let d = tmp("sim-ur10e");
+    let dir = root().join("datasets/ur10e-sim");
+    let out = run_ok(&[
+        "simulate",
+        "--config",
+        s(&dir.join("simulate.toml")),
+        "--out",
+        s(&d),
+    ]);
+    assert!(out.contains("truth check"), "{out}");
+    for f in [
+        "joints.csv",
+        "tracker.csv",
+        "truth.toml",
+        "truth_model.toml",
+        "truth_poses.csv",
+    ] {
+        let a = std::fs::read(d.join(f)).unwrap();
+        let b = std::fs::read(dir.join(f)).unwrap();
+        assert!(
+            a == b,
+            "datasets/ur10e-sim/{f} differs from what simulate.toml generates"
+        );
+    }
+}
+
+/// pipelines/ur10.toml calibrates the UR10e session, and its calibrated_frames table goes
+/// back into the UR10e URDF with `to-urdf --model`.
+#[test]
+fn ur10_pipeline_calibrates_and_exports() {
+    let d = tmp("ur10-pipeline");
+    run_ok(&[
+        "run",
+        "pipelines/ur10.toml",
+        "--out",
+        s(&d),
+        "--rerun",
+        "off",
+        "-q",
+    ]);
+    let v = poecal::table::read_table(&d.join("verification_summary.parquet")).unwrap();
+    let p = Path::new("verification_summary");
+    let strs = |c: &str| -> Vec<String> {
+        v.column(c)
+            .unwrap()
+            .str()
+            .unwrap()
+            .iter()
+            .map(|x| x.unwrap().to_string())
+            .collect()
+    };
+    let (set, model) = (strs("set"), strs("model"));
+    let err = poecal::table::f64_column(&v, "mean_pos_err_m", p).unwrap();
+    let at = |s_: &str, m_: &str| {
+        (0..set.len())
+            .find(|&i| set[i] == s_ && model[i] == m_)
+            .map(|i| err[i])
+            .unwrap()
+    };
+    let (before, after) = (at("verification", "nominal"), at("verification", "calibrated"));
+    assert!(
+        before > 5e-4 && after < 1e-4 && after < before / 10.0,
+        "{before} -> {after}"
+    );
+    let urdf_out = d.join("ur10e_calibrated.urdf");
+    let out = run_ok(&[
+        "model",
+        "to-urdf",
+        s(&d.join("calibrated_frames.parquet")),
+        "--model",
+        "datasets/models/ur10e.toml",
+        "--template",
+        "datasets/models/ur10e.urdf",
+        "--out",
+        s(&urdf_out),
+        "--changes",
+        s(&d.join("changes.csv")),
+    ]);
+    assert!(out.contains("7 joint origins"), "{out}");
+    let ch = std::fs::read_to_string(d.join("changes.csv")).unwrap();
+    assert_eq!(ch.lines().count(), 8, "{ch}");
+    let (ok, _, err) = poecal(&[
+        "model",
+        "to-urdf",
+        s(&d.join("calibrated_frames.parquet")),
+        "--out",
+        s(&d.join("x.urdf")),
+    ]);
+    assert!(!ok && err.contains("add --model"), "{err}");
+}
