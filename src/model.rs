@@ -485,6 +485,50 @@ name = "b"
         ));
     }
 
+    #[test]
+    fn continuous_joints_have_infinite_limits_and_round_trip() {
+        let text = r#"
+format = "poecal-model"
+version = 1
+name = "c"
+[[joint]]
+name = "wheel"
+kind = "revolute"
+continuous = true
+[[joint]]
+name = "lift"
+kind = "prismatic"
+limits_m = [0, 0.3]
+[[frame]]
+name = "a"
+[[frame]]
+name = "b"
+translation_m = [0, 0, 0.1]
+[[frame]]
+name = "c"
+"#;
+        let m = Model::from_toml_str(text, "c.toml").unwrap();
+        assert!(m.joints[0].is_continuous() && !m.joints[1].is_continuous());
+        assert_eq!(
+            (m.joints[0].lower, m.joints[0].upper),
+            (f64::NEG_INFINITY, f64::INFINITY)
+        );
+        let out = m.to_toml_string();
+        assert!(out.contains("continuous = true") && !out.contains("inf"), "{out}");
+        assert_eq!(Model::from_toml_str(&out, "back").unwrap().joints, m.joints);
+        // The simulator's clamping copes with unlimited joints.
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(1);
+        let q = crate::sim::random_joints_near(&mut rng, &m, &[10.0, 0.1], 0.2);
+        assert!(q[0] > 9.7 && q[0] < 10.3 && q[1] <= 0.3, "{q:?}");
+        for bad in [
+            text.replace("continuous = true", "continuous = true\nlimits_deg = [-1, 1]"),
+            text.replace("limits_m = [0, 0.3]", "continuous = true"),
+        ] {
+            let e = Model::from_toml_str(&bad, "c.toml").unwrap_err().to_string();
+            assert!(e.contains("continuous"), "{e}");
+        }
+    }
+
     /// External oracle: Modern Robotics' FKinSpace on the PA-10 built from its DH table.
     #[test]
     fn fk_agrees_with_modern_robotics_fkinspace() {

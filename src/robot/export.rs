@@ -82,13 +82,17 @@ fn change_of(old: &Se3, new: &Se3) -> ([f64; 3], [f64; 3]) {
     ([dp.x, dp.y, dp.z], [dr.x, dr.y, dr.z])
 }
 
-/// Writes the calibrated frames of `model` into `template` (the URDF it was imported from).
-pub fn patch_template(
-    template: &str,
-    path: &str,
-    model: &Model,
-    keep_tip: bool,
-) -> Result<Patched, RobotError> {
+/// The template's chain for `model` (checked against the model's `[source]`), with notes.
+struct TemplateChain<'a> {
+    robot: urdf::UrdfRobot,
+    idx: Vec<usize>,
+    chain: Vec<chain::ChainJoint>,
+    tool: Se3,
+    tip: &'a str,
+    notes: Vec<String>,
+}
+
+fn template_chain<'a>(template: &str, path: &str, model: &'a Model) -> Result<TemplateChain<'a>, RobotError> {
     let err = |message: String| RobotError::Other {
         path: path.into(),
         message,
@@ -137,6 +141,31 @@ pub fn patch_template(
             &src.sha256[..12.min(src.sha256.len())]
         ));
     }
+    Ok(TemplateChain {
+        robot,
+        idx,
+        chain,
+        tool,
+        tip,
+        notes,
+    })
+}
+
+/// Writes the calibrated frames of `model` into `template` (the URDF it was imported from).
+pub fn patch_template(
+    template: &str,
+    path: &str,
+    model: &Model,
+    keep_tip: bool,
+) -> Result<Patched, RobotError> {
+    let TemplateChain {
+        robot,
+        idx,
+        chain,
+        tool,
+        tip,
+        mut notes,
+    } = template_chain(template, path, model)?;
     let updates = chain::origin_updates(&chain, &model.frames, &tool, false);
     let mut edits: Vec<(std::ops::Range<usize>, String)> = Vec::new();
     let mut changes = Vec::new();
