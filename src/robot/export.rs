@@ -231,7 +231,7 @@ pub fn patch_template(
 fn unused_name(links: &[String], want: &str) -> String {
     let mut name = want.to_string();
     let mut k = 2;
-    while links.iter().any(|l| *l == name) {
+    while links.contains(&name) {
         name = format!("{want}_{k}");
         k += 1;
     }

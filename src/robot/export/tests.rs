@@ -203,7 +203,7 @@ fn numbers_are_written_to_round_trip() {
         -0.1273,
         6.123233995736766e-17,
         1e7,
-        -3.141592653589793,
+        -std::f64::consts::PI,
         1e-5,
     ] {
         let s = num(x);
