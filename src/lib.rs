@@ -32,6 +32,7 @@
 //!   writes, temporary-file sweeping, content hashes.
 //! - [`stages`]: the stage kinds (typed params, named ports, a run function each);
 //!   [`pipeline`]: pipeline files, the graph, the lock, the runner; [`fleet`]: many sessions.
+//! - [`robot`]: URDF import, DH tables, calibrated URDF export.
 
 // `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it is also true for NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -47,6 +48,7 @@ pub mod lie;
 pub mod model;
 pub mod observability;
 pub mod pipeline;
+pub mod robot;
 pub mod schema;
 pub mod select;
 pub mod sim;

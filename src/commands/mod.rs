@@ -4,6 +4,7 @@
 
 mod bench;
 mod inspect;
+pub mod model;
 mod run;
 mod sim;
 mod stage;
@@ -26,6 +27,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Select(a) => stage::select(a),
         Command::Ingest(a) => stage::ingest(a),
         Command::Poses(a) => stage::poses(a),
+        Command::Model(a) => model::run(a),
         Command::Bench(b) => match b.what {
             BenchWhat::Fleet(a) => bench::fleet(a),
             BenchWhat::Ingest(a) => bench::ingest(a),
