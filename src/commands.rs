@@ -701,6 +701,7 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         shard: a.shard.as_deref().map(fleet::parse_shard).transpose()?,
         force: a.force,
         set: a.set.clone(),
+        if_locked: a.if_locked,
     };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = if quiet || !tty {
@@ -732,7 +733,7 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
     bar.finish_and_clear();
     let count = |s: &str| outcomes.iter().filter(|o| o.status == s).count();
     println!(
-        "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed in {:.2} s; dataset in {}",
+        "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed{} in {:.2} s; dataset in {}",
         name,
         outcomes.len(),
         a.shard
@@ -742,6 +743,11 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         count("ok"),
         count("skipped"),
         count("failed"),
+        // Sessions another run held (--if-locked skip).
+        match count("busy") {
+            0 => String::new(),
+            b => format!(", {b} busy (left to the run holding them)"),
+        },
         t0.elapsed().as_secs_f64(),
         out.display()
     );

@@ -7,7 +7,13 @@
 //! `OUT/<table>/robot=…/date=…/session=…/part-0.parquet` (copied atomically, only when the
 //! content changed), and a `sessions` row records the run. A failing session is recorded
 //! with its reason and never stops the others. `--shard K/N` keeps the sessions whose stable
-//! hash (FNV-1a of `robot/date/session`) is K modulo N, so N tasks can share one output root.
+//! hash (FNV-1a of `robot/date/session`) is K modulo N, so N tasks can share one output root;
+//! a per-session lock ([`session_lock`]) keeps two runs over one root off the same session,
+//! and the `sessions` row names the task that processed it ([`identity`]).
+
+pub mod identity;
+pub mod session_lock;
+pub use session_lock::IfLocked;
 
 use crate::pipeline::{self, RunOptions, lock};
 use crate::{schema, table};
@@ -112,6 +118,8 @@ pub struct FleetOptions {
     pub shard: Option<(u32, u32)>,
     pub force: bool,
     pub set: Vec<String>,
+    /// What to do with a session another run holds.
+    pub if_locked: IfLocked,
 }
 
 /// What happened to one session.
@@ -131,6 +139,9 @@ pub struct SessionOutcome {
     pub index_value: f64,
     pub pipeline_hash: String,
     pub wall_s: f64,
+    /// Wall-clock start and end of the session's run (ns since the Unix epoch, UTC).
+    pub started_at_ns: i64,
+    pub finished_at_ns: i64,
 }
 
 fn copy_atomic(src: &Path, dst: &Path) -> Result<bool, String> {
@@ -218,12 +229,7 @@ fn clean_partitions(out: &Path, s: &SessionRef) {
 fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> SessionOutcome {
     let t0 = Instant::now();
     clean_partitions(&opts.out, s);
-    let work = opts
-        .out
-        .join("_runs")
-        .join(&s.robot)
-        .join(&s.date)
-        .join(&s.session);
+    let work = s.work_dir(&opts.out);
     let ro = RunOptions {
         out: Some(work.clone()),
         force: opts.force,
@@ -246,6 +252,8 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
         index_value: f64::NAN,
         pipeline_hash: String::new(),
         wall_s: 0.0,
+        started_at_ns: identity::now_unix_ns(),
+        finished_at_ns: 0,
     };
     match pipeline::run(pipeline_path, &ro) {
         Ok(rep) => {
@@ -298,13 +306,14 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
         Err(e) => outcome.reason = e.to_string(),
     }
     outcome.wall_s = t0.elapsed().as_secs_f64();
+    outcome.finished_at_ns = identity::now_unix_ns();
     outcome
 }
 
 /// The `sessions` table row of an outcome.
-fn sessions_row(o: &SessionOutcome) -> Result<DataFrame, table::TableError> {
+fn sessions_row(o: &SessionOutcome, shard: Option<(u32, u32)>) -> Result<DataFrame, table::TableError> {
     let c = |n: &str, v: f64| Column::new(n.into(), vec![v]);
-    table::frame_from(vec![
+    let mut cols = vec![
         Column::new("status".into(), vec![o.status.to_string()]),
         Column::new("reason".into(), vec![o.reason.clone()]),
         Column::new("stages_ran".into(), vec![o.stages_ran as i64]),
@@ -321,7 +330,14 @@ fn sessions_row(o: &SessionOutcome) -> Result<DataFrame, table::TableError> {
         ),
         Column::new("pipeline_hash".into(), vec![o.pipeline_hash.clone()]),
         c("wall_s", o.wall_s),
-    ])
+    ];
+    cols.extend(identity::columns(
+        identity::Runner::current(),
+        shard,
+        o.started_at_ns,
+        o.finished_at_ns,
+    ));
+    table::frame_from(cols)
 }
 
 /// Runs the pipeline over every session of `root` (or of one shard), `opts.jobs` at a time.
@@ -337,26 +353,34 @@ pub fn run_fleet(
         sessions.retain(|s| shard_of(&s.key(), n) == k);
     }
     std::fs::create_dir_all(&opts.out).map_err(|e| FleetError::Io(format!("{}: {e}", opts.out.display())))?;
-    let next = AtomicUsize::new(0);
+    let claims = session_lock::Claims::new(&sessions, &opts.out, opts.if_locked);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<(usize, SessionOutcome)>> = Mutex::new(Vec::new());
     let sch = schema::get("sessions").map_err(|e| FleetError::Io(e.to_string()))?;
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1).min(sessions.len().max(1)) {
             scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    if i >= sessions.len() {
-                        break;
-                    }
-                    let mut o = run_one(pipeline_path, &sessions[i], opts);
+                while let Some(claim) = claims.next() {
+                    // The session's lock is held until `held` drops, after its row is written.
+                    let (i, mut o, held) = match claim {
+                        session_lock::Claim::Run(i, l) => {
+                            (i, run_one(pipeline_path, &sessions[i], opts), Some(l))
+                        }
+                        session_lock::Claim::Busy(i, why) => {
+                            (i, session_lock::not_run(&sessions[i], "busy", why), None)
+                        }
+                        session_lock::Claim::Failed(i, e) => {
+                            (i, session_lock::not_run(&sessions[i], "failed", e), None)
+                        }
+                    };
                     let dst = opts
                         .out
                         .join("sessions")
                         .join(sessions[i].partition())
                         .join("part-0.parquet");
-                    if let Err(e) =
-                        sessions_row(&o).and_then(|mut df| table::write_table(&mut df, &dst, sch, 0))
+                    if held.is_some()
+                        && let Err(e) = sessions_row(&o, opts.shard)
+                            .and_then(|mut df| table::write_table(&mut df, &dst, sch, 0))
                     {
                         o.status = "failed";
                         o.reason = format!("writing the sessions row: {e}");
