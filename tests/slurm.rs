@@ -568,16 +568,22 @@ fn two_arrays_at_once(
     let jobs: BTreeSet<String> = rows.iter().filter_map(|r| r.job_id.clone()).collect();
     assert!(jobs.iter().all(|j| *j == a || *j == b), "{jobs:?}");
     let (la, lb) = (logs_of(logs, &a), logs_of(logs, &b));
-    let busy = la.matches("busy ").count() + lb.matches("busy ").count();
-    eprintln!("two arrays: {busy} busy sessions logged; rows by job {:?}", jobs);
-    assert!(busy > 0, "the arrays never met on a session:\n{la}\n{lb}");
-    assert!(
-        la.lines()
-            .chain(lb.lines())
-            .filter(|l| l.contains("busy "))
-            .all(|l| l.contains("locked by pid")),
-        "busy lines name the holder:\n{la}\n{lb}"
-    );
+    // The logged reasons: " WARN busy KEY: locked by pid … (slurm job J task K, …) since …".
+    let busy = |log: &str, other: &str, then: &str| -> usize {
+        let v: Vec<&str> = log.lines().filter(|l| l.contains("WARN busy ")).collect();
+        for l in &v {
+            assert!(
+                l.contains("locked by pid") && l.contains(&format!("(slurm job {other} task")),
+                "the holder is named: {l}"
+            );
+            assert!(l.contains(then), "{l}");
+        }
+        v.len()
+    };
+    // a (--if-locked wait) comes back to a busy session; b (skip) leaves it to a.
+    let (na, nb) = (busy(&la, &b, "coming back to it"), busy(&lb, &a, "left to it"));
+    eprintln!("two arrays: {na} + {nb} busy sessions logged; rows by job {jobs:?}");
+    assert!(na + nb > 0, "the arrays never met on a session:\n{la}\n{lb}");
 }
 
 /// The lock through the CLI alone: a session whose lock another process holds is left
