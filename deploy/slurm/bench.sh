@@ -3,7 +3,8 @@
 # against a 4-element Slurm job array (deploy/slurm/nightly.sbatch, one CPU per element)
 # on the local cluster (deploy/slurm/local-cluster.sh; started and stopped here if down).
 # Each configuration writes a fresh dataset; times are wall clock, from just before the
-# command (or sbatch) to the end of the run (or of the array's last element).
+# command (or sbatch) to the end of the run (or until squeue no longer lists the array),
+# so the array's figure includes Slurm's scheduling (about 1 s here to start the elements).
 #
 #   deploy/slurm/bench.sh [ROBOTS=3] [DAYS=20] [POSES=40] [REPEATS=3]
 #
@@ -46,10 +47,15 @@ for rep in $(seq 1 "$REPEATS"); do
   done
   out="$DIR/out-array-$rep"
   t0=$(now)
-  # --wait: sbatch returns when every element has ended (exit status: the worst element's).
-  sbatch --wait --quiet --array=0-3 --output="$DIR/array-$rep-%a.out" \
-    deploy/slurm/nightly.sbatch "$DIR/sessions" "$out"
+  job=$(sbatch --parsable --array=0-3 --output="$DIR/array-$rep-%a.out" \
+    deploy/slurm/nightly.sbatch "$DIR/sessions" "$out")
+  # Polled every 0.1 s (`sbatch --wait` polls at growing intervals of seconds).
+  while [ -n "$(squeue -h -j "$job" 2>/dev/null)" ]; do sleep 0.1; done
   report "slurm array of 4 (1 CPU each)" "$(echo "$(now) - $t0" | bc)"
+  if scontrol show job -o "$job" | grep -v -q "JobState=COMPLETED"; then
+    echo "array $job: an element did not complete" >&2
+    exit 1
+  fi
   # What each element's poecal reported (its own time, without scheduling).
   grep -h "^nightly" "$DIR"/array-"$rep"-*.out | sed 's/^/      /'
 done
