@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Timings of the nightly fleet on this machine: one process with --jobs 1 and --jobs 2
+# Timings of the nightly fleet on this machine: one process with --jobs 1, 2 and 4
 # against a 4-element Slurm job array (deploy/slurm/nightly.sbatch, one CPU per element)
 # on the local cluster (deploy/slurm/local-cluster.sh; started and stopped here if down).
+# --jobs 4 is the control for the array: as many workers, in one process.
 # Each configuration writes a fresh dataset; times are wall clock, from just before the
 # command (or sbatch) to the end of the run (or until squeue no longer lists the array),
 # so the array's figure includes Slurm's scheduling (about 1 s here to start the elements).
@@ -37,9 +38,9 @@ report() { # label seconds
   awk -v l="$1" -v t="$2" -v n="$n" 'BEGIN { printf "  %-28s %6.2f s  (%4.0f sessions/min)\n", l, t, n / t * 60 }'
 }
 
-echo "nightly fleet, $n sessions, $(nproc) cores, $REPEATS repeats (each on a fresh dataset):"
+echo "nightly fleet, $n sessions, $(nproc) cores, $REPEATS repeats (each on a fresh dataset); load average $(cut -d" " -f1-3 /proc/loadavg):"
 for rep in $(seq 1 "$REPEATS"); do
-  for jobs in 1 2; do
+  for jobs in 1 2 4; do
     out="$DIR/out-jobs$jobs-$rep"
     t0=$(now)
     "$POECAL_BIN" run pipelines/nightly.toml --sessions "$DIR/sessions" --out "$out" --jobs "$jobs" -q >/dev/null
@@ -59,3 +60,4 @@ for rep in $(seq 1 "$REPEATS"); do
   # What each element's poecal reported (its own time, without scheduling).
   grep -h "^nightly" "$DIR"/array-"$rep"-*.out | sed 's/^/      /'
 done
+echo "load average at the end: $(cut -d" " -f1-3 /proc/loadavg)"
