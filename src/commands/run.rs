@@ -149,6 +149,7 @@ fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         shard: a.shard.as_deref().map(fleet::parse_shard).transpose()?,
         force: a.force,
         set: a.set.clone(),
+        if_locked: a.if_locked,
     };
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let bar = if quiet || !tty {
@@ -180,7 +181,7 @@ fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
     bar.finish_and_clear();
     let count = |s: SessionStatus| outcomes.iter().filter(|o| o.row.status == s).count();
     println!(
-        "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed in {:.2} s; dataset in {}",
+        "nightly {}: {} sessions{}: {} ok, {} skipped, {} failed{} in {:.2} s; dataset in {}",
         name,
         outcomes.len(),
         a.shard
@@ -190,6 +191,11 @@ fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         count(SessionStatus::Ok),
         count(SessionStatus::Skipped),
         count(SessionStatus::Failed),
+        // Sessions another run held (--if-locked skip).
+        match count(SessionStatus::Busy) {
+            0 => String::new(),
+            b => format!(", {b} busy (left to the run holding them)"),
+        },
         t0.elapsed().as_secs_f64(),
         out.display()
     );

@@ -9,9 +9,13 @@
 //! its figures read from the `run_summary` table the pipeline writes. A failing session is
 //! recorded with its reason and never stops the others. `--shard K/N` keeps the sessions
 //! whose stable hash (FNV-1a of `robot/date/session`) is K modulo N, so N tasks can share one
-//! output root.
+//! output root; a per-session lock ([`session_lock`]) keeps two runs over one root off the
+//! same session, and the `sessions` row names the task that processed it ([`identity`]).
 
+pub mod identity;
 pub mod queries;
+pub mod session_lock;
+pub use session_lock::IfLocked;
 
 use crate::catalog::{self, Dataset, IoError, Partition, RunFolder};
 use crate::pipeline::{self, RunOptions};
@@ -123,6 +127,8 @@ pub struct FleetOptions {
     pub shard: Option<(u32, u32)>,
     pub force: bool,
     pub set: Vec<String>,
+    /// What to do with a session another run holds.
+    pub if_locked: IfLocked,
 }
 
 /// What happened to one session.
@@ -180,6 +186,10 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
         poecal_version: env!("CARGO_PKG_VERSION").to_string(),
         pipeline_hash: String::new(),
         wall_s: 0.0,
+        shard: opts.shard.map(|(k, n)| format!("{k}/{n}")),
+        runner: identity::Runner::current().clone(),
+        started_at_ns: identity::now_unix_ns(),
+        finished_at_ns: 0,
     };
     match pipeline::run(pipeline_path, &ro) {
         Ok(rep) => {
@@ -202,6 +212,7 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
         Err(e) => row.reason = e.to_string(),
     }
     row.wall_s = t0.elapsed().as_secs_f64();
+    row.finished_at_ns = identity::now_unix_ns();
     SessionOutcome {
         session: s.clone(),
         row,
@@ -235,19 +246,33 @@ pub fn run_fleet(
     }
     std::fs::create_dir_all(&opts.out).map_err(|e| IoError::new(&opts.out, e))?;
     let dataset = Dataset::at(&opts.out);
-    let next = AtomicUsize::new(0);
+    let claims = session_lock::Claims::new(&sessions, &opts.out, opts.if_locked);
     let done = AtomicUsize::new(0);
     let results: Mutex<Vec<(usize, SessionOutcome)>> = Mutex::new(Vec::new());
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.max(1).min(sessions.len().max(1)) {
             scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::SeqCst);
-                    if i >= sessions.len() {
-                        break;
+                while let Some(claim) = claims.next() {
+                    // The session's lock is held until `held` drops, after its row is written.
+                    let (i, mut o, held) = match claim {
+                        session_lock::Claim::Run(i, l) => {
+                            (i, run_one(pipeline_path, &sessions[i], opts), Some(l))
+                        }
+                        session_lock::Claim::Busy(i, why) => (
+                            i,
+                            session_lock::not_run(&sessions[i], SessionStatus::Busy, why),
+                            None,
+                        ),
+                        session_lock::Claim::Failed(i, e) => (
+                            i,
+                            session_lock::not_run(&sessions[i], SessionStatus::Failed, e),
+                            None,
+                        ),
+                    };
+                    if held.is_some() {
+                        record(&dataset, &mut o);
                     }
-                    let mut o = run_one(pipeline_path, &sessions[i], opts);
-                    record(&dataset, &mut o);
+                    drop(held);
                     let d = done.fetch_add(1, Ordering::SeqCst) + 1;
                     progress(d, sessions.len(), &o);
                     if let Ok(mut r) = results.lock() {

@@ -1,6 +1,7 @@
 //! Run summaries ↔ tables: `run_summary` (one row per pipeline run, written by stage
 //! `summary`) and `sessions` (one row per fleet session).
 
+use crate::fleet::identity::Runner;
 use crate::identification::DeviationSummary;
 use crate::schema;
 use crate::table::{TableError, frame_from, validate};
@@ -135,6 +136,8 @@ pub enum SessionStatus {
     Skipped,
     /// The session could not be processed (the reason says why).
     Failed,
+    /// Another run holds the session (`--if-locked skip`); it gets no `sessions` row.
+    Busy,
 }
 
 impl SessionStatus {
@@ -144,6 +147,7 @@ impl SessionStatus {
             SessionStatus::Ok => "ok",
             SessionStatus::Skipped => "skipped",
             SessionStatus::Failed => "failed",
+            SessionStatus::Busy => "busy",
         }
     }
 }
@@ -164,6 +168,13 @@ pub struct SessionRow {
     pub poecal_version: String,
     pub pipeline_hash: String,
     pub wall_s: f64,
+    /// `--shard K/N` of the run, if any.
+    pub shard: Option<String>,
+    /// The process (and scheduler task) that processed the session.
+    pub runner: Runner,
+    /// Wall-clock start and end of the session's run (ns since the Unix epoch, UTC).
+    pub started_at_ns: i64,
+    pub finished_at_ns: i64,
 }
 
 impl SessionRow {
@@ -186,6 +197,15 @@ impl SessionRow {
             Column::new("poecal_version".into(), vec![self.poecal_version.clone()]),
             Column::new("pipeline_hash".into(), vec![self.pipeline_hash.clone()]),
             c("wall_s", self.wall_s),
+            Column::new("shard".into(), vec![self.shard.clone()]),
+            Column::new("scheduler".into(), vec![self.runner.scheduler.clone()]),
+            Column::new("job_id".into(), vec![self.runner.job_id.clone()]),
+            Column::new("task_id".into(), vec![self.runner.task_id]),
+            Column::new("restart_count".into(), vec![self.runner.restart_count]),
+            Column::new("host".into(), vec![self.runner.host.clone()]),
+            Column::new("pid".into(), vec![self.runner.pid]),
+            Column::new("started_at_ns".into(), vec![self.started_at_ns]),
+            Column::new("finished_at_ns".into(), vec![self.finished_at_ns]),
         ])
     }
 }

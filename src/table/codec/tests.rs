@@ -227,6 +227,10 @@ fn summary_codecs_match_schemas_and_round_trip() {
         poecal_version: "0.1.0".into(),
         pipeline_hash: "abc".into(),
         wall_s: 1.0,
+        shard: Some("1/4".into()),
+        runner: crate::fleet::identity::Runner::from_vars(|_| None, "host".into(), 7),
+        started_at_ns: 1,
+        finished_at_ns: 2,
     };
     let df = row.encode().unwrap();
     exact(&df, "sessions", 0);
