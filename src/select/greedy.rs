@@ -5,7 +5,7 @@
 //! the index, because every other index is then dominated by ε. The reported value is that
 //! of the unregularised final set.
 
-use super::detmax::best_addition;
+use super::update::best_addition;
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request};
 use crate::observability::{Index, InfoPool, Workspace, add_assign, row_offset};
 use std::time::Instant;

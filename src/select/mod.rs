@@ -1,6 +1,7 @@
 //! Pose-selection strategies behind one trait: the paper's genetic algorithm ([`ga`]),
 //! DETMAX exchange ([`detmax`]), greedy forward selection ([`greedy`]), random sets
-//! ([`random`]) and the hybrid GA + exchange ([`hybrid`]).
+//! ([`random`]) and the hybrid GA + exchange ([`hybrid`]); the rank-r updates and bounds that
+//! exchange and greedy share live in one leaf module (`update`).
 //!
 //! Every strategy takes a candidate pool ([`InfoPool`]), a set size L, an index and a seed,
 //! and returns the chosen pool rows, their index value and a history. The same seed gives
@@ -12,6 +13,7 @@ pub mod ga;
 pub mod greedy;
 pub mod hybrid;
 pub mod random;
+mod update;
 
 use crate::observability::{Index, InfoPool, Workspace};
 use rayon::prelude::*;

@@ -1,0 +1,439 @@
+//! Observability indices of a pose set (paper eqs. 13–18) computed from information matrices.
+//!
+//! For a set of L poses with stacked reduced identification Jacobian A (6L × m), the
+//! singular values σ1 ≥ … ≥ σm of A are the square roots of the eigenvalues of the
+//! information matrix M = AᵀA = Σ_p K_pᵀ K_p. poecal precomputes G_p = K_pᵀ K_p once per
+//! candidate pose ([`InfoPool`]), sums L of them per set and reads the indices from the
+//! m × m sum (Cholesky log-determinant for O1, Householder tridiagonalisation + Sturm
+//! Laguerre iteration for the extreme eigenvalues), never from an SVD of the 6L × m stack.
+//!
+//! Column scaling: `none` (the paper) mixes metres (translational components of δp) and
+//! radians (rotational ones) as they are, so the indices depend on the unit of length;
+//! `unit` scales every column of K to unit norm over the candidate pool, which makes the
+//! indices unit-free (columns then measure relative sensitivity).
+
+mod packed;
+
+use crate::identification::{ParameterSet, jacobian_into};
+use crate::model::Model;
+pub use packed::{
+    Workspace, add_assign, cholesky_logdet, cholesky_trace_inverse, dot, extreme_eigenvalues,
+    extreme_eigenvectors, packed_len, packed_matvec, row_offset,
+};
+use rayon::prelude::*;
+
+/// Errors of index and pool construction.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ObservabilityError {
+    #[error("unknown observability index '{0}': use one of O1, O2, O3, O4, O5 (or D, G, E, A, A-true)")]
+    UnknownIndex(String),
+    #[error("unknown column scaling '{0}': use 'none' or 'unit'")]
+    UnknownScaling(String),
+    #[error("pose {pose_id} (pool row {row}): joint value {col} is not finite")]
+    NonFinite { pose_id: i64, row: usize, col: usize },
+    #[error("pose {pose_id} (pool row {row}): {got} joint values, the model has {expected}")]
+    JointCount {
+        pose_id: i64,
+        row: usize,
+        got: usize,
+        expected: usize,
+    },
+}
+
+/// An observability index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Index {
+    /// O1 = (σ1 σ2 … σm)^(1/m) / √L (eq. 15, "D-optimality").
+    O1,
+    /// O2 = σmin / σmax (eq. 16, "G-optimality").
+    O2,
+    /// O3 = σmin (eq. 17, "E-optimality").
+    O3,
+    /// O4 = σmin² / σmax (eq. 18, "A-optimality"; the noise amplification index).
+    O4,
+    /// O5 = 1 / Σ σi⁻² (true A-optimality; not in the paper).
+    O5,
+}
+
+impl Index {
+    pub const ALL: [Index; 5] = [Index::O1, Index::O2, Index::O3, Index::O4, Index::O5];
+
+    /// The O-number, e.g. "O2".
+    pub fn name(self) -> &'static str {
+        match self {
+            Index::O1 => "O1",
+            Index::O2 => "O2",
+            Index::O3 => "O3",
+            Index::O4 => "O4",
+            Index::O5 => "O5",
+        }
+    }
+
+    /// The paper's label for the index.
+    pub fn paper_label(self) -> &'static str {
+        match self {
+            Index::O1 => "D-optimality",
+            Index::O2 => "G-optimality",
+            Index::O3 => "E-optimality",
+            Index::O4 => "A-optimality (paper; noise amplification)",
+            Index::O5 => "A-optimality (true; not in the paper)",
+        }
+    }
+
+    /// The index from what it needs of M = AᵀA (the one place the formulas live):
+    /// O1 = exp(ln det M / 2m) / √L (eq. 15), O2 = √(λmin/λmax) (eq. 16), O3 = √λmin
+    /// (eq. 17), O4 = λmin/√λmax (eq. 18), O5 = 1 / trace(M⁻¹). A singular M (λmin ≤ 0, or
+    /// no Cholesky factor) scores 0.
+    pub fn value(self, s: Spectrum, m: usize, l: usize) -> f64 {
+        match (self, s) {
+            (Index::O1, Spectrum::LogDet(ld)) => (ld / (2.0 * m as f64)).exp() / (l as f64).sqrt(),
+            (Index::O5, Spectrum::TraceInverse(t)) => 1.0 / t,
+            (Index::O2 | Index::O3 | Index::O4, Spectrum::Extremes { lmin, .. }) if !(lmin > 0.0) => 0.0,
+            (Index::O2, Spectrum::Extremes { lmin, lmax }) => (lmin / lmax).sqrt(),
+            (Index::O3, Spectrum::Extremes { lmin, .. }) => lmin.sqrt(),
+            (Index::O4, Spectrum::Extremes { lmin, lmax }) => lmin / lmax.sqrt(),
+            (_, Spectrum::Singular) => 0.0,
+            // A spectrum of the wrong kind for the index: see [`Index::needs`].
+            (Index::O1, _) | (Index::O5, _) | (Index::O2 | Index::O3 | Index::O4, _) => f64::NAN,
+        }
+    }
+
+    /// What of M the index needs.
+    pub fn needs(self) -> Need {
+        match self {
+            Index::O1 => Need::LogDet,
+            Index::O5 => Need::TraceInverse,
+            Index::O2 | Index::O3 | Index::O4 => Need::Extremes,
+        }
+    }
+
+    /// Index from singular values (any order) of the stacked Jacobian of `l` poses.
+    pub fn from_singular_values(self, sv: &[f64], l: usize) -> f64 {
+        let smin = sv.iter().cloned().fold(f64::INFINITY, f64::min);
+        let smax = sv.iter().cloned().fold(0.0, f64::max);
+        let s = if !(smin > 0.0) {
+            Spectrum::Singular
+        } else {
+            match self.needs() {
+                Need::LogDet => Spectrum::LogDet(2.0 * sv.iter().map(|s| s.ln()).sum::<f64>()),
+                Need::TraceInverse => Spectrum::TraceInverse(sv.iter().map(|s| 1.0 / (s * s)).sum::<f64>()),
+                Need::Extremes => Spectrum::Extremes {
+                    lmin: smin * smin,
+                    lmax: smax * smax,
+                },
+            }
+        };
+        self.value(s, sv.len(), l)
+    }
+}
+
+/// What an index needs of an information matrix M.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Need {
+    LogDet,
+    TraceInverse,
+    Extremes,
+}
+
+/// The facts of M an index is computed from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Spectrum {
+    /// ln det M.
+    LogDet(f64),
+    /// trace(M⁻¹).
+    TraceInverse(f64),
+    /// The smallest and largest eigenvalue of M.
+    Extremes { lmin: f64, lmax: f64 },
+    /// M is not positive definite.
+    Singular,
+}
+
+impl std::str::FromStr for Index {
+    type Err = ObservabilityError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_uppercase().as_str() {
+            "O1" | "D" | "D-OPTIMALITY" => Ok(Index::O1),
+            "O2" | "G" | "G-OPTIMALITY" => Ok(Index::O2),
+            "O3" | "E" | "E-OPTIMALITY" => Ok(Index::O3),
+            "O4" | "A" | "A-OPTIMALITY" => Ok(Index::O4),
+            "O5" | "A-TRUE" => Ok(Index::O5),
+            _ => Err(ObservabilityError::UnknownIndex(s.to_string())),
+        }
+    }
+}
+
+impl std::fmt::Display for Index {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Column scaling of the identification Jacobian.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ColumnScaling {
+    /// Columns as they are (metres and radians mixed), as in the paper.
+    #[default]
+    None,
+    /// Every column scaled to unit norm over the candidate pool.
+    Unit,
+}
+
+impl ColumnScaling {
+    pub fn name(self) -> &'static str {
+        match self {
+            ColumnScaling::None => "none",
+            ColumnScaling::Unit => "unit",
+        }
+    }
+}
+
+impl std::str::FromStr for ColumnScaling {
+    type Err = ObservabilityError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "none" => Ok(ColumnScaling::None),
+            "unit" => Ok(ColumnScaling::Unit),
+            _ => Err(ObservabilityError::UnknownScaling(s.to_string())),
+        }
+    }
+}
+
+/// Candidate poses with their reduced Jacobians K_p (6 × m, row-major) and information
+/// matrices G_p = K_pᵀ K_p (symmetric m × m, packed lower triangle by rows).
+#[derive(Clone, Debug)]
+pub struct InfoPool {
+    pub m: usize,
+    pub pose_ids: Vec<i64>,
+    /// K_p, 6·m values per candidate.
+    pub k: Vec<f64>,
+    /// G_p, `packed_len(m)` values per candidate.
+    pub info: Vec<f64>,
+    /// The scale applied to each column (1 for `ColumnScaling::None`).
+    pub column_scale: Vec<f64>,
+}
+
+impl InfoPool {
+    /// Builds the pool: reduced K_p of every joint vector at the model, optional column scaling.
+    pub fn new(
+        model: &Model,
+        pose_ids: &[i64],
+        qs: &[Vec<f64>],
+        scaling: ColumnScaling,
+    ) -> Result<InfoPool, ObservabilityError> {
+        let n = model.n_joints();
+        for (row, (q, id)) in qs.iter().zip(pose_ids).enumerate() {
+            if q.len() != n {
+                return Err(ObservabilityError::JointCount {
+                    pose_id: *id,
+                    row,
+                    got: q.len(),
+                    expected: n,
+                });
+            }
+            if let Some(col) = q.iter().position(|x| !x.is_finite()) {
+                return Err(ObservabilityError::NonFinite {
+                    pose_id: *id,
+                    row,
+                    col: col + 1,
+                });
+            }
+        }
+        let params = ParameterSet::identifiable(model);
+        let m = params.len();
+        let mut k = vec![0.0; 6 * m * qs.len()];
+        k.par_chunks_mut(6 * m)
+            .zip(qs.par_iter())
+            .for_each(|(out, q)| jacobian_into(model, q, &params, out));
+        let mut column_scale = vec![1.0; m];
+        if scaling == ColumnScaling::Unit {
+            let mut ss = vec![0.0; m];
+            for kp in k.chunks(6 * m) {
+                for r in 0..6 {
+                    for c in 0..m {
+                        ss[c] += kp[r * m + c] * kp[r * m + c];
+                    }
+                }
+            }
+            for c in 0..m {
+                column_scale[c] = if ss[c] > 0.0 { 1.0 / ss[c].sqrt() } else { 1.0 };
+            }
+            for kp in k.chunks_mut(6 * m) {
+                for r in 0..6 {
+                    for c in 0..m {
+                        kp[r * m + c] *= column_scale[c];
+                    }
+                }
+            }
+        }
+        let pl = packed_len(m);
+        let mut info = vec![0.0; pl * qs.len()];
+        info.par_chunks_mut(pl)
+            .zip(k.par_chunks(6 * m))
+            .for_each(|(g, kp)| {
+                for i in 0..m {
+                    for j in 0..=i {
+                        let mut s = 0.0;
+                        for r in 0..6 {
+                            s += kp[r * m + i] * kp[r * m + j];
+                        }
+                        g[row_offset(i) + j] = s;
+                    }
+                }
+            });
+        Ok(InfoPool {
+            m,
+            pose_ids: pose_ids.to_vec(),
+            k,
+            info,
+            column_scale,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.pose_ids.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pose_ids.is_empty()
+    }
+
+    /// G_p of candidate `p` (packed).
+    pub fn info_of(&self, p: usize) -> &[f64] {
+        let pl = packed_len(self.m);
+        &self.info[p * pl..(p + 1) * pl]
+    }
+
+    /// A zeroed packed m × m buffer.
+    pub fn new_info(&self) -> Vec<f64> {
+        vec![0.0; packed_len(self.m)]
+    }
+
+    /// K_p of candidate `p` (6 × m row-major).
+    pub fn k_of(&self, p: usize) -> &[f64] {
+        let n = 6 * self.m;
+        &self.k[p * n..(p + 1) * n]
+    }
+
+    /// M = Σ_{p ∈ set} G_p into `out` (packed).
+    pub fn sum_info(&self, set: &[usize], out: &mut [f64]) {
+        out.fill(0.0);
+        for &p in set {
+            add_assign(out, self.info_of(p), 1.0);
+        }
+    }
+
+    /// Index value of a set (by summing information matrices).
+    pub fn index_of(&self, set: &[usize], index: Index, ws: &mut Workspace) -> f64 {
+        let mut m_buf = std::mem::take(&mut ws.sum);
+        self.sum_info(set, &mut m_buf);
+        let v = index_of_info(&m_buf, self.m, set.len(), index, ws);
+        ws.sum = m_buf;
+        v
+    }
+
+    /// Stacked K of a set (6L × m row-major), for reference computations.
+    pub fn stacked(&self, set: &[usize]) -> nalgebra::DMatrix<f64> {
+        let m = self.m;
+        let mut data = Vec::with_capacity(6 * m * set.len());
+        for &p in set {
+            data.extend_from_slice(self.k_of(p));
+        }
+        nalgebra::DMatrix::from_row_slice(6 * set.len(), m, &data)
+    }
+}
+
+/// Index of a set with information matrix `info` (packed symmetric m × m) and `l` poses.
+pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Workspace) -> f64 {
+    let s = match index.needs() {
+        Need::LogDet => cholesky_logdet(info, m, &mut ws.a).map_or(Spectrum::Singular, Spectrum::LogDet),
+        Need::TraceInverse => cholesky_trace_inverse(info, m, &mut ws.a, &mut ws.v)
+            .map_or(Spectrum::Singular, Spectrum::TraceInverse),
+        Need::Extremes => {
+            let (lmin, lmax) = extreme_eigenvalues(info, m, ws);
+            Spectrum::Extremes { lmin, lmax }
+        }
+    };
+    index.value(s, m, l)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identification::tests::pa10;
+    use crate::sim;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    pub(crate) fn pool(n: usize, seed: u64, scaling: ColumnScaling) -> InfoPool {
+        let model = pa10();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let home = sim::paper_home_pose();
+        let qs: Vec<Vec<f64>> = (0..n)
+            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+            .collect();
+        let ids: Vec<i64> = (0..n as i64).collect();
+        InfoPool::new(&model, &ids, &qs, scaling).unwrap()
+    }
+
+    #[test]
+    fn indices_match_direct_svd_of_the_stack() {
+        for scaling in [ColumnScaling::None, ColumnScaling::Unit] {
+            let p = pool(200, 3, scaling);
+            let mut rng = ChaCha8Rng::seed_from_u64(4);
+            let mut ws = Workspace::new(p.m);
+            for l in [6usize, 10, 20, 50] {
+                let set: Vec<usize> = rand::seq::index::sample(&mut rng, p.len(), l).into_vec();
+                let sv = p.stacked(&set).singular_values();
+                for idx in Index::ALL {
+                    let direct = idx.from_singular_values(sv.as_slice(), l);
+                    let fast = p.index_of(&set, idx, &mut ws);
+                    assert!(
+                        (direct - fast).abs() <= 1e-9 * direct.abs().max(1e-300),
+                        "{idx} L={l} {scaling:?}: svd {direct} vs info {fast}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rank_deficient_sets_score_zero() {
+        let p = pool(20, 5, ColumnScaling::None);
+        let mut ws = Workspace::new(p.m);
+        // 5 poses: 30 rows < 34 parameters.
+        for idx in Index::ALL {
+            assert_eq!(p.index_of(&[0, 1, 2, 3, 4], idx, &mut ws), 0.0, "{idx}");
+        }
+    }
+
+    #[test]
+    fn eigenvalues_of_random_symmetric_matrices() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for m in [1usize, 2, 3, 7, 34] {
+            let b = nalgebra::DMatrix::from_fn(m, m, |_, _| rng.random_range(-1.0..1.0));
+            let a = &b * b.transpose();
+            let eig = a.clone().symmetric_eigenvalues();
+            let lmin = eig.iter().cloned().fold(f64::INFINITY, f64::min);
+            let lmax = eig.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            let mut data = vec![0.0; packed_len(m)];
+            for i in 0..m {
+                for j in 0..=i {
+                    data[row_offset(i) + j] = a[(i, j)];
+                }
+            }
+            let mut ws = Workspace::new(m);
+            let (fmin, fmax) = extreme_eigenvalues(&data, m, &mut ws);
+            assert!((fmin - lmin).abs() < 1e-10 * lmax, "m={m}: {fmin} vs {lmin}");
+            assert!((fmax - lmax).abs() < 1e-10 * lmax, "m={m}: {fmax} vs {lmax}");
+        }
+    }
+
+    #[test]
+    fn index_names_parse() {
+        assert_eq!("o2".parse::<Index>().unwrap(), Index::O2);
+        assert_eq!("G".parse::<Index>().unwrap(), Index::O2);
+        let err = "O9".parse::<Index>().unwrap_err();
+        assert!(err.to_string().contains("O9"));
+        assert!("bogus".parse::<ColumnScaling>().is_err());
+    }
+}

@@ -1,0 +1,261 @@
+//! Rank-r updates of an information matrix, shared by the exchange and greedy strategies:
+//! exact scores of M ± G_c for many candidates (the determinant lemma for O1), and the best
+//! addition found with Rayleigh-quotient upper bounds that skip most candidates exactly.
+
+use crate::observability::{
+    Index, InfoPool, Spectrum, Workspace, add_assign, dot, extreme_eigenvectors, index_of_info,
+    packed_matvec, row_offset,
+};
+use rayon::prelude::*;
+
+/// Scores f(M + s·G_c) for candidates c, where `info` is M over `l_after` poses after the
+/// update; `sign` = +1 adds, −1 removes.
+pub(crate) fn score_updates(
+    pool: &InfoPool,
+    info: &[f64],
+    l_after: usize,
+    cands: &[usize],
+    sign: f64,
+    index: Index,
+) -> Vec<f64> {
+    let m = pool.m;
+    if index == Index::O1
+        && let Some(chol) = Cholesky::new(info, m)
+    {
+        let logdet = chol.logdet();
+        return cands
+            .par_iter()
+            .with_min_len(16)
+            .map_init(
+                || vec![0.0; 6 * m],
+                |w, &c| match chol.lemma_logdet_ratio(pool.k_of(c), sign, w) {
+                    Some(r) => Index::O1.value(Spectrum::LogDet(logdet + r), m, l_after),
+                    None => 0.0,
+                },
+            )
+            .collect();
+    }
+    cands
+        .par_iter()
+        .with_min_len(16)
+        .map_init(
+            || (Workspace::new(m), pool.new_info()),
+            |(ws, buf), &c| {
+                buf.copy_from_slice(info);
+                add_assign(buf, pool.info_of(c), sign);
+                index_of_info(buf, m, l_after, index, ws)
+            },
+        )
+        .collect()
+}
+
+/// Relative safety margin on the Rayleigh-quotient bounds (rounding of bound vs. value).
+const BOUND_MARGIN: f64 = 1e-9;
+
+/// The best candidate c for f(A + G_c) over `l_after` poses: (position in `cands`, value,
+/// number of exact evaluations). Only candidates whose value could exceed `floor` count;
+/// None when none does.
+///
+/// Exact, but for O2–O4 most candidates are skipped by upper bounds: for unit vectors u, w
+/// (the eigenvectors of λ_min and λ_max of A), λ_min(A + G_c) ≤ uᵀAu + ‖K_c u‖² and
+/// λ_max(A + G_c) ≥ wᵀAw + ‖K_c w‖² (Rayleigh quotients), which bound each index from
+/// above. Candidates are evaluated exactly in decreasing order of their bound until the bound
+/// falls below the best value found. Ties go to the lowest position, as in a full scan.
+pub(crate) fn best_addition(
+    pool: &InfoPool,
+    a: &[f64],
+    l_after: usize,
+    cands: &[usize],
+    index: Index,
+    floor: f64,
+) -> (Option<(usize, f64)>, u64) {
+    if cands.is_empty() {
+        return (None, 0);
+    }
+    if matches!(index, Index::O1 | Index::O5) {
+        let scores = score_updates(pool, a, l_after, cands, 1.0, index);
+        let best = argmax(&scores)
+            .filter(|&i| scores[i] > floor)
+            .map(|i| (i, scores[i]));
+        return (best, cands.len() as u64);
+    }
+    let bounds = rayleigh_bounds(pool, a, cands, index);
+    let m = pool.m;
+    let mut order: Vec<usize> = (0..cands.len()).collect();
+    order.sort_by(|&x, &y| bounds[y].total_cmp(&bounds[x]).then(x.cmp(&y)));
+    let mut best: Option<(usize, f64)> = None;
+    let mut evaluations = 0u64;
+    // Evaluate in chunks so the exact evaluations can run in parallel.
+    let chunk = 8 * rayon::current_num_threads().max(1);
+    let mut start = 0;
+    while start < order.len() {
+        let threshold = best.map_or(floor, |b| b.1.max(floor));
+        if bounds[order[start]] < threshold || (best.is_none() && bounds[order[start]] <= floor) {
+            break;
+        }
+        let end = (start + chunk).min(order.len());
+        let batch: Vec<usize> = order[start..end]
+            .iter()
+            .cloned()
+            .filter(|&i| bounds[i] >= threshold)
+            .collect();
+        let values: Vec<f64> = batch
+            .par_iter()
+            .map_init(
+                || (Workspace::new(m), pool.new_info()),
+                |(ws, buf), &i| {
+                    buf.copy_from_slice(a);
+                    add_assign(buf, pool.info_of(cands[i]), 1.0);
+                    index_of_info(buf, m, l_after, index, ws)
+                },
+            )
+            .collect();
+        evaluations += batch.len() as u64;
+        for (&i, &v) in batch.iter().zip(&values) {
+            if v > floor && best.is_none_or(|(bi, bv)| v > bv || (v == bv && i < bi)) {
+                best = Some((i, v));
+            }
+        }
+        start = end;
+    }
+    (best, evaluations)
+}
+
+/// Upper bounds of f(A + G_c) for every candidate, from Rayleigh quotients (see
+/// [`best_addition`]); for O2–O4.
+fn rayleigh_bounds(pool: &InfoPool, a: &[f64], cands: &[usize], index: Index) -> Vec<f64> {
+    let m = pool.m;
+    let mut ws = Workspace::new(m);
+    let (u, w) = match extreme_eigenvectors(a, m, &mut ws) {
+        Some(uw) => uw,
+        None => {
+            let full = nalgebra::DMatrix::from_fn(m, m, |i, j| {
+                let (r, c) = if i >= j { (i, j) } else { (j, i) };
+                a[row_offset(r) + c]
+            });
+            let eig = nalgebra::SymmetricEigen::new(full);
+            let (mut imin, mut imax) = (0, 0);
+            for k in 0..m {
+                if eig.eigenvalues[k] < eig.eigenvalues[imin] {
+                    imin = k;
+                }
+                if eig.eigenvalues[k] > eig.eigenvalues[imax] {
+                    imax = k;
+                }
+            }
+            (
+                eig.eigenvectors.column(imin).iter().cloned().collect(),
+                eig.eigenvectors.column(imax).iter().cloned().collect(),
+            )
+        }
+    };
+    let mut tmp = vec![0.0; m];
+    let mut rayleigh = |x: &[f64]| -> f64 {
+        packed_matvec(a, m, x, &mut tmp);
+        x.iter().zip(&tmp).map(|(p, q)| p * q).sum::<f64>() / x.iter().map(|v| v * v).sum::<f64>()
+    };
+    let (ru, rw) = (rayleigh(&u), rayleigh(&w));
+    let (nu, nw) = (
+        u.iter().map(|x| x * x).sum::<f64>(),
+        w.iter().map(|x| x * x).sum::<f64>(),
+    );
+    let bounds: Vec<f64> = cands
+        .par_iter()
+        .with_min_len(64)
+        .map(|&c| {
+            let k = pool.k_of(c);
+            let (mut ku, mut kw) = (0.0, 0.0);
+            for r in 0..6 {
+                let row = &k[r * m..(r + 1) * m];
+                let a = dot(row, &u);
+                let b = dot(row, &w);
+                ku += a * a;
+                kw += b * b;
+            }
+            let lmin_ub = (ru + ku / nu).max(0.0);
+            let lmax_lb = rw + kw / nw;
+            let extremes = Spectrum::Extremes {
+                lmin: lmin_ub,
+                lmax: lmax_lb,
+            };
+            index.value(extremes, m, 0) * (1.0 + BOUND_MARGIN)
+        })
+        .collect();
+    bounds
+}
+
+/// Cholesky factor of M for determinant-lemma updates.
+pub(crate) struct Cholesky {
+    l: Vec<f64>,
+    m: usize,
+}
+
+impl Cholesky {
+    pub(crate) fn new(a: &[f64], m: usize) -> Option<Self> {
+        let mut l = Vec::new();
+        crate::observability::cholesky_logdet(a, m, &mut l)?;
+        Some(Cholesky { l, m })
+    }
+
+    pub(crate) fn logdet(&self) -> f64 {
+        2.0 * (0..self.m).map(|i| self.l[row_offset(i) + i].ln()).sum::<f64>()
+    }
+
+    /// ln det(I₆ + s·WᵀW), W = L⁻¹ Kᵀ, i.e. ln det(M + s·KᵀK) − ln det(M);
+    /// None when the updated matrix is not positive definite.
+    pub(crate) fn lemma_logdet_ratio(&self, k: &[f64], s: f64, w: &mut [f64]) -> Option<f64> {
+        let m = self.m;
+        // W (m × 6, stored column-major: column r is w[r*m..]) = L⁻¹ K_rᵀ by forward substitution.
+        for r in 0..6 {
+            let col = &mut w[r * m..(r + 1) * m];
+            let kr = &k[r * m..(r + 1) * m];
+            for i in 0..m {
+                let oi = row_offset(i);
+                let acc = kr[i] - dot(&self.l[oi..oi + i], &col[..i]);
+                col[i] = acc / self.l[oi + i];
+            }
+        }
+        let mut g = [[0.0f64; 6]; 6];
+        for a in 0..6 {
+            for b in a..6 {
+                let x = dot(&w[a * m..(a + 1) * m], &w[b * m..(b + 1) * m]);
+                g[a][b] = s * x;
+                g[b][a] = s * x;
+            }
+            g[a][a] += 1.0;
+        }
+        // ln det of the 6 × 6 SPD matrix by Cholesky.
+        let mut logdet = 0.0;
+        for j in 0..6 {
+            let mut d = g[j][j];
+            for k in 0..j {
+                d -= g[j][k] * g[j][k];
+            }
+            if !(d > 0.0) {
+                return None;
+            }
+            let d = d.sqrt();
+            g[j][j] = d;
+            logdet += 2.0 * d.ln();
+            for i in (j + 1)..6 {
+                let mut t = g[i][j];
+                for k in 0..j {
+                    t -= g[i][k] * g[j][k];
+                }
+                g[i][j] = t / d;
+            }
+        }
+        Some(logdet)
+    }
+}
+
+/// Index of the best score (ties: lowest position), or None for an empty list.
+pub(crate) fn argmax(scores: &[f64]) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (i, s) in scores.iter().enumerate() {
+        if best.is_none_or(|b| *s > scores[b]) {
+            best = Some(i);
+        }
+    }
+    best
+}
