@@ -1,0 +1,95 @@
+//! Import of the controller joint log.
+
+use super::source::{RowSource, check_time, parse_cells};
+use super::*;
+
+/// Imports the joint log. Joint limits (rad / m) come from the model.
+pub fn ingest_joints(
+    dir: &Path,
+    cfg: &JointLogConfig,
+    limits: &[(f64, f64)],
+    quarantine: &mut Vec<QuarantineRow>,
+) -> Result<Joints, IngestError> {
+    let path = dir.join(&cfg.path);
+    let src = cfg.path.clone();
+    if cfg.columns.len() != limits.len() {
+        return Err(IngestError::Config(format!(
+            "[joints] columns lists {} joints but the model has {}",
+            cfg.columns.len(),
+            limits.len()
+        )));
+    }
+    let mut rows = RowSource::open(&path, &src)?;
+    let ti = rows.column_index(&cfg.time_column, &path)?;
+    let qi: Vec<usize> = cfg
+        .columns
+        .iter()
+        .map(|c| rows.column_index(c, &path))
+        .collect::<Result<_, _>>()?;
+    let n = cfg.columns.len();
+    let mut out = Joints {
+        q: vec![Vec::new(); n],
+        ..Joints::default()
+    };
+    let mut last = None;
+    let names_t = [cfg.time_column.clone()];
+    while let Some((row, cells)) = rows.next_row(quarantine)? {
+        let row = &row;
+        let cells = &cells[..];
+        let Some(t) = parse_cells(cells, &[ti], &names_t, &src, *row, quarantine) else {
+            continue;
+        };
+        let Some(q) = parse_cells(cells, &qi, &cfg.columns, &src, *row, quarantine) else {
+            continue;
+        };
+        let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
+        // Units: declared rad but |q| > 2π is almost surely degrees.
+        let mut bad: Option<(usize, &'static str)> = None;
+        let q_si: Vec<f64> = q
+            .iter()
+            .enumerate()
+            .map(|(j, &v)| {
+                let r = match cfg.angle_unit {
+                    AngleUnit::Deg => v.to_radians(),
+                    AngleUnit::Rad => v,
+                };
+                if bad.is_none() {
+                    if cfg.angle_unit == AngleUnit::Rad && v.abs() > std::f64::consts::TAU {
+                        bad = Some((j, "wrong_unit"));
+                    } else if r < limits[j].0 || r > limits[j].1 {
+                        bad = Some((j, "joint_limit"));
+                    }
+                }
+                r
+            })
+            .collect();
+        if let Some((j, reason)) = bad {
+            quarantine.push(QuarantineRow {
+                source: src.clone(),
+                row: *row,
+                column: cfg.columns[j].clone(),
+                reason,
+                raw: cells.join(","),
+            });
+            continue;
+        }
+        if !check_time(t_ns, &mut last, &src, *row, &cfg.time_column, cells, quarantine) {
+            continue;
+        }
+        out.t_ns.push(t_ns);
+        out.source_row.push(*row);
+        for (j, v) in q_si.into_iter().enumerate() {
+            out.q[j].push(v);
+        }
+    }
+    if out.t_ns.len() < 2 {
+        return Err(IngestError::Unusable {
+            path: path.display().to_string(),
+            message: format!(
+                "only {} valid joint samples remain; see the quarantine table",
+                out.t_ns.len()
+            ),
+        });
+    }
+    Ok(out)
+}
