@@ -51,7 +51,10 @@ fn fitted_clock(session: &Path) -> poses::ClockFit {
     let sf = SessionFile::load(session).unwrap();
     let model = Model::from_toml_file(&dir.join(&sf.model)).unwrap();
     let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let (j, tr, _) = ingest::ingest_session(dir, &sf, &limits).unwrap();
+    let ingest::SessionSource::Logs { joints, tracker } = sf.source().unwrap() else {
+        panic!("a raw-log session")
+    };
+    let (j, tr, _) = ingest::ingest_session(dir, joints, tracker, &limits).unwrap();
     poses::estimate_clock(&model, &j, &tr, &sf.poses).unwrap()
 }
 

@@ -138,6 +138,7 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
     let dir = session_dir(&a.session);
     let model = load_model(&dir.join(&sf.model))?;
+    sf.check_model(&model, &a.session)?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
     for role in ["joints", "tracker", "quarantine"] {
@@ -158,6 +159,7 @@ pub fn poses(a: PosesArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
     let dir = session_dir(&a.session);
     let model = load_model(&dir.join(&sf.model))?;
+    sf.check_model(&model, &a.session)?;
     let params = a.params.into_params()?;
     let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     for role in ["joints", "tracker"] {

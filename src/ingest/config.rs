@@ -132,11 +132,30 @@ pub struct SessionFile {
     pub model: String,
     /// Recording date (YYYY-MM-DD).
     pub recorded_at: String,
-    pub joints: JointLogConfig,
-    pub tracker: TrackerLogConfig,
+    /// The raw controller log (with `tracker`), or none for a measurement-table session.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joints: Option<JointLogConfig>,
+    /// The raw tracker log (with `joints`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tracker: Option<TrackerLogConfig>,
+    /// A table of already-extracted measurements, instead of the raw logs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measurements: Option<super::table_session::MeasurementTable>,
     /// Parameters of the poses stage (defaults when absent).
     #[serde(default)]
     pub poses: super::poses::PosesParams,
+}
+
+/// What a session provides.
+#[derive(Clone, Copy, Debug)]
+pub enum SessionSource<'a> {
+    /// Raw controller and tracker logs (stages ingest and poses extract the dwells).
+    Logs {
+        joints: &'a JointLogConfig,
+        tracker: &'a TrackerLogConfig,
+    },
+    /// A table of measurements, one row per pose.
+    Table(&'a super::table_session::MeasurementTable),
 }
 
 impl SessionFile {
@@ -147,9 +166,68 @@ impl SessionFile {
             path: p.clone(),
             message: e.to_string(),
         })?;
-        toml::from_str(&text).map_err(|e| IngestError::Io {
-            path: p,
+        let sf: SessionFile = toml::from_str(&text).map_err(|e| IngestError::Io {
+            path: p.clone(),
             message: format!("invalid session file: {e}"),
+        })?;
+        sf.source()
+            .map_err(|message| IngestError::Io { path: p, message })?;
+        Ok(sf)
+    }
+
+    /// The session's source: raw logs (`[joints]` and `[tracker]`) or a measurement table
+    /// (`[measurements]`); exactly one of the two.
+    pub fn source(&self) -> Result<SessionSource<'_>, String> {
+        match (&self.joints, &self.tracker, &self.measurements) {
+            (Some(joints), Some(tracker), None) => Ok(SessionSource::Logs { joints, tracker }),
+            (None, None, Some(t)) => t.check().map(|_| SessionSource::Table(t)),
+            (_, _, Some(_)) => Err(
+                "a session gives either raw logs ([joints] and [tracker]) or a [measurements] table, not both".into(),
+            ),
+            _ => Err(
+                "the session names no input: give [joints] and [tracker] (raw logs) or [measurements] (a table of poses)"
+                    .into(),
+            ),
+        }
+    }
+
+    /// Checks the session against its model (one joint column per joint); the error names
+    /// the session file.
+    pub fn check_model(&self, model: &crate::model::Model, path: &Path) -> Result<(), IngestError> {
+        let r = match self.source() {
+            Ok(SessionSource::Logs { joints, .. }) if joints.columns.len() != model.n_joints() => {
+                Err(format!(
+                    "[joints] columns lists {} joints but the model {} has {}",
+                    joints.columns.len(),
+                    model.name,
+                    model.n_joints()
+                ))
+            }
+            Ok(SessionSource::Table(t)) => t.check_model(model),
+            Ok(_) => Ok(()),
+            Err(e) => Err(e),
+        };
+        r.map_err(|message| IngestError::Io {
+            path: path.display().to_string(),
+            message,
         })
+    }
+
+    /// The files the session reads (relative to its folder), for content hashes.
+    pub fn input_files(&self) -> Vec<&str> {
+        match self.source() {
+            Ok(SessionSource::Logs { joints, tracker }) => vec![joints.path.as_str(), tracker.path.as_str()],
+            Ok(SessionSource::Table(t)) => vec![t.path.as_str()],
+            Err(_) => Vec::new(),
+        }
+    }
+
+    /// The file quarantined tracker samples are attributed to (the tracker log or the table).
+    pub fn measurement_file(&self) -> &str {
+        match self.source() {
+            Ok(SessionSource::Logs { tracker, .. }) => &tracker.path,
+            Ok(SessionSource::Table(t)) => &t.path,
+            Err(_) => "",
+        }
     }
 }

@@ -13,10 +13,12 @@ mod config;
 mod joints;
 pub mod poses;
 mod source;
+pub mod table_session;
 mod tracker;
 
 pub use config::{
-    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, TimeUnit, TrackerKind, TrackerLogConfig,
+    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, SessionSource, TimeUnit, TrackerKind,
+    TrackerLogConfig,
 };
 pub use joints::ingest_joints;
 pub use tracker::ingest_tracker;
@@ -84,17 +86,18 @@ pub struct Tracker {
 /// not depend on scheduling.
 pub fn ingest_session(
     dir: &Path,
-    session: &SessionFile,
+    joints: &JointLogConfig,
+    tracker: &TrackerLogConfig,
     limits: &[(f64, f64)],
 ) -> Result<(Joints, Tracker, Vec<QuarantineRow>), IngestError> {
     let (jr, tr) = std::thread::scope(|s| {
         let j = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_joints(dir, &session.joints, limits, &mut q).map(|j| (j, q))
+            ingest_joints(dir, joints, limits, &mut q).map(|j| (j, q))
         });
         let t = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_tracker(dir, &session.tracker, &mut q).map(|t| (t, q))
+            ingest_tracker(dir, tracker, &mut q).map(|t| (t, q))
         });
         (j.join(), t.join())
     });

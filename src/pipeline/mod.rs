@@ -232,6 +232,7 @@ impl<'o> Run<'o> {
         let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let model_path = session_dir.join(&session.model);
         let model = Model::from_toml_file(&model_path)?;
+        session.check_model(&model, &session_path)?;
         let forced = match &opts.from {
             Some(name) => downstream_of(instances, name)?,
             None => BTreeSet::new(),
@@ -246,8 +247,8 @@ impl<'o> Run<'o> {
         let common = BTreeMap::from([(format!("model:{}", session.model), hash(&model_path)?)]);
         let mut logs = BTreeMap::new();
         logs.insert("session.toml".to_string(), hash(&session_path)?);
-        for f in [&session.joints.path, &session.tracker.path] {
-            logs.insert(f.clone(), hash(&session_dir.join(f))?);
+        for f in session.input_files() {
+            logs.insert(f.to_string(), hash(&session_dir.join(f))?);
         }
         let external = BTreeMap::from([(external_key(External::SessionLogs), logs)]);
         Ok(Run {

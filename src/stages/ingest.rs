@@ -1,9 +1,11 @@
 //! Stage `ingest`: the session's raw joint and tracker logs → `joints`, `tracker`,
-//! `quarantine` (see [`crate::ingest`]).
+//! `quarantine` (see [`crate::ingest`]). For a session given as a measurement table
+//! ([`crate::ingest::table_session`]) it checks the table's rows (quarantine) and writes
+//! empty `joints` and `tracker` tables.
 
 use super::params::Check;
 use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
-use crate::ingest;
+use crate::ingest::{self, IngestError, SessionSource, table_session};
 use crate::table::codec;
 
 crate::stage_params! {
@@ -31,14 +33,34 @@ impl StageKind for Ingest {
 
     fn run(ctx: &StageCtx, _p: &IngestParams) -> Result<Outputs, StageError> {
         let s = ctx.session()?;
-        let limits: Vec<(f64, f64)> = ctx.model.joints.iter().map(|j| (j.lower, j.upper)).collect();
-        let (joints, tracker, q) = ingest::ingest_session(s.dir, s.file, &limits)?;
+        let source = s.file.source().map_err(IngestError::Config)?;
+        let (joints, tracker, q, counts) = match source {
+            SessionSource::Logs { joints, tracker } => {
+                let limits: Vec<(f64, f64)> = ctx.model.joints.iter().map(|j| (j.lower, j.upper)).collect();
+                let (j, t, q) = ingest::ingest_session(s.dir, joints, tracker, &limits)?;
+                let counts = format!(
+                    "{} joint samples, {} tracker samples ({} flagged invalid)",
+                    j.t_ns.len(),
+                    t.t_ns.len(),
+                    t.invalid_t_ns.len()
+                );
+                (j, t, q, counts)
+            }
+            SessionSource::Table(table) => {
+                // No streams: the poses stage reads the table itself; here its rows are checked.
+                let mut q = Vec::new();
+                let poses = table_session::read_measurement_table(s.dir, table, ctx.model, &mut q)?;
+                let j = ingest::Joints {
+                    q: vec![Vec::new(); ctx.model.n_joints()],
+                    ..Default::default()
+                };
+                let counts = format!("{} measurements in {}", poses.len(), table.path);
+                (j, ingest::Tracker::default(), q, counts)
+            }
+        };
         let note = format!(
-            "ingest {}: {} joint samples, {} tracker samples ({} flagged invalid); quarantined {} rows: {}",
+            "ingest {}: {counts}; quarantined {} rows: {}",
             s.file.robot,
-            joints.t_ns.len(),
-            tracker.t_ns.len(),
-            tracker.invalid_t_ns.len(),
             q.len(),
             ingest::count_reasons(&q)
         );

@@ -3,8 +3,8 @@
 //! section, then from [`PosesParams::default`](crate::ingest::poses::PosesParams).
 
 use super::params::Check;
-use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::ingest::{self, poses};
+use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
+use crate::ingest::{self, IngestError, SessionSource, poses, table_session};
 use crate::table::codec;
 
 crate::stage_params! {
@@ -63,9 +63,24 @@ impl StageKind for Poses {
         Port::one("poses", "poses"),
         Port::one("poses_quarantine", "quarantine"),
     ];
+    const EXTERNAL: &'static [External] = &[External::SessionLogs];
 
     fn run(ctx: &StageCtx, p: &PosesStageParams) -> Result<Outputs, StageError> {
         let s = ctx.session()?;
+        if let SessionSource::Table(table) = s.file.source().map_err(IngestError::Config)? {
+            // One pose per accepted row; the rejected ones are in ingest's quarantine.
+            let poses = table_session::read_measurement_table(s.dir, table, ctx.model, &mut Vec::new())?;
+            let note = format!(
+                "poses {}: {} poses from the measurement table {}",
+                s.file.robot,
+                poses.len(),
+                table.path
+            );
+            return Ok(Outputs::new()
+                .table("poses", codec::encode_dwell_poses(&poses)?)
+                .table("poses_quarantine", codec::encode_quarantine(&[])?)
+                .note(note));
+        }
         let (j, t) = (ctx.input("joints")?, ctx.input("tracker")?);
         let joints = codec::decode_joints(&j.df, ctx.model.n_joints(), j.path())?;
         let tracker = codec::decode_tracker(t.df.clone(), t.path())?;
@@ -76,7 +91,7 @@ impl StageKind for Poses {
             &joints,
             &tracker,
             &params,
-            &s.file.tracker.path,
+            s.file.measurement_file(),
             &mut q,
         )?;
         let note = format!(
