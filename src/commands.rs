@@ -745,6 +745,7 @@ fn run_fleet_cmd(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         out.display()
     );
+    println!("report: {}", poecal::report::write_fleet(&out)?.display());
     if count("failed") > 0 {
         bail!(
             "{} of {} sessions failed (see the sessions table)",
@@ -797,6 +798,7 @@ fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
         report.out.display()
     );
     print_summary(&report.out)?;
+    println!("  report: {}", poecal::report::write_run(&report.out)?.display());
     Ok(())
 }
 

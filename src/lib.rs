@@ -40,6 +40,7 @@ pub mod lie;
 pub mod model;
 pub mod observability;
 pub mod pipeline;
+pub mod report;
 pub mod schema;
 pub mod select;
 pub mod sim;

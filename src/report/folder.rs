@@ -1,0 +1,232 @@
+//! The tables of an output folder, identified by their schema and grouped into runs.
+//!
+//! A table's kind is the `poecal.table` key of its Parquet metadata (the schema it was
+//! written with); a file without it (a CSV, an older poecal) is taken by its name. Kinds
+//! that several tables share are told apart by name: `measured_poses` is the pool, the
+//! verification poses or all registered poses; `quarantine` is the ingest or the poses
+//! quarantine. A table's run is its name less the kind (`verification_ga_O2` → `ga_O2`,
+//! the bare name → `main`); a run whose name ends in `_<number>` belongs to a matrix
+//! family (the paper's Exp. 2: `size50_3`).
+
+use super::ReportError;
+use crate::table;
+use polars::prelude::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// One table file of the folder.
+#[derive(Clone, Debug)]
+pub struct Entry {
+    /// Schema (from the metadata) or, without metadata, the file name's best match.
+    pub kind: String,
+    /// File stem.
+    pub name: String,
+    pub path: PathBuf,
+}
+
+/// The tables of a pipeline output folder.
+pub struct Folder {
+    pub dir: PathBuf,
+    pub entries: Vec<Entry>,
+}
+
+/// The `poecal.table` key of a Parquet file's metadata, if any.
+pub fn schema_key(path: &Path) -> Result<Option<String>, ReportError> {
+    let f = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
+    let mut r = ParquetReader::new(f);
+    let md = r.get_metadata().map_err(|e| read_err(path, e))?;
+    Ok(md.key_value_metadata().as_ref().and_then(|kv| {
+        kv.iter()
+            .find(|k| k.key == "poecal.table")
+            .and_then(|k| k.value.clone())
+    }))
+}
+
+pub fn read_err(path: &Path, e: impl std::fmt::Display) -> ReportError {
+    ReportError::Read {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// The kind of a table named `name` without metadata: the longest schema name it starts with.
+fn kind_by_name(name: &str) -> String {
+    let mut best = "";
+    for k in crate::schema::table_names() {
+        if (name == k || name.starts_with(&format!("{k}_"))) && k.len() > best.len() {
+            best = k;
+        }
+    }
+    if best.is_empty() {
+        name.to_string()
+    } else {
+        best.to_string()
+    }
+}
+
+/// The run of table `name` of kind `kind` (see the module docs).
+pub fn run_of(kind: &str, name: &str) -> String {
+    match name.strip_prefix(kind) {
+        Some("") => "main".into(),
+        Some(rest) if rest.starts_with('_') => rest.trim_start_matches('_').to_string(),
+        _ => name.to_string(),
+    }
+}
+
+/// A member of a matrix family (`size50_3`).
+pub fn is_family(run: &str) -> bool {
+    run.rsplit_once('_')
+        .is_some_and(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+}
+
+impl Folder {
+    /// Lists and identifies the Parquet tables of `dir`.
+    pub fn open(dir: &Path) -> Result<Folder, ReportError> {
+        let rd = std::fs::read_dir(dir).map_err(|e| read_err(dir, e))?;
+        let mut entries = Vec::new();
+        for e in rd.flatten() {
+            let path = e.path();
+            let Some(name) = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .and_then(|n| n.strip_suffix(".parquet"))
+                .filter(|n| !n.starts_with('.'))
+                .map(str::to_string)
+            else {
+                continue;
+            };
+            let kind = schema_key(&path)?.unwrap_or_else(|| kind_by_name(&name));
+            entries.push(Entry { kind, name, path });
+        }
+        if entries.is_empty() {
+            return Err(ReportError::Empty(dir.display().to_string()));
+        }
+        entries.sort_by(|a, b| a.name.cmp(&b.name));
+        Ok(Folder {
+            dir: dir.to_path_buf(),
+            entries,
+        })
+    }
+
+    /// Tables of one kind, by run (sorted by run name).
+    pub fn runs(&self, kind: &str) -> BTreeMap<String, &Entry> {
+        self.entries
+            .iter()
+            .filter(|e| e.kind == kind)
+            .map(|e| (run_of(kind, &e.name), e))
+            .collect()
+    }
+
+    /// The table `name`, when the folder has it.
+    pub fn named(&self, name: &str) -> Option<&Entry> {
+        self.entries.iter().find(|e| e.name == name)
+    }
+
+    /// Reads the table `name`, when the folder has it.
+    pub fn read(&self, name: &str) -> Result<Option<DataFrame>, ReportError> {
+        self.named(name).map(|e| read(&e.path)).transpose()
+    }
+
+    /// The table of `kind` and `run` (e.g. the verification of run `ga_O2`).
+    pub fn of_run(&self, kind: &str, run: &str) -> Option<&Entry> {
+        self.runs(kind).get(run).copied()
+    }
+}
+
+pub fn read(path: &Path) -> Result<DataFrame, ReportError> {
+    Ok(table::read_table(path)?)
+}
+
+pub fn f64s(df: &DataFrame, c: &str) -> Result<Vec<f64>, ReportError> {
+    Ok(df
+        .column(c)
+        .and_then(|s| s.cast(&DataType::Float64))
+        .map_err(|e| read_err(Path::new(c), e))?
+        .f64()
+        .map_err(|e| read_err(Path::new(c), e))?
+        .iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect())
+}
+
+pub fn i64s(df: &DataFrame, c: &str) -> Result<Vec<i64>, ReportError> {
+    Ok(df
+        .column(c)
+        .and_then(|s| s.cast(&DataType::Int64))
+        .map_err(|e| read_err(Path::new(c), e))?
+        .i64()
+        .map_err(|e| read_err(Path::new(c), e))?
+        .iter()
+        .map(|v| v.unwrap_or(0))
+        .collect())
+}
+
+pub fn strs(df: &DataFrame, c: &str) -> Result<Vec<String>, ReportError> {
+    Ok(df
+        .column(c)
+        .map_err(|e| read_err(Path::new(c), e))?
+        .str()
+        .map_err(|e| read_err(Path::new(c), e))?
+        .iter()
+        .map(|v| v.unwrap_or("").to_string())
+        .collect())
+}
+
+/// Every `part-*.parquet` below `OUT/<table>/`, with the Hive partition values of its path
+/// (`robot=…/date=…/session=…`) as string columns.
+pub fn read_dataset(out: &Path, table_name: &str) -> Result<Option<DataFrame>, ReportError> {
+    let root = out.join(table_name);
+    let mut files = Vec::new();
+    let mut stack = vec![root.clone()];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else { continue };
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+            {
+                files.push(p);
+            }
+        }
+    }
+    files.sort();
+    let mut acc: Option<DataFrame> = None;
+    for f in files {
+        let mut df = read(&f)?;
+        let h = df.height();
+        let rel = f.strip_prefix(&root).unwrap_or(&f).to_path_buf();
+        for part in rel.components() {
+            let s = part.as_os_str().to_string_lossy();
+            if let Some((k, v)) = s.split_once('=')
+                && df.column(k).is_err()
+            {
+                df.with_column(Column::new(k.into(), vec![v.to_string(); h]))
+                    .map_err(|e| read_err(&f, e))?;
+            }
+        }
+        acc = Some(match acc {
+            None => df,
+            Some(a) => a.vstack(&df).map_err(|e| read_err(&f, e))?,
+        });
+    }
+    Ok(acc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_runs_and_families() {
+        assert_eq!(kind_by_name("verification_summary_ga_O1"), "verification_summary");
+        assert_eq!(kind_by_name("verification_ga_O1"), "verification");
+        assert_eq!(kind_by_name("pool"), "pool");
+        assert_eq!(run_of("selection", "selection"), "main");
+        assert_eq!(run_of("selection", "selection_size50_3"), "size50_3");
+        assert!(is_family("size50_3") && !is_family("random50") && !is_family("ga_O4"));
+    }
+}

@@ -1,0 +1,532 @@
+//! The page of one pipeline run: summary, Fig. 4, Fig. 6, the selection against the pool,
+//! residuals per pose, parameter corrections, quarantine; the paper's figures when present.
+
+use super::ReportError;
+use super::folder::{Folder, f64s, i64s, is_family, read, strs};
+use super::html::Page;
+use super::plot::{self, CALIBRATED, Chart, GREY, Kind, NOMINAL, Series, color, num};
+use polars::prelude::DataFrame;
+use std::collections::BTreeMap;
+
+/// (set, model) → (n_poses, mean ΔP m, mean ΔR rad) of a verification_summary table.
+pub type Summary = BTreeMap<(String, String), (i64, f64, f64)>;
+
+pub fn summary_of(df: &DataFrame) -> Result<Summary, ReportError> {
+    let (set, model) = (strs(df, "set")?, strs(df, "model")?);
+    let (n, p, r) = (
+        i64s(df, "n_poses")?,
+        f64s(df, "mean_pos_err_m")?,
+        f64s(df, "mean_rot_err_rad")?,
+    );
+    Ok((0..df.height())
+        .map(|k| ((set[k].clone(), model[k].clone()), (n[k], p[k], r[k])))
+        .collect())
+}
+
+/// The runs that are not matrix-family members, with their verification summaries.
+fn headline(f: &Folder) -> Result<BTreeMap<String, Summary>, ReportError> {
+    let mut out = BTreeMap::new();
+    for (run, e) in f.runs("verification_summary") {
+        if !is_family(&run) {
+            out.insert(run, summary_of(&read(&e.path)?)?);
+        }
+    }
+    Ok(out)
+}
+
+/// The run with the smallest calibrated error on the verification poses.
+fn primary(h: &BTreeMap<String, Summary>) -> Option<String> {
+    h.iter()
+        .filter_map(|(k, s)| {
+            s.get(&("verification".into(), "calibrated".into()))
+                .map(|v| (k, v.1))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(k, _)| k.clone())
+}
+
+pub fn page(f: &Folder) -> Result<String, ReportError> {
+    let mut p = Page::new();
+    let h = headline(f)?;
+    let primary = primary(&h).unwrap_or_else(|| "main".into());
+    p.h1(&format!("poecal run report — {}", f.dir.display()));
+    p.note(&format!(
+        "{} tables. Runs: {}; the primary run (smallest calibrated error on the verification poses) is {primary}. \
+         Self-contained page: inline SVG, no scripts.",
+        f.entries.len(),
+        if h.is_empty() { "none".to_string() } else { h.keys().cloned().collect::<Vec<_>>().join(", ") }
+    ));
+    summary(&mut p, f, &h)?;
+    fig4(&mut p, f)?;
+    fig6(&mut p, f)?;
+    selection(&mut p, f, &primary)?;
+    residuals(&mut p, f, &primary)?;
+    parameters(&mut p, f, &primary)?;
+    quarantine(&mut p, f)?;
+    super::paper::sections(&mut p, f)?;
+    Ok(p.finish(&format!("poecal report {}", f.dir.display())))
+}
+
+fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<(), ReportError> {
+    p.h2("summary", "Run summary");
+    let mut lines = Vec::new();
+    if let Some(poses) = f.read("poses")? {
+        let dwells = match f.read("poses_quarantine")? {
+            Some(q) => strs(&q, "source")?.iter().filter(|s| *s == "poses").count(),
+            None => 0,
+        };
+        let ingest = f.read("quarantine")?.map(|q| q.height()).unwrap_or(0);
+        lines.push(format!(
+            "poses: {} found, {dwells} dwells quarantined; {ingest} rows quarantined at ingest",
+            poses.height()
+        ));
+    }
+    if let Some(r) = f.read("registration")? {
+        lines.push(format!(
+            "registration (nominal FK vs measured): RMS {} mm, max {} mm over {} poses",
+            num(f64s(&r, "rms_residual_m")?[0] * 1e3),
+            num(f64s(&r, "max_residual_m")?[0] * 1e3),
+            i64s(&r, "n_poses")?[0]
+        ));
+    }
+    for l in lines {
+        p.note(&l);
+    }
+    let mut rows = Vec::new();
+    for (run, s) in h {
+        let sel = f.of_run("selection", run).map(|e| read(&e.path)).transpose()?;
+        let (strategy, index) = match &sel {
+            Some(d) if d.height() > 0 => (
+                strs(d, "strategy")?[0].clone(),
+                format!(
+                    "{} {} = {}",
+                    strs(d, "index")?[0],
+                    strs(d, "index_label")?[0],
+                    num(f64s(d, "index_value")?[0])
+                ),
+            ),
+            _ => (String::new(), String::new()),
+        };
+        for set in ["calibration", "verification"] {
+            let g = |m: &str| s.get(&(set.to_string(), m.to_string())).copied();
+            if let (Some(n), Some(c)) = (g("nominal"), g("calibrated")) {
+                rows.push((
+                    false,
+                    vec![
+                        run.clone(),
+                        strategy.clone(),
+                        index.clone(),
+                        set.to_string(),
+                        n.0.to_string(),
+                        format!("{:.4}", n.1 * 1e3),
+                        format!("{:.4}", c.1 * 1e3),
+                        format!("{:.6}", n.2),
+                        format!("{:.6}", c.2),
+                    ],
+                ));
+            }
+        }
+    }
+    p.table(
+        &[
+            "run",
+            "strategy",
+            "index of the set",
+            "poses",
+            "n",
+            "ΔP nominal (mm)",
+            "ΔP calibrated (mm)",
+            "ΔR nominal (rad)",
+            "ΔR calibrated (rad)",
+        ],
+        &rows,
+        4,
+    );
+    let families = f
+        .runs("verification_summary")
+        .keys()
+        .filter(|k| is_family(k))
+        .count();
+    if families > 0 {
+        p.note(&format!(
+            "{families} more runs belong to matrix families (Fig. 5 below)."
+        ));
+    }
+    Ok(())
+}
+
+/// Fig. 4: ΔP and ΔR per iteration, every headline calibration.
+fn fig4(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
+    let runs: Vec<(String, DataFrame)> = f
+        .runs("calibration_iterations")
+        .into_iter()
+        .filter(|(k, _)| !is_family(k))
+        .map(|(k, e)| read(&e.path).map(|d| (k, d)))
+        .collect::<Result<_, _>>()?;
+    if runs.is_empty() {
+        return Ok(());
+    }
+    p.h2("fig4", "Calibration: ΔP and ΔR per iteration (Fig. 4)");
+    p.note(
+        "Mean deviations on the calibration poses (eqs. 10–11); iteration 0 is the nominal model. Log scale.",
+    );
+    let mut cp = Chart::new("ΔP per iteration", "iteration", "ΔP (mm)");
+    let mut cr = Chart::new("ΔR per iteration", "iteration", "ΔR (rad)");
+    cp.log_y = true;
+    cr.log_y = true;
+    for (k, (run, d)) in runs.iter().enumerate() {
+        let it: Vec<f64> = i64s(d, "iteration")?.iter().map(|i| *i as f64).collect();
+        let (dp, dr) = (f64s(d, "mean_pos_err_m")?, f64s(d, "mean_rot_err_rad")?);
+        let pts = |v: &[f64], s: f64| it.iter().zip(v).map(|(x, y)| (*x, y * s)).collect::<Vec<_>>();
+        cp.series.push(Series::new(
+            run.clone(),
+            color(k),
+            Kind::LineMarkers,
+            pts(&dp, 1e3),
+        ));
+        cr.series.push(Series::new(
+            run.clone(),
+            color(k),
+            Kind::LineMarkers,
+            pts(&dr, 1.0),
+        ));
+    }
+    p.figures(vec![plot::xy(&cp)?, plot::xy(&cr)?]);
+    Ok(())
+}
+
+/// Fig. 6: best, mean and worst index of the GA population per generation, per run.
+fn fig6(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
+    let mut svgs = Vec::new();
+    for (run, e) in f.runs("selection_history") {
+        let d = read(&e.path)?;
+        if is_family(&run) || d.height() < 2 {
+            continue;
+        }
+        let label = match f.of_run("selection", &run).map(|e| read(&e.path)).transpose()? {
+            Some(s) if s.height() > 0 => {
+                format!("{} ({})", strs(&s, "index_label")?[0], strs(&s, "index")?[0])
+            }
+            _ => String::new(),
+        };
+        let g: Vec<f64> = i64s(&d, "generation")?.iter().map(|x| *x as f64).collect();
+        let mut c = Chart::new(format!("{run}: {label}"), "generation", "index value");
+        for (k, (col, name)) in [("best", "best"), ("mean", "mean"), ("worst", "worst")]
+            .iter()
+            .enumerate()
+        {
+            let v = f64s(&d, col)?;
+            let cl = if k == 2 { GREY } else { color(k) };
+            c.series.push(Series::new(
+                *name,
+                cl,
+                Kind::Line,
+                g.iter().copied().zip(v).collect(),
+            ));
+        }
+        svgs.push(plot::xy(&c)?);
+    }
+    if !svgs.is_empty() {
+        p.h2("fig6", "Pose selection: GA fitness per generation (Fig. 6)");
+        p.note("Index value of the population's best, mean and worst set per generation (larger is better).");
+        p.figures(svgs);
+    }
+    Ok(())
+}
+
+/// The selected poses against the candidate pool: index values and joint coverage.
+fn selection(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError> {
+    let sels = f.runs("selection");
+    if sels.is_empty() {
+        return Ok(());
+    }
+    p.h2("selection", "Selected poses against the candidate pool");
+    let mut rows = Vec::new();
+    let mut bars = Vec::new();
+    for (run, e) in &sels {
+        let s = read(&e.path)?;
+        if is_family(run) || s.height() == 0 {
+            continue;
+        }
+        let v = f64s(&s, "index_value")?[0];
+        let hist = f
+            .of_run("selection_history", run)
+            .map(|e| read(&e.path))
+            .transpose()?;
+        let g0 = match &hist {
+            Some(h) if h.height() > 1 => {
+                Some((f64s(h, "best")?[0], f64s(h, "mean")?[0], f64s(h, "worst")?[0]))
+            }
+            _ => None,
+        };
+        rows.push((
+            false,
+            vec![
+                run.clone(),
+                strs(&s, "strategy")?[0].clone(),
+                format!("{} {}", strs(&s, "index")?[0], strs(&s, "index_label")?[0]),
+                s.height().to_string(),
+                num(v),
+                g0.map(|g| num(g.1)).unwrap_or_default(),
+                g0.map(|g| format!("{:.2}×", v / g.1)).unwrap_or_default(),
+            ],
+        ));
+        if run == primary
+            && let Some(g) = g0
+        {
+            bars = vec![
+                (format!("selected ({run})"), v),
+                ("gen. 0 best".into(), g.0),
+                ("gen. 0 mean".into(), g.1),
+                ("gen. 0 worst".into(), g.2),
+            ];
+        }
+    }
+    p.note("Generation 0 of the GA is a population of random sets drawn from the pool: its mean is what a random choice of as many poses gives.");
+    p.table(
+        &[
+            "run",
+            "strategy",
+            "index",
+            "poses",
+            "value",
+            "random sets (gen. 0 mean)",
+            "selected / random",
+        ],
+        &rows,
+        3,
+    );
+    let mut svgs = Vec::new();
+    if !bars.is_empty() {
+        let mut c = Chart::new(
+            format!("index value, {primary} vs random sets"),
+            "",
+            "index value",
+        );
+        c.y_zero = true;
+        c.x_names = bars.iter().map(|b| b.0.clone()).collect();
+        for (k, b) in bars.iter().enumerate() {
+            let cl = if k == 0 { color(1) } else { GREY };
+            c.series
+                .push(Series::new("", cl, Kind::Bars(0.6), vec![(k as f64, b.1)]));
+        }
+        svgs.push(plot::xy(&c)?);
+    }
+    if let (Some(pool), Some(sel)) = (f.read("pool")?, f.of_run("selection", primary)) {
+        svgs.push(coverage(&pool, &read(&sel.path)?, primary)?);
+    }
+    p.figures(svgs);
+    Ok(())
+}
+
+/// Joint coverage: every joint's values over the pool (grey) and the selected poses.
+fn coverage(pool: &DataFrame, sel: &DataFrame, run: &str) -> Result<String, ReportError> {
+    let ids = i64s(pool, "pose_id")?;
+    let chosen: std::collections::BTreeSet<i64> = i64s(sel, "pose_id")?.into_iter().collect();
+    let n = (1..)
+        .take_while(|i| pool.column(&format!("q_{i}")).is_ok())
+        .count();
+    let mut c = Chart::new(
+        format!("joint coverage: pool vs selected ({run})"),
+        "joint",
+        "q (deg)",
+    );
+    c.x_names = (1..=n).map(|i| format!("q{i}")).collect();
+    c.size = (560, 300);
+    let (mut all, mut picked) = (Vec::new(), Vec::new());
+    for i in 0..n {
+        let q = f64s(pool, &format!("q_{}", i + 1))?;
+        for (k, id) in ids.iter().enumerate() {
+            let deg = q[k].to_degrees();
+            if chosen.contains(id) {
+                picked.push((i as f64 + 0.15, deg));
+            } else {
+                all.push((i as f64 - 0.15, deg));
+            }
+        }
+    }
+    c.series.push(Series::new("pool", GREY, Kind::Markers(2), all));
+    c.series.push(Series::new(
+        format!("selected ({})", chosen.len()),
+        color(1),
+        Kind::Markers(3),
+        picked,
+    ));
+    plot::xy(&c)
+}
+
+/// Residuals per pose, before and after, for the primary run; verification poses apart.
+fn residuals(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError> {
+    let Some(e) = f.of_run("verification", primary) else {
+        return Ok(());
+    };
+    let d = read(&e.path)?;
+    let (ids, set) = (i64s(&d, "pose_id")?, strs(&d, "set")?);
+    let (nom, cal) = (f64s(&d, "nominal_err_pos_m")?, f64s(&d, "calibrated_err_pos_m")?);
+    p.h2(
+        "residuals",
+        &format!("Position residuals per pose, before and after calibration ({primary})"),
+    );
+    p.note("|P_a − P| per pose for the nominal (before) and calibrated (after) model; the verification poses were not used by the calibration.");
+    let mut svgs = Vec::new();
+    for (m, v, cl) in [
+        ("before (nominal)", &nom, NOMINAL),
+        ("after (calibrated)", &cal, CALIBRATED),
+    ] {
+        svgs.push(histogram(&format!("histogram {m}"), &set, v, cl)?);
+    }
+    for s in ["calibration", "verification"] {
+        let k: Vec<usize> = (0..ids.len()).filter(|&k| set[k] == s).collect();
+        let mut c = Chart::new(
+            format!("{s} poses ({})", k.len()),
+            "pose (in pose_id order)",
+            "error (mm)",
+        );
+        c.log_y = true;
+        c.size = (560, 300);
+        let mut order = k.clone();
+        order.sort_by_key(|&k| ids[k]);
+        let pts = |v: &[f64], dx: f64| {
+            order
+                .iter()
+                .enumerate()
+                .map(|(j, &k)| (j as f64 + dx, v[k] * 1e3))
+                .collect::<Vec<_>>()
+        };
+        c.series
+            .push(Series::new("before", NOMINAL, Kind::Bars(0.4), pts(&nom, -0.2)));
+        c.series
+            .push(Series::new("after", CALIBRATED, Kind::Bars(0.4), pts(&cal, 0.2)));
+        svgs.push(plot::xy(&c)?);
+    }
+    p.figures(svgs);
+    Ok(())
+}
+
+/// A histogram of `v` (m, shown in mm) with the calibration and verification poses side by side.
+fn histogram(title: &str, set: &[String], v: &[f64], cl: plot::RGBColor) -> Result<String, ReportError> {
+    let mm: Vec<f64> = v.iter().map(|x| x * 1e3).collect();
+    let (lo, hi) = mm
+        .iter()
+        .fold((f64::MAX, f64::MIN), |a, x| (a.0.min(*x), a.1.max(*x)));
+    let bins = 12usize;
+    let w = ((hi - lo) / bins as f64).max(1e-12);
+    let mut c = Chart::new(title, "position error (mm)", "poses");
+    c.y_zero = true;
+    for (j, s) in ["calibration", "verification"].iter().enumerate() {
+        let mut counts = vec![0usize; bins];
+        for (x, t) in mm.iter().zip(set) {
+            if t == s {
+                counts[(((x - lo) / w) as usize).min(bins - 1)] += 1;
+            }
+        }
+        let pts = (0..bins)
+            .map(|b| (lo + w * (b as f64 + 0.25 + 0.5 * j as f64), counts[b] as f64))
+            .collect();
+        let c2 = if j == 0 {
+            cl
+        } else {
+            plot::RGBColor(cl.0 / 2, cl.1 / 2, cl.2 / 2)
+        };
+        c.series
+            .push(Series::new(format!("{s} poses"), c2, Kind::Bars(w * 0.45), pts));
+    }
+    plot::xy(&c)
+}
+
+/// Parameter corrections with ±2σ, translational and rotational apart, and their table.
+fn parameters(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError> {
+    let Some(e) = f.of_run("parameters", primary) else {
+        return Ok(());
+    };
+    let d = read(&e.path)?;
+    let (names, comp) = (strs(&d, "name")?, strs(&d, "component")?);
+    let (val, std) = (f64s(&d, "value")?, f64s(&d, "std")?);
+    p.h2(
+        "parameters",
+        &format!("Parameter corrections with their uncertainty ({primary})"),
+    );
+    p.note("Total correction of each identifiable frame component relative to the nominal model, with ±2σ (σ from the residual variance and (KᵀK)⁻¹).");
+    let mut svgs = Vec::new();
+    for (prefix, unit, scale) in [("v", "mm", 1e3), ("w", "mrad", 1e3)] {
+        let k: Vec<usize> = (0..names.len())
+            .filter(|&k| comp[k].starts_with(prefix))
+            .collect();
+        if k.is_empty() {
+            continue;
+        }
+        let title = if prefix == "v" {
+            "translation corrections δv"
+        } else {
+            "rotation corrections δω"
+        };
+        svgs.push(plot::value_errors(
+            &format!("{title} ± 2σ ({unit})"),
+            unit,
+            &k.iter().map(|&k| names[k].clone()).collect::<Vec<_>>(),
+            &k.iter().map(|&k| val[k] * scale).collect::<Vec<_>>(),
+            &k.iter().map(|&k| 2.0 * std[k] * scale).collect::<Vec<_>>(),
+            color(0),
+        )?);
+    }
+    p.figures(svgs);
+    let rows: Vec<(bool, Vec<String>)> = (0..names.len())
+        .map(|k| {
+            let unit = if comp[k].starts_with('v') { "mm" } else { "mrad" };
+            let sig = if std[k].is_finite() && std[k] > 0.0 {
+                format!("{:.1}", val[k].abs() / std[k])
+            } else {
+                "–".into()
+            };
+            (
+                false,
+                vec![
+                    names[k].clone(),
+                    format!("{:.4} {unit}", val[k] * 1e3),
+                    format!("{:.4} {unit}", std[k] * 1e3),
+                    sig,
+                ],
+            )
+        })
+        .collect();
+    p.table(&["parameter", "correction", "σ", "|correction| / σ"], &rows, 1);
+    Ok(())
+}
+
+/// Quarantine reasons of ingest and poses: counts and a chart.
+fn quarantine(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
+    let mut counts: BTreeMap<(String, String, String), usize> = BTreeMap::new();
+    for e in f.entries.iter().filter(|e| e.kind == "quarantine") {
+        let d = read(&e.path)?;
+        for (src, r) in strs(&d, "source")?.into_iter().zip(strs(&d, "reason")?) {
+            *counts.entry((e.name.clone(), src, r)).or_default() += 1;
+        }
+    }
+    p.h2("quarantine", "Quarantine");
+    if counts.is_empty() {
+        p.note("Nothing was quarantined.");
+        return Ok(());
+    }
+    let rows: Vec<(bool, Vec<String>)> = counts
+        .iter()
+        .map(|((t, s, r), n)| (false, vec![t.clone(), s.clone(), r.clone(), n.to_string()]))
+        .collect();
+    p.table(&["table", "source", "reason", "rows"], &rows, 3);
+    let mut by_reason: BTreeMap<&str, usize> = BTreeMap::new();
+    for ((_, _, r), n) in &counts {
+        *by_reason.entry(r.as_str()).or_default() += n;
+    }
+    let mut c = Chart::new("quarantined rows by reason", "", "rows (log)");
+    c.log_y = true;
+    c.x_names = by_reason.keys().map(|s| s.to_string()).collect();
+    for (k, n) in by_reason.values().enumerate() {
+        c.series.push(Series::new(
+            "",
+            color(3),
+            Kind::Bars(0.6),
+            vec![(k as f64, *n as f64)],
+        ));
+    }
+    p.figures(vec![plot::xy(&c)?]);
+    Ok(())
+}

@@ -1,0 +1,642 @@
+//! One hook per table kind: a table in, Rerun archetypes out (entity layout in `mod.rs`).
+
+use super::{Run, State, Viewer, ViewerError, col, f32s, icol, is_family, rr, scol};
+use crate::lie::Se3;
+use crate::model::Model;
+use nalgebra::Vector3;
+use polars::prelude::*;
+use std::collections::BTreeMap;
+
+/// The robot replay samples the joint log at this period (2 Hz).
+const MOTION_PERIOD_NS: i64 = 500_000_000;
+
+/// The nominal robot thick and grey, the calibrated one thin and blue on top of it (they
+/// differ by millimetres).
+const NOMINAL: (rerun::Color, f32) = (
+    rerun::Color(rerun::datatypes::Rgba32::from_rgb(190, 190, 190)),
+    6.0,
+);
+const CALIBRATED: (rerun::Color, f32) = (
+    rerun::Color(rerun::datatypes::Rgba32::from_rgb(60, 140, 255)),
+    2.0,
+);
+
+fn tc_time(t: impl IntoIterator<Item = i64>) -> rerun::TimeColumn {
+    rerun::TimeColumn::new_duration_nanos("time", t)
+}
+
+fn tc_pose(ids: impl IntoIterator<Item = i64>) -> rerun::TimeColumn {
+    rerun::TimeColumn::new_sequence("pose", ids)
+}
+
+/// The link frames of `q` as a line strip from the base origin (m).
+fn strip(model: &Model, q: &[f64]) -> Vec<[f32; 3]> {
+    let fk = model.fk_unchecked(q);
+    let mut s = vec![[0.0f32; 3]];
+    s.extend(fk.frames.iter().map(|f| f32s([f.trans.x, f.trans.y, f.trans.z])));
+    s
+}
+
+fn grey(v: u8) -> rerun::Color {
+    rerun::Color::from_rgb(v, v, v)
+}
+
+impl Viewer {
+    fn run_mut<'a>(st: &'a mut State, run: &str) -> &'a mut Run {
+        st.runs.entry(run.to_string()).or_default()
+    }
+
+    /// Pose ids that have a dwell time, with those times (per-pose entities go on both
+    /// timelines; a pose without a dwell time is left out).
+    fn timed(st: &State, ids: &[i64]) -> (Vec<usize>, Vec<i64>, Vec<i64>) {
+        let (mut ks, mut ps, mut ts) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, id) in ids.iter().enumerate() {
+            if let Some(t) = st.pose_time.get(id) {
+                ks.push(k);
+                ps.push(*id);
+                ts.push(*t);
+            }
+        }
+        (ks, ps, ts)
+    }
+
+    pub(super) fn joints(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
+        let t = icol(df, "t_ns")?;
+        let n = model.n_joints();
+        let qs: Vec<Vec<f64>> = (1..=n)
+            .map(|i| col(df, &format!("q_{i}")))
+            .collect::<Result<_, _>>()?;
+        for (i, q) in qs.iter().enumerate() {
+            let cols = rerun::Scalars::new(q.clone())
+                .columns_of_unit_batches()
+                .map_err(rr)?;
+            self.rec
+                .send_columns(format!("joints/q_{}", i + 1), [tc_time(t.iter().copied())], cols)
+                .map_err(rr)?;
+        }
+        // The robot's motion, sampled for the replay of its nominal shape.
+        let mut motion = Vec::new();
+        let mut next = i64::MIN;
+        for k in 0..t.len() {
+            if t[k] >= next {
+                motion.push((t[k], qs.iter().map(|c| c[k]).collect::<Vec<f64>>()));
+                next = t[k] + MOTION_PERIOD_NS;
+            }
+        }
+        self.robot_motion("cell/robot/nominal", model, &motion, NOMINAL)?;
+        self.state.lock().map_err(rr)?.motion = motion;
+        Ok(())
+    }
+
+    /// A robot shape at every sample of `motion`, on `time`.
+    fn robot_motion(
+        &self,
+        path: &str,
+        model: &Model,
+        motion: &[(i64, Vec<f64>)],
+        (color, width): (rerun::Color, f32),
+    ) -> Result<(), ViewerError> {
+        if motion.is_empty() {
+            return Ok(());
+        }
+        let strips: Vec<Vec<[f32; 3]>> = motion.iter().map(|(_, q)| strip(model, q)).collect();
+        let n = strips.len();
+        let cols = rerun::LineStrips3D::new(strips)
+            .with_colors(vec![color; n])
+            .with_radii(vec![rerun::Radius::new_ui_points(width); n])
+            .columns_of_unit_batches()
+            .map_err(rr)?;
+        self.rec
+            .send_columns(path, [tc_time(motion.iter().map(|m| m.0))], cols)
+            .map_err(rr)
+    }
+
+    /// A robot shape at every pose, on `pose`.
+    fn robot_poses(
+        &self,
+        path: &str,
+        model: &Model,
+        poses: &BTreeMap<i64, Vec<f64>>,
+        (color, width): (rerun::Color, f32),
+    ) -> Result<(), ViewerError> {
+        if poses.is_empty() {
+            return Ok(());
+        }
+        let strips: Vec<Vec<[f32; 3]>> = poses.values().map(|q| strip(model, q)).collect();
+        let n = strips.len();
+        let cols = rerun::LineStrips3D::new(strips)
+            .with_colors(vec![color; n])
+            .with_radii(vec![rerun::Radius::new_ui_points(width); n])
+            .columns_of_unit_batches()
+            .map_err(rr)?;
+        self.rec
+            .send_columns(path, [tc_pose(poses.keys().copied())], cols)
+            .map_err(rr)
+    }
+
+    pub(super) fn tracker(&self, df: &DataFrame) -> Result<(), ViewerError> {
+        let t = icol(df, "t_ns")?;
+        let valid: Vec<bool> = df
+            .column("valid")
+            .map_err(rr)?
+            .bool()
+            .map_err(rr)?
+            .iter()
+            .map(|v| v.unwrap_or(false))
+            .collect();
+        let get = |c: &str| -> Result<Vec<Option<f64>>, ViewerError> {
+            Ok(df.column(c).map_err(rr)?.f64().map_err(rr)?.iter().collect())
+        };
+        let (x, y, z) = (get("x_m")?, get("y_m")?, get("z_m")?);
+        let rows = icol(df, "source_row")?;
+        let (mut times, mut pts) = (Vec::new(), Vec::new());
+        let mut st = self.state.lock().map_err(rr)?;
+        for k in 0..t.len() {
+            if let (true, Some(a), Some(b), Some(c)) = (valid[k], x[k], y[k], z[k]) {
+                times.push(t[k]);
+                pts.push([a as f32, b as f32, c as f32]);
+                st.tracker_rows
+                    .insert(rows[k], (t[k], [a as f32, b as f32, c as f32]));
+            }
+        }
+        drop(st);
+        let n = pts.len();
+        let cols = rerun::Points3D::new(pts)
+            .with_colors(vec![rerun::Color::from_rgb(80, 170, 255); n])
+            .with_radii(vec![0.006f32; n])
+            .columns_of_unit_batches()
+            .map_err(rr)?;
+        self.rec
+            .send_columns("cell/tracker/samples", [tc_time(times)], cols)
+            .map_err(rr)
+    }
+
+    pub(super) fn quarantine(&self, name: &str, df: &DataFrame) -> Result<(), ViewerError> {
+        let reasons = scol(df, "reason")?;
+        let mut counts: BTreeMap<&str, usize> = Default::default();
+        for r in &reasons {
+            *counts.entry(r.as_str()).or_default() += 1;
+        }
+        let text = if counts.is_empty() {
+            format!("{name}: nothing quarantined")
+        } else {
+            let parts: Vec<String> = counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            format!("{name}: {} rows — {}", df.height(), parts.join(", "))
+        };
+        self.rec
+            .log_static(
+                format!("log/{name}"),
+                &rerun::TextLog::new(text).with_level(rerun::TextLogLevel::WARN),
+            )
+            .map_err(rr)?;
+        // Quarantined tracker samples that have a position: red points labelled with the reason.
+        let rows = icol(df, "row")?;
+        let st = self.state.lock().map_err(rr)?;
+        let (mut times, mut pts, mut labels) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, reason) in reasons.iter().enumerate() {
+            if let Some((t, p)) = st.tracker_rows.get(&rows[k])
+                && reason == "tracker_outlier"
+            {
+                times.push(*t);
+                pts.push(*p);
+                labels.push(reason.clone());
+            }
+        }
+        drop(st);
+        if !pts.is_empty() {
+            let n = pts.len();
+            let cols = rerun::Points3D::new(pts)
+                .with_colors(vec![rerun::Color::from_rgb(230, 40, 40); n])
+                .with_labels(labels)
+                .with_radii(vec![0.006f32; n])
+                .columns_of_unit_batches()
+                .map_err(rr)?;
+            self.rec
+                .send_columns(format!("cell/tracker/quarantined/{name}"), [tc_time(times)], cols)
+                .map_err(rr)?;
+        }
+        Ok(())
+    }
+
+    /// Remembers tool positions by pose (nominal FK or measured, base frame).
+    pub(super) fn remember(&self, df: &DataFrame, nominal: bool) -> Result<(), ViewerError> {
+        let ids = icol(df, "pose_id")?;
+        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
+        let mut st = self.state.lock().map_err(rr)?;
+        let map = if nominal {
+            &mut st.nominal_tool
+        } else {
+            &mut st.measured_tool
+        };
+        for k in 0..ids.len() {
+            map.insert(ids[k], f32s([x[k], y[k], z[k]]));
+        }
+        Ok(())
+    }
+
+    /// The candidate pool: remembered, and drawn as small grey points (measured tool).
+    pub(super) fn pool(&self, df: &DataFrame) -> Result<(), ViewerError> {
+        self.remember(df, false)?;
+        let ids = icol(df, "pose_id")?;
+        let mut st = self.state.lock().map_err(rr)?;
+        let pts: Vec<[f32; 3]> = ids
+            .iter()
+            .filter_map(|id| st.measured_tool.get(id).copied())
+            .collect();
+        st.pool = ids;
+        drop(st);
+        let n = pts.len();
+        self.rec
+            .log_static(
+                "cell/pool",
+                &rerun::Points3D::new(pts)
+                    .with_colors(vec![grey(150); n])
+                    .with_radii(vec![0.005f32; n]),
+            )
+            .map_err(rr)
+    }
+
+    pub(super) fn poses(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
+        let ids = icol(df, "pose_id")?;
+        let t0 = icol(df, "t_start_ns")?;
+        let n = model.n_joints();
+        let qs: Vec<Vec<f64>> = (1..=n)
+            .map(|i| col(df, &format!("q_{i}")))
+            .collect::<Result<_, _>>()?;
+        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
+        let mut pose_q = BTreeMap::new();
+        for k in 0..ids.len() {
+            pose_q.insert(ids[k], qs.iter().map(|c| c[k]).collect::<Vec<f64>>());
+        }
+        // The mean joints of each pose, on `pose` (the raw log is on `time`).
+        for (i, q) in qs.iter().enumerate() {
+            let cols = rerun::Scalars::new(q.clone())
+                .columns_of_unit_batches()
+                .map_err(rr)?;
+            self.rec
+                .send_columns(
+                    format!("joints/q_{}", i + 1),
+                    [tc_pose(ids.iter().copied())],
+                    cols,
+                )
+                .map_err(rr)?;
+        }
+        self.robot_poses("cell/robot/nominal", model, &pose_q, NOMINAL)?;
+        let pts: Vec<[f32; 3]> = (0..ids.len()).map(|k| f32s([x[k], y[k], z[k]])).collect();
+        let m = pts.len();
+        let cols = rerun::Points3D::new(pts)
+            .with_colors(vec![rerun::Color::from_rgb(255, 255, 255); m])
+            .with_radii(vec![0.012f32; m])
+            .columns_of_unit_batches()
+            .map_err(rr)?;
+        self.rec
+            .send_columns(
+                "cell/tracker/measured",
+                [tc_time(t0.iter().copied()), tc_pose(ids.iter().copied())],
+                cols,
+            )
+            .map_err(rr)?;
+        let mut st = self.state.lock().map_err(rr)?;
+        st.pose_time = ids.iter().copied().zip(t0.iter().copied()).collect();
+        st.pose_q = pose_q;
+        Ok(())
+    }
+
+    pub(super) fn registration(&self, df: &DataFrame) -> Result<(), ViewerError> {
+        let g = |c: &str| col(df, c).map(|v| v[0]);
+        let t = [g("tx_m")? as f32, g("ty_m")? as f32, g("tz_m")? as f32];
+        let q = rerun::Quaternion::from_xyzw([
+            g("qx")? as f32,
+            g("qy")? as f32,
+            g("qz")? as f32,
+            g("qw")? as f32,
+        ]);
+        self.rec
+            .log_static(
+                "cell/tracker",
+                &rerun::Transform3D::from_translation_rotation(t, q),
+            )
+            .map_err(rr)?;
+        self.rec
+            .log_static("cell", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+            .map_err(rr)?;
+        self.state.lock().map_err(rr)?.tracker_origin = Some(t);
+        for path in ["cell/tracker", "cell/base"] {
+            self.rec
+                .log_static(path, &rerun::TransformAxes3D::new(0.25))
+                .map_err(rr)?;
+        }
+        self.note(
+            "log/registration",
+            &format!("registration residual RMS {:.3} mm", g("rms_residual_m")? * 1e3),
+        )
+    }
+
+    pub(super) fn gross_errors(&self, df: &DataFrame) -> Result<(), ViewerError> {
+        let ids = icol(df, "pose_id")?;
+        let e = col(df, "err_pos_m")?;
+        let st = self.state.lock().map_err(rr)?;
+        let (ks, ps, ts) = Self::timed(&st, &ids);
+        let cols = rerun::Scalars::new(ks.iter().map(|&k| e[k] * 1e3))
+            .columns_of_unit_batches()
+            .map_err(rr)?;
+        self.rec
+            .send_columns(
+                "errors/gross_err_pos_mm",
+                [tc_time(ts.iter().copied()), tc_pose(ps.iter().copied())],
+                cols,
+            )
+            .map_err(rr)?;
+        // The gross position error as an arrow at the nominal tool (drawn 20× longer).
+        let (mut vs, mut os, mut at_t, mut at_p) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (j, id) in ps.iter().enumerate() {
+            if let (Some(n), Some(m)) = (st.nominal_tool.get(id), st.measured_tool.get(id)) {
+                vs.push([20.0 * (m[0] - n[0]), 20.0 * (m[1] - n[1]), 20.0 * (m[2] - n[2])]);
+                os.push(*n);
+                at_t.push(ts[j]);
+                at_p.push(*id);
+            }
+        }
+        drop(st);
+        self.rec
+            .log_static(
+                "errors/gross_err_pos_mm",
+                &rerun::SeriesPoints::new()
+                    .with_names(["gross error ‖P_a − P_n‖"])
+                    .with_colors([rerun::Color::from_rgb(200, 200, 200)])
+                    .with_marker_sizes([2.0]),
+            )
+            .map_err(rr)?;
+        if vs.is_empty() {
+            return Ok(());
+        }
+        let n = vs.len();
+        let cols = rerun::Arrows3D::from_vectors(vs)
+            .with_origins(os)
+            .with_colors(vec![rerun::Color::from_rgb(255, 120, 40); n])
+            .columns_of_unit_batches()
+            .map_err(rr)?;
+        self.rec
+            .send_columns("cell/robot/gross_error", [tc_time(at_t), tc_pose(at_p)], cols)
+            .map_err(rr)
+    }
+
+    pub(super) fn history(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
+        let gens: Vec<f64> = icol(df, "generation")?.iter().map(|g| *g as f64).collect();
+        for (c, dx, color) in [
+            ("best", -0.2, rerun::Color::from_rgb(90, 200, 90)),
+            ("mean", 0.2, rerun::Color::from_rgb(240, 160, 40)),
+        ] {
+            let v = col(df, c)?;
+            let x: Vec<f64> = gens.iter().map(|g| g + dx).collect();
+            self.rec
+                .log_static(
+                    format!("selection/{run}/{c}"),
+                    &rerun::BarChart::new(v)
+                        .with_abscissa(x)
+                        .with_widths([0.4f32])
+                        .with_color(color),
+                )
+                .map_err(rr)?;
+        }
+        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).history_rows = df.height();
+        Ok(())
+    }
+
+    pub(super) fn selection(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
+        let v = col(df, "index_value")?;
+        let ids = icol(df, "pose_id")?;
+        let label = match (scol(df, "index_label")?.first(), scol(df, "index")?.first()) {
+            (Some(l), Some(i)) => format!("{l} ({i})"),
+            _ => String::new(),
+        };
+        let mut st = self.state.lock().map_err(rr)?;
+        let pts: Vec<[f32; 3]> = ids
+            .iter()
+            .filter_map(|id| st.measured_tool.get(id).copied())
+            .collect();
+        let r = Self::run_mut(&mut st, run);
+        r.has_selection = true;
+        r.index_label = Some(label.clone());
+        drop(st);
+        let n = pts.len();
+        self.rec
+            .log_static(
+                format!("cell/selected/{run}"),
+                &rerun::Points3D::new(pts)
+                    .with_colors(vec![rerun::Color::from_rgb(250, 200, 0); n])
+                    .with_radii(vec![0.014f32; n]),
+            )
+            .map_err(rr)?;
+        self.note(
+            &format!("log/selection/{run}"),
+            &format!(
+                "selection {run}: {} poses, {label} = {:.6}",
+                df.height(),
+                v.first().copied().unwrap_or(f64::NAN)
+            ),
+        )
+    }
+
+    pub(super) fn iterations(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
+        let it = icol(df, "iteration")?;
+        let dp = col(df, "mean_pos_err_m")?;
+        let dr = col(df, "mean_rot_err_rad")?;
+        let rows: Vec<(i64, f64, f64)> = (0..it.len()).map(|k| (it[k], dp[k], dr[k])).collect();
+        if let (Some(a), Some(b)) = (rows.first(), rows.last()) {
+            self.note(
+                &format!("log/calibration/{run}"),
+                &format!(
+                    "calibration {run}: ΔP {:.4} → {:.4} mm, ΔR {:.6} → {:.6} rad in {} iterations",
+                    a.1 * 1e3,
+                    b.1 * 1e3,
+                    a.2,
+                    b.2,
+                    b.0
+                ),
+            )?;
+        }
+        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).iterations = rows;
+        Ok(())
+    }
+
+    /// Fig. 4 as grouped bars: every run beside the others at each iteration (logged on
+    /// finish, when the number of runs is known).
+    pub(super) fn iteration_bars(&self, runs: &BTreeMap<String, Run>) -> Result<(), ViewerError> {
+        let head: Vec<(&String, &Run)> = runs
+            .iter()
+            .filter(|(k, r)| !is_family(k) && !r.iterations.is_empty())
+            .collect();
+        let w = 0.8 / head.len().max(1) as f64;
+        for (j, (run, r)) in runs.iter().filter(|(_, r)| !r.iterations.is_empty()).enumerate() {
+            let k = head.iter().position(|(h, _)| *h == run);
+            let dx = k.map(|k| (k as f64 - (head.len() as f64 - 1.0) / 2.0) * w);
+            let color = super::layout::palette(k.unwrap_or(j));
+            let x: Vec<f64> = r
+                .iterations
+                .iter()
+                .map(|i| i.0 as f64 + dx.unwrap_or(0.0))
+                .collect();
+            for (c, v) in [
+                (
+                    "dP_mm",
+                    r.iterations.iter().map(|i| i.1 * 1e3).collect::<Vec<_>>(),
+                ),
+                ("dR_rad", r.iterations.iter().map(|i| i.2).collect()),
+            ] {
+                self.rec
+                    .log_static(
+                        format!("calibration/{run}/{c}"),
+                        &rerun::BarChart::new(v)
+                            .with_abscissa(x.clone())
+                            .with_widths([(if dx.is_some() { w } else { 0.8 }) as f32])
+                            .with_color(color),
+                    )
+                    .map_err(rr)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The calibrated robot beside the nominal one, along the motion and at every pose
+    /// (matrix-family runs are left out: they are many and never in the layout).
+    pub(super) fn calibrated(&self, run: &str, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
+        let (x, y, z) = (col(df, "tx_m")?, col(df, "ty_m")?, col(df, "tz_m")?);
+        let (qw, qx, qy, qz) = (col(df, "qw")?, col(df, "qx")?, col(df, "qy")?, col(df, "qz")?);
+        if x.len() != model.frames.len() || is_family(run) {
+            return Ok(());
+        }
+        let mut cal = model.clone();
+        for k in 0..x.len() {
+            cal.frames[k] = Se3::from_quat_wxyz([qw[k], qx[k], qy[k], qz[k]], Vector3::new(x[k], y[k], z[k]));
+        }
+        let mut st = self.state.lock().map_err(rr)?;
+        Self::run_mut(&mut st, run).has_calibrated = true;
+        let path = format!("cell/robot/calibrated/{run}");
+        self.robot_motion(&path, &cal, &st.motion, CALIBRATED)?;
+        self.robot_poses(&path, &cal, &st.pose_q, CALIBRATED)
+    }
+
+    /// δp of each identified parameter in mm (v) or mrad (ω), with 2σ beside it.
+    pub(super) fn parameters(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
+        let v = col(df, "value")?;
+        let s: Vec<f64> = df
+            .column("std")
+            .map_err(rr)?
+            .f64()
+            .map_err(rr)?
+            .iter()
+            .map(|x| x.filter(|x| x.is_finite()).unwrap_or(0.0))
+            .collect();
+        let k: Vec<f64> = (0..v.len()).map(|k| k as f64).collect();
+        for (c, vals, dx, color) in [
+            (
+                "correction",
+                v.iter().map(|x| x * 1e3).collect::<Vec<_>>(),
+                -0.2,
+                rerun::Color::from_rgb(60, 140, 255),
+            ),
+            ("two_sigma", s.iter().map(|x| 2e3 * x).collect(), 0.2, grey(170)),
+        ] {
+            self.rec
+                .log_static(
+                    format!("calibration/{run}/{c}"),
+                    &rerun::BarChart::new(vals)
+                        .with_abscissa(k.iter().map(|x| x + dx).collect::<Vec<f64>>())
+                        .with_widths([0.4f32])
+                        .with_color(color),
+                )
+                .map_err(rr)?;
+        }
+        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).has_parameters = true;
+        Ok(())
+    }
+
+    pub(super) fn verification(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
+        let ids = icol(df, "pose_id")?;
+        let set = scol(df, "set")?;
+        let nom = col(df, "nominal_err_pos_m")?;
+        let cal = col(df, "calibrated_err_pos_m")?;
+        let mut st = self.state.lock().map_err(rr)?;
+        for s in ["calibration", "verification"] {
+            let sel: Vec<i64> = ids
+                .iter()
+                .zip(&set)
+                .filter(|(_, x)| x.as_str() == s)
+                .map(|(id, _)| *id)
+                .collect();
+            let (ks, ps, ts) = Self::timed(&st, &sel);
+            let pick = |v: &[f64]| -> Vec<f64> {
+                let by: BTreeMap<i64, f64> = ids.iter().copied().zip(v.iter().copied()).collect();
+                ks.iter().map(|&k| by[&sel[k]] * 1e3).collect()
+            };
+            for (m, v, color) in [
+                ("nominal", pick(&nom), rerun::Color::from_rgb(230, 90, 90)),
+                ("calibrated", pick(&cal), rerun::Color::from_rgb(60, 200, 120)),
+            ] {
+                let path = format!("errors/{run}/{s}/{m}_mm");
+                let cols = rerun::Scalars::new(v).columns_of_unit_batches().map_err(rr)?;
+                self.rec
+                    .send_columns(
+                        path.as_str(),
+                        [tc_time(ts.iter().copied()), tc_pose(ps.iter().copied())],
+                        cols,
+                    )
+                    .map_err(rr)?;
+                let marker = if s == "calibration" {
+                    rerun::components::MarkerShape::Circle
+                } else {
+                    rerun::components::MarkerShape::Diamond
+                };
+                self.rec
+                    .log_static(
+                        path.as_str(),
+                        &rerun::SeriesPoints::new()
+                            .with_names([format!("{s} poses, {m} (mm)")])
+                            .with_colors([color])
+                            .with_markers([marker])
+                            .with_marker_sizes([3.0]),
+                    )
+                    .map_err(rr)?;
+            }
+        }
+        // Verification residuals in 3D at the measured tool, green (small) to red (largest).
+        let ver: Vec<(i64, f64)> = ids
+            .iter()
+            .zip(&set)
+            .zip(&cal)
+            .filter(|((_, s), _)| s.as_str() == "verification")
+            .map(|((id, _), e)| (*id, *e))
+            .collect();
+        let max = ver
+            .iter()
+            .map(|v| v.1)
+            .fold(0.0f64, f64::max)
+            .max(f64::MIN_POSITIVE);
+        let (mut pts, mut colors) = (Vec::new(), Vec::new());
+        for (id, err) in &ver {
+            if let Some(p) = st.measured_tool.get(id) {
+                let f = (err / max).clamp(0.0, 1.0);
+                pts.push(*p);
+                colors.push(rerun::Color::from_rgb(
+                    (255.0 * f) as u8,
+                    (255.0 * (1.0 - f)) as u8,
+                    60,
+                ));
+            }
+        }
+        if !ver.is_empty() {
+            Self::run_mut(&mut st, run).verification_mean_m =
+                Some(ver.iter().map(|v| v.1).sum::<f64>() / ver.len() as f64);
+        }
+        drop(st);
+        self.rec
+            .log_static(
+                format!("cell/verification/{run}"),
+                &rerun::Points3D::new(pts)
+                    .with_colors(colors)
+                    .with_radii([0.01f32]),
+            )
+            .map_err(rr)
+    }
+}
