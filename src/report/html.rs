@@ -14,7 +14,7 @@ h1{font-size:22px;margin:4px 0}h2{font-size:17px;margin:18px 0 6px;border-bottom
 p.note{color:#555;font-size:13px;margin:4px 0 8px}\
 table{border-collapse:collapse;font-size:13px;margin:4px 0 8px}\
 td,th{border:1px solid #ccc;padding:2px 7px;text-align:right}th{background:#f2f2f2}\
-td.l,th.l{text-align:left}tr.bad td{background:#fde2e2}\
+td.l,th.l{text-align:left}tr.bad td{background:#fde2e2}summary{font-size:13px;cursor:pointer;margin:4px 0}\
 .row{display:flex;flex-wrap:wrap;gap:10px}\
 figure.plot{margin:0;border:2px solid;padding:0;line-height:0}\
 figure.plot svg{display:block}";
@@ -45,6 +45,14 @@ impl Page {
 
     pub fn note(&mut self, t: &str) {
         self.body.push_str(&format!("<p class=\"note\">{}</p>\n", esc(t)));
+    }
+
+    /// A table folded under a summary line (native `<details>`, no script).
+    pub fn folded_table(&mut self, summary: &str, head: &[&str], rows: &[(bool, Vec<String>)], left: usize) {
+        self.body
+            .push_str(&format!("<details><summary>{}</summary>\n", esc(summary)));
+        self.table(head, rows, left);
+        self.body.push_str("</details>\n");
     }
 
     /// A table; the first `left` columns are left-aligned; rows flagged `true` are red.
@@ -82,11 +90,6 @@ impl Page {
             ));
         }
         self.body.push_str("</div>\n");
-    }
-
-    /// Number of figures so far.
-    pub fn n_figures(&self) -> usize {
-        self.figures
     }
 
     pub fn finish(self, title: &str) -> String {

@@ -2,6 +2,8 @@
 //! log y axis, and horizontal value ± error charts. Each returns the `<svg>` text.
 
 use super::ReportError;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 pub use plotters::style::RGBColor;
 
@@ -61,10 +63,6 @@ impl Chart {
             x_names: Vec::new(),
             size: (440, 300),
         }
-    }
-    pub fn with(mut self, s: Series) -> Self {
-        self.series.push(s);
-        self
     }
 }
 
@@ -127,14 +125,13 @@ pub fn num(v: f64) -> String {
     }
 }
 
-/// Draws an x–y chart.
+/// Draws an x–y chart (a log y axis gets plotters' decade ticks).
 pub fn xy(c: &Chart) -> Result<String, ReportError> {
-    let ty = |y: f64| if c.log_y { y.log10() } else { y };
     let pts = |s: &Series| -> Vec<(f64, f64)> {
         s.points
             .iter()
             .filter(|p| p.0.is_finite() && p.1.is_finite() && (!c.log_y || p.1 > 0.0))
-            .map(|p| (p.0, ty(p.1)))
+            .copied()
             .collect()
     };
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
@@ -152,83 +149,103 @@ pub fn xy(c: &Chart) -> Result<String, ReportError> {
         x1 = x1.max(c.x_names.len() as f64 - 0.5);
     }
     let (x0, x1) = padded(x0, x1, if c.x_names.is_empty() { 0.02 } else { 0.0 });
-    let (y0, y1) = if c.y_zero && !c.log_y {
-        (0.0f64.min(y0), padded(y0, y1, 0.06).1.max(0.0))
-    } else {
-        padded(y0, y1, 0.06)
-    };
     let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, c.size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| chart_err(&c.title, e))?;
-        let mut ch = ChartBuilder::on(&root)
-            .caption(&c.title, ("sans-serif", 15))
-            .margin(8)
-            .x_label_area_size(38)
-            .y_label_area_size(62)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(|e| chart_err(&c.title, e))?;
-        let names = c.x_names.clone();
-        let xfmt = move |v: &f64| -> String {
-            if names.is_empty() {
-                num(*v)
-            } else if (v - v.round()).abs() < 1e-6 && v.round() >= 0.0 {
-                names.get(v.round() as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        };
-        let log = c.log_y;
-        let yfmt = move |v: &f64| if log { num(10f64.powf(*v)) } else { num(*v) };
-        let n_x = if c.x_names.is_empty() {
-            8
+    if c.log_y {
+        let (y0, y1) = if y0 <= y1 {
+            (y0 / 1.6, y1 * 1.6)
         } else {
-            c.x_names.len() + 1
+            (0.1, 10.0)
         };
-        ch.configure_mesh()
-            .x_desc(&c.x_desc)
-            .y_desc(&c.y_desc)
-            .x_labels(n_x)
-            .y_labels(7)
-            .x_label_formatter(&xfmt)
-            .y_label_formatter(&yfmt)
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(|e| chart_err(&c.title, e))?;
-        for s in &c.series {
-            let color = s.color;
-            let p = pts(s);
-            let anno = match s.kind {
-                Kind::Line => ch.draw_series(LineSeries::new(p, color.stroke_width(2))),
-                Kind::LineMarkers => {
-                    ch.draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
-                        .map_err(|e| chart_err(&c.title, e))?;
-                    ch.draw_series(p.into_iter().map(|q| Circle::new(q, 3, color.filled())))
-                }
-                Kind::Markers(r) => ch.draw_series(p.into_iter().map(|q| Circle::new(q, r, color.filled()))),
-                Kind::Bars(w) => ch.draw_series(
-                    p.into_iter()
-                        .map(|(x, y)| Rectangle::new([(x - w / 2.0, y0), (x + w / 2.0, y)], color.filled())),
-                ),
-            }
-            .map_err(|e| chart_err(&c.title, e))?;
-            if !s.name.is_empty() {
-                anno.label(s.name.clone())
-                    .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
-            }
-        }
-        if c.series.iter().any(|s| !s.name.is_empty()) {
-            ch.configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(200, 200, 200))
-                .label_font(("sans-serif", 12))
-                .draw()
-                .map_err(|e| chart_err(&c.title, e))?;
-        }
-        root.present().map_err(|e| chart_err(&c.title, e))?;
+        let yc: LogCoord<f64> = (y0..y1).log_scale().into();
+        render(c, &mut svg, x0..x1, yc, y0, &pts)?;
+    } else {
+        let (y0, y1) = if c.y_zero {
+            (0.0f64.min(y0), padded(y0, y1, 0.06).1.max(0.0))
+        } else {
+            padded(y0, y1, 0.06)
+        };
+        let yc: RangedCoordf64 = (y0..y1).into();
+        render(c, &mut svg, x0..x1, yc, y0, &pts)?;
     }
     Ok(svg)
+}
+
+/// The drawing of [`xy`] on a y coordinate `yc` whose bottom is `base`.
+fn render<Y: Ranged<ValueType = f64> + ValueFormatter<f64>>(
+    c: &Chart,
+    svg: &mut String,
+    xr: std::ops::Range<f64>,
+    yc: Y,
+    base: f64,
+    pts: &dyn Fn(&Series) -> Vec<(f64, f64)>,
+) -> Result<(), ReportError> {
+    let root = SVGBackend::with_string(svg, c.size).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| chart_err(&c.title, e))?;
+    let mut ch = ChartBuilder::on(&root)
+        .caption(&c.title, ("sans-serif", 15))
+        .margin(8)
+        .x_label_area_size(38)
+        .y_label_area_size(62)
+        .build_cartesian_2d(xr, yc)
+        .map_err(|e| chart_err(&c.title, e))?;
+    let names = c.x_names.clone();
+    let xfmt = move |v: &f64| -> String {
+        if names.is_empty() {
+            num(*v)
+        } else if (v - v.round()).abs() < 1e-6 && v.round() >= 0.0 {
+            names.get(v.round() as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
+        }
+    };
+    let n_x = if c.x_names.is_empty() {
+        8
+    } else {
+        c.x_names.len() + 1
+    };
+    ch.configure_mesh()
+        .x_desc(&c.x_desc)
+        .y_desc(&c.y_desc)
+        .x_labels(n_x)
+        .y_labels(8)
+        .x_label_formatter(&xfmt)
+        .y_label_formatter(&|v: &f64| num(*v))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| chart_err(&c.title, e))?;
+    for s in &c.series {
+        let color = s.color;
+        let p = pts(s);
+        let anno = match s.kind {
+            Kind::Line => ch.draw_series(LineSeries::new(p, color.stroke_width(2))),
+            Kind::LineMarkers => {
+                ch.draw_series(LineSeries::new(p.clone(), color.stroke_width(2)))
+                    .map_err(|e| chart_err(&c.title, e))?;
+                ch.draw_series(p.into_iter().map(|q| Circle::new(q, 3, color.filled())))
+            }
+            Kind::Markers(r) => ch.draw_series(p.into_iter().map(|q| Circle::new(q, r, color.filled()))),
+            Kind::Bars(w) => ch.draw_series(
+                p.into_iter()
+                    .map(|(x, y)| Rectangle::new([(x - w / 2.0, base), (x + w / 2.0, y)], color.filled())),
+            ),
+        }
+        .map_err(|e| chart_err(&c.title, e))?;
+        if !s.name.is_empty() {
+            anno.label(s.name.clone())
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
+        }
+    }
+    if c.series.iter().any(|s| !s.name.is_empty()) {
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(200, 200, 200))
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(|e| chart_err(&c.title, e))?;
+    }
+    root.present().map_err(|e| chart_err(&c.title, e))?;
+    Ok(())
 }
 
 /// Horizontal bars of `values` with `± errs` error bars, one row per name (top to bottom).
@@ -282,7 +299,7 @@ pub fn value_errors(
         ch.draw_series((0..n).map(|i| {
             let k = n - 1 - i;
             let v = values[i as usize];
-            Rectangle::new([(0.0, k), (v, k)], color.stroke_width(8))
+            PathElement::new(vec![(0.0, k), (v, k)], color.stroke_width(9))
         }))
         .map_err(|e| chart_err(title, e))?;
         ch.draw_series((0..n).filter(|i| errs[*i as usize].is_finite()).map(|i| {
@@ -305,7 +322,8 @@ mod tests {
         assert_eq!(num(3.1615), "3.16");
         assert_eq!(num(250.0), "250");
         assert_eq!(num(1.2e-5), "1.20e-5");
-        let c = Chart::new("t", "x", "y").with(Series::new(
+        let mut c = Chart::new("t", "x", "y");
+        c.series.push(Series::new(
             "a",
             color(0),
             Kind::LineMarkers,

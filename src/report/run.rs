@@ -489,7 +489,12 @@ fn parameters(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError
             )
         })
         .collect();
-    p.table(&["parameter", "correction", "σ", "|correction| / σ"], &rows, 1);
+    p.folded_table(
+        &format!("the {} parameters: correction, σ, |correction| / σ", rows.len()),
+        &["parameter", "correction", "σ", "|correction| / σ"],
+        &rows,
+        1,
+    );
     Ok(())
 }
 

@@ -428,6 +428,9 @@ impl Viewer {
                     .with_radii(vec![0.014f32; n]),
             )
             .map_err(rr)?;
+        if is_family(run) {
+            return Ok(());
+        }
         self.note(
             &format!("log/selection/{run}"),
             &format!(
@@ -443,7 +446,7 @@ impl Viewer {
         let dp = col(df, "mean_pos_err_m")?;
         let dr = col(df, "mean_rot_err_rad")?;
         let rows: Vec<(i64, f64, f64)> = (0..it.len()).map(|k| (it[k], dp[k], dr[k])).collect();
-        if let (Some(a), Some(b)) = (rows.first(), rows.last()) {
+        if let (Some(a), Some(b), false) = (rows.first(), rows.last(), is_family(run)) {
             self.note(
                 &format!("log/calibration/{run}"),
                 &format!(
@@ -618,10 +621,11 @@ impl Viewer {
             if let Some(p) = st.measured_tool.get(id) {
                 let f = (err / max).clamp(0.0, 1.0);
                 pts.push(*p);
+                // green (60, 200, 60) → orange-red (240, 80, 40): never the viewer's error red
                 colors.push(rerun::Color::from_rgb(
-                    (255.0 * f) as u8,
-                    (255.0 * (1.0 - f)) as u8,
-                    60,
+                    (60.0 + 180.0 * f) as u8,
+                    (200.0 - 120.0 * f) as u8,
+                    (60.0 - 20.0 * f) as u8,
                 ));
             }
         }

@@ -80,18 +80,60 @@ impl Image {
         (diff as f64 / all.max(1) as f64, colored)
     }
 
-    /// Pixels in the rectangle that look like Rerun's red error icon.
+    /// Pixels of the viewer's red error icon (about rgb(236, 0, 79)) in the rectangle.
     pub fn red_pixels(&self, r: (usize, usize, usize, usize)) -> usize {
         let mut n = 0;
         for y in r.1..=r.3.min(self.h - 1) {
             for x in r.0..=r.2.min(self.w - 1) {
-                let p = self.at(x, y);
-                if p[0] > 200 && p[1] < 70 && p[2] > 50 && p[2] < 130 {
+                let p = self.at(x, y).map(|v| v as i32);
+                if (p[0] - 236).abs() <= 20 && p[1] <= 30 && (p[2] - 79).abs() <= 25 {
                     n += 1;
                 }
             }
         }
         n
+    }
+
+    /// Data in a rectangle of a dark viewer: coloured pixels (channel spread above 60) that
+    /// differ by more than 50 from their row's median colour (the background, which may be
+    /// a gradient); grey grid lines and labels are not data.
+    pub fn data_pixels(&self, r: (usize, usize, usize, usize)) -> usize {
+        let mut n = 0;
+        for y in r.1..r.3.min(self.h) {
+            let row: Vec<[u8; 3]> = (r.0..r.2.min(self.w)).map(|x| self.at(x, y)).collect();
+            let med: Vec<i32> = (0..3)
+                .map(|i| {
+                    let mut v: Vec<u8> = row.iter().map(|p| p[i]).collect();
+                    v.sort_unstable();
+                    v[v.len() / 2] as i32
+                })
+                .collect();
+            for p in &row {
+                let spread = *p.iter().max().unwrap() as i32 - *p.iter().min().unwrap() as i32;
+                let diff = (0..3).map(|i| (p[i] as i32 - med[i]).abs()).max().unwrap();
+                if spread > 60 && diff > 50 {
+                    n += 1;
+                }
+            }
+        }
+        n
+    }
+
+    /// Lines of light text in a rectangle of a dark viewer: runs of rows with at least 8
+    /// pixels brighter than 120.
+    pub fn text_lines(&self, r: (usize, usize, usize, usize)) -> usize {
+        let mut lines = 0;
+        let mut inside = false;
+        for y in r.1..r.3.min(self.h) {
+            let bright = (r.0..r.2.min(self.w))
+                .filter(|&x| self.at(x, y).iter().any(|v| *v > 120))
+                .count();
+            if bright >= 8 && !inside {
+                lines += 1;
+            }
+            inside = bright >= 8;
+        }
+        lines
     }
 }
 
