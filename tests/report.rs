@@ -125,7 +125,7 @@ fn default_run_writes_a_report_with_its_figures() {
     // Fig. 4 ×2, Fig. 6, index vs random sets, joint coverage, 2 histograms, 2 per-pose
     // charts, 2 parameter charts, quarantine.
     assert_eq!(n, 12, "figures of the default report");
-    assert!(html.contains("G-Optimality") && html.contains("tracker_status"));
+    assert!(html.contains("G-optimality") && html.contains("tracker_status"));
     // The summary's numbers are the verification summary's.
     let vs = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
     let cal = poecal::table::f64_column(&vs, "mean_pos_err_m", Path::new("v")).unwrap();
@@ -133,7 +133,7 @@ fn default_run_writes_a_report_with_its_figures() {
         html.contains(&format!("{:.4}", cal[3] * 1e3)),
         "calibrated verification ΔP in the summary"
     );
-    check_in_browser(&path, n, "default", 2600);
+    check_in_browser(&path, n, "default", 3400);
 }
 
 #[test]
@@ -161,7 +161,7 @@ fn paper_run_reports_fig5_and_table1_beside_the_paper() {
     for t in ["ga_O1", "ga_O2", "ga_O3", "ga_O4"] {
         assert!(html.contains(&format!("{t}: ")), "Fig. 6 of {t}");
     }
-    check_in_browser(&path, n, "paper", 4200);
+    check_in_browser(&path, n, "paper", 5400);
 }
 
 #[test]

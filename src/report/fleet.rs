@@ -83,7 +83,7 @@ pub fn page(out: &Path) -> Result<String, ReportError> {
         count("failed")
     ));
     p.h2("drift", "Verification error per robot over dates");
-    p.note("Mean position error on each session's verification poses, nominal and calibrated model; a red ring marks a session whose calibrated error is larger than the robot's previous session's (red rows below).");
+    p.note("Mean position error on each session's verification poses, nominal and calibrated model; a large red dot marks a session whose calibrated error is larger than the robot's previous session's (red rows below).");
     let mut svgs = Vec::new();
     for (robot, rows) in &robots {
         svgs.push(drift_chart(robot, rows)?);
