@@ -39,7 +39,8 @@ fn fleet_copy(tag: &str) -> PathBuf {
     d
 }
 
-/// Hashes of every dataset part file, except the sessions table (wall times differ).
+/// Hashes of every dataset part file, except the sessions table (wall times differ) and the
+/// report page (it names its folder).
 fn dataset(out: &Path) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     let mut stack = vec![out.to_path_buf()];
@@ -47,7 +48,7 @@ fn dataset(out: &Path) -> BTreeMap<String, String> {
         for e in std::fs::read_dir(&d).unwrap().flatten() {
             let p = e.path();
             let rel = p.strip_prefix(out).unwrap().to_string_lossy().into_owned();
-            if rel.starts_with("_runs") || rel.starts_with("sessions") {
+            if rel.starts_with("_runs") || rel.starts_with("sessions") || rel == "report.html" {
                 continue;
             }
             if p.is_dir() {

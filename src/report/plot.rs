@@ -330,7 +330,7 @@ mod tests {
             vec![(0.0, 1.0), (1.0, 2.0), (2.0, 1.5)],
         ));
         let svg = xy(&c).unwrap();
-        assert!(svg.starts_with("<svg") && svg.contains("<polyline") && svg.contains(">t<"));
+        assert!(svg.starts_with("<svg") && svg.contains("<polyline") && svg.contains(">\nt\n<"));
         let log = Chart {
             log_y: true,
             ..c.clone()
@@ -345,6 +345,6 @@ mod tests {
             color(1),
         )
         .unwrap();
-        assert!(e.contains(">a<") && e.contains(">b<"));
+        assert!(e.contains(">\na\n<") && e.contains(">\nb\n<"));
     }
 }
