@@ -37,12 +37,12 @@ fn strip(model: &Model, q: &[f64]) -> Vec<[f32; 3]> {
     s
 }
 
-fn grey(v: u8) -> rerun::Color {
+pub(super) fn grey(v: u8) -> rerun::Color {
     rerun::Color::from_rgb(v, v, v)
 }
 
 impl Viewer {
-    fn run_mut<'a>(st: &'a mut State, run: &str) -> &'a mut Run {
+    pub(super) fn run_mut<'a>(st: &'a mut State, run: &str) -> &'a mut Run {
         st.runs.entry(run.to_string()).or_default()
     }
 
@@ -381,28 +381,6 @@ impl Viewer {
             .map_err(rr)
     }
 
-    pub(super) fn history(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let gens: Vec<f64> = icol(df, "generation")?.iter().map(|g| *g as f64).collect();
-        for (c, dx, color) in [
-            ("best", -0.2, rerun::Color::from_rgb(90, 200, 90)),
-            ("mean", 0.2, rerun::Color::from_rgb(240, 160, 40)),
-        ] {
-            let v = col(df, c)?;
-            let x: Vec<f64> = gens.iter().map(|g| g + dx).collect();
-            self.rec
-                .log_static(
-                    format!("selection/{run}/{c}"),
-                    &rerun::BarChart::new(v)
-                        .with_abscissa(x)
-                        .with_widths([0.4f32])
-                        .with_color(color),
-                )
-                .map_err(rr)?;
-        }
-        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).history_rows = df.height();
-        Ok(())
-    }
-
     pub(super) fn selection(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
         let v = col(df, "index_value")?;
         let ids = icol(df, "pose_id")?;
@@ -441,66 +419,6 @@ impl Viewer {
         )
     }
 
-    pub(super) fn iterations(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let it = icol(df, "iteration")?;
-        let dp = col(df, "mean_pos_err_m")?;
-        let dr = col(df, "mean_rot_err_rad")?;
-        let rows: Vec<(i64, f64, f64)> = (0..it.len()).map(|k| (it[k], dp[k], dr[k])).collect();
-        if let (Some(a), Some(b), false) = (rows.first(), rows.last(), is_family(run)) {
-            self.note(
-                &format!("log/calibration/{run}"),
-                &format!(
-                    "calibration {run}: ΔP {:.4} → {:.4} mm, ΔR {:.6} → {:.6} rad in {} iterations",
-                    a.1 * 1e3,
-                    b.1 * 1e3,
-                    a.2,
-                    b.2,
-                    b.0
-                ),
-            )?;
-        }
-        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).iterations = rows;
-        Ok(())
-    }
-
-    /// Fig. 4 as grouped bars: every run beside the others at each iteration (logged on
-    /// finish, when the number of runs is known).
-    pub(super) fn iteration_bars(&self, runs: &BTreeMap<String, Run>) -> Result<(), ViewerError> {
-        let head: Vec<(&String, &Run)> = runs
-            .iter()
-            .filter(|(k, r)| !is_family(k) && !r.iterations.is_empty())
-            .collect();
-        let w = 0.8 / head.len().max(1) as f64;
-        for (j, (run, r)) in runs.iter().filter(|(_, r)| !r.iterations.is_empty()).enumerate() {
-            let k = head.iter().position(|(h, _)| *h == run);
-            let dx = k.map(|k| (k as f64 - (head.len() as f64 - 1.0) / 2.0) * w);
-            let color = super::layout::palette(k.unwrap_or(j));
-            let x: Vec<f64> = r
-                .iterations
-                .iter()
-                .map(|i| i.0 as f64 + dx.unwrap_or(0.0))
-                .collect();
-            for (c, v) in [
-                (
-                    "dP_mm",
-                    r.iterations.iter().map(|i| i.1 * 1e3).collect::<Vec<_>>(),
-                ),
-                ("dR_rad", r.iterations.iter().map(|i| i.2).collect()),
-            ] {
-                self.rec
-                    .log_static(
-                        format!("calibration/{run}/{c}"),
-                        &rerun::BarChart::new(v)
-                            .with_abscissa(x.clone())
-                            .with_widths([(if dx.is_some() { w } else { 0.8 }) as f32])
-                            .with_color(color),
-                    )
-                    .map_err(rr)?;
-            }
-        }
-        Ok(())
-    }
-
     /// The calibrated robot beside the nominal one, along the motion and at every pose
     /// (matrix-family runs are left out: they are many and never in the layout).
     pub(super) fn calibrated(&self, run: &str, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
@@ -518,41 +436,6 @@ impl Viewer {
         let path = format!("cell/robot/calibrated/{run}");
         self.robot_motion(&path, &cal, &st.motion, CALIBRATED)?;
         self.robot_poses(&path, &cal, &st.pose_q, CALIBRATED)
-    }
-
-    /// δp of each identified parameter in mm (v) or mrad (ω), with 2σ beside it.
-    pub(super) fn parameters(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let v = col(df, "value")?;
-        let s: Vec<f64> = df
-            .column("std")
-            .map_err(rr)?
-            .f64()
-            .map_err(rr)?
-            .iter()
-            .map(|x| x.filter(|x| x.is_finite()).unwrap_or(0.0))
-            .collect();
-        let k: Vec<f64> = (0..v.len()).map(|k| k as f64).collect();
-        for (c, vals, dx, color) in [
-            (
-                "correction",
-                v.iter().map(|x| x * 1e3).collect::<Vec<_>>(),
-                -0.2,
-                rerun::Color::from_rgb(60, 140, 255),
-            ),
-            ("two_sigma", s.iter().map(|x| 2e3 * x).collect(), 0.2, grey(170)),
-        ] {
-            self.rec
-                .log_static(
-                    format!("calibration/{run}/{c}"),
-                    &rerun::BarChart::new(vals)
-                        .with_abscissa(k.iter().map(|x| x + dx).collect::<Vec<f64>>())
-                        .with_widths([0.4f32])
-                        .with_color(color),
-                )
-                .map_err(rr)?;
-        }
-        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).has_parameters = true;
-        Ok(())
     }
 
     pub(super) fn verification(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {

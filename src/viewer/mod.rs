@@ -1,7 +1,8 @@
 //! Streaming the pipeline's tables to the Rerun viewer (feature `viewer`).
 //!
 //! The runner calls [`Viewer::on_table`] for every table after its stage completed (or was
-//! skipped); one hook per table kind (`hooks.rs`) turns the table into Rerun archetypes, and
+//! skipped); one hook per table kind (`hooks.rs`, the figures in `figures.rs`) turns the table into
+//! Rerun archetypes, and
 //! [`Viewer::finish`] sends the layout (`layout.rs`) chosen from what was recorded. Nothing
 //! here is called from the math.
 //!
@@ -38,6 +39,7 @@
 //! the bare name). Runs whose name ends in `_<number>` are members of a matrix family (the
 //! paper's Exp. 2); they are recorded but left out of the layout.
 
+mod figures;
 mod hooks;
 mod layout;
 
