@@ -4,7 +4,8 @@
 //! view per GA run), ΔP and ΔR per iteration (Fig. 4, the runs side by side) and the
 //! primary run's parameter corrections, then the errors per pose and the joints. The
 //! primary run is the one with the smallest calibrated verification error; the 3D view and
-//! the errors view show it. The viewer opens on `time`, following its end.
+//! the errors view show it. The viewer opens on `time`, paused at its start; every
+//! time-series view shows the whole timeline.
 
 use super::{Run, ViewerError, is_family, rr};
 use rerun::blueprint::components::{PanelState, PlayState};
@@ -89,7 +90,7 @@ pub(super) fn send(
         props
             .log(
                 format!("{v}/TimeAxis"),
-                &TimeAxis::new().with_view_range(whole.clone()),
+                &TimeAxis::new().with_view_range(whole),
             )
             .map_err(rr)?;
         if let Some((position, target)) = eye {

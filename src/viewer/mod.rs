@@ -1,14 +1,13 @@
 //! Streaming the pipeline's tables to the Rerun viewer (feature `viewer`).
 //!
 //! The runner calls [`Viewer::on_table`] for every table after its stage completed (or was
-//! skipped); one hook per table kind (`hooks.rs`, the figures in `figures.rs`) turns the table into
-//! Rerun archetypes, and
-//! [`Viewer::finish`] sends the layout (`layout.rs`) chosen from what was recorded. Nothing
-//! here is called from the math.
+//! skipped); one hook per table kind (`hooks.rs`, the figures in `figures.rs`) turns the
+//! table into Rerun archetypes, and [`Viewer::finish`] sends the layout (`layout.rs`) chosen
+//! from what was recorded. Nothing here is called from the math.
 //!
 //! Design: a view can only show data on the viewer's one active timeline, so the recording
 //! has exactly two timelines and every temporal entity is on both of them — `time` (the
-//! session clock, ns; the viewer opens on it, following its end) and `pose` (pose_id) —,
+//! session clock, ns; the viewer opens on it, paused at its start) and `pose` (pose_id) —,
 //! while whatever has no place in the session's time (GA generations, least-squares
 //! iterations, parameter corrections, the candidate pool, the selected poses, verification
 //! residuals, the tracker frame, the log) is static and drawn as bar charts with its own
