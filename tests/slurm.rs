@@ -169,7 +169,7 @@ fn tables(out: &Path) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     for f in files(out) {
         let rel = f.strip_prefix(out).unwrap().to_string_lossy().into_owned();
-        if !rel.starts_with("_runs") && !rel.starts_with("sessions") {
+        if !rel.starts_with("_runs") && !rel.starts_with("sessions") && rel != "report.html" {
             m.insert(rel, poecal::catalog::hash_file(&f).unwrap());
         }
     }

@@ -51,7 +51,9 @@ pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         report.out.display()
     );
-    print_summary(&report)
+    print_summary(&report)?;
+    println!("  report: {}", poecal::report::write_run(&report.out)?.display());
+    Ok(())
 }
 
 /// The end-of-run summary, from the tables the pipeline declares: its `run_summary` and
@@ -199,6 +201,7 @@ fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
         t0.elapsed().as_secs_f64(),
         out.display()
     );
+    println!("report: {}", poecal::report::write_fleet(&out)?.display());
     let failed = count(SessionStatus::Failed);
     if failed > 0 {
         bail!(
@@ -232,26 +235,29 @@ fn run_with_recording(
     let t0 = Instant::now();
     let mut failure: Option<anyhow::Error> = None;
     let app = format!("poecal-{name}");
-    let mut observer =
-        |schema: &str, table: &str, df: &polars::prelude::DataFrame, model: &poecal::model::Model| {
-            if failure.is_some() || sink == Sink::Off {
-                return;
-            }
-            if viewer.is_none() {
-                match Viewer::new(&sink, &app) {
-                    Ok(v) => viewer = v,
-                    Err(e) => {
-                        failure = Some(anyhow::anyhow!("opening the recording: {e}"));
-                        return;
-                    }
+    let mut observer = |schema: &str,
+                        role: &str,
+                        table: &str,
+                        df: &polars::prelude::DataFrame,
+                        model: &poecal::model::Model| {
+        if failure.is_some() || sink == Sink::Off {
+            return;
+        }
+        if viewer.is_none() {
+            match Viewer::new(&sink, &app) {
+                Ok(v) => viewer = v,
+                Err(e) => {
+                    failure = Some(anyhow::anyhow!("opening the recording: {e}"));
+                    return;
                 }
             }
-            if let Some(v) = &viewer
-                && let Err(e) = v.on_table(schema, table, df, model)
-            {
-                failure.get_or_insert_with(|| anyhow::anyhow!("recording table {table}: {e}"));
-            }
-        };
+        }
+        if let Some(v) = &viewer
+            && let Err(e) = v.on_table(schema, role, table, df, model)
+        {
+            failure.get_or_insert_with(|| anyhow::anyhow!("recording table {table}: {e}"));
+        }
+    };
     let report = pipeline::run_observed(&a.pipeline, opts, progress, Some(&mut observer))?;
     if let Some(e) = failure {
         return Err(e);

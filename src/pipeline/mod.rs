@@ -122,10 +122,11 @@ pub fn load(path: &Path, set: &[String]) -> Result<(Pipeline, Vec<Instance>), Pi
     Ok((p, instances))
 }
 
-/// Observer of every table of a run: (its schema, table name, table, nominal model). Called
+/// Observer of every table of a run: (its schema, the role of the port that wrote it, table
+/// name, table, nominal model). Called
 /// after a stage's outputs are written, and for the outputs of skipped stages too (read
 /// back), so that a recording always shows the whole run.
-pub type TableObserver<'a> = &'a mut dyn FnMut(&str, &str, &polars::prelude::DataFrame, &Model);
+pub type TableObserver<'a> = &'a mut dyn FnMut(&str, &str, &str, &polars::prelude::DataFrame, &Model);
 
 /// Runs a pipeline file.
 pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
@@ -330,7 +331,7 @@ impl<'o> Run<'o> {
             if let Some(obs) = observer.as_mut() {
                 for b in &inst.outputs {
                     for t in &b.tables {
-                        obs(b.schema, t, &self.folder.read(t)?, &self.model);
+                        obs(b.schema, b.role, t, &self.folder.read(t)?, &self.model);
                     }
                 }
             }
@@ -402,7 +403,7 @@ impl<'o> Run<'o> {
                 self.folder.write(t, &mut df, sch, self.model.n_joints())?,
             );
             if let Some(obs) = observer.as_mut() {
-                obs(b.schema, t, &df, &self.model);
+                obs(b.schema, b.role, t, &df, &self.model);
             }
         }
         Ok(hashes)
