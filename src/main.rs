@@ -8,6 +8,12 @@ mod commands;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    // `poecal … | head` ends quietly when the reader goes away, as other Unix tools do.
+    #[cfg(unix)]
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let args = cli::Cli::parse();
     // A fleet run reports one line per session; stage logs would drown them.
     let fleet = matches!(&args.command, cli::Command::Run(r) if r.sessions.is_some());

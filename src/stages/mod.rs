@@ -14,6 +14,7 @@
 pub mod calibrate;
 pub mod fk_nominal;
 pub mod gross_error;
+pub mod head;
 pub mod ingest;
 pub mod params;
 pub mod poses;
@@ -172,6 +173,7 @@ pub static KINDS: &[&dyn Kind] = &[
     &reg::<calibrate::Calibrate>(),
     &reg::<fk_nominal::FkNominal>(),
     &reg::<gross_error::GrossError>(),
+    &reg::<head::Head>(),
     &reg::<ingest::Ingest>(),
     &reg::<poses::Poses>(),
     &reg::<register::Register>(),
@@ -359,5 +361,26 @@ mod tests {
             // Every kind's defaults are valid parameters.
             k.resolve(&toml::Table::new()).unwrap();
         }
+    }
+
+    #[test]
+    fn a_kind_runs_through_its_declaration_alone() {
+        // `head` is the smallest kind: its module and one line in KINDS are all it took.
+        let model = crate::identification::tests::pa10();
+        let ids = vec![1i64, 2, 3];
+        let qs = vec![vec![0.0; 7]; 3];
+        let poses = vec![crate::lie::Se3::identity(); 3];
+        let df = crate::table::codec::encode_poses(&ids, &qs, &poses).unwrap();
+        let ctx = StageCtx::new("head", &model, None).with_input("poses", "p", df);
+        let k = kind("head").unwrap();
+        let params = k.resolve(&"rows = 2".parse().unwrap()).unwrap();
+        let mut out = k.run(&ctx, &params).unwrap();
+        assert_eq!(out.take("head").unwrap().height(), 2);
+        let e = k.resolve(&"rowz = 2".parse().unwrap()).unwrap_err();
+        assert!(e.to_string().contains("did you mean 'rows'"), "{e}");
+        assert!(matches!(
+            StageCtx::new("head", &model, None).session(),
+            Err(StageError::NoSession { .. })
+        ));
     }
 }
