@@ -48,6 +48,7 @@ pub mod lie;
 pub mod model;
 pub mod observability;
 pub mod pipeline;
+pub mod plan;
 pub mod report;
 pub mod robot;
 pub mod schema;

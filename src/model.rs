@@ -79,6 +79,9 @@ pub struct Model {
     pub frame_names: Vec<String>,
     /// Where the model came from (URDF or DH table), if it was imported.
     pub source: Option<source::ModelSource>,
+    /// Radius of the link capsule from each frame's origin to the next one (m), for the
+    /// planner's self-collision and line-of-sight checks; None: the cell's default.
+    pub capsule_radius_m: Vec<Option<f64>>,
 }
 
 /// Result of forward kinematics: the end pose and every intermediate frame.
@@ -173,12 +176,14 @@ impl Model {
                 .frames
                 .iter()
                 .zip(&self.frame_names)
-                .map(|(f, name)| FrameEntry {
+                .enumerate()
+                .map(|(k, (f, name))| FrameEntry {
                     name: name.clone(),
                     translation_m: Some([f.trans.x, f.trans.y, f.trans.z]),
                     quaternion_wxyz: Some(f.quat_wxyz()),
                     dh: None,
                     then_translation_m: None,
+                    capsule_radius_m: self.capsule_radius_m.get(k).copied().flatten(),
                 })
                 .collect(),
             source: self.source.clone(),
@@ -263,6 +268,9 @@ struct FrameEntry {
     /// Extra translation applied after the DH transform (e.g. a tool offset).
     #[serde(skip_serializing_if = "Option::is_none")]
     then_translation_m: Option<[f64; 3]>,
+    /// Radius of the link capsule from this frame to the next (m), for planning.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    capsule_radius_m: Option<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -317,7 +325,18 @@ impl ModelFile {
         }
         let mut frames = Vec::new();
         let mut frame_names = Vec::new();
+        let mut capsule_radius_m = Vec::new();
         for (i, f) in self.frame.into_iter().enumerate() {
+            if let Some(r) = f.capsule_radius_m
+                && !(r >= 0.0 && r.is_finite())
+            {
+                return Err(invalid(format!(
+                    "frame {} ('{}'): capsule_radius_m must be zero or positive (found {r})",
+                    i + 1,
+                    f.name
+                )));
+            }
+            capsule_radius_m.push(f.capsule_radius_m);
             let t = match (&f.dh, f.translation_m, f.quaternion_wxyz) {
                 (Some(dh), None, None) => dh_standard(
                     dh.d_m,
@@ -366,6 +385,7 @@ impl ModelFile {
             frames,
             frame_names,
             source: self.source,
+            capsule_radius_m,
         })
     }
 }

@@ -438,6 +438,7 @@ pub fn import(
             )
         }),
         frame_names: super::frame_names(frames.len()),
+        capsule_radius_m: vec![None; frames.len()],
         joints,
         frames,
         source: Some(ModelSource {

@@ -480,6 +480,7 @@ pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotE
                 ""
             }
         ),
+        capsule_radius_m: vec![None; frames.len()],
         joints,
         frames,
         frame_names,
