@@ -49,6 +49,9 @@ pub enum Command {
     Poses(PosesArgs),
     /// Robot models in and out: from a URDF, from a DH table, calibrated model to URDF.
     Model(crate::commands::model::ModelArgs),
+    /// Plan the next calibration session: measurable candidate poses in the session's cell,
+    /// a selected set, a visiting order and OUT/plan.csv for the controller.
+    Plan(crate::commands::plan::PlanArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
     /// Print the schema of a table (all tables when none is named).

@@ -5,6 +5,7 @@
 mod bench;
 mod inspect;
 pub mod model;
+pub mod plan;
 mod run;
 mod sim;
 mod stage;
@@ -28,6 +29,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ingest(a) => stage::ingest(a),
         Command::Poses(a) => stage::poses(a),
         Command::Model(a) => model::run(a),
+        Command::Plan(a) => plan::run(a, cli.quiet),
         Command::Bench(b) => match b.what {
             BenchWhat::Fleet(a) => bench::fleet(a),
             BenchWhat::Ingest(a) => bench::ingest(a),

@@ -14,6 +14,11 @@ pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
     if let Some(root) = a.sessions.clone() {
         return run_fleet(&a, &root, quiet);
     }
+    run_single(a, quiet).map(|_| ())
+}
+
+/// One pipeline on one session: the run, its summary, its report.
+pub fn run_single(a: RunArgs, quiet: bool) -> Result<RunReport> {
     let opts = RunOptions {
         out: a.out.clone(),
         force: a.force,
@@ -53,7 +58,7 @@ pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
     );
     print_summary(&report)?;
     println!("  report: {}", poecal::report::write_run(&report.out)?.display());
-    Ok(())
+    Ok(report)
 }
 
 /// The end-of-run summary, from the tables the pipeline declares: its `run_summary` and

@@ -141,6 +141,10 @@ pub struct SessionFile {
     /// A table of already-extracted measurements, instead of the raw logs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measurements: Option<super::table_session::MeasurementTable>,
+    /// The cell file (tracker placement, floor, keep-out boxes), relative to the session
+    /// folder: what the planner plans with. A planning session has a cell and nothing else.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell: Option<String>,
     /// Parameters of the poses stage (defaults when absent).
     #[serde(default)]
     pub poses: super::poses::PosesParams,
@@ -156,6 +160,8 @@ pub enum SessionSource<'a> {
     },
     /// A table of measurements, one row per pose.
     Table(&'a super::table_session::MeasurementTable),
+    /// Nothing recorded yet: a cell to plan a session in.
+    Plan(&'a str),
 }
 
 impl SessionFile {
@@ -184,8 +190,9 @@ impl SessionFile {
             (_, _, Some(_)) => Err(
                 "a session gives either raw logs ([joints] and [tracker]) or a [measurements] table, not both".into(),
             ),
+            (None, None, None) if self.cell.is_some() => Ok(SessionSource::Plan(self.cell.as_deref().unwrap_or(""))),
             _ => Err(
-                "the session names no input: give [joints] and [tracker] (raw logs) or [measurements] (a table of poses)"
+                "the session names no input: give [joints] and [tracker] (raw logs), [measurements] (a table of poses) or cell = \"cell.toml\" (a cell to plan in)"
                     .into(),
             ),
         }
@@ -215,11 +222,13 @@ impl SessionFile {
 
     /// The files the session reads (relative to its folder), for content hashes.
     pub fn input_files(&self) -> Vec<&str> {
-        match self.source() {
+        let mut files = match self.source() {
             Ok(SessionSource::Logs { joints, tracker }) => vec![joints.path.as_str(), tracker.path.as_str()],
             Ok(SessionSource::Table(t)) => vec![t.path.as_str()],
-            Err(_) => Vec::new(),
-        }
+            Ok(SessionSource::Plan(_)) | Err(_) => Vec::new(),
+        };
+        files.extend(self.cell.as_deref());
+        files
     }
 
     /// The file quarantined tracker samples are attributed to (the tracker log or the table).
@@ -227,7 +236,7 @@ impl SessionFile {
         match self.source() {
             Ok(SessionSource::Logs { tracker, .. }) => &tracker.path,
             Ok(SessionSource::Table(t)) => &t.path,
-            Err(_) => "",
+            Ok(SessionSource::Plan(_)) | Err(_) => "",
         }
     }
 }

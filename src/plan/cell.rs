@@ -176,7 +176,8 @@ impl Cell {
             path: p.clone(),
             message: format!("invalid cell file: {e}"),
         })?;
-        cell.check(model).map_err(|message| CellError::Invalid { path: p, message })?;
+        cell.check(model)
+            .map_err(|message| CellError::Invalid { path: p, message })?;
         Ok(cell)
     }
 
@@ -195,16 +196,25 @@ impl Cell {
     fn check(&self, model: &Model) -> Result<(), String> {
         let t = &self.tracker;
         if !(t.distance_m[0] >= 0.0 && t.distance_m[1] > t.distance_m[0]) {
-            return Err(format!("[tracker] distance_m = {:?}: expected [min, max] with 0 <= min < max", t.distance_m));
+            return Err(format!(
+                "[tracker] distance_m = {:?}: expected [min, max] with 0 <= min < max",
+                t.distance_m
+            ));
         }
         if !(t.elevation_deg[0] < t.elevation_deg[1] && t.elevation_deg.iter().all(|e| e.abs() <= 90.0)) {
-            return Err(format!("[tracker] elevation_deg = {:?}: expected [min, max] within ±90°", t.elevation_deg));
+            return Err(format!(
+                "[tracker] elevation_deg = {:?}: expected [min, max] within ±90°",
+                t.elevation_deg
+            ));
         }
         if !(t.noise_pos_m > 0.0 && t.noise_rot_deg > 0.0) {
             return Err("[tracker] noise_pos_m and noise_rot_deg must be positive".into());
         }
         if !(self.target.cone_deg > 0.0 && self.target.cone_deg <= 180.0) {
-            return Err(format!("[target] cone_deg = {}: expected (0, 180]", self.target.cone_deg));
+            return Err(format!(
+                "[target] cone_deg = {}: expected (0, 180]",
+                self.target.cone_deg
+            ));
         }
         if Vector3::from(self.target.axis).norm() < 1e-9 {
             return Err("[target] axis must not be zero".into());
@@ -235,24 +245,40 @@ impl Cell {
         }
         for k in &self.keep_out {
             if (0..3).any(|i| k.min_m[i] >= k.max_m[i]) {
-                return Err(format!("[[keep_out]] '{}': min_m must be below max_m on every axis", k.name));
+                return Err(format!(
+                    "[[keep_out]] '{}': min_m must be below max_m on every axis",
+                    k.name
+                ));
             }
         }
         // A tracker inside the robot: within a link capsule at the zero pose, or in a box.
         let p = Vector3::from(t.position_m);
         let capsules = super::constraints::capsules(model, self, &vec![0.0; model.n_joints()]);
-        if let Some(c) = capsules.iter().find(|c| super::constraints::point_segment_distance(&p, &c.a, &c.b) < c.r) {
+        if let Some(c) = capsules
+            .iter()
+            .find(|c| super::constraints::point_segment_distance(&p, &c.a, &c.b) < c.r)
+        {
             return Err(format!(
                 "[tracker] position_m {:?} is inside the robot (link capsule of frame {} at the zero pose): place the tracker outside the robot",
                 t.position_m,
                 c.frame + 1
             ));
         }
-        if let Some(k) = self.keep_out.iter().find(|k| (0..3).all(|i| p[i] >= k.min_m[i] && p[i] <= k.max_m[i])) {
-            return Err(format!("[tracker] position_m is inside keep-out box '{}'", k.name));
+        if let Some(k) = self
+            .keep_out
+            .iter()
+            .find(|k| (0..3).all(|i| p[i] >= k.min_m[i] && p[i] <= k.max_m[i]))
+        {
+            return Err(format!(
+                "[tracker] position_m is inside keep-out box '{}'",
+                k.name
+            ));
         }
         if p.z < r.floor_z_m {
-            return Err(format!("[tracker] position_m is below the floor (z = {} m)", r.floor_z_m));
+            return Err(format!(
+                "[tracker] position_m is below the floor (z = {} m)",
+                r.floor_z_m
+            ));
         }
         Ok(())
     }

@@ -137,7 +137,11 @@ pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>,
         } else {
             let b = d1.dot(&d2);
             let denom = a * e - b * b;
-            let mut s = if denom > eps { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
+            let mut s = if denom > eps {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
             let mut t = (b * s + f) / e;
             if t < 0.0 {
                 t = 0.0;
@@ -226,7 +230,10 @@ pub fn check(model: &Model, cell: &Cell, q: &[f64]) -> Sight {
     let d_tracker = t_bt.rot.transpose() * to_target;
     let elevation = (d_tracker.z / distance.max(1e-12)).clamp(-1.0, 1.0).asin();
     let axis = fk.end.rot * cell.target_axis();
-    let incidence = axis.dot(&(-to_target / distance.max(1e-12))).clamp(-1.0, 1.0).acos();
+    let incidence = axis
+        .dot(&(-to_target / distance.max(1e-12)))
+        .clamp(-1.0, 1.0)
+        .acos();
     let mut sight = Sight {
         target_m: target,
         distance_m: distance,
@@ -242,7 +249,9 @@ pub fn check(model: &Model, cell: &Cell, q: &[f64]) -> Sight {
     let tr = &cell.tracker;
     sight.reason = if !(distance >= tr.distance_m[0] && distance <= tr.distance_m[1]) {
         Reason::Distance
-    } else if !(elevation >= tr.elevation_deg[0].to_radians() && elevation <= tr.elevation_deg[1].to_radians()) {
+    } else if !(elevation >= tr.elevation_deg[0].to_radians()
+        && elevation <= tr.elevation_deg[1].to_radians())
+    {
         Reason::Elevation
     } else if incidence > cell.target.cone_deg.to_radians() {
         Reason::Incidence
@@ -278,22 +287,48 @@ mod tests {
     #[test]
     fn segment_distances() {
         // Crossing at right angles 1 apart.
-        let d = segment_distance(&v(-1.0, 0.0, 0.0), &v(1.0, 0.0, 0.0), &v(0.0, -1.0, 1.0), &v(0.0, 1.0, 1.0));
+        let d = segment_distance(
+            &v(-1.0, 0.0, 0.0),
+            &v(1.0, 0.0, 0.0),
+            &v(0.0, -1.0, 1.0),
+            &v(0.0, 1.0, 1.0),
+        );
         assert!((d - 1.0).abs() < 1e-12);
         // Parallel, offset, overlapping.
-        let d = segment_distance(&v(0.0, 0.0, 0.0), &v(1.0, 0.0, 0.0), &v(0.5, 0.3, 0.0), &v(2.0, 0.3, 0.0));
+        let d = segment_distance(
+            &v(0.0, 0.0, 0.0),
+            &v(1.0, 0.0, 0.0),
+            &v(0.5, 0.3, 0.0),
+            &v(2.0, 0.3, 0.0),
+        );
         assert!((d - 0.3).abs() < 1e-12);
         // End to end.
-        let d = segment_distance(&v(0.0, 0.0, 0.0), &v(1.0, 0.0, 0.0), &v(2.0, 0.0, 0.0), &v(3.0, 0.0, 0.0));
+        let d = segment_distance(
+            &v(0.0, 0.0, 0.0),
+            &v(1.0, 0.0, 0.0),
+            &v(2.0, 0.0, 0.0),
+            &v(3.0, 0.0, 0.0),
+        );
         assert!((d - 1.0).abs() < 1e-12);
         // Degenerate (points).
-        let d = segment_distance(&v(0.0, 0.0, 0.0), &v(0.0, 0.0, 0.0), &v(0.0, 2.0, 0.0), &v(0.0, 2.0, 0.0));
+        let d = segment_distance(
+            &v(0.0, 0.0, 0.0),
+            &v(0.0, 0.0, 0.0),
+            &v(0.0, 2.0, 0.0),
+            &v(0.0, 2.0, 0.0),
+        );
         assert!((d - 2.0).abs() < 1e-12);
         let b = ([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]);
-        assert_eq!(segment_box_distance(&v(-1.0, 0.5, 0.5), &v(2.0, 0.5, 0.5), &b.0, &b.1), 0.0);
+        assert_eq!(
+            segment_box_distance(&v(-1.0, 0.5, 0.5), &v(2.0, 0.5, 0.5), &b.0, &b.1),
+            0.0
+        );
         let d = segment_box_distance(&v(-1.0, 0.5, 2.0), &v(2.0, 0.5, 2.0), &b.0, &b.1);
         assert!((d - 1.0).abs() < 1e-9, "{d}");
-        assert!((point_segment_distance(&v(0.5, 1.0, 0.0), &v(0.0, 0.0, 0.0), &v(1.0, 0.0, 0.0)) - 1.0).abs() < 1e-12);
+        assert!(
+            (point_segment_distance(&v(0.5, 1.0, 0.0), &v(0.0, 0.0, 0.0), &v(1.0, 0.0, 0.0)) - 1.0).abs()
+                < 1e-12
+        );
     }
 
     #[test]

@@ -137,8 +137,13 @@ pub fn sample_pool(model: &Model, cell: &Cell, spec: &PoolSpec) -> Result<Pool, 
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
         rng.set_stream(chunk);
         let n = CHUNK.min(spec.max_samples - samples.len());
-        let qs: Vec<Vec<f64>> = (0..n).map(|_| draw(model, cell, &spec.sampling, &mut rng)).collect();
-        let sights: Vec<Sight> = qs.par_iter().map(|q| constraints::check(model, cell, q)).collect();
+        let qs: Vec<Vec<f64>> = (0..n)
+            .map(|_| draw(model, cell, &spec.sampling, &mut rng))
+            .collect();
+        let sights: Vec<Sight> = qs
+            .par_iter()
+            .map(|q| constraints::check(model, cell, q))
+            .collect();
         for (q, s) in qs.into_iter().zip(sights) {
             if accepted == spec.accepted {
                 break;
@@ -222,11 +227,20 @@ max_m = [0.9, 0.4, 0.0]
         let a = sample_pool(&model, &c, &spec).unwrap();
         assert_eq!(a.accepted().count(), 300);
         assert!(a.rejected.values().sum::<usize>() + 300 == a.samples.len());
-        assert!(a.rejected[&Reason::Incidence] > 0 && a.rejected[&Reason::KeepOut] > 0, "{}", a.rejected_text());
+        assert!(
+            a.rejected[&Reason::Incidence] > 0 && a.rejected[&Reason::KeepOut] > 0,
+            "{}",
+            a.rejected_text()
+        );
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let b = one.install(|| sample_pool(&model, &c, &spec).unwrap());
         assert_eq!(a.samples.len(), b.samples.len());
-        assert!(a.samples.iter().zip(&b.samples).all(|(x, y)| x.0 == y.0 && x.1 == y.1));
+        assert!(
+            a.samples
+                .iter()
+                .zip(&b.samples)
+                .all(|(x, y)| x.0 == y.0 && x.1 == y.1)
+        );
         // Every accepted candidate satisfies what its reason says.
         for (_, _, s) in a.accepted() {
             assert!(s.distance_m >= 1.0 && s.distance_m <= 6.0 && s.incidence_rad <= 60f64.to_radians());
@@ -240,7 +254,12 @@ max_m = [0.9, 0.4, 0.0]
         let e = cell(&model, &inside).unwrap_err().to_string();
         assert!(e.contains("inside the robot"), "{e}");
         let unknown = cell_text().replace("cone_deg = 60", "cone_deg = 60\nconus = 3");
-        assert!(cell(&model, &unknown).unwrap_err().to_string().contains("unknown field `conus`"));
+        assert!(
+            cell(&model, &unknown)
+                .unwrap_err()
+                .to_string()
+                .contains("unknown field `conus`")
+        );
         let far = cell_text().replace("distance_m = [1.0, 6.0]", "distance_m = [20.0, 30.0]");
         let c = cell(&model, &far).unwrap();
         let spec = PoolSpec {
@@ -250,6 +269,9 @@ max_m = [0.9, 0.4, 0.0]
             sampling: Sampling::Limits,
         };
         let e = sample_pool(&model, &c, &spec).unwrap_err().to_string();
-        assert!(e.contains("no candidate passed") && e.contains("distance rejected the most"), "{e}");
+        assert!(
+            e.contains("no candidate passed") && e.contains("distance rejected the most"),
+            "{e}"
+        );
     }
 }

@@ -79,7 +79,9 @@ mod tests {
         assert_eq!(move_time(&[0.0, 0.0], &[1.0, 1.0], &[1.0, 0.5]), 2.0);
         let mut rng = 7u64;
         let mut r = || {
-            rng = rng.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            rng = rng
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (rng >> 33) as f64 / (1u64 << 31) as f64
         };
         let qs: Vec<Vec<f64>> = (0..25).map(|_| vec![r(), r(), r()]).collect();

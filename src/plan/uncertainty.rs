@@ -53,7 +53,13 @@ fn rows(model: &Model, q: &[f64], params: &ParameterSet, r: Rows) -> DMatrix<f64
 /// information over the directions the set identifies (singular values above 1e-10 of the
 /// largest), and that rank. Unidentified directions do not move the measured quantity, so
 /// they add nothing to its predicted uncertainty.
-pub fn covariance(model: &Model, qs: &[Vec<f64>], r: Rows, sigma_pos_m: f64, sigma_rot_rad: f64) -> (DMatrix<f64>, usize) {
+pub fn covariance(
+    model: &Model,
+    qs: &[Vec<f64>],
+    r: Rows,
+    sigma_pos_m: f64,
+    sigma_rot_rad: f64,
+) -> (DMatrix<f64>, usize) {
     let params = parameters(model, r);
     let m = params.len();
     let per = match r {
@@ -119,7 +125,10 @@ mod tests {
             position_sigma(&model, &few, test, Rows::Pose),
             position_sigma(&model, &many, test, Rows::Pose),
         );
-        assert!(s_few.iter().zip(&s_many).all(|(a, b)| b < a), "{s_few:?} {s_many:?}");
+        assert!(
+            s_few.iter().zip(&s_many).all(|(a, b)| b < a),
+            "{s_few:?} {s_many:?}"
+        );
         // σ scales with the noise.
         let noisy = covariance(&model, &qs, Rows::Pose, 1e-4, 1e-3).0;
         let s_noisy = position_sigma(&model, &noisy, test, Rows::Pose);

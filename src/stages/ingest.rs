@@ -46,6 +46,12 @@ impl StageKind for Ingest {
                 );
                 (j, t, q, counts)
             }
+            SessionSource::Plan(cell) => {
+                return Err(IngestError::Config(format!(
+                    "the session is a planning cell ({cell}) with nothing recorded: run a planning pipeline (pipelines/plan.toml), or give the session [joints] and [tracker] or [measurements]"
+                ))
+                .into());
+            }
             SessionSource::Table(table) => {
                 // No streams: the poses stage reads the table itself; here its rows are checked.
                 let mut q = Vec::new();

@@ -17,6 +17,9 @@ pub mod gross_error;
 pub mod head;
 pub mod ingest;
 pub mod params;
+pub mod plan_order;
+pub mod plan_pool;
+pub mod plan_uncertainty;
 pub mod poses;
 pub mod register;
 pub mod select;
@@ -55,6 +58,8 @@ pub enum StageError {
     NoSession { kind: &'static str },
     #[error("{table}: {message}")]
     Data { table: String, message: String },
+    #[error(transparent)]
+    Plan(#[from] crate::plan::PlanError),
 }
 
 /// How many tables a port takes.
@@ -106,7 +111,7 @@ impl Port {
 /// nominal model file is an input of every kind).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum External {
-    /// The session file and the raw logs it names.
+    /// The session file and the files it names (raw logs, measurement table, cell).
     SessionLogs,
 }
 
@@ -175,6 +180,9 @@ pub static KINDS: &[&dyn Kind] = &[
     &reg::<gross_error::GrossError>(),
     &reg::<head::Head>(),
     &reg::<ingest::Ingest>(),
+    &reg::<plan_order::PlanOrder>(),
+    &reg::<plan_pool::PlanPool>(),
+    &reg::<plan_uncertainty::PlanUncertainty>(),
     &reg::<poses::Poses>(),
     &reg::<register::Register>(),
     &reg::<select::Select>(),

@@ -148,6 +148,20 @@ impl ParamValue for Vec<String> {
     }
 }
 
+impl ParamValue for Vec<f64> {
+    fn from_value(v: &toml::Value) -> Result<Self, String> {
+        match v {
+            toml::Value::Array(a) => a.iter().map(f64::from_value).collect(),
+            other => Err(format!("expected a list of numbers, found {}", found(other))),
+        }
+    }
+    fn to_value(&self) -> Option<toml::Value> {
+        Some(toml::Value::Array(
+            self.iter().map(|x| toml::Value::Float(*x)).collect(),
+        ))
+    }
+}
+
 impl<T: ParamValue> ParamValue for Option<T> {
     fn from_value(v: &toml::Value) -> Result<Self, String> {
         T::from_value(v).map(Some)

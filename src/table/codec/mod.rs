@@ -4,6 +4,7 @@
 //! before reading it, so errors name the file, the row and the column.
 
 mod logs;
+mod plan;
 mod poses;
 mod results;
 mod summary;
@@ -11,6 +12,10 @@ mod summary;
 pub use logs::{
     decode_dwell_poses, decode_joints, decode_tracker, encode_dwell_poses, encode_joints, encode_quarantine,
     encode_tracker,
+};
+pub use plan::{
+    GridRow, PlanRow, decode_accepted, decode_plan, encode_candidates, encode_grid, encode_plan,
+    encode_plan_parameters,
 };
 pub use poses::{
     GrossErrorRow, JointPoses, Registration, decode_calibrated_frames, decode_measurements,
