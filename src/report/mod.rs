@@ -16,6 +16,7 @@ mod fleet;
 mod folder;
 mod html;
 mod paper;
+mod plan;
 mod plot;
 mod run;
 

@@ -64,6 +64,7 @@ pub fn page(f: &Folder) -> Result<String, ReportError> {
     parameters(&mut p, f, &primary)?;
     quarantine(&mut p, f)?;
     super::paper::sections(&mut p, f)?;
+    super::plan::sections(&mut p, f)?;
     Ok(p.finish(&format!("poecal report {}", f.dir.display())))
 }
 
