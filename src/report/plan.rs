@@ -43,7 +43,10 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         None => Vec::new(),
     };
     let index: BTreeMap<i64, usize> = ids.iter().enumerate().map(|(k, id)| (*id, k)).collect();
-    p.h2("plan", "Planned session: candidates, constraints and the chosen poses");
+    p.h2(
+        "plan",
+        "Planned session: candidates, constraints and the chosen poses",
+    );
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     for r in &reason {
         *counts.entry(r.clone()).or_default() += 1;
@@ -56,7 +59,16 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     ));
     let rows: Vec<(bool, Vec<String>)> = counts
         .iter()
-        .map(|(r, n)| (false, vec![r.clone(), n.to_string(), format!("{:.1} %", 100.0 * *n as f64 / ids.len().max(1) as f64)]))
+        .map(|(r, n)| {
+            (
+                false,
+                vec![
+                    r.clone(),
+                    n.to_string(),
+                    format!("{:.1} %", 100.0 * *n as f64 / ids.len().max(1) as f64),
+                ],
+            )
+        })
         .collect();
     p.table(&["reason", "candidates", "share"], &rows, 1);
     let step = (ids.len() / MAX_POINTS).max(1);
@@ -69,13 +81,26 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
                 .filter(|&k| &reason[k] == r)
                 .map(|k| (x[k], ya[k]))
                 .collect();
-            ch.series.push(Series::new(r.clone(), reason_color(r), Kind::Markers(2), pts));
+            ch.series
+                .push(Series::new(r.clone(), reason_color(r), Kind::Markers(2), pts));
         }
-        let path: Vec<(f64, f64)> = order.iter().filter_map(|id| index.get(id)).map(|&k| (x[k], ya[k])).collect();
-        ch.series.push(Series::new("chosen (in order)", plot::RGBColor(230, 180, 0), Kind::LineMarkers, path));
+        let path: Vec<(f64, f64)> = order
+            .iter()
+            .filter_map(|id| index.get(id))
+            .map(|&k| (x[k], ya[k]))
+            .collect();
+        ch.series.push(Series::new(
+            "chosen (in order)",
+            plot::RGBColor(230, 180, 0),
+            Kind::LineMarkers,
+            path,
+        ));
         plot::xy(&ch)
     };
-    p.figures(vec![view("top view (x, y)", &y, "y (m)")?, view("side view (x, z)", &z, "z (m)")?]);
+    p.figures(vec![
+        view("top view (x, y)", &y, "y (m)")?,
+        view("side view (x, z)", &z, "z (m)")?,
+    ]);
     if let Some(df) = &plan {
         let (m, a, d) = (f64s(df, "move_s")?, f64s(df, "arrive_s")?, f64s(df, "dwell_s")?);
         let total = a.last().copied().unwrap_or(0.0) + d.last().copied().unwrap_or(0.0);
@@ -91,9 +116,18 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         let grid = super::folder::read(&g.path)?;
         let s: Vec<f64> = f64s(&grid, "sigma_pos_m")?.iter().map(|v| v * 1e6).collect();
         let gx = f64s(&grid, "x_m")?;
-        let mut ch = Chart::new("predicted position 1σ after calibration", "x (m, base frame)", "σ (µm)");
+        let mut ch = Chart::new(
+            "predicted position 1σ after calibration",
+            "x (m, base frame)",
+            "σ (µm)",
+        );
         ch.y_zero = true;
-        ch.series.push(Series::new("test poses", plot::color(0), Kind::Markers(3), gx.into_iter().zip(s).collect()));
+        ch.series.push(Series::new(
+            "test poses",
+            plot::color(0),
+            Kind::Markers(3),
+            gx.into_iter().zip(s).collect(),
+        ));
         p.figures(vec![plot::xy(&ch)?]);
     }
     Ok(())

@@ -527,3 +527,66 @@ impl Viewer {
             .map_err(rr)
     }
 }
+
+impl Viewer {
+    /// The planner's candidates at their tool positions, coloured by rejection reason
+    /// (`cell/plan/candidates/<reason>`; accepted ones grey).
+    pub(super) fn plan_candidates(&self, df: &DataFrame) -> Result<(), ViewerError> {
+        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
+        let reason = super::scol(df, "reason")?;
+        let mut by: BTreeMap<&str, Vec<[f32; 3]>> = BTreeMap::new();
+        for k in 0..x.len() {
+            by.entry(reason[k].as_str())
+                .or_default()
+                .push(f32s([x[k], y[k], z[k]]));
+        }
+        for (k, (r, pts)) in by.into_iter().enumerate() {
+            let n = pts.len();
+            let c = if r == "ok" {
+                grey(170)
+            } else {
+                super::layout::palette(k)
+            };
+            self.rec
+                .log_static(
+                    format!("cell/plan/candidates/{r}"),
+                    &rerun::Points3D::new(pts)
+                        .with_colors(vec![c; n])
+                        .with_radii(vec![0.004f32; n]),
+                )
+                .map_err(rr)?;
+        }
+        Ok(())
+    }
+
+    /// The planned poses (yellow) and the path between them in visiting order
+    /// (`cell/plan/path`), from the nominal tool positions.
+    pub(super) fn plan(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
+        let n = model.n_joints();
+        let qs: Vec<Vec<f64>> = (1..=n)
+            .map(|i| col(df, &format!("q_{i}")))
+            .collect::<Result<_, _>>()?;
+        let pts: Vec<[f32; 3]> = (0..df.height())
+            .map(|k| {
+                let q: Vec<f64> = qs.iter().map(|c| c[k]).collect();
+                let t = model.fk_unchecked(&q).end.trans;
+                f32s([t.x, t.y, t.z])
+            })
+            .collect();
+        let m = pts.len();
+        self.rec
+            .log_static(
+                "cell/plan/path",
+                &rerun::LineStrips3D::new([pts.clone()]).with_colors([rerun::Color::from_rgb(250, 200, 0)]),
+            )
+            .map_err(rr)?;
+        self.rec
+            .log_static(
+                "cell/plan/chosen",
+                &rerun::Points3D::new(pts)
+                    .with_colors(vec![rerun::Color::from_rgb(250, 200, 0); m])
+                    .with_radii(vec![0.015f32; m]),
+            )
+            .map_err(rr)
+    }
+}

@@ -179,6 +179,7 @@ fn blueprint(runs: &BTreeMap<String, Run>) -> Blueprint {
         "+ cell/pool".to_string(),
         format!("+ cell/selected/{primary}"),
         format!("+ cell/verification/{primary}"),
+        "+ cell/plan/**".to_string(),
     ]);
     let errors = TimeSeriesView::new(format!(
         "errors per pose (mm): gross error; {primary} nominal vs calibrated"

@@ -297,6 +297,8 @@ impl Viewer {
             "calibrated_frames" => self.calibrated(&run, df, model),
             "parameters" => self.parameters(&run, df),
             "verification" => self.verification(&run, df),
+            "plan_candidates" => self.plan_candidates(df),
+            "plan" => self.plan(df, model),
             _ => Ok(()),
         }
     }
