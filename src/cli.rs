@@ -250,6 +250,25 @@ pub enum BenchWhat {
     /// Pose selection in the paper configuration: pool of random PA-10 poses within ±15° of
     /// home, L = 20, GA population 200 × 200 generations; O1–O5; GA, DETMAX, hybrid, random.
     Select(BenchSelectArgs),
+    /// Planning a session: candidate pool under the cell's constraints, the paper's GA
+    /// choosing L poses, ordering and predicted uncertainty, each stage timed (in process).
+    Plan(BenchPlanArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchPlanArgs {
+    /// The planning session (a session.toml with `cell = …`).
+    #[arg(long, default_value = "datasets/pa10-cell/session.toml")]
+    pub session: PathBuf,
+    /// Accepted candidates.
+    #[arg(long, default_value_t = 5000)]
+    pub candidates: usize,
+    /// Poses per set.
+    #[arg(long, default_value_t = 20)]
+    pub poses_per_set: usize,
+    /// Timed repetitions (the minimum and median are reported).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
 }
 
 #[derive(Args, Debug)]

@@ -3,7 +3,7 @@
 //! or pass `--model`).
 
 use super::load_model;
-use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchSelectArgs};
+use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchPlanArgs, BenchSelectArgs};
 use anyhow::{Context, Result, bail};
 use poecal::ingest::SessionFile;
 use poecal::observability::{ColumnScaling, Index, InfoPool, Workspace};
@@ -271,5 +271,85 @@ pub fn fleet(a: BenchFleetArgs) -> Result<()> {
     if !a.keep {
         let _ = std::fs::remove_dir_all(dir);
     }
+    Ok(())
+}
+
+/// Times one closure `repeats` times: (min s, median s, last result).
+fn timed<T>(repeats: usize, mut f: impl FnMut() -> Result<T>) -> Result<(f64, f64, T)> {
+    let mut times = Vec::with_capacity(repeats);
+    let mut last = None;
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        last = Some(f()?);
+        times.push(t.elapsed().as_secs_f64());
+    }
+    let min = times.iter().cloned().fold(f64::INFINITY, f64::min);
+    Ok((min, median(&mut times), last.context("no repetition ran")?))
+}
+
+pub fn plan(a: BenchPlanArgs) -> Result<()> {
+    use poecal::stages::{
+        SessionCtx, StageCtx, plan_order, plan_pool, plan_uncertainty, run_kind, select as sel,
+    };
+    let sf = SessionFile::load(&a.session)?;
+    let dir = a.session.parent().unwrap_or(Path::new("."));
+    let model = load_model(&dir.join(&sf.model))?;
+    let session = Some(SessionCtx { dir, file: &sf });
+    println!(
+        "bench plan: {} in {}, {} accepted candidates, L = {}, the paper's GA on O2, {} threads, {} repeats",
+        model.name,
+        a.session.display(),
+        a.candidates,
+        a.poses_per_set,
+        rayon::current_num_threads(),
+        a.repeats
+    );
+    let pool_p = plan_pool::PlanPoolParams {
+        candidates: a.candidates,
+        ..Default::default()
+    };
+    let (t_pool, m_pool, mut out) = timed(a.repeats, || {
+        Ok(run_kind::<plan_pool::PlanPool>(
+            &StageCtx::new("plan_pool", &model, session),
+            &pool_p,
+        )?)
+    })?;
+    let pool = out.take("pool").context("no pool")?;
+    let sel_p = sel::SelectParams {
+        poses_per_set: a.poses_per_set,
+        ..Default::default()
+    };
+    let ctx = StageCtx::new("select", &model, session).with_input("pool", "pool", pool.clone());
+    let (t_sel, m_sel, mut out) = timed(a.repeats, || Ok(run_kind::<sel::Select>(&ctx, &sel_p)?))?;
+    let selection = out.take("selection").context("no selection")?;
+    let ctx = StageCtx::new("plan_order", &model, session)
+        .with_input("pool", "pool", pool.clone())
+        .with_input("selection", "selection", selection.clone());
+    let (t_ord, m_ord, _) = timed(a.repeats, || {
+        Ok(run_kind::<plan_order::PlanOrder>(&ctx, &Default::default())?)
+    })?;
+    let (t_unc, m_unc, _) = timed(a.repeats, || {
+        Ok(run_kind::<plan_uncertainty::PlanUncertainty>(
+            &ctx,
+            &Default::default(),
+        )?)
+    })?;
+    println!("  stage              min ms   median ms");
+    for (name, t, m) in [
+        ("pool (sample + check)", t_pool, m_pool),
+        ("select (GA)", t_sel, m_sel),
+        ("order (NN + 2-opt)", t_ord, m_ord),
+        ("uncertainty", t_unc, m_unc),
+    ] {
+        println!("  {name:<22} {:>8.1} {:>10.1}", t * 1e3, m * 1e3);
+    }
+    let (tmin, tmed) = (t_pool + t_sel + t_ord, m_pool + m_sel + m_ord);
+    println!(
+        "  plan (pool + select + order): {:.1} ms min, {:.1} ms median ({} 1 s); with the uncertainty {:.1} ms",
+        tmin * 1e3,
+        tmed * 1e3,
+        if tmed < 1.0 { "under" } else { "NOT under" },
+        (tmed + m_unc) * 1e3
+    );
     Ok(())
 }

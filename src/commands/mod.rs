@@ -34,6 +34,7 @@ pub fn run(cli: Cli) -> Result<()> {
             BenchWhat::Fleet(a) => bench::fleet(a),
             BenchWhat::Ingest(a) => bench::ingest(a),
             BenchWhat::Select(a) => bench::select(a),
+            BenchWhat::Plan(a) => bench::plan(a),
         },
     }
 }
