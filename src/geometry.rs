@@ -37,6 +37,35 @@ pub fn project_so3(m: &Matrix3<f64>) -> Matrix3<f64> {
     u * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * vt
 }
 
+/// The geodesic (Karcher) mean of rotations: the R̄ minimising Σ ‖log(R̄ᵀ R_k)‖², by
+/// R̄ ← R̄ exp(mean_k log(R̄ᵀ R_k)) from the chordal mean [`project_so3`]`(Σ R_k)`, until
+/// the step is below 1e-13 rad (at most 50 steps). A proper rotation average: unlike the
+/// chordal mean it does not depend on how the rotations are spread.
+pub fn rotation_mean(rs: &[Matrix3<f64>]) -> Matrix3<f64> {
+    if rs.is_empty() {
+        return Matrix3::identity();
+    }
+    let mut mean = project_so3(&rs.iter().sum::<Matrix3<f64>>());
+    for _ in 0..50 {
+        let step = rs
+            .iter()
+            .map(|r| crate::lie::so3_log(&(mean.transpose() * r)))
+            .sum::<Vector3<f64>>()
+            / rs.len() as f64;
+        mean *= crate::lie::so3_exp(&step);
+        if step.norm() < 1e-13 {
+            break;
+        }
+    }
+    project_so3(&mean)
+}
+
+/// The rotation R minimising −tr(Rᵀ M) (Procrustes / Kabsch on a cross-covariance M):
+/// M = U S Vᵀ, R = U diag(1, 1, det(U Vᵀ)) Vᵀ — [`project_so3`] of M.
+pub fn procrustes(m: &Matrix3<f64>) -> Matrix3<f64> {
+    project_so3(m)
+}
+
 /// Eigen-mean of unit quaternions (w, x, y, z): the eigenvector of the largest eigenvalue of
 /// Σ q qᵀ, sign chosen so that w ≥ 0.
 pub fn mean_quaternion(qs: &[[f64; 4]]) -> [f64; 4] {
@@ -98,5 +127,18 @@ mod tests {
         let m = mean_quaternion(&[q, neg, q]);
         assert!(quat_angle(&m, &q) < 1e-7, "{m:?} vs {q:?}");
         assert!(frame_of_three_points(&Vector3::zeros(), &Vector3::x(), &(2.0 * Vector3::x())).is_none());
+    }
+
+    #[test]
+    fn karcher_mean_of_rotations_spread_around_one() {
+        use crate::lie::so3_exp;
+        let r = so3_exp(&Vector3::new(0.3, 2.5, -0.4));
+        // Symmetric spread: the mean is r itself, also far from the identity.
+        let d = [Vector3::new(0.4, 0.0, 0.0), Vector3::new(0.0, 0.3, 0.1)];
+        let rs: Vec<Matrix3<f64>> = d.iter().flat_map(|x| [r * so3_exp(x), r * so3_exp(&-x)]).collect();
+        let m = rotation_mean(&rs);
+        assert!(crate::lie::rotation_distance(&m, &r) < 1e-12, "{m}");
+        assert!((rotation_mean(&[r]) - r).abs().max() < 1e-14);
+        assert_eq!(rotation_mean(&[]), Matrix3::identity());
     }
 }

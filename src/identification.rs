@@ -1,10 +1,12 @@
-//! Identification and iterative calibration of the local POE model (paper eqs. 5–11).
+//! Identification of the local POE model (paper eqs. 5–6, 8–12): the pieces every
+//! measurement kind is built from.
 //!
 //! Per pose, the gross error l = log(T_a T_n⁻¹)^∨ (eq. 5, spatial frame) is linear in the
 //! frame perturbations δp_i through the identification Jacobian K (eqs. 6, 12). Only a
 //! reduced, identifiable subset of the 6(n+1) components is estimated (see
-//! [`ParameterSet`]); each least-squares step (eq. 7, solved by SVD) updates the frames by
-//! T_{i-1,i}(0) ← T_{i-1,i}(0) e^{δp̂_i} (eq. 8) until the pose error stops changing.
+//! [`ParameterSet`]); a step updates the frames by T_{i-1,i}(0) ← T_{i-1,i}(0) e^{δp̂_i}
+//! (eq. 8). The residuals and Jacobians of the measurement kinds and the iterative
+//! calibration (eq. 7) are in [`crate::measurement`]; the deviations of eqs. (9)–(11) here.
 
 use crate::lie::{Se3, Twist, rotation_distance};
 use crate::model::{JointKind, Model};
@@ -40,6 +42,12 @@ pub enum CalibError {
     },
     #[error("calibration diverged at iteration {iteration}: the pose error became non-finite")]
     Diverged { iteration: usize },
+    #[error(
+        "rank-deficient: every measured point is on the last joint's axis (within 1 mm), so that joint's motion does not move it and the axis' direction is not identifiable; mount the SMR or markers off the flange axis, or measure 6D poses"
+    )]
+    PointsOnLastAxis,
+    #[error("measurement kind does not fit the data: {0}")]
+    KindMismatch(String),
 }
 
 /// Names of the six twist components in (v, ω) order.
@@ -120,7 +128,12 @@ pub fn gross_error(measured: &Se3, nominal: &Se3) -> Twist {
 /// Block i is Ad of T_{0,i-1}(q) T_{i-1,i}(0), the frame just before joint i.
 /// Written row-major into `out` (6 rows × params.len() columns).
 pub fn jacobian_into(model: &Model, q: &[f64], params: &ParameterSet, out: &mut [f64]) {
-    let fk = model.fk_unchecked(q);
+    jacobian_from_fk(&model.fk_unchecked(q), params, out);
+}
+
+/// [`jacobian_into`] from a forward-kinematics result already at hand (K depends on q only
+/// through the frames T_{0,i-1}(q) T_{i-1,i}(0)).
+pub fn jacobian_from_fk(fk: &crate::model::FkResult, params: &ParameterSet, out: &mut [f64]) {
     let m = params.len();
     let mut last_frame = usize::MAX;
     let mut ad = nalgebra::Matrix6::zeros();
@@ -211,6 +224,10 @@ impl DeviationSummary {
         }
         s.rms_pos_m = s.rms_pos_m.sqrt();
         s.rms_rot_rad = s.rms_rot_rad.sqrt();
+        // Points measure no orientation (NaN): then none of the orientation figures exist.
+        if d.iter().any(|x| x.rot_rad.is_nan()) {
+            s.max_rot_rad = f64::NAN;
+        }
         s
     }
 }
@@ -221,69 +238,6 @@ pub fn evaluate(model: &Model, poses: &[Measurement]) -> Vec<PoseDeviation> {
         .iter()
         .map(|p| deviation(&p.t_meas, &model.fk_unchecked(&p.q).end))
         .collect()
-}
-
-/// Options of [`calibrate`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct CalibOptions {
-    /// Stop when the mean position (m) and orientation (rad) errors change by less than this.
-    pub tolerance: f64,
-    /// Maximum number of least-squares iterations.
-    pub max_iterations: usize,
-    /// Row weight of the three translational rows of every pose (1 = unweighted).
-    pub weight_position: f64,
-    /// Row weight of the three rotational rows of every pose (1 = unweighted).
-    pub weight_orientation: f64,
-    /// Singular values below `rank_tolerance · σ_max` count as zero.
-    pub rank_tolerance: f64,
-}
-
-impl Default for CalibOptions {
-    fn default() -> Self {
-        CalibOptions {
-            tolerance: 1e-9,
-            max_iterations: 10,
-            weight_position: 1.0,
-            weight_orientation: 1.0,
-            rank_tolerance: 1e-10,
-        }
-    }
-}
-
-/// One row of the per-iteration record (Fig. 4). Iteration 0 is the starting model.
-#[derive(Clone, Debug, PartialEq)]
-pub struct IterationRecord {
-    pub iteration: usize,
-    pub summary: DeviationSummary,
-    /// ‖δ‖ of the step that produced this model (0 for iteration 0).
-    pub step_norm: f64,
-    /// Condition number σ_max/σ_min of the stacked reduced K used for the step (0 for iteration 0).
-    pub condition_number: f64,
-}
-
-/// One estimated parameter: total correction relative to the starting model and its
-/// standard deviation from the residual variance and (KᵀK)⁻¹.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParameterEstimate {
-    pub name: String,
-    pub frame: usize,
-    pub component: usize,
-    /// Component of log(T_start⁻¹ T_calibrated) of this frame, (v, ω) order (m or rad).
-    pub value: f64,
-    /// Estimated standard deviation (m or rad); NaN when there are no spare equations.
-    pub std: f64,
-}
-
-/// Result of [`calibrate`].
-#[derive(Clone, Debug)]
-pub struct Calibration {
-    pub model: Model,
-    pub iterations: Vec<IterationRecord>,
-    pub rank: usize,
-    pub n_params: usize,
-    pub parameters: Vec<ParameterEstimate>,
-    /// Whether the tolerance was reached before `max_iterations`.
-    pub converged: bool,
 }
 
 /// Checks a pose list against a model: joint counts and finiteness.
@@ -317,38 +271,8 @@ pub fn validate_measurements(model: &Model, poses: &[Measurement]) -> Result<(),
     Ok(())
 }
 
-/// Builds the stacked weighted system A δ = b over all poses at the current model.
-fn stacked_system(
-    model: &Model,
-    poses: &[Measurement],
-    params: &ParameterSet,
-    opts: &CalibOptions,
-) -> (DMatrix<f64>, DVector<f64>) {
-    let m = params.len();
-    let mut a = DMatrix::zeros(6 * poses.len(), m);
-    let mut b = DVector::zeros(6 * poses.len());
-    let mut buf = vec![0.0; 6 * m];
-    for (j, p) in poses.iter().enumerate() {
-        let fk = model.fk_unchecked(&p.q);
-        let l = gross_error(&p.t_meas, &fk.end);
-        jacobian_into(model, &p.q, params, &mut buf);
-        for r in 0..6 {
-            let w = if r < 3 {
-                opts.weight_position
-            } else {
-                opts.weight_orientation
-            };
-            b[6 * j + r] = w * l[r];
-            for k in 0..m {
-                a[(6 * j + r, k)] = w * buf[r * m + k];
-            }
-        }
-    }
-    (a, b)
-}
-
 /// Rank and condition number of a matrix from its singular values.
-fn rank_and_condition(sv: &DVector<f64>, rel_tol: f64) -> (usize, f64) {
+pub fn rank_and_condition(sv: &DVector<f64>, rel_tol: f64) -> (usize, f64) {
     let max = sv.iter().cloned().fold(0.0, f64::max);
     let rank = sv.iter().filter(|s| **s > rel_tol * max).count();
     let min = sv.iter().cloned().fold(f64::INFINITY, f64::min);
@@ -370,140 +294,6 @@ pub fn identifiability(model: &Model, qs: &[Vec<f64>], params: &ParameterSet, re
     }
     let sv = a.singular_values();
     rank_and_condition(&sv, rel_tol)
-}
-
-/// Iterative local POE calibration (Fig. 2): solve eq. (7) by SVD, update by eq. (8),
-/// repeat until the mean pose errors change by less than `opts.tolerance` or
-/// `opts.max_iterations` is reached.
-pub fn calibrate(
-    start: &Model,
-    poses: &[Measurement],
-    opts: &CalibOptions,
-) -> Result<Calibration, CalibError> {
-    validate_measurements(start, poses)?;
-    let params = ParameterSet::identifiable(start);
-    let m = params.len();
-    if 6 * poses.len() < m {
-        return Err(CalibError::TooFewPoses {
-            poses: poses.len(),
-            rows: 6 * poses.len(),
-            params: m,
-            min_poses: m.div_ceil(6),
-        });
-    }
-    let mut model = start.clone();
-    let mut iterations = vec![IterationRecord {
-        iteration: 0,
-        summary: DeviationSummary::from_deviations(&evaluate(&model, poses)),
-        step_norm: 0.0,
-        condition_number: 0.0,
-    }];
-    let mut converged = false;
-    let mut rank = 0;
-    for it in 1..=opts.max_iterations {
-        let (a, b) = stacked_system(&model, poses, &params, opts);
-        let svd = a.svd(true, true);
-        let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
-        rank = r;
-        if r < m {
-            return Err(CalibError::RankDeficient {
-                rank: r,
-                required: m,
-                poses: poses.len(),
-            });
-        }
-        let delta = svd
-            .solve(&b, 0.0)
-            .map_err(|_| CalibError::Diverged { iteration: it })?;
-        apply_update(&mut model, &params, delta.as_slice());
-        let summary = DeviationSummary::from_deviations(&evaluate(&model, poses));
-        if !(summary.mean_pos_m.is_finite() && summary.mean_rot_rad.is_finite()) {
-            return Err(CalibError::Diverged { iteration: it });
-        }
-        let prev = iterations[iterations.len() - 1].summary;
-        iterations.push(IterationRecord {
-            iteration: it,
-            summary,
-            step_norm: delta.norm(),
-            condition_number: cond,
-        });
-        let change = (prev.mean_pos_m - summary.mean_pos_m)
-            .abs()
-            .max((prev.mean_rot_rad - summary.mean_rot_rad).abs());
-        if change < opts.tolerance {
-            converged = true;
-            break;
-        }
-    }
-    let parameters = parameter_estimates(start, &model, poses, &params, opts);
-    Ok(Calibration {
-        model,
-        iterations,
-        rank,
-        n_params: m,
-        parameters,
-        converged,
-    })
-}
-
-/// Totals log(T_start⁻¹ T_cal) per reduced parameter and their standard deviations
-/// σ̂ · sqrt(diag((AᵀA)⁻¹)), σ̂² = ‖b − A δ‖² / (rows − m), at the calibrated model.
-fn parameter_estimates(
-    start: &Model,
-    cal: &Model,
-    poses: &[Measurement],
-    params: &ParameterSet,
-    opts: &CalibOptions,
-) -> Vec<ParameterEstimate> {
-    let (a, b) = stacked_system(cal, poses, params, opts);
-    let m = params.len();
-    let dof = a.nrows().saturating_sub(m);
-    let svd = a.clone().svd(true, true);
-    let residual_sq = match svd.solve(&b, 0.0) {
-        Ok(d) => (&b - &a * d).norm_squared(),
-        Err(_) => f64::NAN,
-    };
-    let sigma2 = if dof > 0 {
-        residual_sq / dof as f64
-    } else {
-        f64::NAN
-    };
-    // (AᵀA)⁻¹ = V Σ⁻² Vᵀ
-    let var_diag: Vec<f64> = match &svd.v_t {
-        Some(vt) => (0..m)
-            .map(|k| {
-                (0..svd.singular_values.len())
-                    .map(|i| {
-                        let s = svd.singular_values[i];
-                        if s > 0.0 {
-                            (vt[(i, k)] / s).powi(2)
-                        } else {
-                            f64::INFINITY
-                        }
-                    })
-                    .sum()
-            })
-            .collect(),
-        None => vec![f64::NAN; m],
-    };
-    let totals: Vec<Twist> = start
-        .frames
-        .iter()
-        .zip(&cal.frames)
-        .map(|(s, c)| (s.inverse() * *c).log())
-        .collect();
-    params
-        .columns
-        .iter()
-        .enumerate()
-        .map(|(k, &(f, c))| ParameterEstimate {
-            name: params.column_name(start, k),
-            frame: f,
-            component: c,
-            value: totals[f][c],
-            std: (sigma2 * var_diag[k]).sqrt(),
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -603,93 +393,5 @@ pub(crate) mod tests {
         assert_eq!(rank_full, reduced.len());
         let (rank, _) = identifiability(&model, &random_qs(&model, 60, 5), &reduced, 1e-10);
         assert_eq!(rank, reduced.len());
-    }
-
-    fn measure(actual: &Model, qs: &[Vec<f64>]) -> Vec<Measurement> {
-        qs.iter()
-            .enumerate()
-            .map(|(i, q)| Measurement {
-                pose_id: i as i64,
-                q: q.clone(),
-                t_meas: actual.fk_unchecked(q).end,
-            })
-            .collect()
-    }
-
-    #[test]
-    fn exact_round_trip_recovers_the_actual_robot() {
-        let nominal = pa10();
-        let mut rng = ChaCha8Rng::seed_from_u64(21);
-        let actual = sim::perturb_model(&nominal, &mut rng, &sim::ErrorProfile::default());
-        let cal_poses = measure(&actual, &random_qs(&nominal, 50, 1));
-        let ver_poses = measure(&actual, &random_qs(&nominal, 60, 2));
-        let before = DeviationSummary::from_deviations(&evaluate(&nominal, &ver_poses));
-        assert!(before.mean_pos_m > 1e-3, "perturbation too small: {before:?}");
-        let cal = calibrate(&nominal, &cal_poses, &CalibOptions::default()).unwrap();
-        assert!(cal.converged);
-        assert!(
-            cal.iterations.len() - 1 <= 5,
-            "took {} iterations",
-            cal.iterations.len() - 1
-        );
-        assert_eq!(cal.rank, 34);
-        let after = DeviationSummary::from_deviations(&evaluate(&cal.model, &ver_poses));
-        assert!(after.max_pos_m < 1e-9, "verification error {after:?}");
-        assert!(after.max_rot_rad < 1e-9, "verification error {after:?}");
-    }
-
-    #[test]
-    fn noisy_round_trip_lands_near_noise_level() {
-        let nominal = pa10();
-        let mut rng = ChaCha8Rng::seed_from_u64(22);
-        let actual = sim::perturb_model(&nominal, &mut rng, &sim::ErrorProfile::default());
-        let noise = sim::MeasurementNoise::leica_tmac();
-        let mut cal_poses = measure(&actual, &random_qs(&nominal, 50, 3));
-        for p in &mut cal_poses {
-            p.t_meas = sim::add_noise(&mut rng, &p.t_meas, &noise);
-        }
-        let ver_poses = measure(&actual, &random_qs(&nominal, 60, 4));
-        let cal = calibrate(&nominal, &cal_poses, &CalibOptions::default()).unwrap();
-        let after = DeviationSummary::from_deviations(&evaluate(&cal.model, &ver_poses));
-        // Noise: 15 µm per axis → ~26 µm 3D; 0.01° ≈ 1.7e-4 rad. The calibrated model's
-        // prediction error should be of that order, far below the mm-level start.
-        assert!(after.mean_pos_m < 1e-4, "{after:?}");
-        assert!(after.mean_rot_rad < 3e-4, "{after:?}");
-        // Standard deviations are finite and small relative to the corrections.
-        assert!(cal.parameters.iter().all(|p| p.std.is_finite() && p.std < 1e-3));
-    }
-
-    #[test]
-    fn too_few_and_degenerate_pose_sets_are_rejected() {
-        let nominal = pa10();
-        let poses = measure(&nominal, &random_qs(&nominal, 5, 9));
-        let err = calibrate(&nominal, &poses, &CalibOptions::default()).unwrap_err();
-        assert_eq!(
-            err,
-            CalibError::TooFewPoses {
-                poses: 5,
-                rows: 30,
-                params: 34,
-                min_poses: 6
-            }
-        );
-        // Ten copies of one pose: enough rows, but rank 6.
-        let q = random_qs(&nominal, 1, 10)[0].clone();
-        let poses = measure(&nominal, &vec![q; 10]);
-        let err = calibrate(&nominal, &poses, &CalibOptions::default()).unwrap_err();
-        match err {
-            CalibError::RankDeficient { rank, required, .. } => {
-                assert_eq!(required, 34);
-                assert!(rank <= 6, "rank {rank}");
-                assert!(err.to_string().contains("rank"));
-            }
-            e => panic!("unexpected {e}"),
-        }
-        let mut bad = measure(&nominal, &random_qs(&nominal, 10, 9));
-        bad[3].q[2] = f64::NAN;
-        assert!(matches!(
-            calibrate(&nominal, &bad, &CalibOptions::default()),
-            Err(CalibError::NonFinite { pose_id: 3, .. })
-        ));
     }
 }

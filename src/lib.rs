@@ -18,8 +18,9 @@
 //! - [`lie`]: SO(3)/SE(3) `hat`, `vee`, `exp`, `log`, `adjoint`, `inverse`.
 //! - [`model`]: the local POE model, its TOML file format and forward kinematics (eq. 1).
 //! - [`identification`]: gross errors (eq. 5), identification Jacobian (eqs. 6, 12), the
-//!   identifiable parameter set, iterative least-squares calibration (eqs. 7–8) and
-//!   deviation metrics (eqs. 9–11).
+//!   6D identifiable parameter set, the update (eq. 8) and deviation metrics (eqs. 9–11).
+//! - [`measurement`]: measurement kinds (`pose`, `pose_twist`, `point`, `markers`): residuals,
+//!   Jacobians and identifiable sets, closed-form registration, the calibration solver.
 //! - [`observability`]: observability indices O1–O5 (eqs. 15–18) over information matrices.
 //! - [`select`]: pose-selection strategies (GA, DETMAX, greedy, random, hybrid).
 //! - [`sim`]: seeded simulation: building blocks and whole recorded sessions with hidden truth.
@@ -45,6 +46,7 @@ pub mod geometry;
 pub mod identification;
 pub mod ingest;
 pub mod lie;
+pub mod measurement;
 pub mod model;
 pub mod observability;
 pub mod pipeline;

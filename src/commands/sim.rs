@@ -4,7 +4,8 @@
 use super::load_model;
 use crate::cli::{RoundtripArgs, SimulateArgs};
 use anyhow::{Context, Result, bail};
-use poecal::identification::{self, CalibOptions, Calibration, DeviationSummary, Measurement};
+use poecal::identification::{self, DeviationSummary, Measurement};
+use poecal::measurement::{self, CalibOptions, Calibration};
 use poecal::model::Model;
 use poecal::table::codec;
 use poecal::{catalog, schema, sim, table};
@@ -42,7 +43,7 @@ fn draw_poses(
         .collect()
 }
 
-fn print_iterations(its: &[identification::IterationRecord]) {
+fn print_iterations(its: &[measurement::IterationRecord]) {
     println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
     for r in its {
         println!(
@@ -105,7 +106,7 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
     // Verification against the actual robot's true poses (what a perfect tracker would see).
     let ver_poses = draw_poses(&mut rng, &nominal, &actual, &a, a.verify, false, 100_000);
     let t0 = Instant::now();
-    let cal = identification::calibrate(&nominal, &cal_poses, &CalibOptions::default())?;
+    let cal = measurement::calibrate(&nominal, &cal_poses, &CalibOptions::default())?;
     let dt = t0.elapsed();
     println!(
         "poecal round trip: {} with hidden frame errors ({} m, {} rad per component, seed {}),",
@@ -156,7 +157,7 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
     }
     let (cal, ver) = meas.split_at(meas.len() - n_ver);
     let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
-    match identification::calibrate(nominal, cal, &CalibOptions::default()) {
+    match measurement::calibrate(nominal, cal, &CalibOptions::default()) {
         Ok(c) => {
             let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
             println!(

@@ -5,7 +5,7 @@
 use super::load_model;
 use crate::cli::{CalibrateArgs, FkArgs, IngestArgs, PosesArgs, SelectArgs};
 use anyhow::{Context, Result};
-use poecal::identification::IterationRecord;
+use poecal::measurement::IterationRecord;
 use poecal::ingest::SessionFile;
 use poecal::stages::calibrate::Calibrate;
 use poecal::stages::fk_nominal::{FkNominal, FkNominalParams};

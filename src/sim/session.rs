@@ -519,7 +519,8 @@ pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimErro
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::identification::{self, CalibOptions, DeviationSummary};
+    use crate::identification::{self, DeviationSummary};
+    use crate::measurement::{self, CalibOptions};
 
     fn pa10() -> Model {
         Model::from_toml_str(include_str!("../../datasets/models/pa10.toml"), "pa10").unwrap()
@@ -629,7 +630,7 @@ mod tests {
             before.mean_rot_rad > 0.03 && before.mean_rot_rad < 0.12,
             "{before:?}"
         );
-        let c = identification::calibrate(&m, cal, &CalibOptions::default()).unwrap();
+        let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
         let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
         // Compliance is not a geometric error: a floor remains, far below the start.
         assert!(after.mean_pos_m < 0.05 * before.mean_pos_m, "{after:?}");
@@ -644,7 +645,7 @@ mod tests {
         )
         .unwrap();
         let meas = exact.truth_measurements();
-        let c = identification::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
+        let c = measurement::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
         let e = DeviationSummary::from_deviations(&identification::evaluate(&c.model, &meas[50..]));
         assert!(e.max_pos_m < 1e-9, "{e:?}");
     }

@@ -3,7 +3,8 @@
 
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::identification::{self, CalibOptions, Measurement};
+use crate::identification::Measurement;
+use crate::measurement::{self, CalibOptions, Data, Estimate, Measure, MeasurementKind};
 use crate::table::codec;
 
 crate::stage_params! {
@@ -44,8 +45,6 @@ impl CalibrateParams {
         CalibOptions {
             max_iterations: self.max_iterations,
             tolerance: self.tolerance,
-            weight_position: self.weight_position,
-            weight_orientation: self.weight_orientation,
             ..CalibOptions::default()
         }
     }
@@ -85,7 +84,8 @@ impl StageKind for Calibrate {
 
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
         let poses = selected(ctx, "pool", "selection")?;
-        let cal = identification::calibrate(ctx.model, &poses, &p.options())?;
+        let meas = Measure::new(MeasurementKind::PoseTwist, 0).weighted(p.weight_position, p.weight_orientation);
+        let cal = measurement::solve(&Estimate::of(ctx.model), &Data::Poses(poses.clone()), &meas, &p.options())?;
         let last = cal.iterations.last().map(|r| r.summary).unwrap_or_default();
         let n_it = cal.iterations.len() - 1;
         Ok(Outputs::new()

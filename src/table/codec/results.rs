@@ -2,8 +2,10 @@
 //! `selection_history`, `verification`, `verification_summary`, `paper_table1`,
 //! `run_summary`, `sessions`.
 
+use crate::measurement::unknowns::component_name;
+use crate::measurement::{IterationRecord, ParameterEstimate};
 use crate::identification::{
-    COMPONENT_NAMES, DeviationSummary, IterationRecord, ParameterEstimate, PoseDeviation,
+    DeviationSummary, PoseDeviation,
 };
 use crate::schema;
 use crate::select::{GenerationRecord, Selection};
@@ -84,7 +86,7 @@ pub fn encode_parameters(ps: &[ParameterEstimate]) -> Result<DataFrame, TableErr
         col_str(
             "component",
             ps.iter()
-                .map(|p| COMPONENT_NAMES[p.component].to_string())
+                .map(|p| component_name(p.component).to_string())
                 .collect(),
         ),
         col_f64("value", ps.iter().map(|p| p.value).collect()),

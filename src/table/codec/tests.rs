@@ -1,8 +1,9 @@
 //! Codec round trips, and every encoder against its schema (exact columns, in order).
 
 use super::*;
+use crate::measurement::{IterationRecord, ParameterEstimate};
 use crate::identification::{
-    DeviationSummary, IterationRecord, Measurement, ParameterEstimate, PoseDeviation,
+    DeviationSummary, Measurement, PoseDeviation,
 };
 use crate::lie::{Se3, Twist};
 use crate::schema;

@@ -1,0 +1,274 @@
+//! Measurement kinds, in the manner of kalibr: each kind of sensor reading has a dimension,
+//! a residual and a Jacobian, all obtained from the identification Jacobian K of eqs. (6)
+//! and (12) (the spatial twist of the tool frame, ξ = K δp). Everything downstream —
+//! identifiable set ([`unknowns`]), observability blocks, selection, registration
+//! ([`register`]), calibration ([`solve`]) and verification — goes through a [`Measure`].
+//!
+//! | kind | rows per pose | residual r | Jacobian J |
+//! |---|---|---|---|
+//! | `pose_twist` | 6 | eq. (5): log(T_a T_n⁻¹)^∨ | K |
+//! | `pose` | 6 | [p_a − p_n ; log(R_a R_nᵀ)^∨] | [[I, −p̂_n], [0, I]] K |
+//! | `point` | 3 | p_a − p_n | [I, −p̂_n] K |
+//! | `markers` | 3 per seen marker | p_a,j − T_n m_j | [[I, −p̂_j] K, R_n] |
+//!
+//! p_n is the model's tool position, p̂ its skew matrix, T_n = T_{0,n+1}(q) the tool frame,
+//! m_j marker j's offset in the tool frame. The row weights `weight_position` and
+//! `weight_orientation` multiply the position and orientation rows (r and J alike; metres
+//! and radians, 1 and 1 by default). J is the derivative of the model's prediction with
+//! respect to o = [δp_1 … δp_{n+1}] (eq. 8's update) and the marker offsets; Gauss–Newton
+//! solves J δ = r (eq. 7). Math only: no files, no tables.
+
+pub mod kinds;
+pub mod markers;
+pub mod register;
+pub mod solve;
+pub mod unknowns;
+
+pub use kinds::{Observed, deviation_of};
+pub use solve::{
+    CalibOptions, Calibration, IterationRecord, ParameterEstimate, Solution, SolveOptions, calibrate, solve,
+};
+pub use unknowns::Unknowns;
+
+use crate::identification::Measurement;
+use crate::lie::Se3;
+use crate::model::Model;
+use nalgebra::Vector3;
+
+/// Errors of measurement setup.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum MeasurementError {
+    #[error("unknown measurement kind '{0}': use pose, pose_twist, point or markers")]
+    Unknown(String),
+}
+
+/// A kind of measurement (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub enum MeasurementKind {
+    /// 6D pose fitted on position error and orientation error (the default for 6D sensors).
+    #[default]
+    Pose,
+    /// 6D pose fitted on eq. (5)'s spatial twist (the paper's method).
+    PoseTwist,
+    /// One point (an SMR or one marker): position only.
+    Point,
+    /// k markers fixed to the tool, each an unknown offset in the tool frame.
+    Markers,
+}
+
+impl MeasurementKind {
+    pub const ALL: [MeasurementKind; 4] = [
+        MeasurementKind::Pose,
+        MeasurementKind::PoseTwist,
+        MeasurementKind::Point,
+        MeasurementKind::Markers,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            MeasurementKind::Pose => "pose",
+            MeasurementKind::PoseTwist => "pose_twist",
+            MeasurementKind::Point => "point",
+            MeasurementKind::Markers => "markers",
+        }
+    }
+
+    /// Whether the kind reads 6D poses (`measured_poses`) rather than points.
+    pub fn is_6d(self) -> bool {
+        matches!(self, MeasurementKind::Pose | MeasurementKind::PoseTwist)
+    }
+}
+
+impl std::str::FromStr for MeasurementKind {
+    type Err = MeasurementError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        MeasurementKind::ALL
+            .into_iter()
+            .find(|k| k.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| MeasurementError::Unknown(s.to_string()))
+    }
+}
+
+impl std::fmt::Display for MeasurementKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A measurement kind with its row weights and (points, markers) number of points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measure {
+    pub kind: MeasurementKind,
+    /// Weight of the position rows (1/m).
+    pub weight_position: f64,
+    /// Weight of the orientation rows (1/rad).
+    pub weight_orientation: f64,
+    /// Points per pose: 1 for `point`, k for `markers`, 0 for the 6D kinds.
+    pub n_markers: usize,
+}
+
+impl Measure {
+    /// A kind with unit weights; `n_markers` is forced to 1 for `point` and 0 for 6D kinds.
+    pub fn new(kind: MeasurementKind, n_markers: usize) -> Self {
+        Measure {
+            kind,
+            weight_position: 1.0,
+            weight_orientation: 1.0,
+            n_markers: match kind {
+                MeasurementKind::Pose | MeasurementKind::PoseTwist => 0,
+                MeasurementKind::Point => 1,
+                MeasurementKind::Markers => n_markers,
+            },
+        }
+    }
+
+    /// With row weights.
+    pub fn weighted(mut self, position: f64, orientation: f64) -> Self {
+        self.weight_position = position;
+        self.weight_orientation = orientation;
+        self
+    }
+
+    /// Rows of one pose's block (unseen markers give zero rows): 6, 3 or 3k.
+    pub fn rows(&self) -> usize {
+        match self.kind {
+            MeasurementKind::Pose | MeasurementKind::PoseTwist => 6,
+            MeasurementKind::Point => 3,
+            MeasurementKind::Markers => 3 * self.n_markers,
+        }
+    }
+
+    /// The estimated quantities of this kind for `model` (the identifiable set).
+    pub fn unknowns(&self, model: &Model) -> Unknowns {
+        Unknowns::for_kind(model, self.kind, self.n_markers)
+    }
+}
+
+/// One pose of a point measurement: joints and the positions of the points it saw (index =
+/// marker number in [`PointSet::markers`]; None = not seen).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointPose {
+    pub pose_id: i64,
+    pub q: Vec<f64>,
+    pub points: Vec<Option<Vector3<f64>>>,
+}
+
+/// Point measurements: the marker ids (sorted) and, per pose, the points seen.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct PointSet {
+    pub markers: Vec<i64>,
+    pub poses: Vec<PointPose>,
+}
+
+impl PointSet {
+    /// How many poses saw each marker.
+    pub fn sightings(&self) -> Vec<usize> {
+        let mut n = vec![0; self.markers.len()];
+        for p in &self.poses {
+            for (j, x) in p.points.iter().enumerate() {
+                if x.is_some() {
+                    n[j] += 1;
+                }
+            }
+        }
+        n
+    }
+
+    /// The poses whose id is in `ids`, in table order.
+    pub fn subset(&self, ids: &std::collections::BTreeSet<i64>) -> PointSet {
+        PointSet {
+            markers: self.markers.clone(),
+            poses: self.poses.iter().filter(|p| ids.contains(&p.pose_id)).cloned().collect(),
+        }
+    }
+
+    /// Every point mapped by `t` (e.g. tracker → base).
+    pub fn transformed(&self, t: &Se3) -> PointSet {
+        let mut out = self.clone();
+        for p in &mut out.poses {
+            for x in p.points.iter_mut().flatten() {
+                *x = t.transform_point(x);
+            }
+        }
+        out
+    }
+}
+
+/// The measurements of a calibration: 6D poses or points.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Data {
+    Poses(Vec<Measurement>),
+    Points(PointSet),
+}
+
+impl Data {
+    pub fn len(&self) -> usize {
+        match self {
+            Data::Poses(p) => p.len(),
+            Data::Points(p) => p.poses.len(),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn pose_id(&self, i: usize) -> i64 {
+        match self {
+            Data::Poses(p) => p[i].pose_id,
+            Data::Points(p) => p.poses[i].pose_id,
+        }
+    }
+
+    pub fn q(&self, i: usize) -> &[f64] {
+        match self {
+            Data::Poses(p) => &p[i].q,
+            Data::Points(p) => &p.poses[i].q,
+        }
+    }
+
+    pub fn observed(&self, i: usize) -> Observed<'_> {
+        match self {
+            Data::Poses(p) => Observed::Pose(&p[i].t_meas),
+            Data::Points(p) => Observed::Points(&p.poses[i].points),
+        }
+    }
+
+    /// Joint vectors of every pose.
+    pub fn qs(&self) -> Vec<Vec<f64>> {
+        (0..self.len()).map(|i| self.q(i).to_vec()).collect()
+    }
+
+    /// Number of points per pose (0 for poses).
+    pub fn n_markers(&self) -> usize {
+        match self {
+            Data::Poses(_) => 0,
+            Data::Points(p) => p.markers.len(),
+        }
+    }
+
+    /// The poses whose id is in `ids`.
+    pub fn subset(&self, ids: &std::collections::BTreeSet<i64>) -> Data {
+        match self {
+            Data::Poses(p) => Data::Poses(p.iter().filter(|m| ids.contains(&m.pose_id)).cloned().collect()),
+            Data::Points(p) => Data::Points(p.subset(ids)),
+        }
+    }
+}
+
+/// The estimated state: the model and, for `markers`, the marker offsets in the tool frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    pub model: Model,
+    pub offsets: Vec<Vector3<f64>>,
+}
+
+impl Estimate {
+    /// A model without marker offsets.
+    pub fn of(model: &Model) -> Self {
+        Estimate {
+            model: model.clone(),
+            offsets: Vec::new(),
+        }
+    }
+}

@@ -1,0 +1,398 @@
+//! Iterative calibration for any measurement kind (Fig. 2 of the paper, generalised):
+//! stack the kind's weighted residuals r and Jacobians J over the poses, solve J δ = r by
+//! SVD (eq. 7), update the frames by eq. (8) and the marker offsets additively, repeat until
+//! the mean errors change by less than the tolerance.
+//!
+//! A Gauss–Newton step that does not reduce the cost ‖r‖² (beyond rounding: a rise of more
+//! than 1e-9 relative) is replaced by Levenberg–Marquardt steps (JᵀJ + λ diag(JᵀJ)) δ = Jᵀ r,
+//! λ = s · max diag(JᵀJ) growing tenfold until the cost falls (s starts at 1e-4 and carries
+//! over: a tenth of the last successful value); when no λ does within 13 tries, the
+//! estimate is a minimum and the iteration stops. Far from the optimum this keeps a start
+//! of tens of centimetres and degrees from diverging (a point 90° off converges where
+//! Gauss–Newton alone ends 77 mm away, see the tests); near it every Gauss–Newton step is
+//! accepted and the iteration is the paper's. Large starts are registered in closed form
+//! first ([`super::register`]).
+
+use super::kinds::{Observed, deviation_of};
+use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
+use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
+use crate::lie::Twist;
+use crate::model::Model;
+use nalgebra::{DMatrix, DVector, Vector3};
+
+/// Options of [`solve`] and [`calibrate`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct CalibOptions {
+    /// Stop when the mean position (m) and orientation (rad) errors change by less than this.
+    pub tolerance: f64,
+    /// Maximum number of least-squares iterations.
+    pub max_iterations: usize,
+    /// Singular values below `rank_tolerance · σ_max` count as zero.
+    pub rank_tolerance: f64,
+    /// Levenberg–Marquardt steps where a Gauss–Newton step does not reduce the cost.
+    pub damping: bool,
+}
+
+impl Default for CalibOptions {
+    fn default() -> Self {
+        CalibOptions {
+            tolerance: 1e-9,
+            max_iterations: 10,
+            rank_tolerance: 1e-10,
+            damping: true,
+        }
+    }
+}
+
+/// Alias: the options are the same for every kind.
+pub type SolveOptions = CalibOptions;
+
+/// One row of the per-iteration record (Fig. 4). Iteration 0 is the starting model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterationRecord {
+    pub iteration: usize,
+    pub summary: DeviationSummary,
+    /// ‖δ‖ of the step that produced this model (0 for iteration 0).
+    pub step_norm: f64,
+    /// Condition number σ_max/σ_min of the stacked reduced J used for the step (0 for iteration 0).
+    pub condition_number: f64,
+}
+
+/// One estimated parameter: total correction relative to the starting estimate and its
+/// standard deviation from the residual variance and (JᵀJ)⁻¹.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterEstimate {
+    pub name: String,
+    /// Frame index (0-based) of the component; for a marker offset, the tool frame.
+    pub frame: usize,
+    /// 0–5: twist component (v, ω); 6–8: marker offset x, y, z ([`super::unknowns::component_name`]).
+    pub component: usize,
+    /// log(T_start⁻¹ T_calibrated) of the frame (m or rad), or the offset's change (m).
+    pub value: f64,
+    /// Estimated standard deviation (m or rad); NaN when there are no spare equations.
+    pub std: f64,
+}
+
+/// Result of a calibration.
+#[derive(Clone, Debug)]
+pub struct Calibration {
+    pub model: Model,
+    /// Calibrated marker offsets (markers kind; empty otherwise).
+    pub offsets: Vec<Vector3<f64>>,
+    pub iterations: Vec<IterationRecord>,
+    pub rank: usize,
+    pub n_params: usize,
+    pub parameters: Vec<ParameterEstimate>,
+    /// Whether the tolerance was reached (or no step reduced the cost) before `max_iterations`.
+    pub converged: bool,
+    /// Iterations whose step needed Levenberg–Marquardt damping.
+    pub damped_steps: usize,
+}
+
+/// The same type under its generic name.
+pub type Solution = Calibration;
+
+/// Checks measurements against the estimate: joint counts, finite values, kind vs data.
+fn validate(est: &Estimate, data: &Data, meas: &Measure) -> Result<(), CalibError> {
+    let n = est.model.n_joints();
+    let mismatch = |what: String| Err(CalibError::KindMismatch(what));
+    match (meas.kind.is_6d(), data) {
+        (true, Data::Points(_)) => return mismatch(format!("{} needs 6D poses, the data are points", meas.kind)),
+        (false, Data::Poses(_)) => return mismatch(format!("{} needs points, the data are 6D poses", meas.kind)),
+        (false, Data::Points(p)) if p.markers.len() != meas.n_markers => {
+            return mismatch(format!("{} markers in the data, {} expected", p.markers.len(), meas.n_markers));
+        }
+        _ => {}
+    }
+    if meas.kind == MeasurementKind::Markers && est.offsets.len() != meas.n_markers {
+        return mismatch(format!("{} marker offsets for {} markers", est.offsets.len(), meas.n_markers));
+    }
+    for i in 0..data.len() {
+        let (id, q) = (data.pose_id(i), data.q(i));
+        if q.len() != n {
+            return Err(CalibError::JointCount {
+                pose_id: id,
+                got: q.len(),
+                expected: n,
+            });
+        }
+        if q.iter().any(|x| !x.is_finite()) {
+            return Err(CalibError::NonFinite {
+                pose_id: id,
+                what: "a joint value".into(),
+            });
+        }
+        let finite = match data.observed(i) {
+            Observed::Pose(t) => t.trans.iter().chain(t.rot.iter()).all(|x| x.is_finite()),
+            Observed::Points(p) => p.iter().flatten().all(|x| x.iter().all(|v| v.is_finite())),
+        };
+        if !finite {
+            return Err(CalibError::NonFinite {
+                pose_id: id,
+                what: "the measurement".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Deviations of the estimate against every pose (eqs. 10–11, per kind).
+pub fn evaluate(est: &Estimate, data: &Data) -> Vec<PoseDeviation> {
+    (0..data.len())
+        .map(|i| deviation_of(est, &est.model.fk_unchecked(data.q(i)), data.observed(i)))
+        .collect()
+}
+
+/// The stacked weighted system J δ = r over the rows actually measured.
+fn stacked_system(est: &Estimate, data: &Data, meas: &Measure, unk: &Unknowns) -> (DMatrix<f64>, DVector<f64>) {
+    let (m, r) = (unk.len(), meas.rows());
+    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
+    let mut a = DMatrix::zeros(rows, m);
+    let mut b = DVector::zeros(rows);
+    let (mut jb, mut rb, mut kb) = (vec![0.0; r * m], vec![0.0; r], Vec::new());
+    let mut row = 0;
+    for i in 0..data.len() {
+        let fk = est.model.fk_unchecked(data.q(i));
+        let obs = data.observed(i);
+        meas.residual_into(est, &fk, obs, &mut rb);
+        let seen = match obs {
+            Observed::Points(p) => Some(p),
+            Observed::Pose(_) => None,
+        };
+        meas.jacobian_into(est, &fk, seen, unk, &mut kb, &mut jb);
+        for rr in 0..r {
+            if seen.is_some_and(|p| p.get(rr / 3).is_none_or(|x| x.is_none())) {
+                continue;
+            }
+            b[row] = rb[rr];
+            for k in 0..m {
+                a[(row, k)] = jb[rr * m + k];
+            }
+            row += 1;
+        }
+    }
+    (a, b)
+}
+
+/// ‖r‖² of the estimate.
+fn cost(est: &Estimate, data: &Data, meas: &Measure) -> f64 {
+    let mut rb = vec![0.0; meas.rows()];
+    (0..data.len())
+        .map(|i| {
+            meas.residual_into(est, &est.model.fk_unchecked(data.q(i)), data.observed(i), &mut rb);
+            rb.iter().map(|x| x * x).sum::<f64>()
+        })
+        .sum()
+}
+
+/// Levenberg–Marquardt: the first λ whose step lowers the cost below `c0`, or None.
+fn damped_step(
+    est: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: &Unknowns,
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    c0: f64,
+    lambda_scale: &mut f64,
+) -> Option<(Estimate, DVector<f64>)> {
+    let h = a.transpose() * a;
+    let g = a.transpose() * b;
+    let dmax = h.diagonal().iter().cloned().fold(0.0, f64::max);
+    // λ = scale · max diag(JᵀJ); the scale carries over between iterations (÷10 after a
+    // success, ×10 per failure), from 1e-4 the first time.
+    let mut lambda = *lambda_scale * dmax;
+    for _ in 0..13 {
+        let mut hl = h.clone();
+        for i in 0..h.nrows() {
+            hl[(i, i)] += lambda * h[(i, i)].max(1e-12 * dmax);
+        }
+        if let Some(ch) = hl.cholesky() {
+            let delta = ch.solve(&g);
+            let mut cand = est.clone();
+            unk.apply(&mut cand, delta.as_slice());
+            if cost(&cand, data, meas) < c0 {
+                *lambda_scale = (lambda / dmax / 10.0).max(1e-12);
+                return Some((cand, delta));
+            }
+        }
+        lambda *= 10.0;
+    }
+    *lambda_scale = 1e-4;
+    None
+}
+
+/// Calibrates `start` on `data` with measurement kind `meas` (see the module docs). The
+/// estimate's offsets are the markers' starting offsets (markers kind).
+pub fn solve(start: &Estimate, data: &Data, meas: &Measure, opts: &CalibOptions) -> Result<Calibration, CalibError> {
+    validate(start, data, meas)?;
+    let unk = meas.unknowns(&start.model);
+    let m = unk.len();
+    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
+    if rows < m {
+        return Err(CalibError::TooFewPoses {
+            poses: data.len(),
+            rows,
+            params: m,
+            min_poses: m.div_ceil(meas.rows().max(1)),
+        });
+    }
+    let mut est = start.clone();
+    let mut iterations = vec![IterationRecord {
+        iteration: 0,
+        summary: DeviationSummary::from_deviations(&evaluate(&est, data)),
+        step_norm: 0.0,
+        condition_number: 0.0,
+    }];
+    let (mut converged, mut rank, mut damped_steps) = (false, 0, 0);
+    let mut lambda_scale = 1e-4;
+    for it in 1..=opts.max_iterations {
+        let (a, b) = stacked_system(&est, data, meas, &unk);
+        let svd = a.clone().svd(true, true);
+        let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
+        rank = r;
+        if r < m && !meas.kind.is_6d() && super::unknowns::on_last_axis(&est.model, &est.offsets, 1e-3) {
+            return Err(CalibError::PointsOnLastAxis);
+        }
+        if r < m {
+            return Err(CalibError::RankDeficient {
+                rank: r,
+                required: m,
+                poses: data.len(),
+            });
+        }
+        let delta = svd.solve(&b, 0.0).map_err(|_| CalibError::Diverged { iteration: it })?;
+        let mut next = est.clone();
+        unk.apply(&mut next, delta.as_slice());
+        let mut step = delta;
+        if opts.damping {
+            let c0 = b.norm_squared();
+            if !(cost(&next, data, meas) <= c0 * (1.0 + 1e-9)) {
+                match damped_step(&est, data, meas, &unk, &a, &b, c0, &mut lambda_scale) {
+                    Some((cand, d)) => {
+                        (next, step) = (cand, d);
+                        damped_steps += 1;
+                    }
+                    None => {
+                        converged = true;
+                        break;
+                    }
+                }
+            }
+        }
+        est = next;
+        let summary = DeviationSummary::from_deviations(&evaluate(&est, data));
+        if !(summary.mean_pos_m.is_finite() && (summary.mean_rot_rad.is_finite() || !meas.kind.is_6d())) {
+            return Err(CalibError::Diverged { iteration: it });
+        }
+        let prev = iterations[iterations.len() - 1].summary;
+        iterations.push(IterationRecord {
+            iteration: it,
+            summary,
+            step_norm: step.norm(),
+            condition_number: cond,
+        });
+        let change = (prev.mean_pos_m - summary.mean_pos_m)
+            .abs()
+            .max((prev.mean_rot_rad - summary.mean_rot_rad).abs());
+        if change < opts.tolerance {
+            converged = true;
+            break;
+        }
+    }
+    let parameters = parameter_estimates(start, &est, data, meas, &unk, opts);
+    Ok(Calibration {
+        model: est.model,
+        offsets: est.offsets,
+        iterations,
+        rank,
+        n_params: m,
+        parameters,
+        converged,
+        damped_steps,
+    })
+}
+
+/// The paper's calibration: 6D poses, eq. (5)'s residual, unit weights, no registration.
+pub fn calibrate(start: &Model, poses: &[Measurement], opts: &CalibOptions) -> Result<Calibration, CalibError> {
+    let meas = Measure::new(MeasurementKind::PoseTwist, 0);
+    solve(&Estimate::of(start), &Data::Poses(poses.to_vec()), &meas, opts)
+}
+
+/// Totals per parameter — log(T_start⁻¹ T_cal) of the frames, the offsets' changes — and
+/// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
+/// calibrated estimate.
+fn parameter_estimates(
+    start: &Estimate,
+    cal: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: &Unknowns,
+    opts: &CalibOptions,
+) -> Vec<ParameterEstimate> {
+    let _ = opts;
+    let (a, b) = stacked_system(cal, data, meas, unk);
+    let m = unk.len();
+    let dof = a.nrows().saturating_sub(m);
+    let svd = a.clone().svd(true, true);
+    let residual_sq = match svd.solve(&b, 0.0) {
+        Ok(d) => (&b - &a * d).norm_squared(),
+        Err(_) => f64::NAN,
+    };
+    let sigma2 = if dof > 0 {
+        residual_sq / dof as f64
+    } else {
+        f64::NAN
+    };
+    // (JᵀJ)⁻¹ = V Σ⁻² Vᵀ
+    let var_diag: Vec<f64> = match &svd.v_t {
+        Some(vt) => (0..m)
+            .map(|k| {
+                (0..svd.singular_values.len())
+                    .map(|i| {
+                        let s = svd.singular_values[i];
+                        if s > 0.0 {
+                            (vt[(i, k)] / s).powi(2)
+                        } else {
+                            f64::INFINITY
+                        }
+                    })
+                    .sum()
+            })
+            .collect(),
+        None => vec![f64::NAN; m],
+    };
+    let totals: Vec<Twist> = start
+        .model
+        .frames
+        .iter()
+        .zip(&cal.model.frames)
+        .map(|(s, c)| (s.inverse() * *c).log())
+        .collect();
+    let marker_ids: Vec<i64> = match data {
+        Data::Points(p) => p.markers.clone(),
+        Data::Poses(_) => Vec::new(),
+    };
+    let tool = start.model.n_joints();
+    (0..m)
+        .map(|k| {
+            let (frame, component, value) = if k < unk.frames.len() {
+                let (f, c) = unk.frames.columns[k];
+                (f, c, totals[f][c])
+            } else {
+                let (j, axis) = ((k - unk.frames.len()) / 3, (k - unk.frames.len()) % 3);
+                (tool, 6 + axis, cal.offsets[j][axis] - start.offsets[j][axis])
+            };
+            ParameterEstimate {
+                name: unk.column_name(&start.model, &marker_ids, k),
+                frame,
+                component,
+                value,
+                std: (sigma2 * var_diag[k]).sqrt(),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests;
