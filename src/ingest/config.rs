@@ -69,6 +69,8 @@ pub enum TrackerKind {
     Smr3,
     /// One SMR reflector position per sample (position only).
     Smr1,
+    /// Motion-capture markers: k positions per sample, a marker may be missing (empty cells).
+    Markers,
 }
 
 /// The controller joint log.
@@ -104,6 +106,10 @@ pub struct TrackerLogConfig {
     /// smr3: three groups of x, y, z columns (P1, P2, P3).
     #[serde(default)]
     pub points: Vec<Vec<String>>,
+    /// markers: one group of x, y, z columns per marker (marker 1, 2, …); a marker whose three
+    /// cells are empty was not seen in that sample.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub markers: Vec<Vec<String>>,
     /// Status column and the values that mean "valid" (empty: no status column).
     #[serde(default)]
     pub status_column: Option<String>,

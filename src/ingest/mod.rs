@@ -6,8 +6,10 @@
 //! quaternion order, timestamp unit). CSV is read line by line here (so that a malformed
 //! line is quarantined with its raw text instead of aborting the read); Parquet through
 //! polars. Tracker formats: 6D T-Mac pose, three SMR positions (a nest frame is built:
-//! origin at P1, x towards P2, P3 in the xy-plane; inter-point distances are checked), or a
-//! single SMR position. This module computes; the command layer writes the tables.
+//! origin at P1, x towards P2, P3 in the xy-plane; inter-point distances are checked; the
+//! three points are kept too, for the point measurement kinds), a single SMR position, or
+//! motion-capture markers (k points, each possibly missing in a sample). This module
+//! computes; the command layer writes the tables.
 
 mod config;
 mod joints;
@@ -20,6 +22,7 @@ pub use config::{
 };
 pub use joints::ingest_joints;
 pub use tracker::ingest_tracker;
+pub mod dwell;
 
 use nalgebra::Vector3;
 use std::path::Path;
@@ -77,6 +80,28 @@ pub struct Tracker {
     /// tell it had a beam break): times (ns) and source rows.
     pub invalid_t_ns: Vec<i64>,
     pub invalid_source_row: Vec<i64>,
+    /// The individual points of a point tracker (smr1, smr3, markers), one entry per point
+    /// seen; None for a T-Mac.
+    pub points: Option<TrackerPoints>,
+}
+
+/// Point samples of a point tracker, long format (one entry per point seen in a sample).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrackerPoints {
+    pub t_ns: Vec<i64>,
+    /// Marker number, 1-based (the order of the columns in the session file).
+    pub marker: Vec<i64>,
+    pub pos_m: Vec<Vector3<f64>>,
+    pub source_row: Vec<i64>,
+}
+
+impl TrackerPoints {
+    fn push(&mut self, t_ns: i64, marker: i64, pos_m: Vector3<f64>, row: i64) {
+        self.t_ns.push(t_ns);
+        self.marker.push(marker);
+        self.pos_m.push(pos_m);
+        self.source_row.push(row);
+    }
 }
 
 /// Imports both logs of a session. The two are independent, so they are parsed on two
@@ -221,6 +246,7 @@ mod tests {
             position: vec![],
             quaternion: vec![],
             quaternion_order: QuatOrder::Wxyz,
+            markers: vec![],
             points: vec![
                 vec!["p1x".into(), "p1y".into(), "p1z".into()],
                 vec!["p2x".into(), "p2y".into(), "p2z".into()],

@@ -9,12 +9,14 @@
 //!    clock τ). A coarse then fine search of the offset, and local fits over segments, give
 //!    τ = a + (1 + b)·t (offset a, drift b), refined to sub-sample precision by a parabola
 //!    through the correlation peak.
-//! 3. **Per dwell**: tracker samples mapped into the window; a dwell with a beam break, too
-//!    few samples or a dispersion above the thresholds is quarantined; single-sample outliers
-//!    (far from the dwell median) are quarantined and left out; the pose is the mean position
-//!    and the eigen-mean of the quaternions (largest eigenvector of Σ q qᵀ).
+//! 3. **Per dwell** ([`super::dwell`]): tracker samples mapped into the window; a dwell with
+//!    a beam break, too few samples or a dispersion above the thresholds is quarantined;
+//!    single-sample outliers (far from the dwell median) are quarantined and left out; the
+//!    pose is the mean position and the eigen-mean of the quaternions (largest eigenvector
+//!    of Σ q qᵀ). For a point tracker, the same per marker gives one point per marker and
+//!    dwell.
 
-use super::{Joints, QuarantineRow, Tracker};
+use super::{Joints, Tracker};
 use crate::model::Model;
 use nalgebra::Vector3;
 
@@ -90,6 +92,8 @@ pub struct DwellPose {
 #[derive(Clone, Debug)]
 pub struct PosesResult {
     pub poses: Vec<DwellPose>,
+    /// One averaged point per marker and dwell (point trackers; empty for a T-Mac).
+    pub points: Vec<DwellPoint>,
     pub clock: ClockFit,
     /// Number of dwell windows found (poses + quarantined dwells).
     pub n_dwells: usize,
@@ -387,164 +391,7 @@ pub fn estimate_clock(
     })
 }
 
-/// Runs the stage: dwells, clock, one pose per usable dwell; quarantines the rest.
-pub fn extract_poses(
-    model: &Model,
-    j: &Joints,
-    tr: &Tracker,
-    p: &PosesParams,
-    tracker_source: &str,
-    quarantine: &mut Vec<QuarantineRow>,
-) -> Result<PosesResult, PosesError> {
-    let windows = dwell_windows(j, p);
-    if windows.is_empty() {
-        return Err(PosesError::NoDwells {
-            min_dwell_s: p.min_dwell_s,
-            max_speed_rad_s: p.max_speed_rad_s,
-        });
-    }
-    let clock = estimate_clock(model, j, tr, p)?;
-    let t_ctrl: Vec<f64> = tr.t_ns.iter().map(|&t| clock.to_controller(t)).collect();
-    let invalid_ctrl: Vec<f64> = tr.invalid_t_ns.iter().map(|&t| clock.to_controller(t)).collect();
-    let n = model.n_joints();
-    let mut poses = Vec::new();
-    let mut jk = 0;
-    let mut tk = 0;
-    for (id, &(a, b)) in windows.iter().enumerate() {
-        let pose_id = id as i64;
-        let dwell_q = |reason: &'static str, detail: String| QuarantineRow {
-            source: "poses".into(),
-            row: pose_id,
-            column: String::new(),
-            reason,
-            raw: format!("pose_id={pose_id} t_start_ns={a} t_end_ns={b} {detail}"),
-        };
-        // Joint mean.
-        while jk < j.t_ns.len() && j.t_ns[jk] < a {
-            jk += 1;
-        }
-        let mut q = vec![0.0; n];
-        let mut nj = 0;
-        let mut k = jk;
-        while k < j.t_ns.len() && j.t_ns[k] <= b {
-            for (i, qi) in q.iter_mut().enumerate() {
-                *qi += j.q[i][k];
-            }
-            nj += 1;
-            k += 1;
-        }
-        q.iter_mut().for_each(|x| *x /= nj.max(1) as f64);
-        // Beam breaks inside the window.
-        let breaks = invalid_ctrl
-            .iter()
-            .filter(|&&t| t >= a as f64 && t <= b as f64)
-            .count();
-        if breaks > 0 {
-            quarantine.push(dwell_q(
-                "dwell_dropout",
-                format!("{breaks} invalid tracker samples in the window"),
-            ));
-            continue;
-        }
-        while tk < t_ctrl.len() && t_ctrl[tk] < a as f64 {
-            tk += 1;
-        }
-        let mut idx = Vec::new();
-        let mut k = tk;
-        while k < t_ctrl.len() && t_ctrl[k] <= b as f64 {
-            idx.push(k);
-            k += 1;
-        }
-        // Outliers: far from the per-axis median.
-        let med = {
-            let mut c = [Vec::new(), Vec::new(), Vec::new()];
-            for &i in &idx {
-                for (ax, v) in c.iter_mut().enumerate() {
-                    v.push(tr.pos_m[i][ax]);
-                }
-            }
-            let mut m = Vector3::zeros();
-            for (ax, v) in c.iter_mut().enumerate() {
-                v.sort_by(|x, y| x.total_cmp(y));
-                m[ax] = if v.is_empty() { 0.0 } else { v[v.len() / 2] };
-            }
-            m
-        };
-        let mut kept = Vec::with_capacity(idx.len());
-        for &i in &idx {
-            if (tr.pos_m[i] - med).norm() > p.outlier_m {
-                quarantine.push(QuarantineRow {
-                    source: tracker_source.to_string(),
-                    row: tr.source_row[i],
-                    column: String::new(),
-                    reason: "tracker_outlier",
-                    raw: format!(
-                        "pose_id={pose_id} {:.3} mm from the dwell median",
-                        (tr.pos_m[i] - med).norm() * 1e3
-                    ),
-                });
-            } else {
-                kept.push(i);
-            }
-        }
-        if kept.len() < p.min_tracker_samples {
-            quarantine.push(dwell_q(
-                "dwell_few_samples",
-                format!("{} tracker samples, {} needed", kept.len(), p.min_tracker_samples),
-            ));
-            continue;
-        }
-        let mut mean = Vector3::zeros();
-        for &i in &kept {
-            mean += tr.pos_m[i];
-        }
-        mean /= kept.len() as f64;
-        let std_pos = (kept
-            .iter()
-            .map(|&i| (tr.pos_m[i] - mean).norm_squared())
-            .sum::<f64>()
-            / kept.len() as f64)
-            .sqrt();
-        let (quat, std_rot) = match &tr.quat_wxyz {
-            Some(qs) => {
-                let sel: Vec<[f64; 4]> = kept.iter().map(|&i| qs[i]).collect();
-                let m = crate::geometry::mean_quaternion(&sel);
-                let s = (sel
-                    .iter()
-                    .map(|x| crate::geometry::quat_angle(x, &m).powi(2))
-                    .sum::<f64>()
-                    / sel.len() as f64)
-                    .sqrt();
-                (Some(m), s)
-            }
-            None => (None, 0.0),
-        };
-        if std_pos > p.max_std_pos_m || std_rot > p.max_std_rot_rad {
-            quarantine.push(dwell_q(
-                "dwell_dispersion",
-                format!("std_pos_m={std_pos:.3e} std_rot_rad={std_rot:.3e}"),
-            ));
-            continue;
-        }
-        poses.push(DwellPose {
-            pose_id,
-            t_start_ns: a,
-            t_end_ns: b,
-            q,
-            pos_m: mean,
-            quat_wxyz: quat,
-            n_joint_samples: nj,
-            n_tracker_samples: kept.len(),
-            std_pos_m: std_pos,
-            std_rot_rad: std_rot,
-        });
-    }
-    Ok(PosesResult {
-        poses,
-        clock,
-        n_dwells: windows.len(),
-    })
-}
+pub use super::dwell::{DwellPoint, extract_poses};
 
 #[cfg(test)]
 mod tests {

@@ -1,63 +1,113 @@
-//! Import of the laser-tracker log: T-Mac poses, three-SMR nests, single SMRs.
+//! Import of the laser-tracker / motion-capture log, one function per step and format:
+//! the value columns of the format, reading and checking rows, then building the samples
+//! of a T-Mac (6D), a single SMR, a three-SMR nest (nest frame and its three points) or
+//! motion-capture markers (k points, each possibly missing).
 
 use super::source::{RowSource, check_time, join_values, median, parse_cells};
 use super::*;
 
-/// Imports the tracker log (tracker clock and frame).
-pub fn ingest_tracker(
-    dir: &Path,
-    cfg: &TrackerLogConfig,
-    quarantine: &mut Vec<QuarantineRow>,
-) -> Result<Tracker, IngestError> {
-    let path = dir.join(&cfg.path);
-    let src = cfg.path.clone();
-    let mut rows = RowSource::open(&path, &src)?;
-    let ti = rows.column_index(&cfg.time_column, &path)?;
-    let value_cols: Vec<String> = match cfg.format {
+/// The value columns of the format, in order (3 per point, +4 for a T-Mac quaternion).
+fn value_columns(cfg: &TrackerLogConfig) -> Result<Vec<String>, IngestError> {
+    let groups = |g: &[Vec<String>], what: &str, n: Option<usize>| -> Result<Vec<String>, IngestError> {
+        if g.is_empty() || n.is_some_and(|n| g.len() != n) || g.iter().any(|p| p.len() != 3) {
+            return Err(IngestError::Config(what.into()));
+        }
+        Ok(g.iter().flatten().cloned().collect())
+    };
+    match cfg.format {
         TrackerKind::Tmac => {
             if cfg.position.len() != 3 || cfg.quaternion.len() != 4 {
                 return Err(IngestError::Config(
                     "[tracker] tmac needs position = [x, y, z] and quaternion = [4 columns]".into(),
                 ));
             }
-            cfg.position.iter().chain(&cfg.quaternion).cloned().collect()
+            Ok(cfg.position.iter().chain(&cfg.quaternion).cloned().collect())
         }
         TrackerKind::Smr1 => {
             if cfg.position.len() != 3 {
-                return Err(IngestError::Config(
-                    "[tracker] smr1 needs position = [x, y, z]".into(),
-                ));
+                return Err(IngestError::Config("[tracker] smr1 needs position = [x, y, z]".into()));
             }
-            cfg.position.clone()
+            Ok(cfg.position.clone())
         }
-        TrackerKind::Smr3 => {
-            if cfg.points.len() != 3 || cfg.points.iter().any(|p| p.len() != 3) {
-                return Err(IngestError::Config(
-                    "[tracker] smr3 needs points = [[P1 x, y, z], [P2 …], [P3 …]]".into(),
-                ));
-            }
-            cfg.points.iter().flatten().cloned().collect()
+        TrackerKind::Smr3 => groups(
+            &cfg.points,
+            "[tracker] smr3 needs points = [[P1 x, y, z], [P2 …], [P3 …]]",
+            Some(3),
+        ),
+        TrackerKind::Markers => groups(
+            &cfg.markers,
+            "[tracker] markers needs markers = [[M1 x, y, z], [M2 …], …] (one x, y, z group per marker)",
+            None,
+        ),
+    }
+}
+
+/// Rows that passed the checks: row numbers, times and `width` values each (NaN for a
+/// marker not seen), and the times of samples the tracker flagged invalid.
+#[derive(Default)]
+struct Accepted {
+    rows: Vec<i64>,
+    t: Vec<i64>,
+    v: Vec<f64>,
+    width: usize,
+    invalid_t_ns: Vec<i64>,
+    invalid_source_row: Vec<i64>,
+}
+
+impl Accepted {
+    fn iter(&self) -> impl Iterator<Item = (i64, i64, &[f64])> {
+        (0..self.rows.len()).map(|k| (self.rows[k], self.t[k], &self.v[k * self.width..(k + 1) * self.width]))
+    }
+}
+
+/// Parses the value cells of a marker row: a group of three empty cells is a marker not
+/// seen (NaN); otherwise every cell must parse. None (row quarantined) on a bad cell.
+fn parse_marker_cells(
+    cells: &[&str],
+    idx: &[usize],
+    names: &[String],
+    src: &str,
+    row: i64,
+    quarantine: &mut Vec<QuarantineRow>,
+) -> Option<Vec<f64>> {
+    let mut out = Vec::with_capacity(idx.len());
+    for (gi, gn) in idx.chunks(3).zip(names.chunks(3)) {
+        if gi.iter().all(|&i| cells[i].is_empty()) {
+            out.extend([f64::NAN; 3]);
+            continue;
         }
-    };
+        out.extend(parse_cells(cells, gi, gn, src, row, quarantine)?);
+    }
+    Some(out)
+}
+
+/// Reads the log: times, status, values, time order; quarantines what fails.
+fn read_rows(
+    path: &Path,
+    cfg: &TrackerLogConfig,
+    value_cols: &[String],
+    quarantine: &mut Vec<QuarantineRow>,
+) -> Result<Accepted, IngestError> {
+    let src = cfg.path.clone();
+    let mut rows = RowSource::open(path, &src)?;
+    let ti = rows.column_index(&cfg.time_column, path)?;
     let vi: Vec<usize> = value_cols
         .iter()
-        .map(|c| rows.column_index(c, &path))
+        .map(|c| rows.column_index(c, path))
         .collect::<Result<_, _>>()?;
     let si = match &cfg.status_column {
-        Some(c) => Some(rows.column_index(c, &path)?),
+        Some(c) => Some(rows.column_index(c, path)?),
         None => None,
     };
     let names_t = [cfg.time_column.clone()];
     let mut last = None;
-    // Accepted rows, flat: row numbers, times and `width` values per row.
-    let width = value_cols.len();
-    let (mut acc_rows, mut acc_t, mut acc_v) = (Vec::new(), Vec::new(), Vec::<f64>::new());
-    let mut invalid_t_ns = Vec::new();
-    let mut invalid_source_row = Vec::new();
+    let mut acc = Accepted {
+        width: value_cols.len(),
+        ..Accepted::default()
+    };
     while let Some((row, cells)) = rows.next_row(quarantine)? {
-        let row = &row;
         let cells = &cells[..];
-        let Some(t) = parse_cells(cells, &[ti], &names_t, &src, *row, quarantine) else {
+        let Some(t) = parse_cells(cells, &[ti], &names_t, &src, row, quarantine) else {
             continue;
         };
         let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
@@ -69,107 +119,156 @@ pub fn ingest_tracker(
             if !ok {
                 quarantine.push(QuarantineRow {
                     source: src.clone(),
-                    row: *row,
+                    row,
                     column: cfg.status_column.clone().unwrap_or_default(),
                     reason: "tracker_status",
                     raw: cells.join(","),
                 });
-                invalid_t_ns.push(t_ns);
-                invalid_source_row.push(*row);
+                acc.invalid_t_ns.push(t_ns);
+                acc.invalid_source_row.push(row);
                 continue;
             }
         }
-        let Some(v) = parse_cells(cells, &vi, &value_cols, &src, *row, quarantine) else {
-            invalid_t_ns.push(t_ns);
-            invalid_source_row.push(*row);
+        let parsed = match cfg.format {
+            TrackerKind::Markers => parse_marker_cells(cells, &vi, value_cols, &src, row, quarantine),
+            _ => parse_cells(cells, &vi, value_cols, &src, row, quarantine),
+        };
+        let Some(v) = parsed else {
+            acc.invalid_t_ns.push(t_ns);
+            acc.invalid_source_row.push(row);
             continue;
         };
-        if !check_time(t_ns, &mut last, &src, *row, &cfg.time_column, cells, quarantine) {
+        if !check_time(t_ns, &mut last, &src, row, &cfg.time_column, cells, quarantine) {
             continue;
         }
-        acc_rows.push(*row);
-        acc_t.push(t_ns);
-        acc_v.extend_from_slice(&v);
+        acc.rows.push(row);
+        acc.t.push(t_ns);
+        acc.v.extend_from_slice(&v);
     }
-    let mut out = Tracker {
-        invalid_t_ns,
-        invalid_source_row,
-        ..Tracker::default()
-    };
+    Ok(acc)
+}
+
+fn point(cfg: &TrackerLogConfig, v: &[f64]) -> Vector3<f64> {
     let to_m = |x: f64| cfg.length_unit.to_m(x);
-    let accepted =
-        || (0..acc_rows.len()).map(|k| (acc_rows[k], acc_t[k], &acc_v[k * width..(k + 1) * width]));
-    match cfg.format {
-        TrackerKind::Tmac | TrackerKind::Smr1 => {
-            let mut quats = Vec::new();
-            for (row, t, v) in accepted() {
-                if cfg.format == TrackerKind::Tmac {
-                    let q = match cfg.quaternion_order {
-                        QuatOrder::Wxyz => [v[3], v[4], v[5], v[6]],
-                        QuatOrder::Xyzw => [v[6], v[3], v[4], v[5]],
-                    };
-                    let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    if (norm - 1.0).abs() > 1e-3 {
-                        quarantine.push(QuarantineRow {
-                            source: src.clone(),
-                            row,
-                            column: cfg.quaternion.join("/"),
-                            reason: "quaternion_norm",
-                            raw: join_values(t, v),
-                        });
-                        continue;
-                    }
-                    quats.push(q.map(|x| x / norm));
-                }
+    Vector3::new(to_m(v[0]), to_m(v[1]), to_m(v[2]))
+}
+
+/// T-Mac: position and unit quaternion (a norm off by more than 1e-3 is quarantined).
+fn tmac(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &mut Vec<QuarantineRow>) {
+    let mut quats = Vec::new();
+    for (row, t, v) in acc.iter() {
+        let q = match cfg.quaternion_order {
+            QuatOrder::Wxyz => [v[3], v[4], v[5], v[6]],
+            QuatOrder::Xyzw => [v[6], v[3], v[4], v[5]],
+        };
+        let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if (norm - 1.0).abs() > 1e-3 {
+            quarantine.push(QuarantineRow {
+                source: cfg.path.clone(),
+                row,
+                column: cfg.quaternion.join("/"),
+                reason: "quaternion_norm",
+                raw: join_values(t, v),
+            });
+            continue;
+        }
+        quats.push(q.map(|x| x / norm));
+        out.t_ns.push(t);
+        out.source_row.push(row);
+        out.pos_m.push(point(cfg, v));
+    }
+    out.quat_wxyz = Some(quats);
+}
+
+/// One SMR: its position, also as point 1.
+fn smr1(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker) {
+    let mut pts = TrackerPoints::default();
+    for (row, t, v) in acc.iter() {
+        out.t_ns.push(t);
+        out.source_row.push(row);
+        out.pos_m.push(point(cfg, v));
+        pts.push(t, 1, point(cfg, v), row);
+    }
+    out.points = Some(pts);
+}
+
+/// Three SMRs on a nest: the nest frame (origin P1, x towards P2, P3 in the xy-plane) and
+/// the three points; a sample whose inter-point distances are off their medians by more
+/// than `nest_tolerance_m` is quarantined (`nest_shape`).
+fn smr3(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &mut Vec<QuarantineRow>) {
+    let pts: Vec<[Vector3<f64>; 3]> = acc
+        .iter()
+        .map(|(_, _, v)| [point(cfg, &v[0..3]), point(cfg, &v[3..6]), point(cfg, &v[6..9])])
+        .collect();
+    let dist = |p: &[Vector3<f64>; 3]| [(p[0] - p[1]).norm(), (p[0] - p[2]).norm(), (p[1] - p[2]).norm()];
+    let mut med = [0.0; 3];
+    for (k, m) in med.iter_mut().enumerate() {
+        let mut v: Vec<f64> = pts.iter().map(|p| dist(p)[k]).collect();
+        *m = median(&mut v);
+    }
+    let (mut quats, mut points) = (Vec::new(), TrackerPoints::default());
+    for ((row, t, v), p) in acc.iter().zip(&pts) {
+        let d = dist(p);
+        let worst = (0..3).map(|k| (d[k] - med[k]).abs()).fold(0.0, f64::max);
+        match crate::geometry::frame_of_three_points(&p[0], &p[1], &p[2]) {
+            Some(f) if worst <= cfg.nest_tolerance_m => {
                 out.t_ns.push(t);
                 out.source_row.push(row);
-                out.pos_m.push(Vector3::new(to_m(v[0]), to_m(v[1]), to_m(v[2])));
-            }
-            if cfg.format == TrackerKind::Tmac {
-                out.quat_wxyz = Some(quats);
-            }
-        }
-        TrackerKind::Smr3 => {
-            let pts: Vec<[Vector3<f64>; 3]> = accepted()
-                .map(|(_, _, v)| {
-                    [
-                        Vector3::new(to_m(v[0]), to_m(v[1]), to_m(v[2])),
-                        Vector3::new(to_m(v[3]), to_m(v[4]), to_m(v[5])),
-                        Vector3::new(to_m(v[6]), to_m(v[7]), to_m(v[8])),
-                    ]
-                })
-                .collect();
-            let dist =
-                |p: &[Vector3<f64>; 3]| [(p[0] - p[1]).norm(), (p[0] - p[2]).norm(), (p[1] - p[2]).norm()];
-            let mut med = [0.0; 3];
-            for (k, m) in med.iter_mut().enumerate() {
-                let mut v: Vec<f64> = pts.iter().map(|p| dist(p)[k]).collect();
-                *m = median(&mut v);
-            }
-            let mut quats = Vec::new();
-            for ((row, t, v), p) in accepted().zip(&pts) {
-                let d = dist(p);
-                let worst = (0..3).map(|k| (d[k] - med[k]).abs()).fold(0.0, f64::max);
-                let frame = crate::geometry::frame_of_three_points(&p[0], &p[1], &p[2]);
-                match frame {
-                    Some(f) if worst <= cfg.nest_tolerance_m => {
-                        out.t_ns.push(t);
-                        out.source_row.push(row);
-                        out.pos_m.push(f.trans);
-                        quats.push(f.quat_wxyz());
-                    }
-                    _ => quarantine.push(QuarantineRow {
-                        source: src.clone(),
-                        row,
-                        column: "P1/P2/P3".into(),
-                        reason: "nest_shape",
-                        raw: join_values(t, v),
-                    }),
+                out.pos_m.push(f.trans);
+                quats.push(f.quat_wxyz());
+                for (j, x) in p.iter().enumerate() {
+                    points.push(t, j as i64 + 1, *x, row);
                 }
             }
-            out.quat_wxyz = Some(quats);
+            _ => quarantine.push(QuarantineRow {
+                source: cfg.path.clone(),
+                row,
+                column: "P1/P2/P3".into(),
+                reason: "nest_shape",
+                raw: join_values(t, v),
+            }),
         }
     }
+    out.quat_wxyz = Some(quats);
+    out.points = Some(points);
+}
+
+/// Motion-capture markers: every marker seen is a point; the `tracker` position of a sample
+/// is the centroid of the markers, for samples that saw all of them (a centroid of fewer
+/// would jump). A sample that saw none is quarantined (`markers_missing`).
+fn markers(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &mut Vec<QuarantineRow>) {
+    let k = acc.width / 3;
+    let mut points = TrackerPoints::default();
+    for (row, t, v) in acc.iter() {
+        let seen: Vec<Option<Vector3<f64>>> = (0..k)
+            .map(|j| (!v[3 * j].is_nan()).then(|| point(cfg, &v[3 * j..3 * j + 3])))
+            .collect();
+        if seen.iter().all(|x| x.is_none()) {
+            quarantine.push(QuarantineRow {
+                source: cfg.path.clone(),
+                row,
+                column: "markers".into(),
+                reason: "markers_missing",
+                raw: join_values(t, &[]),
+            });
+            continue;
+        }
+        for (j, x) in seen.iter().enumerate() {
+            if let Some(x) = x {
+                points.push(t, j as i64 + 1, *x, row);
+            }
+        }
+        if seen.iter().all(|x| x.is_some()) {
+            out.t_ns.push(t);
+            out.source_row.push(row);
+            out.pos_m.push(seen.iter().flatten().sum::<Vector3<f64>>() / k as f64);
+        }
+    }
+    out.points = Some(points);
+}
+
+/// Too few valid samples, or a nest deformed in most samples: the log is unusable.
+fn check_usable(path: &Path, cfg: &TrackerLogConfig, out: &Tracker, quarantine: &[QuarantineRow]) -> Result<(), IngestError> {
     if out.t_ns.len() < 2 {
         return Err(IngestError::Unusable {
             path: path.display().to_string(),
@@ -181,7 +280,7 @@ pub fn ingest_tracker(
     }
     let rejected_nest = quarantine
         .iter()
-        .filter(|q| q.reason == "nest_shape" && q.source == src)
+        .filter(|q| q.reason == "nest_shape" && q.source == cfg.path)
         .count();
     if cfg.format == TrackerKind::Smr3 && rejected_nest * 2 > out.t_ns.len() + rejected_nest {
         return Err(IngestError::Unusable {
@@ -192,5 +291,29 @@ pub fn ingest_tracker(
             ),
         });
     }
+    Ok(())
+}
+
+/// Imports the tracker log (tracker clock and frame).
+pub fn ingest_tracker(
+    dir: &Path,
+    cfg: &TrackerLogConfig,
+    quarantine: &mut Vec<QuarantineRow>,
+) -> Result<Tracker, IngestError> {
+    let path = dir.join(&cfg.path);
+    let value_cols = value_columns(cfg)?;
+    let mut acc = read_rows(&path, cfg, &value_cols, quarantine)?;
+    let mut out = Tracker {
+        invalid_t_ns: std::mem::take(&mut acc.invalid_t_ns),
+        invalid_source_row: std::mem::take(&mut acc.invalid_source_row),
+        ..Tracker::default()
+    };
+    match cfg.format {
+        TrackerKind::Tmac => tmac(cfg, &acc, &mut out, quarantine),
+        TrackerKind::Smr1 => smr1(cfg, &acc, &mut out),
+        TrackerKind::Smr3 => smr3(cfg, &acc, &mut out, quarantine),
+        TrackerKind::Markers => markers(cfg, &acc, &mut out, quarantine),
+    }
+    check_usable(&path, cfg, &out, quarantine)?;
     Ok(out)
 }

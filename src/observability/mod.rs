@@ -1,11 +1,12 @@
 //! Observability indices of a pose set (paper eqs. 13–18) computed from information matrices.
 //!
-//! For a set of L poses with stacked reduced identification Jacobian A (6L × m), the
+//! For a set of L poses with stacked reduced identification Jacobian A (rL × m: r rows per
+//! pose, 6 for the paper's K and the 6D kinds, 3 per point, see [`InfoPool::for_kind`]), the
 //! singular values σ1 ≥ … ≥ σm of A are the square roots of the eigenvalues of the
 //! information matrix M = AᵀA = Σ_p K_pᵀ K_p. poecal precomputes G_p = K_pᵀ K_p once per
 //! candidate pose ([`InfoPool`]), sums L of them per set and reads the indices from the
 //! m × m sum (Cholesky log-determinant for O1, Householder tridiagonalisation + Sturm
-//! Laguerre iteration for the extreme eigenvalues), never from an SVD of the 6L × m stack.
+//! Laguerre iteration for the extreme eigenvalues), never from an SVD of the rL × m stack.
 //!
 //! Column scaling: `none` (the paper) mixes metres (translational components of δp) and
 //! radians (rotational ones) as they are, so the indices depend on the unit of length;
@@ -15,7 +16,9 @@
 mod packed;
 
 use crate::identification::{ParameterSet, jacobian_into};
+use crate::measurement::{Estimate, Measure};
 use crate::model::Model;
+use nalgebra::Vector3;
 pub use packed::{
     Workspace, add_assign, cholesky_logdet, cholesky_trace_inverse, dot, extreme_eigenvalues,
     extreme_eigenvectors, packed_len, packed_matvec, row_offset,
@@ -198,13 +201,16 @@ impl std::str::FromStr for ColumnScaling {
     }
 }
 
-/// Candidate poses with their reduced Jacobians K_p (6 × m, row-major) and information
+/// Candidate poses with their reduced Jacobian blocks K_p (r × m, row-major: r = 6 for the
+/// 6D kinds, 3 for a point, 3k for k markers, rows of unseen markers zero) and information
 /// matrices G_p = K_pᵀ K_p (symmetric m × m, packed lower triangle by rows).
 #[derive(Clone, Debug)]
 pub struct InfoPool {
     pub m: usize,
+    /// Rows r of every block.
+    pub rows: usize,
     pub pose_ids: Vec<i64>,
-    /// K_p, 6·m values per candidate.
+    /// K_p, r·m values per candidate.
     pub k: Vec<f64>,
     /// G_p, `packed_len(m)` values per candidate.
     pub info: Vec<f64>,
@@ -212,43 +218,56 @@ pub struct InfoPool {
     pub column_scale: Vec<f64>,
 }
 
+/// Joint vectors checked against the model: count and finiteness.
+pub fn check_joints(model: &Model, pose_ids: &[i64], qs: &[Vec<f64>]) -> Result<(), ObservabilityError> {
+    let n = model.n_joints();
+    for (row, (q, id)) in qs.iter().zip(pose_ids).enumerate() {
+        if q.len() != n {
+            return Err(ObservabilityError::JointCount {
+                pose_id: *id,
+                row,
+                got: q.len(),
+                expected: n,
+            });
+        }
+        if let Some(col) = q.iter().position(|x| !x.is_finite()) {
+            return Err(ObservabilityError::NonFinite {
+                pose_id: *id,
+                row,
+                col: col + 1,
+            });
+        }
+    }
+    Ok(())
+}
+
 impl InfoPool {
-    /// Builds the pool: reduced K_p of every joint vector at the model, optional column scaling.
+    /// The paper's pool: K_p of eq. (12) (the `pose_twist` kind's Jacobian, 6 rows) of every
+    /// joint vector at the model, optional column scaling.
     pub fn new(
         model: &Model,
         pose_ids: &[i64],
         qs: &[Vec<f64>],
         scaling: ColumnScaling,
     ) -> Result<InfoPool, ObservabilityError> {
-        let n = model.n_joints();
-        for (row, (q, id)) in qs.iter().zip(pose_ids).enumerate() {
-            if q.len() != n {
-                return Err(ObservabilityError::JointCount {
-                    pose_id: *id,
-                    row,
-                    got: q.len(),
-                    expected: n,
-                });
-            }
-            if let Some(col) = q.iter().position(|x| !x.is_finite()) {
-                return Err(ObservabilityError::NonFinite {
-                    pose_id: *id,
-                    row,
-                    col: col + 1,
-                });
-            }
-        }
+        check_joints(model, pose_ids, qs)?;
         let params = ParameterSet::identifiable(model);
         let m = params.len();
         let mut k = vec![0.0; 6 * m * qs.len()];
         k.par_chunks_mut(6 * m)
             .zip(qs.par_iter())
             .for_each(|(out, q)| jacobian_into(model, q, &params, out));
+        Ok(InfoPool::from_blocks(6, m, pose_ids, k, scaling))
+    }
+
+    /// A pool from Jacobian blocks of `rows` × `m` (row-major, one after another).
+    pub fn from_blocks(rows: usize, m: usize, pose_ids: &[i64], mut k: Vec<f64>, scaling: ColumnScaling) -> InfoPool {
+        let rm = (rows * m).max(1);
         let mut column_scale = vec![1.0; m];
         if scaling == ColumnScaling::Unit {
             let mut ss = vec![0.0; m];
-            for kp in k.chunks(6 * m) {
-                for r in 0..6 {
+            for kp in k.chunks(rm) {
+                for r in 0..rows {
                     for c in 0..m {
                         ss[c] += kp[r * m + c] * kp[r * m + c];
                     }
@@ -257,8 +276,8 @@ impl InfoPool {
             for c in 0..m {
                 column_scale[c] = if ss[c] > 0.0 { 1.0 / ss[c].sqrt() } else { 1.0 };
             }
-            for kp in k.chunks_mut(6 * m) {
-                for r in 0..6 {
+            for kp in k.chunks_mut(rm) {
+                for r in 0..rows {
                     for c in 0..m {
                         kp[r * m + c] *= column_scale[c];
                     }
@@ -266,27 +285,53 @@ impl InfoPool {
             }
         }
         let pl = packed_len(m);
-        let mut info = vec![0.0; pl * qs.len()];
-        info.par_chunks_mut(pl)
-            .zip(k.par_chunks(6 * m))
+        let mut info = vec![0.0; pl * pose_ids.len()];
+        info.par_chunks_mut(pl.max(1))
+            .zip(k.par_chunks(rm))
             .for_each(|(g, kp)| {
                 for i in 0..m {
                     for j in 0..=i {
                         let mut s = 0.0;
-                        for r in 0..6 {
+                        for r in 0..rows {
                             s += kp[r * m + i] * kp[r * m + j];
                         }
                         g[row_offset(i) + j] = s;
                     }
                 }
             });
-        Ok(InfoPool {
+        InfoPool {
             m,
+            rows,
             pose_ids: pose_ids.to_vec(),
             k,
             info,
             column_scale,
-        })
+        }
+    }
+
+    /// The pool of a measurement kind at an estimate: block p is the kind's Jacobian J_p
+    /// (see [`crate::measurement`]) of joint vector `qs[p]`; `seen[p]` the points pose p saw
+    /// (points and markers; None: every point).
+    pub fn for_kind(
+        est: &Estimate,
+        meas: &Measure,
+        pose_ids: &[i64],
+        qs: &[Vec<f64>],
+        seen: Option<&[Vec<Option<Vector3<f64>>>]>,
+        scaling: ColumnScaling,
+    ) -> Result<InfoPool, ObservabilityError> {
+        check_joints(&est.model, pose_ids, qs)?;
+        let unk = meas.unknowns(&est.model);
+        let (rows, m) = (meas.rows(), unk.len());
+        let mut k = vec![0.0; rows * m * qs.len()];
+        k.par_chunks_mut((rows * m).max(1))
+            .zip(qs.par_iter().enumerate())
+            .for_each_init(Vec::new, |kb, (out, (p, q))| {
+                let fk = est.model.fk_unchecked(q);
+                let s = seen.map(|s| s[p].as_slice());
+                meas.jacobian_into(est, &fk, s, &unk, kb, out);
+            });
+        Ok(InfoPool::from_blocks(rows, m, pose_ids, k, scaling))
     }
 
     pub fn len(&self) -> usize {
@@ -308,9 +353,9 @@ impl InfoPool {
         vec![0.0; packed_len(self.m)]
     }
 
-    /// K_p of candidate `p` (6 × m row-major).
+    /// K_p of candidate `p` (r × m row-major).
     pub fn k_of(&self, p: usize) -> &[f64] {
-        let n = 6 * self.m;
+        let n = self.rows * self.m;
         &self.k[p * n..(p + 1) * n]
     }
 
@@ -331,14 +376,14 @@ impl InfoPool {
         v
     }
 
-    /// Stacked K of a set (6L × m row-major), for reference computations.
+    /// Stacked K of a set (rL × m row-major), for reference computations.
     pub fn stacked(&self, set: &[usize]) -> nalgebra::DMatrix<f64> {
         let m = self.m;
-        let mut data = Vec::with_capacity(6 * m * set.len());
+        let mut data = Vec::with_capacity(self.rows * m * set.len());
         for &p in set {
             data.extend_from_slice(self.k_of(p));
         }
-        nalgebra::DMatrix::from_row_slice(6 * set.len(), m, &data)
+        nalgebra::DMatrix::from_row_slice(self.rows * set.len(), m, &data)
     }
 }
 
@@ -357,9 +402,10 @@ pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Wo
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::identification::tests::pa10;
+    use crate::measurement::MeasurementKind;
     use crate::sim;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -373,6 +419,68 @@ mod tests {
             .collect();
         let ids: Vec<i64> = (0..n as i64).collect();
         InfoPool::new(&model, &ids, &qs, scaling).unwrap()
+    }
+
+    /// A pool of `kind` at an estimate of the PA-10: `point` 60 mm off the flange axis,
+    /// `markers` three markers, each unseen in about a quarter of the poses.
+    pub(crate) fn kind_pool(kind: MeasurementKind, n: usize, seed: u64, scaling: ColumnScaling) -> InfoPool {
+        let model = pa10();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let home = sim::paper_home_pose();
+        let qs: Vec<Vec<f64>> = (0..n)
+            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+            .collect();
+        let ids: Vec<i64> = (0..n as i64).collect();
+        let k = if kind == MeasurementKind::Markers { 3 } else { 1 };
+        let mut est = Estimate::of(&model);
+        est.model.frames[7] = est.model.frames[7] * crate::lie::Se3::from_translation(Vector3::new(0.06, 0.0, 0.0));
+        if kind == MeasurementKind::Markers {
+            est.offsets = vec![Vector3::new(0.05, 0.0, 0.0), Vector3::new(0.0, 0.05, 0.0), Vector3::new(0.0, 0.0, 0.05)];
+        }
+        let seen: Vec<Vec<Option<Vector3<f64>>>> = (0..n)
+            .map(|p| (0..k).map(|j| (kind != MeasurementKind::Markers || (p + j) % 4 != 0).then(Vector3::zeros)).collect())
+            .collect();
+        InfoPool::for_kind(&est, &Measure::new(kind, k), &ids, &qs, Some(&seen), scaling).unwrap()
+    }
+
+    #[test]
+    fn indices_match_direct_svd_of_the_stack_for_every_kind() {
+        for kind in MeasurementKind::ALL {
+            for scaling in [ColumnScaling::None, ColumnScaling::Unit] {
+                let p = kind_pool(kind, 150, 3, scaling);
+                assert_eq!(p.rows, if kind.is_6d() { 6 } else if kind == MeasurementKind::Point { 3 } else { 9 });
+                let mut rng = ChaCha8Rng::seed_from_u64(4);
+                let mut ws = Workspace::new(p.m);
+                for l in [12usize, 20, 50] {
+                    let set: Vec<usize> = rand::seq::index::sample(&mut rng, p.len(), l).into_vec();
+                    let sv = p.stacked(&set).singular_values();
+                    // The stack has zero rows for unseen markers; its m singular values are the same.
+                    for idx in Index::ALL {
+                        let direct = idx.from_singular_values(sv.as_slice(), l);
+                        let fast = p.index_of(&set, idx, &mut ws);
+                        assert!(
+                            direct > 0.0 && (direct - fast).abs() <= 1e-9 * direct.abs(),
+                            "{kind} {idx} L={l} {scaling:?}: svd {direct} vs info {fast}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pose_twist_pool_is_the_papers_pool() {
+        let model = pa10();
+        let p = pool(30, 8, ColumnScaling::None);
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let home = sim::paper_home_pose();
+        let qs: Vec<Vec<f64>> = (0..30)
+            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
+            .collect();
+        let ids: Vec<i64> = (0..30).collect();
+        let meas = Measure::new(MeasurementKind::PoseTwist, 0);
+        let q = InfoPool::for_kind(&Estimate::of(&model), &meas, &ids, &qs, None, ColumnScaling::None).unwrap();
+        assert_eq!((p.k == q.k, p.info == q.info), (true, true));
     }
 
     #[test]

@@ -20,7 +20,7 @@ use crate::catalog::{self, IoError, RunFolder};
 use crate::ingest::SessionFile;
 use crate::model::Model;
 use crate::schema;
-use crate::stages::{self, External, SessionCtx, StageCtx};
+use crate::stages::{self, External, SessionCtx, StageCtx, StageError};
 use crate::table::TableError;
 pub use expand::{Binding, Instance};
 use lock::{Lock, LockEntry, LockError};
@@ -392,8 +392,18 @@ impl<'o> Run<'o> {
         }
         let mut hashes = BTreeMap::new();
         for b in &inst.outputs {
-            let (Some(t), Some(mut df)) = (b.tables.first(), produced.take(b.role)) else {
+            let Some(t) = b.tables.first() else {
                 continue;
+            };
+            let Some(mut df) = produced.take(b.role) else {
+                return Err(stage_err(StageError::Data {
+                    table: t.clone(),
+                    message: format!(
+                        "the pipeline binds output '{}' of kind '{}', but with these parameters and inputs the kind does not produce it",
+                        b.role,
+                        kind.name()
+                    ),
+                }));
             };
             let sch = schema::get(b.schema).map_err(TableError::from)?;
             hashes.insert(

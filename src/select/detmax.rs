@@ -6,8 +6,9 @@
 //! every single exchange (r out, c in); if one improves the index, apply the best and go on.
 //! The result is a local optimum: no single exchange improves it.
 //!
-//! Updates are rank-6: M ± K_cᵀ K_c. For O1 the candidate scores use the matrix determinant
-//! lemma, det(M + Kᵀ K) = det(M) det(I₆ + K M⁻¹ Kᵀ) with K M⁻¹ Kᵀ = WᵀW, W = L⁻¹ Kᵀ
+//! Updates are rank-r (r rows per pose: 6, or 3 per point): M ± K_cᵀ K_c. For O1 the candidate
+//! scores use the matrix determinant lemma, det(M + Kᵀ K) = det(M) det(I_r + K M⁻¹ Kᵀ) with
+//! K M⁻¹ Kᵀ = WᵀW, W = L⁻¹ Kᵀ
 //! (L the Cholesky factor of M), so no m × m factorisation is done per candidate. Other
 //! indices take the extreme eigenvalues of the updated m × m matrix.
 
@@ -248,6 +249,34 @@ mod tests {
                     (s - direct).abs() <= 1e-8 * direct,
                     "{idx} remove {r}: {s} vs {direct}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn rank_r_scores_match_recomputation_for_every_kind() {
+        use crate::measurement::MeasurementKind;
+        use crate::observability::{ColumnScaling, tests::kind_pool};
+        for kind in [MeasurementKind::Point, MeasurementKind::Markers, MeasurementKind::Pose] {
+            let p = kind_pool(kind, 50, 9, ColumnScaling::None);
+            let set: Vec<usize> = (0..20).collect();
+            let mut info = p.new_info();
+            p.sum_info(&set, &mut info);
+            let cands: Vec<usize> = (20..50).collect();
+            let mut ws = Workspace::new(p.m);
+            for idx in Index::ALL {
+                for (sign, l, list) in [(1.0, 21, &cands), (-1.0, 19, &set)] {
+                    let scores = score_updates(&p, &info, l, list, sign, idx);
+                    for (c, s) in list.iter().zip(&scores) {
+                        let other: Vec<usize> = if sign > 0.0 {
+                            set.iter().cloned().chain([*c]).collect()
+                        } else {
+                            set.iter().cloned().filter(|x| x != c).collect()
+                        };
+                        let direct = p.index_of(&other, idx, &mut ws);
+                        assert!((s - direct).abs() <= 1e-8 * direct.abs().max(1e-300), "{kind} {idx} {sign} {c}: {s} vs {direct}");
+                    }
+                }
             }
         }
     }

@@ -40,7 +40,7 @@ fn greedy_run(pool: &InfoPool, size: usize, index: Index) -> (Vec<usize>, Vec<(f
         let outside: Vec<usize> = (0..pool.len()).filter(|&c| !stamp.contains(c)).collect();
         // Until the set can be identifiable, every O2–O5 score is dominated by the ε·I
         // regularisation; the regularised log-determinant (O1) still ranks candidates.
-        let step_index = if 6 * (k + 1) < m { Index::O1 } else { index };
+        let step_index = if pool.rows * (k + 1) < m { Index::O1 } else { index };
         let (found, evals) = best_addition(pool, &info, k + 1, &outside, step_index, f64::NEG_INFINITY);
         evaluations += evals;
         let (best, score) = found.unwrap_or((0, 0.0));

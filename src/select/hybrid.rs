@@ -1,7 +1,7 @@
 //! Hybrid selection: a short GA explores the pool, then exchange finishes its best
 //! individuals.
 //!
-//! 1. For O1 (cheap rank-6 updates) the initial population also holds the greedy set.
+//! 1. For O1 (cheap rank-r updates) the initial population also holds the greedy set.
 //! 2. A GA with a smaller budget than the paper's (population 100, 60 generations) runs.
 //! 3. DETMAX with the full-swap check starts from the best `finishers` distinct individuals
 //!    of the final population; the best local optimum wins.

@@ -79,12 +79,12 @@ pub fn check_request(pool: &InfoPool, size: usize) -> Result<(), SelectError> {
             size,
         });
     }
-    if 6 * size < pool.m {
+    if pool.rows * size < pool.m {
         return Err(SelectError::NotIdentifiable {
             size,
-            rows: 6 * size,
+            rows: pool.rows * size,
             params: pool.m,
-            min: pool.m.div_ceil(6),
+            min: pool.m.div_ceil(pool.rows.max(1)),
         });
     }
     Ok(())
@@ -250,6 +250,35 @@ pub(crate) mod tests {
         for s in ["ga", "detmax", "greedy", "random", "hybrid"] {
             assert!(strategy_by_name(s).unwrap().select(&p, 20, Index::O1, 1).is_err());
         }
+    }
+
+    #[test]
+    fn every_strategy_selects_on_every_kind() {
+        use crate::measurement::MeasurementKind;
+        use crate::observability::tests::kind_pool;
+        let small_ga = ga::Ga {
+            population: 30,
+            generations: 15,
+            ..ga::Ga::paper()
+        };
+        for kind in MeasurementKind::ALL {
+            let p = kind_pool(kind, 80, 21, ColumnScaling::None);
+            let mut ws = Workspace::new(p.m);
+            let l = 15;
+            for strategy in Strategy::ALL {
+                for idx in [Index::O1, Index::O2] {
+                    let s = strategy.selector(&small_ga).select(&p, l, idx, 5).unwrap();
+                    let mut set = s.set.clone();
+                    set.dedup();
+                    assert_eq!(set.len(), l, "{kind} {} {idx}", strategy.name());
+                    let direct = p.index_of(&s.set, idx, &mut ws);
+                    assert!(s.value > 0.0 && (s.value - direct).abs() <= 1e-9 * s.value, "{kind} {} {idx}: {} vs {direct}", strategy.name(), s.value);
+                }
+            }
+        }
+        // 3 rows per point pose: 31 parameters need 11 poses.
+        let p = kind_pool(MeasurementKind::Point, 20, 1, ColumnScaling::None);
+        assert!(matches!(check_request(&p, 10), Err(SelectError::NotIdentifiable { rows: 30, min: 11, .. })));
     }
 
     #[test]

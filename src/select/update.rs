@@ -1,5 +1,6 @@
 //! Rank-r updates of an information matrix, shared by the exchange and greedy strategies:
-//! exact scores of M ± G_c for many candidates (the determinant lemma for O1), and the best
+//! exact scores of M ± G_c = M ± K_cᵀ K_c for many candidates (K_c has r rows: 6 for the 6D
+//! kinds, 3 per point; the determinant lemma for O1 works on an r × r matrix), and the best
 //! addition found with Rayleigh-quotient upper bounds that skip most candidates exactly.
 
 use crate::observability::{
@@ -27,7 +28,7 @@ pub(crate) fn score_updates(
             .par_iter()
             .with_min_len(16)
             .map_init(
-                || vec![0.0; 6 * m],
+                || vec![0.0; pool.rows * m + pool.rows * pool.rows],
                 |w, &c| match chol.lemma_logdet_ratio(pool.k_of(c), sign, w) {
                     Some(r) => Index::O1.value(Spectrum::LogDet(logdet + r), m, l_after),
                     None => 0.0,
@@ -165,7 +166,7 @@ fn rayleigh_bounds(pool: &InfoPool, a: &[f64], cands: &[usize], index: Index) ->
         .map(|&c| {
             let k = pool.k_of(c);
             let (mut ku, mut kw) = (0.0, 0.0);
-            for r in 0..6 {
+            for r in 0..pool.rows {
                 let row = &k[r * m..(r + 1) * m];
                 let a = dot(row, &u);
                 let b = dot(row, &w);
@@ -201,12 +202,15 @@ impl Cholesky {
         2.0 * (0..self.m).map(|i| self.l[row_offset(i) + i].ln()).sum::<f64>()
     }
 
-    /// ln det(I₆ + s·WᵀW), W = L⁻¹ Kᵀ, i.e. ln det(M + s·KᵀK) − ln det(M);
-    /// None when the updated matrix is not positive definite.
+    /// ln det(I_r + s·WᵀW), W = L⁻¹ Kᵀ (K: r × m), i.e. ln det(M + s·KᵀK) − ln det(M) by the
+    /// matrix determinant lemma; None when the updated matrix is not positive definite.
+    /// `w` holds r·m + r² values (W, then the r × r matrix).
     pub(crate) fn lemma_logdet_ratio(&self, k: &[f64], s: f64, w: &mut [f64]) -> Option<f64> {
         let m = self.m;
-        // W (m × 6, stored column-major: column r is w[r*m..]) = L⁻¹ K_rᵀ by forward substitution.
-        for r in 0..6 {
+        let r_n = k.len() / m.max(1);
+        let (w, g) = w.split_at_mut(r_n * m);
+        // W (m × r, stored column-major: column r is w[r*m..]) = L⁻¹ K_rᵀ by forward substitution.
+        for r in 0..r_n {
             let col = &mut w[r * m..(r + 1) * m];
             let kr = &k[r * m..(r + 1) * m];
             for i in 0..m {
@@ -215,34 +219,33 @@ impl Cholesky {
                 col[i] = acc / self.l[oi + i];
             }
         }
-        let mut g = [[0.0f64; 6]; 6];
-        for a in 0..6 {
-            for b in a..6 {
+        for a in 0..r_n {
+            for b in a..r_n {
                 let x = dot(&w[a * m..(a + 1) * m], &w[b * m..(b + 1) * m]);
-                g[a][b] = s * x;
-                g[b][a] = s * x;
+                g[a * r_n + b] = s * x;
+                g[b * r_n + a] = s * x;
             }
-            g[a][a] += 1.0;
+            g[a * r_n + a] += 1.0;
         }
-        // ln det of the 6 × 6 SPD matrix by Cholesky.
+        // ln det of the r × r SPD matrix by Cholesky (in place, lower triangle).
         let mut logdet = 0.0;
-        for j in 0..6 {
-            let mut d = g[j][j];
+        for j in 0..r_n {
+            let mut d = g[j * r_n + j];
             for k in 0..j {
-                d -= g[j][k] * g[j][k];
+                d -= g[j * r_n + k] * g[j * r_n + k];
             }
             if !(d > 0.0) {
                 return None;
             }
             let d = d.sqrt();
-            g[j][j] = d;
+            g[j * r_n + j] = d;
             logdet += 2.0 * d.ln();
-            for i in (j + 1)..6 {
-                let mut t = g[i][j];
+            for i in (j + 1)..r_n {
+                let mut t = g[i * r_n + j];
                 for k in 0..j {
-                    t -= g[i][k] * g[j][k];
+                    t -= g[i * r_n + k] * g[j * r_n + k];
                 }
-                g[i][j] = t / d;
+                g[i * r_n + j] = t / d;
             }
         }
         Some(logdet)

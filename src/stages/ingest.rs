@@ -1,5 +1,6 @@
 //! Stage `ingest`: the session's raw joint and tracker logs → `joints`, `tracker`,
-//! `quarantine` (see [`crate::ingest`]).
+//! `quarantine`, and for a point tracker (smr1, smr3, markers) `tracker_points` (see
+//! [`crate::ingest`]).
 
 use super::params::Check;
 use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
@@ -26,6 +27,7 @@ impl StageKind for Ingest {
         Port::one("joints", "joints"),
         Port::one("tracker", "tracker"),
         Port::one("quarantine", "quarantine"),
+        Port::optional("tracker_points", "tracker_points"),
     ];
     const EXTERNAL: &'static [External] = &[External::SessionLogs];
 
@@ -42,10 +44,14 @@ impl StageKind for Ingest {
             q.len(),
             ingest::count_reasons(&q)
         );
-        Ok(Outputs::new()
+        let mut out = Outputs::new()
             .table("joints", codec::encode_joints(joints)?)
             .table("tracker", codec::encode_tracker(&tracker)?)
             .table("quarantine", codec::encode_quarantine(&q)?)
-            .note(note))
+            .note(note);
+        if let Some(points) = &tracker.points {
+            out = out.table("tracker_points", codec::encode_tracker_points(points)?);
+        }
+        Ok(out)
     }
 }

@@ -4,7 +4,9 @@
 //! - its typed parameters ([`params`], one struct per kind, declared with
 //!   [`stage_params!`](crate::stage_params)),
 //! - its named ports: the input and output tables by role, each with the schema it needs or
-//!   writes ([`Port`]), and the files outside the pipeline it reads ([`External`]),
+//!   writes ([`Port`]; an optional output is written when the parameters call for it, e.g.
+//!   `measured_points` for a point measurement), and the files outside the pipeline it
+//!   reads ([`External`]),
 //! - a `run` from its inputs ([`StageCtx`]) and parameters to its outputs ([`Outputs`]).
 //!
 //! Kinds never touch files: the pipeline runner ([`crate::pipeline`]) and the single-stage
@@ -15,6 +17,7 @@ pub mod calibrate;
 pub mod fk_nominal;
 pub mod gross_error;
 pub mod ingest;
+pub mod measured;
 pub mod params;
 pub mod poses;
 pub mod register;
@@ -48,6 +51,8 @@ pub enum StageError {
     Observability(#[from] crate::observability::ObservabilityError),
     #[error(transparent)]
     Param(#[from] ParamError),
+    #[error(transparent)]
+    Layout(#[from] crate::measurement::markers::LayoutError),
     #[error("input '{role}': {message}")]
     Input { role: String, message: String },
     #[error("stage kind '{kind}' needs a session (session.toml), and none was given")]
@@ -187,11 +192,13 @@ pub fn kind(name: &str) -> Option<&'static dyn Kind> {
     KINDS.iter().copied().find(|k| k.name() == name)
 }
 
-/// Runs kind `K` and checks that it produced exactly its declared outputs.
+/// Runs kind `K` and checks that it produced its declared outputs (every `One` port; an
+/// `Optional` output port is produced when the kind's parameters and inputs call for it,
+/// e.g. `measured_points` for a point measurement).
 pub fn run_kind<K: StageKind>(ctx: &StageCtx, p: &K::Params) -> Result<Outputs, StageError> {
     let out = K::run(ctx, p)?;
     for port in K::OUTPUTS {
-        if !out.tables.contains_key(port.role) {
+        if port.arity == Arity::One && !out.tables.contains_key(port.role) {
             return Err(StageError::Data {
                 table: port.role.into(),
                 message: format!("stage kind '{}' did not produce its output", K::NAME),
@@ -355,7 +362,7 @@ mod tests {
                     p.schema
                 );
             }
-            assert!(k.outputs().iter().all(|p| p.arity == Arity::One));
+            assert!(k.outputs().iter().all(|p| p.arity != Arity::Many));
             // Every kind's defaults are valid parameters.
             k.resolve(&toml::Table::new()).unwrap();
         }

@@ -1,5 +1,6 @@
-//! Stage `poses`: `joints` + `tracker` → `poses` (tracker frame) and `poses_quarantine`
-//! (see [`crate::ingest::poses`]). Unset parameters come from the session's `[poses]`
+//! Stage `poses`: `joints` + `tracker` → `poses` (tracker frame) and `poses_quarantine`,
+//! and with `tracker_points` one point per marker and dwell → `points` (see
+//! [`crate::ingest::poses`]). Unset parameters come from the session's `[poses]`
 //! section, then from [`PosesParams::default`](crate::ingest::poses::PosesParams).
 
 use super::params::Check;
@@ -58,17 +59,25 @@ impl StageKind for Poses {
     type Params = PosesStageParams;
     const NAME: &'static str = "poses";
     const SUMMARY: &'static str = "dwell windows, tracker clock offset/drift, one averaged pose per dwell";
-    const INPUTS: &'static [Port] = &[Port::one("joints", "joints"), Port::one("tracker", "tracker")];
+    const INPUTS: &'static [Port] = &[
+        Port::one("joints", "joints"),
+        Port::one("tracker", "tracker"),
+        Port::optional("tracker_points", "tracker_points"),
+    ];
     const OUTPUTS: &'static [Port] = &[
         Port::one("poses", "poses"),
         Port::one("poses_quarantine", "quarantine"),
+        Port::optional("points", "points"),
     ];
 
     fn run(ctx: &StageCtx, p: &PosesStageParams) -> Result<Outputs, StageError> {
         let s = ctx.session()?;
         let (j, t) = (ctx.input("joints")?, ctx.input("tracker")?);
         let joints = codec::decode_joints(&j.df, ctx.model.n_joints(), j.path())?;
-        let tracker = codec::decode_tracker(t.df.clone(), t.path())?;
+        let mut tracker = codec::decode_tracker(t.df.clone(), t.path())?;
+        if let Some(tp) = ctx.optional("tracker_points") {
+            tracker.points = Some(codec::decode_tracker_points(&tp.df, tp.path())?);
+        }
         let params = p.resolve(&s.file.poses);
         let mut q = Vec::new();
         let res = poses::extract_poses(
@@ -89,9 +98,15 @@ impl StageKind for Poses {
             res.clock.drift * 1e6,
             res.clock.correlation
         );
-        Ok(Outputs::new()
+        let mut out = Outputs::new()
             .table("poses", codec::encode_dwell_poses(&res.poses)?)
             .table("poses_quarantine", codec::encode_quarantine(&q)?)
-            .note(note))
+            .note(note);
+        if tracker.points.is_some() {
+            out = out
+                .note(format!("poses: {} points (marker means per dwell)", res.points.len()))
+                .table("points", codec::encode_dwell_points(&res.points)?);
+        }
+        Ok(out)
     }
 }

@@ -1,87 +1,147 @@
-//! Stage `register`: the tracker-to-robot-base transform from nominal FK vs measured poses.
+//! Stage `register`: the tracker-to-robot-base transform T_base_tracker, per measurement
+//! kind, in closed form ([`crate::measurement::register`]):
+//! - `pose_twist` (the paper pipeline): Kabsch/Umeyama of the measured tool positions onto
+//!   nominal FK; with `tool_offset = true` (an SMR nest, whose frame is not the model's
+//!   tool frame) a constant tool-side transform T_tool_meas too, alternating.
+//! - `pose`: positions (with the measured frame's origin offset) plus orientations: the
+//!   tool-side rotation as a proper (Karcher) rotation average and T_base_tracker from
+//!   positions and orientations together, so the tracker frame is fully known before
+//!   calibration. The tool-side transform is reported; it is removed from the poses only
+//!   with `tool_offset = true` (calibration otherwise absorbs it into the tool frame).
+//! - `point`, `markers`: linear least squares for any rotation and distance, then Umeyama
+//!   on positions alternated with the offsets; the first estimates of the marker offsets
+//!   go to `marker_offsets`.
 //!
-//! Closed-form (Kabsch/Umeyama, no scale; [`crate::geometry::umeyama`]) fit of the measured
-//! tool positions (tracker frame) onto the nominal-FK positions (base frame). With
-//! `tool_offset = true` (for an SMR nest, whose frame is not the model's tool frame) a
-//! constant tool-side transform T_tool_meas is estimated too, alternating: its rotation as
-//! the chordal mean of R_fkᵀ R_meas, its translation by least squares, then the position fit
-//! again. The residual left is what calibration removes (it is absorbed into T_{0,1}(0) and
-//! the other frames). Writes `registration` (one row) and `measured_poses` (base frame).
+//! The residual left is what calibration removes. Writes `registration` (one row) and the
+//! measurements in the base frame: `measured_poses` (6D) or `measured_points`.
 
+use super::measured::decode_for;
 use super::params::{Check, ParamError};
-use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::geometry::{project_so3, umeyama};
+use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
 use crate::lie::Se3;
-use crate::model::Model;
-use crate::table::codec::{self, Registration};
-use nalgebra::{Matrix3, Vector3};
+use crate::measurement::register::{Registered, register_points, register_pose, register_pose_twist};
+use crate::measurement::{Data, MeasurementKind};
+use crate::table::codec::{self, PointFrame, Registration};
 
 crate::stage_params! {
     /// Parameters of stage `register`.
     pub struct RegisterParams, cli = RegisterFlags {
-        tool_offset: bool = false => "also estimate a constant tool-side transform (SMR nests)",
-        iterations: usize = 5 => "alternations of the tool-offset estimate",
+        measurement: MeasurementKind = MeasurementKind::Pose => "pose (positions + rotation average), pose_twist (the paper pipeline's Umeyama on positions), point or markers (points; needs the poses stage's points table)",
+        tool_offset: bool = false => "6D: also remove the tool-side transform from the poses (SMR nests)",
+        iterations: usize = 5 => "alternations of the tool-side estimate",
     }
 }
 
 impl Check for RegisterParams {
     fn check(&self) -> Result<(), ParamError> {
-        if self.tool_offset && self.iterations == 0 {
-            return Err(ParamError::new(
-                "iterations",
-                "must be at least 1 with tool_offset = true",
-            ));
+        if self.iterations == 0 && (self.tool_offset || self.measurement != MeasurementKind::PoseTwist) {
+            return Err(ParamError::new("iterations", "must be at least 1"));
         }
         Ok(())
     }
 }
 
-/// Registers measured poses (tracker frame) to the model's nominal FK: the registration and
-/// the measured poses in the base frame, T_base_tracker · T_meas · T_tool_meas⁻¹.
-pub fn register(
-    model: &Model,
-    qs: &[Vec<f64>],
-    meas: &[Se3],
-    p: &RegisterParams,
-) -> (Registration, Vec<Se3>) {
-    let fk: Vec<Se3> = qs.iter().map(|q| model.fk_unchecked(q).end).collect();
-    let p_tr: Vec<Vector3<f64>> = meas.iter().map(|t| t.trans).collect();
-    let mut off = Se3::identity(); // T_tool_meas
-    let target = |off: &Se3| -> Vec<Vector3<f64>> { fk.iter().map(|t| (*t * *off).trans).collect() };
-    let mut t_bt = umeyama(&p_tr, &target(&off));
-    if p.tool_offset {
-        for _ in 0..p.iterations {
-            let mut acc = Matrix3::zeros();
-            for (f, m) in fk.iter().zip(meas) {
-                acc += f.rot.transpose() * (t_bt * *m).rot;
-            }
-            let r_off = project_so3(&acc);
-            // Σ R_fk t = p_meas_base − p_fk  (normal equations: Σ R_fkᵀ R_fk = L · I)
-            let mut rhs = Vector3::zeros();
-            for (f, m) in fk.iter().zip(meas) {
-                rhs += f.rot.transpose() * ((t_bt * *m).trans - f.trans);
-            }
-            off = Se3::new(r_off, rhs / fk.len() as f64);
-            t_bt = umeyama(&p_tr, &target(&off));
-        }
+/// The registration row of a result.
+fn row(n: usize, r: &Registered) -> Registration {
+    Registration {
+        n_poses: n,
+        t_base_tracker: r.t_base_meas,
+        rms_residual_m: r.rms_m,
+        max_residual_m: r.max_m,
+        tool_offset: r.tool,
     }
-    let res: Vec<f64> = p_tr
-        .iter()
-        .zip(target(&off))
-        .map(|(a, b)| (t_bt.transform_point(a) - b).norm())
-        .collect();
-    let rms = (res.iter().map(|r| r * r).sum::<f64>() / res.len() as f64).sqrt();
-    let max = res.iter().cloned().fold(0.0, f64::max);
-    let off_inv = off.inverse();
-    let base = meas.iter().map(|m| t_bt * *m * off_inv).collect();
-    let reg = Registration {
-        n_poses: meas.len(),
-        t_base_tracker: t_bt,
-        rms_residual_m: rms,
-        max_residual_m: max,
-        tool_offset: off,
+}
+
+fn too_few(input: &Input, n: usize) -> StageError {
+    StageError::Data {
+        table: input.name.clone(),
+        message: format!("register needs at least 3 poses, found {n}"),
+    }
+}
+
+/// 6D poses: the `poses` table (tracker frame) into `measured_poses` (base frame).
+fn register_6d(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError> {
+    let input = ctx.input("poses")?;
+    let poses = codec::decode_dwell_poses(&input.df, ctx.model.n_joints(), input.path())?;
+    if poses.len() < 3 {
+        return Err(too_few(input, poses.len()));
+    }
+    let mut meas = Vec::with_capacity(poses.len());
+    for (row, d) in poses.iter().enumerate() {
+        let q = d.quat_wxyz.ok_or_else(|| StageError::Data {
+            table: input.name.clone(),
+            message: format!(
+                "row {}, column 'qw': pose {} has no orientation; measurement = {} needs 6D poses (a T-Mac or an SMR nest): use measurement = point or markers for a point tracker",
+                row + 1,
+                d.pose_id,
+                p.measurement
+            ),
+        })?;
+        meas.push(Se3::from_quat_wxyz(q, d.pos_m));
+    }
+    let ids: Vec<i64> = poses.iter().map(|d| d.pose_id).collect();
+    let qs: Vec<Vec<f64>> = poses.into_iter().map(|d| d.q).collect();
+    let reg = match p.measurement {
+        MeasurementKind::PoseTwist => register_pose_twist(ctx.model, &qs, &meas, p.tool_offset, p.iterations),
+        _ => register_pose(ctx.model, &qs, &meas, 1.0, p.iterations).ok_or_else(|| StageError::Data {
+            table: input.name.clone(),
+            message: format!("the {} poses do not determine the tracker frame (too few, or all at one orientation)", ids.len()),
+        })?,
     };
-    (reg, base)
+    let off_inv = if p.tool_offset { reg.tool.inverse() } else { Se3::identity() };
+    let base: Vec<Se3> = meas.iter().map(|m| reg.t_base_meas * *m * off_inv).collect();
+    Ok(Outputs::new()
+        .table("registration", row(ids.len(), &reg).encode()?)
+        .table("measured_poses", codec::encode_poses(&ids, &qs, &base)?)
+        .note(note(ids.len(), &reg)))
+}
+
+fn note(n: usize, reg: &Registered) -> String {
+    format!(
+        "register: {n} poses, residual RMS {:.3} mm, max {:.3} mm",
+        reg.rms_m * 1e3,
+        reg.max_m * 1e3
+    )
+}
+
+/// Points: the `points` table (tracker frame) into `measured_points` (base frame) and the
+/// first estimates of the offsets.
+fn register_pts(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError> {
+    let input = ctx.optional("points").ok_or_else(|| StageError::Input {
+        role: "points".into(),
+        message: format!(
+            "measurement = {} registers points: bind the poses stage's points table (from a point tracker: smr1, smr3 or markers)",
+            p.measurement
+        ),
+    })?;
+    let (data, frame) = decode_for(p.measurement, input, ctx.model.n_joints())?;
+    let Data::Points(set) = data else {
+        return Err(StageError::Data {
+            table: input.name.clone(),
+            message: "expected points".into(),
+        });
+    };
+    if set.poses.len() < 3 {
+        return Err(too_few(input, set.poses.len()));
+    }
+    let reg = register_points(ctx.model, &set, p.iterations).ok_or_else(|| StageError::Data {
+        table: input.name.clone(),
+        message: format!("the {} poses do not determine the tracker frame (too few, or all at one orientation)", set.poses.len()),
+    })?;
+    let _ = frame; // a base-frame table registers to (nearly) the identity
+    let base = set.transformed(&reg.t_base_meas);
+    let mut r = row(set.poses.len(), &reg);
+    if p.measurement == MeasurementKind::Markers {
+        r.tool_offset = Se3::identity();
+    }
+    Ok(Outputs::new()
+        .table("registration", r.encode()?)
+        .table("measured_points", codec::encode_measured_points(&base, PointFrame::Base)?)
+        .table(
+            "marker_offsets",
+            codec::encode_marker_offsets(&set.markers, &reg.offsets, &set.sightings())?,
+        )
+        .note(note(set.poses.len(), &reg)))
 }
 
 /// Stage kind `register`.
@@ -91,46 +151,20 @@ impl StageKind for Register {
     type Params = RegisterParams;
     const NAME: &'static str = "register";
     const SUMMARY: &'static str =
-        "tracker-to-base transform (Umeyama on positions, optional tool offset); poses into the base frame";
-    const INPUTS: &'static [Port] = &[Port::one("poses", "poses")];
+        "tracker-to-base transform in closed form per measurement kind; measurements into the base frame";
+    const INPUTS: &'static [Port] = &[Port::optional("poses", "poses"), Port::optional("points", "points")];
     const OUTPUTS: &'static [Port] = &[
         Port::one("registration", "registration"),
-        Port::one("measured_poses", "measured_poses"),
+        Port::optional("measured_poses", "measured_poses"),
+        Port::optional("measured_points", "measured_points"),
+        Port::optional("marker_offsets", "marker_offsets"),
     ];
 
     fn run(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError> {
-        let input = ctx.input("poses")?;
-        let poses = codec::decode_dwell_poses(&input.df, ctx.model.n_joints(), input.path())?;
-        if poses.len() < 3 {
-            return Err(StageError::Data {
-                table: input.name.clone(),
-                message: format!("register needs at least 3 poses, found {}", poses.len()),
-            });
+        if p.measurement.is_6d() {
+            register_6d(ctx, p)
+        } else {
+            register_pts(ctx, p)
         }
-        let mut meas = Vec::with_capacity(poses.len());
-        for (row, d) in poses.iter().enumerate() {
-            let q = d.quat_wxyz.ok_or_else(|| StageError::Data {
-                table: input.name.clone(),
-                message: format!(
-                    "row {}, column 'qw': pose {} has no orientation; register needs 6D poses (a T-Mac or an SMR nest)",
-                    row + 1,
-                    d.pose_id
-                ),
-            })?;
-            meas.push(Se3::from_quat_wxyz(q, d.pos_m));
-        }
-        let ids: Vec<i64> = poses.iter().map(|d| d.pose_id).collect();
-        let qs: Vec<Vec<f64>> = poses.into_iter().map(|d| d.q).collect();
-        let (reg, base) = register(ctx.model, &qs, &meas, p);
-        let note = format!(
-            "register: {} poses, residual RMS {:.3} mm, max {:.3} mm",
-            ids.len(),
-            reg.rms_residual_m * 1e3,
-            reg.max_residual_m * 1e3
-        );
-        Ok(Outputs::new()
-            .table("registration", reg.encode()?)
-            .table("measured_poses", codec::encode_poses(&ids, &qs, &base)?)
-            .note(note))
     }
 }

@@ -1,10 +1,16 @@
-//! Stage `select`: any selection strategy on the candidate pool (see [`crate::select`]).
+//! Stage `select`: any selection strategy on the candidate pool (see [`crate::select`]),
+//! the observability indices taken on the measurement kind's Jacobian (r-row blocks: 6 for
+//! the 6D kinds, 3 per point).
 //! `selection_history.elapsed_s` is null unless `elapsed = true`: pipeline tables are
 //! deterministic.
 
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use super::Input;
+use super::measured::{check_markers, decode_for, registration_note, start};
+use crate::measurement::{Data, Estimate, Measure, MeasurementKind};
 use crate::observability::{ColumnScaling, Index, InfoPool};
+use nalgebra::Vector3;
 use crate::select::{self, SelectError, Strategy, ga::Ga};
 use crate::table::codec::{self, JointPoses};
 
@@ -15,6 +21,10 @@ crate::param_value_via_str!(Strategy, |x| x.name());
 crate::stage_params! {
     /// Parameters of stage `select` (the GA settings default to the paper's, [`Ga::paper`]).
     pub struct SelectParams, cli = SelectFlags {
+        measurement: MeasurementKind = MeasurementKind::Pose => "the measurement kind whose Jacobian the indices are of: pose, pose_twist (the paper's K), point or markers",
+        register: bool = true => "register the measurement frame in closed form first, when the pool has measurements (the Jacobian is then taken at the registered tool point / marker offsets)",
+        weight_position: f64 = 1.0 => "row weight of the position rows (1/m)",
+        weight_orientation: f64 = 1.0 => "row weight of the orientation rows (1/rad)",
         strategy: Strategy = Strategy::Ga => "ga (the paper's GA), detmax, greedy, random or hybrid (GA + exchange)",
         index: Index = Index::O2 => "O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A)",
         poses_per_set: usize = 20 => "set size L",
@@ -42,6 +52,14 @@ impl SelectParams {
 
 impl Check for SelectParams {
     fn check(&self) -> Result<(), ParamError> {
+        for (name, w) in [
+            ("weight_position", self.weight_position),
+            ("weight_orientation", self.weight_orientation),
+        ] {
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(ParamError::new(name, format!("must be a positive number, got {w}")));
+            }
+        }
         if self.poses_per_set == 0 {
             return Err(ParamError::new("poses_per_set", "must be at least 1"));
         }
@@ -55,6 +73,42 @@ impl Check for SelectParams {
 /// Stage kind `select`.
 pub struct Select;
 
+/// Whether a pool table holds measurements (not just joint vectors).
+fn has_measurements(input: &Input) -> bool {
+    ["x_m", "y_m", "z_m"].iter().all(|c| input.df.column(c).is_ok())
+}
+
+/// The candidate pool of the kind: Jacobian blocks at the nominal model, or at the
+/// registered start when the table has measurements and `register` is on.
+fn pool_of(ctx: &StageCtx, input: &Input, p: &SelectParams) -> Result<(Vec<i64>, InfoPool, Option<String>), StageError> {
+    let n = ctx.model.n_joints();
+    if !has_measurements(input) {
+        if p.measurement == MeasurementKind::Markers {
+            return Err(StageError::Data {
+                table: input.name.clone(),
+                message: "measurement = markers needs a measured_points table (which markers each pose saw); this table has joint values only".into(),
+            });
+        }
+        let JointPoses { ids, qs } = JointPoses::decode(&input.df, n, input.path())?;
+        let meas = Measure::new(p.measurement, 1).weighted(p.weight_position, p.weight_orientation);
+        let pool = InfoPool::for_kind(&Estimate::of(ctx.model), &meas, &ids, &qs, None, p.scaling)?;
+        return Ok((ids, pool, None));
+    }
+    let (data, frame) = decode_for(p.measurement, input, n)?;
+    if let Data::Points(set) = &data {
+        check_markers(set, input, false)?;
+    }
+    let meas = Measure::new(p.measurement, data.n_markers()).weighted(p.weight_position, p.weight_orientation);
+    let (est, data, reg) = start(ctx, input, data, frame, &meas, p.register)?;
+    let ids: Vec<i64> = (0..data.len()).map(|i| data.pose_id(i)).collect();
+    let seen: Option<Vec<Vec<Option<Vector3<f64>>>>> = match &data {
+        Data::Points(s) => Some(s.poses.iter().map(|x| x.points.clone()).collect()),
+        Data::Poses(_) => None,
+    };
+    let pool = InfoPool::for_kind(&est, &meas, &ids, &data.qs(), seen.as_deref(), p.scaling)?;
+    Ok((ids, pool, reg.map(|r| registration_note("select", &r))))
+}
+
 impl StageKind for Select {
     type Params = SelectParams;
     const NAME: &'static str = "select";
@@ -67,8 +121,7 @@ impl StageKind for Select {
 
     fn run(ctx: &StageCtx, p: &SelectParams) -> Result<Outputs, StageError> {
         let input = ctx.input("pool")?;
-        let JointPoses { ids, qs } = JointPoses::decode(&input.df, ctx.model.n_joints(), input.path())?;
-        let pool = InfoPool::new(ctx.model, &ids, &qs, p.scaling)?;
+        let (ids, pool, note) = pool_of(ctx, input, p)?;
         let t0 = std::time::Instant::now();
         let sel = p
             .strategy
@@ -76,7 +129,11 @@ impl StageKind for Select {
             .select(&pool, p.poses_per_set, p.index, p.seed)?;
         let dt = t0.elapsed().as_secs_f64();
         let contrib = select::contributions(&pool, &sel.set, p.index);
-        Ok(Outputs::new()
+        let mut out = Outputs::new();
+        if let Some(n) = note {
+            out = out.note(n);
+        }
+        Ok(out
             .table("selection", codec::encode_selection(&sel, &ids, &contrib)?)
             .table(
                 "selection_history",

@@ -1,8 +1,10 @@
 //! Stage `split`: a seeded split of the measured poses into a candidate pool and held-out
-//! verification poses (the paper holds out 60).
+//! verification poses (the paper holds out 60); for points (`measured_points`), of the
+//! distinct poses, each with all its rows.
 
 use super::params::Check;
-use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use std::collections::BTreeSet;
 use polars::prelude::*;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -21,18 +23,72 @@ impl Check for SplitParams {}
 /// Stage kind `split`.
 pub struct Split;
 
+/// Points: the distinct poses (in table order) are shuffled and split; every row of a pose
+/// goes with it.
+fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
+    let ids = crate::table::i64_column(&input.df, "pose_id", input.path())?;
+    let mut distinct: Vec<i64> = Vec::new();
+    let mut seen = BTreeSet::new();
+    for id in &ids {
+        if seen.insert(*id) {
+            distinct.push(*id);
+        }
+    }
+    let n = distinct.len();
+    if p.verify >= n {
+        return Err(super::params::ParamError::new(
+            "verify",
+            format!("{} verification poses leave none of the {n} measured poses for calibration", p.verify),
+        )
+        .into());
+    }
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
+    let ver: BTreeSet<i64> = order[..p.verify].iter().map(|&i| distinct[i]).collect();
+    let (mut vrows, mut prows) = (Vec::new(), Vec::new());
+    for (r, id) in ids.iter().enumerate() {
+        if ver.contains(id) { vrows.push(r as u32) } else { prows.push(r as u32) }
+    }
+    let take = |rows: Vec<u32>| -> Result<DataFrame, StageError> {
+        input
+            .df
+            .take(&IdxCa::from_vec("idx".into(), rows))
+            .map_err(|e| StageError::Data {
+                table: input.name.clone(),
+                message: e.to_string(),
+            })
+    };
+    Ok(Outputs::new()
+        .table("pool_points", take(prows)?)
+        .table("verification_points", take(vrows)?))
+}
+
 impl StageKind for Split {
     type Params = SplitParams;
     const NAME: &'static str = "split";
     const SUMMARY: &'static str = "seeded split into candidate pool and verification poses";
-    const INPUTS: &'static [Port] = &[Port::one("poses", "measured_poses")];
+    const INPUTS: &'static [Port] = &[
+        Port::optional("poses", "measured_poses"),
+        Port::optional("points", "measured_points"),
+    ];
     const OUTPUTS: &'static [Port] = &[
-        Port::one("pool", "measured_poses"),
-        Port::one("verification_poses", "measured_poses"),
+        Port::optional("pool", "measured_poses"),
+        Port::optional("verification_poses", "measured_poses"),
+        Port::optional("pool_points", "measured_points"),
+        Port::optional("verification_points", "measured_points"),
     ];
 
     fn run(ctx: &StageCtx, p: &SplitParams) -> Result<Outputs, StageError> {
-        let input = ctx.input("poses")?;
+        let input = match (ctx.optional("poses"), ctx.optional("points")) {
+            (Some(i), None) => i,
+            (None, Some(i)) => return split_points(i, p),
+            _ => {
+                return Err(StageError::Input {
+                    role: "poses".into(),
+                    message: "bind exactly one of 'poses' (measured_poses) and 'points' (measured_points)".into(),
+                });
+            }
+        };
         let n = input.df.height();
         if p.verify >= n {
             return Err(super::params::ParamError::new(

@@ -1,11 +1,19 @@
 //! Stage `verify`: nominal vs calibrated model on the calibration and verification poses,
-//! per pose and summarised (eqs. 9–11).
+//! per pose and summarised (eqs. 9–11). 6D poses (`measured_poses`) give position and
+//! orientation deviations; points (`measured_points`) the mean distance of the points seen
+//! and no orientation (NaN). For markers the calibrated offsets (`calibrated_markers`) place
+//! the markers on the calibrated model and the registered ones (`marker_offsets`) on the
+//! nominal model; for a single point the registered offset moves the nominal tool point.
 
-use super::calibrate::selected;
+use super::measured::{decode_for, selected};
 use super::params::Check;
-use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::identification::{DeviationSummary, evaluate};
-use crate::table::codec::{self, VerificationRow, VerificationSummary};
+use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use crate::identification::DeviationSummary;
+use crate::lie::Se3;
+use crate::measurement::{self, Data, Estimate, MeasurementKind};
+use crate::model::Model;
+use crate::table::codec::{self, PointFrame, VerificationRow, VerificationSummary};
+use nalgebra::Vector3;
 
 crate::stage_params! {
     /// Parameters of stage `verify` (none).
@@ -17,15 +25,93 @@ impl Check for VerifyParams {}
 /// Stage kind `verify`.
 pub struct Verify;
 
+/// Offsets by marker id for the markers of `data`, from a `marker_offsets` table.
+fn offsets_for(data: &Data, table: &Input) -> Result<Vec<Vector3<f64>>, StageError> {
+    let (ids, offsets) = codec::decode_marker_offsets(&table.df, table.path())?;
+    let markers = match data {
+        Data::Points(s) => s.markers.clone(),
+        Data::Poses(_) => Vec::new(),
+    };
+    markers
+        .iter()
+        .map(|m| {
+            ids.iter().position(|x| x == m).map(|k| offsets[k]).ok_or_else(|| StageError::Data {
+                table: table.name.clone(),
+                message: format!("column 'marker': no offset for marker {m}, which the verification poses saw"),
+            })
+        })
+        .collect()
+}
+
+/// The nominal and calibrated estimates for the kind of `data`.
+fn estimates(ctx: &StageCtx, cal: Model, data: &Data) -> Result<(Estimate, Estimate), StageError> {
+    let (mut nominal, mut calibrated) = (Estimate::of(ctx.model), Estimate::of(&cal));
+    if let Data::Points(set) = data {
+        let start = ctx.optional("marker_offsets").map(|t| offsets_for(data, t)).transpose()?;
+        match ctx.optional("calibrated_markers") {
+            Some(t) => {
+                calibrated.offsets = offsets_for(data, t)?;
+                nominal.offsets = start.unwrap_or_else(|| calibrated.offsets.clone());
+            }
+            None if set.markers.len() == 1 => {
+                if let Some(s) = start {
+                    let n = ctx.model.n_joints();
+                    nominal.model.frames[n] = nominal.model.frames[n] * Se3::from_translation(s[0]);
+                }
+            }
+            None => {
+                return Err(StageError::Input {
+                    role: "calibrated_markers".into(),
+                    message: format!(
+                        "the points table has {} markers: bind the calibrated offsets (calibrate's calibrated_markers)",
+                        set.markers.len()
+                    ),
+                });
+            }
+        }
+    }
+    Ok((nominal, calibrated))
+}
+
+/// The verification and pool tables (6D or points), decoded; points must be registered.
+fn load(ctx: &StageCtx, role: &str) -> Result<Data, StageError> {
+    let (six, pts) = match role {
+        "verification" => ("verification_poses", "verification_points"),
+        _ => ("pool", "points"),
+    };
+    let (kind, input) = match (ctx.optional(six), ctx.optional(pts)) {
+        (Some(i), None) => (MeasurementKind::Pose, i),
+        (None, Some(i)) => (MeasurementKind::Markers, i),
+        _ => {
+            return Err(StageError::Input {
+                role: six.into(),
+                message: format!("bind exactly one of '{six}' (measured_poses) and '{pts}' (measured_points)"),
+            });
+        }
+    };
+    let (data, frame) = decode_for(kind, input, ctx.model.n_joints())?;
+    if frame == PointFrame::Tracker {
+        return Err(StageError::Data {
+            table: input.name.clone(),
+            message: "column 'frame': the points are in the tracker frame, never registered to the robot base; verify takes registered points (stage register)".into(),
+        });
+    }
+    Ok(data)
+}
+
 impl StageKind for Verify {
     type Params = VerifyParams;
     const NAME: &'static str = "verify";
     const SUMMARY: &'static str = "nominal vs calibrated model on calibration and verification poses";
     const INPUTS: &'static [Port] = &[
         Port::one("calibrated_frames", "calibrated_frames"),
-        Port::one("verification_poses", "measured_poses"),
-        Port::one("pool", "measured_poses"),
+        Port::optional("verification_poses", "measured_poses"),
+        Port::optional("pool", "measured_poses"),
         Port::optional("selection", "selection"),
+        Port::optional("verification_points", "measured_points"),
+        Port::optional("points", "measured_points"),
+        Port::optional("calibrated_markers", "marker_offsets"),
+        Port::optional("marker_offsets", "marker_offsets"),
     ];
     const OUTPUTS: &'static [Port] = &[
         Port::one("verification", "verification"),
@@ -35,17 +121,17 @@ impl StageKind for Verify {
     fn run(ctx: &StageCtx, _p: &VerifyParams) -> Result<Outputs, StageError> {
         let f = ctx.input("calibrated_frames")?;
         let cal = codec::decode_calibrated_frames(ctx.model, &f.df, f.path())?;
-        let v = ctx.input("verification_poses")?;
-        let ver = codec::decode_measurements(&v.df, ctx.model.n_joints(), v.path())?;
-        let calset = selected(ctx, "pool", "selection")?;
+        let ver = load(ctx, "verification")?;
+        let calset = selected(ctx, load(ctx, "pool")?, "selection")?;
         let mut rows = Vec::new();
         let mut summary = VerificationSummary::default();
-        for (set, poses) in [("calibration", &calset), ("verification", &ver)] {
-            let nom = evaluate(ctx.model, poses);
-            let after = evaluate(&cal, poses);
-            for ((p, a), b) in poses.iter().zip(&nom).zip(&after) {
+        for (set, data) in [("calibration", &calset), ("verification", &ver)] {
+            let (nominal, calibrated) = estimates(ctx, cal.clone(), data)?;
+            let nom = measurement::solve::evaluate(&nominal, data);
+            let after = measurement::solve::evaluate(&calibrated, data);
+            for (i, (a, b)) in nom.iter().zip(&after).enumerate() {
                 rows.push(VerificationRow {
-                    pose_id: p.pose_id,
+                    pose_id: data.pose_id(i),
                     set: set.to_string(),
                     nominal: *a,
                     calibrated: *b,

@@ -180,6 +180,22 @@ pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, T
         .collect()
 }
 
+/// A numeric column whose NaN means "not measured" (the orientation errors of point
+/// measurements): like [`f64_column`], but NaN is kept (±inf and nulls are still errors).
+pub fn f64_column_nan(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
+    let col = df.column(name).map_err(|e| io_err(path, e))?;
+    let cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+    let ca = cast.f64().map_err(|e| io_err(path, e))?;
+    ca.iter()
+        .enumerate()
+        .map(|(row, v)| match v {
+            Some(x) if x.is_finite() || x.is_nan() => Ok(x),
+            Some(x) => Err(bad(path, row, name, format!("value {x} is not finite"))),
+            None => Err(bad(path, row, name, "value is missing".into())),
+        })
+        .collect()
+}
+
 /// An integer column as i64 values (no nulls).
 pub fn i64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<i64>, TableError> {
     let col = df.column(name).map_err(|e| io_err(path, e))?;

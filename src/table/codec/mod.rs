@@ -4,6 +4,7 @@
 //! before reading it, so errors name the file, the row and the column.
 
 mod logs;
+mod points;
 mod poses;
 mod results;
 mod summary;
@@ -20,6 +21,10 @@ pub use results::{
     SelectedSet, Table1Row, VerificationRow, VerificationSummary, decode_iterations, decode_table1,
     encode_history, encode_iterations, encode_parameters, encode_selection, encode_table1,
     encode_verification,
+};
+pub use points::{
+    PointFrame, decode_marker_offsets, decode_measured_points, decode_tracker_points, encode_dwell_points,
+    encode_marker_offsets, encode_measured_points, encode_tracker_points,
 };
 pub use summary::{BeforeAfter, RunSummary, SessionRow, SessionStatus};
 

@@ -9,7 +9,7 @@ use crate::identification::{
 };
 use crate::schema;
 use crate::select::{GenerationRecord, Selection};
-use crate::table::{TableError, f64_column, frame_from, i64_column, io_err, str_column, validate};
+use crate::table::{TableError, f64_column, f64_column_nan, frame_from, i64_column, io_err, str_column, validate};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -55,7 +55,7 @@ pub fn decode_iterations(df: &DataFrame, path: &Path) -> Result<Vec<IterationRec
         "condition_number",
     ]
     .iter()
-    .map(|n| f64_column(df, n, path))
+    .map(|n| f64_column_nan(df, n, path))
     .collect::<Result<_, _>>()?;
     Ok((0..it.len())
         .map(|k| IterationRecord {
@@ -239,7 +239,7 @@ impl VerificationSummary {
             "max_rot_err_rad",
         ]
         .iter()
-        .map(|name| f64_column(df, name, path))
+        .map(|name| f64_column_nan(df, name, path))
         .collect::<Result<_, _>>()?;
         let rows = (0..df.height())
             .map(|k| {
@@ -302,7 +302,7 @@ pub fn decode_table1(df: &DataFrame, path: &Path) -> Result<Vec<Table1Row>, Tabl
     validate(df, schema::get("paper_table1")?, 0, path)?;
     let (label, source) = (str_column(df, "type", path)?, str_column(df, "source", path)?);
     let n = i64_column(df, "n_calibration_poses", path)?;
-    let f = |c: &str| f64_column(df, c, path);
+    let f = |c: &str| f64_column_nan(df, c, path);
     let (a, b, c, d) = (
         f("calibration_pos_err_mm")?,
         f("calibration_rot_err_rad")?,

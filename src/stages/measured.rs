@@ -1,0 +1,195 @@
+//! Measurements for the stages that work through a measurement kind (`select`,
+//! `calibrate`, `verify`): reading the right table for the kind, the checks that make a
+//! bad point table a clear error naming the file and column, and the closed-form
+//! registration before iterating.
+
+use super::{Input, StageCtx, StageError};
+use crate::identification::Measurement;
+use crate::measurement::register::{Apply, Registered, register_start};
+use crate::measurement::{Data, Estimate, Measure, MeasurementKind, PointPose, PointSet};
+use crate::table::codec::{self, PointFrame, SelectedSet};
+use std::collections::BTreeSet;
+
+crate::param_value_via_str!(MeasurementKind, |x| x.name());
+
+fn data_err(input: &Input, message: String) -> StageError {
+    StageError::Data {
+        table: input.name.clone(),
+        message,
+    }
+}
+
+/// 6D poses as single points (their positions): `point` on a `measured_poses` table.
+pub fn points_of_poses(poses: &[Measurement]) -> PointSet {
+    PointSet {
+        markers: vec![1],
+        poses: poses
+            .iter()
+            .map(|m| PointPose {
+                pose_id: m.pose_id,
+                q: m.q.clone(),
+                points: vec![Some(m.t_meas.trans)],
+            })
+            .collect(),
+    }
+}
+
+/// Whether a table has the columns of 6D poses.
+fn has_orientation(input: &Input) -> bool {
+    ["qw", "qx", "qy", "qz"].iter().all(|c| input.df.column(c).is_ok())
+}
+
+/// Whether a table is a point table (a `marker` or `frame` column, no orientation).
+fn is_point_table(input: &Input) -> bool {
+    !has_orientation(input) && (input.df.column("marker").is_ok() || input.df.column("frame").is_ok())
+}
+
+/// The measurements of one table for `kind`, with the frame they are in. A 6D kind needs a
+/// `measured_poses` table; `point` takes one point per pose (or a `measured_poses` table's
+/// positions); `markers` a point table.
+pub fn decode_for(kind: MeasurementKind, input: &Input, n_joints: usize) -> Result<(Data, PointFrame), StageError> {
+    let path = input.path();
+    if kind.is_6d() {
+        if is_point_table(input) {
+            return Err(data_err(
+                input,
+                format!(
+                    "column 'qw' is missing: this is a point table (column 'marker'/'frame'), and measurement = {kind} needs 6D poses (a measured_poses table); use measurement = point or markers"
+                ),
+            ));
+        }
+        return Ok((Data::Poses(codec::decode_measurements(&input.df, n_joints, path)?), PointFrame::Base));
+    }
+    if has_orientation(input) && input.df.column("marker").is_err() {
+        let poses = codec::decode_measurements(&input.df, n_joints, path)?;
+        return Ok((Data::Points(points_of_poses(&poses)), PointFrame::Base));
+    }
+    let (set, frame) = codec::decode_measured_points(&input.df, n_joints, path)?;
+    if kind == MeasurementKind::Point && set.markers.len() != 1 {
+        return Err(data_err(
+            input,
+            format!(
+                "column 'marker': {} distinct markers ({}), but measurement = point takes one point per pose; use measurement = markers",
+                set.markers.len(),
+                ids(&set.markers)
+            ),
+        ));
+    }
+    Ok((Data::Points(set), frame))
+}
+
+fn ids(v: &[i64]) -> String {
+    v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+}
+
+/// Checks of a point set for `markers`: every marker seen in at least two poses (one
+/// sighting is fitted exactly by the marker's own offset), and — when the tool frame is to
+/// be tied to the markers — at least three distinct markers.
+pub fn check_markers(set: &PointSet, input: &Input, tie_frame: bool) -> Result<(), StageError> {
+    let seen = set.sightings();
+    if let Some(j) = seen.iter().position(|&n| n < 2) {
+        let at = set
+            .poses
+            .iter()
+            .find(|p| p.points[j].is_some())
+            .map(|p| format!(" (pose_id {})", p.pose_id))
+            .unwrap_or_default();
+        return Err(data_err(
+            input,
+            format!(
+                "column 'marker': marker {} is seen in {} pose{at}; its offset would fit that observation exactly and say nothing about the robot: drop its rows or measure it in more poses",
+                set.markers[j], seen[j]
+            ),
+        ));
+    }
+    if tie_frame && set.markers.len() < 3 {
+        return Err(data_err(
+            input,
+            format!(
+                "column 'marker': {} distinct marker(s) ({}); tying the tool frame to the markers (marker_frame = true) takes at least 3 non-collinear ones: set marker_frame = false (the tool frame is held, only the offsets are estimated) or use measurement = point for one marker",
+                set.markers.len(),
+                ids(&set.markers)
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The table of input `pool` (6D) or `points` (point kinds), whichever the kind reads.
+pub fn measurement_input<'a>(ctx: &'a StageCtx, kind: MeasurementKind, pool: &str, points: &str) -> Result<&'a Input, StageError> {
+    match (ctx.optional(pool), ctx.optional(points)) {
+        (Some(_), Some(_)) => Err(StageError::Input {
+            role: points.into(),
+            message: format!("both '{pool}' and '{points}' are given; bind one"),
+        }),
+        (None, Some(p)) if kind.is_6d() => Err(data_err(
+            p,
+            format!(
+                "measurement = {kind} needs 6D poses (port '{pool}', a measured_poses table), but a measured_points table is bound to '{points}'; use measurement = point or markers"
+            ),
+        )),
+        (Some(p), None) | (None, Some(p)) => Ok(p),
+        (None, None) => Err(StageError::Input {
+            role: pool.into(),
+            message: format!("no table given: bind a measured_poses table to '{pool}' or a measured_points table to '{points}'"),
+        }),
+    }
+}
+
+/// Keeps the poses of input `selection`, if given.
+pub fn selected(ctx: &StageCtx, data: Data, selection: &str) -> Result<Data, StageError> {
+    let Some(sel) = ctx.optional(selection) else {
+        return Ok(data);
+    };
+    let ids: BTreeSet<i64> = SelectedSet::decode(&sel.df, sel.path())?.pose_ids.into_iter().collect();
+    Ok(data.subset(&ids))
+}
+
+/// The starting estimate and the data to iterate on: registered in closed form (into the
+/// data for tracker-frame points, into the model otherwise) or, without `register`, the
+/// nominal model as it is (tracker-frame points are then an error).
+pub fn start(
+    ctx: &StageCtx,
+    input: &Input,
+    data: Data,
+    frame: PointFrame,
+    meas: &Measure,
+    register: bool,
+) -> Result<(Estimate, Data, Option<Registered>), StageError> {
+    if !register {
+        if frame == PointFrame::Tracker {
+            return Err(data_err(
+                input,
+                "column 'frame': the points are in the tracker frame, never registered to the robot base; let the stage register them (register = true) or run stage register first".into(),
+            ));
+        }
+        let mut est = Estimate::of(ctx.model);
+        if meas.kind == MeasurementKind::Markers {
+            est.offsets = vec![nalgebra::Vector3::zeros(); meas.n_markers];
+        }
+        return Ok((est, data, None));
+    }
+    let apply = if frame == PointFrame::Tracker { Apply::ToData } else { Apply::ToModel };
+    let (est, data, reg) = register_start(ctx.model, &data, meas, apply).ok_or_else(|| {
+        data_err(
+            input,
+            format!(
+                "the {} poses do not determine the measurement frame in closed form (too few, or all at one orientation); add poses or set register = false",
+                data.len()
+            ),
+        )
+    })?;
+    Ok((est, data, Some(reg)))
+}
+
+/// One line on a registration: residual and how far the frame moved.
+pub fn registration_note(stage: &str, reg: &Registered) -> String {
+    format!(
+        "{stage}: registered the measurement frame in closed form: {:.1} mm and {:.2}° from the model's base, tool side {:.1} mm; position residual RMS {:.3} mm, max {:.3} mm",
+        reg.t_base_meas.trans.norm() * 1e3,
+        crate::lie::so3_log(&reg.t_base_meas.rot).norm().to_degrees(),
+        reg.tool.trans.norm() * 1e3,
+        reg.rms_m * 1e3,
+        reg.max_m * 1e3
+    )
+}
