@@ -40,14 +40,30 @@ fn joints_csv(s: &Session) -> String {
     out
 }
 
+/// The header of the tracker log and the number of value fields.
+fn tracker_header(s: &Session) -> (String, usize) {
+    match s.config.tracker_format {
+        TrackerFormat::Tmac => ("time_s,X_mm,Y_mm,Z_mm,Q0,Q1,Q2,Q3,status\n".into(), 7),
+        TrackerFormat::Smr3 => (
+            "time_s,P1_X_mm,P1_Y_mm,P1_Z_mm,P2_X_mm,P2_Y_mm,P2_Z_mm,P3_X_mm,P3_Y_mm,P3_Z_mm,status\n".into(),
+            9,
+        ),
+        TrackerFormat::Smr1 => ("time_s,X_mm,Y_mm,Z_mm,status\n".into(), 3),
+        TrackerFormat::Markers => {
+            let mut h = String::from("time_s");
+            for j in 1..=s.config.markers_mm.len() {
+                let _ = write!(h, ",M{j}_X_mm,M{j}_Y_mm,M{j}_Z_mm");
+            }
+            h.push_str(",status\n");
+            (h, 3 * s.config.markers_mm.len())
+        }
+    }
+}
+
 fn tracker_csv(s: &Session) -> String {
     let mut out = String::with_capacity(s.tracker.len() * 110);
-    match s.config.tracker_format {
-        TrackerFormat::Tmac => out.push_str("time_s,X_mm,Y_mm,Z_mm,Q0,Q1,Q2,Q3,status\n"),
-        TrackerFormat::Smr3 => out.push_str(
-            "time_s,P1_X_mm,P1_Y_mm,P1_Z_mm,P2_X_mm,P2_Y_mm,P2_Z_mm,P3_X_mm,P3_Y_mm,P3_Z_mm,status\n",
-        ),
-    }
+    let (header, width) = tracker_header(s);
+    out.push_str(&header);
     for smp in &s.tracker {
         let _ = write!(out, "{:.6}", smp.time_s);
         match (&smp.pose, &smp.points) {
@@ -67,16 +83,15 @@ fn tracker_csv(s: &Session) -> String {
             }
             (None, Some(pts)) => {
                 for p in pts {
-                    let _ = write!(out, ",{:.4},{:.4},{:.4}", p.x * 1e3, p.y * 1e3, p.z * 1e3);
+                    match p {
+                        Some(p) => {
+                            let _ = write!(out, ",{:.4},{:.4},{:.4}", p.x * 1e3, p.y * 1e3, p.z * 1e3);
+                        }
+                        None => out.push_str(",,,"),
+                    }
                 }
             }
-            (None, None) => {
-                let empty = match s.config.tracker_format {
-                    TrackerFormat::Tmac => 7,
-                    TrackerFormat::Smr3 => 9,
-                };
-                out.push_str(&",".repeat(empty));
-            }
+            (None, None) => out.push_str(&",".repeat(width)),
         }
         let _ = writeln!(out, ",{}", smp.status);
     }
@@ -130,6 +145,14 @@ struct Truth {
     compliance_rad_per_nm: f64,
     encoder_noise_rad: f64,
     smr_nest_m: [[f64; 3]; 3],
+    /// smr1: the reflector in the tool frame (m).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    smr1_offset_m: Option<[f64; 3]>,
+    /// markers: the markers in the tool frame (m), and when each was hidden (tracker clock, s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    markers_m: Option<Vec<[f64; 3]>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    marker_occlusions_s: Option<Vec<Vec<[f64; 2]>>>,
     /// Beam breaks, tracker clock [start, end) in s.
     dropouts_s: Vec<[f64; 2]>,
     /// Tracker-clock times (s) of injected gross outliers.
@@ -154,6 +177,12 @@ fn truth_toml(s: &Session) -> Result<String, super::session::SimError> {
         compliance_rad_per_nm: s.config.compliance_rad_per_nm,
         encoder_noise_rad: s.config.encoder_noise_deg.to_radians(),
         smr_nest_m: s.config.smr_nest_mm.map(|p| p.map(|x| x * 1e-3)),
+        smr1_offset_m: (s.config.tracker_format == TrackerFormat::Smr1)
+            .then(|| s.config.smr1_offset_mm.map(|x| x * 1e-3)),
+        markers_m: (s.config.tracker_format == TrackerFormat::Markers)
+            .then(|| s.config.markers_mm.iter().map(|p| p.map(|x| x * 1e-3)).collect()),
+        marker_occlusions_s: (s.config.tracker_format == TrackerFormat::Markers)
+            .then(|| s.occlusions.iter().map(|v| v.iter().map(|d| [d.0, d.1]).collect()).collect()),
         dropouts_s: s.dropouts.iter().map(|d| [d.0, d.1]).collect(),
         outliers_s: s.outliers.clone(),
         config: s.config.clone(),
@@ -176,10 +205,12 @@ mod tests {
     #[test]
     fn rendering_is_deterministic_and_parseable() {
         let m = Model::from_toml_str(include_str!("../../datasets/models/pa10.toml"), "pa10").unwrap();
-        for format in [TrackerFormat::Tmac, TrackerFormat::Smr3] {
+        for format in [TrackerFormat::Tmac, TrackerFormat::Smr3, TrackerFormat::Smr1, TrackerFormat::Markers] {
             let cfg = SessionConfig {
                 n_poses: 15,
                 tracker_format: format,
+                markers_mm: vec![[50.0, 0.0, 0.0], [0.0, 50.0, 0.0], [0.0, 0.0, 50.0]],
+                marker_occlusions_per_min: 30.0,
                 ..SessionConfig::default()
             };
             let a = render(&simulate(&m, &cfg).unwrap()).unwrap();

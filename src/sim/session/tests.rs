@@ -1,0 +1,131 @@
+use super::*;
+use crate::identification::{self, DeviationSummary};
+use crate::measurement::{self, CalibOptions};
+
+fn pa10() -> Model {
+    Model::from_toml_str(include_str!("../../../datasets/models/pa10.toml"), "pa10").unwrap()
+}
+
+fn small(format: TrackerFormat) -> SessionConfig {
+    SessionConfig {
+        n_poses: 80,
+        tracker_format: format,
+        ..SessionConfig::default()
+    }
+}
+
+#[test]
+fn same_seed_same_session() {
+    let m = pa10();
+    let a = simulate(&m, &small(TrackerFormat::Tmac)).unwrap();
+    let b = simulate(&m, &small(TrackerFormat::Tmac)).unwrap();
+    assert_eq!(a.joint_q, b.joint_q);
+    assert_eq!(a.tracker, b.tracker);
+    assert_eq!(a.dwells, b.dwells);
+    let c = simulate(
+        &m,
+        &SessionConfig {
+            seed: 2,
+            ..small(TrackerFormat::Tmac)
+        },
+    )
+    .unwrap();
+    assert_ne!(a.dwells[0].q_cmd, c.dwells[0].q_cmd);
+}
+
+#[test]
+fn tracker_samples_match_truth_within_noise() {
+    let m = pa10();
+    let cfg = small(TrackerFormat::Tmac);
+    let s = simulate(&m, &cfg).unwrap();
+    let offset = cfg.clock_offset_ms * 1e-3;
+    let drift = cfg.clock_drift_ppm * 1e-6;
+    let mut checked = 0;
+    let mut sum_sq = 0.0;
+    for d in &s.dwells {
+        // Samples well inside the dwell (after settling), mapped to the controller clock.
+        let (a, b) = (d.t_start_ns as f64 * 1e-9 + 0.5, d.t_end_ns as f64 * 1e-9 - 0.05);
+        for smp in &s.tracker {
+            let t = (smp.time_s - offset) / (1.0 + drift);
+            if t < a || t > b || s.outliers.contains(&smp.time_s) {
+                continue;
+            }
+            if let Some(p) = &smp.pose {
+                let e = (p.trans - d.t_tracker_tool.trans).norm();
+                sum_sq += e * e;
+                checked += 1;
+                assert!(e < 2e-4, "sample {e} m from the true dwell pose");
+                assert!(crate::lie::rotation_distance(&p.rot, &d.t_tracker_tool.rot) < 1e-3);
+            }
+        }
+    }
+    assert!(checked > 500, "{checked}");
+    // ≈ √3 · (15 + 6·d) µm with d ≈ 3 m: about 57 µm RMS in 3D.
+    let rms = (sum_sq / checked as f64).sqrt();
+    assert!(rms > 3e-5 && rms < 9e-5, "RMS tracker error {rms}");
+    assert!(!s.dropouts.is_empty());
+    assert!(s.tracker.iter().any(|x| x.status == 1 && x.pose.is_none()));
+}
+
+#[test]
+fn smr_nest_keeps_its_shape() {
+    let m = pa10();
+    let s = simulate(&m, &small(TrackerFormat::Smr3)).unwrap();
+    let cfg = small(TrackerFormat::Smr3);
+    let d12 = {
+        let a = cfg.smr_nest_mm[0];
+        let b = cfg.smr_nest_mm[1];
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt() * 1e-3
+    };
+    let mut n = 0;
+    for smp in &s.tracker {
+        if let Some(p) = &smp.points
+            && !s.outliers.contains(&smp.time_s)
+        {
+            assert!(((p[0].unwrap() - p[1].unwrap()).norm() - d12).abs() < 4e-4);
+            n += 1;
+        }
+    }
+    assert!(n > 1000);
+}
+
+/// The default profile gives a paper-like pre-calibration error, and calibrating on the
+/// true dwell poses (bypassing ingest) leaves only the unmodelled floor.
+#[test]
+fn error_profile_and_calibration_floor() {
+    let m = pa10();
+    let cfg = SessionConfig {
+        n_poses: 110,
+        ..SessionConfig::default()
+    };
+    let s = simulate(&m, &cfg).unwrap();
+    let meas = s.truth_measurements();
+    let (cal, ver) = meas.split_at(50);
+    let before = DeviationSummary::from_deviations(&identification::evaluate(&m, ver));
+    assert!(
+        before.mean_pos_m > 0.006 && before.mean_pos_m < 0.02,
+        "{before:?}"
+    );
+    assert!(
+        before.mean_rot_rad > 0.03 && before.mean_rot_rad < 0.12,
+        "{before:?}"
+    );
+    let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
+    let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+    // Compliance is not a geometric error: a floor remains, far below the start.
+    assert!(after.mean_pos_m < 0.05 * before.mean_pos_m, "{after:?}");
+    assert!(after.mean_pos_m > 1e-6, "the floor should not be zero: {after:?}");
+    // Without compliance the same calibration is exact.
+    let exact = simulate(
+        &m,
+        &SessionConfig {
+            compliance_rad_per_nm: 0.0,
+            ..cfg
+        },
+    )
+    .unwrap();
+    let meas = exact.truth_measurements();
+    let c = measurement::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
+    let e = DeviationSummary::from_deviations(&identification::evaluate(&c.model, &meas[50..]));
+    assert!(e.max_pos_m < 1e-9, "{e:?}");
+}
