@@ -33,8 +33,9 @@ pub enum Command {
     Roundtrip(RoundtripArgs),
     /// Forward kinematics: model + joint_poses table -> fk_poses table.
     Fk(FkArgs),
-    /// Iterative local POE calibration: model + measured_poses -> calibrated model and
-    /// calibration_iterations / parameters tables.
+    /// Iterative local POE calibration: model + measured_poses (6D) or measured_points
+    /// (--measurement point|markers) -> calibrated model and calibration_iterations /
+    /// parameters tables. Registers the measurement frame in closed form first.
     Calibrate(CalibrateArgs),
     /// Choose a pose set maximising an observability index.
     Select(SelectArgs),
@@ -136,9 +137,11 @@ pub struct RunArgs {
 pub struct SimulateArgs {
     /// Session config (TOML). Every key has a default; units are in the key names
     /// (n_poses, joint_rate_hz, tracker_rate_hz, dwell_s, range_deg, frame_trans_std_m,
-    /// tool_rot_std_rad, compliance_rad_per_nm, encoder_noise_deg, tracker_format = tmac|smr3,
-    /// tracker_distance_m, tracker_pos_noise_um, tracker_rot_noise_deg, clock_offset_ms,
-    /// clock_drift_ppm, dropouts_per_min, outlier_probability, outlier_mm, ...).
+    /// tool_rot_std_rad, compliance_rad_per_nm, encoder_noise_deg, tracker_format =
+    /// tmac|smr3|smr1|markers, tracker_distance_m, tracker_pos_noise_um, tracker_rot_noise_deg,
+    /// tracker_rot_dwell_noise_deg, smr1_offset_mm, markers_mm, marker_noise_mm,
+    /// marker_occlusions_per_min, clock_offset_ms, clock_drift_ppm, dropouts_per_min,
+    /// outlier_probability, outlier_mm, ...).
     #[arg(long)]
     pub config: PathBuf,
     /// Output folder (default: the config's folder).
@@ -194,12 +197,18 @@ pub struct CalibrateArgs {
     /// Starting (nominal) model file.
     #[arg(long)]
     pub model: PathBuf,
-    /// measured_poses table: pose_id, q_1..q_n, x_m, y_m, z_m, qw, qx, qy, qz (base frame).
+    /// Measurements (.parquet or .csv): for --measurement pose / pose_twist a measured_poses
+    /// table (pose_id, q_1..q_n, x_m, y_m, z_m, qw, qx, qy, qz); for point / markers a
+    /// measured_points table (pose_id, marker, q_1..q_n, x_m, y_m, z_m, frame; marker may be
+    /// omitted for a single point, frame for points in the base frame).
     #[arg(long)]
     pub poses: PathBuf,
     /// Output calibrated model (TOML).
     #[arg(long)]
     pub out_model: PathBuf,
+    /// Output calibrated marker offsets (marker_offsets table; --measurement markers).
+    #[arg(long)]
+    pub out_markers: Option<PathBuf>,
     /// Output calibration_iterations table (.parquet or .csv).
     #[arg(long)]
     pub iterations: Option<PathBuf>,
@@ -216,7 +225,8 @@ pub struct SelectArgs {
     /// Model file at which the identification Jacobians are evaluated.
     #[arg(long)]
     pub model: PathBuf,
-    /// Candidate pool: any table with pose_id, q_1..q_n (joint_poses, measured_poses, ...).
+    /// Candidate pool: any table with pose_id, q_1..q_n (joint_poses, measured_poses,
+    /// measured_points for --measurement point|markers, ...).
     #[arg(long)]
     pub poses: PathBuf,
     /// Output selection table (.parquet or .csv).
@@ -247,6 +257,37 @@ pub enum BenchWhat {
     /// Pose selection in the paper configuration: pool of random PA-10 poses within ±15° of
     /// home, L = 20, GA population 200 × 200 generations; O1–O5; GA, DETMAX, hybrid, random.
     Select(BenchSelectArgs),
+    /// Measurement kinds against the hidden truth: the bundled 1-SMR and marker sessions vs
+    /// their floors, and `pose` vs `pose_twist` on a 6D session with 0.3° orientation error
+    /// per pose and about 2 mm of unmodelled error.
+    Kinds(BenchKindsArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchKindsArgs {
+    /// Scratch folder (removed afterwards unless --keep).
+    #[arg(long, default_value = "out/bench-kinds")]
+    pub dir: PathBuf,
+    #[arg(long)]
+    pub keep: bool,
+    /// Seed of the 6D session.
+    #[arg(long, default_value_t = 31)]
+    pub seed: u64,
+    /// Dwell poses of the 6D session.
+    #[arg(long, default_value_t = 120)]
+    pub poses: usize,
+    /// Orientation error per pose of the 6D sensor (deg, 1σ per axis).
+    #[arg(long, default_value_t = 0.3)]
+    pub rot_noise_deg: f64,
+    /// Joint compliance of the 6D session (rad/(N·m); 3e-4 gives a floor of about 2 mm).
+    #[arg(long, default_value_t = 3e-4)]
+    pub compliance_rad_per_nm: f64,
+    /// Hold-out splits (split seeds 1..N).
+    #[arg(long, default_value_t = 3)]
+    pub splits: u64,
+    /// Poses held out per split.
+    #[arg(long, default_value_t = 30)]
+    pub verify: usize,
 }
 
 #[derive(Args, Debug)]
@@ -304,4 +345,8 @@ pub struct BenchSelectArgs {
     /// Only these strategies (comma-separated: ga, detmax, hybrid, greedy).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
+    /// The measurement kind whose Jacobian blocks the pool holds: pose_twist (the paper's K),
+    /// pose, point (an SMR 80 mm off the flange axis) or markers (three markers).
+    #[arg(long, default_value = "pose_twist")]
+    pub measurement: poecal::measurement::MeasurementKind,
 }

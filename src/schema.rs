@@ -173,6 +173,10 @@ const SOURCES: &[(&str, &str)] = &[
     ("quarantine", include_str!("../schemas/quarantine.toml")),
     ("raw_joint_log", include_str!("../schemas/raw_joint_log.toml")),
     (
+        "raw_tracker_markers",
+        include_str!("../schemas/raw_tracker_markers.toml"),
+    ),
+    (
         "raw_tracker_smr1",
         include_str!("../schemas/raw_tracker_smr1.toml"),
     ),

@@ -6,6 +6,7 @@ use super::load_model;
 use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchSelectArgs};
 use anyhow::{Context, Result, bail};
 use poecal::ingest::SessionFile;
+use poecal::measurement::{Estimate, Measure, MeasurementKind};
 use poecal::observability::{ColumnScaling, Index, InfoPool, Workspace};
 use poecal::select::{self, Selector, ga::Ga};
 use poecal::sim::session::{self, SessionConfig};
@@ -55,6 +56,26 @@ fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
     Ok((dt, String::from_utf8_lossy(&out.stdout).into_owned(), kb))
 }
 
+/// The estimate and measure of a kind for the benchmark: an SMR 80 mm off the flange axis
+/// (`point`), three markers (`markers`), the nominal tool frame otherwise.
+fn kind_setup(model: &poecal::model::Model, kind: MeasurementKind) -> (Estimate, Measure) {
+    let mut est = Estimate::of(model);
+    let n = model.n_joints();
+    let mm = |x: f64, y: f64, z: f64| nalgebra::Vector3::new(x, y, z) * 1e-3;
+    let k = match kind {
+        MeasurementKind::Point => {
+            est.model.frames[n] = est.model.frames[n] * poecal::lie::Se3::from_translation(mm(80.0, 0.0, 20.0));
+            1
+        }
+        MeasurementKind::Markers => {
+            est.offsets = vec![mm(60.0, 0.0, 10.0), mm(-30.0, 52.0, 10.0), mm(-30.0, -52.0, 30.0)];
+            3
+        }
+        _ => 0,
+    };
+    (est, Measure::new(kind, k))
+}
+
 pub fn select(a: BenchSelectArgs) -> Result<()> {
     let model = load_model(&a.model)?;
     let (l, repeats, seed) = (a.poses_per_set, a.repeats.max(1), a.seed);
@@ -65,13 +86,16 @@ pub fn select(a: BenchSelectArgs) -> Result<()> {
         .collect();
     let ids: Vec<i64> = (0..a.pool as i64).collect();
     let t0 = Instant::now();
-    let pool = InfoPool::new(&model, &ids, &qs, ColumnScaling::None)?;
+    let (est, meas) = kind_setup(&model, a.measurement);
+    let pool = InfoPool::for_kind(&est, &meas, &ids, &qs, None, ColumnScaling::None)?;
     let t_pool = t0.elapsed().as_secs_f64();
     println!(
-        "bench select: pool {} random {} poses within ±15° of home, L = {}, m = {} parameters, unscaled columns, {} threads",
+        "bench select: pool {} random {} poses within ±15° of home, L = {}, measurement {} ({} rows per pose), m = {} parameters, unscaled columns, {} threads",
         a.pool,
         model.name,
         l,
+        a.measurement,
+        pool.rows,
         pool.m,
         rayon::current_num_threads()
     );

@@ -1,8 +1,9 @@
 //! Subcommand implementations, one file per family: [`run`] (pipelines and fleets),
 //! [`stage`] (the single-stage commands, which run the stage kinds), [`sim`] (simulate,
-//! roundtrip), [`bench`] (benchmarks) and [`inspect`] (stages, tables, schema).
+//! roundtrip), [`bench`] and [`bench_kinds`] (benchmarks) and [`inspect`] (stages, tables, schema).
 
 mod bench;
+mod bench_kinds;
 mod inspect;
 pub mod model;
 mod run;
@@ -32,6 +33,7 @@ pub fn run(cli: Cli) -> Result<()> {
             BenchWhat::Fleet(a) => bench::fleet(a),
             BenchWhat::Ingest(a) => bench::ingest(a),
             BenchWhat::Select(a) => bench::select(a),
+            BenchWhat::Kinds(a) => bench_kinds::kinds(a),
         },
     }
 }

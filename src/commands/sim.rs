@@ -148,26 +148,82 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
     write_roundtrip(&a, &nominal, &actual, &cal)
 }
 
-/// A truth-only check of the error profile: calibrate on the true dwell poses.
+/// A truth-only check of the error profile: calibrate on the true dwell poses (6D
+/// trackers, the paper's method) or the true points (smr1: `point`; markers: `markers`,
+/// from the registered start), verify on the last ones. The result is the session's
+/// unmodelled-error floor.
 fn truth_check(nominal: &Model, s: &sim::session::Session) {
+    use poecal::measurement::register::{Apply, register_start};
+    use poecal::measurement::{Data, Measure, MeasurementKind};
+    use sim::session::TrackerFormat;
     let meas = s.truth_measurements();
     let n_ver = (meas.len() / 5).min(60);
     if meas.len() < n_ver + 10 || n_ver == 0 {
         return;
     }
-    let (cal, ver) = meas.split_at(meas.len() - n_ver);
-    let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
-    match measurement::calibrate(nominal, cal, &CalibOptions::default()) {
-        Ok(c) => {
+    let kind = match s.config.tracker_format {
+        TrackerFormat::Tmac | TrackerFormat::Smr3 => None,
+        TrackerFormat::Smr1 => Some(MeasurementKind::Point),
+        TrackerFormat::Markers => Some(MeasurementKind::Markers),
+    };
+    let Some(kind) = kind else {
+        let (cal, ver) = meas.split_at(meas.len() - n_ver);
+        let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
+        match measurement::calibrate(nominal, cal, &CalibOptions::default()) {
+            Ok(c) => {
+                let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+                println!(
+                    "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
+                    cal.len(),
+                    ver.len(),
+                    before.mean_pos_m * 1e3,
+                    after.mean_pos_m * 1e3,
+                    before.mean_rot_rad,
+                    after.mean_rot_rad
+                );
+            }
+            Err(e) => println!("truth check skipped: {e}"),
+        }
+        // The same with the `pose` residual (the line above is the paper's eq. 5).
+        let data = Data::Poses(cal.to_vec());
+        let m = Measure::new(MeasurementKind::Pose, 0);
+        if let Ok(c) = measurement::solve(&poecal::measurement::Estimate::of(nominal), &data, &m, &CalibOptions::default()) {
             let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
             println!(
-                "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
-                cal.len(),
-                ver.len(),
+                "truth check (pose: the same with the position/orientation residual): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
                 before.mean_pos_m * 1e3,
                 after.mean_pos_m * 1e3,
                 before.mean_rot_rad,
                 after.mean_rot_rad
+            );
+        }
+        return;
+    };
+    let Some(points) = s.truth_points() else { return };
+    let ids: Vec<i64> = points.poses.iter().map(|p| p.pose_id).collect();
+    let (cal_ids, ver_ids) = ids.split_at(ids.len() - n_ver);
+    let data = Data::Points(points);
+    let cal = data.subset(&cal_ids.iter().copied().collect());
+    let ver = data.subset(&ver_ids.iter().copied().collect());
+    let m = Measure::new(kind, data.n_markers());
+    let Some((start, cal, _)) = register_start(nominal, &cal, &m, Apply::ToModel) else {
+        println!("truth check skipped: the true points do not register");
+        return;
+    };
+    let before = DeviationSummary::from_deviations(&measurement::solve::evaluate(&start, &ver));
+    match measurement::solve(&start, &cal, &m, &CalibOptions::default()) {
+        Ok(c) => {
+            let est = poecal::measurement::Estimate {
+                model: c.model,
+                offsets: c.offsets,
+            };
+            let after = DeviationSummary::from_deviations(&measurement::solve::evaluate(&est, &ver));
+            println!(
+                "truth check ({kind}: calibrate on the true points of {} dwells from the registered start, verify on the last {}): ΔP {:.3} -> {:.4} mm",
+                cal.len(),
+                ver.len(),
+                before.mean_pos_m * 1e3,
+                after.mean_pos_m * 1e3
             );
         }
         Err(e) => println!("truth check skipped: {e}"),

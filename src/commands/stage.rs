@@ -76,17 +76,22 @@ fn print_iterations(its: &[IterationRecord]) {
     }
 }
 
+/// The calibrate port a table goes to: `points` for a point table read by a point kind,
+/// `pool` otherwise (the kind then says whether the table fits).
+fn pool_role(df: &polars::prelude::DataFrame, kind: poecal::measurement::MeasurementKind) -> &'static str {
+    let six = df.column("qw").is_ok() && df.column("marker").is_err();
+    if kind.is_6d() || six { "pool" } else { "points" }
+}
+
 pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let model = load_model(&a.model)?;
     let params = a.params.into_params()?;
-    let ctx = StageCtx::new(Calibrate::NAME, &model, None).with_input(
-        "pool",
-        a.poses.display().to_string(),
-        read(&a.poses)?,
-    );
+    let df = read(&a.poses)?;
+    let role = pool_role(&df, params.measurement);
+    let ctx = StageCtx::new(Calibrate::NAME, &model, None).with_input(role, a.poses.display().to_string(), df);
     let mut out = run_kind::<Calibrate>(&ctx, &params)
         .with_context(|| format!("calibrating {} from {}", a.model.display(), a.poses.display()))?;
-    if let Some(line) = out.notes.first() {
+    for line in &out.notes {
         println!("{line}");
     }
     let n = model.n_joints();
@@ -106,6 +111,12 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     }
     if let Some(p) = &a.parameters {
         write_output::<Calibrate>(&mut out, "parameters", p, n)?;
+    }
+    if let Some(p) = &a.out_markers {
+        if params.measurement != poecal::measurement::MeasurementKind::Markers {
+            anyhow::bail!("--out-markers: only measurement = markers estimates marker offsets");
+        }
+        write_output::<Calibrate>(&mut out, "calibrated_markers", p, n)?;
     }
     Ok(())
 }

@@ -4,6 +4,7 @@
 
 pub mod files;
 pub mod session;
+pub mod truth;
 
 use crate::lie::{Se3, Twist};
 use crate::model::Model;

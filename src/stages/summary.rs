@@ -1,12 +1,14 @@
 //! Stage `summary`: one `run_summary` row from whatever of the run's main tables the
-//! pipeline binds — poses found and quarantined, the registration residual, the selection,
-//! and the errors before and after calibration. The CLI's end-of-run summary and the fleet's
+//! pipeline binds — poses found and quarantined (with a `points` table: the dwells that
+//! gave points), the registration residual, the selection, and the errors before and after
+//! calibration. The CLI's end-of-run summary and the fleet's
 //! `sessions` table read it, so neither knows a pipeline's table names.
 
 use super::params::Check;
 use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
 use crate::table::codec::{BeforeAfter, Registration, RunSummary, SelectedSet, VerificationSummary};
 use crate::table::{self, TableError};
+use std::collections::BTreeSet;
 
 crate::stage_params! {
     /// Parameters of stage `summary` (none).
@@ -27,10 +29,22 @@ fn before_after(s: &VerificationSummary, set: &str) -> Option<BeforeAfter> {
     })
 }
 
-/// Rows of a quarantine table whose source is the poses stage (rejected dwells).
-fn dwell_rows(q: &Input) -> Result<i64, TableError> {
+/// Dwells the poses stage rejected: rows of a quarantine table whose source is the poses
+/// stage; with a points table, the distinct dwells among them that gave no point (a dwell
+/// whose 6D pose was rejected may still give points, e.g. with a marker hidden).
+fn dwell_rows(q: &Input, points: Option<&BTreeSet<i64>>) -> Result<i64, TableError> {
     let sources = table::str_column(&q.df, "source", q.path())?;
-    Ok(sources.iter().filter(|s| *s == "poses").count() as i64)
+    let Some(points) = points else {
+        return Ok(sources.iter().filter(|s| *s == "poses").count() as i64);
+    };
+    let rows = table::i64_column(&q.df, "row", q.path())?;
+    let lost: BTreeSet<i64> = sources
+        .iter()
+        .zip(&rows)
+        .filter(|(s, r)| *s == "poses" && !points.contains(r))
+        .map(|(_, r)| *r)
+        .collect();
+    Ok(lost.len() as i64)
 }
 
 impl StageKind for Summary {
@@ -45,18 +59,26 @@ impl StageKind for Summary {
         Port::optional("registration", "registration"),
         Port::optional("selection", "selection"),
         Port::optional("verification_summary", "verification_summary"),
+        Port::optional("points", "points"),
     ];
     const OUTPUTS: &'static [Port] = &[Port::one("run_summary", "run_summary")];
 
     fn run(ctx: &StageCtx, _p: &SummaryParams) -> Result<Outputs, StageError> {
+        let points: Option<BTreeSet<i64>> = ctx
+            .optional("points")
+            .map(|p| table::i64_column(&p.df, "pose_id", p.path()).map(|v| v.into_iter().collect()))
+            .transpose()?;
         let mut s = RunSummary {
-            n_poses: ctx.optional("poses").map(|p| p.df.height() as i64),
+            n_poses: match &points {
+                Some(p) => Some(p.len() as i64),
+                None => ctx.optional("poses").map(|p| p.df.height() as i64),
+            },
             ..Default::default()
         };
         let ingest_q = ctx.optional("quarantine").map(|q| q.df.height() as i64);
         let poses_q = ctx.optional("poses_quarantine");
         s.n_rows_quarantined_ingest = ingest_q;
-        s.n_dwells_quarantined = poses_q.map(dwell_rows).transpose()?;
+        s.n_dwells_quarantined = poses_q.map(|q| dwell_rows(q, points.as_ref())).transpose()?;
         if ingest_q.is_some() || poses_q.is_some() {
             s.n_quarantined =
                 Some(ingest_q.unwrap_or(0) + poses_q.map(|q| q.df.height() as i64).unwrap_or(0));

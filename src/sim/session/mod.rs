@@ -261,6 +261,18 @@ pub struct Session {
 }
 
 impl Session {
+    /// The measured points in the tool frame (m): the SMR, the nest's reflectors, the
+    /// markers; empty for a T-Mac.
+    pub fn point_offsets(&self) -> Vec<Vector3<f64>> {
+        let mm = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]) * 1e-3;
+        match self.config.tracker_format {
+            TrackerFormat::Tmac => Vec::new(),
+            TrackerFormat::Smr1 => vec![mm(&self.config.smr1_offset_mm)],
+            TrackerFormat::Smr3 => self.config.smr_nest_mm.iter().map(mm).collect(),
+            TrackerFormat::Markers => self.config.markers_mm.iter().map(mm).collect(),
+        }
+    }
+
     /// The true dwell poses as calibration measurements (commanded joints, true base-frame
     /// tool pose): for truth checks that bypass ingest.
     pub fn truth_measurements(&self) -> Vec<crate::identification::Measurement> {
@@ -272,6 +284,29 @@ impl Session {
                 t_meas: d.t_base_tool,
             })
             .collect()
+    }
+}
+
+impl Session {
+    /// The points a perfect point tracker would average per dwell (smr1: the SMR, markers:
+    /// every marker, smr3: the three reflectors), in the base frame; None for a T-Mac.
+    pub fn truth_points(&self) -> Option<crate::measurement::PointSet> {
+        let offsets = self.point_offsets();
+        if offsets.is_empty() {
+            return None;
+        }
+        Some(crate::measurement::PointSet {
+            markers: (1..=offsets.len() as i64).collect(),
+            poses: self
+                .dwells
+                .iter()
+                .map(|d| crate::measurement::PointPose {
+                    pose_id: d.pose_id,
+                    q: d.q_cmd.clone(),
+                    points: offsets.iter().map(|m| Some(d.t_base_tool.transform_point(m))).collect(),
+                })
+                .collect(),
+        })
     }
 }
 
