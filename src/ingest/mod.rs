@@ -214,6 +214,49 @@ mod tests {
     }
 
     #[test]
+    fn markers_may_be_missing_but_not_half_missing() {
+        let d = tmp("markers");
+        let text = "t,a1,a2,a3,b1,b2,b3,s\n\
+            0,0,0,0,100,0,0,0\n\
+            1,1,0,0,,,,0\n\
+            2,,,,,,,0\n\
+            3,3,0,0,10,,0,0\n\
+            4,4,0,0,104,0,0,1\n\
+            5,5,0,0,105,0,0,0\n";
+        std::fs::write(d.join("m.csv"), text).unwrap();
+        let cfg = TrackerLogConfig {
+            path: "m.csv".into(),
+            format: TrackerKind::Markers,
+            time_column: "t".into(),
+            time_unit: TimeUnit::S,
+            length_unit: LengthUnit::Mm,
+            position: vec![],
+            quaternion: vec![],
+            quaternion_order: QuatOrder::Wxyz,
+            markers: vec![
+                vec!["a1".into(), "a2".into(), "a3".into()],
+                vec!["b1".into(), "b2".into(), "b3".into()],
+            ],
+            points: vec![],
+            status_column: Some("s".into()),
+            ok_status: vec![0],
+            nest_tolerance_m: 5e-4,
+        };
+        let mut q = Vec::new();
+        let t = ingest_tracker(&d, &cfg, &mut q).unwrap();
+        let reasons: Vec<(i64, &str)> = q.iter().map(|r| (r.row, r.reason)).collect();
+        // Row checks come first, then those of the format.
+        assert_eq!(reasons, vec![(4, "missing_value"), (5, "tracker_status"), (3, "markers_missing")]);
+        // Complete samples give the centroid; every marker seen is a point.
+        assert_eq!(t.t_ns, vec![0, 5_000_000_000]);
+        assert!((t.pos_m[0].x - 0.05).abs() < 1e-15);
+        let p = t.points.unwrap();
+        assert_eq!(p.marker, vec![1, 2, 1, 1, 2]);
+        assert_eq!(p.source_row, vec![1, 1, 2, 6, 6]);
+        assert_eq!(t.invalid_source_row, vec![4, 5], "a half-missing marker is a bad sample");
+    }
+
+    #[test]
     fn nest_frame_is_right_handed_and_checks_shape() {
         let f = crate::geometry::frame_of_three_points(
             &Vector3::zeros(),
@@ -259,6 +302,7 @@ mod tests {
         let mut q = Vec::new();
         let t = ingest_tracker(&d, &cfg, &mut q).unwrap();
         assert_eq!(t.t_ns.len(), 9);
+        assert_eq!(t.points.as_ref().map(|p| p.t_ns.len()), Some(27), "three points per accepted nest sample");
         assert_eq!(q.len(), 1);
         assert_eq!((q[0].row, q[0].reason), (5, "nest_shape"));
     }

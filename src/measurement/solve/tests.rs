@@ -249,3 +249,28 @@ mod far_starts {
         let _ = Twist::zeros();
     }
 }
+
+/// With 0.3° of orientation noise per pose (a marker-based 6D estimate), the spatial twist
+/// of eq. (5) turns the noise into position error through ω × p; the pose residual does not.
+#[test]
+fn pose_beats_pose_twist_under_orientation_noise() {
+    let nominal = pa10();
+    let mut rng = ChaCha8Rng::seed_from_u64(61);
+    let actual = sim::perturb_model(&nominal, &mut rng, &sim::ErrorProfile::default());
+    let noise = sim::MeasurementNoise {
+        pos_std_m: 20e-6,
+        rot_std_rad: 0.3f64.to_radians(),
+    };
+    let mut cal = measure(&actual, &random_qs(&nominal, 40, 62));
+    for p in &mut cal {
+        p.t_meas = sim::add_noise(&mut rng, &p.t_meas, &noise);
+    }
+    let ver = measure(&actual, &random_qs(&nominal, 60, 63));
+    let data = Data::Poses(cal);
+    let dp = |kind: MeasurementKind| {
+        let c = solve(&Estimate::of(&nominal), &data, &Measure::new(kind, 0), &CalibOptions::default()).unwrap();
+        DeviationSummary::from_deviations(&evaluate6(&c.model, &ver)).mean_pos_m
+    };
+    let (pose, twist) = (dp(MeasurementKind::Pose), dp(MeasurementKind::PoseTwist));
+    assert!(pose < 0.6 * twist, "pose {pose} m vs pose_twist {twist} m");
+}

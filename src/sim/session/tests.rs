@@ -129,3 +129,102 @@ fn error_profile_and_calibration_floor() {
     let e = DeviationSummary::from_deviations(&identification::evaluate(&c.model, &meas[50..]));
     assert!(e.max_pos_m < 1e-9, "{e:?}");
 }
+
+/// A smr1 / markers sample against the truth: every point within 5σ of its true position,
+/// hidden markers exactly during their occlusions.
+#[test]
+fn point_formats_follow_the_truth() {
+    let m = pa10();
+    let cfg = SessionConfig {
+        n_poses: 40,
+        tracker_format: TrackerFormat::Markers,
+        markers_mm: vec![[60.0, 0.0, 10.0], [-30.0, 52.0, 10.0], [-30.0, -52.0, 30.0]],
+        marker_occlusions_per_min: 10.0,
+        ..SessionConfig::default()
+    };
+    let s = simulate(&m, &cfg).unwrap();
+    let offsets = s.point_offsets();
+    let (offset, drift) = (cfg.clock_offset_ms * 1e-3, cfg.clock_drift_ppm * 1e-6);
+    let (mut hidden, mut checked) = (0, 0);
+    for d in &s.dwells {
+        let (a, b) = (d.t_start_ns as f64 * 1e-9 + 0.5, d.t_end_ns as f64 * 1e-9 - 0.05);
+        for smp in &s.tracker {
+            let t = (smp.time_s - offset) / (1.0 + drift);
+            if t < a || t > b || s.outliers.contains(&smp.time_s) {
+                continue;
+            }
+            let Some(pts) = &smp.points else { continue };
+            for (j, p) in pts.iter().enumerate() {
+                let occluded = s.occlusions[j].iter().any(|&(x, y)| smp.time_s >= x && smp.time_s < y);
+                assert_eq!(p.is_none(), occluded);
+                match p {
+                    None => hidden += 1,
+                    Some(p) => {
+                        let e = (p - d.t_tracker_tool.transform_point(&offsets[j])).norm();
+                        assert!(e < 5.0 * 0.2e-3 * 3f64.sqrt() + 1e-4, "marker {j}: {e} m");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(hidden > 20 && checked > 1000, "{hidden} hidden, {checked} checked");
+    let one = simulate(
+        &m,
+        &SessionConfig {
+            n_poses: 20,
+            tracker_format: TrackerFormat::Smr1,
+            smr1_offset_mm: [80.0, 0.0, 20.0],
+            ..SessionConfig::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(one.point_offsets().len(), 1);
+    assert!(one.tracker.iter().all(|x| x.points.as_ref().is_none_or(|p| p.len() == 1)));
+}
+
+/// An orientation error per dwell: constant within the dwell, about the size asked for, and
+/// nothing else of the session changes.
+#[test]
+fn dwell_orientation_error_changes_only_the_orientations() {
+    let m = pa10();
+    let base = small(TrackerFormat::Tmac);
+    let noisy = SessionConfig {
+        tracker_rot_dwell_noise_deg: 0.3,
+        ..base.clone()
+    };
+    let (a, b) = (simulate(&m, &base).unwrap(), simulate(&m, &noisy).unwrap());
+    assert_eq!(a.joint_q, b.joint_q);
+    let mut angles = Vec::new();
+    for (x, y) in a.tracker.iter().zip(&b.tracker) {
+        match (&x.pose, &y.pose) {
+            (Some(p), Some(q)) => {
+                assert_eq!(p.trans, q.trans);
+                angles.push(crate::lie::rotation_distance(&p.rot, &q.rot));
+            }
+            (None, None) => {}
+            _ => panic!("a sample appeared or vanished"),
+        }
+    }
+    let mean = angles.iter().sum::<f64>() / angles.len() as f64;
+    // |e| of a 3D normal with σ = 0.3° per axis: about 1.6 σ = 0.0083 rad on average.
+    assert!(mean > 0.004 && mean < 0.014, "{mean}");
+    let e = simulate(
+        &m,
+        &SessionConfig {
+            tracker_rot_noise_deg: 3.0,
+            ..base.clone()
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("tracker_rot_noise_deg = 3"), "{e}");
+    let e = simulate(
+        &m,
+        &SessionConfig {
+            tracker_format: TrackerFormat::Markers,
+            ..base
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("markers_mm"), "{e}");
+}

@@ -313,3 +313,82 @@ fn files_round_trip_parquet_and_csv_and_errors_name_file_row_column() {
     let err = read_table(&dir.join("x.txt")).unwrap_err().to_string();
     assert!(err.contains("extension"), "{err}");
 }
+
+#[test]
+fn point_codecs_match_schemas_and_round_trip() {
+    use crate::ingest::TrackerPoints;
+    use crate::ingest::poses::DwellPoint;
+    use crate::measurement::{PointPose, PointSet};
+    use nalgebra::Vector3;
+    let tp = TrackerPoints {
+        t_ns: vec![10, 10, 20],
+        marker: vec![1, 2, 1],
+        pos_m: vec![Vector3::new(1.0, 2.0, 3.0), Vector3::new(4.0, 5.0, 6.0), Vector3::new(7.0, 8.0, 9.0)],
+        source_row: vec![1, 1, 2],
+    };
+    let df = encode_tracker_points(&tp).unwrap();
+    exact(&df, "tracker_points", 0);
+    assert_eq!(decode_tracker_points(&df, Path::new("t")).unwrap(), tp);
+    let dp = vec![DwellPoint {
+        pose_id: 3,
+        marker: 2,
+        t_start_ns: 1,
+        t_end_ns: 2,
+        q: vec![0.1, 0.2],
+        pos_m: Vector3::new(0.5, 0.6, 0.7),
+        n_tracker_samples: 9,
+        std_pos_m: 1e-5,
+    }];
+    let df = encode_dwell_points(&dp).unwrap();
+    exact(&df, "points", 2);
+    // A points table is read as measured points (tracker frame).
+    let (set, frame) = decode_measured_points(&df, 2, Path::new("p")).unwrap();
+    assert_eq!((set.markers.clone(), frame), (vec![2], PointFrame::Tracker));
+    let set = PointSet {
+        markers: vec![1, 5],
+        poses: vec![
+            PointPose {
+                pose_id: 7,
+                q: vec![0.1, 0.2],
+                points: vec![Some(Vector3::new(1.0, 0.0, 0.0)), None],
+            },
+            PointPose {
+                pose_id: 8,
+                q: vec![0.3, 0.4],
+                points: vec![Some(Vector3::new(0.0, 1.0, 0.0)), Some(Vector3::new(0.0, 0.0, 1.0))],
+            },
+        ],
+    };
+    let df = encode_measured_points(&set, PointFrame::Base).unwrap();
+    exact(&df, "measured_points", 2);
+    assert_eq!(df.height(), 3, "one row per point seen");
+    assert_eq!(decode_measured_points(&df, 2, Path::new("m")).unwrap(), (set, PointFrame::Base));
+    let off = vec![Vector3::new(0.1, 0.0, 0.0), Vector3::new(0.0, 0.2, 0.0)];
+    let df = encode_marker_offsets(&[1, 5], &off, &[4, 6]).unwrap();
+    exact(&df, "marker_offsets", 0);
+    assert_eq!(decode_marker_offsets(&df, Path::new("o")).unwrap(), (vec![1, 5], off));
+}
+
+#[test]
+fn point_tables_from_csv_and_their_errors() {
+    let dir = tmpdir("pointcsv");
+    let p = dir.join("pts.csv");
+    let read = |text: &str| {
+        std::fs::write(&p, text).unwrap();
+        decode_measured_points(&read_table(&p).unwrap(), 2, &p)
+    };
+    // No marker column (one point), no frame column (base).
+    let (set, frame) = read("pose_id,q_1,q_2,x_m,y_m,z_m\n1,0.1,0.2,1,2,3\n2,0.3,0.4,4,5,6\n").unwrap();
+    assert_eq!((set.markers.as_slice(), set.poses.len(), frame), (&[1][..], 2, PointFrame::Base));
+    let err = |text: &str| read(text).unwrap_err().to_string();
+    let e = err("pose_id,marker,q_1,q_2,x_m,y_m,z_m\n1,1,0.1,0.2,1,2,3\n1,1,0.1,0.2,4,5,6\n");
+    assert!(e.contains("pts.csv") && e.contains("row 2") && e.contains("pose_id, marker") && e.contains("repeats row 1"), "{e}");
+    let e = err("pose_id,marker,q_1,q_2,x_m,y_m,z_m\n1,1,0.1,0.2,1,2,3\n1,2,0.1,0.25,4,5,6\n");
+    assert!(e.contains("row 2") && e.contains("'q_2'") && e.contains("share its joint values"), "{e}");
+    let e = err("pose_id,marker,q_1,q_2,x_m,y_m\n1,1,0.1,0.2,1,2\n");
+    assert!(e.contains("missing column 'z_m'") && e.contains("measured_points"), "{e}");
+    let e = err("pose_id,q_1,q_2,x_m,y_m,z_m,frame\n1,0.1,0.2,1,2,3,base\n2,0.1,0.2,1,2,3,tracker\n");
+    assert!(e.contains("'frame'") && e.contains("one table, one frame"), "{e}");
+    let e = err("pose_id,q_1,q_2,x_m,y_m,z_m,frame\n1,0.1,0.2,1,2,3,robot\n");
+    assert!(e.contains("'robot' is not one of base, tracker"), "{e}");
+}
