@@ -65,7 +65,10 @@ fn fk_then_calibrate_recovers_the_actual_robot_through_the_cli() {
     assert!(out.contains("rank 34/34"), "{out}");
     let its = table::read_table(&d.join("iterations.parquet")).unwrap();
     let mean = its.column("mean_pos_err_m").unwrap().f64().unwrap().clone();
-    assert!(mean.get(0).unwrap() > 1e-3, "the nominal model should be mm off");
+    // Iteration 0 is the start after the closed-form registration of the measurement frame
+    // (base and tool side): the hidden link errors leave it still a fraction of a mm off.
+    assert!(out.contains("registered the measurement frame"), "{out}");
+    assert!(mean.get(0).unwrap() > 1e-4, "the registered start should still be off");
     assert!(
         mean.get(its.height() - 1).unwrap() < 1e-10,
         "exact data: the error must vanish"

@@ -222,12 +222,9 @@ fn damped_step(
     None
 }
 
-/// Calibrates `start` on `data` with measurement kind `meas` (see the module docs). The
-/// estimate's offsets are the markers' starting offsets (markers kind).
-pub fn solve(start: &Estimate, data: &Data, meas: &Measure, opts: &CalibOptions) -> Result<Calibration, CalibError> {
-    validate(start, data, meas)?;
-    let unk = meas.unknowns(&start.model);
-    let m = unk.len();
+/// At least as many measured rows as identifiable parameters (else `TooFewPoses`).
+pub fn check_rows(model: &Model, data: &Data, meas: &Measure) -> Result<(), CalibError> {
+    let m = meas.unknowns(model).len();
     let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
     if rows < m {
         return Err(CalibError::TooFewPoses {
@@ -237,6 +234,16 @@ pub fn solve(start: &Estimate, data: &Data, meas: &Measure, opts: &CalibOptions)
             min_poses: m.div_ceil(meas.rows().max(1)),
         });
     }
+    Ok(())
+}
+
+/// Calibrates `start` on `data` with measurement kind `meas` (see the module docs). The
+/// estimate's offsets are the markers' starting offsets (markers kind).
+pub fn solve(start: &Estimate, data: &Data, meas: &Measure, opts: &CalibOptions) -> Result<Calibration, CalibError> {
+    validate(start, data, meas)?;
+    check_rows(&start.model, data, meas)?;
+    let unk = meas.unknowns(&start.model);
+    let m = unk.len();
     let mut est = start.clone();
     let mut iterations = vec![IterationRecord {
         iteration: 0,

@@ -142,6 +142,7 @@ impl StageKind for Calibrate {
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
         let (data, frame, input) = pool_data(ctx, p.measurement, "pool", "points", p.marker_frame)?;
         let meas = p.measure(data.n_markers());
+        measurement::solve::check_rows(ctx.model, &data, &meas)?;
         let (start, data, reg) = measured::start(ctx, &input, data, frame, &meas, p.register)?;
         let mut cal = measurement::solve(&start, &data, &meas, &p.options())?;
         let mut out = Outputs::new();
