@@ -163,6 +163,8 @@ const SOURCES: &[(&str, &str)] = &[
     ("gross_errors", include_str!("../schemas/gross_errors.toml")),
     ("joint_poses", include_str!("../schemas/joint_poses.toml")),
     ("joints", include_str!("../schemas/joints.toml")),
+    ("marker_offsets", include_str!("../schemas/marker_offsets.toml")),
+    ("measured_points", include_str!("../schemas/measured_points.toml")),
     ("measured_poses", include_str!("../schemas/measured_poses.toml")),
     ("paper_table1", include_str!("../schemas/paper_table1.toml")),
     ("parameters", include_str!("../schemas/parameters.toml")),
@@ -170,9 +172,14 @@ const SOURCES: &[(&str, &str)] = &[
     ("plan_candidates", include_str!("../schemas/plan_candidates.toml")),
     ("plan_grid", include_str!("../schemas/plan_grid.toml")),
     ("plan_parameters", include_str!("../schemas/plan_parameters.toml")),
+    ("points", include_str!("../schemas/points.toml")),
     ("poses", include_str!("../schemas/poses.toml")),
     ("quarantine", include_str!("../schemas/quarantine.toml")),
     ("raw_joint_log", include_str!("../schemas/raw_joint_log.toml")),
+    (
+        "raw_tracker_markers",
+        include_str!("../schemas/raw_tracker_markers.toml"),
+    ),
     (
         "raw_tracker_smr1",
         include_str!("../schemas/raw_tracker_smr1.toml"),
@@ -194,6 +201,7 @@ const SOURCES: &[(&str, &str)] = &[
     ),
     ("sessions", include_str!("../schemas/sessions.toml")),
     ("tracker", include_str!("../schemas/tracker.toml")),
+    ("tracker_points", include_str!("../schemas/tracker_points.toml")),
     ("urdf_changes", include_str!("../schemas/urdf_changes.toml")),
     ("verification", include_str!("../schemas/verification.toml")),
     (

@@ -4,7 +4,8 @@
 use super::load_model;
 use crate::cli::{RoundtripArgs, SimulateArgs};
 use anyhow::{Context, Result, bail};
-use poecal::identification::{self, CalibOptions, Calibration, DeviationSummary, Measurement};
+use poecal::identification::{self, DeviationSummary, Measurement};
+use poecal::measurement::{self, CalibOptions, Calibration};
 use poecal::model::Model;
 use poecal::table::codec;
 use poecal::{catalog, schema, sim, table};
@@ -42,7 +43,7 @@ fn draw_poses(
         .collect()
 }
 
-fn print_iterations(its: &[identification::IterationRecord]) {
+fn print_iterations(its: &[measurement::IterationRecord]) {
     println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
     for r in its {
         println!(
@@ -105,7 +106,7 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
     // Verification against the actual robot's true poses (what a perfect tracker would see).
     let ver_poses = draw_poses(&mut rng, &nominal, &actual, &a, a.verify, false, 100_000);
     let t0 = Instant::now();
-    let cal = identification::calibrate(&nominal, &cal_poses, &CalibOptions::default())?;
+    let cal = measurement::calibrate(&nominal, &cal_poses, &CalibOptions::default())?;
     let dt = t0.elapsed();
     println!(
         "poecal round trip: {} with hidden frame errors ({} m, {} rad per component, seed {}),",
@@ -147,26 +148,87 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
     write_roundtrip(&a, &nominal, &actual, &cal)
 }
 
-/// A truth-only check of the error profile: calibrate on the true dwell poses.
+/// A truth-only check of the error profile: calibrate on the true dwell poses (6D
+/// trackers, the paper's method) or the true points (smr1: `point`; markers: `markers`,
+/// from the registered start), verify on the last ones. The result is the session's
+/// unmodelled-error floor.
 fn truth_check(nominal: &Model, s: &sim::session::Session) {
+    use poecal::measurement::register::{Apply, register_start};
+    use poecal::measurement::{Data, Measure, MeasurementKind};
+    use sim::session::TrackerFormat;
     let meas = s.truth_measurements();
     let n_ver = (meas.len() / 5).min(60);
     if meas.len() < n_ver + 10 || n_ver == 0 {
         return;
     }
-    let (cal, ver) = meas.split_at(meas.len() - n_ver);
-    let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
-    match identification::calibrate(nominal, cal, &CalibOptions::default()) {
-        Ok(c) => {
+    let kind = match s.config.tracker_format {
+        TrackerFormat::Tmac | TrackerFormat::Smr3 => None,
+        TrackerFormat::Smr1 => Some(MeasurementKind::Point),
+        TrackerFormat::Markers => Some(MeasurementKind::Markers),
+    };
+    let Some(kind) = kind else {
+        let (cal, ver) = meas.split_at(meas.len() - n_ver);
+        let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
+        match measurement::calibrate(nominal, cal, &CalibOptions::default()) {
+            Ok(c) => {
+                let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+                println!(
+                    "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
+                    cal.len(),
+                    ver.len(),
+                    before.mean_pos_m * 1e3,
+                    after.mean_pos_m * 1e3,
+                    before.mean_rot_rad,
+                    after.mean_rot_rad
+                );
+            }
+            Err(e) => println!("truth check skipped: {e}"),
+        }
+        // The same with the `pose` residual (the line above is the paper's eq. 5).
+        let data = Data::Poses(cal.to_vec());
+        let m = Measure::new(MeasurementKind::Pose, 0);
+        if let Ok(c) = measurement::solve(
+            &poecal::measurement::Estimate::of(nominal),
+            &data,
+            &m,
+            &CalibOptions::default(),
+        ) {
             let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
             println!(
-                "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
-                cal.len(),
-                ver.len(),
+                "truth check (pose: the same with the position/orientation residual): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
                 before.mean_pos_m * 1e3,
                 after.mean_pos_m * 1e3,
                 before.mean_rot_rad,
                 after.mean_rot_rad
+            );
+        }
+        return;
+    };
+    let Some(points) = s.truth_points() else { return };
+    let ids: Vec<i64> = points.poses.iter().map(|p| p.pose_id).collect();
+    let (cal_ids, ver_ids) = ids.split_at(ids.len() - n_ver);
+    let data = Data::Points(points);
+    let cal = data.subset(&cal_ids.iter().copied().collect());
+    let ver = data.subset(&ver_ids.iter().copied().collect());
+    let m = Measure::new(kind, data.n_markers());
+    let Some((start, cal, _)) = register_start(nominal, &cal, &m, Apply::ToModel) else {
+        println!("truth check skipped: the true points do not register");
+        return;
+    };
+    let before = DeviationSummary::from_deviations(&measurement::solve::evaluate(&start, &ver));
+    match measurement::solve(&start, &cal, &m, &CalibOptions::default()) {
+        Ok(c) => {
+            let est = poecal::measurement::Estimate {
+                model: c.model,
+                offsets: c.offsets,
+            };
+            let after = DeviationSummary::from_deviations(&measurement::solve::evaluate(&est, &ver));
+            println!(
+                "truth check ({kind}: calibrate on the true points of {} dwells from the registered start, verify on the last {}): ΔP {:.3} -> {:.4} mm",
+                cal.len(),
+                ver.len(),
+                before.mean_pos_m * 1e3,
+                after.mean_pos_m * 1e3
             );
         }
         Err(e) => println!("truth check skipped: {e}"),

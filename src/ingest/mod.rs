@@ -6,8 +6,10 @@
 //! quaternion order, timestamp unit). CSV is read line by line here (so that a malformed
 //! line is quarantined with its raw text instead of aborting the read); Parquet through
 //! polars. Tracker formats: 6D T-Mac pose, three SMR positions (a nest frame is built:
-//! origin at P1, x towards P2, P3 in the xy-plane; inter-point distances are checked), or a
-//! single SMR position. This module computes; the command layer writes the tables.
+//! origin at P1, x towards P2, P3 in the xy-plane; inter-point distances are checked; the
+//! three points are kept too, for the point measurement kinds), a single SMR position, or
+//! motion-capture markers (k points, each possibly missing in a sample). This module
+//! computes; the command layer writes the tables.
 
 mod config;
 mod joints;
@@ -22,6 +24,7 @@ pub use config::{
 };
 pub use joints::ingest_joints;
 pub use tracker::ingest_tracker;
+pub mod dwell;
 
 use nalgebra::Vector3;
 use std::path::Path;
@@ -79,6 +82,28 @@ pub struct Tracker {
     /// tell it had a beam break): times (ns) and source rows.
     pub invalid_t_ns: Vec<i64>,
     pub invalid_source_row: Vec<i64>,
+    /// The individual points of a point tracker (smr1, smr3, markers), one entry per point
+    /// seen; None for a T-Mac.
+    pub points: Option<TrackerPoints>,
+}
+
+/// Point samples of a point tracker, long format (one entry per point seen in a sample).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrackerPoints {
+    pub t_ns: Vec<i64>,
+    /// Marker number, 1-based (the order of the columns in the session file).
+    pub marker: Vec<i64>,
+    pub pos_m: Vec<Vector3<f64>>,
+    pub source_row: Vec<i64>,
+}
+
+impl TrackerPoints {
+    fn push(&mut self, t_ns: i64, marker: i64, pos_m: Vector3<f64>, row: i64) {
+        self.t_ns.push(t_ns);
+        self.marker.push(marker);
+        self.pos_m.push(pos_m);
+        self.source_row.push(row);
+    }
 }
 
 /// Imports both logs of a session. The two are independent, so they are parsed on two
@@ -192,6 +217,60 @@ mod tests {
     }
 
     #[test]
+    fn markers_may_be_missing_but_not_half_missing() {
+        let d = tmp("markers");
+        let text = "t,a1,a2,a3,b1,b2,b3,s\n\
+            0,0,0,0,100,0,0,0\n\
+            1,1,0,0,,,,0\n\
+            2,,,,,,,0\n\
+            3,3,0,0,10,,0,0\n\
+            4,4,0,0,104,0,0,1\n\
+            5,5,0,0,105,0,0,0\n";
+        std::fs::write(d.join("m.csv"), text).unwrap();
+        let cfg = TrackerLogConfig {
+            path: "m.csv".into(),
+            format: TrackerKind::Markers,
+            time_column: "t".into(),
+            time_unit: TimeUnit::S,
+            length_unit: LengthUnit::Mm,
+            position: vec![],
+            quaternion: vec![],
+            quaternion_order: QuatOrder::Wxyz,
+            markers: vec![
+                vec!["a1".into(), "a2".into(), "a3".into()],
+                vec!["b1".into(), "b2".into(), "b3".into()],
+            ],
+            points: vec![],
+            status_column: Some("s".into()),
+            ok_status: vec![0],
+            nest_tolerance_m: 5e-4,
+        };
+        let mut q = Vec::new();
+        let t = ingest_tracker(&d, &cfg, &mut q).unwrap();
+        let reasons: Vec<(i64, &str)> = q.iter().map(|r| (r.row, r.reason)).collect();
+        // Row checks come first, then those of the format.
+        assert_eq!(
+            reasons,
+            vec![
+                (4, "missing_value"),
+                (5, "tracker_status"),
+                (3, "markers_missing")
+            ]
+        );
+        // Complete samples give the centroid; every marker seen is a point.
+        assert_eq!(t.t_ns, vec![0, 5_000_000_000]);
+        assert!((t.pos_m[0].x - 0.05).abs() < 1e-15);
+        let p = t.points.unwrap();
+        assert_eq!(p.marker, vec![1, 2, 1, 1, 2]);
+        assert_eq!(p.source_row, vec![1, 1, 2, 6, 6]);
+        assert_eq!(
+            t.invalid_source_row,
+            vec![4, 5],
+            "a half-missing marker is a bad sample"
+        );
+    }
+
+    #[test]
     fn nest_frame_is_right_handed_and_checks_shape() {
         let f = crate::geometry::frame_of_three_points(
             &Vector3::zeros(),
@@ -224,6 +303,7 @@ mod tests {
             position: vec![],
             quaternion: vec![],
             quaternion_order: QuatOrder::Wxyz,
+            markers: vec![],
             points: vec![
                 vec!["p1x".into(), "p1y".into(), "p1z".into()],
                 vec!["p2x".into(), "p2y".into(), "p2z".into()],
@@ -236,6 +316,11 @@ mod tests {
         let mut q = Vec::new();
         let t = ingest_tracker(&d, &cfg, &mut q).unwrap();
         assert_eq!(t.t_ns.len(), 9);
+        assert_eq!(
+            t.points.as_ref().map(|p| p.t_ns.len()),
+            Some(27),
+            "three points per accepted nest sample"
+        );
         assert_eq!(q.len(), 1);
         assert_eq!((q[0].row, q[0].reason), (5, "nest_shape"));
     }

@@ -95,7 +95,8 @@ fn chart_err(title: &str, e: impl std::fmt::Display) -> ReportError {
 
 /// A range around `lo..hi` with a margin (a unit range around a single value).
 fn padded(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
-    if !lo.is_finite() || !hi.is_finite() {
+    // No finite data (lo > hi when nothing was seen): a unit range, never an unbounded one.
+    if !lo.is_finite() || !hi.is_finite() || lo > hi {
         return (0.0, 1.0);
     }
     if (hi - lo).abs() < 1e-300 {
@@ -346,5 +347,23 @@ mod tests {
         )
         .unwrap();
         assert!(e.contains(">\na\n<") && e.contains(">\nb\n<"));
+    }
+
+    #[test]
+    fn a_chart_with_nothing_to_draw_still_renders() {
+        // Every value non-positive on a log axis (ΔR of a point kind): no points survive; the
+        // ranges must stay bounded (an unbounded x range made plotters loop forever).
+        let mut c = Chart::new("empty", "x", "y");
+        c.log_y = true;
+        c.series.push(Series::new(
+            "z",
+            color(0),
+            Kind::LineMarkers,
+            vec![(0.0, 0.0), (1.0, f64::NAN)],
+        ));
+        assert!(xy(&c).unwrap().starts_with("<svg"));
+        c.log_y = false;
+        c.series[0].points.clear();
+        assert!(xy(&c).unwrap().starts_with("<svg"));
     }
 }

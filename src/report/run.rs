@@ -192,7 +192,18 @@ fn fig4(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
             pts(&dr, 1.0),
         ));
     }
-    p.figures(vec![plot::xy(&cp)?, plot::xy(&cr)?]);
+    // Point and marker kinds measure no orientation: ΔR is not there to plot.
+    let has_rot = cr
+        .series
+        .iter()
+        .any(|s| s.points.iter().any(|q| q.1.is_finite() && q.1 > 0.0));
+    let mut figs = vec![plot::xy(&cp)?];
+    if has_rot {
+        figs.push(plot::xy(&cr)?);
+    } else {
+        p.note("No orientation was measured (a point or marker kind): ΔR is not shown.");
+    }
+    p.figures(figs);
     Ok(())
 }
 

@@ -1,5 +1,6 @@
 //! Stage `ingest`: the session's raw joint and tracker logs → `joints`, `tracker`,
-//! `quarantine` (see [`crate::ingest`]). For a session given as a measurement table
+//! `quarantine`, and for a point tracker (smr1, smr3, markers) `tracker_points` (see
+//! [`crate::ingest`]). For a session given as a measurement table
 //! ([`crate::ingest::table_session`]) it checks the table's rows (quarantine) and writes
 //! empty `joints` and `tracker` tables.
 
@@ -28,6 +29,7 @@ impl StageKind for Ingest {
         Port::one("joints", "joints"),
         Port::one("tracker", "tracker"),
         Port::one("quarantine", "quarantine"),
+        Port::optional("tracker_points", "tracker_points"),
     ];
     const EXTERNAL: &'static [External] = &[External::SessionLogs];
 
@@ -70,10 +72,14 @@ impl StageKind for Ingest {
             q.len(),
             ingest::count_reasons(&q)
         );
-        Ok(Outputs::new()
+        let mut out = Outputs::new()
             .table("joints", codec::encode_joints(joints)?)
             .table("tracker", codec::encode_tracker(&tracker)?)
             .table("quarantine", codec::encode_quarantine(&q)?)
-            .note(note))
+            .note(note);
+        if let Some(points) = &tracker.points {
+            out = out.table("tracker_points", codec::encode_tracker_points(points)?);
+        }
+        Ok(out)
     }
 }

@@ -5,6 +5,7 @@
 
 mod logs;
 mod plan;
+mod points;
 mod poses;
 mod results;
 mod summary;
@@ -16,6 +17,10 @@ pub use logs::{
 pub use plan::{
     GridRow, PlanRow, decode_accepted, decode_plan, encode_candidates, encode_grid, encode_plan,
     encode_plan_parameters,
+};
+pub use points::{
+    PointFrame, decode_marker_offsets, decode_measured_points, decode_tracker_points, encode_dwell_points,
+    encode_marker_offsets, encode_measured_points, encode_tracker_points,
 };
 pub use poses::{
     GrossErrorRow, JointPoses, Registration, decode_calibrated_frames, decode_measurements,

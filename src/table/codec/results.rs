@@ -2,12 +2,14 @@
 //! `selection_history`, `verification`, `verification_summary`, `paper_table1`,
 //! `run_summary`, `sessions`.
 
-use crate::identification::{
-    COMPONENT_NAMES, DeviationSummary, IterationRecord, ParameterEstimate, PoseDeviation,
-};
+use crate::identification::{DeviationSummary, PoseDeviation};
+use crate::measurement::unknowns::component_name;
+use crate::measurement::{IterationRecord, ParameterEstimate};
 use crate::schema;
 use crate::select::{GenerationRecord, Selection};
-use crate::table::{TableError, f64_column, frame_from, i64_column, io_err, str_column, validate};
+use crate::table::{
+    TableError, f64_column, f64_column_nan, frame_from, i64_column, io_err, str_column, validate,
+};
 use polars::prelude::*;
 use std::path::Path;
 
@@ -53,7 +55,7 @@ pub fn decode_iterations(df: &DataFrame, path: &Path) -> Result<Vec<IterationRec
         "condition_number",
     ]
     .iter()
-    .map(|n| f64_column(df, n, path))
+    .map(|n| f64_column_nan(df, n, path))
     .collect::<Result<_, _>>()?;
     Ok((0..it.len())
         .map(|k| IterationRecord {
@@ -84,7 +86,7 @@ pub fn encode_parameters(ps: &[ParameterEstimate]) -> Result<DataFrame, TableErr
         col_str(
             "component",
             ps.iter()
-                .map(|p| COMPONENT_NAMES[p.component].to_string())
+                .map(|p| component_name(p.component).to_string())
                 .collect(),
         ),
         col_f64("value", ps.iter().map(|p| p.value).collect()),
@@ -237,7 +239,7 @@ impl VerificationSummary {
             "max_rot_err_rad",
         ]
         .iter()
-        .map(|name| f64_column(df, name, path))
+        .map(|name| f64_column_nan(df, name, path))
         .collect::<Result<_, _>>()?;
         let rows = (0..df.height())
             .map(|k| {
@@ -300,7 +302,7 @@ pub fn decode_table1(df: &DataFrame, path: &Path) -> Result<Vec<Table1Row>, Tabl
     validate(df, schema::get("paper_table1")?, 0, path)?;
     let (label, source) = (str_column(df, "type", path)?, str_column(df, "source", path)?);
     let n = i64_column(df, "n_calibration_poses", path)?;
-    let f = |c: &str| f64_column(df, c, path);
+    let f = |c: &str| f64_column_nan(df, c, path);
     let (a, b, c, d) = (
         f("calibration_pos_err_mm")?,
         f("calibration_rot_err_rad")?,
