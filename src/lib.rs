@@ -54,5 +54,6 @@ pub mod select;
 pub mod sim;
 pub mod stages;
 pub mod table;
+pub mod textfile;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -126,7 +126,7 @@ impl Model {
     /// Loads a model TOML file (format: `schemas/model.toml`).
     pub fn from_toml_file(path: &Path) -> Result<Model, ModelError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        let text = crate::textfile::read_text(path, "model file").map_err(|source| ModelError::Io {
             path: p.clone(),
             source,
         })?;

@@ -118,8 +118,12 @@ pub fn run(a: ModelArgs) -> Result<()> {
 }
 
 fn read_text(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
-    String::from_utf8(bytes).map_err(|e| anyhow::anyhow!("{}: not UTF-8 text ({e})", path.display()))
+    let what = match path.extension().and_then(|e| e.to_str()) {
+        Some("csv") => "DH table",
+        Some("toml") => "TOML file",
+        _ => "URDF file",
+    };
+    poecal::textfile::read_text(path, what).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
 }
 
 /// `target` relative to the folder of `out` (both as given on the command line, made

@@ -175,8 +175,8 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
 
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     use poecal::sim::session::{self, SessionConfig};
-    let text =
-        std::fs::read_to_string(&a.config).with_context(|| format!("reading {}", a.config.display()))?;
+    let text = poecal::textfile::read_text(&a.config, "simulation config")
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
     let mut cfg: SessionConfig =
         toml::from_str(&text).with_context(|| format!("{}: invalid session config", a.config.display()))?;
     if let Some(seed) = a.seed {

@@ -136,6 +136,7 @@ pub fn select(a: SelectArgs) -> Result<()> {
 
 pub fn ingest(a: IngestArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
+    poecal::ingest::check_logs(&a.session, &sf)?;
     let dir = session_dir(&a.session);
     let model = load_model(&dir.join(&sf.model))?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));

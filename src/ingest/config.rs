@@ -143,13 +143,15 @@ impl SessionFile {
     /// Reads and parses a session file.
     pub fn load(path: &Path) -> Result<SessionFile, IngestError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| IngestError::Io {
+        let text = crate::textfile::read_text(path, "session file").map_err(|e| IngestError::Io {
             path: p.clone(),
             message: e.to_string(),
         })?;
-        toml::from_str(&text).map_err(|e| IngestError::Io {
+        let s: SessionFile = toml::from_str(&text).map_err(|e| IngestError::Io {
             path: p,
             message: format!("invalid session file: {e}"),
-        })
+        })?;
+        s.check(path)?;
+        Ok(s)
     }
 }

@@ -9,16 +9,19 @@
 //! origin at P1, x towards P2, P3 in the xy-plane; inter-point distances are checked), or a
 //! single SMR position. This module computes; the command layer writes the tables.
 
+mod check;
 mod config;
 mod joints;
 pub mod poses;
 mod source;
 mod tracker;
 
+pub use check::{MAX_SPAN_NS, check_logs};
 pub use config::{
     AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, TimeUnit, TrackerKind, TrackerLogConfig,
 };
 pub use joints::ingest_joints;
+pub use source::MAX_LINE_BYTES;
 pub use tracker::ingest_tracker;
 
 use nalgebra::Vector3;
@@ -105,6 +108,9 @@ pub fn ingest_session(
     let (joints, mut q) = jr.map_err(|_| panicked("joint-log"))??;
     let (tracker, qt) = tr.map_err(|_| panicked("tracker-log"))??;
     q.extend(qt);
+    for w in check::after_ingest(dir, session, &joints, &tracker)? {
+        tracing::warn!("{w}");
+    }
     Ok((joints, tracker, q))
 }
 

@@ -1,8 +1,22 @@
 //! Reading log rows: CSV line by line (a malformed line is quarantined with its raw text
 //! instead of aborting the read) or Parquet through polars; parsing cells, checking time order.
+//!
+//! CSV lines are read as bytes and decoded one at a time, so that a line that is not UTF-8
+//! (`not_utf8`) or longer than [`MAX_LINE_BYTES`] (`line_too_long`) is quarantined with its
+//! line number while the rest of the file is kept. A UTF-8 byte-order mark before the header
+//! is dropped; UTF-16 and binary files, and headers separated by `;` or tabs, are refused
+//! with what they are. Cells may be quoted (`"1.5"`). Blank lines are skipped.
 
 use super::{IngestError, QuarantineRow};
+use std::io::BufRead;
 use std::path::Path;
+
+/// The longest CSV line read (64 KiB, hundreds of columns); a longer one is quarantined as
+/// `line_too_long`, so that a file without line breaks cannot exhaust memory.
+pub const MAX_LINE_BYTES: usize = 64 << 10;
+
+/// The raw text kept of a line quarantined for its bytes (`not_utf8`, `line_too_long`).
+const MAX_RAW_CHARS: usize = 512;
 
 /// Rows of a CSV (streamed line by line) or Parquet file as text cells, with 1-based row
 /// numbers; lines with the wrong number of fields are quarantined as `field_count`.
@@ -24,13 +38,69 @@ pub(super) enum SourceKind {
     },
 }
 
+/// Reads one line (through its `\n`) into `buf`, keeping at most `cap` bytes of it; returns
+/// the bytes consumed (0 at the end of the file) and whether the line was longer than `cap`.
+fn read_line_capped(r: &mut impl BufRead, buf: &mut Vec<u8>, cap: usize) -> std::io::Result<(usize, bool)> {
+    buf.clear();
+    let (mut total, mut long) = (0, false);
+    loop {
+        let avail = match r.fill_buf() {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => return Err(e),
+        };
+        if avail.is_empty() {
+            return Ok((total, long));
+        }
+        let (n, done) = match memchr::memchr(b'\n', avail) {
+            Some(i) => (i + 1, true),
+            None => (avail.len(), false),
+        };
+        let room = cap.saturating_sub(buf.len());
+        if n > room {
+            long = true;
+        }
+        buf.extend_from_slice(&avail[..n.min(room)]);
+        r.consume(n);
+        total += n;
+        if done {
+            return Ok((total, long));
+        }
+    }
+}
+
+/// At most [`MAX_RAW_CHARS`] characters of a line, for the quarantine's `raw` column.
+fn clip(bytes: &[u8]) -> String {
+    let text = String::from_utf8_lossy(bytes);
+    let text = text.trim_end_matches(['\n', '\r']);
+    match text.char_indices().nth(MAX_RAW_CHARS) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
+}
+
+fn push(q: &mut Vec<QuarantineRow>, src: &str, row: i64, column: String, reason: &'static str, raw: String) {
+    q.push(QuarantineRow {
+        source: src.to_string(),
+        row,
+        column,
+        reason,
+        raw,
+    });
+}
+
+/// A cell without surrounding blanks and double quotes.
+fn cell(c: &str) -> &str {
+    let c = c.trim();
+    c.strip_prefix('"').and_then(|c| c.strip_suffix('"')).unwrap_or(c)
+}
+
 impl RowSource {
     pub(super) fn open(path: &Path, src: &str) -> Result<RowSource, IngestError> {
-        use std::io::BufRead;
         let p = path.display().to_string();
         let ioe = |e: std::io::Error| IngestError::Io {
             path: p.clone(),
-            message: e.to_string(),
+            message: crate::textfile::open_error(e, "log file").to_string(),
         };
         let ext = path
             .extension()
@@ -46,20 +116,47 @@ impl RowSource {
                 line: String::new(),
             });
         }
+        if path.is_dir() {
+            return Err(IngestError::Unusable {
+                path: p,
+                message: "is a folder, not a log file".into(),
+            });
+        }
         let f = std::fs::File::open(path).map_err(ioe)?;
         let mut reader = std::io::BufReader::with_capacity(1 << 20, f);
-        let mut first = String::new();
-        if reader.read_line(&mut first).map_err(ioe)? == 0 {
+        let mut first = Vec::new();
+        let (n, long) = read_line_capped(&mut reader, &mut first, MAX_LINE_BYTES).map_err(ioe)?;
+        if n == 0 {
             return Err(IngestError::Unusable {
                 path: p,
                 message: "the file is empty (no header line)".into(),
             });
         }
-        let header = first
-            .trim_end_matches(['\n', '\r'])
-            .split(',')
-            .map(|s| s.trim().to_string())
-            .collect();
+        let unusable = |message: String| IngestError::Unusable {
+            path: p.clone(),
+            message,
+        };
+        if long {
+            return Err(unusable(format!(
+                "line 1 (the header) is longer than {} KiB: is this a CSV log?",
+                MAX_LINE_BYTES >> 10
+            )));
+        }
+        let text = crate::textfile::decode(&first, "CSV log")
+            .map_err(|m| unusable(format!("line 1 (the header): {m}")))?;
+        let text = text.trim_end_matches(['\n', '\r']);
+        if !text.contains(',')
+            && let Some(sep) = [(';', "semicolons"), ('\t', "tabs"), ('|', "'|'")]
+                .iter()
+                .find(|(c, _)| text.contains(*c))
+        {
+            return Err(unusable(format!(
+                "the header line has no commas but {}: poecal reads comma-separated CSV with '.' decimals; export the log as that (header: {})",
+                sep.1,
+                clip(text.as_bytes())
+            )));
+        }
+        let header = text.split(',').map(|s| cell(s).to_string()).collect();
         Ok(RowSource {
             header,
             src: src.to_string(),
@@ -73,36 +170,52 @@ impl RowSource {
         &mut self,
         quarantine: &mut Vec<QuarantineRow>,
     ) -> Result<Option<(i64, Vec<&str>)>, IngestError> {
-        use std::io::BufRead;
         let width = self.header.len();
+        let mut bytes = std::mem::take(&mut self.line).into_bytes();
         match &mut self.kind {
             SourceKind::Csv { reader, row } => loop {
-                self.line.clear();
-                let n = reader.read_line(&mut self.line).map_err(|e| IngestError::Io {
-                    path: self.src.clone(),
-                    message: e.to_string(),
-                })?;
+                let (n, long) =
+                    read_line_capped(reader, &mut bytes, MAX_LINE_BYTES).map_err(|e| IngestError::Io {
+                        path: self.src.clone(),
+                        message: e.to_string(),
+                    })?;
                 if n == 0 {
                     return Ok(None);
                 }
                 *row += 1;
+                let r = *row;
+                if long {
+                    let raw = clip(&bytes);
+                    let column = String::new();
+                    push(quarantine, &self.src, r, column, "line_too_long", raw);
+                    continue;
+                }
+                match String::from_utf8(bytes) {
+                    Ok(s) => self.line = s,
+                    Err(e) => {
+                        // The column holding the first bad byte.
+                        let at = e.utf8_error().valid_up_to();
+                        bytes = e.into_bytes();
+                        let k = memchr::memchr_iter(b',', &bytes[..at]).count();
+                        let column = self.header.get(k).cloned().unwrap_or_default();
+                        let raw = clip(&bytes);
+                        push(quarantine, &self.src, r, column, "not_utf8", raw);
+                        continue;
+                    }
+                }
                 let text = self.line.trim_end_matches(['\n', '\r']);
                 if text.trim().is_empty() {
+                    bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
                 if text.split(',').count() != width {
-                    quarantine.push(QuarantineRow {
-                        source: self.src.clone(),
-                        row: *row,
-                        column: String::new(),
-                        reason: "field_count",
-                        raw: text.to_string(),
-                    });
+                    let raw = text.to_string();
+                    push(quarantine, &self.src, r, String::new(), "field_count", raw);
+                    bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
-                let r = *row;
                 let text = self.line.trim_end_matches(['\n', '\r']);
-                return Ok(Some((r, text.split(',').map(|c| c.trim()).collect())));
+                return Ok(Some((r, text.split(',').map(cell).collect())));
             },
             SourceKind::Parquet { cols, next } => {
                 if cols.is_empty() || *next >= cols[0].len() {
@@ -117,14 +230,28 @@ impl RowSource {
     }
 
     pub(super) fn column_index(&self, name: &str, path: &Path) -> Result<usize, IngestError> {
-        self.header
+        let mut at = self
+            .header
             .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| IngestError::MissingColumn {
+            .enumerate()
+            .filter(|(_, h)| *h == name)
+            .map(|(i, _)| i);
+        match (at.next(), at.next()) {
+            (Some(i), None) => Ok(i),
+            (Some(i), Some(j)) => Err(IngestError::Unusable {
+                path: path.display().to_string(),
+                message: format!(
+                    "column '{name}' appears twice in the header (fields {} and {}); rename one",
+                    i + 1,
+                    j + 1
+                ),
+            }),
+            _ => Err(IngestError::MissingColumn {
                 path: path.display().to_string(),
                 column: name.to_string(),
                 found: self.header.join(", "),
-            })
+            }),
+        }
     }
 }
 

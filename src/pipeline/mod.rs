@@ -112,7 +112,7 @@ impl RunReport {
 /// Loads, validates and expands a pipeline file, with `--set` overrides applied.
 pub fn load(path: &Path, set: &[String]) -> Result<(Pipeline, Vec<Instance>), PipelineError> {
     let origin = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+    let text = crate::textfile::read_text(path, "pipeline file").map_err(|source| SpecError::Read {
         path: origin.clone(),
         source,
     })?;
@@ -229,6 +229,7 @@ impl<'o> Run<'o> {
             .unwrap_or(Path::new("."));
         let session_path = opts.session.clone().unwrap_or_else(|| base.join(&p.session));
         let session = SessionFile::load(&session_path)?;
+        crate::ingest::check_logs(&session_path, &session)?;
         let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let model_path = session_dir.join(&session.model);
         let model = Model::from_toml_file(&model_path)?;

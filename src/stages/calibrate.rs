@@ -85,7 +85,14 @@ impl StageKind for Calibrate {
 
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
         let poses = selected(ctx, "pool", "selection")?;
-        let cal = identification::calibrate(ctx.model, &poses, &p.options())?;
+        let cal = identification::calibrate(ctx.model, &poses, &p.options()).map_err(|e| {
+            super::hints::calibration_error(
+                e,
+                &poses,
+                ctx.model,
+                &ctx.input("pool").map(|i| i.name.clone()).unwrap_or_default(),
+            )
+        })?;
         let last = cal.iterations.last().map(|r| r.summary).unwrap_or_default();
         let n_it = cal.iterations.len() - 1;
         Ok(Outputs::new()

@@ -14,6 +14,7 @@
 pub mod calibrate;
 pub mod fk_nominal;
 pub mod gross_error;
+pub mod hints;
 pub mod ingest;
 pub mod params;
 pub mod poses;
