@@ -126,8 +126,9 @@ pub struct RunArgs {
     /// Process only shard K of N (0-based K; stable hash of robot/date/session).
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
-    /// A session another run holds (its lock in OUT/_runs/…): wait (do the others first,
-    /// then wait for it) or skip (leave it to the holder, status busy).
+    /// An output folder or fleet session another run holds (OUT/run.flock, OUT/_runs/…):
+    /// wait (a fleet does the other sessions first) or skip (a single run refuses with an
+    /// error naming the holder; a fleet leaves the session to it, status busy).
     #[arg(long, value_name = "wait|skip", default_value = "wait")]
     pub if_locked: poecal::fleet::IfLocked,
 }

@@ -41,6 +41,7 @@
 
 pub mod catalog;
 pub mod fleet;
+pub mod fuzzing;
 pub mod geometry;
 pub mod identification;
 pub mod ingest;

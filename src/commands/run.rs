@@ -21,6 +21,10 @@ pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
         set: a.set.clone(),
         session: a.session.clone(),
         quiet_stages: false,
+        on_locked: match a.if_locked {
+            fleet::IfLocked::Wait => pipeline::folder_lock::OnLocked::Wait,
+            fleet::IfLocked::Skip => pipeline::folder_lock::OnLocked::Refuse,
+        },
     };
     let t0 = Instant::now();
     // A progress bar across stage instances on a terminal (hidden for --quiet and pipes).

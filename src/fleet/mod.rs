@@ -177,6 +177,7 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
         set: opts.set.clone(),
         session: Some(s.dir.join("session.toml")),
         quiet_stages: true,
+        on_locked: Default::default(),
     };
     let mut row = SessionRow {
         status: SessionStatus::Failed,

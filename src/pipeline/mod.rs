@@ -13,6 +13,7 @@
 //! killed run leaves no half-written table and a rerun finishes the job.
 
 pub mod expand;
+pub mod folder_lock;
 pub mod lock;
 pub mod spec;
 
@@ -58,6 +59,8 @@ pub enum PipelineError {
     Table(#[from] TableError),
     #[error(transparent)]
     Lock(#[from] LockError),
+    #[error(transparent)]
+    FolderLock(#[from] folder_lock::FolderLockError),
 }
 
 /// Options of a run.
@@ -75,6 +78,8 @@ pub struct RunOptions {
     pub session: Option<PathBuf>,
     /// Log each stage's run/skip at debug level instead of info (many sessions at once).
     pub quiet_stages: bool,
+    /// What to do when another run holds the output folder.
+    pub on_locked: folder_lock::OnLocked,
 }
 
 /// What happened to one stage instance.
@@ -96,6 +101,9 @@ pub struct RunReport {
     pub stages: Vec<StageReport>,
     /// Every table the pipeline writes, with its schema, in run order.
     pub tables: Vec<(String, &'static str)>,
+    /// The output folder's lock, held while the report (or a clone of it) lives: drop it to
+    /// let the next run on the folder in.
+    pub folder_lock: Option<std::sync::Arc<folder_lock::FolderLock>>,
 }
 
 impl RunReport {
@@ -132,8 +140,20 @@ pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
     run_observed(path, opts, &mut |_, _, _| {}, None)
 }
 
+/// The output folder of a run: `opts.out`, else `out/<pipeline name>`.
+pub fn out_dir(p: &Pipeline, opts: &RunOptions) -> PathBuf {
+    opts.out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(&p.name))
+}
+
 /// [`run`], calling `progress(done, total, instance)` before each stage instance, and the
 /// table observer (the Rerun hooks) for every table.
+///
+/// Once the session and model are read, the run locks its output folder
+/// ([`folder_lock`]; another run holding it is waited for or refused, `opts.on_locked`);
+/// the report holds the lock ([`RunReport::folder_lock`]) so that the caller can write more
+/// files there (the recording) before the next run gets in.
 pub fn run_observed(
     path: &Path,
     opts: &RunOptions,
@@ -158,6 +178,7 @@ pub fn run_observed(
         pipeline_hash: catalog::hash_str(&defs.join(";")),
         pipeline: p.name.clone(),
         out: run.folder.root().to_path_buf(),
+        folder_lock: Some(run.folder_lock.clone()),
         stages,
         tables: instances
             .iter()
@@ -199,6 +220,7 @@ fn downstream_of(instances: &[Instance], name: &str) -> Result<BTreeSet<String>,
 /// The state of one run: where it reads and writes, what it depends on, its lock.
 struct Run<'o> {
     opts: &'o RunOptions,
+    folder_lock: std::sync::Arc<folder_lock::FolderLock>,
     folder: RunFolder,
     session: SessionFile,
     session_dir: PathBuf,
@@ -237,10 +259,9 @@ impl<'o> Run<'o> {
             Some(name) => downstream_of(instances, name)?,
             None => BTreeSet::new(),
         };
-        let root = opts
-            .out
-            .clone()
-            .unwrap_or_else(|| PathBuf::from("out").join(&p.name));
+        let root = out_dir(p, opts);
+        // Locked before the folder is touched (RunFolder::open sweeps temporaries).
+        let folder_lock = std::sync::Arc::new(folder_lock::FolderLock::acquire(&root, opts.on_locked)?);
         let folder = RunFolder::open(&root)?;
         let lock_path = folder.file("poecal.lock");
         let lock = Lock::load(&lock_path)?;
@@ -253,6 +274,7 @@ impl<'o> Run<'o> {
         let external = BTreeMap::from([(external_key(External::SessionLogs), logs)]);
         Ok(Run {
             opts,
+            folder_lock,
             folder,
             session,
             session_dir,
