@@ -19,7 +19,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Run a pipeline (default: pipelines/default.toml, the bundled session end to end).
+    /// Run a pipeline (default: `default`, the bundled session end to end; works from any folder).
     Run(RunArgs),
     /// List the stage kinds with their parameters and tables.
     Stages,
@@ -94,8 +94,9 @@ pub struct RoundtripArgs {
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Pipeline file.
-    #[arg(default_value = "pipelines/default.toml")]
+    /// Pipeline file, or the name of a bundled pipeline: default, paper, ur10, nightly
+    /// (pipelines/NAME.toml here, else the copy built into poecal).
+    #[arg(default_value = "default")]
     pub pipeline: PathBuf,
     /// Output folder (default: out/<pipeline name>).
     #[arg(long)]

@@ -39,6 +39,7 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bundled;
 pub mod catalog;
 pub mod fleet;
 pub mod fuzzing;

@@ -36,7 +36,18 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// A model file; a default like `datasets/models/pa10.toml` that is not here (poecal run
+/// outside a checkout) is the copy built into poecal.
 fn load_model(path: &Path) -> Result<Model> {
+    if !path.exists()
+        && let Some(bytes) = path.to_str().and_then(poecal::bundled::file)
+    {
+        let text = std::str::from_utf8(bytes)?;
+        return Ok(Model::from_toml_str(
+            text,
+            &format!("{} (bundled)", path.display()),
+        )?);
+    }
     Ok(Model::from_toml_file(path)?)
 }
 

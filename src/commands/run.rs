@@ -10,7 +10,12 @@ use poecal::table::codec::{self, RunSummary, SessionStatus};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
+pub fn run_pipeline(mut a: RunArgs, quiet: bool) -> Result<()> {
+    let (file, note) = poecal::bundled::resolve_pipeline(&a.pipeline)?;
+    if let Some(note) = note {
+        tracing::info!("{note}");
+    }
+    a.pipeline = file;
     if let Some(root) = a.sessions.clone() {
         return run_fleet(&a, &root, quiet);
     }
