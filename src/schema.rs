@@ -189,6 +189,10 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../schemas/selection_history.toml"),
     ),
     ("sessions", include_str!("../schemas/sessions.toml")),
+    (
+        "sessions_history",
+        include_str!("../schemas/sessions_history.toml"),
+    ),
     ("tracker", include_str!("../schemas/tracker.toml")),
     ("urdf_changes", include_str!("../schemas/urdf_changes.toml")),
     ("verification", include_str!("../schemas/verification.toml")),

@@ -12,6 +12,7 @@
 //! output root; a per-session lock ([`session_lock`]) keeps two runs over one root off the
 //! same session, and the `sessions` row names the task that processed it ([`identity`]).
 
+pub mod history;
 pub mod identity;
 pub mod queries;
 pub mod session_lock;
@@ -199,7 +200,7 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
             row.pipeline_hash = rep.pipeline_hash.clone();
             row.summary = run_summary(&folder, &rep);
             match publish(&dataset, &folder, s) {
-                Err(e) => row.reason = format!("publishing failed: {e}"),
+                Err(e) => row.reason = format!("{}: {e}", history::PUBLISH_FAILED),
                 Ok(0) if row.stages_ran == 0 => {
                     row.status = SessionStatus::Skipped;
                     row.reason = "inputs, pipeline and poecal version unchanged".into();
@@ -220,16 +221,21 @@ fn run_one(pipeline_path: &Path, s: &SessionRef, opts: &FleetOptions) -> Session
     }
 }
 
-/// Writes the session's `sessions` row; a failure to write marks the outcome failed.
+/// Writes the session's `sessions` row (with the state of its published tables) and
+/// appends the run to its history ([`history`]); a failure to write marks the outcome failed.
 fn record(dataset: &Dataset, o: &mut SessionOutcome) {
+    let state = history::tables_state(dataset, o);
     let written = schema::get("sessions").map_err(TableError::from).and_then(|sch| {
-        o.row
-            .encode()
+        history::sessions_row(o, &state)
             .and_then(|mut df| dataset.write("sessions", &o.session.partition(), &mut df, sch))
     });
     if let Err(e) = written {
         o.row.status = SessionStatus::Failed;
         o.row.reason = format!("writing the sessions row: {e}");
+    }
+    if let Err(e) = history::append(dataset, o, &state) {
+        o.row.status = SessionStatus::Failed;
+        o.row.reason = format!("appending to the session's history: {e}");
     }
 }
 
