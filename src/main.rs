@@ -8,6 +8,13 @@ mod commands;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    // A file-size limit (`ulimit -f`) must fail the write that exceeds it with an error
+    // naming the file (EFBIG), not kill the process with SIGXFSZ half-way through a table.
+    // SAFETY: setting a signal to SIG_IGN at start-up, before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
+    quiet_on_closed_stdout();
     let args = cli::Cli::parse();
     // A fleet run reports one line per session; stage logs would drown them.
     let fleet = matches!(&args.command, cli::Command::Run(r) if r.sessions.is_some());
@@ -44,4 +51,24 @@ fn main() -> std::process::ExitCode {
             std::process::ExitCode::from(2)
         }
     }
+}
+
+/// `poecal … | head`: when the reader of stdout goes away, `println!` panics ("failed
+/// printing to stdout: Broken pipe"); end quietly instead, as a tool killed by SIGPIPE
+/// would (status 141). SIGPIPE itself stays ignored, so that a broken socket to a Rerun
+/// viewer is an error and not a kill. Every other panic is reported as usual.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(|s| s.as_str())
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info)
+    }));
 }

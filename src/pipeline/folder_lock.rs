@@ -55,7 +55,16 @@ impl FolderLock {
             .read(true)
             .write(true)
             .open(&path)
-            .map_err(|e| IoError::new(&path, e))?;
+            .map_err(|e| {
+                let kind = e.kind();
+                match kind {
+                    std::io::ErrorKind::ReadOnlyFilesystem | std::io::ErrorKind::PermissionDenied => {
+                        let why = format!("{e}: the output folder is not writable (choose another --out)");
+                        IoError::new(&path, std::io::Error::new(kind, why))
+                    }
+                    _ => IoError::new(&path, e),
+                }
+            })?;
         match f.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {

@@ -39,10 +39,26 @@ pub struct Lock {
 impl Lock {
     pub fn load(path: &Path) -> Result<Lock, LockError> {
         match std::fs::read_to_string(path) {
-            Ok(text) => toml::from_str(&text).map_err(|e| LockError::Parse {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            }),
+            // The lock is a record of what ran, not an input: one that no longer parses
+            // (edited by hand, a foreign file) is set aside and every stage reruns.
+            Ok(text) => match toml::from_str(&text) {
+                Ok(lock) => Ok(lock),
+                Err(e) => {
+                    tracing::warn!(
+                        "{}: unreadable lock file ({}); running every stage",
+                        path.display(),
+                        e.to_string().lines().next().unwrap_or("")
+                    );
+                    Ok(Lock::default())
+                }
+            },
+            Err(e) if e.kind() == std::io::ErrorKind::InvalidData => {
+                tracing::warn!(
+                    "{}: the lock file is not UTF-8 text; running every stage",
+                    path.display()
+                );
+                Ok(Lock::default())
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Lock::default()),
             Err(e) => Err(IoError::new(path, e).into()),
         }
