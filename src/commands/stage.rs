@@ -139,6 +139,7 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
     poecal::ingest::check_logs(&a.session, &sf)?;
     let dir = session_dir(&a.session);
     let model = load_model(&dir.join(&sf.model))?;
+    poecal::ingest::check_model(&a.session, &sf, &dir.join(&sf.model), model.n_joints())?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
     for role in ["joints", "tracker", "quarantine"] {

@@ -65,6 +65,18 @@ impl SessionFile {
             }
         }
         let t = &self.tracker;
+        let wants = match t.format {
+            TrackerKind::Tmac => (t.position.len() != 3 || t.quaternion.len() != 4)
+                .then_some("format = \"tmac\" needs position = [x, y, z] and quaternion = [4 columns]"),
+            TrackerKind::Smr1 => {
+                (t.position.len() != 3).then_some("format = \"smr1\" needs position = [x, y, z]")
+            }
+            TrackerKind::Smr3 => (t.points.len() != 3 || t.points.iter().any(|p| p.len() != 3))
+                .then_some("format = \"smr3\" needs points = [[P1 x, y, z], [P2 …], [P3 …]]"),
+        };
+        if let Some(w) = wants {
+            return fail(format!("[tracker] {w}"));
+        }
         if t.status_column.is_some() && t.ok_status.is_empty() {
             return fail(format!(
                 "[tracker] status_column = \"{}\" but ok_status is empty: every sample would be rejected; list the values that mean valid, e.g. ok_status = [0]",
@@ -121,6 +133,26 @@ fn is_date(s: &str) -> bool {
     let month: u32 = s[5..7].parse().unwrap_or(0);
     let day: u32 = s[8..10].parse().unwrap_or(0);
     (1..=12).contains(&month) && (1..=31).contains(&day)
+}
+
+/// The session's joint columns match its model (`model_path` names the model file).
+pub fn check_model(
+    session_path: &Path,
+    s: &SessionFile,
+    model_path: &Path,
+    n_joints: usize,
+) -> Result<(), IngestError> {
+    if s.joints.columns.len() != n_joints {
+        return Err(bad(
+            session_path,
+            format!(
+                "[joints] columns lists {} joints but the model {} has {n_joints}; list one column per joint, in chain order",
+                s.joints.columns.len(),
+                model_path.display()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Both logs the session names exist (and are files); the error names the log, the session

@@ -83,13 +83,25 @@ pub fn ingest_joints(
         }
     }
     if out.t_ns.len() < 2 {
-        return Err(IngestError::Unusable {
-            path: path.display().to_string(),
-            message: format!(
-                "only {} valid joint samples remain; see the quarantine table",
-                out.t_ns.len()
-            ),
-        });
+        let wrong_unit = quarantine
+            .iter()
+            .filter(|r| r.reason == "wrong_unit" && r.source == src)
+            .count();
+        let hint = if wrong_unit > 0 {
+            format!(
+                " ({wrong_unit} rows have angles beyond ±2π though [joints] angle_unit = \"rad\": if the log is in degrees, set angle_unit = \"deg\")"
+            )
+        } else {
+            String::new()
+        };
+        return Err(super::source::too_few(
+            &path,
+            "joint",
+            out.t_ns.len(),
+            quarantine,
+            &src,
+            &hint,
+        ));
     }
     Ok(out)
 }

@@ -359,3 +359,30 @@ pub(super) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }
+
+/// The error of a log with fewer than two usable samples: how many remain and why the
+/// others were rejected (the quarantine table is not written when ingest fails).
+pub(super) fn too_few(
+    path: &Path,
+    what: &str,
+    kept: usize,
+    quarantine: &[QuarantineRow],
+    src: &str,
+    hint: &str,
+) -> IngestError {
+    let mine: Vec<QuarantineRow> = quarantine.iter().filter(|r| r.source == src).cloned().collect();
+    let first = mine
+        .first()
+        .map(|r| match r.column.as_str() {
+            "" => format!("; the first: row {}, {}", r.row, r.reason),
+            c => format!("; the first: row {}, column '{c}', {}", r.row, r.reason),
+        })
+        .unwrap_or_default();
+    IngestError::Unusable {
+        path: path.display().to_string(),
+        message: format!(
+            "only {kept} valid {what} samples remain; rejected rows: {}{first}{hint}",
+            super::count_reasons(&mine)
+        ),
+    }
+}

@@ -171,13 +171,14 @@ pub fn ingest_tracker(
         }
     }
     if out.t_ns.len() < 2 {
-        return Err(IngestError::Unusable {
-            path: path.display().to_string(),
-            message: format!(
-                "only {} valid tracker samples remain; see the quarantine table",
-                out.t_ns.len()
-            ),
-        });
+        return Err(super::source::too_few(
+            &path,
+            "tracker",
+            out.t_ns.len(),
+            quarantine,
+            &src,
+            "",
+        ));
     }
     let rejected_nest = quarantine
         .iter()
