@@ -32,6 +32,9 @@ pub enum ModelError {
     },
 }
 
+/// The longest frame translation a model may have (m).
+pub const MAX_FRAME_TRANSLATION_M: f64 = 1000.0;
+
 /// Kind of a joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -352,6 +355,15 @@ impl ModelFile {
             };
             if !(t.trans.iter().all(|x| x.is_finite()) && t.rot.iter().all(|x| x.is_finite())) {
                 return Err(invalid(format!("frame {} ('{}') is not finite", i + 1, f.name)));
+            }
+            // A link longer than 1 km is a unit mistake (mm for m) or a corrupt value.
+            if t.trans.norm() > MAX_FRAME_TRANSLATION_M {
+                return Err(invalid(format!(
+                    "frame {} ('{}'): translation of {:.3e} m (at most {MAX_FRAME_TRANSLATION_M} m): translation_m is in metres",
+                    i + 1,
+                    f.name,
+                    t.trans.norm()
+                )));
             }
             frames.push(t);
             frame_names.push(f.name);

@@ -148,6 +148,12 @@ fn print_table1(rows: &[codec::Table1Row]) {
 }
 
 fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
+    if !root.is_dir() {
+        bail!(
+            "{}: no such folder (--sessions names the folder whose subfolders hold session.toml files)",
+            root.display()
+        );
+    }
     let name = pipeline::load(&a.pipeline, &a.set)?.0.name;
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
     let opts = fleet::FleetOptions {

@@ -138,7 +138,7 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
     poecal::ingest::check_logs(&a.session, &sf)?;
     let dir = session_dir(&a.session);
-    let model = load_model(&dir.join(&sf.model))?;
+    let model = poecal::ingest::load_model(&a.session, &sf)?.1;
     poecal::ingest::check_model(&a.session, &sf, &dir.join(&sf.model), model.n_joints())?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
@@ -159,7 +159,7 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
 pub fn poses(a: PosesArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
     let dir = session_dir(&a.session);
-    let model = load_model(&dir.join(&sf.model))?;
+    let model = poecal::ingest::load_model(&a.session, &sf)?.1;
     let params = a.params.into_params()?;
     let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     for role in ["joints", "tracker"] {

@@ -135,6 +135,31 @@ fn is_date(s: &str) -> bool {
     (1..=12).contains(&month) && (1..=31).contains(&day)
 }
 
+/// The session's model (`model = …`, relative to the session file's folder); a model file
+/// that cannot be read is named together with the session file that names it.
+pub fn load_model(
+    session_path: &Path,
+    s: &SessionFile,
+) -> Result<(std::path::PathBuf, crate::model::Model), crate::model::ModelError> {
+    let dir = session_path.parent().unwrap_or(Path::new("."));
+    let path = dir.join(&s.model);
+    match crate::model::Model::from_toml_file(&path) {
+        Ok(m) => Ok((path, m)),
+        Err(crate::model::ModelError::Io { path: p, source }) => Err(crate::model::ModelError::Io {
+            path: p,
+            source: std::io::Error::new(
+                source.kind(),
+                format!(
+                    "{source}; it is the model named in {} (model = \"{}\", relative to the session file's folder)",
+                    session_path.display(),
+                    s.model
+                ),
+            ),
+        }),
+        Err(e) => Err(e),
+    }
+}
+
 /// The session's joint columns match its model (`model_path` names the model file).
 pub fn check_model(
     session_path: &Path,

@@ -1,6 +1,6 @@
 //! Import of the controller joint log.
 
-use super::source::{RowSource, check_time, parse_cells};
+use super::source::{RowSource, check_time_order, join_values, parse_cells};
 use super::*;
 
 /// Imports the joint log. Joint limits (rad / m) come from the model.
@@ -31,7 +31,7 @@ pub fn ingest_joints(
         q: vec![Vec::new(); n],
         ..Joints::default()
     };
-    let mut last = None;
+    let first_of_mine = quarantine.len();
     let names_t = [cfg.time_column.clone()];
     while let Some((row, cells)) = rows.next_row(quarantine)? {
         let row = &row;
@@ -73,14 +73,29 @@ pub fn ingest_joints(
             });
             continue;
         }
-        if !check_time(t_ns, &mut last, &src, *row, &cfg.time_column, cells, quarantine) {
-            continue;
-        }
         out.t_ns.push(t_ns);
         out.source_row.push(*row);
         for (j, v) in q_si.into_iter().enumerate() {
             out.q[j].push(v);
         }
+    }
+    let keep = check_time_order(
+        &out.t_ns,
+        &out.source_row,
+        &src,
+        &cfg.time_column,
+        |k| join_values(out.t_ns[k], &out.q.iter().map(|c| c[k]).collect::<Vec<_>>()),
+        quarantine,
+        first_of_mine,
+    );
+    if keep.iter().any(|k| !k) {
+        fn mask<T>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut it = keep.iter();
+            v.retain(|_| *it.next().unwrap_or(&false));
+        }
+        mask(&mut out.t_ns, &keep);
+        mask(&mut out.source_row, &keep);
+        out.q.iter_mut().for_each(|c| mask(c, &keep));
     }
     if out.t_ns.len() < 2 {
         let wrong_unit = quarantine

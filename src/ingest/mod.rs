@@ -16,7 +16,7 @@ pub mod poses;
 mod source;
 mod tracker;
 
-pub use check::{MAX_SPAN_NS, check_logs, check_model};
+pub use check::{MAX_SPAN_NS, check_logs, check_model, load_model};
 pub use config::{
     AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, TimeUnit, TrackerKind, TrackerLogConfig,
 };

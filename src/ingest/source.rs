@@ -315,35 +315,73 @@ pub(super) fn parse_cells(
     Some(out)
 }
 
-/// Timestamps must increase strictly: a row at or before the previous accepted one is
-/// quarantined (`time_duplicate` / `time_not_monotonic`). Returns whether to keep it.
-pub(super) fn check_time(
-    t: i64,
-    last: &mut Option<i64>,
+/// Which rows to keep so that timestamps increase strictly: the longest strictly
+/// increasing subsequence of `t`, and of several equally long ones the one of the earliest
+/// rows. Sorted data is kept whole, a repeated timestamp loses to its first occurrence, and
+/// one row far ahead of its neighbours costs that row — not every row after it, as a
+/// check against the last kept row would. O(n log n).
+pub(super) fn increasing_rows(t: &[i64]) -> Vec<bool> {
+    if t.windows(2).all(|w| w[0] < w[1]) {
+        return vec![true; t.len()];
+    }
+    // longest[i]: the longest strictly increasing subsequence starting at row i. best[k]:
+    // the largest first value of one of length k + 1 among the rows after i (decreasing in k).
+    let mut longest = vec![0usize; t.len()];
+    let mut best: Vec<i64> = Vec::new();
+    for i in (0..t.len()).rev() {
+        let m = best.partition_point(|&b| b > t[i]);
+        longest[i] = m + 1;
+        if m == best.len() {
+            best.push(t[i]);
+        } else {
+            best[m] = t[i];
+        }
+    }
+    let mut need = best.len();
+    let mut prev: Option<i64> = None;
+    let mut keep = vec![false; t.len()];
+    for i in 0..t.len() {
+        if need > 0 && longest[i] == need && prev.is_none_or(|p| t[i] > p) {
+            keep[i] = true;
+            prev = Some(t[i]);
+            need -= 1;
+        }
+    }
+    keep
+}
+
+/// Quarantines the rows [`increasing_rows`] drops (`time_duplicate` when a kept row has the
+/// same time, else `time_not_monotonic`; `raw(k)` is the raw text of candidate k) and keeps
+/// the quarantine in row order. Returns the mask of kept rows.
+pub(super) fn check_time_order(
+    t: &[i64],
+    rows: &[i64],
     src: &str,
-    row: i64,
     col: &str,
-    raw: &[&str],
+    raw: impl Fn(usize) -> String,
     q: &mut Vec<QuarantineRow>,
-) -> bool {
-    if let Some(l) = *last
-        && t <= l
-    {
+    first_of_mine: usize,
+) -> Vec<bool> {
+    let keep = increasing_rows(t);
+    let kept: Vec<i64> = (0..t.len()).filter(|&k| keep[k]).map(|k| t[k]).collect();
+    let before = q.len();
+    for k in (0..t.len()).filter(|&k| !keep[k]) {
         q.push(QuarantineRow {
             source: src.to_string(),
-            row,
+            row: rows[k],
             column: col.to_string(),
-            reason: if t == l {
+            reason: if kept.binary_search(&t[k]).is_ok() {
                 "time_duplicate"
             } else {
                 "time_not_monotonic"
             },
-            raw: raw.join(","),
+            raw: raw(k),
         });
-        return false;
     }
-    *last = Some(t);
-    true
+    if q.len() > before {
+        q[first_of_mine..].sort_by_key(|r| r.row);
+    }
+    keep
 }
 
 /// Raw text for a row rejected after parsing: time (ns) and the parsed values.
@@ -384,5 +422,27 @@ pub(super) fn too_few(
             "only {kept} valid {what} samples remain; rejected rows: {}{first}{hint}",
             super::count_reasons(&mine)
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_order_keeps_the_longest_increasing_run_of_earliest_rows() {
+        let keep = |t: &[i64]| -> Vec<usize> {
+            let m = increasing_rows(t);
+            (0..t.len()).filter(|&k| m[k]).collect()
+        };
+        assert_eq!(keep(&[1, 2, 3]), [0, 1, 2]);
+        // One row far ahead costs itself only.
+        assert_eq!(keep(&[100, 2, 3, 4, 5]), [1, 2, 3, 4]);
+        // A duplicate loses to its first occurrence; a step back is dropped.
+        assert_eq!(keep(&[0, 40, 40, 35, 60]), [0, 1, 4]);
+        // A clock reset: the longer part stays.
+        assert_eq!(keep(&[10, 11, 12, 1, 2, 3, 4]), [3, 4, 5, 6]);
+        assert_eq!(keep(&[]), Vec::<usize>::new());
+        assert_eq!(keep(&[5, 5, 5]), [0]);
     }
 }

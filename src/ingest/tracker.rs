@@ -1,6 +1,6 @@
 //! Import of the laser-tracker log: T-Mac poses, three-SMR nests, single SMRs.
 
-use super::source::{RowSource, check_time, join_values, median, parse_cells};
+use super::source::{RowSource, check_time_order, join_values, median, parse_cells};
 use super::*;
 
 /// Imports the tracker log (tracker clock and frame).
@@ -48,7 +48,7 @@ pub fn ingest_tracker(
         None => None,
     };
     let names_t = [cfg.time_column.clone()];
-    let mut last = None;
+    let first_of_mine = quarantine.len();
     // Accepted rows, flat: row numbers, times and `width` values per row.
     let width = value_cols.len();
     let (mut acc_rows, mut acc_t, mut acc_v) = (Vec::new(), Vec::new(), Vec::<f64>::new());
@@ -84,12 +84,28 @@ pub fn ingest_tracker(
             invalid_source_row.push(*row);
             continue;
         };
-        if !check_time(t_ns, &mut last, &src, *row, &cfg.time_column, cells, quarantine) {
-            continue;
-        }
         acc_rows.push(*row);
         acc_t.push(t_ns);
         acc_v.extend_from_slice(&v);
+    }
+    // Times must increase strictly (rows out of order are quarantined, see check_time_order).
+    let keep = check_time_order(
+        &acc_t,
+        &acc_rows,
+        &src,
+        &cfg.time_column,
+        |k| join_values(acc_t[k], &acc_v[k * width..(k + 1) * width]),
+        quarantine,
+        first_of_mine,
+    );
+    if keep.iter().any(|k| !k) {
+        let kept: Vec<usize> = (0..keep.len()).filter(|&k| keep[k]).collect();
+        acc_rows = kept.iter().map(|&k| acc_rows[k]).collect();
+        acc_v = kept
+            .iter()
+            .flat_map(|&k| acc_v[k * width..(k + 1) * width].to_vec())
+            .collect();
+        acc_t = kept.iter().map(|&k| acc_t[k]).collect();
     }
     let mut out = Tracker {
         invalid_t_ns,

@@ -47,6 +47,13 @@ pub struct FolderLock {
 impl FolderLock {
     /// Creates the folder if needed and locks it (waiting, or refusing, when it is held).
     pub fn acquire(root: &Path, on_locked: OnLocked) -> Result<FolderLock, FolderLockError> {
+        if root.exists() && !root.is_dir() {
+            let e = std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "is a file, not an output folder (choose another --out)",
+            );
+            return Err(IoError::new(root, e).into());
+        }
         std::fs::create_dir_all(root).map_err(|e| IoError::new(root, e))?;
         let path = root.join(LOCK_FILE);
         let mut f = File::options()

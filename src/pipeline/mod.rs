@@ -253,8 +253,7 @@ impl<'o> Run<'o> {
         let session = SessionFile::load(&session_path)?;
         crate::ingest::check_logs(&session_path, &session)?;
         let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let model_path = session_dir.join(&session.model);
-        let model = Model::from_toml_file(&model_path)?;
+        let (model_path, model) = crate::ingest::load_model(&session_path, &session)?;
         crate::ingest::check_model(&session_path, &session, &model_path, model.n_joints())?;
         let forced = match &opts.from {
             Some(name) => downstream_of(instances, name)?,

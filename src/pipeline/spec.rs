@@ -122,6 +122,16 @@ pub fn parse(text: &str, origin: &str) -> Result<Pipeline, SpecError> {
         path: origin.to_string(),
         message: e.to_string(),
     })?;
+    // The name is the default output folder (out/<name>): one plain folder name.
+    if p.name.is_empty() || p.name.contains(['/', '\\']) || p.name.starts_with('.') {
+        return Err(SpecError::Parse {
+            path: origin.to_string(),
+            message: format!(
+                "name = \"{}\": the name is the default output folder (out/<name>); use letters, digits, '-' and '_'",
+                p.name
+            ),
+        });
+    }
     p.source = text.to_string();
     Ok(p)
 }

@@ -45,6 +45,16 @@ impl Check for SelectParams {
         if self.poses_per_set == 0 {
             return Err(ParamError::new("poses_per_set", "must be at least 1"));
         }
+        // Bounds that keep memory and time finite (the paper: 200 × 200).
+        for (name, v, max) in [
+            ("population", self.population, 100_000),
+            ("generations", self.generations, 1_000_000),
+            ("poses_per_set", self.poses_per_set, 100_000),
+        ] {
+            if v > max {
+                return Err(ParamError::new(name, format!("{v} is more than {max}")));
+            }
+        }
         match self.ga().validate() {
             Err(SelectError::InvalidParameter { name, message }) => Err(ParamError::new(name, message)),
             _ => Ok(()),

@@ -78,13 +78,73 @@ pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
             let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
             ParquetReader::new(f).finish().map_err(|e| io_err(path, e))
         }
-        Format::Csv => CsvReadOptions::default()
-            .with_has_header(true)
-            .with_infer_schema_length(None)
-            .try_into_reader_with_file_path(Some(path.to_path_buf()))
-            .and_then(|r| r.finish())
-            .map_err(|e| io_err(path, e)),
+        Format::Csv => {
+            let df = CsvReadOptions::default()
+                .with_has_header(true)
+                .with_infer_schema_length(None)
+                .try_into_reader_with_file_path(Some(path.to_path_buf()))
+                .and_then(|r| r.finish())
+                .map_err(|e| csv_error(path, e))?;
+            check_delimiter(&df, path)?;
+            Ok(df)
+        }
     }
+}
+
+/// A CSV read error, located when the cause is bytes that are not UTF-8 (polars does not
+/// say where).
+fn csv_error(path: &Path, e: PolarsError) -> TableError {
+    if let Ok(bytes) = std::fs::read(path)
+        && let Err(m) = crate::textfile::decode(&bytes, "table")
+    {
+        return io_err(path, m);
+    }
+    io_err(path, e)
+}
+
+/// A table read as one column whose name holds `;` or tabs was written with another
+/// separator.
+fn check_delimiter(df: &DataFrame, path: &Path) -> Result<(), TableError> {
+    let names = df.get_column_names();
+    let [only] = names.as_slice() else {
+        return Ok(());
+    };
+    for (c, name) in [(';', "semicolons"), ('\t', "tabs")] {
+        if only.contains(c) {
+            return Err(io_err(
+                path,
+                format!(
+                    "the header line has no commas but {name}: poecal reads comma-separated CSV with '.' decimals"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The first row of `col` that keeps it from having type `want` (for a type error).
+fn first_offender(col: &Column, want: ColumnType) -> Option<String> {
+    if want == ColumnType::I64 && col.dtype().is_float() {
+        let f = col.cast(&DataType::Float64).ok()?;
+        let r = f
+            .f64()
+            .ok()?
+            .iter()
+            .position(|v| v.is_some_and(|x| x.fract() != 0.0 || !x.is_finite()))?;
+        let v = f.f64().ok()?.get(r)?;
+        return Some(format!(" (row {}: {v} is not an integer)", r + 1));
+    }
+    let as_str = col.cast(&DataType::String).ok()?;
+    let ca = as_str.str().ok()?;
+    ca.iter().enumerate().find_map(|(r, v)| {
+        let v = v?;
+        let ok = match want {
+            ColumnType::I64 => v.trim().parse::<i64>().is_ok(),
+            ColumnType::F64 => v.trim().parse::<f64>().is_ok(),
+            _ => true,
+        };
+        (!ok).then(|| format!(" (row {}: '{}')", r + 1, v.chars().take(40).collect::<String>()))
+    })
 }
 
 /// Writes `df` atomically to `path` (Parquet with the schema's metadata, or CSV).
@@ -134,11 +194,16 @@ pub fn validate(df: &DataFrame, schema: &Schema, n_joints: usize, path: &Path) -
             ColumnType::Str => matches!(col.dtype(), DataType::String),
             ColumnType::Bool => matches!(col.dtype(), DataType::Boolean),
         };
-        if !ok {
+        // An empty table's column types are unknown (a CSV of a header only reads as str).
+        if !ok && df.height() > 0 {
             return Err(TableError::WrongType {
                 path: path.display().to_string(),
                 column: c.name.clone(),
-                found: col.dtype().to_string(),
+                found: format!(
+                    "{}{}",
+                    col.dtype(),
+                    first_offender(col, c.spec.dtype).unwrap_or_default()
+                ),
                 expected: format!("{:?}", c.spec.dtype).to_lowercase(),
             });
         }

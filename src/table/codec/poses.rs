@@ -38,6 +38,9 @@ fn pose_columns(poses: &[Se3], names: [&str; 7]) -> Vec<Column> {
     cols
 }
 
+/// The farthest position a pose table may hold (m): a laser tracker measures to about 80 m.
+pub const MAX_POSITION_M: f64 = 10_000.0;
+
 const POSE: [&str; 7] = ["x_m", "y_m", "z_m", "qw", "qx", "qy", "qz"];
 const FRAME: [&str; 7] = ["tx_m", "ty_m", "tz_m", "qw", "qx", "qy", "qz"];
 
@@ -60,7 +63,22 @@ fn read_poses(df: &DataFrame, names: [&str; 7], path: &Path) -> Result<Vec<Se3>,
                     format!("quaternion (qw, qx, qy, qz) has norm {norm}, expected 1"),
                 ));
             }
-            Ok(Se3::from_quat_wxyz(q, Vector3::new(c[0][r], c[1][r], c[2][r])))
+            let p = Vector3::new(c[0][r], c[1][r], c[2][r]);
+            if p.norm() > MAX_POSITION_M {
+                return Err(bad(
+                    path,
+                    r,
+                    names[0],
+                    format!(
+                        "position ({}, {}, {}) is {:.3e} m from the origin (at most {MAX_POSITION_M} m): positions are in metres",
+                        p.x,
+                        p.y,
+                        p.z,
+                        p.norm()
+                    ),
+                ));
+            }
+            Ok(Se3::from_quat_wxyz(q, p))
         })
         .collect()
 }
