@@ -56,6 +56,10 @@ pub enum Command {
         /// Table name, e.g. selection_history.
         table: Option<String>,
     },
+    /// (internal) Read a Parquet file and exit: poecal reads the Parquet files a user hands
+    /// it in such a child first, so that one that crashes the reader cannot crash poecal.
+    #[command(hide = true, name = "check-parquet")]
+    CheckParquet { file: PathBuf },
 }
 
 #[derive(Args, Debug)]

@@ -186,7 +186,7 @@ pub fn urdf(bytes: &[u8]) -> Result<String, String> {
 pub fn pose_table(bytes: &[u8], ext: &str, scratch: &Path) -> Result<String, String> {
     let name = format!("poses.{ext}");
     let p = write(scratch, &name, bytes);
-    let df = crate::table::read_table(&p).map_err(|e| names(e.to_string(), &name))?;
+    let df = crate::table::read_user_table(&p).map_err(|e| names(e.to_string(), &name))?;
     let m = crate::table::codec::decode_measurements(&df, 7, &p).map_err(|e| names(e.to_string(), &name))?;
     assert!(
         m.iter()

@@ -69,6 +69,11 @@ fn quiet_on_closed_stdout() {
         if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
             std::process::exit(141);
         }
+        // A polars reader failing on a damaged file: the error that names the file says it
+        // (poecal::table::guard catches the panic).
+        if info.location().is_some_and(|l| l.file().contains("/polars-")) {
+            return;
+        }
         default(info)
     }));
 }

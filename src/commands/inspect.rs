@@ -55,7 +55,7 @@ pub fn tables(dir: &Path) -> Result<()> {
             .get_metadata()
             .ok()
             .and_then(|m| m.key_value_metadata().clone());
-        let df = table::read_table(&p)?;
+        let df = table::read_user_table(&p)?;
         println!("{name}: {} rows × {} columns", df.height(), df.width());
         let cols: Vec<String> = df
             .columns()

@@ -15,11 +15,18 @@ use poecal::model::Model;
 use std::path::Path;
 
 pub fn run(cli: Cli) -> Result<()> {
+    if !matches!(cli.command, Command::CheckParquet { .. }) {
+        poecal::table::guard::set_parquet_guard(parquet_in_child);
+    }
     match cli.command {
         Command::Run(a) => run::run_pipeline(a, cli.quiet),
         Command::Stages => inspect::stages(),
         Command::Tables { dir } => inspect::tables(&dir),
         Command::Schema { table } => inspect::schema(table.as_deref()),
+        Command::CheckParquet { file } => {
+            poecal::table::read_table(&file)?;
+            Ok(())
+        }
         Command::Roundtrip(a) => sim::roundtrip(a),
         Command::Simulate(a) => sim::simulate(a),
         Command::Fk(a) => stage::fk(a),
@@ -49,6 +56,12 @@ fn load_model(path: &Path) -> Result<Model> {
         )?);
     }
     Ok(Model::from_toml_file(path)?)
+}
+
+/// The Parquet guard: the file is read in a child `poecal check-parquet` first.
+fn parquet_in_child(path: &Path) -> std::result::Result<(), String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the poecal binary: {e}"))?;
+    poecal::table::guard::check_in_child(&exe, path)
 }
 
 /// Peak resident set size of this process (kB), from /proc/self/status.

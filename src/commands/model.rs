@@ -287,7 +287,7 @@ fn load_calibrated(path: &Path, nominal: Option<&Path>) -> Result<Model> {
     let m = Model::from_toml_file(nominal)?;
     Ok(poecal::table::codec::decode_calibrated_frames(
         &m,
-        &table::read_table(path)?,
+        &table::read_user_table(path)?,
         path,
     )?)
 }

@@ -34,7 +34,7 @@ fn write_output<K: StageKind>(out: &mut Outputs, role: &str, path: &Path, n_join
 
 /// An input table read from a file, for the stage context.
 fn read(path: &Path) -> Result<polars::prelude::DataFrame> {
-    Ok(table::read_table(path)?)
+    Ok(table::read_user_table(path)?)
 }
 
 fn session_dir(session: &Path) -> &Path {

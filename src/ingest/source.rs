@@ -255,7 +255,25 @@ impl RowSource {
     }
 }
 
+/// A Parquet log as text cells: through the Parquet guard (see
+/// [`crate::table::guard`]), with a reader's panic turned into an error.
 pub(super) fn read_parquet_text(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), IngestError> {
+    let p = path.display().to_string();
+    if path.is_file() {
+        crate::table::guard::check_parquet(path).map_err(|message| IngestError::Io {
+            path: p.clone(),
+            message,
+        })?;
+    }
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_parquet_cells(path))).unwrap_or_else(|_| {
+        Err(IngestError::Io {
+            path: p,
+            message: "the file is damaged: the Parquet reader failed on it".into(),
+        })
+    })
+}
+
+fn read_parquet_cells(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), IngestError> {
     use polars::prelude::*;
     let p = path.display().to_string();
     let io = |e: PolarsError| IngestError::Io {

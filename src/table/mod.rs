@@ -4,6 +4,8 @@
 //! back.
 
 pub mod codec;
+pub mod guard;
+pub use guard::read_user_table;
 
 use crate::schema::{self, ColumnType, Schema};
 use polars::prelude::*;
@@ -71,8 +73,13 @@ fn format_of(path: &Path) -> Result<Format, TableError> {
     }
 }
 
-/// Reads a Parquet or CSV file.
+/// Reads a Parquet or CSV file (a reader's panic on a damaged file is an error; for files
+/// a user names see [`read_user_table`]).
 pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
+    guard::catch(path, || read_table_unguarded(path))
+}
+
+fn read_table_unguarded(path: &Path) -> Result<DataFrame, TableError> {
     match format_of(path)? {
         Format::Parquet => {
             let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
