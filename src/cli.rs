@@ -19,7 +19,7 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 pub enum Command {
-    /// Run a pipeline (default: pipelines/default.toml, the bundled session end to end).
+    /// Run a pipeline (default: `default`, the bundled session end to end; works from any folder).
     Run(RunArgs),
     /// List the stage kinds with their parameters and tables.
     Stages,
@@ -60,6 +60,10 @@ pub enum Command {
         /// Table name, e.g. selection_history.
         table: Option<String>,
     },
+    /// (internal) Read a Parquet file and exit: poecal reads the Parquet files a user hands
+    /// it in such a child first, so that one that crashes the reader cannot crash poecal.
+    #[command(hide = true, name = "check-parquet")]
+    CheckParquet { file: PathBuf },
 }
 
 #[derive(Args, Debug)]
@@ -98,8 +102,9 @@ pub struct RoundtripArgs {
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Pipeline file.
-    #[arg(default_value = "pipelines/default.toml")]
+    /// Pipeline file, or the name of a bundled pipeline: default, paper, ur10, nightly
+    /// (pipelines/NAME.toml here, else the copy built into poecal).
+    #[arg(default_value = "default")]
     pub pipeline: PathBuf,
     /// Output folder (default: out/<pipeline name>).
     #[arg(long)]
@@ -130,8 +135,9 @@ pub struct RunArgs {
     /// Process only shard K of N (0-based K; stable hash of robot/date/session).
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
-    /// A session another run holds (its lock in OUT/_runs/…): wait (do the others first,
-    /// then wait for it) or skip (leave it to the holder, status busy).
+    /// An output folder or fleet session another run holds (OUT/run.flock, OUT/_runs/…):
+    /// wait (a fleet does the other sessions first) or skip (a single run refuses with an
+    /// error naming the holder; a fleet leaves the session to it, status busy).
     #[arg(long, value_name = "wait|skip", default_value = "wait")]
     pub if_locked: poecal::fleet::IfLocked,
 }

@@ -40,8 +40,10 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bundled;
 pub mod catalog;
 pub mod fleet;
+pub mod fuzzing;
 pub mod geometry;
 pub mod identification;
 pub mod ingest;
@@ -58,5 +60,6 @@ pub mod select;
 pub mod sim;
 pub mod stages;
 pub mod table;
+pub mod textfile;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -32,6 +32,9 @@ pub enum ModelError {
     },
 }
 
+/// The longest frame translation a model may have (m).
+pub const MAX_FRAME_TRANSLATION_M: f64 = 1000.0;
+
 /// Kind of a joint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -129,7 +132,7 @@ impl Model {
     /// Loads a model TOML file (format: `schemas/model.toml`).
     pub fn from_toml_file(path: &Path) -> Result<Model, ModelError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        let text = crate::textfile::read_text(path, "model file").map_err(|source| ModelError::Io {
             path: p.clone(),
             source,
         })?;
@@ -371,6 +374,15 @@ impl ModelFile {
             };
             if !(t.trans.iter().all(|x| x.is_finite()) && t.rot.iter().all(|x| x.is_finite())) {
                 return Err(invalid(format!("frame {} ('{}') is not finite", i + 1, f.name)));
+            }
+            // A link longer than 1 km is a unit mistake (mm for m) or a corrupt value.
+            if t.trans.norm() > MAX_FRAME_TRANSLATION_M {
+                return Err(invalid(format!(
+                    "frame {} ('{}'): translation of {:.3e} m (at most {MAX_FRAME_TRANSLATION_M} m): translation_m is in metres",
+                    i + 1,
+                    f.name,
+                    t.trans.norm()
+                )));
             }
             frames.push(t);
             frame_names.push(f.name);

@@ -17,11 +17,18 @@ use poecal::model::Model;
 use std::path::Path;
 
 pub fn run(cli: Cli) -> Result<()> {
+    if !matches!(cli.command, Command::CheckParquet { .. }) {
+        poecal::table::guard::set_parquet_guard(parquet_in_child);
+    }
     match cli.command {
         Command::Run(a) => run::run_pipeline(a, cli.quiet),
         Command::Stages => inspect::stages(),
         Command::Tables { dir } => inspect::tables(&dir),
         Command::Schema { table } => inspect::schema(table.as_deref()),
+        Command::CheckParquet { file } => {
+            poecal::table::read_table(&file)?;
+            Ok(())
+        }
         Command::Roundtrip(a) => sim::roundtrip(a),
         Command::Simulate(a) => sim::simulate(a),
         Command::Fk(a) => stage::fk(a),
@@ -41,8 +48,25 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
+/// A model file; a default like `datasets/models/pa10.toml` that is not here (poecal run
+/// outside a checkout) is the copy built into poecal.
 fn load_model(path: &Path) -> Result<Model> {
+    if !path.exists()
+        && let Some(bytes) = path.to_str().and_then(poecal::bundled::file)
+    {
+        let text = std::str::from_utf8(bytes)?;
+        return Ok(Model::from_toml_str(
+            text,
+            &format!("{} (bundled)", path.display()),
+        )?);
+    }
     Ok(Model::from_toml_file(path)?)
+}
+
+/// The Parquet guard: the file is read in a child `poecal check-parquet` first.
+fn parquet_in_child(path: &Path) -> std::result::Result<(), String> {
+    let exe = std::env::current_exe().map_err(|e| format!("cannot find the poecal binary: {e}"))?;
+    poecal::table::guard::check_in_child(&exe, path)
 }
 
 /// Peak resident set size of this process (kB), from /proc/self/status.

@@ -10,7 +10,12 @@ use poecal::table::codec::{self, RunSummary, SessionStatus};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub fn run_pipeline(a: RunArgs, quiet: bool) -> Result<()> {
+pub fn run_pipeline(mut a: RunArgs, quiet: bool) -> Result<()> {
+    let (file, note) = poecal::bundled::resolve_pipeline(&a.pipeline)?;
+    if let Some(note) = note {
+        tracing::info!("{note}");
+    }
+    a.pipeline = file;
     if let Some(root) = a.sessions.clone() {
         return run_fleet(&a, &root, quiet);
     }
@@ -26,6 +31,10 @@ pub fn run_single(a: RunArgs, quiet: bool) -> Result<RunReport> {
         set: a.set.clone(),
         session: a.session.clone(),
         quiet_stages: false,
+        on_locked: match a.if_locked {
+            fleet::IfLocked::Wait => pipeline::folder_lock::OnLocked::Wait,
+            fleet::IfLocked::Skip => pipeline::folder_lock::OnLocked::Refuse,
+        },
     };
     let t0 = Instant::now();
     // A progress bar across stage instances on a terminal (hidden for --quiet and pipes).
@@ -146,6 +155,12 @@ fn print_table1(rows: &[codec::Table1Row]) {
 }
 
 fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
+    if !root.is_dir() {
+        bail!(
+            "{}: no such folder (--sessions names the folder whose subfolders hold session.toml files)",
+            root.display()
+        );
+    }
     let name = pipeline::load(&a.pipeline, &a.set)?.0.name;
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&name));
     let opts = fleet::FleetOptions {

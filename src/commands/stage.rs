@@ -34,7 +34,7 @@ fn write_output<K: StageKind>(out: &mut Outputs, role: &str, path: &Path, n_join
 
 /// An input table read from a file, for the stage context.
 fn read(path: &Path) -> Result<polars::prelude::DataFrame> {
-    Ok(table::read_table(path)?)
+    Ok(table::read_user_table(path)?)
 }
 
 fn session_dir(session: &Path) -> &Path {
@@ -148,9 +148,10 @@ pub fn select(a: SelectArgs) -> Result<()> {
 
 pub fn ingest(a: IngestArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
+    poecal::ingest::check_logs(&a.session, &sf)?;
     let dir = session_dir(&a.session);
-    let model = load_model(&dir.join(&sf.model))?;
-    sf.check_model(&model, &a.session)?;
+    let (model_path, model) = poecal::ingest::load_model(&a.session, &sf)?;
+    sf.check_model(&model, &model_path, &a.session)?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
     for role in ["joints", "tracker", "quarantine"] {
@@ -170,8 +171,8 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
 pub fn poses(a: PosesArgs) -> Result<()> {
     let sf = SessionFile::load(&a.session)?;
     let dir = session_dir(&a.session);
-    let model = load_model(&dir.join(&sf.model))?;
-    sf.check_model(&model, &a.session)?;
+    let (model_path, model) = poecal::ingest::load_model(&a.session, &sf)?;
+    sf.check_model(&model, &model_path, &a.session)?;
     let params = a.params.into_params()?;
     let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     for role in ["joints", "tracker"] {

@@ -174,7 +174,7 @@ impl SessionFile {
     /// Reads and parses a session file.
     pub fn load(path: &Path) -> Result<SessionFile, IngestError> {
         let p = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| IngestError::Io {
+        let text = crate::textfile::read_text(path, "session file").map_err(|e| IngestError::Io {
             path: p.clone(),
             message: e.to_string(),
         })?;
@@ -184,6 +184,7 @@ impl SessionFile {
         })?;
         sf.source()
             .map_err(|message| IngestError::Io { path: p, message })?;
+        sf.check(path)?;
         Ok(sf)
     }
 
@@ -205,14 +206,20 @@ impl SessionFile {
     }
 
     /// Checks the session against its model (one joint column per joint); the error names
-    /// the session file.
-    pub fn check_model(&self, model: &crate::model::Model, path: &Path) -> Result<(), IngestError> {
+    /// the session file (`path`) and the model file (`model_path`).
+    pub fn check_model(
+        &self,
+        model: &crate::model::Model,
+        model_path: &Path,
+        path: &Path,
+    ) -> Result<(), IngestError> {
         let r = match self.source() {
             Ok(SessionSource::Logs { joints, .. }) if joints.columns.len() != model.n_joints() => {
                 Err(format!(
-                    "[joints] columns lists {} joints but the model {} has {}",
+                    "[joints] columns lists {} joints but the model {} ({}) has {}; list one column per joint, in chain order",
                     joints.columns.len(),
                     model.name,
+                    model_path.display(),
                     model.n_joints()
                 ))
             }

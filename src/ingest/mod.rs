@@ -11,6 +11,7 @@
 //! motion-capture markers (k points, each possibly missing in a sample). This module
 //! computes; the command layer writes the tables.
 
+mod check;
 mod config;
 mod joints;
 pub mod poses;
@@ -18,11 +19,13 @@ mod source;
 pub mod table_session;
 mod tracker;
 
+pub use check::{MAX_SPAN_NS, check_logs, load_model};
 pub use config::{
     AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, SessionSource, TimeUnit, TrackerKind,
     TrackerLogConfig,
 };
 pub use joints::ingest_joints;
+pub use source::MAX_LINE_BYTES;
 pub use tracker::ingest_tracker;
 pub mod dwell;
 
@@ -111,18 +114,18 @@ impl TrackerPoints {
 /// not depend on scheduling.
 pub fn ingest_session(
     dir: &Path,
-    joints: &JointLogConfig,
-    tracker: &TrackerLogConfig,
+    joints_cfg: &JointLogConfig,
+    tracker_cfg: &TrackerLogConfig,
     limits: &[(f64, f64)],
 ) -> Result<(Joints, Tracker, Vec<QuarantineRow>), IngestError> {
     let (jr, tr) = std::thread::scope(|s| {
         let j = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_joints(dir, joints, limits, &mut q).map(|j| (j, q))
+            ingest_joints(dir, joints_cfg, limits, &mut q).map(|j| (j, q))
         });
         let t = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_tracker(dir, tracker, &mut q).map(|t| (t, q))
+            ingest_tracker(dir, tracker_cfg, &mut q).map(|t| (t, q))
         });
         (j.join(), t.join())
     });
@@ -133,6 +136,9 @@ pub fn ingest_session(
     let (joints, mut q) = jr.map_err(|_| panicked("joint-log"))??;
     let (tracker, qt) = tr.map_err(|_| panicked("tracker-log"))??;
     q.extend(qt);
+    for w in check::after_ingest(dir, joints_cfg, tracker_cfg, &joints, &tracker)? {
+        tracing::warn!("{w}");
+    }
     Ok((joints, tracker, q))
 }
 

@@ -3,7 +3,7 @@
 //! of a T-Mac (6D), a single SMR, a three-SMR nest (nest frame and its three points) or
 //! motion-capture markers (k points, each possibly missing).
 
-use super::source::{RowSource, check_time, join_values, median, parse_cells};
+use super::source::{RowSource, check_time_order, join_values, median, parse_cells};
 use super::*;
 
 /// The value columns of the format, in order (3 per point, +4 for a T-Mac quaternion).
@@ -108,7 +108,7 @@ fn read_rows(
         None => None,
     };
     let names_t = [cfg.time_column.clone()];
-    let mut last = None;
+    let first_of_mine = quarantine.len();
     let mut acc = Accepted {
         width: value_cols.len(),
         ..Accepted::default()
@@ -146,12 +146,29 @@ fn read_rows(
             acc.invalid_source_row.push(row);
             continue;
         };
-        if !check_time(t_ns, &mut last, &src, row, &cfg.time_column, cells, quarantine) {
-            continue;
-        }
         acc.rows.push(row);
         acc.t.push(t_ns);
         acc.v.extend_from_slice(&v);
+    }
+    // Times must increase strictly (rows out of order are quarantined, see check_time_order).
+    let w = acc.width;
+    let keep = check_time_order(
+        &acc.t,
+        &acc.rows,
+        &src,
+        &cfg.time_column,
+        |k| join_values(acc.t[k], &acc.v[k * w..(k + 1) * w]),
+        quarantine,
+        first_of_mine,
+    );
+    if keep.iter().any(|k| !k) {
+        let kept: Vec<usize> = (0..keep.len()).filter(|&k| keep[k]).collect();
+        acc.rows = kept.iter().map(|&k| acc.rows[k]).collect();
+        acc.v = kept
+            .iter()
+            .flat_map(|&k| acc.v[k * w..(k + 1) * w].to_vec())
+            .collect();
+        acc.t = kept.iter().map(|&k| acc.t[k]).collect();
     }
     Ok(acc)
 }
@@ -284,13 +301,14 @@ fn check_usable(
     quarantine: &[QuarantineRow],
 ) -> Result<(), IngestError> {
     if out.t_ns.len() < 2 {
-        return Err(IngestError::Unusable {
-            path: path.display().to_string(),
-            message: format!(
-                "only {} valid tracker samples remain; see the quarantine table",
-                out.t_ns.len()
-            ),
-        });
+        return Err(super::source::too_few(
+            path,
+            "tracker",
+            out.t_ns.len(),
+            quarantine,
+            &cfg.path,
+            "",
+        ));
     }
     let rejected_nest = quarantine
         .iter()

@@ -151,7 +151,10 @@ impl StageKind for Calibrate {
         let meas = p.measure(data.n_markers());
         measurement::solve::check_rows(ctx.model, &data, &meas)?;
         let (start, data, reg) = measured::start(ctx, &input, data, frame, &meas, p.register)?;
-        let mut cal = measurement::solve(&start, &data, &meas, &p.options())?;
+        let qs: Vec<&[f64]> = (0..data.len()).map(|i| data.q(i)).collect();
+        super::hints::check_motion(&qs, ctx.model, &input.name)?;
+        let mut cal = measurement::solve(&start, &data, &meas, &p.options())
+            .map_err(|e| super::hints::calibration_error(e, &qs, ctx.model, &input.name))?;
         let mut out = Outputs::new();
         if let Some(r) = &reg {
             out = out.note(registration_note("calibrate", r));

@@ -17,6 +17,7 @@ pub mod calibrate;
 pub mod fk_nominal;
 pub mod gross_error;
 pub mod head;
+pub mod hints;
 pub mod ingest;
 pub mod measured;
 pub mod params;

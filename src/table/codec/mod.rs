@@ -31,7 +31,7 @@ pub use results::{
     encode_history, encode_iterations, encode_parameters, encode_selection, encode_table1,
     encode_verification,
 };
-pub use summary::{BeforeAfter, RunSummary, SessionRow, SessionStatus};
+pub use summary::{BeforeAfter, RowState, RunSummary, SessionRow, SessionStatus};
 
 #[cfg(test)]
 mod tests;

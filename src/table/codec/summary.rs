@@ -177,8 +177,19 @@ pub struct SessionRow {
     pub finished_at_ns: i64,
 }
 
+/// What a `sessions` row says beyond the run itself: this run's id and the state of the
+/// session's published tables after it (see `fleet::history`).
+#[derive(Clone, Copy, Debug)]
+pub struct RowState<'a> {
+    pub run_id: &'a str,
+    /// current, stale, partial or none.
+    pub tables_state: &'a str,
+    /// The run whose outputs the published tables are.
+    pub tables_run_id: Option<&'a str>,
+}
+
 impl SessionRow {
-    pub fn encode(&self) -> Result<DataFrame, TableError> {
+    pub fn encode(&self, st: RowState) -> Result<DataFrame, TableError> {
         let s = &self.summary;
         let v = s.verification;
         let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
@@ -206,6 +217,9 @@ impl SessionRow {
             Column::new("pid".into(), vec![self.runner.pid]),
             Column::new("started_at_ns".into(), vec![self.started_at_ns]),
             Column::new("finished_at_ns".into(), vec![self.finished_at_ns]),
+            Column::new("run_id".into(), vec![st.run_id.to_string()]),
+            Column::new("tables_state".into(), vec![st.tables_state.to_string()]),
+            Column::new("tables_run_id".into(), vec![st.tables_run_id.map(str::to_string)]),
         ])
     }
 }

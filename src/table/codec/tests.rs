@@ -231,7 +231,12 @@ fn summary_codecs_match_schemas_and_round_trip() {
         started_at_ns: 1,
         finished_at_ns: 2,
     };
-    let df = row.encode().unwrap();
+    let st = super::RowState {
+        run_id: "r1",
+        tables_state: "current",
+        tables_run_id: Some("r1"),
+    };
+    let df = row.encode(st).unwrap();
     exact(&df, "sessions", 0);
     // The status column is an enumeration: other values are rejected.
     let mut bad = df.clone();
