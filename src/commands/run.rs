@@ -124,13 +124,19 @@ fn print_run_summary(s: &RunSummary) {
     for (set, ba) in sets {
         let Some(ba) = ba else { continue };
         for (model, d) in [("nominal", ba.before), ("calibrated", ba.after)] {
+            // A point or marker kind measures no orientation: "-" rather than NaN.
+            let dr = if d.mean_rot_rad.is_finite() {
+                format!("{:.6}", d.mean_rot_rad)
+            } else {
+                "-".into()
+            };
             println!(
-                "  {:<13} {:<11} {:>5} {:>12.4} {:>13.6}",
+                "  {:<13} {:<11} {:>5} {:>12.4} {:>13}",
                 set,
                 model,
                 ba.n_poses,
                 d.mean_pos_m * 1e3,
-                d.mean_rot_rad
+                dr
             );
         }
     }
