@@ -249,6 +249,13 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     }
     let dir = a.config.parent().unwrap_or(Path::new("."));
     let nominal = load_model(&dir.join(&cfg.model))?;
+    for f in cfg.plan.clone() {
+        let path = dir.join(&f);
+        let text = poecal::textfile::read_text(&path, "plan")
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let poses = poecal::sim::plan_file::parse_plan_csv(&text, &nominal, &path.display().to_string())?;
+        cfg.targets.extend(poses);
+    }
     let t0 = Instant::now();
     let s = session::simulate(&nominal, &cfg)?;
     let out = a.out.clone().unwrap_or_else(|| dir.to_path_buf());

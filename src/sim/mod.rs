@@ -3,6 +3,7 @@
 //! sessions ([`session`]).
 
 pub mod files;
+pub mod plan_file;
 pub mod session;
 pub mod truth;
 

@@ -1,5 +1,5 @@
 //! Stage `split`: a seeded split of the measured poses into a candidate pool and held-out
-//! verification poses (the paper holds out 60); for points (`measured_points`), of the
+//! verification poses (the paper holds out 60), or the last poses held out (`last`); for points (`measured_points`), of the
 //! distinct poses, each with all its rows.
 
 use super::params::Check;
@@ -15,6 +15,7 @@ crate::stage_params! {
     pub struct SplitParams, cli = SplitFlags {
         verify: usize = 60 => "poses held out for verification",
         seed: u64 = 1 => "seed of the shuffle",
+        last: bool = false => "hold out the last `verify` poses (time order) instead of a seeded random choice: a session that visits a plan and then verification poses",
     }
 }
 
@@ -46,7 +47,11 @@ fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
         .into());
     }
     let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
+    if p.last {
+        order.reverse();
+    } else {
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
+    }
     let ver: BTreeSet<i64> = order[..p.verify].iter().map(|&i| distinct[i]).collect();
     let (mut vrows, mut prows) = (Vec::new(), Vec::new());
     for (r, id) in ids.iter().enumerate() {
@@ -109,7 +114,11 @@ impl StageKind for Split {
             .into());
         }
         let mut order: Vec<usize> = (0..n).collect();
-        order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
+        if p.last {
+            order.reverse();
+        } else {
+            order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
+        }
         let mut ver: Vec<u32> = order[..p.verify].iter().map(|&i| i as u32).collect();
         let mut pool: Vec<u32> = order[p.verify..].iter().map(|&i| i as u32).collect();
         ver.sort_unstable();

@@ -56,8 +56,17 @@ pub struct SessionConfig {
     pub robot_seed: Option<u64>,
     /// Nominal model file, relative to the config file.
     pub model: String,
-    /// Number of dwell poses.
+    /// Number of dwell poses (random targets within `range_deg` of home; with `plan`, the
+    /// planned poses instead).
     pub n_poses: usize,
+    /// Plan files (`poecal plan`'s `plan.csv`, relative to the config file) whose poses the
+    /// arm visits in order, file after file, each dwelling for its `dwell_s`, instead of
+    /// `n_poses` random targets. `poecal simulate` reads them into `targets`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub plan: Vec<String>,
+    /// The planned targets (joint values, rad or m) and dwell times (s), from `plan`.
+    #[serde(skip)]
+    pub targets: Vec<(Vec<f64>, f64)>,
     /// Home pose (deg) around which targets are drawn.
     pub home_deg: Vec<f64>,
     /// Targets are uniform within ±range_deg of home (the paper's tracker constraint: 15°).
@@ -160,6 +169,8 @@ impl Default for SessionConfig {
             robot_seed: None,
             model: "../models/pa10.toml".into(),
             n_poses: 300,
+            plan: Vec::new(),
+            targets: Vec::new(),
             home_deg: vec![0.0, 30.0, 0.0, 60.0, 0.0, 30.0, 0.0],
             range_deg: 15.0,
             joint_rate_hz: 50.0,
@@ -343,7 +354,7 @@ pub fn compliant_joints(model: &Model, q: &[f64], masses: &[f64], c: f64) -> Vec
 impl SessionConfig {
     fn validate(&self, n: usize) -> Result<(), SimError> {
         let bad = |m: String| Err(SimError::Config(m));
-        if self.n_poses == 0 {
+        if self.n_poses == 0 && self.targets.is_empty() {
             return bad("n_poses must be at least 1".into());
         }
         if self.home_deg.len() != n {

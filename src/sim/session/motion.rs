@@ -1,4 +1,4 @@
-//! The arm's motion: dwell targets within ±range of home, minimum-jerk moves, a decaying
+//! The arm's motion: dwell targets within ±range of home (or a plan's poses), minimum-jerk moves, a decaying
 //! settling oscillation after each arrival, and the controller's joint log.
 
 use super::SessionConfig;
@@ -30,11 +30,16 @@ pub(super) fn plan(nominal: &Model, cfg: &SessionConfig, rng: &mut ChaCha8Rng) -
     let home: Vec<f64> = cfg.home_deg.iter().map(|d| d.to_radians()).collect();
     let range = cfg.range_deg.to_radians();
     let vmax = cfg.max_joint_speed_deg_s.to_radians();
-    let mut segments: Vec<Segment> = Vec::with_capacity(cfg.n_poses);
+    let planned = !cfg.targets.is_empty();
+    let n_poses = if planned { cfg.targets.len() } else { cfg.n_poses };
+    let mut segments: Vec<Segment> = Vec::with_capacity(n_poses);
     let mut t = 0.0;
     let mut prev: Option<Vec<f64>> = None;
-    for _ in 0..cfg.n_poses {
-        let target = random_joints_near(rng, nominal, &home, range);
+    for k in 0..n_poses {
+        let target = match cfg.targets.get(k) {
+            Some((q, _)) => q.clone(),
+            None => random_joints_near(rng, nominal, &home, range),
+        };
         let from = prev.clone().unwrap_or_else(|| target.clone());
         let dq = from
             .iter()
@@ -46,7 +51,10 @@ pub(super) fn plan(nominal: &Model, cfg: &SessionConfig, rng: &mut ChaCha8Rng) -
         } else {
             (1.875 * dq / vmax).max(cfg.min_move_s)
         };
-        let dwell = rng.random_range(cfg.dwell_s[0]..=cfg.dwell_s[1]);
+        let dwell = match cfg.targets.get(k) {
+            Some((_, d)) => *d,
+            None => rng.random_range(cfg.dwell_s[0]..=cfg.dwell_s[1]),
+        };
         let settle = (0..n)
             .map(|_| {
                 (
