@@ -53,6 +53,7 @@ pub mod model;
 pub mod observability;
 pub mod pipeline;
 pub mod plan;
+pub mod progress;
 pub mod report;
 pub mod robot;
 pub mod schema;

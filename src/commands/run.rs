@@ -48,10 +48,17 @@ pub fn run_single(a: RunArgs, quiet: bool) -> Result<RunReport> {
         );
         b
     };
+    if !bar.is_hidden() {
+        let _ = STAGE_BAR.set(bar.clone());
+        poecal::progress::set_listener(inner_progress);
+    }
     let mut progress = |done: usize, total: usize, name: &str| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
         bar.set_message(name.to_string());
+        if let Ok(mut n) = STAGE_NAME.lock() {
+            *n = name.to_string();
+        }
     };
     let report = run_with_recording(&a, &opts, &mut progress)?;
     bar.finish_and_clear();
@@ -68,6 +75,17 @@ pub fn run_single(a: RunArgs, quiet: bool) -> Result<RunReport> {
     print_summary(&report)?;
     println!("  report: {}", poecal::report::write_run(&report.out)?.display());
     Ok(report)
+}
+
+static STAGE_BAR: std::sync::OnceLock<indicatif::ProgressBar> = std::sync::OnceLock::new();
+static STAGE_NAME: std::sync::Mutex<String> = std::sync::Mutex::new(String::new());
+
+/// Progress inside a stage (GA generation, calibration iteration) as the bar's message:
+/// `select — generation 120/200`.
+fn inner_progress(what: &'static str, done: u64, total: u64) {
+    if let (Some(bar), Ok(name)) = (STAGE_BAR.get(), STAGE_NAME.lock()) {
+        bar.set_message(format!("{name} — {what} {done}/{total}"));
+    }
 }
 
 /// The end-of-run summary, from the tables the pipeline declares: its `run_summary` and

@@ -276,6 +276,7 @@ pub fn solve(
     let (mut converged, mut rank, mut damped_steps) = (false, 0, 0);
     let mut lambda_scale = 1e-4;
     for it in 1..=opts.max_iterations {
+        crate::progress::report("iteration", it as u64, opts.max_iterations as u64);
         let (a, b) = stacked_system(&est, data, meas, &unk);
         let svd = a.clone().svd(true, true);
         let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);

@@ -246,6 +246,7 @@ impl Ga {
             pop.extend(children);
             rank(&mut pop);
             history.push(record(&pop, generation, evaluations, start));
+            crate::progress::report("generation", generation as u64, self.generations as u64);
         }
         let set = pop[0].genes.clone();
         let mut finalists: Vec<Vec<usize>> = Vec::with_capacity(k);
