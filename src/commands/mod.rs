@@ -69,6 +69,22 @@ fn parquet_in_child(path: &Path) -> std::result::Result<(), String> {
     poecal::table::guard::check_in_child(&exe, path)
 }
 
+/// The calibration iterations as a table on stdout (`poecal calibrate`, `poecal roundtrip`).
+fn print_iterations(its: &[poecal::measurement::IterationRecord]) {
+    println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
+    for r in its {
+        println!(
+            "  {:>4}   {:>12.6}   {:>11.6}   {:>13.3e}   {:>12.3e}   {:>7.1}",
+            r.iteration,
+            r.summary.mean_pos_m * 1e3,
+            r.summary.max_pos_m * 1e3,
+            r.summary.mean_rot_rad,
+            r.summary.max_rot_rad,
+            r.condition_number
+        );
+    }
+}
+
 /// Peak resident set size of this process (kB), from /proc/self/status.
 pub fn peak_rss_kb() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;

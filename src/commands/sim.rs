@@ -43,21 +43,6 @@ fn draw_poses(
         .collect()
 }
 
-fn print_iterations(its: &[measurement::IterationRecord]) {
-    println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
-    for r in its {
-        println!(
-            "  {:>4}   {:>12.6}   {:>11.6}   {:>13.3e}   {:>12.3e}   {:>7.1}",
-            r.iteration,
-            r.summary.mean_pos_m * 1e3,
-            r.summary.max_pos_m * 1e3,
-            r.summary.mean_rot_rad,
-            r.summary.max_rot_rad,
-            r.condition_number
-        );
-    }
-}
-
 fn write_roundtrip(a: &RoundtripArgs, nominal: &Model, actual: &Model, cal: &Calibration) -> Result<()> {
     let mut out = cal.model.clone();
     out.name = format!("{}-calibrated", nominal.name);
@@ -127,7 +112,7 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
         cal.iterations.len() - 1,
         dt.as_secs_f64() * 1e3
     );
-    print_iterations(&cal.iterations);
+    super::print_iterations(&cal.iterations);
     let before = DeviationSummary::from_deviations(&identification::evaluate(&nominal, &ver_poses));
     let after = DeviationSummary::from_deviations(&identification::evaluate(&cal.model, &ver_poses));
     println!(

@@ -6,7 +6,6 @@ use super::load_model;
 use crate::cli::{CalibrateArgs, FkArgs, IngestArgs, PosesArgs, SelectArgs};
 use anyhow::{Context, Result};
 use poecal::ingest::SessionFile;
-use poecal::measurement::IterationRecord;
 use poecal::stages::calibrate::Calibrate;
 use poecal::stages::fk_nominal::{FkNominal, FkNominalParams};
 use poecal::stages::ingest::{Ingest, IngestParams};
@@ -61,21 +60,6 @@ pub fn fk(a: FkArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_iterations(its: &[IterationRecord]) {
-    println!("  iter   ΔP mean (mm)   ΔP max (mm)   ΔR mean (rad)   ΔR max (rad)   cond(K)");
-    for r in its {
-        println!(
-            "  {:>4}   {:>12.6}   {:>11.6}   {:>13.3e}   {:>12.3e}   {:>7.1}",
-            r.iteration,
-            r.summary.mean_pos_m * 1e3,
-            r.summary.max_pos_m * 1e3,
-            r.summary.mean_rot_rad,
-            r.summary.max_rot_rad,
-            r.condition_number
-        );
-    }
-}
-
 /// The calibrate port a table goes to: `points` for a point table read by a point kind,
 /// `pool` otherwise (the kind then says whether the table fits).
 fn pool_role(df: &polars::prelude::DataFrame, kind: poecal::measurement::MeasurementKind) -> &'static str {
@@ -99,7 +83,7 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let its = out
         .take("calibration_iterations")
         .context("no calibration_iterations")?;
-    print_iterations(&codec::decode_iterations(
+    super::print_iterations(&codec::decode_iterations(
         &its,
         Path::new("calibration_iterations"),
     )?);

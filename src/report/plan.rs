@@ -7,6 +7,7 @@ use super::ReportError;
 use super::folder::{Folder, f64s, i64s, strs};
 use super::html::Page;
 use super::plot::{self, Chart, Kind, Series};
+use polars::prelude::DataFrame;
 use std::collections::BTreeMap;
 
 /// Colour of a rejection reason (accepted candidates are grey).
@@ -102,16 +103,28 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         view("side view (x, z)", &z, "z (m)")?,
     ]);
     if let Some(df) = &plan {
-        let (m, a, d) = (f64s(df, "move_s")?, f64s(df, "arrive_s")?, f64s(df, "dwell_s")?);
-        let total = a.last().copied().unwrap_or(0.0) + d.last().copied().unwrap_or(0.0);
-        p.note(&format!(
-            "The plan: {} poses, {:.1} s of moves and {:.1} s of dwells, {:.1} min in all (nearest neighbour + 2-opt on joint move times).",
-            m.len(),
-            m.iter().sum::<f64>(),
-            d.iter().sum::<f64>(),
-            total / 60.0
-        ));
+        plan_note(p, df)?;
     }
+    grid_figure(p, f)?;
+    Ok(())
+}
+
+/// The plan's duration: moves, dwells and the whole session.
+fn plan_note(p: &mut Page, df: &DataFrame) -> Result<(), ReportError> {
+    let (m, a, d) = (f64s(df, "move_s")?, f64s(df, "arrive_s")?, f64s(df, "dwell_s")?);
+    let total = a.last().copied().unwrap_or(0.0) + d.last().copied().unwrap_or(0.0);
+    p.note(&format!(
+        "The plan: {} poses, {:.1} s of moves and {:.1} s of dwells, {:.1} min in all (nearest neighbour + 2-opt on joint move times).",
+        m.len(),
+        m.iter().sum::<f64>(),
+        d.iter().sum::<f64>(),
+        total / 60.0
+    ));
+    Ok(())
+}
+
+/// The predicted position uncertainty over the workspace test grid.
+fn grid_figure(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     if let Some(g) = f.runs("plan_grid").into_values().next() {
         let grid = super::folder::read(&g.path)?;
         let s: Vec<f64> = f64s(&grid, "sigma_pos_m")?.iter().map(|v| v * 1e6).collect();

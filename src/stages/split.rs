@@ -24,18 +24,9 @@ impl Check for SplitParams {}
 /// Stage kind `split`.
 pub struct Split;
 
-/// Points: the distinct poses (in table order) are shuffled and split; every row of a pose
-/// goes with it.
-fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
-    let ids = crate::table::i64_column(&input.df, "pose_id", input.path())?;
-    let mut distinct: Vec<i64> = Vec::new();
-    let mut seen = BTreeSet::new();
-    for id in &ids {
-        if seen.insert(*id) {
-            distinct.push(*id);
-        }
-    }
-    let n = distinct.len();
+/// The `n` poses in the order they are held out: the first `verify` go to verification
+/// (the last poses with `last`, else a seeded shuffle).
+fn held_out_first(n: usize, p: &SplitParams) -> Result<Vec<usize>, StageError> {
     if p.verify >= n {
         return Err(super::params::ParamError::new(
             "verify",
@@ -52,6 +43,22 @@ fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
     } else {
         order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
     }
+    Ok(order)
+}
+
+/// Points: the distinct poses (in table order) are shuffled and split; every row of a pose
+/// goes with it.
+fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
+    let ids = crate::table::i64_column(&input.df, "pose_id", input.path())?;
+    let mut distinct: Vec<i64> = Vec::new();
+    let mut seen = BTreeSet::new();
+    for id in &ids {
+        if seen.insert(*id) {
+            distinct.push(*id);
+        }
+    }
+    let n = distinct.len();
+    let order = held_out_first(n, p)?;
     let ver: BTreeSet<i64> = order[..p.verify].iter().map(|&i| distinct[i]).collect();
     let (mut vrows, mut prows) = (Vec::new(), Vec::new());
     for (r, id) in ids.iter().enumerate() {
@@ -103,22 +110,7 @@ impl StageKind for Split {
             }
         };
         let n = input.df.height();
-        if p.verify >= n {
-            return Err(super::params::ParamError::new(
-                "verify",
-                format!(
-                    "{} verification poses leave none of the {n} measured poses for calibration",
-                    p.verify
-                ),
-            )
-            .into());
-        }
-        let mut order: Vec<usize> = (0..n).collect();
-        if p.last {
-            order.reverse();
-        } else {
-            order.shuffle(&mut ChaCha8Rng::seed_from_u64(p.seed));
-        }
+        let order = held_out_first(n, p)?;
         let mut ver: Vec<u32> = order[..p.verify].iter().map(|&i| i as u32).collect();
         let mut pool: Vec<u32> = order[p.verify..].iter().map(|&i| i as u32).collect();
         ver.sort_unstable();
