@@ -283,10 +283,13 @@ fn an_smr_nest_session_calibrates_as_three_markers() {
         "split.verify=12",
         "--out",
         s(&out),
-        "--rerun",
-        "off",
     ]);
     assert!(ok, "{e}");
+    // With the recording and the report: a kind without orientation leaves ΔR out of both
+    // (it once failed the recording on the NaN).
+    assert!(out.join("recording.rrd").is_file(), "{o}");
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(!html.contains("NaN") && html.contains("ΔR is not shown"), "{o}");
     let v = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
     let dp = poecal::table::f64_column(&v, "mean_pos_err_m", Path::new("v")).unwrap();
     assert!(dp[3] < 1e-4 && dp[2] > 5.0 * dp[3], "{o}");

@@ -121,8 +121,8 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
                         n.0.to_string(),
                         format!("{:.4}", n.1 * 1e3),
                         format!("{:.4}", c.1 * 1e3),
-                        format!("{:.6}", n.2),
-                        format!("{:.6}", c.2),
+                        rad(n.2),
+                        rad(c.2),
                     ],
                 ));
             }
@@ -154,6 +154,15 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
         ));
     }
     Ok(())
+}
+
+/// An orientation error in rad for a table, "—" where none was measured (point kinds).
+fn rad(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.6}")
+    } else {
+        "—".into()
+    }
 }
 
 /// Fig. 4: ΔP and ΔR per iteration, every headline calibration.

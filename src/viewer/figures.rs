@@ -33,17 +33,22 @@ impl Viewer {
     pub(super) fn iterations(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
         let it = icol(df, "iteration")?;
         let dp = col(df, "mean_pos_err_m")?;
-        let dr = col(df, "mean_rot_err_rad")?;
+        // NaN: no orientation measured (point and marker kinds).
+        let dr =
+            crate::table::f64_column_nan(df, "mean_rot_err_rad", std::path::Path::new("mean_rot_err_rad"))?;
         let rows: Vec<(i64, f64, f64)> = (0..it.len()).map(|k| (it[k], dp[k], dr[k])).collect();
         if let (Some(a), Some(b), false) = (rows.first(), rows.last(), is_family(run)) {
             self.note(
                 &format!("log/calibration/{run}"),
                 &format!(
-                    "calibration {run}: ΔP {:.4} → {:.4} mm, ΔR {:.6} → {:.6} rad in {} iterations",
+                    "calibration {run}: ΔP {:.4} → {:.4} mm{} in {} iterations",
                     a.1 * 1e3,
                     b.1 * 1e3,
-                    a.2,
-                    b.2,
+                    if a.2.is_nan() {
+                        String::new()
+                    } else {
+                        format!(", ΔR {:.6} → {:.6} rad", a.2, b.2)
+                    },
                     b.0
                 ),
             )?;
@@ -76,6 +81,9 @@ impl Viewer {
                 ),
                 ("dR_rad", r.iterations.iter().map(|i| i.2).collect()),
             ] {
+                if v.iter().all(|x| x.is_nan()) {
+                    continue;
+                }
                 self.rec
                     .log_static(
                         format!("calibration/{run}/{c}"),
