@@ -340,50 +340,7 @@ impl ModelFile {
                 )));
             }
             capsule_radius_m.push(f.capsule_radius_m);
-            let t = match (&f.dh, f.translation_m, f.quaternion_wxyz) {
-                (Some(dh), None, None) => dh_standard(
-                    dh.d_m,
-                    dh.theta_deg.to_radians(),
-                    dh.a_m,
-                    dh.alpha_deg.to_radians(),
-                ),
-                (None, Some(p), q) => {
-                    let q = q.unwrap_or([1.0, 0.0, 0.0, 0.0]);
-                    let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
-                        return Err(invalid(format!(
-                            "frame {} ('{}'): quaternion_wxyz must have unit norm (found {n})",
-                            i + 1,
-                            f.name
-                        )));
-                    }
-                    Se3::from_quat_wxyz(q, Vector3::new(p[0], p[1], p[2]))
-                }
-                (None, None, None) => Se3::identity(),
-                _ => {
-                    return Err(invalid(format!(
-                        "frame {} ('{}'): give either dh = {{…}} or translation_m (+ quaternion_wxyz), not both",
-                        i + 1,
-                        f.name
-                    )));
-                }
-            };
-            let t = match f.then_translation_m {
-                Some(p) => t * Se3::from_translation(Vector3::new(p[0], p[1], p[2])),
-                None => t,
-            };
-            if !(t.trans.iter().all(|x| x.is_finite()) && t.rot.iter().all(|x| x.is_finite())) {
-                return Err(invalid(format!("frame {} ('{}') is not finite", i + 1, f.name)));
-            }
-            // A link longer than 1 km is a unit mistake (mm for m) or a corrupt value.
-            if t.trans.norm() > MAX_FRAME_TRANSLATION_M {
-                return Err(invalid(format!(
-                    "frame {} ('{}'): translation of {:.3e} m (at most {MAX_FRAME_TRANSLATION_M} m): translation_m is in metres",
-                    i + 1,
-                    f.name,
-                    t.trans.norm()
-                )));
-            }
+            let t = frame_transform(&f).map_err(|m| invalid(format!("frame {} ('{}'){m}", i + 1, f.name)))?;
             frames.push(t);
             frame_names.push(f.name);
         }
@@ -445,6 +402,46 @@ fn joint_limits(j: &JointEntry) -> Result<(f64, f64), String> {
         return Err("limits must be finite with lower < upper".into());
     }
     Ok((lower, upper))
+}
+
+/// The transform of one `[[frame]]` entry (DH or translation + quaternion, then an optional
+/// extra translation); `Err` is the message after "frame k ('name')".
+fn frame_transform(f: &FrameEntry) -> Result<Se3, String> {
+    let t = match (&f.dh, f.translation_m, f.quaternion_wxyz) {
+        (Some(dh), None, None) => dh_standard(
+            dh.d_m,
+            dh.theta_deg.to_radians(),
+            dh.a_m,
+            dh.alpha_deg.to_radians(),
+        ),
+        (None, Some(p), q) => {
+            let q = q.unwrap_or([1.0, 0.0, 0.0, 0.0]);
+            let n = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(n.is_finite() && (n - 1.0).abs() < 1e-6) {
+                return Err(format!(": quaternion_wxyz must have unit norm (found {n})"));
+            }
+            Se3::from_quat_wxyz(q, Vector3::new(p[0], p[1], p[2]))
+        }
+        (None, None, None) => Se3::identity(),
+        _ => {
+            return Err(": give either dh = {…} or translation_m (+ quaternion_wxyz), not both".into());
+        }
+    };
+    let t = match f.then_translation_m {
+        Some(p) => t * Se3::from_translation(Vector3::new(p[0], p[1], p[2])),
+        None => t,
+    };
+    if !(t.trans.iter().all(|x| x.is_finite()) && t.rot.iter().all(|x| x.is_finite())) {
+        return Err(" is not finite".into());
+    }
+    // A link longer than 1 km is a unit mistake (mm for m) or a corrupt value.
+    if t.trans.norm() > MAX_FRAME_TRANSLATION_M {
+        return Err(format!(
+            ": translation of {:.3e} m (at most {MAX_FRAME_TRANSLATION_M} m): translation_m is in metres",
+            t.trans.norm()
+        ));
+    }
+    Ok(t)
 }
 
 #[cfg(test)]
