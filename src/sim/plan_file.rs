@@ -104,7 +104,7 @@ mod tests {
             ("order,pose_id,q1_deg,dwell_s\n0,1,0,2\n", "plan.csv:1: header is"),
             (
                 &format!("{head}0,1,0,30,0,60,0,30\n") as &str,
-                "plan.csv:2: 9 fields",
+                "plan.csv:2: 8 fields, the header has 10",
             ),
             (
                 &format!("{head}0,1,0,30,0,NaN,0,30,0,2\n"),
