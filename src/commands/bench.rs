@@ -3,20 +3,16 @@
 //! or pass `--model`).
 
 use super::load_model;
-use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchPlanArgs, BenchSelectArgs};
+use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchPlanArgs};
 use anyhow::{Context, Result, bail};
+use poecal::catalog;
 use poecal::ingest::SessionFile;
 use poecal::measurement::{Estimate, Measure, MeasurementKind};
-use poecal::observability::{ColumnScaling, Index, InfoPool, Workspace};
-use poecal::select::{self, Selector, ga::Ga};
 use poecal::sim::session::{self, SessionConfig};
-use poecal::{catalog, sim};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 use std::time::Instant;
 
-fn median(v: &mut [f64]) -> f64 {
+pub(super) fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     v[v.len() / 2]
 }
@@ -58,7 +54,7 @@ fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
 
 /// The estimate and measure of a kind for the benchmark: an SMR 80 mm off the flange axis
 /// (`point`), three markers (`markers`), the nominal tool frame otherwise.
-fn kind_setup(model: &poecal::model::Model, kind: MeasurementKind) -> (Estimate, Measure) {
+pub(super) fn kind_setup(model: &poecal::model::Model, kind: MeasurementKind) -> (Estimate, Measure) {
     let mut est = Estimate::of(model);
     let n = model.n_joints();
     let mm = |x: f64, y: f64, z: f64| nalgebra::Vector3::new(x, y, z) * 1e-3;
@@ -75,84 +71,6 @@ fn kind_setup(model: &poecal::model::Model, kind: MeasurementKind) -> (Estimate,
         _ => 0,
     };
     (est, Measure::new(kind, k))
-}
-
-pub fn select(a: BenchSelectArgs) -> Result<()> {
-    let model = load_model(&a.model)?;
-    let (l, repeats, seed) = (a.poses_per_set, a.repeats.max(1), a.seed);
-    let home = sim::paper_home_pose();
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let qs: Vec<Vec<f64>> = (0..a.pool)
-        .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
-        .collect();
-    let ids: Vec<i64> = (0..a.pool as i64).collect();
-    let t0 = Instant::now();
-    let (est, meas) = kind_setup(&model, a.measurement);
-    let pool = InfoPool::for_kind(&est, &meas, &ids, &qs, None, ColumnScaling::None)?;
-    let t_pool = t0.elapsed().as_secs_f64();
-    println!(
-        "bench select: pool {} random {} poses within ±15° of home, L = {}, measurement {} ({} rows per pose), m = {} parameters, unscaled columns, {} threads",
-        a.pool,
-        model.name,
-        l,
-        a.measurement,
-        pool.rows,
-        pool.m,
-        rayon::current_num_threads()
-    );
-    println!(
-        "pool set-up (Jacobians + information matrices): {:.1} ms\n",
-        t_pool * 1e3
-    );
-    let mut ws = Workspace::new(pool.m);
-    println!("random baseline over {} sets (mean ± std):", a.random_sets);
-    for idx in Index::ALL {
-        let (mean, std, _, max) = select::random::random_stats(&pool, l, idx, a.random_sets, seed + 1);
-        println!("  {idx}: {mean:.5} ± {std:.5} (best {max:.5})");
-    }
-    println!();
-    println!(
-        "{:<7} {:<4} {:>10} {:>10} {:>12} {:>11} {:>9} {:>9} {:>8}",
-        "strategy", "idx", "min ms", "median ms", "evals", "evals/s", "value", "its O1", "its O2"
-    );
-    let all: Vec<Box<dyn Selector>> = vec![
-        Box::new(Ga::paper()),
-        Box::new(select::detmax::Detmax::default()),
-        Box::new(select::hybrid::Hybrid::default()),
-        Box::new(select::greedy::Greedy),
-    ];
-    let strategies: Vec<Box<dyn Selector>> = all
-        .into_iter()
-        .filter(|s| a.only.is_empty() || a.only.iter().any(|o| o.eq_ignore_ascii_case(s.name())))
-        .collect();
-    for idx in Index::ALL {
-        for s in &strategies {
-            let mut times = Vec::with_capacity(repeats);
-            let mut last = None;
-            for _ in 0..repeats {
-                let t = Instant::now();
-                let sel = s.select(&pool, l, idx, seed)?;
-                times.push(t.elapsed().as_secs_f64());
-                last = Some(sel);
-            }
-            let sel = last.context("no repetition ran")?;
-            let tmin = times.iter().cloned().fold(f64::INFINITY, f64::min);
-            let tmed = median(&mut times);
-            println!(
-                "{:<8} {:<4} {:>9.1} {:>10.1} {:>12} {:>11.0} {:>9.5} {:>9.5} {:>8.5}",
-                s.name(),
-                idx.name(),
-                tmin * 1e3,
-                tmed * 1e3,
-                sel.evaluations,
-                sel.evaluations as f64 / tmed,
-                sel.value,
-                pool.index_of(&sel.set, Index::O1, &mut ws),
-                pool.index_of(&sel.set, Index::O2, &mut ws),
-            );
-        }
-    }
-    Ok(())
 }
 
 /// Writes a simulated session's logs and session file into `dir`; returns the CSV bytes.

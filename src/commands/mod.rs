@@ -4,6 +4,7 @@
 
 mod bench;
 mod bench_kinds;
+mod bench_select;
 mod inspect;
 pub mod model;
 pub mod plan;
@@ -41,7 +42,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(b) => match b.what {
             BenchWhat::Fleet(a) => bench::fleet(a),
             BenchWhat::Ingest(a) => bench::ingest(a),
-            BenchWhat::Select(a) => bench::select(a),
+            BenchWhat::Select(a) => bench_select::select(a),
             BenchWhat::Plan(a) => bench::plan(a),
             BenchWhat::Kinds(a) => bench_kinds::kinds(a),
         },

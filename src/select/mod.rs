@@ -1,6 +1,7 @@
 //! Pose-selection strategies behind one trait: the paper's genetic algorithm ([`ga`]),
 //! DETMAX exchange ([`detmax`]), greedy forward selection ([`greedy`]), random sets
-//! ([`random`]) and the hybrid GA + exchange ([`hybrid`]); the rank-r updates and bounds that
+//! ([`random`]), the hybrid GA + exchange ([`hybrid`]) and multi-start exchange
+//! ([`exchange`]); the rank-r updates and bounds that
 //! exchange and greedy share live in one leaf module (`update`).
 //!
 //! Every strategy takes a candidate pool ([`InfoPool`]), a set size L, an index and a seed,
@@ -9,6 +10,7 @@
 //! number of threads: random draws happen on one thread, parallel work is pure.
 
 pub mod detmax;
+pub mod exchange;
 pub mod ga;
 pub mod greedy;
 pub mod hybrid;
@@ -32,7 +34,7 @@ pub enum SelectError {
         params: usize,
         min: usize,
     },
-    #[error("unknown selection strategy '{0}': use ga, detmax, greedy, random or hybrid")]
+    #[error("unknown selection strategy '{0}': use ga, detmax, greedy, random, hybrid or exchange")]
     UnknownStrategy(String),
     #[error("invalid selection parameter '{name}': {message}")]
     InvalidParameter { name: &'static str, message: String },
@@ -127,15 +129,17 @@ pub enum Strategy {
     Greedy,
     Random,
     Hybrid,
+    Exchange,
 }
 
 impl Strategy {
-    pub const ALL: [Strategy; 5] = [
+    pub const ALL: [Strategy; 6] = [
         Strategy::Ga,
         Strategy::Detmax,
         Strategy::Greedy,
         Strategy::Random,
         Strategy::Hybrid,
+        Strategy::Exchange,
     ];
 
     pub fn name(self) -> &'static str {
@@ -145,6 +149,7 @@ impl Strategy {
             Strategy::Greedy => "greedy",
             Strategy::Random => "random",
             Strategy::Hybrid => "hybrid",
+            Strategy::Exchange => "exchange",
         }
     }
 
@@ -157,6 +162,7 @@ impl Strategy {
             Strategy::Greedy => Box::new(greedy::Greedy),
             Strategy::Random => Box::new(random::RandomSet),
             Strategy::Hybrid => Box::new(hybrid::Hybrid::default()),
+            Strategy::Exchange => Box::new(exchange::Exchange::default()),
         }
     }
 }
@@ -247,7 +253,7 @@ pub(crate) mod tests {
         ));
         assert!(err.to_string().contains("at least 6 poses"));
         assert!(strategy_by_name("annealing").is_err());
-        for s in ["ga", "detmax", "greedy", "random", "hybrid"] {
+        for s in ["ga", "detmax", "greedy", "random", "hybrid", "exchange"] {
             assert!(strategy_by_name(s).unwrap().select(&p, 20, Index::O1, 1).is_err());
         }
     }
