@@ -31,6 +31,20 @@ fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
         Box::new(select::greedy::Greedy),
         Box::new(Exchange::default()),
     ];
+    let mut all = all;
+    // Tuning aid: POECAL_EXCHANGE_VARIANTS="restarts:o1_full_swap,…" adds exchange variants.
+    for v in std::env::var("POECAL_EXCHANGE_VARIANTS")
+        .unwrap_or_default()
+        .split(',')
+    {
+        if let Some((r, f)) = v.split_once(':') {
+            all.push(Box::new(Exchange {
+                restarts: r.parse().unwrap_or(0),
+                o1_full_swap: f == "1",
+                ..Exchange::default()
+            }));
+        }
+    }
     all.into_iter()
         .filter(|s| only.is_empty() || only.iter().any(|o| o.eq_ignore_ascii_case(s.name())))
         .collect()

@@ -26,6 +26,9 @@ pub struct Exchange {
     pub restarts: usize,
     /// Exchange on O1 first (the D-optimal set is a good start for every index).
     pub o1_first: bool,
+    /// Run the full-swap check in the O1 stage too when the index is not O1 (else the O1
+    /// stage is Mitchell's add/remove DETMAX only).
+    pub o1_full_swap: bool,
 }
 
 impl Default for Exchange {
@@ -33,6 +36,7 @@ impl Default for Exchange {
         Exchange {
             restarts: 1,
             o1_first: true,
+            o1_full_swap: true,
         }
     }
 }
@@ -51,7 +55,11 @@ impl Exchange {
         if index == Index::O1 || !self.o1_first {
             return detmax.run_from(pool, start, index);
         }
-        let d = detmax.run_from(pool, start, Index::O1);
+        let first = Detmax {
+            full_swap_check: self.o1_full_swap,
+            ..Detmax::default()
+        };
+        let d = first.run_from(pool, start, Index::O1);
         let mut s = detmax.run_from(pool, d.set, index);
         s.evaluations += d.evaluations;
         s

@@ -36,6 +36,23 @@ pub(crate) fn score_updates(
             )
             .collect();
     }
+    if index == Index::O5
+        && let Some(chol) = Cholesky::new(info, m)
+        && let Some(tr) = chol.trace_inverse()
+    {
+        let r = pool.rows;
+        return cands
+            .par_iter()
+            .with_min_len(16)
+            .map_init(
+                || vec![0.0; 2 * r * m + r * r],
+                |w, &c| match chol.woodbury_trace_delta(pool.k_of(c), sign, w) {
+                    Some(d) if tr + d > 0.0 => Index::O5.value(Spectrum::TraceInverse(tr + d), m, l_after),
+                    _ => 0.0,
+                },
+            )
+            .collect();
+    }
     cands
         .par_iter()
         .with_min_len(16)
@@ -200,6 +217,100 @@ impl Cholesky {
 
     pub(crate) fn logdet(&self) -> f64 {
         2.0 * (0..self.m).map(|i| self.l[row_offset(i) + i].ln()).sum::<f64>()
+    }
+
+    /// trace(M⁻¹) = ‖L⁻¹‖_F², column by column.
+    pub(crate) fn trace_inverse(&self) -> Option<f64> {
+        let m = self.m;
+        let mut x = vec![0.0; m];
+        let mut total = 0.0;
+        for j in 0..m {
+            x.fill(0.0);
+            x[j] = 1.0;
+            self.forward(&mut x);
+            total += dot(&x, &x);
+        }
+        total.is_finite().then_some(total)
+    }
+
+    /// x ← L⁻¹ x (forward substitution).
+    fn forward(&self, x: &mut [f64]) {
+        for i in 0..self.m {
+            let oi = row_offset(i);
+            let acc = x[i] - dot(&self.l[oi..oi + i], &x[..i]);
+            x[i] = acc / self.l[oi + i];
+        }
+    }
+
+    /// x ← L⁻ᵀ x (back substitution).
+    fn backward(&self, x: &mut [f64]) {
+        for i in (0..self.m).rev() {
+            let mut acc = x[i];
+            for k in (i + 1)..self.m {
+                acc -= self.l[row_offset(k) + i] * x[k];
+            }
+            x[i] = acc / self.l[row_offset(i) + i];
+        }
+    }
+
+    /// trace((M + s·KᵀK)⁻¹) − trace(M⁻¹) by the Woodbury identity, for s = ±1:
+    /// (M + s·KᵀK)⁻¹ = M⁻¹ − V (s·I + WᵀW)⁻¹ Vᵀ with W = L⁻¹Kᵀ, V = M⁻¹Kᵀ = L⁻ᵀW, so the
+    /// change is −s·trace(A⁻¹ VᵀV) = −s·‖R⁻¹Vᵀ‖_F², A = I + s·WᵀW = R Rᵀ (r × r). None when
+    /// the updated matrix is not positive definite (A not positive definite).
+    /// `w` holds 2·r·m + r² values.
+    pub(crate) fn woodbury_trace_delta(&self, k: &[f64], s: f64, w: &mut [f64]) -> Option<f64> {
+        let m = self.m;
+        let r_n = k.len() / m.max(1);
+        let (w, rest) = w.split_at_mut(r_n * m);
+        let (v, g) = rest.split_at_mut(r_n * m);
+        for r in 0..r_n {
+            let col = &mut w[r * m..(r + 1) * m];
+            col.copy_from_slice(&k[r * m..(r + 1) * m]);
+            self.forward(col);
+            let vc = &mut v[r * m..(r + 1) * m];
+            vc.copy_from_slice(col);
+            self.backward(vc);
+        }
+        for a in 0..r_n {
+            for b in 0..=a {
+                g[a * r_n + b] = s * dot(&w[a * m..(a + 1) * m], &w[b * m..(b + 1) * m]);
+            }
+            g[a * r_n + a] += 1.0;
+        }
+        // Cholesky A = R Rᵀ in place (lower triangle).
+        for j in 0..r_n {
+            let mut d = g[j * r_n + j];
+            for q in 0..j {
+                d -= g[j * r_n + q] * g[j * r_n + q];
+            }
+            if !(d > 0.0) {
+                return None;
+            }
+            let d = d.sqrt();
+            g[j * r_n + j] = d;
+            for i in (j + 1)..r_n {
+                let mut t = g[i * r_n + j];
+                for q in 0..j {
+                    t -= g[i * r_n + q] * g[j * r_n + q];
+                }
+                g[i * r_n + j] = t / d;
+            }
+        }
+        // Y = R⁻¹ Vᵀ row by row (forward substitution over the r rows, into the W buffer,
+        // no longer needed), then ‖Y‖_F².
+        let mut total = 0.0;
+        for i in 0..r_n {
+            let (done, row) = w.split_at_mut(i * m);
+            let y = &mut row[..m];
+            y.copy_from_slice(&v[i * m..(i + 1) * m]);
+            for q in 0..i {
+                add_assign(y, &done[q * m..(q + 1) * m], -g[i * r_n + q]);
+            }
+            let inv = 1.0 / g[i * r_n + i];
+            y.iter_mut().for_each(|x| *x *= inv);
+            total += dot(y, y);
+        }
+        Some(-s * total)
     }
 
     /// ln det(I_r + s·WᵀW), W = L⁻¹ Kᵀ (K: r × m), i.e. ln det(M + s·KᵀK) − ln det(M) by the
