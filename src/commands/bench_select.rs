@@ -167,7 +167,10 @@ fn summary(table: &[(Index, Vec<Row>)]) {
                     if ok { "OK" } else { "MISSED" }
                 )
             }
-            None => format!("{dname} not run"),
+            None => {
+                all_ok = false;
+                format!("{dname} not run")
+            }
         };
         println!("  {idx}: {} | best {} | {verdict}", cells.join(", "), best.name);
     }

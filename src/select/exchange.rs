@@ -2,7 +2,7 @@
 //! updates by the determinant lemma), then exchange on the requested index, from several
 //! deterministic starts run in parallel; the best local optimum wins.
 //!
-//! 1. Start 0 is the greedy forward selection on O1; starts 1, 2, … are random sets drawn
+//! 1. Start 0 is the greedy forward selection on O1 (lazy: [`lazy_greedy_o1`]); starts 1, 2, … are random sets drawn
 //!    from `seed` (one ChaCha8 stream per start, so a start does not depend on the others
 //!    nor on the thread count).
 //! 2. From each start, DETMAX on O1 (with the full-swap check), then, for an index other
@@ -12,8 +12,9 @@
 //! 3. The best value wins; ties go to the lowest start.
 
 use super::detmax::Detmax;
-use super::{GenerationRecord, SelectError, Selection, Selector, check_request, greedy};
-use crate::observability::{Index, InfoPool};
+use super::update::Cholesky;
+use super::{GenerationRecord, SelectError, Selection, Selector, check_request};
+use crate::observability::{Index, InfoPool, add_assign, row_offset};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -26,17 +27,17 @@ pub struct Exchange {
     pub restarts: usize,
     /// Exchange on O1 first (the D-optimal set is a good start for every index).
     pub o1_first: bool,
-    /// Run the full-swap check in the O1 stage too when the index is not O1 (else the O1
-    /// stage is Mitchell's add/remove DETMAX only).
+    /// Run the full-swap check in the O1 stage (else it is Mitchell's add/remove DETMAX
+    /// only, and the result for O1 need not be a local optimum of single exchanges).
     pub o1_full_swap: bool,
 }
 
 impl Default for Exchange {
     fn default() -> Self {
         Exchange {
-            restarts: 1,
+            restarts: 0,
             o1_first: true,
-            o1_full_swap: true,
+            o1_full_swap: false,
         }
     }
 }
@@ -48,19 +49,93 @@ fn start_rng(seed: u64, i: usize) -> ChaCha8Rng {
     rng
 }
 
+/// Candidates whose gains are refreshed together (in parallel) by the lazy greedy.
+const LAZY_BATCH: usize = 16;
+
+/// Greedy forward selection on O1 with lazy evaluations (Minoux's accelerated greedy):
+/// the gain of adding c, ln det(M + G_c) − ln det(M) = ln det(I_r + W_cᵀW_c) (determinant
+/// lemma, see [`super::update`]), only decreases as M grows (M⁻¹ decreases), so a gain
+/// computed at an earlier step bounds the current one from above. Each step refreshes the
+/// candidates in decreasing order of their bounds, in batches, until the best refreshed gain
+/// is at least every remaining bound. M starts at ε·I as in [`super::greedy`], so the set is
+/// the greedy one. Returns (set in the order added, gains evaluated).
+pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) {
+    let (m, n) = (pool.m, pool.len());
+    let mut mean_diag = 0.0;
+    for p in 0..n {
+        let g = pool.info_of(p);
+        mean_diag += (0..m).map(|i| g[row_offset(i) + i]).sum::<f64>() / (m * n) as f64;
+    }
+    let mut info = pool.new_info();
+    for i in 0..m {
+        info[row_offset(i) + i] = 1e-9 * mean_diag.max(f64::MIN_POSITIVE);
+    }
+    let mut bound = vec![f64::INFINITY; n];
+    let mut taken = vec![false; n];
+    let mut set = Vec::with_capacity(size);
+    let mut evaluations = 0u64;
+    let wlen = pool.rows * m + pool.rows * pool.rows;
+    while set.len() < size {
+        let Some(chol) = Cholesky::new(&info, m) else {
+            break;
+        };
+        let mut order: Vec<usize> = (0..n).filter(|&c| !taken[c]).collect();
+        order.sort_by(|&a, &b| bound[b].total_cmp(&bound[a]).then(a.cmp(&b)));
+        let mut best: Option<(usize, f64)> = None;
+        for batch in order.chunks(LAZY_BATCH) {
+            if best.is_some_and(|(_, g)| g >= bound[batch[0]]) {
+                break;
+            }
+            let gains: Vec<f64> = batch
+                .par_iter()
+                .map_init(
+                    || vec![0.0; wlen],
+                    |w, &c| {
+                        chol.lemma_logdet_ratio(pool.k_of(c), 1.0, w)
+                            .unwrap_or(f64::NEG_INFINITY)
+                    },
+                )
+                .collect();
+            evaluations += batch.len() as u64;
+            for (&c, &g) in batch.iter().zip(&gains) {
+                bound[c] = g;
+                if best.is_none_or(|(bc, bg)| g > bg || (g == bg && c < bc)) {
+                    best = Some((c, g));
+                }
+            }
+        }
+        let Some((c, _)) = best else { break };
+        taken[c] = true;
+        set.push(c);
+        add_assign(&mut info, pool.info_of(c), 1.0);
+    }
+    // A pool too degenerate for a Cholesky factor: fill up with the lowest free rows.
+    for c in 0..n {
+        if set.len() == size {
+            break;
+        }
+        if !taken[c] {
+            set.push(c);
+        }
+    }
+    (set, evaluations)
+}
+
 impl Exchange {
     /// One local search from `start`: (selection, evaluations).
     fn descend(&self, pool: &InfoPool, start: Vec<usize>, index: Index) -> Selection {
-        let detmax = Detmax::default();
-        if index == Index::O1 || !self.o1_first {
-            return detmax.run_from(pool, start, index);
+        if !self.o1_first {
+            return Detmax::default().run_from(pool, start, index);
         }
         let first = Detmax {
             full_swap_check: self.o1_full_swap,
             ..Detmax::default()
         };
         let d = first.run_from(pool, start, Index::O1);
-        let mut s = detmax.run_from(pool, d.set, index);
+        if index == Index::O1 {
+            return d;
+        }
+        let mut s = Detmax::default().run_from(pool, d.set, index);
         s.evaluations += d.evaluations;
         s
     }
@@ -79,8 +154,8 @@ impl Selector for Exchange {
     ) -> Result<Selection, SelectError> {
         check_request(pool, size)?;
         let t0 = Instant::now();
-        let mut starts = vec![greedy::greedy_set(pool, size, Index::O1)];
-        let mut evaluations = (size * pool.len()) as u64;
+        let (greedy, mut evaluations) = lazy_greedy_o1(pool, size);
+        let mut starts = vec![greedy];
         for i in 0..self.restarts {
             let mut rng = start_rng(seed, i);
             starts.push(rand::seq::index::sample(&mut rng, pool.len(), size).into_vec());
@@ -125,5 +200,48 @@ impl Selector for Exchange {
             history,
             evaluations,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::observability::Workspace;
+    use crate::select::greedy::greedy_set;
+    use crate::select::tests::pool;
+
+    #[test]
+    fn lazy_greedy_is_the_greedy_set_with_fewer_evaluations() {
+        let p = pool(300, 11);
+        let (lazy, evals) = lazy_greedy_o1(&p, 20);
+        assert_eq!(lazy, greedy_set(&p, 20, Index::O1));
+        assert!(evals < 20 * 300 / 3, "{evals} evaluations");
+    }
+
+    #[test]
+    fn exchange_is_deterministic_across_threads_and_beats_greedy() {
+        let p = pool(200, 12);
+        let run = |threads: usize, idx: Index| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| Exchange::default().select(&p, 20, idx, 3).unwrap())
+        };
+        let mut ws = Workspace::new(p.m);
+        for idx in [Index::O1, Index::O2, Index::O5] {
+            let a = run(1, idx);
+            let b = run(3, idx);
+            assert_eq!(a.set, b.set);
+            assert_eq!(a.value, b.value);
+            assert_eq!(a.value, p.index_of(&a.set, idx, &mut ws));
+            let g = crate::select::greedy::Greedy.select(&p, 20, idx, 3).unwrap();
+            assert!(
+                a.value >= g.value,
+                "{idx}: exchange {} < greedy {}",
+                a.value,
+                g.value
+            );
+        }
     }
 }
