@@ -134,6 +134,16 @@ pub fn ingest(a: BenchIngestArgs) -> Result<()> {
         t_ing + t_pos,
         csv_bytes as f64 / 1e6 / (t_ing + t_pos)
     );
+    let (t_copy, t_read) =
+        super::bench_copy::bare_copy(dir, &["joints.csv", "tracker.csv"], &dir.join("copy"))?;
+    println!(
+        "  bare polars CSV → Parquet copy of the same two files (Snappy, in process): {t_copy:.2} s (reading {t_read:.2} s)"
+    );
+    println!(
+        "  ratio ingest / copy: {:.2} (target ≤ 1.2); poses {} 1 s",
+        t_ing / t_copy,
+        if t_pos <= 1.0 { "≤" } else { ">" }
+    );
     if !a.keep {
         let _ = std::fs::remove_dir_all(dir);
     }

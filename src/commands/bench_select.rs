@@ -32,15 +32,18 @@ fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
         Box::new(Exchange::default()),
     ];
     let mut all = all;
-    // Tuning aid: POECAL_EXCHANGE_VARIANTS="restarts:o1_full_swap,…" adds exchange variants.
+    // Tuning aid: POECAL_EXCHANGE_VARIANTS="restarts:o1_full_swap:shortlist,…" adds
+    // exchange variants (e.g. "0:1:0,1:0:50").
     for v in std::env::var("POECAL_EXCHANGE_VARIANTS")
         .unwrap_or_default()
         .split(',')
     {
-        if let Some((r, f)) = v.split_once(':') {
+        let f: Vec<&str> = v.split(':').collect();
+        if f.len() == 3 {
             all.push(Box::new(Exchange {
-                restarts: r.parse().unwrap_or(0),
-                o1_full_swap: f == "1",
+                restarts: f[0].parse().unwrap_or(0),
+                o1_full_swap: f[1] == "1",
+                swap_shortlist: f[2].parse().unwrap_or(0),
                 ..Exchange::default()
             }));
         }

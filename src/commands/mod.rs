@@ -3,6 +3,7 @@
 //! roundtrip), [`bench`] and [`bench_kinds`] (benchmarks) and [`inspect`] (stages, tables, schema).
 
 mod bench;
+mod bench_copy;
 mod bench_kinds;
 mod bench_select;
 mod inspect;

@@ -208,7 +208,8 @@ impl RowSource {
                     bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
-                if text.split(',').count() != width {
+                // Fields counted with memchr (no split of a line that is then refused).
+                if memchr::memchr_iter(b',', text.as_bytes()).count() + 1 != width {
                     let raw = text.to_string();
                     push(quarantine, &self.src, r, String::new(), "field_count", raw);
                     bytes = std::mem::take(&mut self.line).into_bytes();

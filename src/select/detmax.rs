@@ -12,7 +12,7 @@
 //! (L the Cholesky factor of M), so no m × m factorisation is done per candidate. Other
 //! indices take the extreme eigenvalues of the updated m × m matrix.
 
-use super::update::{argmax, best_addition, score_updates};
+use super::update::{argmax, best_addition, rayleigh_bounds, score_updates};
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request, greedy};
 use crate::observability::{Index, InfoPool, Workspace, add_assign, index_of_info};
 use rand::SeedableRng;
@@ -39,6 +39,10 @@ pub struct Detmax {
     pub max_exchanges: usize,
     /// Run the Fedorov full-swap check when add/remove stalls.
     pub full_swap_check: bool,
+    /// When > 0, the swap check only tries the `swap_shortlist` outside candidates with the
+    /// best addition scores (exact for O1 and O5, the Rayleigh bounds for O2–O4): much
+    /// cheaper, but the result is then no longer guaranteed to be a local optimum.
+    pub swap_shortlist: usize,
 }
 
 impl Default for Detmax {
@@ -47,6 +51,7 @@ impl Default for Detmax {
             start: Start::Random,
             max_exchanges: 10_000,
             full_swap_check: true,
+            swap_shortlist: 0,
         }
     }
 }
@@ -108,7 +113,8 @@ impl Detmax {
                 (true, r, c)
             } else if self.full_swap_check {
                 let floor = value * (1.0 + MIN_GAIN);
-                match self.best_swap(pool, &info, &set, &outside, index, floor, &mut evaluations) {
+                let list = self.shortlist(pool, &info, l + 1, &outside, index, &mut evaluations);
+                match self.best_swap(pool, &info, &set, &list, index, floor, &mut evaluations) {
                     Some((out, inn, v)) if v > value * (1.0 + MIN_GAIN) => (true, out, inn),
                     _ => (false, 0, 0),
                 }
@@ -149,6 +155,34 @@ impl Detmax {
             history,
             evaluations,
         }
+    }
+
+    /// The outside candidates the swap check tries: all, or the `swap_shortlist` best by
+    /// addition score (ties: lowest row).
+    fn shortlist(
+        &self,
+        pool: &InfoPool,
+        info: &[f64],
+        l_after: usize,
+        outside: &[usize],
+        index: Index,
+        evaluations: &mut u64,
+    ) -> Vec<usize> {
+        let n = self.swap_shortlist;
+        if n == 0 || n >= outside.len() {
+            return outside.to_vec();
+        }
+        let scores = if matches!(index, Index::O1 | Index::O5) {
+            *evaluations += outside.len() as u64;
+            score_updates(pool, info, l_after, outside, 1.0, index)
+        } else {
+            rayleigh_bounds(pool, info, outside, index)
+        };
+        let mut order: Vec<usize> = (0..outside.len()).collect();
+        order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
+        let mut list: Vec<usize> = order[..n].iter().map(|&i| outside[i]).collect();
+        list.sort_unstable();
+        list
     }
 
     /// The best single exchange (out, in, value) over all members and outside candidates

@@ -141,7 +141,7 @@ pub(crate) fn best_addition(
 
 /// Upper bounds of f(A + G_c) for every candidate, from Rayleigh quotients (see
 /// [`best_addition`]); for O2–O4.
-fn rayleigh_bounds(pool: &InfoPool, a: &[f64], cands: &[usize], index: Index) -> Vec<f64> {
+pub(crate) fn rayleigh_bounds(pool: &InfoPool, a: &[f64], cands: &[usize], index: Index) -> Vec<f64> {
     let m = pool.m;
     let mut ws = Workspace::new(m);
     let (u, w) = match extreme_eigenvectors(a, m, &mut ws) {
