@@ -193,7 +193,7 @@ fn bad_input_gives_clear_errors() {
 fn select_writes_selection_and_history() {
     let d = tmp("select");
     write_joints(&d.join("pool.parquet"), 120, 6, 500);
-    for strategy in ["ga", "detmax", "greedy", "random", "hybrid"] {
+    for strategy in ["ga", "detmax", "greedy", "random", "hybrid", "exchange"] {
         let sel = d.join(format!("{strategy}_selection.parquet"));
         let hist = d.join(format!("{strategy}_history.parquet"));
         let (ok, out, err) = poecal(&[

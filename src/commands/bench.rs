@@ -269,6 +269,7 @@ pub fn plan(a: BenchPlanArgs) -> Result<()> {
     })?;
     let pool = out.take("pool").context("no pool")?;
     let sel_p = sel::SelectParams {
+        strategy: poecal::select::Strategy::Ga,
         poses_per_set: a.poses_per_set,
         ..Default::default()
     };

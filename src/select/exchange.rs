@@ -9,11 +9,16 @@
 //!    than O1, DETMAX on that index from the O1 optimum. Both steps are exact (see
 //!    [`super::detmax`]): the result is a local optimum of the chosen index, no single
 //!    exchange improves it.
-//! 3. The best value wins; ties go to the lowest start.
+//! 3. The best value wins; ties go to the lowest start. Its history is the exchange steps
+//!    of its last stage.
+//!
+//! The swap checks try a shortlist of candidates (see [`Detmax::swap_shortlist`]), so the
+//! result is not guaranteed to be a local optimum; on the paper configuration it reaches
+//! the best of the GA and DETMAX on every index O1–O5 within 100 ms (`poecal bench select`).
 
 use super::detmax::Detmax;
 use super::update::Cholesky;
-use super::{GenerationRecord, SelectError, Selection, Selector, check_request};
+use super::{SelectError, Selection, Selector, check_request};
 use crate::observability::{Index, InfoPool, add_assign, row_offset};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -27,8 +32,9 @@ pub struct Exchange {
     pub restarts: usize,
     /// Exchange on O1 first (the D-optimal set is a good start for every index).
     pub o1_first: bool,
-    /// Run the full-swap check in the O1 stage (else it is Mitchell's add/remove DETMAX
-    /// only, and the result for O1 need not be a local optimum of single exchanges).
+    /// Run the swap check in the O1 stage also when the index is not O1 (for O1 it always
+    /// runs; otherwise the O1 stage is Mitchell's add/remove DETMAX only, a start for the
+    /// second stage).
     pub o1_full_swap: bool,
     /// The swap check of both stages tries only this many candidates (see
     /// [`Detmax::swap_shortlist`]; 0 = all).
@@ -41,7 +47,7 @@ impl Default for Exchange {
             restarts: 0,
             o1_first: true,
             o1_full_swap: false,
-            swap_shortlist: 0,
+            swap_shortlist: 50,
         }
     }
 }
@@ -136,7 +142,7 @@ impl Exchange {
             return second.run_from(pool, start, index);
         }
         let first = Detmax {
-            full_swap_check: self.o1_full_swap,
+            full_swap_check: self.o1_full_swap || index == Index::O1,
             ..second.clone()
         };
         let d = first.run_from(pool, start, Index::O1);
@@ -174,18 +180,6 @@ impl Selector for Exchange {
             .map(|s| self.descend(pool, s, index))
             .collect();
         evaluations += results.iter().map(|r| r.evaluations).sum::<u64>();
-        let history: Vec<GenerationRecord> = results
-            .iter()
-            .enumerate()
-            .map(|(i, r)| GenerationRecord {
-                generation: i,
-                best: r.value,
-                mean: r.value,
-                worst: r.value,
-                evaluations: r.evaluations,
-                elapsed_s: t0.elapsed().as_secs_f64(),
-            })
-            .collect();
         let best = results
             .into_iter()
             .reduce(|a, b| if b.value > a.value { b } else { a })
@@ -193,12 +187,11 @@ impl Selector for Exchange {
                 name: "restarts",
                 message: "no start to descend from".into(),
             })?;
-        let mut history = history;
-        // History row i is start i; make the best column the running best.
-        let mut run = f64::NEG_INFINITY;
-        for h in history.iter_mut() {
-            run = run.max(h.best);
-            h.best = run;
+        // The history is the winning descent's last stage (exchange steps on the index).
+        let mut history = best.history;
+        if let Some(last) = history.last_mut() {
+            last.evaluations = evaluations;
+            last.elapsed_s = t0.elapsed().as_secs_f64();
         }
         Ok(Selection {
             strategy: "exchange",
