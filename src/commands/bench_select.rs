@@ -1,6 +1,6 @@
 //! `poecal bench select`: every strategy on every index on one random pool (the paper's
 //! configuration by default), timed in the same run, then per index which strategy is best
-//! and whether the default strategy is within 0.1 % of the best value (and of the best of
+//! and whether the exchange strategy is within 0.1 % of the best value (and of the best of
 //! the paper's GA and DETMAX) and within 100 ms.
 
 use super::bench::{kind_setup, median};
@@ -22,7 +22,7 @@ struct Row {
     tmed: f64,
 }
 
-/// The strategies compared (the default's name is `default`).
+/// The strategies compared.
 fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
     let all: Vec<Box<dyn Selector>> = vec![
         Box::new(Ga::paper()),
@@ -32,19 +32,19 @@ fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
         Box::new(Exchange::default()),
     ];
     let mut all = all;
-    // Tuning aid: POECAL_EXCHANGE_VARIANTS="restarts:o1_full_swap:shortlist,…" adds
-    // exchange variants (e.g. "0:1:0,1:0:50").
+    // Tuning aid: POECAL_EXCHANGE_VARIANTS="restarts:o1_full_swap:shortlist[:o1_first],…"
+    // adds exchange variants (e.g. "0:1:0,1:0:50,0:0:50:0").
     for v in std::env::var("POECAL_EXCHANGE_VARIANTS")
         .unwrap_or_default()
         .split(',')
     {
         let f: Vec<&str> = v.split(':').collect();
-        if f.len() == 3 {
+        if f.len() >= 3 {
             all.push(Box::new(Exchange {
                 restarts: f[0].parse().unwrap_or(0),
                 o1_full_swap: f[1] == "1",
                 swap_shortlist: f[2].parse().unwrap_or(0),
-                ..Exchange::default()
+                o1_first: f.get(3) != Some(&"0"),
             }));
         }
     }
@@ -133,11 +133,14 @@ pub fn select(a: BenchSelectArgs) -> Result<()> {
 }
 
 /// Per index: every strategy's value and median time, the best one, and whether the
-/// default strategy is within 0.1 % of the best (of all, and of GA / DETMAX) and 100 ms.
+/// exchange strategy is within 0.1 % of the best (of all, and of GA / DETMAX) and 100 ms.
 fn summary(table: &[(Index, Vec<Row>)]) {
     let default = poecal::stages::select::SelectParams::default().strategy;
-    let dname = default.name();
-    println!("\nper index (value @ median ms); default strategy of `select`: {dname}");
+    let dname = Strategy::Exchange.name();
+    println!(
+        "\nper index (value @ median ms); checked: {dname} (default strategy of `select`: {})",
+        default.name()
+    );
     let mut all_ok = true;
     for (idx, rows) in table {
         let cells: Vec<String> = rows
@@ -178,7 +181,7 @@ fn summary(table: &[(Index, Vec<Row>)]) {
         println!("  {idx}: {} | best {} | {verdict}", cells.join(", "), best.name);
     }
     println!(
-        "default within 0.1 % of the best value and within 100 ms on every index: {}",
+        "{dname} within 0.1 % of the best value and within 100 ms on every index: {}",
         if all_ok { "yes" } else { "no" }
     );
 }

@@ -1,6 +1,6 @@
 //! Import of the controller joint log.
 
-use super::source::{RowSource, check_time_order, join_values, parse_cells};
+use super::source::{RowSource, check_time_order, join_values, parse_cells_into};
 use super::*;
 
 /// Imports the joint log. Joint limits (rad / m) come from the model.
@@ -33,36 +33,33 @@ pub fn ingest_joints(
     };
     let first_of_mine = quarantine.len();
     let names_t = [cfg.time_column.clone()];
+    let (mut t, mut q) = (Vec::with_capacity(1), Vec::with_capacity(n));
     while let Some((row, cells)) = rows.next_row(quarantine)? {
         let row = &row;
         let cells = &cells[..];
-        let Some(t) = parse_cells(cells, &[ti], &names_t, &src, *row, quarantine) else {
+        if !parse_cells_into(cells, &[ti], &names_t, &src, *row, quarantine, &mut t) {
             continue;
-        };
-        let Some(q) = parse_cells(cells, &qi, &cfg.columns, &src, *row, quarantine) else {
+        }
+        if !parse_cells_into(cells, &qi, &cfg.columns, &src, *row, quarantine, &mut q) {
             continue;
-        };
+        }
         let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
         // Units: declared rad but |q| > 2π is almost surely degrees.
         let mut bad: Option<(usize, &'static str)> = None;
-        let q_si: Vec<f64> = q
-            .iter()
-            .enumerate()
-            .map(|(j, &v)| {
-                let r = match cfg.angle_unit {
-                    AngleUnit::Deg => v.to_radians(),
-                    AngleUnit::Rad => v,
-                };
-                if bad.is_none() {
-                    if cfg.angle_unit == AngleUnit::Rad && v.abs() > std::f64::consts::TAU {
-                        bad = Some((j, "wrong_unit"));
-                    } else if r < limits[j].0 || r > limits[j].1 {
-                        bad = Some((j, "joint_limit"));
-                    }
+        for (j, v) in q.iter_mut().enumerate() {
+            let r = match cfg.angle_unit {
+                AngleUnit::Deg => v.to_radians(),
+                AngleUnit::Rad => *v,
+            };
+            if bad.is_none() {
+                if cfg.angle_unit == AngleUnit::Rad && v.abs() > std::f64::consts::TAU {
+                    bad = Some((j, "wrong_unit"));
+                } else if r < limits[j].0 || r > limits[j].1 {
+                    bad = Some((j, "joint_limit"));
                 }
-                r
-            })
-            .collect();
+            }
+            *v = r;
+        }
         if let Some((j, reason)) = bad {
             quarantine.push(QuarantineRow {
                 source: src.clone(),
@@ -75,7 +72,7 @@ pub fn ingest_joints(
         }
         out.t_ns.push(t_ns);
         out.source_row.push(*row);
-        for (j, v) in q_si.into_iter().enumerate() {
+        for (j, &v) in q.iter().enumerate() {
             out.q[j].push(v);
         }
     }

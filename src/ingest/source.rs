@@ -306,6 +306,21 @@ pub(super) fn parse_cells(
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Option<Vec<f64>> {
     let mut out = Vec::with_capacity(idx.len());
+    parse_cells_into(cells, idx, names, src, row, quarantine, &mut out).then_some(out)
+}
+
+/// [`parse_cells`] into a reused buffer (cleared first; no allocation per row); false when
+/// the row was quarantined.
+pub(super) fn parse_cells_into(
+    cells: &[&str],
+    idx: &[usize],
+    names: &[String],
+    src: &str,
+    row: i64,
+    quarantine: &mut Vec<QuarantineRow>,
+    out: &mut Vec<f64>,
+) -> bool {
+    out.clear();
     for (&i, name) in idx.iter().zip(names) {
         let raw = cells[i];
         let reason = if raw.is_empty() {
@@ -328,10 +343,10 @@ pub(super) fn parse_cells(
                 reason,
                 raw: cells.join(","),
             });
-            return None;
+            return false;
         }
     }
-    Some(out)
+    true
 }
 
 /// Which rows to keep so that timestamps increase strictly: the longest strictly

@@ -3,7 +3,7 @@
 //! of a T-Mac (6D), a single SMR, a three-SMR nest (nest frame and its three points) or
 //! motion-capture markers (k points, each possibly missing).
 
-use super::source::{RowSource, check_time_order, join_values, median, parse_cells};
+use super::source::{RowSource, check_time_order, join_values, median, parse_cells, parse_cells_into};
 use super::*;
 
 /// The value columns of the format, in order (3 per point, +4 for a T-Mac quaternion).
@@ -113,11 +113,12 @@ fn read_rows(
         width: value_cols.len(),
         ..Accepted::default()
     };
+    let (mut t, mut buf) = (Vec::with_capacity(1), Vec::with_capacity(vi.len()));
     while let Some((row, cells)) = rows.next_row(quarantine)? {
         let cells = &cells[..];
-        let Some(t) = parse_cells(cells, &[ti], &names_t, &src, row, quarantine) else {
+        if !parse_cells_into(cells, &[ti], &names_t, &src, row, quarantine, &mut t) {
             continue;
-        };
+        }
         let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
         if let Some(si) = si {
             let ok = cells[si]
@@ -138,17 +139,19 @@ fn read_rows(
             }
         }
         let parsed = match cfg.format {
-            TrackerKind::Markers => parse_marker_cells(cells, &vi, value_cols, &src, row, quarantine),
-            _ => parse_cells(cells, &vi, value_cols, &src, row, quarantine),
+            TrackerKind::Markers => parse_marker_cells(cells, &vi, value_cols, &src, row, quarantine)
+                .map(|v| buf = v)
+                .is_some(),
+            _ => parse_cells_into(cells, &vi, value_cols, &src, row, quarantine, &mut buf),
         };
-        let Some(v) = parsed else {
+        if !parsed {
             acc.invalid_t_ns.push(t_ns);
             acc.invalid_source_row.push(row);
             continue;
-        };
+        }
         acc.rows.push(row);
         acc.t.push(t_ns);
-        acc.v.extend_from_slice(&v);
+        acc.v.extend_from_slice(&buf);
     }
     // Times must increase strictly (rows out of order are quarantined, see check_time_order).
     let w = acc.width;

@@ -25,7 +25,7 @@ crate::stage_params! {
         register: bool = true => "register the measurement frame in closed form first, when the pool has measurements (the Jacobian is then taken at the registered tool point / marker offsets)",
         weight_position: f64 = 1.0 => "row weight of the position rows (1/m)",
         weight_orientation: f64 = 1.0 => "row weight of the orientation rows (1/rad)",
-        strategy: Strategy = Strategy::Exchange => "exchange (greedy start + exchange, the default: best of GA and DETMAX within 0.1 s), ga (the paper's GA), detmax, greedy, random or hybrid (GA + exchange)",
+        strategy: Strategy = Strategy::Ga => "ga (the paper's GA), detmax, greedy, random, hybrid (GA + exchange) or exchange (greedy start + exchange: the best of GA and DETMAX in about the GA's time)",
         index: Index = Index::O2 => "O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A)",
         poses_per_set: usize = 20 => "set size L",
         seed: u64 = 1 => "seed of the random choices",
