@@ -105,14 +105,7 @@ pub fn decode_tracker(df: DataFrame, path: &Path) -> Result<Tracker, TableError>
     drop(df);
     let mut out = Tracker::default();
     let has_quat = qw.iter().zip(&valid).any(|(q, v)| *v && q.is_some());
-    // Exact capacities: growth by doubling would hold up to twice the samples at the peak.
-    let n_valid = valid.iter().filter(|v| **v).count();
-    out.t_ns.reserve_exact(n_valid);
-    out.source_row.reserve_exact(n_valid);
-    out.pos_m.reserve_exact(n_valid);
-    out.invalid_t_ns.reserve_exact(valid.len() - n_valid);
-    out.invalid_source_row.reserve_exact(valid.len() - n_valid);
-    let mut quats = Vec::with_capacity(if has_quat { n_valid } else { 0 });
+    let mut quats = Vec::new();
     let mut it = x
         .iter()
         .zip(y.iter())
