@@ -44,22 +44,7 @@ pub fn ingest_joints(
             continue;
         }
         let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
-        // Units: declared rad but |q| > 2π is almost surely degrees.
-        let mut bad: Option<(usize, &'static str)> = None;
-        for (j, v) in q.iter_mut().enumerate() {
-            let r = match cfg.angle_unit {
-                AngleUnit::Deg => v.to_radians(),
-                AngleUnit::Rad => *v,
-            };
-            if bad.is_none() {
-                if cfg.angle_unit == AngleUnit::Rad && v.abs() > std::f64::consts::TAU {
-                    bad = Some((j, "wrong_unit"));
-                } else if r < limits[j].0 || r > limits[j].1 {
-                    bad = Some((j, "joint_limit"));
-                }
-            }
-            *v = r;
-        }
+        let bad = to_radians_checked(cfg.angle_unit, limits, &mut q);
         if let Some((j, reason)) = bad {
             quarantine.push(QuarantineRow {
                 source: src.clone(),
@@ -95,25 +80,49 @@ pub fn ingest_joints(
         out.q.iter_mut().for_each(|c| mask(c, &keep));
     }
     if out.t_ns.len() < 2 {
-        let wrong_unit = quarantine
-            .iter()
-            .filter(|r| r.reason == "wrong_unit" && r.source == src)
-            .count();
-        let hint = if wrong_unit > 0 {
-            format!(
-                " ({wrong_unit} rows have angles beyond ±2π though [joints] angle_unit = \"rad\": if the log is in degrees, set angle_unit = \"deg\")"
-            )
-        } else {
-            String::new()
-        };
-        return Err(super::source::too_few(
-            &path,
-            "joint",
-            out.t_ns.len(),
-            quarantine,
-            &src,
-            &hint,
-        ));
+        return Err(too_few_joint_samples(&path, &src, out.t_ns.len(), quarantine));
     }
     Ok(out)
+}
+
+/// Converts a row's joint values to SI in place; the first value that is out of its limits
+/// (or, declared rad, beyond ±2π: almost surely degrees) is returned with its reason.
+fn to_radians_checked(
+    unit: AngleUnit,
+    limits: &[(f64, f64)],
+    q: &mut [f64],
+) -> Option<(usize, &'static str)> {
+    let mut bad = None;
+    for (j, v) in q.iter_mut().enumerate() {
+        let r = match unit {
+            AngleUnit::Deg => v.to_radians(),
+            AngleUnit::Rad => *v,
+        };
+        if bad.is_none() {
+            if unit == AngleUnit::Rad && v.abs() > std::f64::consts::TAU {
+                bad = Some((j, "wrong_unit"));
+            } else if r < limits[j].0 || r > limits[j].1 {
+                bad = Some((j, "joint_limit"));
+            }
+        }
+        *v = r;
+    }
+    bad
+}
+
+/// Too few joint samples kept: the error, with the degrees hint when rows were rejected as
+/// radians beyond ±2π.
+fn too_few_joint_samples(path: &Path, src: &str, kept: usize, quarantine: &[QuarantineRow]) -> IngestError {
+    let wrong_unit = quarantine
+        .iter()
+        .filter(|r| r.reason == "wrong_unit" && r.source == src)
+        .count();
+    let hint = if wrong_unit > 0 {
+        format!(
+            " ({wrong_unit} rows have angles beyond ±2π though [joints] angle_unit = \"rad\": if the log is in degrees, set angle_unit = \"deg\")"
+        )
+    } else {
+        String::new()
+    };
+    super::source::too_few(path, "joint", kept, quarantine, src, &hint)
 }
