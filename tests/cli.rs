@@ -293,7 +293,13 @@ fn schema_command_describes_tables() {
 /// The bundled sessions are exactly what their committed configs generate.
 #[test]
 fn bundled_sessions_regenerate_byte_identical() {
-    for name in ["pa10-sim", "pa10-sim-smr", "pa10-sim-smr1", "pa10-sim-markers"] {
+    for name in [
+        "pa10-sim",
+        "pa10-sim-smr",
+        "pa10-sim-smr1",
+        "pa10-sim-markers",
+        "pa10-sim-real",
+    ] {
         let d = tmp(&format!("sim-{name}"));
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets").join(name);
         let (ok, out, err) = poecal(&[

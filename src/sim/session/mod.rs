@@ -21,6 +21,7 @@
 
 mod motion;
 mod tracker;
+pub mod unmodelled;
 
 use super::{perturb_frame, std_normal};
 use crate::lie::{Se3, so3_exp};
@@ -127,6 +128,10 @@ pub struct SessionConfig {
     /// dwell as the error of a marker-based 6D estimate is (0.3–0.5° on real cells).
     #[serde(skip_serializing_if = "is_zero")]
     pub tracker_rot_dwell_noise_deg: f64,
+    /// Unmodelled errors of a real arm: backlash, gear-transmission error, link deflection,
+    /// thermal drift, tracker set-up error per dwell ([`unmodelled`]); none by default.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unmodelled: Option<unmodelled::UnmodelledConfig>,
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -195,6 +200,7 @@ impl Default for SessionConfig {
             marker_occlusions_per_min: OCCLUSIONS_PER_MIN,
             marker_occlusion_s: OCCLUSION_S,
             tracker_rot_dwell_noise_deg: 0.0,
+            unmodelled: None,
         }
     }
 }
@@ -377,6 +383,9 @@ impl SessionConfig {
                 ));
             }
         }
+        if let Some(u) = &self.unmodelled {
+            u.validate().map_err(SimError::Config)?;
+        }
         if self.tracker_format == TrackerFormat::Markers {
             if self.markers_mm.is_empty() {
                 return bad(
@@ -429,13 +438,20 @@ fn true_dwells(
     cfg: &SessionConfig,
     segments: &[motion::Segment],
     t_tracker_base: &Se3,
+    effects: Option<&unmodelled::Effects>,
 ) -> Vec<TrueDwell> {
     segments
         .iter()
         .enumerate()
         .map(|(i, s)| {
-            let q_link = compliant_joints(actual, &s.to, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
-            let t_base_tool = actual.fk_unchecked(&q_link).end;
+            let (q_link, t_base_tool) = match effects {
+                Some(e) => e.tool_pose(actual, cfg, s, &s.to, s.t_arrive),
+                None => {
+                    let q = compliant_joints(actual, &s.to, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
+                    let t = actual.fk_unchecked(&q).end;
+                    (q, t)
+                }
+            };
             TrueDwell {
                 pose_id: i as i64,
                 t_start_ns: (s.t_arrive * 1e9).round() as i64,
@@ -469,6 +485,7 @@ pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimErro
     let dropouts = tracker::dropouts(cfg, clock, &mut rng);
     let occlusions = tracker::occlusions(cfg, clock, &mut rng);
     let dwell_rot = tracker::dwell_rotation_errors(cfg, segments.len());
+    let effects = unmodelled::Effects::draw(cfg, nominal.n_joints(), segments.len());
     let scene = tracker::Scene {
         cfg,
         actual: &actual,
@@ -478,9 +495,10 @@ pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimErro
         dropouts: &dropouts,
         occlusions: &occlusions,
         dwell_rot: &dwell_rot,
+        effects: effects.as_ref(),
     };
     let (tracker, outliers) = tracker::log(&scene, &mut rng);
-    let dwells = true_dwells(&actual, cfg, &segments, &t_tracker_base);
+    let dwells = true_dwells(&actual, cfg, &segments, &t_tracker_base, effects.as_ref());
     Ok(Session {
         config: cfg.clone(),
         actual,

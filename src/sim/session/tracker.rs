@@ -82,6 +82,8 @@ pub(super) struct Scene<'a> {
     pub dropouts: &'a [(f64, f64)],
     pub occlusions: &'a [Vec<(f64, f64)>],
     pub dwell_rot: &'a [Vector3<f64>],
+    /// Unmodelled errors (None: compliance only).
+    pub effects: Option<&'a super::unmodelled::Effects>,
 }
 
 fn noise3(rng: &mut ChaCha8Rng) -> Vector3<f64> {
@@ -177,8 +179,18 @@ pub(super) fn log(sc: &Scene, rng: &mut ChaCha8Rng) -> (Vec<TrackerSample>, Vec<
             drop_i += 1;
         }
         let q_cmd = q_cmd_at(cfg, &sc.segments[seg_i], t);
-        let q_link = compliant_joints(sc.actual, &q_cmd, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
-        let t_tr_tool = sc.t_tracker_base * sc.actual.fk_unchecked(&q_link).end;
+        let t_base_tool = match sc.effects {
+            Some(e) => e.tool_pose(sc.actual, cfg, &sc.segments[seg_i], &q_cmd, t).1,
+            None => {
+                let q_link =
+                    compliant_joints(sc.actual, &q_cmd, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
+                sc.actual.fk_unchecked(&q_link).end
+            }
+        };
+        let mut t_tr_tool = sc.t_tracker_base * t_base_tool;
+        if let Some(e) = sc.effects.and_then(|e| e.dwell_pos.get(seg_i)) {
+            t_tr_tool.trans += e;
+        }
         let dist = (t_tr_tool.trans).norm();
         let sp = (cfg.tracker_pos_noise_um + cfg.tracker_pos_noise_um_per_m * dist) * 1e-6;
         let dp = noise3(rng) * sp;
