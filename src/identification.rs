@@ -48,6 +48,8 @@ pub enum CalibError {
     PointsOnLastAxis,
     #[error("measurement kind does not fit the data: {0}")]
     KindMismatch(String),
+    #[error("cross-validation: {0}")]
+    CrossValidation(String),
 }
 
 /// Names of the six twist components in (v, ω) order.

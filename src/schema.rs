@@ -158,6 +158,10 @@ const SOURCES: &[(&str, &str)] = &[
         "calibration_iterations",
         include_str!("../schemas/calibration_iterations.toml"),
     ),
+    (
+        "cross_validation",
+        include_str!("../schemas/cross_validation.toml"),
+    ),
     ("fk_poses", include_str!("../schemas/fk_poses.toml")),
     ("frames", include_str!("../schemas/frames.toml")),
     ("gross_errors", include_str!("../schemas/gross_errors.toml")),

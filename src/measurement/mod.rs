@@ -18,8 +18,10 @@
 //! respect to o = [δp_1 … δp_{n+1}] (eq. 8's update) and the marker offsets; Gauss–Newton
 //! solves J δ = r (eq. 7). Math only: no files, no tables.
 
+pub mod cv;
 pub mod kinds;
 pub mod markers;
+pub mod prior;
 pub mod register;
 pub mod solve;
 pub mod unknowns;

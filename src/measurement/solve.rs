@@ -12,8 +12,13 @@
 //! Gauss–Newton alone ends 77 mm away, see the tests); near it every Gauss–Newton step is
 //! accepted and the iteration is the paper's. Large starts are registered in closed form
 //! first ([`super::register`]).
+//!
+//! Options choose a candidate model (a subset of the unknowns) and a prior; with a prior
+//! (λ > 0) the system is augmented by its rows (MAP, see [`super::prior`]) and the cost is
+//! ‖r‖² + λ Σ (x_k/σ_k)² throughout, damping included.
 
 use super::kinds::{Observed, deviation_of};
+use super::prior::{Candidate, Prior};
 use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
 use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
 use crate::lie::Twist;
@@ -31,6 +36,10 @@ pub struct CalibOptions {
     pub rank_tolerance: f64,
     /// Levenberg–Marquardt steps where a Gauss–Newton step does not reduce the cost.
     pub damping: bool,
+    /// Which parameters are estimated (default: the full identifiable set).
+    pub candidate: Candidate,
+    /// A prior on the parameters' change from the start (default: off, λ = 0).
+    pub prior: Prior,
 }
 
 impl Default for CalibOptions {
@@ -40,6 +49,8 @@ impl Default for CalibOptions {
             max_iterations: 10,
             rank_tolerance: 1e-10,
             damping: true,
+            candidate: Candidate::Full,
+            prior: Prior::default(),
         }
     }
 }
@@ -202,6 +213,31 @@ fn cost(est: &Estimate, data: &Data, meas: &Measure) -> f64 {
         .sum()
 }
 
+/// The prior's rows: weights √λ/σ_k and the parameters' change so far x (sum of the steps).
+struct PriorRows<'a> {
+    w: &'a DVector<f64>,
+    acc: &'a DVector<f64>,
+}
+
+impl PriorRows<'_> {
+    /// λ Σ ((x_k + δ_k)/σ_k)².
+    fn cost(&self, delta: &DVector<f64>) -> f64 {
+        self.w.component_mul(&(self.acc + delta)).norm_squared()
+    }
+
+    /// [J; diag(w)] and [r; −w∘x].
+    fn augment(&self, a: DMatrix<f64>, b: DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
+        let (rows, m) = a.shape();
+        let mut aa = a.resize_vertically(rows + m, 0.0);
+        let mut bb = b.resize_vertically(rows + m, 0.0);
+        for k in 0..m {
+            aa[(rows + k, k)] = self.w[k];
+            bb[rows + k] = -self.w[k] * self.acc[k];
+        }
+        (aa, bb)
+    }
+}
+
 /// Levenberg–Marquardt: the first λ whose step lowers the cost below `c0`, or None.
 fn damped_step(
     est: &Estimate,
@@ -212,6 +248,7 @@ fn damped_step(
     b: &DVector<f64>,
     c0: f64,
     lambda_scale: &mut f64,
+    prior: Option<&PriorRows>,
 ) -> Option<(Estimate, DVector<f64>)> {
     let h = a.transpose() * a;
     let g = a.transpose() * b;
@@ -228,7 +265,7 @@ fn damped_step(
             let delta = ch.solve(&g);
             let mut cand = est.clone();
             unk.apply(&mut cand, delta.as_slice());
-            if cost(&cand, data, meas) < c0 {
+            if cost(&cand, data, meas) + prior.map_or(0.0, |p| p.cost(&delta)) < c0 {
                 *lambda_scale = (lambda / dmax / 10.0).max(1e-12);
                 return Some((cand, delta));
             }
@@ -241,7 +278,11 @@ fn damped_step(
 
 /// At least as many measured rows as identifiable parameters (else `TooFewPoses`).
 pub fn check_rows(model: &Model, data: &Data, meas: &Measure) -> Result<(), CalibError> {
-    let m = meas.unknowns(model).len();
+    check_rows_for(data, meas, meas.unknowns(model).len())
+}
+
+/// At least `m` measured rows.
+fn check_rows_for(data: &Data, meas: &Measure, m: usize) -> Result<(), CalibError> {
     let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
     if rows < m {
         return Err(CalibError::TooFewPoses {
@@ -263,9 +304,14 @@ pub fn solve(
     opts: &CalibOptions,
 ) -> Result<Calibration, CalibError> {
     validate(start, data, meas)?;
-    check_rows(&start.model, data, meas)?;
-    let unk = meas.unknowns(&start.model);
+    let unk = opts.candidate.unknowns(&start.model, meas.kind, meas.n_markers);
     let m = unk.len();
+    let weights = opts.prior.weights(&start.model, &unk);
+    if weights.is_none() {
+        // With a prior every parameter has a row of its own: fewer poses are solvable.
+        check_rows_for(data, meas, m)?;
+    }
+    let mut acc = DVector::<f64>::zeros(m);
     let mut est = start.clone();
     let mut iterations = vec![IterationRecord {
         iteration: 0,
@@ -277,6 +323,11 @@ pub fn solve(
     let mut lambda_scale = 1e-4;
     for it in 1..=opts.max_iterations {
         let (a, b) = stacked_system(&est, data, meas, &unk);
+        let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
+        let (a, b) = match &prior {
+            Some(p) => p.augment(a, b),
+            None => (a, b),
+        };
         let svd = a.clone().svd(true, true);
         let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
         rank = r;
@@ -298,8 +349,19 @@ pub fn solve(
         let mut step = delta;
         if opts.damping {
             let c0 = b.norm_squared();
-            if !(cost(&next, data, meas) <= c0 * (1.0 + 1e-9)) {
-                match damped_step(&est, data, meas, &unk, &a, &b, c0, &mut lambda_scale) {
+            let c1 = cost(&next, data, meas) + prior.as_ref().map_or(0.0, |p| p.cost(&step));
+            if !(c1 <= c0 * (1.0 + 1e-9)) {
+                match damped_step(
+                    &est,
+                    data,
+                    meas,
+                    &unk,
+                    &a,
+                    &b,
+                    c0,
+                    &mut lambda_scale,
+                    prior.as_ref(),
+                ) {
                     Some((cand, d)) => {
                         (next, step) = (cand, d);
                         damped_steps += 1;
@@ -312,6 +374,7 @@ pub fn solve(
             }
         }
         est = next;
+        acc += &step;
         let summary = DeviationSummary::from_deviations(&evaluate(&est, data));
         if !(summary.mean_pos_m.is_finite() && (summary.mean_rot_rad.is_finite() || !meas.kind.is_6d())) {
             return Err(CalibError::Diverged { iteration: it });
@@ -331,7 +394,8 @@ pub fn solve(
             break;
         }
     }
-    let parameters = parameter_estimates(start, &est, data, meas, &unk, opts);
+    let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
+    let parameters = parameter_estimates(start, &est, data, meas, &unk, prior.as_ref());
     Ok(Calibration {
         model: est.model,
         offsets: est.offsets,
@@ -356,22 +420,27 @@ pub fn calibrate(
 
 /// Totals per parameter — log(T_start⁻¹ T_cal) of the frames, the offsets' changes — and
 /// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
-/// calibrated estimate.
+/// calibrated estimate. With a prior, J is the augmented [J; diag(w)] (the MAP estimate's
+/// covariance σ̂² (JᵀJ + λ diag(1/σ²))⁻¹) and σ̂² counts the measurement rows only.
 fn parameter_estimates(
     start: &Estimate,
     cal: &Estimate,
     data: &Data,
     meas: &Measure,
     unk: &Unknowns,
-    opts: &CalibOptions,
+    prior: Option<&PriorRows>,
 ) -> Vec<ParameterEstimate> {
-    let _ = opts;
     let (a, b) = stacked_system(cal, data, meas, unk);
     let m = unk.len();
-    let dof = a.nrows().saturating_sub(m);
+    let n_meas = a.nrows();
+    let dof = n_meas.saturating_sub(m);
+    let (a, b) = match prior {
+        Some(p) => p.augment(a, b),
+        None => (a, b),
+    };
     let svd = a.clone().svd(true, true);
     let residual_sq = match svd.solve(&b, 0.0) {
-        Ok(d) => (&b - &a * d).norm_squared(),
+        Ok(d) => (&b - &a * d).rows(0, n_meas).norm_squared(),
         Err(_) => f64::NAN,
     };
     let sigma2 = if dof > 0 {
@@ -431,3 +500,6 @@ fn parameter_estimates(
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod map_tests;

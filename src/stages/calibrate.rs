@@ -6,7 +6,9 @@
 use super::measured::{self, decode_for, measurement_input, registration_note};
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use crate::measurement::cv::cross_validate;
 use crate::measurement::markers::tie_tool_to_markers;
+use crate::measurement::prior::{Candidate, Prior};
 use crate::measurement::{self, CalibOptions, Calibration, Data, Estimate, Measure, MeasurementKind};
 use crate::table::codec;
 
@@ -21,8 +23,23 @@ crate::stage_params! {
         weight_orientation: f64 = 1.0 => "row weight of the orientation rows (1/rad; 1 = unweighted, as in the paper)",
         damping: bool = true => "Levenberg-Marquardt steps where a Gauss-Newton step does not reduce the cost",
         marker_frame: bool = true => "markers: tie the tool frame to markers 1-3 (origin at 1, x towards 2, 3 in the xy-plane); needs 3 non-collinear markers",
+        candidate: Candidate = Candidate::Full => "the parameters estimated: base_tool (base and tool frames), offsets_base_tool (joint offsets, base and tool) or full (the identifiable set)",
+        prior_lambda: f64 = 0.0 => "MAP prior strength λ: the variance of one weighted residual row (m², rad²; 1e-6 = rows err by ~1 mm); 0 = plain least squares",
+        prior_base_m: f64 = 0.1 => "prior 1σ of the base frame's translation (m): loose, a registration leaves it centimetres off",
+        prior_base_rad: f64 = 0.1 => "prior 1σ of the base frame's rotation (rad)",
+        prior_tool_m: f64 = 0.1 => "prior 1σ of the tool frame's translation (m): loose, a mounting is known to centimetres",
+        prior_tool_rad: f64 = 0.1 => "prior 1σ of the tool frame's rotation (rad)",
+        prior_link_m: f64 = 0.002 => "prior 1σ of the link frames' translation (m): tight, machined within drawing tolerances",
+        prior_link_rad: f64 = 0.002 => "prior 1σ of the link frames' rotation (rad)",
+        prior_marker_m: f64 = 0.1 => "prior 1σ of each marker offset coordinate (m; markers)",
+        cv_folds: usize = 0 => "k-fold cross-validation over cv_candidates × cv_lambdas, choosing the setting with the lowest held-out position error, then refitting on every pose; 0 = off (candidate and prior_lambda are used)",
+        cv_seed: u64 = 1 => "seed of the shuffle that deals the poses into folds",
+        cv_candidates: Vec<String> = vec!["base_tool".into(), "offsets_base_tool".into(), "full".into()] => "candidate models cross-validation chooses among",
+        cv_lambdas: Vec<f64> = vec![0.0, 1e-7, 1e-6, 1e-5] => "prior strengths cross-validation chooses among (0 = plain least squares)",
     }
 }
+
+crate::param_value_via_str!(Candidate, |x| x.name());
 
 impl Check for CalibrateParams {
     fn check(&self) -> Result<(), ParamError> {
@@ -37,6 +54,33 @@ impl Check for CalibrateParams {
                 ));
             }
         }
+        if !(self.prior_lambda >= 0.0 && self.prior_lambda.is_finite()) {
+            return Err(ParamError::new(
+                "prior_lambda",
+                format!("must be zero or positive, got {}", self.prior_lambda),
+            ));
+        }
+        let p = self.prior();
+        for (name, v) in [
+            ("prior_base_m", p.base_m),
+            ("prior_base_rad", p.base_rad),
+            ("prior_tool_m", p.tool_m),
+            ("prior_tool_rad", p.tool_rad),
+            ("prior_link_m", p.link_m),
+            ("prior_link_rad", p.link_rad),
+            ("prior_marker_m", p.marker_m),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(ParamError::new(
+                    name,
+                    format!("must be a positive number, got {v}"),
+                ));
+            }
+        }
+        if self.cv_folds == 1 {
+            return Err(ParamError::new("cv_folds", "must be 0 (off) or at least 2"));
+        }
+        cv::settings(self)?;
         if !(self.tolerance >= 0.0) {
             return Err(ParamError::new(
                 "tolerance",
@@ -53,7 +97,23 @@ impl CalibrateParams {
             max_iterations: self.max_iterations,
             tolerance: self.tolerance,
             damping: self.damping,
+            candidate: self.candidate,
+            prior: self.prior(),
             ..CalibOptions::default()
+        }
+    }
+
+    /// The MAP prior of the parameters (off when `prior_lambda` = 0).
+    pub fn prior(&self) -> Prior {
+        Prior {
+            lambda: self.prior_lambda,
+            base_m: self.prior_base_m,
+            base_rad: self.prior_base_rad,
+            tool_m: self.prior_tool_m,
+            tool_rad: self.prior_tool_rad,
+            link_m: self.prior_link_m,
+            link_rad: self.prior_link_rad,
+            marker_m: self.prior_marker_m,
         }
     }
 
@@ -62,6 +122,8 @@ impl CalibrateParams {
         Measure::new(self.measurement, n_markers).weighted(self.weight_position, self.weight_orientation)
     }
 }
+
+mod cv;
 
 /// Stage kind `calibrate`.
 pub struct Calibrate;
@@ -84,7 +146,14 @@ pub(crate) fn pool_data(
     Ok((data, frame, input.clone()))
 }
 
-fn notes(ctx: &StageCtx, p: &CalibrateParams, n: usize, cal: &Calibration, meas: &Measure) -> Vec<String> {
+fn notes(
+    ctx: &StageCtx,
+    p: &CalibrateParams,
+    opts: &CalibOptions,
+    n: usize,
+    cal: &Calibration,
+    meas: &Measure,
+) -> Vec<String> {
     let last = cal.iterations.last().map(|r| r.summary).unwrap_or_default();
     let n_it = cal.iterations.len() - 1;
     let damped = if cal.damped_steps > 0 {
@@ -98,7 +167,22 @@ fn notes(ctx: &StageCtx, p: &CalibrateParams, n: usize, cal: &Calibration, meas:
     } else {
         String::new()
     };
-    vec![
+    let mut lines = Vec::new();
+    if opts.candidate != Candidate::Full || opts.prior.is_on() {
+        lines.push(format!(
+            "calibrate: candidate model {} ({} parameters), MAP prior λ = {} (σ base {} m / {} rad, tool {} m / {} rad, links {} m / {} rad)",
+            opts.candidate,
+            cal.n_params,
+            cv::lambda(opts.prior.lambda),
+            p.prior_base_m,
+            p.prior_base_rad,
+            p.prior_tool_m,
+            p.prior_tool_rad,
+            p.prior_link_m,
+            p.prior_link_rad
+        ));
+    }
+    lines.extend([
         format!(
             "calibrated {} from {} poses: rank {}/{}, {n_it} iterations{damped}{}",
             ctx.model.name,
@@ -127,7 +211,8 @@ fn notes(ctx: &StageCtx, p: &CalibrateParams, n: usize, cal: &Calibration, meas:
                 dropped.join(", ")
             }
         ),
-    ]
+    ]);
+    lines
 }
 
 impl StageKind for Calibrate {
@@ -144,6 +229,7 @@ impl StageKind for Calibrate {
         Port::one("calibrated_frames", "calibrated_frames"),
         Port::one("parameters", "parameters"),
         Port::optional("calibrated_markers", "marker_offsets"),
+        Port::optional("cross_validation", "cross_validation"),
     ];
 
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
@@ -151,11 +237,22 @@ impl StageKind for Calibrate {
         let meas = p.measure(data.n_markers());
         measurement::solve::check_rows(ctx.model, &data, &meas)?;
         let (start, data, reg) = measured::start(ctx, &input, data, frame, &meas, p.register)?;
-        let mut cal = measurement::solve(&start, &data, &meas, &p.options())?;
+        let mut opts = p.options();
         let mut out = Outputs::new();
         if let Some(r) = &reg {
             out = out.note(registration_note("calibrate", r));
         }
+        if p.cv_folds > 0 {
+            let settings = cv::settings(p)?;
+            let res = cross_validate(&start, &data, &meas, &opts, &settings, p.cv_folds, p.cv_seed)?;
+            (opts.candidate, opts.prior.lambda) =
+                (res.chosen().setting.candidate, res.chosen().setting.lambda);
+            for line in cv::notes(&res, data.len(), p.cv_seed) {
+                out = out.note(line);
+            }
+            out = out.table("cross_validation", codec::encode_cross_validation(&res)?);
+        }
+        let mut cal = measurement::solve(&start, &data, &meas, &opts)?;
         if p.measurement == MeasurementKind::Markers && p.marker_frame {
             let mut est = Estimate {
                 model: cal.model.clone(),
@@ -164,7 +261,7 @@ impl StageKind for Calibrate {
             tie_tool_to_markers(&mut est)?;
             (cal.model, cal.offsets) = (est.model, est.offsets);
         }
-        for line in notes(ctx, p, data.len(), &cal, &meas) {
+        for line in notes(ctx, p, &opts, data.len(), &cal, &meas) {
             out = out.note(line);
         }
         out = out

@@ -3,6 +3,7 @@
 //! order (a test checks every one), and its decoder validates a table against the schema
 //! before reading it, so errors name the file, the row and the column.
 
+mod cross_validation;
 mod logs;
 mod plan;
 mod points;
@@ -10,6 +11,7 @@ mod poses;
 mod results;
 mod summary;
 
+pub use cross_validation::encode_cross_validation;
 pub use logs::{
     decode_dwell_poses, decode_joints, decode_tracker, encode_dwell_poses, encode_joints, encode_quarantine,
     encode_tracker,

@@ -1,0 +1,265 @@
+//! k-fold cross-validation of calibration settings (a candidate model and a prior strength
+//! λ): the poses are shuffled by a seeded ChaCha8 stream and dealt into k folds (pose i of
+//! the shuffled order goes to fold i mod k); every setting is fitted on k − 1 folds and its
+//! error measured on the fold left out. The score of a setting is the mean position error
+//! ΔP over every held-out pose (each pose is held out exactly once); the chosen setting is
+//! the one with the lowest score (ties: the earlier in the list, so list simple first).
+//!
+//! A setting that cannot be fitted on some fold (too few poses for its parameters, rank
+//! deficient) is not a candidate; its failure is reported, not hidden.
+
+use super::prior::Candidate;
+use super::solve::{CalibOptions, evaluate, solve};
+use super::{Data, Estimate, Measure};
+use crate::identification::{CalibError, DeviationSummary};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeSet;
+
+/// One calibration setting cross-validation chooses among.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Setting {
+    pub candidate: Candidate,
+    pub lambda: f64,
+}
+
+/// One (setting, fold): its training and held-out errors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FoldRow {
+    pub setting: Setting,
+    pub fold: usize,
+    pub n_params: usize,
+    pub train: DeviationSummary,
+    pub test: DeviationSummary,
+}
+
+/// The score of one setting over all folds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Score {
+    pub setting: Setting,
+    /// Mean ΔP over every held-out pose (m); NaN when a fold failed.
+    pub test_pos_m: f64,
+    /// Standard error of the per-fold mean ΔP (m).
+    pub test_pos_se_m: f64,
+    /// The first failure, when a fold could not be fitted.
+    pub failure: Option<String>,
+}
+
+/// Everything a cross-validation found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CvResult {
+    pub folds: usize,
+    pub rows: Vec<FoldRow>,
+    pub scores: Vec<Score>,
+    /// Index into `scores` of the chosen setting.
+    pub chosen: usize,
+}
+
+impl CvResult {
+    pub fn chosen(&self) -> &Score {
+        &self.scores[self.chosen]
+    }
+}
+
+/// The fold of each pose (by position in `data`): a seeded shuffle dealt round-robin.
+pub fn fold_of(n: usize, k: usize, seed: u64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for i in (1..n).rev() {
+        let j = rng.random_range(0..=i);
+        order.swap(i, j);
+    }
+    let mut fold = vec![0; n];
+    for (pos, &i) in order.iter().enumerate() {
+        fold[i] = pos % k.max(1);
+    }
+    fold
+}
+
+/// The poses of `data` in (`inside` = true) or out of fold `f`.
+fn part(data: &Data, fold: &[usize], f: usize, inside: bool) -> Data {
+    let ids: BTreeSet<i64> = (0..data.len())
+        .filter(|&i| (fold[i] == f) == inside)
+        .map(|i| data.pose_id(i))
+        .collect();
+    data.subset(&ids)
+}
+
+/// Cross-validates `settings` (see the module docs) from `start` with options `base` (its
+/// candidate and λ are replaced by each setting's). Errors only when no setting can be
+/// fitted on every fold, or for fewer than 2 folds or fewer poses than folds.
+pub fn cross_validate(
+    start: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    base: &CalibOptions,
+    settings: &[Setting],
+    k: usize,
+    seed: u64,
+) -> Result<CvResult, CalibError> {
+    if k < 2 || data.len() < k {
+        return Err(CalibError::CrossValidation(format!(
+            "{k} folds of {} poses: need at least 2 folds and a pose per fold",
+            data.len()
+        )));
+    }
+    let fold = fold_of(data.len(), k, seed);
+    let mut rows = Vec::new();
+    let mut scores = Vec::new();
+    for &setting in settings {
+        let mut opts = base.clone();
+        opts.candidate = setting.candidate;
+        opts.prior.lambda = setting.lambda;
+        let (mut devs, mut fold_means, mut failure) = (Vec::new(), Vec::new(), None);
+        for f in 0..k {
+            let (train, test) = (part(data, &fold, f, false), part(data, &fold, f, true));
+            match solve(start, &train, meas, &opts) {
+                Ok(cal) => {
+                    let est = Estimate {
+                        model: cal.model,
+                        offsets: cal.offsets,
+                    };
+                    let d = evaluate(&est, &test);
+                    let test_s = DeviationSummary::from_deviations(&d);
+                    fold_means.push(test_s.mean_pos_m);
+                    devs.extend(d);
+                    rows.push(FoldRow {
+                        setting,
+                        fold: f,
+                        n_params: cal.n_params,
+                        train: DeviationSummary::from_deviations(&evaluate(&est, &train)),
+                        test: test_s,
+                    });
+                }
+                Err(e) => {
+                    failure.get_or_insert(format!("fold {}: {e}", f + 1));
+                }
+            }
+        }
+        let (mean, se) = if failure.is_some() {
+            (f64::NAN, f64::NAN)
+        } else {
+            let m = fold_means.iter().sum::<f64>() / k as f64;
+            let var = fold_means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1) as f64;
+            (
+                DeviationSummary::from_deviations(&devs).mean_pos_m,
+                (var / k as f64).sqrt(),
+            )
+        };
+        scores.push(Score {
+            setting,
+            test_pos_m: mean,
+            test_pos_se_m: se,
+            failure,
+        });
+    }
+    let chosen = (0..scores.len())
+        .filter(|&i| scores[i].test_pos_m.is_finite())
+        .min_by(|&a, &b| {
+            scores[a]
+                .test_pos_m
+                .total_cmp(&scores[b].test_pos_m)
+                .then(a.cmp(&b))
+        })
+        .ok_or_else(|| {
+            CalibError::CrossValidation(format!(
+                "no setting could be fitted on every fold ({})",
+                scores.first().and_then(|s| s.failure.clone()).unwrap_or_default()
+            ))
+        })?;
+    Ok(CvResult {
+        folds: k,
+        rows,
+        scores,
+        chosen,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identification::Measurement;
+    use crate::identification::tests::pa10;
+    use crate::measurement::MeasurementKind;
+    use crate::model::Model;
+    use crate::sim;
+
+    fn noisy_poses(actual: &Model, n: usize, seed: u64, pos_std_m: f64) -> Data {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let home = sim::paper_home_pose();
+        let noise = sim::MeasurementNoise {
+            pos_std_m,
+            rot_std_rad: 1e-4,
+        };
+        Data::Poses(
+            (0..n)
+                .map(|i| {
+                    let q = sim::random_joints_near(&mut rng, actual, &home, 15f64.to_radians());
+                    let t = sim::add_noise(&mut rng, &actual.fk_unchecked(&q).end, &noise);
+                    Measurement {
+                        pose_id: 10 + i as i64,
+                        q,
+                        t_meas: t,
+                    }
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn folds_are_even_seeded_and_cover_every_pose() {
+        let f = fold_of(23, 5, 3);
+        assert_eq!(f, fold_of(23, 5, 3));
+        assert_ne!(f, fold_of(23, 5, 4));
+        for k in 0..5 {
+            let c = f.iter().filter(|&&x| x == k).count();
+            assert!(c == 4 || c == 5, "fold {k}: {c}");
+        }
+    }
+
+    /// Base and tool errors only, 1 mm noise, 5 poses: the full model cannot be fitted on
+    /// the 4 training poses of a fold without a prior (24 rows, 34 parameters);
+    /// cross-validation reports that, holds every pose out once per setting and chooses
+    /// the lowest held-out error.
+    #[test]
+    fn cross_validation_chooses_the_lowest_held_out_error() {
+        let nominal = pa10();
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut actual = nominal.clone();
+        for f in [0, 7] {
+            actual.frames[f] = sim::perturb_frame(&actual.frames[f], &mut rng, 0.01, 0.03);
+        }
+        let data = noisy_poses(&actual, 5, 1, 1e-3);
+        let meas = Measure::new(MeasurementKind::Pose, 0);
+        let settings: Vec<Setting> = Candidate::ALL
+            .iter()
+            .flat_map(|&candidate| [0.0, 1e-6].map(|lambda| Setting { candidate, lambda }))
+            .collect();
+        let start = Estimate::of(&nominal);
+        let cv = cross_validate(&start, &data, &meas, &CalibOptions::default(), &settings, 5, 1).unwrap();
+        assert_eq!(cv.scores.len(), 6);
+        let full_plain = &cv.scores[4];
+        assert!(
+            full_plain
+                .failure
+                .as_deref()
+                .is_some_and(|f| f.contains("fold 1")),
+            "{full_plain:?}"
+        );
+        let best = cv
+            .scores
+            .iter()
+            .filter(|s| s.test_pos_m.is_finite())
+            .map(|s| s.test_pos_m)
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(cv.chosen().test_pos_m, best);
+        for s in cv.scores.iter().filter(|s| s.failure.is_none()) {
+            let rows: Vec<&FoldRow> = cv.rows.iter().filter(|r| r.setting == s.setting).collect();
+            assert_eq!(rows.len(), 5);
+            assert_eq!(rows.iter().map(|r| r.test.n_poses).sum::<usize>(), 5);
+            assert!(rows.iter().all(|r| r.train.n_poses == 4));
+        }
+        let e = cross_validate(&start, &data, &meas, &CalibOptions::default(), &settings, 1, 1).unwrap_err();
+        assert!(e.to_string().contains("at least 2 folds"), "{e}");
+    }
+}
