@@ -23,7 +23,9 @@ pub mod kinds;
 pub mod markers;
 pub mod prior;
 pub mod register;
+pub mod robust;
 pub mod solve;
+pub mod uncertainty;
 pub mod unknowns;
 
 pub use kinds::{Observed, deviation_of};

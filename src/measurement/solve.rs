@@ -19,6 +19,7 @@
 
 use super::kinds::{Observed, deviation_of};
 use super::prior::{Candidate, Prior};
+use super::robust::{Loss, residual_norms};
 use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
 use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
 use crate::lie::Twist;
@@ -40,6 +41,8 @@ pub struct CalibOptions {
     pub candidate: Candidate,
     /// A prior on the parameters' change from the start (default: off, λ = 0).
     pub prior: Prior,
+    /// Loss: l2 (the paper's), or Huber / Cauchy by IRLS ([`super::robust`]).
+    pub loss: Loss,
 }
 
 impl Default for CalibOptions {
@@ -51,6 +54,7 @@ impl Default for CalibOptions {
             damping: true,
             candidate: Candidate::Full,
             prior: Prior::default(),
+            loss: Loss::L2,
         }
     }
 }
@@ -98,6 +102,13 @@ pub struct Calibration {
     pub converged: bool,
     /// Iterations whose step needed Levenberg–Marquardt damping.
     pub damped_steps: usize,
+    /// Robust loss: each pose's (pose_id, final IRLS weight, residual norm); empty for l2.
+    pub pose_weights: Vec<(i64, f64, f64)>,
+    /// Covariance of the estimated parameters σ̂² (JᵀJ)⁻¹ (augmented with a prior; NaN when
+    /// singular), in the order of `parameters`.
+    pub covariance: DMatrix<f64>,
+    /// σ̂²: the variance of one weighted residual row.
+    pub residual_variance: f64,
 }
 
 /// The same type under its generic name.
@@ -172,6 +183,7 @@ fn stacked_system(
     data: &Data,
     meas: &Measure,
     unk: &Unknowns,
+    w: Option<&[f64]>,
 ) -> (DMatrix<f64>, DVector<f64>) {
     let (m, r) = (unk.len(), meas.rows());
     let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
@@ -188,13 +200,14 @@ fn stacked_system(
             Observed::Pose(_) => None,
         };
         meas.jacobian_into(est, &fk, seen, unk, &mut kb, &mut jb);
+        let sw = w.map_or(1.0, |w| w[i].sqrt());
         for rr in 0..r {
             if seen.is_some_and(|p| p.get(rr / 3).is_none_or(|x| x.is_none())) {
                 continue;
             }
-            b[row] = rb[rr];
+            b[row] = sw * rb[rr];
             for k in 0..m {
-                a[(row, k)] = jb[rr * m + k];
+                a[(row, k)] = sw * jb[rr * m + k];
             }
             row += 1;
         }
@@ -202,13 +215,13 @@ fn stacked_system(
     (a, b)
 }
 
-/// ‖r‖² of the estimate.
-fn cost(est: &Estimate, data: &Data, meas: &Measure) -> f64 {
+/// ‖r‖² of the estimate (Σ w_i ‖r_i‖² with IRLS weights).
+fn cost(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]>) -> f64 {
     let mut rb = vec![0.0; meas.rows()];
     (0..data.len())
         .map(|i| {
             meas.residual_into(est, &est.model.fk_unchecked(data.q(i)), data.observed(i), &mut rb);
-            rb.iter().map(|x| x * x).sum::<f64>()
+            w.map_or(1.0, |w| w[i]) * rb.iter().map(|x| x * x).sum::<f64>()
         })
         .sum()
 }
@@ -239,6 +252,7 @@ impl PriorRows<'_> {
 }
 
 /// Levenberg–Marquardt: the first λ whose step lowers the cost below `c0`, or None.
+#[allow(clippy::too_many_arguments)]
 fn damped_step(
     est: &Estimate,
     data: &Data,
@@ -249,6 +263,7 @@ fn damped_step(
     c0: f64,
     lambda_scale: &mut f64,
     prior: Option<&PriorRows>,
+    w: Option<&[f64]>,
 ) -> Option<(Estimate, DVector<f64>)> {
     let h = a.transpose() * a;
     let g = a.transpose() * b;
@@ -265,7 +280,7 @@ fn damped_step(
             let delta = ch.solve(&g);
             let mut cand = est.clone();
             unk.apply(&mut cand, delta.as_slice());
-            if cost(&cand, data, meas) + prior.map_or(0.0, |p| p.cost(&delta)) < c0 {
+            if cost(&cand, data, meas, w) + prior.map_or(0.0, |p| p.cost(&delta)) < c0 {
                 *lambda_scale = (lambda / dmax / 10.0).max(1e-12);
                 return Some((cand, delta));
             }
@@ -322,7 +337,8 @@ pub fn solve(
     let (mut converged, mut rank, mut damped_steps) = (false, 0, 0);
     let mut lambda_scale = 1e-4;
     for it in 1..=opts.max_iterations {
-        let (a, b) = stacked_system(&est, data, meas, &unk);
+        let w = opts.loss.weights(&residual_norms(&est, data, meas));
+        let (a, b) = stacked_system(&est, data, meas, &unk, w.as_deref());
         let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
         let (a, b) = match &prior {
             Some(p) => p.augment(a, b),
@@ -349,19 +365,10 @@ pub fn solve(
         let mut step = delta;
         if opts.damping {
             let c0 = b.norm_squared();
-            let c1 = cost(&next, data, meas) + prior.as_ref().map_or(0.0, |p| p.cost(&step));
+            let c1 = cost(&next, data, meas, w.as_deref()) + prior.as_ref().map_or(0.0, |p| p.cost(&step));
             if !(c1 <= c0 * (1.0 + 1e-9)) {
-                match damped_step(
-                    &est,
-                    data,
-                    meas,
-                    &unk,
-                    &a,
-                    &b,
-                    c0,
-                    &mut lambda_scale,
-                    prior.as_ref(),
-                ) {
+                let (p, w) = (prior.as_ref(), w.as_deref());
+                match damped_step(&est, data, meas, &unk, &a, &b, c0, &mut lambda_scale, p, w) {
                     Some((cand, d)) => {
                         (next, step) = (cand, d);
                         damped_steps += 1;
@@ -395,7 +402,16 @@ pub fn solve(
         }
     }
     let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
-    let parameters = parameter_estimates(start, &est, data, meas, &unk, prior.as_ref());
+    let norms = residual_norms(&est, data, meas);
+    let w = opts.loss.weights(&norms);
+    let (parameters, covariance, residual_variance) =
+        parameter_estimates(start, &est, data, meas, &unk, prior.as_ref(), w.as_deref());
+    let pose_weights = match &w {
+        Some(w) => (0..data.len())
+            .map(|i| (data.pose_id(i), w[i], norms[i]))
+            .collect(),
+        None => Vec::new(),
+    };
     Ok(Calibration {
         model: est.model,
         offsets: est.offsets,
@@ -405,6 +421,9 @@ pub fn solve(
         parameters,
         converged,
         damped_steps,
+        pose_weights,
+        covariance,
+        residual_variance,
     })
 }
 
@@ -420,7 +439,7 @@ pub fn calibrate(
 
 /// Totals per parameter — log(T_start⁻¹ T_cal) of the frames, the offsets' changes — and
 /// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
-/// calibrated estimate. With a prior, J is the augmented [J; diag(w)] (the MAP estimate's
+/// calibrated estimate, and the covariance σ̂² (JᵀJ)⁻¹ with σ̂². With a prior, J is the augmented [J; diag(w)] (the MAP estimate's
 /// covariance σ̂² (JᵀJ + λ diag(1/σ²))⁻¹) and σ̂² counts the measurement rows only.
 fn parameter_estimates(
     start: &Estimate,
@@ -429,8 +448,9 @@ fn parameter_estimates(
     meas: &Measure,
     unk: &Unknowns,
     prior: Option<&PriorRows>,
-) -> Vec<ParameterEstimate> {
-    let (a, b) = stacked_system(cal, data, meas, unk);
+    w: Option<&[f64]>,
+) -> (Vec<ParameterEstimate>, DMatrix<f64>, f64) {
+    let (a, b) = stacked_system(cal, data, meas, unk, w);
     let m = unk.len();
     let n_meas = a.nrows();
     let dof = n_meas.saturating_sub(m);
@@ -466,6 +486,13 @@ fn parameter_estimates(
             .collect(),
         None => vec![f64::NAN; m],
     };
+    let covariance = match &svd.v_t {
+        Some(vt) if svd.singular_values.iter().all(|s| *s > 0.0) => {
+            let inv = DMatrix::from_diagonal(&svd.singular_values.map(|s| 1.0 / (s * s)));
+            vt.transpose() * inv * vt * sigma2
+        }
+        _ => DMatrix::from_element(m, m, f64::NAN),
+    };
     let totals: Vec<Twist> = start
         .model
         .frames
@@ -478,7 +505,7 @@ fn parameter_estimates(
         Data::Poses(_) => Vec::new(),
     };
     let tool = start.model.n_joints();
-    (0..m)
+    let parameters = (0..m)
         .map(|k| {
             let (frame, component, value) = if k < unk.frames.len() {
                 let (f, c) = unk.frames.columns[k];
@@ -495,7 +522,8 @@ fn parameter_estimates(
                 std: (sigma2 * var_diag[k]).sqrt(),
             }
         })
-        .collect()
+        .collect();
+    (parameters, covariance, sigma2)
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::measurement::cv::cross_validate;
 use crate::measurement::markers::tie_tool_to_markers;
 use crate::measurement::prior::{Candidate, Prior};
+use crate::measurement::robust::Loss;
 use crate::measurement::{self, CalibOptions, Calibration, Data, Estimate, Measure, MeasurementKind};
 use crate::table::codec;
 
@@ -32,6 +33,7 @@ crate::stage_params! {
         prior_link_m: f64 = 0.002 => "prior 1σ of the link frames' translation (m): tight, machined within drawing tolerances",
         prior_link_rad: f64 = 0.002 => "prior 1σ of the link frames' rotation (rad)",
         prior_marker_m: f64 = 0.1 => "prior 1σ of each marker offset coordinate (m; markers)",
+        loss: Loss = Loss::L2 => "l2 (plain least squares, the paper's), huber or cauchy (IRLS: each pose weighted by its residual against the median; see poses weighted down in the summary)",
         cv_folds: usize = 0 => "k-fold cross-validation over cv_candidates × cv_lambdas, choosing the setting with the lowest held-out position error, then refitting on every pose; 0 = off (candidate and prior_lambda are used)",
         cv_seed: u64 = 1 => "seed of the shuffle that deals the poses into folds",
         cv_candidates: Vec<String> = vec!["base_tool".into(), "offsets_base_tool".into(), "full".into()] => "candidate models cross-validation chooses among",
@@ -40,6 +42,7 @@ crate::stage_params! {
 }
 
 crate::param_value_via_str!(Candidate, |x| x.name());
+crate::param_value_via_str!(Loss, |x| x.name());
 
 impl Check for CalibrateParams {
     fn check(&self) -> Result<(), ParamError> {
@@ -99,6 +102,7 @@ impl CalibrateParams {
             damping: self.damping,
             candidate: self.candidate,
             prior: self.prior(),
+            loss: self.loss,
             ..CalibOptions::default()
         }
     }
@@ -180,6 +184,21 @@ fn notes(
             p.prior_tool_rad,
             p.prior_link_m,
             p.prior_link_rad
+        ));
+    }
+    if !cal.pose_weights.is_empty() {
+        let mut low: Vec<&(i64, f64, f64)> = cal.pose_weights.iter().filter(|w| w.1 < 0.5).collect();
+        low.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let list: Vec<String> = low
+            .iter()
+            .map(|(id, w, e)| format!("pose {id} (weight {w:.3}, residual norm {e:.3e})"))
+            .collect();
+        lines.push(format!(
+            "calibrate: {} loss: {} of {n} poses weighted below 0.5{}{}",
+            opts.loss,
+            low.len(),
+            if list.is_empty() { "" } else { ": " },
+            list.join(", ")
         ));
     }
     lines.extend([

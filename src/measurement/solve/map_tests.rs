@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::identification::tests::pa10;
+use crate::measurement::robust::Loss;
 use crate::sim;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -143,4 +144,39 @@ fn the_prior_shrinks_the_links_towards_the_start() {
     );
     assert_eq!(few.n_params, 34);
     assert!(few.parameters.iter().all(|p| p.value.is_finite()));
+}
+
+/// One pose 30 mm off: plain least squares spreads it over the model; Huber and Cauchy
+/// (IRLS) keep the model near the clean fit and give that pose the lowest weight.
+#[test]
+fn a_robust_loss_isolates_an_outlier_pose() {
+    let nominal = pa10();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let actual = sim::perturb_model(&nominal, &mut rng, &sim::ErrorProfile::default());
+    let noise = sim::MeasurementNoise {
+        pos_std_m: 2e-4,
+        rot_std_rad: 2e-4,
+    };
+    let mut data = poses(&actual, 40, 5, Some(&noise));
+    data[17].t_meas.trans.x += 0.03;
+    let ver = poses(&actual, 40, 6, None);
+    let plain = fit(&nominal, &data, &CalibOptions::default());
+    assert!(plain.pose_weights.is_empty());
+    let l2 = ver_pos(&plain.model, &ver);
+    for loss in [Loss::Huber, Loss::Cauchy] {
+        let c = fit(
+            &nominal,
+            &data,
+            &CalibOptions {
+                loss,
+                max_iterations: 30,
+                ..CalibOptions::default()
+            },
+        );
+        let e = ver_pos(&c.model, &ver);
+        assert!(e < 0.5 * l2, "{loss}: {e} vs l2 {l2}");
+        let low = c.pose_weights.iter().min_by(|a, b| a.1.total_cmp(&b.1)).unwrap();
+        assert_eq!(low.0, 17, "{loss}: {low:?}");
+        assert!(low.1 < 0.2 && low.2 > 0.02, "{loss}: {low:?}");
+    }
 }
