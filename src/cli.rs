@@ -267,6 +267,32 @@ pub enum BenchWhat {
     /// their floors, and `pose` vs `pose_twist` on a 6D session with 0.3° orientation error
     /// per pose and about 2 mm of unmodelled error.
     Kinds(BenchKindsArgs),
+    /// Held-out accuracy on small sets (15, 20, 30 poses) of simulated sessions with low and
+    /// paper-like unmodelled errors: full fit, each named candidate, MAP, cross-validated.
+    Accuracy(BenchAccuracyArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchAccuracyArgs {
+    /// Scratch folder (removed afterwards unless --keep).
+    #[arg(long, default_value = "out/bench-accuracy")]
+    pub dir: PathBuf,
+    #[arg(long)]
+    pub keep: bool,
+    /// Sessions (robots) per error level; seeds seed, seed+1, …
+    #[arg(long, default_value_t = 3)]
+    pub seeds: usize,
+    #[arg(long, default_value_t = 41)]
+    pub seed: u64,
+    /// Dwell poses per session.
+    #[arg(long, default_value_t = 80)]
+    pub poses: usize,
+    /// Training-set sizes.
+    #[arg(long, value_delimiter = ',', default_values_t = [15usize, 20, 30])]
+    pub sizes: Vec<usize>,
+    /// Random training sets per session and size.
+    #[arg(long, default_value_t = 3)]
+    pub sets: usize,
 }
 
 #[derive(Args, Debug)]

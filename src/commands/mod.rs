@@ -1,8 +1,9 @@
 //! Subcommand implementations, one file per family: [`run`] (pipelines and fleets),
 //! [`stage`] (the single-stage commands, which run the stage kinds), [`sim`] (simulate,
-//! roundtrip), [`bench`] and [`bench_kinds`] (benchmarks) and [`inspect`] (stages, tables, schema).
+//! roundtrip), [`bench`], [`bench_kinds`] and [`bench_accuracy`] (benchmarks) and [`inspect`] (stages, tables, schema).
 
 mod bench;
+mod bench_accuracy;
 mod bench_kinds;
 mod inspect;
 pub mod model;
@@ -37,6 +38,7 @@ pub fn run(cli: Cli) -> Result<()> {
             BenchWhat::Select(a) => bench::select(a),
             BenchWhat::Plan(a) => bench::plan(a),
             BenchWhat::Kinds(a) => bench_kinds::kinds(a),
+            BenchWhat::Accuracy(a) => bench_accuracy::accuracy(a),
         },
     }
 }

@@ -109,6 +109,9 @@ pub struct Calibration {
     pub covariance: DMatrix<f64>,
     /// σ̂²: the variance of one weighted residual row.
     pub residual_variance: f64,
+    /// σ_e²: the variance of one position coordinate's residual (m²), Σ ΔP_i² / (3N) scaled
+    /// by rows / (rows − m) for the parameters fitted.
+    pub position_variance: f64,
 }
 
 /// The same type under its generic name.
@@ -404,8 +407,17 @@ pub fn solve(
     let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
     let norms = residual_norms(&est, data, meas);
     let w = opts.loss.weights(&norms);
-    let (parameters, covariance, residual_variance) =
-        parameter_estimates(start, &est, data, meas, &unk, prior.as_ref(), w.as_deref());
+    let (parameters, covariance, residual_variance) = parameter_estimates(
+        start,
+        &est,
+        data,
+        meas,
+        &unk,
+        prior.as_ref(),
+        w.as_deref(),
+        opts.prior.lambda,
+    );
+    let position_variance = position_variance(&est, data, meas, m);
     let pose_weights = match &w {
         Some(w) => (0..data.len())
             .map(|i| (data.pose_id(i), w[i], norms[i]))
@@ -424,7 +436,67 @@ pub fn solve(
         pose_weights,
         covariance,
         residual_variance,
+        position_variance,
     })
+}
+
+/// The parameters' covariance with a residual variance per block of rows: (AₛᵀAₛ)⁻¹, Aₛ the
+/// rows of `a` divided by σ̂ of their block (position rows, orientation rows: rows 0–2 and
+/// 3–5 of each 6D pose; all rows of point kinds) and prior rows by √λ (so they become
+/// 1/σ_k: the prior's own scale). Units differ between blocks (m, rad), so one σ̂² for all
+/// rows would mis-scale both. NaN when singular.
+fn block_covariance(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    n_meas: usize,
+    meas: &Measure,
+    lambda: f64,
+) -> DMatrix<f64> {
+    let m = a.ncols();
+    let nan = DMatrix::from_element(m, m, f64::NAN);
+    let Ok(d) = a.clone().svd(true, true).solve(b, 0.0) else {
+        return nan;
+    };
+    let res = b - a * &d;
+    let block = |r: usize| meas.kind.is_6d() && r % 6 >= 3;
+    let mut var = [0.0f64; 2];
+    let mut cnt = [0usize; 2];
+    for r in 0..n_meas {
+        let k = block(r) as usize;
+        var[k] += res[r] * res[r];
+        cnt[k] += 1;
+    }
+    let scale = n_meas as f64 / n_meas.saturating_sub(m).max(1) as f64;
+    let sd: Vec<f64> = (0..2)
+        .map(|k| (var[k] / cnt[k].max(1) as f64 * scale).sqrt())
+        .collect();
+    let mut s = a.clone();
+    for r in 0..a.nrows() {
+        let f = if r < n_meas {
+            sd[block(r) as usize]
+        } else {
+            // prior rows are √λ/σ_k; dividing by √λ leaves 1/σ_k
+            lambda.sqrt()
+        };
+        if !(f > 0.0) {
+            return nan;
+        }
+        for c in 0..m {
+            s[(r, c)] /= f;
+        }
+    }
+    (s.transpose() * s).try_inverse().unwrap_or(nan)
+}
+
+/// σ_e² of [`Calibration::position_variance`].
+fn position_variance(est: &Estimate, data: &Data, meas: &Measure, m: usize) -> f64 {
+    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
+    let sq: f64 = evaluate(est, data).iter().map(|d| d.pos_m * d.pos_m).sum();
+    if rows > m && !data.is_empty() {
+        sq / (3 * data.len()) as f64 * rows as f64 / (rows - m) as f64
+    } else {
+        f64::NAN
+    }
 }
 
 /// The paper's calibration: 6D poses, eq. (5)'s residual, unit weights, no registration.
@@ -441,6 +513,7 @@ pub fn calibrate(
 /// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
 /// calibrated estimate, and the covariance σ̂² (JᵀJ)⁻¹ with σ̂². With a prior, J is the augmented [J; diag(w)] (the MAP estimate's
 /// covariance σ̂² (JᵀJ + λ diag(1/σ²))⁻¹) and σ̂² counts the measurement rows only.
+#[allow(clippy::too_many_arguments)]
 fn parameter_estimates(
     start: &Estimate,
     cal: &Estimate,
@@ -449,6 +522,7 @@ fn parameter_estimates(
     unk: &Unknowns,
     prior: Option<&PriorRows>,
     w: Option<&[f64]>,
+    lambda: f64,
 ) -> (Vec<ParameterEstimate>, DMatrix<f64>, f64) {
     let (a, b) = stacked_system(cal, data, meas, unk, w);
     let m = unk.len();
@@ -486,13 +560,7 @@ fn parameter_estimates(
             .collect(),
         None => vec![f64::NAN; m],
     };
-    let covariance = match &svd.v_t {
-        Some(vt) if svd.singular_values.iter().all(|s| *s > 0.0) => {
-            let inv = DMatrix::from_diagonal(&svd.singular_values.map(|s| 1.0 / (s * s)));
-            vt.transpose() * inv * vt * sigma2
-        }
-        _ => DMatrix::from_element(m, m, f64::NAN),
-    };
+    let covariance = block_covariance(&a, &b, n_meas, meas, lambda);
     let totals: Vec<Twist> = start
         .model
         .frames

@@ -2,8 +2,9 @@
 //! covariance σ̂² (JᵀJ)⁻¹ of the calibration and J_p(q) the 3 × m Jacobian of the tool
 //! point's position (the first measured point for point kinds) at joints q,
 //!   C(q) = J_p(q) Σ J_p(q)ᵀ + σ_e² I₃,   σ_P(q) = sqrt(trace C(q)),
-//! σ_e² = σ̂² / w_p² the variance of one unweighted position row (what no parameter
-//! explains: unmodelled errors and noise). σ_P is the RMS of the predicted position error
+//! σ_e² the variance of one position coordinate's residual after the fit
+//! ([`Calibration::position_variance`]: what no parameter explains, unmodelled errors and
+//! noise). σ_P is the RMS of the predicted position error
 //! ‖ΔP‖; an error inside 2σ_P holds with 95 % (one dominant direction) to 99 % (isotropic)
 //! probability for Gaussian errors.
 
@@ -29,8 +30,7 @@ pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate
     pos.jacobian_into(&est, &fk, None, &unk, &mut kb, &mut jb);
     let jp = DMatrix::from_row_slice(3, m, &jb[..3 * m]);
     let c = &jp * &cal.covariance * jp.transpose();
-    let sigma_e2 = cal.residual_variance / (meas.weight_position * meas.weight_position);
-    (c.trace() + 3.0 * sigma_e2).sqrt()
+    (c.trace() + 3.0 * cal.position_variance).sqrt()
 }
 
 #[cfg(test)]
