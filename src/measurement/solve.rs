@@ -350,16 +350,7 @@ pub fn solve(
         let svd = a.clone().svd(true, true);
         let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
         rank = r;
-        if r < m && !meas.kind.is_6d() && super::unknowns::on_last_axis(&est.model, &est.offsets, 1e-3) {
-            return Err(CalibError::PointsOnLastAxis);
-        }
-        if r < m {
-            return Err(CalibError::RankDeficient {
-                rank: r,
-                required: m,
-                poses: data.len(),
-            });
-        }
+        check_rank(r, m, &est, data, meas)?;
         let delta = svd
             .solve(&b, 0.0)
             .map_err(|_| CalibError::Diverged { iteration: it })?;
@@ -404,7 +395,70 @@ pub fn solve(
             break;
         }
     }
-    let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
+    let progress = Progress {
+        iterations,
+        rank,
+        converged,
+        damped_steps,
+    };
+    Ok(finish(
+        start,
+        est,
+        data,
+        meas,
+        &unk,
+        opts,
+        weights.as_ref(),
+        &acc,
+        progress,
+    ))
+}
+
+/// Full rank, or why not (points on the last joint's axis, or too few distinct poses).
+fn check_rank(r: usize, m: usize, est: &Estimate, data: &Data, meas: &Measure) -> Result<(), CalibError> {
+    if r < m && !meas.kind.is_6d() && super::unknowns::on_last_axis(&est.model, &est.offsets, 1e-3) {
+        return Err(CalibError::PointsOnLastAxis);
+    }
+    if r < m {
+        return Err(CalibError::RankDeficient {
+            rank: r,
+            required: m,
+            poses: data.len(),
+        });
+    }
+    Ok(())
+}
+
+/// What the iteration of [`solve`] ended with.
+struct Progress {
+    iterations: Vec<IterationRecord>,
+    rank: usize,
+    converged: bool,
+    damped_steps: usize,
+}
+
+/// The calibration from the final estimate: parameters and their covariance, the robust
+/// weights, the residual variances.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    start: &Estimate,
+    est: Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: &Unknowns,
+    opts: &CalibOptions,
+    weights: Option<&DVector<f64>>,
+    acc: &DVector<f64>,
+    progress: Progress,
+) -> Calibration {
+    let m = unk.len();
+    let Progress {
+        iterations,
+        rank,
+        converged,
+        damped_steps,
+    } = progress;
+    let prior = weights.map(|w| PriorRows { w, acc });
     let norms = residual_norms(&est, data, meas);
     let w = opts.loss.weights(&norms);
     let (parameters, covariance, residual_variance) = parameter_estimates(
@@ -412,19 +466,19 @@ pub fn solve(
         &est,
         data,
         meas,
-        &unk,
+        unk,
         prior.as_ref(),
         w.as_deref(),
         opts.prior.lambda,
     );
-    let position_variance = position_variance(&est, data, meas, m);
+    let position_variance = super::uncertainty::position_variance(&est, data, meas, m);
     let pose_weights = match &w {
         Some(w) => (0..data.len())
             .map(|i| (data.pose_id(i), w[i], norms[i]))
             .collect(),
         None => Vec::new(),
     };
-    Ok(Calibration {
+    Calibration {
         model: est.model,
         offsets: est.offsets,
         iterations,
@@ -437,65 +491,6 @@ pub fn solve(
         covariance,
         residual_variance,
         position_variance,
-    })
-}
-
-/// The parameters' covariance with a residual variance per block of rows: (AₛᵀAₛ)⁻¹, Aₛ the
-/// rows of `a` divided by σ̂ of their block (position rows, orientation rows: rows 0–2 and
-/// 3–5 of each 6D pose; all rows of point kinds) and prior rows by √λ (so they become
-/// 1/σ_k: the prior's own scale). Units differ between blocks (m, rad), so one σ̂² for all
-/// rows would mis-scale both. NaN when singular.
-fn block_covariance(
-    a: &DMatrix<f64>,
-    b: &DVector<f64>,
-    n_meas: usize,
-    meas: &Measure,
-    lambda: f64,
-) -> DMatrix<f64> {
-    let m = a.ncols();
-    let nan = DMatrix::from_element(m, m, f64::NAN);
-    let Ok(d) = a.clone().svd(true, true).solve(b, 0.0) else {
-        return nan;
-    };
-    let res = b - a * &d;
-    let block = |r: usize| meas.kind.is_6d() && r % 6 >= 3;
-    let mut var = [0.0f64; 2];
-    let mut cnt = [0usize; 2];
-    for r in 0..n_meas {
-        let k = block(r) as usize;
-        var[k] += res[r] * res[r];
-        cnt[k] += 1;
-    }
-    let scale = n_meas as f64 / n_meas.saturating_sub(m).max(1) as f64;
-    let sd: Vec<f64> = (0..2)
-        .map(|k| (var[k] / cnt[k].max(1) as f64 * scale).sqrt())
-        .collect();
-    let mut s = a.clone();
-    for r in 0..a.nrows() {
-        let f = if r < n_meas {
-            sd[block(r) as usize]
-        } else {
-            // prior rows are √λ/σ_k; dividing by √λ leaves 1/σ_k
-            lambda.sqrt()
-        };
-        if !(f > 0.0) {
-            return nan;
-        }
-        for c in 0..m {
-            s[(r, c)] /= f;
-        }
-    }
-    (s.transpose() * s).try_inverse().unwrap_or(nan)
-}
-
-/// σ_e² of [`Calibration::position_variance`].
-fn position_variance(est: &Estimate, data: &Data, meas: &Measure, m: usize) -> f64 {
-    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
-    let sq: f64 = evaluate(est, data).iter().map(|d| d.pos_m * d.pos_m).sum();
-    if rows > m && !data.is_empty() {
-        sq / (3 * data.len()) as f64 * rows as f64 / (rows - m) as f64
-    } else {
-        f64::NAN
     }
 }
 
@@ -560,7 +555,7 @@ fn parameter_estimates(
             .collect(),
         None => vec![f64::NAN; m],
     };
-    let covariance = block_covariance(&a, &b, n_meas, meas, lambda);
+    let covariance = super::uncertainty::block_covariance(&a, &b, n_meas, meas, lambda);
     let totals: Vec<Twist> = start
         .model
         .frames

@@ -8,9 +8,11 @@
 //! ‖ΔP‖; an error inside 2σ_P holds with 95 % (one dominant direction) to 99 % (isotropic)
 //! probability for Gaussian errors.
 
+use super::Data;
 use super::prior::Candidate;
+use super::solve::evaluate;
 use super::{Calibration, Estimate, Measure, MeasurementKind};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 /// σ_P at joints `q` for a calibration made with `meas` and `candidate` (see the module docs).
 pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate, q: &[f64]) -> f64 {
@@ -31,6 +33,65 @@ pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate
     let jp = DMatrix::from_row_slice(3, m, &jb[..3 * m]);
     let c = &jp * &cal.covariance * jp.transpose();
     (c.trace() + 3.0 * cal.position_variance).sqrt()
+}
+
+/// The parameters' covariance with a residual variance per block of rows: (AₛᵀAₛ)⁻¹, Aₛ the
+/// rows of `a` divided by σ̂ of their block (position rows, orientation rows: rows 0–2 and
+/// 3–5 of each 6D pose; all rows of point kinds) and prior rows by √λ (so they become
+/// 1/σ_k: the prior's own scale). Units differ between blocks (m, rad), so one σ̂² for all
+/// rows would mis-scale both. NaN when singular.
+pub(super) fn block_covariance(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    n_meas: usize,
+    meas: &Measure,
+    lambda: f64,
+) -> DMatrix<f64> {
+    let m = a.ncols();
+    let nan = DMatrix::from_element(m, m, f64::NAN);
+    let Ok(d) = a.clone().svd(true, true).solve(b, 0.0) else {
+        return nan;
+    };
+    let res = b - a * &d;
+    let block = |r: usize| meas.kind.is_6d() && r % 6 >= 3;
+    let mut var = [0.0f64; 2];
+    let mut cnt = [0usize; 2];
+    for r in 0..n_meas {
+        let k = block(r) as usize;
+        var[k] += res[r] * res[r];
+        cnt[k] += 1;
+    }
+    let scale = n_meas as f64 / n_meas.saturating_sub(m).max(1) as f64;
+    let sd: Vec<f64> = (0..2)
+        .map(|k| (var[k] / cnt[k].max(1) as f64 * scale).sqrt())
+        .collect();
+    let mut s = a.clone();
+    for r in 0..a.nrows() {
+        let f = if r < n_meas {
+            sd[block(r) as usize]
+        } else {
+            // prior rows are √λ/σ_k; dividing by √λ leaves 1/σ_k
+            lambda.sqrt()
+        };
+        if !(f > 0.0) {
+            return nan;
+        }
+        for c in 0..m {
+            s[(r, c)] /= f;
+        }
+    }
+    (s.transpose() * s).try_inverse().unwrap_or(nan)
+}
+
+/// σ_e² of [`super::Calibration::position_variance`].
+pub(super) fn position_variance(est: &Estimate, data: &Data, meas: &Measure, m: usize) -> f64 {
+    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
+    let sq: f64 = evaluate(est, data).iter().map(|d| d.pos_m * d.pos_m).sum();
+    if rows > m && !data.is_empty() {
+        sq / (3 * data.len()) as f64 * rows as f64 / (rows - m) as f64
+    } else {
+        f64::NAN
+    }
 }
 
 #[cfg(test)]
