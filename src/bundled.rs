@@ -30,6 +30,7 @@ const FILES: &[(&str, &[u8])] = bundle![
     "pipelines/markers.toml",
     "pipelines/plan.toml",
     "pipelines/plan-ur10e.toml",
+    "pipelines/real.toml",
     "datasets/models/pa10.toml",
     "datasets/models/ur10e.toml",
     "datasets/pa10-sim/session.toml",
@@ -44,6 +45,9 @@ const FILES: &[(&str, &[u8])] = bundle![
     "datasets/pa10-sim-markers/session.toml",
     "datasets/pa10-sim-markers/joints.csv",
     "datasets/pa10-sim-markers/tracker.csv",
+    "datasets/pa10-sim-real/session.toml",
+    "datasets/pa10-sim-real/joints.csv",
+    "datasets/pa10-sim-real/tracker.csv",
     "datasets/pa10-cell/session.toml",
     "datasets/pa10-cell/cell.toml",
     "datasets/ur10e-cell/session.toml",
@@ -69,7 +73,7 @@ const FILES: &[(&str, &[u8])] = bundle![
 ];
 
 /// The names of the bundled pipelines.
-pub const PIPELINES: [&str; 8] = [
+pub const PIPELINES: [&str; 9] = [
     "default",
     "paper",
     "ur10",
@@ -78,6 +82,7 @@ pub const PIPELINES: [&str; 8] = [
     "markers",
     "plan",
     "plan-ur10e",
+    "real",
 ];
 
 /// Errors of finding a pipeline.

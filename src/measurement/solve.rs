@@ -12,8 +12,14 @@
 //! Gauss–Newton alone ends 77 mm away, see the tests); near it every Gauss–Newton step is
 //! accepted and the iteration is the paper's. Large starts are registered in closed form
 //! first ([`super::register`]).
+//!
+//! Options choose a candidate model (a subset of the unknowns) and a prior; with a prior
+//! (λ > 0) the system is augmented by its rows (MAP, see [`super::prior`]) and the cost is
+//! ‖r‖² + λ Σ (x_k/σ_k)² throughout, damping included.
 
 use super::kinds::{Observed, deviation_of};
+use super::prior::{Candidate, Prior};
+use super::robust::{Loss, residual_norms};
 use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
 use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
 use crate::lie::Twist;
@@ -31,6 +37,12 @@ pub struct CalibOptions {
     pub rank_tolerance: f64,
     /// Levenberg–Marquardt steps where a Gauss–Newton step does not reduce the cost.
     pub damping: bool,
+    /// Which parameters are estimated (default: the full identifiable set).
+    pub candidate: Candidate,
+    /// A prior on the parameters' change from the start (default: off, λ = 0).
+    pub prior: Prior,
+    /// Loss: l2 (the paper's), or Huber / Cauchy by IRLS ([`super::robust`]).
+    pub loss: Loss,
 }
 
 impl Default for CalibOptions {
@@ -40,6 +52,9 @@ impl Default for CalibOptions {
             max_iterations: 10,
             rank_tolerance: 1e-10,
             damping: true,
+            candidate: Candidate::Full,
+            prior: Prior::default(),
+            loss: Loss::L2,
         }
     }
 }
@@ -87,6 +102,16 @@ pub struct Calibration {
     pub converged: bool,
     /// Iterations whose step needed Levenberg–Marquardt damping.
     pub damped_steps: usize,
+    /// Robust loss: each pose's (pose_id, final IRLS weight, residual norm); empty for l2.
+    pub pose_weights: Vec<(i64, f64, f64)>,
+    /// Covariance of the estimated parameters σ̂² (JᵀJ)⁻¹ (augmented with a prior; NaN when
+    /// singular), in the order of `parameters`.
+    pub covariance: DMatrix<f64>,
+    /// σ̂²: the variance of one weighted residual row.
+    pub residual_variance: f64,
+    /// σ_e²: the variance of one position coordinate's residual (m²), Σ ΔP_i² / (3N) scaled
+    /// by rows / (rows − m) for the parameters fitted.
+    pub position_variance: f64,
 }
 
 /// The same type under its generic name.
@@ -161,6 +186,7 @@ fn stacked_system(
     data: &Data,
     meas: &Measure,
     unk: &Unknowns,
+    w: Option<&[f64]>,
 ) -> (DMatrix<f64>, DVector<f64>) {
     let (m, r) = (unk.len(), meas.rows());
     let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
@@ -177,13 +203,14 @@ fn stacked_system(
             Observed::Pose(_) => None,
         };
         meas.jacobian_into(est, &fk, seen, unk, &mut kb, &mut jb);
+        let sw = w.map_or(1.0, |w| w[i].sqrt());
         for rr in 0..r {
             if seen.is_some_and(|p| p.get(rr / 3).is_none_or(|x| x.is_none())) {
                 continue;
             }
-            b[row] = rb[rr];
+            b[row] = sw * rb[rr];
             for k in 0..m {
-                a[(row, k)] = jb[rr * m + k];
+                a[(row, k)] = sw * jb[rr * m + k];
             }
             row += 1;
         }
@@ -191,18 +218,44 @@ fn stacked_system(
     (a, b)
 }
 
-/// ‖r‖² of the estimate.
-fn cost(est: &Estimate, data: &Data, meas: &Measure) -> f64 {
+/// ‖r‖² of the estimate (Σ w_i ‖r_i‖² with IRLS weights).
+fn cost(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]>) -> f64 {
     let mut rb = vec![0.0; meas.rows()];
     (0..data.len())
         .map(|i| {
             meas.residual_into(est, &est.model.fk_unchecked(data.q(i)), data.observed(i), &mut rb);
-            rb.iter().map(|x| x * x).sum::<f64>()
+            w.map_or(1.0, |w| w[i]) * rb.iter().map(|x| x * x).sum::<f64>()
         })
         .sum()
 }
 
+/// The prior's rows: weights √λ/σ_k and the parameters' change so far x (sum of the steps).
+struct PriorRows<'a> {
+    w: &'a DVector<f64>,
+    acc: &'a DVector<f64>,
+}
+
+impl PriorRows<'_> {
+    /// λ Σ ((x_k + δ_k)/σ_k)².
+    fn cost(&self, delta: &DVector<f64>) -> f64 {
+        self.w.component_mul(&(self.acc + delta)).norm_squared()
+    }
+
+    /// [J; diag(w)] and [r; −w∘x].
+    fn augment(&self, a: DMatrix<f64>, b: DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
+        let (rows, m) = a.shape();
+        let mut aa = a.resize_vertically(rows + m, 0.0);
+        let mut bb = b.resize_vertically(rows + m, 0.0);
+        for k in 0..m {
+            aa[(rows + k, k)] = self.w[k];
+            bb[rows + k] = -self.w[k] * self.acc[k];
+        }
+        (aa, bb)
+    }
+}
+
 /// Levenberg–Marquardt: the first λ whose step lowers the cost below `c0`, or None.
+#[allow(clippy::too_many_arguments)]
 fn damped_step(
     est: &Estimate,
     data: &Data,
@@ -212,6 +265,8 @@ fn damped_step(
     b: &DVector<f64>,
     c0: f64,
     lambda_scale: &mut f64,
+    prior: Option<&PriorRows>,
+    w: Option<&[f64]>,
 ) -> Option<(Estimate, DVector<f64>)> {
     let h = a.transpose() * a;
     let g = a.transpose() * b;
@@ -228,7 +283,7 @@ fn damped_step(
             let delta = ch.solve(&g);
             let mut cand = est.clone();
             unk.apply(&mut cand, delta.as_slice());
-            if cost(&cand, data, meas) < c0 {
+            if cost(&cand, data, meas, w) + prior.map_or(0.0, |p| p.cost(&delta)) < c0 {
                 *lambda_scale = (lambda / dmax / 10.0).max(1e-12);
                 return Some((cand, delta));
             }
@@ -241,7 +296,11 @@ fn damped_step(
 
 /// At least as many measured rows as identifiable parameters (else `TooFewPoses`).
 pub fn check_rows(model: &Model, data: &Data, meas: &Measure) -> Result<(), CalibError> {
-    let m = meas.unknowns(model).len();
+    check_rows_for(data, meas, meas.unknowns(model).len())
+}
+
+/// At least `m` measured rows.
+fn check_rows_for(data: &Data, meas: &Measure, m: usize) -> Result<(), CalibError> {
     let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
     if rows < m {
         return Err(CalibError::TooFewPoses {
@@ -263,9 +322,14 @@ pub fn solve(
     opts: &CalibOptions,
 ) -> Result<Calibration, CalibError> {
     validate(start, data, meas)?;
-    check_rows(&start.model, data, meas)?;
-    let unk = meas.unknowns(&start.model);
+    let unk = opts.candidate.unknowns(&start.model, meas.kind, meas.n_markers);
     let m = unk.len();
+    let weights = opts.prior.weights(&start.model, &unk);
+    if weights.is_none() {
+        // With a prior every parameter has a row of its own: fewer poses are solvable.
+        check_rows_for(data, meas, m)?;
+    }
+    let mut acc = DVector::<f64>::zeros(m);
     let mut est = start.clone();
     let mut iterations = vec![IterationRecord {
         iteration: 0,
@@ -277,20 +341,17 @@ pub fn solve(
     let mut lambda_scale = 1e-4;
     for it in 1..=opts.max_iterations {
         crate::progress::report("iteration", it as u64, opts.max_iterations as u64);
-        let (a, b) = stacked_system(&est, data, meas, &unk);
+        let w = opts.loss.weights(&residual_norms(&est, data, meas));
+        let (a, b) = stacked_system(&est, data, meas, &unk, w.as_deref());
+        let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
+        let (a, b) = match &prior {
+            Some(p) => p.augment(a, b),
+            None => (a, b),
+        };
         let svd = a.clone().svd(true, true);
         let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
         rank = r;
-        if r < m && !meas.kind.is_6d() && super::unknowns::on_last_axis(&est.model, &est.offsets, 1e-3) {
-            return Err(CalibError::PointsOnLastAxis);
-        }
-        if r < m {
-            return Err(CalibError::RankDeficient {
-                rank: r,
-                required: m,
-                poses: data.len(),
-            });
-        }
+        check_rank(r, m, &est, data, meas)?;
         let delta = svd
             .solve(&b, 0.0)
             .map_err(|_| CalibError::Diverged { iteration: it })?;
@@ -299,8 +360,10 @@ pub fn solve(
         let mut step = delta;
         if opts.damping {
             let c0 = b.norm_squared();
-            if !(cost(&next, data, meas) <= c0 * (1.0 + 1e-9)) {
-                match damped_step(&est, data, meas, &unk, &a, &b, c0, &mut lambda_scale) {
+            let c1 = cost(&next, data, meas, w.as_deref()) + prior.as_ref().map_or(0.0, |p| p.cost(&step));
+            if !(c1 <= c0 * (1.0 + 1e-9)) {
+                let (p, w) = (prior.as_ref(), w.as_deref());
+                match damped_step(&est, data, meas, &unk, &a, &b, c0, &mut lambda_scale, p, w) {
                     Some((cand, d)) => {
                         (next, step) = (cand, d);
                         damped_steps += 1;
@@ -313,6 +376,7 @@ pub fn solve(
             }
         }
         est = next;
+        acc += &step;
         let summary = DeviationSummary::from_deviations(&evaluate(&est, data));
         if !(summary.mean_pos_m.is_finite() && (summary.mean_rot_rad.is_finite() || !meas.kind.is_6d())) {
             return Err(CalibError::Diverged { iteration: it });
@@ -332,8 +396,90 @@ pub fn solve(
             break;
         }
     }
-    let parameters = parameter_estimates(start, &est, data, meas, &unk, opts);
-    Ok(Calibration {
+    let progress = Progress {
+        iterations,
+        rank,
+        converged,
+        damped_steps,
+    };
+    Ok(finish(
+        start,
+        est,
+        data,
+        meas,
+        &unk,
+        opts,
+        weights.as_ref(),
+        &acc,
+        progress,
+    ))
+}
+
+/// Full rank, or why not (points on the last joint's axis, or too few distinct poses).
+fn check_rank(r: usize, m: usize, est: &Estimate, data: &Data, meas: &Measure) -> Result<(), CalibError> {
+    if r < m && !meas.kind.is_6d() && super::unknowns::on_last_axis(&est.model, &est.offsets, 1e-3) {
+        return Err(CalibError::PointsOnLastAxis);
+    }
+    if r < m {
+        return Err(CalibError::RankDeficient {
+            rank: r,
+            required: m,
+            poses: data.len(),
+        });
+    }
+    Ok(())
+}
+
+/// What the iteration of [`solve`] ended with.
+struct Progress {
+    iterations: Vec<IterationRecord>,
+    rank: usize,
+    converged: bool,
+    damped_steps: usize,
+}
+
+/// The calibration from the final estimate: parameters and their covariance, the robust
+/// weights, the residual variances.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    start: &Estimate,
+    est: Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: &Unknowns,
+    opts: &CalibOptions,
+    weights: Option<&DVector<f64>>,
+    acc: &DVector<f64>,
+    progress: Progress,
+) -> Calibration {
+    let m = unk.len();
+    let Progress {
+        iterations,
+        rank,
+        converged,
+        damped_steps,
+    } = progress;
+    let prior = weights.map(|w| PriorRows { w, acc });
+    let norms = residual_norms(&est, data, meas);
+    let w = opts.loss.weights(&norms);
+    let (parameters, covariance, residual_variance) = parameter_estimates(
+        start,
+        &est,
+        data,
+        meas,
+        unk,
+        prior.as_ref(),
+        w.as_deref(),
+        opts.prior.lambda,
+    );
+    let position_variance = super::uncertainty::position_variance(&est, data, meas, m);
+    let pose_weights = match &w {
+        Some(w) => (0..data.len())
+            .map(|i| (data.pose_id(i), w[i], norms[i]))
+            .collect(),
+        None => Vec::new(),
+    };
+    Calibration {
         model: est.model,
         offsets: est.offsets,
         iterations,
@@ -342,7 +488,11 @@ pub fn solve(
         parameters,
         converged,
         damped_steps,
-    })
+        pose_weights,
+        covariance,
+        residual_variance,
+        position_variance,
+    }
 }
 
 /// The paper's calibration: 6D poses, eq. (5)'s residual, unit weights, no registration.
@@ -357,22 +507,30 @@ pub fn calibrate(
 
 /// Totals per parameter — log(T_start⁻¹ T_cal) of the frames, the offsets' changes — and
 /// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
-/// calibrated estimate.
+/// calibrated estimate, and the covariance σ̂² (JᵀJ)⁻¹ with σ̂². With a prior, J is the augmented [J; diag(w)] (the MAP estimate's
+/// covariance σ̂² (JᵀJ + λ diag(1/σ²))⁻¹) and σ̂² counts the measurement rows only.
+#[allow(clippy::too_many_arguments)]
 fn parameter_estimates(
     start: &Estimate,
     cal: &Estimate,
     data: &Data,
     meas: &Measure,
     unk: &Unknowns,
-    opts: &CalibOptions,
-) -> Vec<ParameterEstimate> {
-    let _ = opts;
-    let (a, b) = stacked_system(cal, data, meas, unk);
+    prior: Option<&PriorRows>,
+    w: Option<&[f64]>,
+    lambda: f64,
+) -> (Vec<ParameterEstimate>, DMatrix<f64>, f64) {
+    let (a, b) = stacked_system(cal, data, meas, unk, w);
     let m = unk.len();
-    let dof = a.nrows().saturating_sub(m);
+    let n_meas = a.nrows();
+    let dof = n_meas.saturating_sub(m);
+    let (a, b) = match prior {
+        Some(p) => p.augment(a, b),
+        None => (a, b),
+    };
     let svd = a.clone().svd(true, true);
     let residual_sq = match svd.solve(&b, 0.0) {
-        Ok(d) => (&b - &a * d).norm_squared(),
+        Ok(d) => (&b - &a * d).rows(0, n_meas).norm_squared(),
         Err(_) => f64::NAN,
     };
     let sigma2 = if dof > 0 {
@@ -398,6 +556,7 @@ fn parameter_estimates(
             .collect(),
         None => vec![f64::NAN; m],
     };
+    let covariance = super::uncertainty::block_covariance(&a, &b, n_meas, meas, lambda);
     let totals: Vec<Twist> = start
         .model
         .frames
@@ -410,7 +569,7 @@ fn parameter_estimates(
         Data::Poses(_) => Vec::new(),
     };
     let tool = start.model.n_joints();
-    (0..m)
+    let parameters = (0..m)
         .map(|k| {
             let (frame, component, value) = if k < unk.frames.len() {
                 let (f, c) = unk.frames.columns[k];
@@ -427,8 +586,12 @@ fn parameter_estimates(
                 std: (sigma2 * var_diag[k]).sqrt(),
             }
         })
-        .collect()
+        .collect();
+    (parameters, covariance, sigma2)
 }
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod map_tests;
