@@ -97,6 +97,11 @@ fn print_summary(report: &RunReport) -> Result<()> {
             print_run_summary(&RunSummary::decode(&df, &folder.table_path(name))?);
         }
     }
+    for name in report.tables_of("cross_validation") {
+        if let Some(df) = folder.read_opt(name) {
+            print_cv_choice(&df, &folder.table_path(name))?;
+        }
+    }
     for name in report.tables_of("paper_table1") {
         if let Some(df) = folder.read_opt(name) {
             let mut rows = codec::decode_table1(&df, &folder.table_path(name))?;
@@ -158,6 +163,28 @@ fn print_run_summary(s: &RunSummary) {
             );
         }
     }
+}
+
+/// The setting cross-validation chose: its candidate, λ and mean held-out ΔP over the folds.
+fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> Result<()> {
+    let chosen = df.column("chosen")?.bool()?.clone();
+    let cand = df.column("candidate")?.str()?.clone();
+    let lambda = poecal::table::f64_column(df, "lambda", path)?;
+    let test = poecal::table::f64_column(df, "test_mean_pos_err_m", path)?;
+    let rows: Vec<usize> = (0..df.height())
+        .filter(|&i| chosen.get(i) == Some(true))
+        .collect();
+    if let Some(&i) = rows.first() {
+        let mean = rows.iter().map(|&k| test[k]).sum::<f64>() / rows.len() as f64;
+        println!(
+            "  cross-validation: chose {} with λ = {} ({} folds, held-out ΔP {:.4} mm)",
+            cand.get(i).unwrap_or("?"),
+            lambda[i],
+            rows.len(),
+            mean * 1e3
+        );
+    }
+    Ok(())
 }
 
 fn print_table1(rows: &[codec::Table1Row]) {
