@@ -31,23 +31,6 @@ use std::path::{Path, PathBuf};
 
 const METHODS: [&str; 5] = ["full", "offsets_base_tool", "base_tool", "map", "cv"];
 
-/// Runs `poecal ARGS` as a child; its stdout.
-fn child(args: &[&str]) -> Result<String> {
-    let exe = std::env::current_exe().context("locating the poecal binary")?;
-    let out = std::process::Command::new(exe)
-        .args(args)
-        .output()
-        .context("running a child poecal")?;
-    if !out.status.success() {
-        bail!(
-            "poecal {:?} failed: {}",
-            args,
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
-}
-
 /// Simulates one session (level, seed) in `dir` and returns its registered poses.
 fn session_poses(
     base: &SessionConfig,
@@ -69,7 +52,7 @@ fn session_poses(
     std::fs::create_dir_all(dir)?;
     let config = dir.join("simulate.toml");
     catalog::atomic::write_text(&config, &toml::to_string(&cfg)?)?;
-    child(&[
+    super::child(&[
         "simulate",
         "--config",
         &config.display().to_string(),
@@ -84,7 +67,7 @@ fn session_poses(
         dir.join("session.toml").display().to_string(),
         out.display().to_string(),
     );
-    child(&[
+    super::child(&[
         "run",
         "pipelines/default.toml",
         "--session",

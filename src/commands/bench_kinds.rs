@@ -11,7 +11,7 @@
 
 use super::load_model;
 use crate::cli::BenchKindsArgs;
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use poecal::identification::{DeviationSummary, PoseDeviation};
 use poecal::measurement::Estimate;
 use poecal::sim::session::{self, Session, SessionConfig};
@@ -19,23 +19,6 @@ use poecal::table::{self, codec};
 use poecal::{catalog, sim};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-/// Runs `poecal ARGS` as a child; its stdout.
-fn child(args: &[&str]) -> Result<String> {
-    let exe = std::env::current_exe().context("locating the poecal binary")?;
-    let out = std::process::Command::new(exe)
-        .args(args)
-        .output()
-        .context("running a child poecal")?;
-    if !out.status.success() {
-        bail!(
-            "poecal {:?} failed: {}",
-            args,
-            String::from_utf8_lossy(&out.stderr)
-        );
-    }
-    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
-}
 
 fn read(dir: &Path, t: &str) -> Result<polars::prelude::DataFrame> {
     Ok(table::read_table(&dir.join(format!("{t}.parquet")))?)
@@ -123,7 +106,7 @@ fn simulated(config: &Path) -> Result<(Session, poecal::model::Model)> {
 
 /// The truth check's floor lines, from `poecal simulate`.
 fn floor_line(config: &Path, scratch: &Path) -> Result<String> {
-    let out = child(&[
+    let out = super::child(&[
         "simulate",
         "--config",
         &config.display().to_string(),
@@ -146,7 +129,7 @@ fn bundled(a: &BenchKindsArgs) -> Result<()> {
         let config = PathBuf::from("datasets").join(name).join("simulate.toml");
         let (s, nominal) = simulated(&config)?;
         let out = a.dir.join(name);
-        child(&[
+        super::child(&[
             "run",
             pipeline,
             "--out",
@@ -230,7 +213,7 @@ pub fn kinds(a: BenchKindsArgs) -> Result<()> {
             ] {
                 args.extend(["--set".into(), set]);
             }
-            child(&args.iter().map(|x| x.as_str()).collect::<Vec<_>>())?;
+            super::child(&args.iter().map(|x| x.as_str()).collect::<Vec<_>>())?;
             let h = held_out(&out, &s, nominal.n_joints(), &nominal)?;
             println!(
                 "  {split:>5}  {kind:<10}  {:>8}  {:>19.4}  {:>8.6} | {:>16.4}  {:>8.6}",

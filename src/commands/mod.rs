@@ -15,7 +15,7 @@ mod sim;
 mod stage;
 
 use crate::cli::{BenchWhat, Cli, Command};
-use anyhow::Result;
+use anyhow::{Context, Result, bail};
 use poecal::model::Model;
 use std::path::Path;
 
@@ -71,6 +71,23 @@ fn load_model(path: &Path) -> Result<Model> {
 fn parquet_in_child(path: &Path) -> std::result::Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| format!("cannot find the poecal binary: {e}"))?;
     poecal::table::guard::check_in_child(&exe, path)
+}
+
+/// Runs `poecal ARGS` as a child; its stdout.
+pub(crate) fn child(args: &[&str]) -> Result<String> {
+    let exe = std::env::current_exe().context("locating the poecal binary")?;
+    let out = std::process::Command::new(exe)
+        .args(args)
+        .output()
+        .context("running a child poecal")?;
+    if !out.status.success() {
+        bail!(
+            "poecal {:?} failed: {}",
+            args,
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
 /// The calibration iterations as a table on stdout (`poecal calibrate`, `poecal roundtrip`).

@@ -176,24 +176,12 @@ pub fn strs(df: &DataFrame, c: &str) -> Result<Vec<String>, ReportError> {
 /// (`robot=…/date=…/session=…`) as string columns.
 pub fn read_dataset(out: &Path, table_name: &str) -> Result<Option<DataFrame>, ReportError> {
     let root = out.join(table_name);
-    let mut files = Vec::new();
-    let mut stack = vec![root.clone()];
-    while let Some(d) = stack.pop() {
-        let Ok(rd) = std::fs::read_dir(&d) else { continue };
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p
-                .file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-            {
-                files.push(p);
-            }
-        }
-    }
-    files.sort();
+    // Part files of the table (the catalog's listing: `part-*` files, sorted).
+    let files: Vec<_> = crate::catalog::Dataset::at(out)
+        .part_files(table_name)
+        .into_iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
     let mut acc: Option<DataFrame> = None;
     for f in files {
         let mut df = read(&f)?;

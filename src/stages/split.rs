@@ -24,6 +24,17 @@ impl Check for SplitParams {}
 /// Stage kind `split`.
 pub struct Split;
 
+/// The rows `rows` of the input table, in that order.
+fn take_rows(input: &Input, rows: Vec<u32>) -> Result<DataFrame, StageError> {
+    input
+        .df
+        .take(&IdxCa::from_vec("idx".into(), rows))
+        .map_err(|e| StageError::Data {
+            table: input.name.clone(),
+            message: e.to_string(),
+        })
+}
+
 /// The `n` poses in the order they are held out: the first `verify` go to verification
 /// (the last poses with `last`, else a seeded shuffle).
 fn held_out_first(n: usize, p: &SplitParams) -> Result<Vec<usize>, StageError> {
@@ -68,15 +79,7 @@ fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
             prows.push(r as u32)
         }
     }
-    let take = |rows: Vec<u32>| -> Result<DataFrame, StageError> {
-        input
-            .df
-            .take(&IdxCa::from_vec("idx".into(), rows))
-            .map_err(|e| StageError::Data {
-                table: input.name.clone(),
-                message: e.to_string(),
-            })
-    };
+    let take = |rows| take_rows(input, rows);
     Ok(Outputs::new()
         .table("pool_points", take(prows)?)
         .table("verification_points", take(vrows)?))
@@ -115,15 +118,7 @@ impl StageKind for Split {
         let mut pool: Vec<u32> = order[p.verify..].iter().map(|&i| i as u32).collect();
         ver.sort_unstable();
         pool.sort_unstable();
-        let take = |rows: Vec<u32>| -> Result<DataFrame, StageError> {
-            input
-                .df
-                .take(&IdxCa::from_vec("idx".into(), rows))
-                .map_err(|e| StageError::Data {
-                    table: input.name.clone(),
-                    message: e.to_string(),
-                })
-        };
+        let take = |rows| take_rows(input, rows);
         Ok(Outputs::new()
             .table("pool", take(pool)?)
             .table("verification_poses", take(ver)?))
