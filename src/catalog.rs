@@ -336,6 +336,24 @@ pub fn partition_value(dir: &Path, key: &str) -> Option<String> {
         .find_map(|c| c.strip_prefix(&format!("{key}=")).map(|v| v.to_string()))
 }
 
+/// The holder a lock file (`OUT/run.flock`, a fleet session's `fleet.flock`) names: the
+/// holder writes its name just after taking the lock, so an empty file is read again for a
+/// moment before "another run" is reported.
+pub fn lock_holder(path: &Path) -> String {
+    for attempt in 0..20 {
+        let text = std::fs::read_to_string(path)
+            .map(|t| t.trim().to_string())
+            .unwrap_or_default();
+        if !text.is_empty() {
+            return text;
+        }
+        if attempt < 19 {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+    }
+    "another run".into()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -96,11 +96,7 @@ fn lock(out: &Path, s: &SessionRef, block: bool) -> Result<Option<SessionLock>, 
 
 /// The holder a lock file names.
 fn holder(out: &Path, s: &SessionRef) -> String {
-    std::fs::read_to_string(s.work_dir(out).join("fleet.flock"))
-        .map(|t| t.trim().to_string())
-        .ok()
-        .filter(|t| !t.is_empty())
-        .unwrap_or_else(|| "another run".into())
+    crate::catalog::lock_holder(&s.work_dir(out).join("fleet.flock"))
 }
 
 /// A session handed to a worker.

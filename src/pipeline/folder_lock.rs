@@ -118,11 +118,7 @@ impl FolderLock {
 
 /// The holder the lock file names.
 fn holder(path: &Path) -> String {
-    std::fs::read_to_string(path)
-        .map(|t| t.trim().to_string())
-        .ok()
-        .filter(|t| !t.is_empty())
-        .unwrap_or_else(|| "another run".into())
+    crate::catalog::lock_holder(path)
 }
 
 #[cfg(test)]
