@@ -224,6 +224,15 @@ pub struct CalibrateArgs {
     /// Output parameters table (.parquet or .csv).
     #[arg(long)]
     pub parameters: Option<PathBuf>,
+    /// Output parameter_covariance table (for `poecal verify`-style error bars).
+    #[arg(long)]
+    pub covariance: Option<PathBuf>,
+    /// Output cross_validation table (with --cv-folds).
+    #[arg(long)]
+    pub cross_validation: Option<PathBuf>,
+    /// Output pose_weights table (with --loss huber or cauchy).
+    #[arg(long)]
+    pub pose_weights: Option<PathBuf>,
     /// The parameters of stage `calibrate`.
     #[command(flatten)]
     pub params: poecal::stages::calibrate::CalibrateFlags,
@@ -294,11 +303,29 @@ pub struct BenchAccuracyArgs {
     #[arg(long, default_value_t = 80)]
     pub poses: usize,
     /// Training-set sizes.
-    #[arg(long, value_delimiter = ',', default_values_t = [15usize, 20, 30])]
+    #[arg(long, value_delimiter = ',', default_values_t = [15usize, 20, 30, 50])]
     pub sizes: Vec<usize>,
     /// Random training sets per session and size.
     #[arg(long, default_value_t = 3)]
     pub sets: usize,
+    /// Cross-validation folds.
+    #[arg(long, default_value_t = 10)]
+    pub cv_folds: usize,
+    /// Repeats of the k-fold split.
+    #[arg(long, default_value_t = 1)]
+    pub cv_repeats: usize,
+    /// Cross-validation rule: min or one_se.
+    #[arg(long, default_value = "min")]
+    pub cv_rule: String,
+    /// Prior 1σ of the link frames (m and rad; the stage's prior_link_m / prior_link_rad).
+    #[arg(long, default_value_t = 0.01)]
+    pub prior_link: f64,
+    /// Prior strength of the `map` column (the full set with the default prior).
+    #[arg(long, default_value_t = 1e-6)]
+    pub map_lambda: f64,
+    /// Prior strengths cross-validation chooses among.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.0f64, 3e-7, 1e-6, 3e-6])]
+    pub cv_lambdas: Vec<f64>,
 }
 
 #[derive(Args, Debug)]

@@ -8,8 +8,9 @@
 //! each training-set size and several random training sets (the other poses held out), the
 //! same training poses are calibrated (measurement `pose`, from the nominal model) by:
 //! - `full`, `offsets_base_tool`, `base_tool`: each named candidate, plain least squares;
-//! - `map`: the full set with the documented prior and λ = 1e-6;
-//! - `cv`: 5-fold cross-validation over the 3 candidates × λ ∈ {0, 1e-7, 1e-6, 1e-5}, then
+//! - `map`: the full set with the documented prior and λ = `--map-lambda` (1e-6);
+//! - `cv`: k-fold cross-validation (`--cv-folds`, 10) over the 3 candidates × `--cv-lambdas`
+//!   (the stage's default λ ∈ {0, 3e-7, 1e-6, 3e-6}), then
 //!   the chosen setting refitted on all training poses;
 //!
 //! and the held-out RMS position error printed (mm, mean over sessions and training sets),
@@ -18,7 +19,7 @@
 use crate::cli::BenchAccuracyArgs;
 use anyhow::{Context, Result, bail};
 use poecal::identification::{DeviationSummary, Measurement};
-use poecal::measurement::cv::{Setting, cross_validate};
+use poecal::measurement::cv::{CvConfig, Rule, Setting, Start, cross_validate};
 use poecal::measurement::prior::Candidate;
 use poecal::measurement::uncertainty::predicted_pos_std;
 use poecal::measurement::{CalibOptions, Data, Estimate, Measure, MeasurementKind, solve};
@@ -93,59 +94,116 @@ struct Acc {
     held: usize,
 }
 
-/// RMS held-out position error of a model, and how many errors are inside 2σ_P.
-fn held_out(
-    cal: &poecal::measurement::Calibration,
-    cand: Candidate,
-    test: &[Measurement],
-    meas: &Measure,
-) -> (f64, usize) {
-    let mut inside = 0;
-    let devs: Vec<_> = test
-        .iter()
-        .map(|m| {
-            let d = poecal::identification::deviation(&m.t_meas, &cal.model.fk_unchecked(&m.q).end);
-            inside += (d.pos_m <= 2.0 * predicted_pos_std(cal, meas, cand, &m.q)) as usize;
-            d
-        })
-        .collect();
-    (DeviationSummary::from_deviations(&devs).rms_pos_m, inside)
+/// One fit's RMS position error on the training and the held-out poses, and how many
+/// held-out errors are inside 2σ_P.
+struct Fit {
+    train_rms_m: f64,
+    test_rms_m: f64,
+    inside: usize,
 }
 
-/// The five methods on one training set; (method index, rms, inside).
+fn rms(cal: &poecal::measurement::Calibration, poses: &[Measurement]) -> f64 {
+    let devs: Vec<_> = poses
+        .iter()
+        .map(|m| poecal::identification::deviation(&m.t_meas, &cal.model.fk_unchecked(&m.q).end))
+        .collect();
+    DeviationSummary::from_deviations(&devs).rms_pos_m
+}
+
+/// The fit's errors (see [`Fit`]).
+fn assess(
+    cal: &poecal::measurement::Calibration,
+    cand: Candidate,
+    train: &[Measurement],
+    test: &[Measurement],
+    meas: &Measure,
+) -> Fit {
+    let inside = test
+        .iter()
+        .filter(|m| {
+            let e = (cal.model.fk_unchecked(&m.q).end.trans - m.t_meas.trans).norm();
+            e <= 2.0 * predicted_pos_std(cal, meas, cand, &m.q)
+        })
+        .count();
+    Fit {
+        train_rms_m: rms(cal, train),
+        test_rms_m: rms(cal, test),
+        inside,
+    }
+}
+
+/// The methods of [`METHODS`] on one training set, and the setting CV chose.
 fn methods(
     nominal: &Model,
     train: &[Measurement],
     test: &[Measurement],
     seed: u64,
-) -> Result<Vec<(f64, usize)>> {
+    a: &BenchAccuracyArgs,
+) -> Result<(Vec<Fit>, Setting)> {
     let meas = Measure::new(MeasurementKind::Pose, 0);
     let start = Estimate::of(nominal);
     let data = Data::Poses(train.to_vec());
-    let base = CalibOptions {
+    let mut base = CalibOptions {
         max_iterations: 20,
         ..CalibOptions::default()
     };
-    let fit = |cand: Candidate, lambda: f64| -> Result<(f64, usize)> {
+    (base.prior.link_m, base.prior.link_rad) = (a.prior_link, a.prior_link);
+    let fit = |cand: Candidate, lambda: f64| -> Result<Fit> {
         let mut o = base.clone();
         o.candidate = cand;
         o.prior.lambda = lambda;
         let cal = solve(&start, &data, &meas, &o)?;
-        Ok(held_out(&cal, cand, test, &meas))
+        Ok(assess(&cal, cand, train, test, &meas))
     };
     let settings: Vec<Setting> = Candidate::ALL
         .iter()
-        .flat_map(|&candidate| [0.0, 1e-7, 1e-6, 1e-5].map(|lambda| Setting { candidate, lambda }))
+        .flat_map(|&candidate| {
+            a.cv_lambdas
+                .iter()
+                .map(move |&lambda| Setting { candidate, lambda })
+        })
         .collect();
-    let cv = cross_validate(&start, &data, &meas, &base, &settings, 5, seed)?;
+    let cfg = CvConfig {
+        folds: a.cv_folds,
+        repeats: a.cv_repeats,
+        seed,
+        rule: a.cv_rule.parse::<Rule>().map_err(anyhow::Error::msg)?,
+    };
+    let cv = cross_validate(Start::Fixed(&start), &data, &meas, &base, &settings, cfg)?;
     let c = cv.chosen().setting;
-    Ok(vec![
-        fit(Candidate::Full, 0.0)?,
-        fit(Candidate::OffsetsBaseTool, 0.0)?,
-        fit(Candidate::BaseTool, 0.0)?,
-        fit(Candidate::Full, 1e-6)?,
-        fit(c.candidate, c.lambda)?,
-    ])
+    Ok((
+        vec![
+            fit(Candidate::Full, 0.0)?,
+            fit(Candidate::OffsetsBaseTool, 0.0)?,
+            fit(Candidate::BaseTool, 0.0)?,
+            fit(Candidate::Full, a.map_lambda)?,
+            fit(c.candidate, c.lambda)?,
+        ],
+        c,
+    ))
+}
+
+/// Training sets of size `n` drawn from `poses` (seeded by session and set): (train, test).
+fn draw(poses: &[Measurement], n: usize, si: usize, set: usize) -> (Vec<Measurement>, Vec<Measurement>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(1000 * si as u64 + set as u64);
+    let mut idx: Vec<usize> = (0..poses.len()).collect();
+    for i in (1..idx.len()).rev() {
+        idx.swap(i, rng.random_range(0..=i));
+    }
+    (
+        idx[..n].iter().map(|&i| poses[i].clone()).collect(),
+        idx[n..].iter().map(|&i| poses[i].clone()).collect(),
+    )
+}
+
+/// What the targets of the issue ask, per table row.
+#[derive(Default)]
+struct Verdict {
+    rows: usize,
+    cv_within_5pct_of_best: usize,
+    small_rows: usize,
+    cv_beats_full_small: usize,
+    cover_rows_in_band: usize,
 }
 
 pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
@@ -156,13 +214,14 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
     let nominal = Model::from_toml_file(Path::new("datasets/models/pa10.toml"))?;
     let _ = std::fs::remove_dir_all(&a.dir);
     println!(
-        "held-out RMS position error (mm), pose measurement, mean over {} sessions × {} training sets; {} dwells per session",
-        a.seeds, a.sets, a.poses
+        "held-out RMS position error (mm), pose measurement, mean over {} sessions × {} training sets; {} dwells per session; CV {} folds × {} repeats, rule {}, λ ∈ {:?}",
+        a.seeds, a.sets, a.poses, a.cv_folds, a.cv_repeats, a.cv_rule, a.cv_lambdas
     );
     println!(
-        "  level       train  held-out |   {:>8} {:>8} {:>8} {:>8} {:>8} | 2σ: full     cv",
-        "full", "off+b+t", "base+t", "map", "cv"
+        "  level       train  held-out | {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8} | cv/best cv/full | 2σ: full     cv | CV chose",
+        "full:trn", "full", "off+b+t", "base+t", "map", "cv"
     );
+    let mut verdict = Verdict::default();
     for level in ["low", "paper-like"] {
         let sessions: Vec<Vec<Measurement>> = (0..a.seeds)
             .map(|s| {
@@ -172,6 +231,8 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
             .collect::<Result<_>>()?;
         for &n in &a.sizes {
             let mut acc = vec![Acc::default(); METHODS.len()];
+            let mut train_sum_m = 0.0;
+            let mut chose: std::collections::BTreeMap<String, usize> = Default::default();
             let mut n_test = 0;
             for (si, poses) in sessions.iter().enumerate() {
                 if poses.len() < n + 10 {
@@ -181,42 +242,79 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
                     );
                 }
                 for set in 0..a.sets {
-                    let mut rng = ChaCha8Rng::seed_from_u64(1000 * si as u64 + set as u64);
-                    let mut idx: Vec<usize> = (0..poses.len()).collect();
-                    for i in (1..idx.len()).rev() {
-                        idx.swap(i, rng.random_range(0..=i));
-                    }
-                    let train: Vec<Measurement> = idx[..n].iter().map(|&i| poses[i].clone()).collect();
-                    let test: Vec<Measurement> = idx[n..].iter().map(|&i| poses[i].clone()).collect();
+                    let (train, test) = draw(poses, n, si, set);
                     n_test = test.len();
-                    for (k, (rms, inside)) in methods(&nominal, &train, &test, set as u64 + 1)?
-                        .into_iter()
-                        .enumerate()
-                    {
-                        acc[k].rms_sum_m += rms;
+                    let (fits, c) = methods(&nominal, &train, &test, set as u64 + 1, &a)?;
+                    *chose
+                        .entry(format!("{} {}", short(c.candidate), lambda(c.lambda)))
+                        .or_default() += 1;
+                    train_sum_m += fits[0].train_rms_m;
+                    for (k, f) in fits.iter().enumerate() {
+                        acc[k].rms_sum_m += f.test_rms_m;
                         acc[k].runs += 1;
-                        acc[k].inside += inside;
+                        acc[k].inside += f.inside;
                         acc[k].held += test.len();
                     }
                 }
             }
             let mm = |k: usize| acc[k].rms_sum_m / acc[k].runs as f64 * 1e3;
             let cover = |k: usize| 100.0 * acc[k].inside as f64 / acc[k].held as f64;
+            let best = (0..3).map(mm).fold(f64::INFINITY, f64::min);
+            let (vs_best, vs_full) = (mm(4) / best - 1.0, mm(4) / mm(0) - 1.0);
+            verdict.rows += 1;
+            verdict.cv_within_5pct_of_best += (vs_best <= 0.05) as usize;
+            if n <= 30 {
+                verdict.small_rows += 1;
+                verdict.cv_beats_full_small += (mm(4) < mm(0)) as usize;
+            }
+            verdict.cover_rows_in_band +=
+                [cover(0), cover(4)].iter().all(|c| (90.0..=98.0).contains(c)) as usize;
+            let runs = acc[0].runs as f64;
+            let chose: Vec<String> = chose.iter().map(|(k, v)| format!("{k} ×{v}")).collect();
             println!(
-                "  {level:<11} {n:>5} {n_test:>9} |   {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>7.1} % {:>5.1} %",
+                "  {level:<11} {n:>5} {n_test:>9} | {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>+6.1}% {:>+6.1}% | {:>7.1} % {:>5.1} % | {}",
+                train_sum_m / runs * 1e3,
                 mm(0),
                 mm(1),
                 mm(2),
                 mm(3),
                 mm(4),
+                100.0 * vs_best,
+                100.0 * vs_full,
                 cover(0),
-                cover(4)
+                cover(4),
+                chose.join(", ")
             );
         }
     }
+    println!(
+        "targets: CV within 5 % of the best single candidate in {}/{} rows; CV below the plain full fit in {}/{} rows with ≤ 30 training poses; 2σ coverage of full and CV within 90–98 % in {}/{} rows",
+        verdict.cv_within_5pct_of_best,
+        verdict.rows,
+        verdict.cv_beats_full_small,
+        verdict.small_rows,
+        verdict.cover_rows_in_band,
+        verdict.rows
+    );
     println!("({:.1} s)", t0.elapsed().as_secs_f64());
     if !a.keep {
         let _ = std::fs::remove_dir_all(&a.dir);
     }
     Ok(())
+}
+
+fn short(c: Candidate) -> &'static str {
+    match c {
+        Candidate::Full => "full",
+        Candidate::OffsetsBaseTool => "off+b+t",
+        Candidate::BaseTool => "base+t",
+    }
+}
+
+fn lambda(l: f64) -> String {
+    if l == 0.0 {
+        "λ0".into()
+    } else {
+        format!("λ{l:e}")
+    }
 }

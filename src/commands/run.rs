@@ -163,6 +163,13 @@ fn print_run_summary(s: &RunSummary) {
             );
         }
     }
+    if let Some(b) = s.verification_error_bar {
+        println!(
+            "  error bar: predicted σ_P {:.4} mm on average; {:.1} % of the verification errors within 2σ_P",
+            b.mean_pos_std_m * 1e3,
+            b.within_2sigma * 100.0
+        );
+    }
 }
 
 /// The setting cross-validation chose: its candidate, λ and mean held-out ΔP over the folds.
@@ -171,16 +178,26 @@ fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> R
     let cand = df.column("candidate")?.str()?.clone();
     let lambda = poecal::table::f64_column(df, "lambda", path)?;
     let test = poecal::table::f64_column(df, "test_mean_pos_err_m", path)?;
+    let repeat = poecal::table::i64_column(df, "repeat", path)?;
     let rows: Vec<usize> = (0..df.height())
         .filter(|&i| chosen.get(i) == Some(true))
         .collect();
     if let Some(&i) = rows.first() {
         let mean = rows.iter().map(|&k| test[k]).sum::<f64>() / rows.len() as f64;
+        let repeats = rows.iter().map(|&k| repeat[k]).max().unwrap_or(1).max(1) as usize;
+        let folds = if repeats > 1 {
+            format!("{} folds × {repeats} repeats", rows.len() / repeats)
+        } else {
+            format!("{} folds", rows.len())
+        };
+        let l = if lambda[i] == 0.0 {
+            "0".to_string()
+        } else {
+            format!("{:e}", lambda[i])
+        };
         println!(
-            "  cross-validation: chose {} with λ = {} ({} folds, held-out ΔP {:.4} mm)",
+            "  cross-validation: chose {} with λ = {l} ({folds}, held-out ΔP {:.4} mm)",
             cand.get(i).unwrap_or("?"),
-            lambda[i],
-            rows.len(),
             mean * 1e3
         );
     }

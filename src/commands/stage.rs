@@ -103,6 +103,23 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         }
         write_output::<Calibrate>(&mut out, "calibrated_markers", p, n)?;
     }
+    for (path, role, flag) in [
+        (&a.covariance, "parameter_covariance", "--covariance"),
+        (
+            &a.cross_validation,
+            "cross_validation",
+            "--cross-validation (needs --cv-folds)",
+        ),
+        (
+            &a.pose_weights,
+            "pose_weights",
+            "--pose-weights (needs --loss huber or cauchy)",
+        ),
+    ] {
+        if let Some(p) = path {
+            write_output::<Calibrate>(&mut out, role, p, n).with_context(|| flag.to_string())?;
+        }
+    }
     Ok(())
 }
 

@@ -3,17 +3,29 @@
 //! the shuffled order goes to fold i mod k); every setting is fitted on k − 1 folds and its
 //! error measured on the fold left out. The score of a setting is the mean position error
 //! ΔP over every held-out pose (each pose is held out exactly once); the chosen setting is
-//! the one with the lowest score (ties: the earlier in the list, so list simple first).
+//! the one with the lowest score (ties: the earlier in the list, so list simple first), or
+//! with [`Rule::OneSe`] the simplest setting whose score is within one standard error of the
+//! lowest (Hastie, Tibshirani & Friedman, *Elements of Statistical Learning*, §7.10: the
+//! lowest score of many settings is biased low by the selection; a simpler model that is
+//! statistically as good generalises at least as well). "Simplest": the candidate with the
+//! fewest parameters, then the strongest prior λ.
+//!
+//! With [`Start::Register`] every fold registers the measurement frame in closed form on its
+//! own training poses (the held-out fold takes no part in it, as it takes no part in the
+//! fit), so the held-out error is that of the whole procedure, registration included.
 //!
 //! A setting that cannot be fitted on some fold (too few poses for its parameters, rank
 //! deficient) is not a candidate; its failure is reported, not hidden.
 
 use super::prior::Candidate;
+use super::register::{Apply, register_start, to_base};
 use super::solve::{CalibOptions, evaluate, solve};
 use super::{Data, Estimate, Measure};
 use crate::identification::{CalibError, DeviationSummary};
+use crate::model::Model;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use std::collections::BTreeSet;
 
 /// One calibration setting cross-validation chooses among.
@@ -23,10 +35,72 @@ pub struct Setting {
     pub lambda: f64,
 }
 
+/// How cross-validation chooses among the settings' scores.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Rule {
+    /// The lowest held-out error.
+    #[default]
+    Min,
+    /// The simplest setting within one standard error of the lowest.
+    OneSe,
+}
+
+impl Rule {
+    pub const ALL: [Rule; 2] = [Rule::Min, Rule::OneSe];
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Rule::Min => "min",
+            Rule::OneSe => "one_se",
+        }
+    }
+}
+
+impl std::str::FromStr for Rule {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Rule::ALL
+            .into_iter()
+            .find(|r| r.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown cross-validation rule '{s}': min or one_se"))
+    }
+}
+
+impl std::fmt::Display for Rule {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// How to cross-validate: folds k, the seed of the shuffle, the choice rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CvConfig {
+    pub folds: usize,
+    /// Repeats of the whole k-fold split, each with its own shuffle (seed, seed + 1, …):
+    /// every pose is held out once per repeat and the score averages over all of them.
+    pub repeats: usize,
+    pub seed: u64,
+    pub rule: Rule,
+}
+
+impl CvConfig {
+    /// k folds, seed 1, [`Rule::Min`].
+    pub fn folds(k: usize) -> Self {
+        CvConfig {
+            folds: k,
+            repeats: 1,
+            seed: 1,
+            rule: Rule::Min,
+        }
+    }
+}
+
 /// One (setting, fold): its training and held-out errors.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FoldRow {
     pub setting: Setting,
+    /// Repeat (0-based) of the k-fold split.
+    pub repeat: usize,
     pub fold: usize,
     pub n_params: usize,
     pub train: DeviationSummary,
@@ -39,7 +113,8 @@ pub struct Score {
     pub setting: Setting,
     /// Mean ΔP over every held-out pose (m); NaN when a fold failed.
     pub test_pos_m: f64,
-    /// Standard error of the per-fold mean ΔP (m).
+    /// Standard error of the per-fold mean ΔP over every (repeat, fold) (m; folds of
+    /// different repeats share poses, so this understates it a little for repeats > 1).
     pub test_pos_se_m: f64,
     /// The first failure, when a fold could not be fitted.
     pub failure: Option<String>,
@@ -49,10 +124,14 @@ pub struct Score {
 #[derive(Clone, Debug, PartialEq)]
 pub struct CvResult {
     pub folds: usize,
+    pub repeats: usize,
     pub rows: Vec<FoldRow>,
     pub scores: Vec<Score>,
     /// Index into `scores` of the chosen setting.
     pub chosen: usize,
+    /// Index into `scores` of the lowest held-out error (= `chosen` under [`Rule::Min`]).
+    pub lowest: usize,
+    pub rule: Rule,
 }
 
 impl CvResult {
@@ -85,75 +164,143 @@ fn part(data: &Data, fold: &[usize], f: usize, inside: bool) -> Data {
     data.subset(&ids)
 }
 
+/// Where each fold's fit starts.
+#[derive(Clone, Copy, Debug)]
+pub enum Start<'a> {
+    /// From this estimate (the data registered already, or no registration wanted).
+    Fixed(&'a Estimate),
+    /// From `model`, registered in closed form on the fold's training poses (`apply` as in
+    /// [`register_start`]; with [`Apply::ToData`] the held-out poses are moved by the same
+    /// registration).
+    Register { model: &'a Model, apply: Apply },
+}
+
+/// One fold: its starting estimate and its training and held-out poses (None: the training
+/// poses do not determine a registration).
+type Fold = Option<(Estimate, Data, Data)>;
+
+fn fold_parts(start: Start, data: &Data, meas: &Measure, fold: &[usize], f: usize) -> Fold {
+    let (train, test) = (part(data, fold, f, false), part(data, fold, f, true));
+    match start {
+        Start::Fixed(est) => Some((est.clone(), train, test)),
+        Start::Register { model, apply } => {
+            let (est, train, reg) = register_start(model, &train, meas, apply)?;
+            let test = match apply {
+                Apply::ToData => to_base(&test, &reg.t_base_meas),
+                Apply::ToModel => test,
+            };
+            Some((est, train, test))
+        }
+    }
+}
+
+/// One setting over every (repeat, fold): its rows and its score.
+fn score_setting(
+    setting: Setting,
+    base: &CalibOptions,
+    meas: &Measure,
+    folds: &[(usize, usize, Fold)],
+) -> (Vec<FoldRow>, Score) {
+    let mut opts = base.clone();
+    opts.candidate = setting.candidate;
+    opts.prior.lambda = setting.lambda;
+    let (mut rows, mut devs, mut fold_means, mut failure) = (Vec::new(), Vec::new(), Vec::new(), None);
+    for (r, f, parts) in folds {
+        let Some((start, train, test)) = parts else {
+            failure.get_or_insert(format!(
+                "fold {}: its training poses do not determine the measurement frame in closed form",
+                f + 1
+            ));
+            continue;
+        };
+        match solve(start, train, meas, &opts) {
+            Ok(cal) => {
+                let est = Estimate {
+                    model: cal.model,
+                    offsets: cal.offsets,
+                };
+                let d = evaluate(&est, test);
+                let test_s = DeviationSummary::from_deviations(&d);
+                fold_means.push(test_s.mean_pos_m);
+                devs.extend(d);
+                rows.push(FoldRow {
+                    setting,
+                    repeat: *r,
+                    fold: *f,
+                    n_params: cal.n_params,
+                    train: DeviationSummary::from_deviations(&evaluate(&est, train)),
+                    test: test_s,
+                });
+            }
+            Err(e) => {
+                failure.get_or_insert(format!("fold {}: {e}", f + 1));
+            }
+        }
+    }
+    let (mean, se) = if failure.is_some() {
+        (f64::NAN, f64::NAN)
+    } else {
+        let k = fold_means.len() as f64;
+        let m = fold_means.iter().sum::<f64>() / k;
+        let var = fold_means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1.0);
+        (
+            DeviationSummary::from_deviations(&devs).mean_pos_m,
+            (var / k).sqrt(),
+        )
+    };
+    let score = Score {
+        setting,
+        test_pos_m: mean,
+        test_pos_se_m: se,
+        failure,
+    };
+    (rows, score)
+}
+
 /// Cross-validates `settings` (see the module docs) from `start` with options `base` (its
 /// candidate and λ are replaced by each setting's). Errors only when no setting can be
 /// fitted on every fold, or for fewer than 2 folds or fewer poses than folds.
 pub fn cross_validate(
-    start: &Estimate,
+    start: Start,
     data: &Data,
     meas: &Measure,
     base: &CalibOptions,
     settings: &[Setting],
-    k: usize,
-    seed: u64,
+    cfg: CvConfig,
 ) -> Result<CvResult, CalibError> {
-    if k < 2 || data.len() < k {
+    let CvConfig {
+        folds: k,
+        repeats,
+        seed,
+        rule,
+    } = cfg;
+    if k < 2 || data.len() < k || repeats == 0 {
         return Err(CalibError::CrossValidation(format!(
-            "{k} folds of {} poses: need at least 2 folds and a pose per fold",
+            "{k} folds × {repeats} repeats of {} poses: need at least 2 folds, a pose per fold and a repeat",
             data.len()
         )));
     }
-    let fold = fold_of(data.len(), k, seed);
+    // (repeat, fold, parts): every repeat deals the poses anew.
+    let folds: Vec<(usize, usize, Fold)> = (0..repeats)
+        .flat_map(|r| {
+            let fold = fold_of(data.len(), k, seed.wrapping_add(r as u64));
+            (0..k)
+                .map(|f| (r, f, fold_parts(start, data, meas, &fold, f)))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    // Settings in parallel; each result is deterministic and collected in order.
+    let per_setting: Vec<(Vec<FoldRow>, Score)> = settings
+        .par_iter()
+        .map(|&setting| score_setting(setting, base, meas, &folds))
+        .collect();
     let mut rows = Vec::new();
     let mut scores = Vec::new();
-    for &setting in settings {
-        let mut opts = base.clone();
-        opts.candidate = setting.candidate;
-        opts.prior.lambda = setting.lambda;
-        let (mut devs, mut fold_means, mut failure) = (Vec::new(), Vec::new(), None);
-        for f in 0..k {
-            let (train, test) = (part(data, &fold, f, false), part(data, &fold, f, true));
-            match solve(start, &train, meas, &opts) {
-                Ok(cal) => {
-                    let est = Estimate {
-                        model: cal.model,
-                        offsets: cal.offsets,
-                    };
-                    let d = evaluate(&est, &test);
-                    let test_s = DeviationSummary::from_deviations(&d);
-                    fold_means.push(test_s.mean_pos_m);
-                    devs.extend(d);
-                    rows.push(FoldRow {
-                        setting,
-                        fold: f,
-                        n_params: cal.n_params,
-                        train: DeviationSummary::from_deviations(&evaluate(&est, &train)),
-                        test: test_s,
-                    });
-                }
-                Err(e) => {
-                    failure.get_or_insert(format!("fold {}: {e}", f + 1));
-                }
-            }
-        }
-        let (mean, se) = if failure.is_some() {
-            (f64::NAN, f64::NAN)
-        } else {
-            let m = fold_means.iter().sum::<f64>() / k as f64;
-            let var = fold_means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (k - 1) as f64;
-            (
-                DeviationSummary::from_deviations(&devs).mean_pos_m,
-                (var / k as f64).sqrt(),
-            )
-        };
-        scores.push(Score {
-            setting,
-            test_pos_m: mean,
-            test_pos_se_m: se,
-            failure,
-        });
+    for (r, s) in per_setting {
+        rows.extend(r);
+        scores.push(s);
     }
-    let chosen = (0..scores.len())
+    let lowest = (0..scores.len())
         .filter(|&i| scores[i].test_pos_m.is_finite())
         .min_by(|&a, &b| {
             scores[a]
@@ -167,12 +314,40 @@ pub fn cross_validate(
                 scores.first().and_then(|s| s.failure.clone()).unwrap_or_default()
             ))
         })?;
+    let chosen = match rule {
+        Rule::Min => lowest,
+        Rule::OneSe => {
+            let bound = scores[lowest].test_pos_m + scores[lowest].test_pos_se_m;
+            let simpler = |i: usize| {
+                let s = scores[i].setting;
+                let c = Candidate::ALL.iter().position(|x| *x == s.candidate).unwrap_or(0);
+                (c, std::cmp::Reverse(OrdF64(s.lambda)), i)
+            };
+            (0..scores.len())
+                .filter(|&i| scores[i].test_pos_m <= bound)
+                .min_by_key(|&i| simpler(i))
+                .unwrap_or(lowest)
+        }
+    };
     Ok(CvResult {
         folds: k,
+        repeats,
         rows,
         scores,
         chosen,
+        lowest,
+        rule,
     })
+}
+
+/// λ values ordered by total order (they are finite and ≥ 0 here).
+#[derive(Clone, Copy, PartialEq, PartialOrd)]
+struct OrdF64(f64);
+impl Eq for OrdF64 {}
+impl Ord for OrdF64 {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&o.0)
+    }
 }
 
 #[cfg(test)]
@@ -236,7 +411,15 @@ mod tests {
             .flat_map(|&candidate| [0.0, 1e-6].map(|lambda| Setting { candidate, lambda }))
             .collect();
         let start = Estimate::of(&nominal);
-        let cv = cross_validate(&start, &data, &meas, &CalibOptions::default(), &settings, 5, 1).unwrap();
+        let cv = cross_validate(
+            Start::Fixed(&start),
+            &data,
+            &meas,
+            &CalibOptions::default(),
+            &settings,
+            CvConfig::folds(5),
+        )
+        .unwrap();
         assert_eq!(cv.scores.len(), 6);
         let full_plain = &cv.scores[4];
         assert!(
@@ -259,7 +442,15 @@ mod tests {
             assert_eq!(rows.iter().map(|r| r.test.n_poses).sum::<usize>(), 5);
             assert!(rows.iter().all(|r| r.train.n_poses == 4));
         }
-        let e = cross_validate(&start, &data, &meas, &CalibOptions::default(), &settings, 1, 1).unwrap_err();
+        let e = cross_validate(
+            Start::Fixed(&start),
+            &data,
+            &meas,
+            &CalibOptions::default(),
+            &settings,
+            CvConfig::folds(1),
+        )
+        .unwrap_err();
         assert!(e.to_string().contains("at least 2 folds"), "{e}");
     }
 }

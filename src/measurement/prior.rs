@@ -15,9 +15,13 @@
 //! - **base** (frame 0: where the robot stands in the measurement frame) and **tool** (the
 //!   last frame: the T-Mac / nest mounting) are loose, 0.1 m / 0.1 rad: a registration leaves
 //!   them centimetres and degrees off, and nothing but the data knows them.
-//! - **link geometry** (the frames between joints) is tight, 2 mm / 2 mrad: machined parts
-//!   within drawing tolerances; a calibration that moves a link by centimetres is fitting
-//!   unmodelled errors, not geometry.
+//! - **link geometry** (the frames between joints) is tighter, 10 mm / 10 mrad. Machined
+//!   parts are within a millimetre of their drawings, but a calibration's link parameters
+//!   also absorb what the geometry cannot model exactly (gravity deflection and gear errors
+//!   that vary smoothly over the poses), and that part generalises to poses not measured: on
+//!   the simulated sessions with real-sized unmodelled errors (`poecal bench accuracy`) a
+//!   2 mm / 2 mrad prior made every MAP fit worse than plain least squares, 10 mm / 10 mrad at
+//!   λ = 1e-6 better on 15, 20 and 30 poses.
 //! - **marker offsets** (markers kind) are loose, 0.1 m: placed by hand.
 
 use super::{MeasurementKind, Unknowns};
@@ -117,8 +121,8 @@ impl Default for Prior {
             base_rad: 0.1,
             tool_m: 0.1,
             tool_rad: 0.1,
-            link_m: 0.002,
-            link_rad: 0.002,
+            link_m: 0.01,
+            link_rad: 0.01,
             marker_m: 0.1,
         }
     }
@@ -201,11 +205,7 @@ mod tests {
         };
         let w = p.weights(&m, &unk).unwrap();
         for (k, &(f, _)) in unk.frames.columns.iter().enumerate() {
-            let want = if f == 0 || f == 7 {
-                1e-3 / 0.1
-            } else {
-                1e-3 / 0.002
-            };
+            let want = if f == 0 || f == 7 { 1e-3 / 0.1 } else { 1e-3 / 0.01 };
             assert!((w[k] - want).abs() < 1e-12);
         }
     }

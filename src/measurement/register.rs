@@ -277,6 +277,21 @@ pub enum Apply {
     ToModel,
 }
 
+/// `data` moved into the base frame by T_b_m = `t_base_meas`.
+pub fn to_base(data: &Data, t_base_meas: &Se3) -> Data {
+    match data {
+        Data::Poses(p) => Data::Poses(
+            p.iter()
+                .map(|m| Measurement {
+                    t_meas: *t_base_meas * m.t_meas,
+                    ..m.clone()
+                })
+                .collect(),
+        ),
+        Data::Points(s) => Data::Points(s.transformed(t_base_meas)),
+    }
+}
+
 /// Registers `data` against `model` in closed form for `meas` and returns the starting
 /// estimate and the data to calibrate: the tool side goes into the model's tool frame
 /// (`pose`, `pose_twist`: T_{n,n+1}(0) ← T_{n,n+1}(0) T_off; `point`: its origin moves to
@@ -304,17 +319,7 @@ pub fn register_start(
         _ => est.model.frames[n] = est.model.frames[n] * reg.tool,
     }
     let data = match apply {
-        Apply::ToData => match data {
-            Data::Poses(p) => Data::Poses(
-                p.iter()
-                    .map(|m| Measurement {
-                        t_meas: reg.t_base_meas * m.t_meas,
-                        ..m.clone()
-                    })
-                    .collect(),
-            ),
-            Data::Points(s) => Data::Points(s.transformed(&reg.t_base_meas)),
-        },
+        Apply::ToData => to_base(data, &reg.t_base_meas),
         Apply::ToModel => {
             est.model.frames[0] = reg.t_base_meas.inverse() * est.model.frames[0];
             data.clone()

@@ -21,6 +21,19 @@ pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate
         offsets: cal.offsets.clone(),
     };
     let unk = candidate.unknowns(&est.model, meas.kind, meas.n_markers);
+    let jp = position_jacobian(&est, meas, &unk, q);
+    sigma_p(&jp, &cal.covariance, cal.position_variance)
+}
+
+/// sqrt(trace(J_p Σ J_pᵀ) + 3 σ_e²) (see the module docs).
+fn sigma_p(jp: &DMatrix<f64>, cov: &DMatrix<f64>, pos_var: f64) -> f64 {
+    let c = jp * cov * jp.transpose();
+    (c.trace() + 3.0 * pos_var).sqrt()
+}
+
+/// J_p(q): the 3 × m Jacobian of the tool point's position (6D kinds: the tool frame's
+/// origin; point kinds: the first point) with respect to `unk`.
+fn position_jacobian(est: &Estimate, meas: &Measure, unk: &super::Unknowns, q: &[f64]) -> DMatrix<f64> {
     let m = unk.len();
     let pos = if meas.kind.is_6d() {
         Measure::new(MeasurementKind::Pose, 0)
@@ -29,10 +42,78 @@ pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate
     };
     let fk = est.model.fk_unchecked(q);
     let (mut kb, mut jb) = (Vec::new(), vec![0.0; pos.rows() * m]);
-    pos.jacobian_into(&est, &fk, None, &unk, &mut kb, &mut jb);
-    let jp = DMatrix::from_row_slice(3, m, &jb[..3 * m]);
-    let c = &jp * &cal.covariance * jp.transpose();
-    (c.trace() + 3.0 * cal.position_variance).sqrt()
+    pos.jacobian_into(est, &fk, None, unk, &mut kb, &mut jb);
+    DMatrix::from_row_slice(3, m, &jb[..3 * m])
+}
+
+/// A parameter covariance by name, as the `parameter_covariance` table holds it: Σ over the
+/// parameters `names` (`T_1_2.wx`, `marker_2.mx`, in Σ's order) and σ_e².
+#[derive(Clone, Debug, PartialEq)]
+pub struct NamedCovariance {
+    pub names: Vec<String>,
+    pub covariance: DMatrix<f64>,
+    pub position_variance: f64,
+}
+
+impl NamedCovariance {
+    /// The covariance of a calibration (names from its parameters).
+    pub fn of(cal: &Calibration) -> Self {
+        NamedCovariance {
+            names: cal.parameters.iter().map(|p| p.name.clone()).collect(),
+            covariance: cal.covariance.clone(),
+            position_variance: cal.position_variance,
+        }
+    }
+
+    /// The covariance after every marker offset m is re-expressed as r m (the tool frame
+    /// turned: Σ ← P Σ Pᵀ, P = r on each offset's three components, I elsewhere).
+    pub fn rotate_offsets(&mut self, r: &nalgebra::Matrix3<f64>) {
+        let m = self.names.len();
+        let mut p = DMatrix::<f64>::identity(m, m);
+        let mut k = 0;
+        while k + 3 <= m {
+            if self.names[k].starts_with("marker_") {
+                p.view_mut((k, k), (3, 3)).copy_from(r);
+                k += 3;
+            } else {
+                k += 1;
+            }
+        }
+        self.covariance = &p * &self.covariance * p.transpose();
+    }
+
+    /// σ_P at joints `q` of the calibrated estimate `est` (offsets: the calibrated marker
+    /// offsets of `marker_ids`, for a markers calibration). The position Jacobian is taken
+    /// over every frame component and offset, and Σ's parameters are picked from it by
+    /// name; Err names a parameter this model and these markers do not have.
+    pub fn predicted_pos_std(&self, est: &Estimate, marker_ids: &[i64], q: &[f64]) -> Result<f64, String> {
+        let markers = self.names.iter().any(|n| n.starts_with("marker_"));
+        let n_markers = if markers { est.offsets.len() } else { 0 };
+        let unk = super::Unknowns::full(&est.model, n_markers);
+        let all: Vec<String> = (0..unk.len())
+            .map(|k| unk.column_name(&est.model, marker_ids, k))
+            .collect();
+        let cols: Vec<usize> = self
+            .names
+            .iter()
+            .map(|n| {
+                all.iter().position(|a| a == n).ok_or_else(|| {
+                    format!(
+                        "parameter '{n}' is not a frame component or marker offset of model {}",
+                        est.model.name
+                    )
+                })
+            })
+            .collect::<Result<_, _>>()?;
+        let meas = if markers {
+            Measure::new(MeasurementKind::Markers, n_markers)
+        } else {
+            Measure::new(MeasurementKind::Pose, 0)
+        };
+        let full = position_jacobian(est, &meas, &unk, q);
+        let jp = full.select_columns(cols.iter());
+        Ok(sigma_p(&jp, &self.covariance, self.position_variance))
+    }
 }
 
 /// The parameters' covariance with a residual variance per block of rows: (AₛᵀAₛ)⁻¹, Aₛ the
@@ -142,5 +223,20 @@ mod tests {
         }
         let cover = inside as f64 / test.len() as f64;
         assert!((0.95..=1.0).contains(&cover), "2σ coverage {cover}");
+        // By name (what verify reads from the parameter_covariance table): the same σ_P.
+        let named = NamedCovariance::of(&cal);
+        let est = Estimate {
+            model: cal.model.clone(),
+            offsets: Vec::new(),
+        };
+        for p in test.iter().take(20) {
+            let a = predicted_pos_std(&cal, &meas, Candidate::Full, &p.q);
+            let b = named.predicted_pos_std(&est, &[], &p.q).unwrap();
+            assert!((a - b).abs() < 1e-12 * a, "{a} vs {b}");
+        }
+        let mut bad = named.clone();
+        bad.names[0] = "T_9_10.vx".into();
+        let e = bad.predicted_pos_std(&est, &[], &test[0].q).unwrap_err();
+        assert!(e.contains("'T_9_10.vx' is not a frame component"), "{e}");
     }
 }

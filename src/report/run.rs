@@ -8,8 +8,10 @@ use super::plot::{self, CALIBRATED, Chart, GREY, Kind, NOMINAL, Series, color, n
 use polars::prelude::DataFrame;
 use std::collections::BTreeMap;
 
-/// (set, model) → (n_poses, mean ΔP m, mean ΔR rad) of a verification_summary table.
-pub type Summary = BTreeMap<(String, String), (i64, f64, f64)>;
+/// (set, model) → (n_poses, mean ΔP m, mean ΔR rad, mean σ_P m, fraction within 2σ_P) of
+/// a verification_summary table (the last two NaN without error bars, or in tables written
+/// before schema version 2).
+pub type Summary = BTreeMap<(String, String), (i64, f64, f64, f64, f64)>;
 
 pub fn summary_of(df: &DataFrame) -> Result<Summary, ReportError> {
     let (set, model) = (strs(df, "set")?, strs(df, "model")?);
@@ -18,8 +20,22 @@ pub fn summary_of(df: &DataFrame) -> Result<Summary, ReportError> {
         f64s(df, "mean_pos_err_m")?,
         f64s(df, "mean_rot_err_rad")?,
     );
+    let nan = vec![f64::NAN; df.height()];
+    let opt = |c: &str| -> Result<Vec<f64>, ReportError> {
+        if df.column(c).is_ok() {
+            f64s(df, c)
+        } else {
+            Ok(nan.clone())
+        }
+    };
+    let (sd, w) = (opt("mean_pos_std_m")?, opt("within_2sigma")?);
     Ok((0..df.height())
-        .map(|k| ((set[k].clone(), model[k].clone()), (n[k], p[k], r[k])))
+        .map(|k| {
+            (
+                (set[k].clone(), model[k].clone()),
+                (n[k], p[k], r[k], sd[k], w[k]),
+            )
+        })
         .collect())
 }
 
@@ -123,6 +139,11 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
                         format!("{:.4}", c.1 * 1e3),
                         rad(n.2),
                         rad(c.2),
+                        if c.4.is_finite() {
+                            format!("{:.4} mm; {:.0} % within 2σ_P", c.3 * 1e3, c.4 * 100.0)
+                        } else {
+                            "—".into()
+                        },
                     ],
                 ));
             }
@@ -139,9 +160,14 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
             "ΔP calibrated (mm)",
             "ΔR nominal (rad)",
             "ΔR calibrated (rad)",
+            "predicted σ_P (calibrated)",
         ],
         &rows,
         4,
+    );
+    p.note(
+        "σ_P: the calibrated model's predicted 1σ position uncertainty, mean over the set, from the parameter covariance and the residual no parameter explains; \
+         the share of the set's errors within 2σ_P says how honest that error bar is (— without calibrate's parameter_covariance).",
     );
     let families = f
         .runs("verification_summary")

@@ -6,10 +6,12 @@
 use super::measured::{self, decode_for, measurement_input, registration_note};
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::measurement::cv::cross_validate;
+use crate::measurement::cv::{CvConfig, Rule, Start, cross_validate};
 use crate::measurement::markers::tie_tool_to_markers;
 use crate::measurement::prior::{Candidate, Prior};
+use crate::measurement::register::Apply;
 use crate::measurement::robust::Loss;
+use crate::measurement::uncertainty::NamedCovariance;
 use crate::measurement::{self, CalibOptions, Calibration, Data, Estimate, Measure, MeasurementKind};
 use crate::table::codec;
 
@@ -30,19 +32,22 @@ crate::stage_params! {
         prior_base_rad: f64 = 0.1 => "prior 1σ of the base frame's rotation (rad)",
         prior_tool_m: f64 = 0.1 => "prior 1σ of the tool frame's translation (m): loose, a mounting is known to centimetres",
         prior_tool_rad: f64 = 0.1 => "prior 1σ of the tool frame's rotation (rad)",
-        prior_link_m: f64 = 0.002 => "prior 1σ of the link frames' translation (m): tight, machined within drawing tolerances",
-        prior_link_rad: f64 = 0.002 => "prior 1σ of the link frames' rotation (rad)",
+        prior_link_m: f64 = 0.01 => "prior 1σ of the link frames' translation (m): tighter than base and tool, loose enough for what the links absorb of deflection and gear errors",
+        prior_link_rad: f64 = 0.01 => "prior 1σ of the link frames' rotation (rad)",
         prior_marker_m: f64 = 0.1 => "prior 1σ of each marker offset coordinate (m; markers)",
         loss: Loss = Loss::L2 => "l2 (plain least squares, the paper's), huber or cauchy (IRLS: each pose weighted by its residual against the median; see poses weighted down in the summary)",
         cv_folds: usize = 0 => "k-fold cross-validation over cv_candidates × cv_lambdas, choosing the setting with the lowest held-out position error, then refitting on every pose; 0 = off (candidate and prior_lambda are used)",
+        cv_repeats: usize = 1 => "repeats of the k-fold split, each with its own shuffle (seeds cv_seed, cv_seed + 1, …): more repeats, a steadier choice",
         cv_seed: u64 = 1 => "seed of the shuffle that deals the poses into folds",
+        cv_rule: Rule = Rule::Min => "how cross-validation chooses: min (the lowest held-out error) or one_se (the simplest setting within one standard error of the lowest: fewest parameters, then strongest prior)",
         cv_candidates: Vec<String> = vec!["base_tool".into(), "offsets_base_tool".into(), "full".into()] => "candidate models cross-validation chooses among",
-        cv_lambdas: Vec<f64> = vec![0.0, 1e-7, 1e-6, 1e-5] => "prior strengths cross-validation chooses among (0 = plain least squares)",
+        cv_lambdas: Vec<f64> = vec![0.0, 3e-7, 1e-6, 3e-6] => "prior strengths cross-validation chooses among (0 = plain least squares)",
     }
 }
 
 crate::param_value_via_str!(Candidate, |x| x.name());
 crate::param_value_via_str!(Loss, |x| x.name());
+crate::param_value_via_str!(Rule, |x| x.name());
 
 impl Check for CalibrateParams {
     fn check(&self) -> Result<(), ParamError> {
@@ -82,6 +87,9 @@ impl Check for CalibrateParams {
         }
         if self.cv_folds == 1 {
             return Err(ParamError::new("cv_folds", "must be 0 (off) or at least 2"));
+        }
+        if self.cv_repeats == 0 {
+            return Err(ParamError::new("cv_repeats", "must be at least 1"));
         }
         cv::settings(self)?;
         if !(self.tolerance >= 0.0) {
@@ -187,16 +195,21 @@ fn notes(
         ));
     }
     if !cal.pose_weights.is_empty() {
-        let mut low: Vec<&(i64, f64, f64)> = cal.pose_weights.iter().filter(|w| w.1 < 0.5).collect();
+        let mut low: Vec<&(i64, f64, f64)> = cal
+            .pose_weights
+            .iter()
+            .filter(|w| w.1 < codec::LOW_WEIGHT)
+            .collect();
         low.sort_by(|a, b| a.1.total_cmp(&b.1));
         let list: Vec<String> = low
             .iter()
             .map(|(id, w, e)| format!("pose {id} (weight {w:.3}, residual norm {e:.3e})"))
             .collect();
         lines.push(format!(
-            "calibrate: {} loss: {} of {n} poses weighted below 0.5{}{}",
+            "calibrate: {} loss: {} of {n} poses weighted below {} (table pose_weights){}{}",
             opts.loss,
             low.len(),
+            codec::LOW_WEIGHT,
             if list.is_empty() { "" } else { ": " },
             list.join(", ")
         ));
@@ -249,12 +262,16 @@ impl StageKind for Calibrate {
         Port::one("parameters", "parameters"),
         Port::optional("calibrated_markers", "marker_offsets"),
         Port::optional("cross_validation", "cross_validation"),
+        Port::optional("parameter_covariance", "parameter_covariance"),
+        Port::optional("pose_weights", "pose_weights"),
     ];
 
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
         let (data, frame, input) = pool_data(ctx, p.measurement, "pool", "points", p.marker_frame)?;
         let meas = p.measure(data.n_markers());
         measurement::solve::check_rows(ctx.model, &data, &meas)?;
+        // Cross-validation registers each fold on its own training poses: it needs them raw.
+        let raw = (p.cv_folds > 0 && p.register).then(|| data.clone());
         let (start, data, reg) = measured::start(ctx, &input, data, frame, &meas, p.register)?;
         let qs: Vec<&[f64]> = (0..data.len()).map(|i| data.q(i)).collect();
         super::hints::check_motion(&qs, ctx.model, &input.name)?;
@@ -265,23 +282,64 @@ impl StageKind for Calibrate {
         }
         if p.cv_folds > 0 {
             let settings = cv::settings(p)?;
-            let res = cross_validate(&start, &data, &meas, &opts, &settings, p.cv_folds, p.cv_seed)?;
+            let apply = if frame == codec::PointFrame::Tracker {
+                Apply::ToData
+            } else {
+                Apply::ToModel
+            };
+            let (fold_start, cv_data) = match &raw {
+                Some(raw) => (
+                    Start::Register {
+                        model: ctx.model,
+                        apply,
+                    },
+                    raw,
+                ),
+                None => (Start::Fixed(&start), &data),
+            };
+            let cfg = CvConfig {
+                folds: p.cv_folds,
+                repeats: p.cv_repeats,
+                seed: p.cv_seed,
+                rule: p.cv_rule,
+            };
+            let res = cross_validate(fold_start, cv_data, &meas, &opts, &settings, cfg)?;
             (opts.candidate, opts.prior.lambda) =
                 (res.chosen().setting.candidate, res.chosen().setting.lambda);
-            for line in cv::notes(&res, data.len(), p.cv_seed) {
+            for line in cv::notes(&res, data.len(), p.cv_seed, raw.is_some()) {
                 out = out.note(line);
             }
             out = out.table("cross_validation", codec::encode_cross_validation(&res)?);
         }
         let mut cal = measurement::solve(&start, &data, &meas, &opts)
             .map_err(|e| super::hints::calibration_error(e, &qs, ctx.model, &input.name))?;
+        let mut cov = NamedCovariance::of(&cal);
         if p.measurement == MeasurementKind::Markers && p.marker_frame {
             let mut est = Estimate {
                 model: cal.model.clone(),
                 offsets: cal.offsets.clone(),
             };
+            let n = est.model.n_joints();
+            let before = est.model.frames[n];
             tie_tool_to_markers(&mut est)?;
+            // offsets m' = E⁻¹ m in the tied tool frame (E = before⁻¹ after): so is their covariance
+            cov.rotate_offsets(&(before.inverse() * est.model.frames[n]).rot.transpose());
             (cal.model, cal.offsets) = (est.model, est.offsets);
+        }
+        out = out.table("parameter_covariance", codec::encode_parameter_covariance(&cov)?);
+        if !cal.pose_weights.is_empty() {
+            let est = Estimate {
+                model: cal.model.clone(),
+                offsets: cal.offsets.clone(),
+            };
+            let err: Vec<f64> = measurement::solve::evaluate(&est, &data)
+                .iter()
+                .map(|d| d.pos_m)
+                .collect();
+            out = out.table(
+                "pose_weights",
+                codec::encode_pose_weights(&cal.pose_weights, &err)?,
+            );
         }
         for line in notes(ctx, p, &opts, data.len(), &cal, &meas) {
             out = out.note(line);

@@ -96,6 +96,10 @@ impl StageKind for Summary {
             let vs = VerificationSummary::decode(&v.df, v.path())?;
             s.calibration = before_after(&vs, "calibration");
             s.verification = before_after(&vs, "verification");
+            s.verification_error_bar = vs
+                .error_bar("verification", "calibrated")
+                .filter(|b| !b.within_2sigma.is_nan())
+                .copied();
         }
         Ok(Outputs::new().table("run_summary", s.encode()?))
     }

@@ -4,15 +4,19 @@
 //! and no orientation (NaN). For markers the calibrated offsets (`calibrated_markers`) place
 //! the markers on the calibrated model and the registered ones (`marker_offsets`) on the
 //! nominal model; for a single point the registered offset moves the nominal tool point.
+//! With calibrate's `parameter_covariance` bound, every calibrated row gets its predicted
+//! 1σ position uncertainty σ_P ([`crate::measurement::uncertainty`]) and the summary the
+//! fraction of poses within 2σ_P.
 
 use super::measured::{decode_for, selected};
 use super::params::Check;
 use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
 use crate::identification::DeviationSummary;
 use crate::lie::Se3;
+use crate::measurement::uncertainty::NamedCovariance;
 use crate::measurement::{self, Data, Estimate, MeasurementKind};
 use crate::model::Model;
-use crate::table::codec::{self, PointFrame, VerificationRow, VerificationSummary};
+use crate::table::codec::{self, ErrorBar, PointFrame, VerificationRow, VerificationSummary};
 use nalgebra::Vector3;
 
 crate::stage_params! {
@@ -109,6 +113,30 @@ fn load(ctx: &StageCtx, role: &str) -> Result<Data, StageError> {
     Ok(data)
 }
 
+/// σ_P of the calibrated estimate at every pose of `data` (NaN without a covariance).
+fn predicted_std(
+    cov: Option<&(NamedCovariance, String)>,
+    calibrated: &Estimate,
+    data: &Data,
+) -> Result<Vec<f64>, StageError> {
+    let Some((cov, table)) = cov else {
+        return Ok(vec![f64::NAN; data.len()]);
+    };
+    let ids = match data {
+        Data::Points(s) => s.markers.clone(),
+        Data::Poses(_) => Vec::new(),
+    };
+    (0..data.len())
+        .map(|i| {
+            cov.predicted_pos_std(calibrated, &ids, data.q(i))
+                .map_err(|m| StageError::Data {
+                    table: table.clone(),
+                    message: format!("column 'row': {m}; bind the covariance of this calibration"),
+                })
+        })
+        .collect()
+}
+
 impl StageKind for Verify {
     type Params = VerifyParams;
     const NAME: &'static str = "verify";
@@ -122,6 +150,7 @@ impl StageKind for Verify {
         Port::optional("points", "measured_points"),
         Port::optional("calibrated_markers", "marker_offsets"),
         Port::optional("marker_offsets", "marker_offsets"),
+        Port::optional("parameter_covariance", "parameter_covariance"),
     ];
     const OUTPUTS: &'static [Port] = &[
         Port::one("verification", "verification"),
@@ -133,25 +162,36 @@ impl StageKind for Verify {
         let cal = codec::decode_calibrated_frames(ctx.model, &f.df, f.path())?;
         let ver = load(ctx, "verification")?;
         let calset = selected(ctx, load(ctx, "pool")?, "selection")?;
+        let cov = ctx
+            .optional("parameter_covariance")
+            .map(|t| codec::decode_parameter_covariance(&t.df, t.path()).map(|c| (c, t.name.clone())))
+            .transpose()?;
         let mut rows = Vec::new();
         let mut summary = VerificationSummary::default();
         for (set, data) in [("calibration", &calset), ("verification", &ver)] {
             let (nominal, calibrated) = estimates(ctx, cal.clone(), data)?;
             let nom = measurement::solve::evaluate(&nominal, data);
             let after = measurement::solve::evaluate(&calibrated, data);
+            let std = predicted_std(cov.as_ref(), &calibrated, data)?;
             for (i, (a, b)) in nom.iter().zip(&after).enumerate() {
                 rows.push(VerificationRow {
                     pose_id: data.pose_id(i),
                     set: set.to_string(),
                     nominal: *a,
                     calibrated: *b,
+                    calibrated_pos_std_m: std[i],
                 });
             }
-            for (model, d) in [("nominal", &nom), ("calibrated", &after)] {
+            let err: Vec<f64> = after.iter().map(|d| d.pos_m).collect();
+            for (model, d, bar) in [
+                ("nominal", &nom, ErrorBar::NONE),
+                ("calibrated", &after, ErrorBar::of(&err, &std)),
+            ] {
                 summary.rows.push((
                     set.to_string(),
                     model.to_string(),
                     DeviationSummary::from_deviations(d),
+                    bar,
                 ));
             }
         }

@@ -2,7 +2,7 @@
 //! and the summary lines that say what was chosen and why.
 
 use super::CalibrateParams;
-use crate::measurement::cv::{CvResult, Setting};
+use crate::measurement::cv::{CvResult, Rule, Setting};
 use crate::measurement::prior::Candidate;
 use crate::stages::params::ParamError;
 
@@ -53,17 +53,43 @@ pub(super) fn settings(p: &CalibrateParams) -> Result<Vec<Setting>, ParamError> 
 
 /// What cross-validation chose and why: the chosen score, the full fit's, and every
 /// setting that could not be fitted on some fold.
-pub(super) fn notes(cv: &CvResult, n: usize, seed: u64) -> Vec<String> {
+pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: bool) -> Vec<String> {
     let c = cv.chosen();
     let mm = |x: f64| x * 1e3;
+    let n_fitted = cv.scores.iter().filter(|s| s.test_pos_m.is_finite()).count();
+    let why = match cv.rule {
+        Rule::Min => format!("the lowest of {n_fitted} settings"),
+        Rule::OneSe if cv.chosen == cv.lowest => {
+            format!("the lowest of {n_fitted} settings, and none simpler within one standard error")
+        }
+        Rule::OneSe => {
+            let l = &cv.scores[cv.lowest];
+            format!(
+                "the simplest within one standard error of the lowest, {} λ = {} at {:.4} ± {:.4} mm",
+                l.setting.candidate,
+                lambda(l.setting.lambda),
+                mm(l.test_pos_m),
+                mm(l.test_pos_se_m)
+            )
+        }
+    };
     let mut lines = vec![format!(
-        "calibrate: cross-validation ({} folds of {n} poses, seed {seed}): chose {} with λ = {}: held-out ΔP {:.4} ± {:.4} mm (the lowest of {} settings)",
+        "calibrate: cross-validation ({} folds{} of {n} poses, seed {seed}{}): chose {} with λ = {}: held-out ΔP {:.4} ± {:.4} mm ({why})",
         cv.folds,
+        if cv.repeats > 1 {
+            format!(" × {} repeats", cv.repeats)
+        } else {
+            String::new()
+        },
+        if registered_per_fold {
+            ", each fold registered on its own training poses"
+        } else {
+            ""
+        },
         c.setting.candidate,
         lambda(c.setting.lambda),
         mm(c.test_pos_m),
         mm(c.test_pos_se_m),
-        cv.scores.iter().filter(|s| s.test_pos_m.is_finite()).count()
     )];
     let others: Vec<String> = cv
         .scores
@@ -71,9 +97,9 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64) -> Vec<String> {
         .filter(|s| s.test_pos_m.is_finite())
         .map(|s| {
             format!(
-                "{} λ {:e}: {:.4}",
+                "{} λ {}: {:.4}",
                 s.setting.candidate,
-                s.setting.lambda,
+                lambda(s.setting.lambda),
                 mm(s.test_pos_m)
             )
         })

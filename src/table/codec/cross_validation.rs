@@ -20,6 +20,7 @@ pub fn encode_cross_validation(cv: &CvResult) -> Result<DataFrame, TableError> {
                 .collect::<Vec<_>>(),
         ),
         Column::new("lambda".into(), f(&|r| r.setting.lambda)),
+        Column::new("repeat".into(), i(&|r| r.repeat + 1)),
         Column::new("fold".into(), i(&|r| r.fold + 1)),
         Column::new("n_params".into(), i(&|r| r.n_params)),
         Column::new("n_train".into(), i(&|r| r.train.n_poses)),
@@ -58,9 +59,11 @@ mod tests {
         });
         let cv = CvResult {
             folds: 2,
+            repeats: 1,
             rows: (0..4)
                 .map(|i| FoldRow {
                     setting: settings[i / 2],
+                    repeat: 0,
                     fold: i % 2,
                     n_params: 12,
                     train: sum(1e-3),
@@ -77,6 +80,8 @@ mod tests {
                 })
                 .collect(),
             chosen: 1,
+            lowest: 1,
+            rule: crate::measurement::cv::Rule::Min,
         };
         let df = encode_cross_validation(&cv).unwrap();
         let s = schema::get("cross_validation").unwrap();

@@ -3,6 +3,7 @@
 //! order (a test checks every one), and its decoder validates a table against the schema
 //! before reading it, so errors name the file, the row and the column.
 
+mod covariance;
 mod cross_validation;
 mod logs;
 mod plan;
@@ -11,6 +12,9 @@ mod poses;
 mod results;
 mod summary;
 
+pub use covariance::{
+    LOW_WEIGHT, decode_parameter_covariance, encode_parameter_covariance, encode_pose_weights,
+};
 pub use cross_validation::encode_cross_validation;
 pub use logs::{
     decode_dwell_poses, decode_joints, decode_tracker, encode_dwell_poses, encode_joints, encode_quarantine,
@@ -29,7 +33,7 @@ pub use poses::{
     encode_calibrated_frames, encode_gross_errors, encode_link_frames, encode_poses,
 };
 pub use results::{
-    SelectedSet, Table1Row, VerificationRow, VerificationSummary, decode_iterations, decode_table1,
+    ErrorBar, SelectedSet, Table1Row, VerificationRow, VerificationSummary, decode_iterations, decode_table1,
     encode_history, encode_iterations, encode_parameters, encode_selection, encode_table1,
     encode_verification,
 };

@@ -175,6 +175,9 @@ pub struct VerificationRow {
     pub set: String,
     pub nominal: PoseDeviation,
     pub calibrated: PoseDeviation,
+    /// Predicted 1σ position uncertainty σ_P of the calibrated model at the pose (m); NaN
+    /// without a parameter covariance.
+    pub calibrated_pos_std_m: f64,
 }
 
 /// A `verification` table.
@@ -190,13 +193,43 @@ pub fn encode_verification(rows: &[VerificationRow]) -> Result<DataFrame, TableE
         col_f64("nominal_err_rot_rad", f(|r| r.nominal.rot_rad)),
         col_f64("calibrated_err_pos_m", f(|r| r.calibrated.pos_m)),
         col_f64("calibrated_err_rot_rad", f(|r| r.calibrated.rot_rad)),
+        col_f64("calibrated_pos_std_m", f(|r| r.calibrated_pos_std_m)),
     ])
+}
+
+/// How well a set's errors sit inside their predicted error bars: the mean predicted σ_P and
+/// the fraction of poses whose position error is at most 2σ_P. NaN without a parameter
+/// covariance, and for the nominal model (it has no error bar).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorBar {
+    pub mean_pos_std_m: f64,
+    pub within_2sigma: f64,
+}
+
+impl ErrorBar {
+    pub const NONE: ErrorBar = ErrorBar {
+        mean_pos_std_m: f64::NAN,
+        within_2sigma: f64::NAN,
+    };
+
+    /// The error bar of position errors `err_m` against their σ_P `std_m` (NONE when any σ_P
+    /// is NaN or there are no poses).
+    pub fn of(err_m: &[f64], std_m: &[f64]) -> Self {
+        if err_m.is_empty() || std_m.iter().any(|s| s.is_nan()) {
+            return ErrorBar::NONE;
+        }
+        let n = err_m.len() as f64;
+        ErrorBar {
+            mean_pos_std_m: std_m.iter().sum::<f64>() / n,
+            within_2sigma: err_m.iter().zip(std_m).filter(|(e, s)| **e <= 2.0 * **s).count() as f64 / n,
+        }
+    }
 }
 
 /// The rows of a `verification_summary` table: (set, model, deviations).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct VerificationSummary {
-    pub rows: Vec<(String, String, DeviationSummary)>,
+    pub rows: Vec<(String, String, DeviationSummary, ErrorBar)>,
 }
 
 impl VerificationSummary {
@@ -206,6 +239,14 @@ impl VerificationSummary {
             .iter()
             .find(|r| r.0 == set && r.1 == model)
             .map(|r| &r.2)
+    }
+
+    /// The error bar of `set` under `model`.
+    pub fn error_bar(&self, set: &str, model: &str) -> Option<&ErrorBar> {
+        self.rows
+            .iter()
+            .find(|r| r.0 == set && r.1 == model)
+            .map(|r| &r.3)
     }
 
     pub fn encode(&self) -> Result<DataFrame, TableError> {
@@ -223,6 +264,14 @@ impl VerificationSummary {
             col_f64("mean_rot_err_rad", g(|s| s.mean_rot_rad)),
             col_f64("rms_rot_err_rad", g(|s| s.rms_rot_rad)),
             col_f64("max_rot_err_rad", g(|s| s.max_rot_rad)),
+            col_f64(
+                "mean_pos_std_m",
+                self.rows.iter().map(|s| s.3.mean_pos_std_m).collect(),
+            ),
+            col_f64(
+                "within_2sigma",
+                self.rows.iter().map(|s| s.3.within_2sigma).collect(),
+            ),
         ])
     }
 
@@ -237,6 +286,8 @@ impl VerificationSummary {
             "mean_rot_err_rad",
             "rms_rot_err_rad",
             "max_rot_err_rad",
+            "mean_pos_std_m",
+            "within_2sigma",
         ]
         .iter()
         .map(|name| f64_column_nan(df, name, path))
@@ -254,6 +305,10 @@ impl VerificationSummary {
                         mean_rot_rad: c[3][k],
                         rms_rot_rad: c[4][k],
                         max_rot_rad: c[5][k],
+                    },
+                    ErrorBar {
+                        mean_pos_std_m: c[6][k],
+                        within_2sigma: c[7][k],
                     },
                 )
             })

@@ -31,6 +31,9 @@ pub struct RunSummary {
     pub index_value: Option<f64>,
     pub calibration: Option<BeforeAfter>,
     pub verification: Option<BeforeAfter>,
+    /// The calibrated model's predicted error bar on the verification poses (None without a
+    /// parameter covariance).
+    pub verification_error_bar: Option<super::ErrorBar>,
 }
 
 fn opt_i64(name: &str, v: Option<i64>) -> Column {
@@ -103,6 +106,12 @@ impl RunSummary {
         ];
         cols.extend(set_columns("calibration", self.calibration));
         cols.extend(set_columns("verification", self.verification));
+        let bar = self.verification_error_bar;
+        cols.push(opt_f64("verification_pos_std_m", bar.map(|b| b.mean_pos_std_m)));
+        cols.push(opt_f64(
+            "verification_within_2sigma",
+            bar.map(|b| b.within_2sigma),
+        ));
         frame_from(cols)
     }
 
@@ -123,6 +132,16 @@ impl RunSummary {
             index_value: get_f64(df, "index_value"),
             calibration: get_set(df, "calibration"),
             verification: get_set(df, "verification"),
+            verification_error_bar: match (
+                get_f64(df, "verification_pos_std_m"),
+                get_f64(df, "verification_within_2sigma"),
+            ) {
+                (Some(mean_pos_std_m), Some(within_2sigma)) => Some(super::ErrorBar {
+                    mean_pos_std_m,
+                    within_2sigma,
+                }),
+                _ => None,
+            },
         })
     }
 }

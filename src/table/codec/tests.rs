@@ -159,11 +159,18 @@ fn result_codecs_match_schemas_and_round_trip() {
         set: "verification".into(),
         nominal: d,
         calibrated: d,
+        calibrated_pos_std_m: 0.5,
     }];
     exact(&encode_verification(&rows).unwrap(), "verification", 0);
     let vs = VerificationSummary {
-        rows: vec![("verification".into(), "calibrated".into(), summary(1e-4))],
+        rows: vec![(
+            "verification".into(),
+            "calibrated".into(),
+            summary(1e-4),
+            ErrorBar::of(&[1e-4, 3e-4], &[1e-4, 1e-4]),
+        )],
     };
+    assert_eq!(vs.rows[0].3.within_2sigma, 0.5);
     let df = vs.encode().unwrap();
     exact(&df, "verification_summary", 0);
     assert_eq!(VerificationSummary::decode(&df, Path::new("v")).unwrap(), vs);
@@ -213,6 +220,10 @@ fn summary_codecs_match_schemas_and_round_trip() {
         index_value: Some(0.027),
         calibration: Some(ba),
         verification: Some(ba),
+        verification_error_bar: Some(ErrorBar {
+            mean_pos_std_m: 2e-5,
+            within_2sigma: 0.95,
+        }),
     };
     assert_eq!(
         RunSummary::decode(&full.encode().unwrap(), Path::new("r")).unwrap(),
