@@ -31,6 +31,45 @@ fn write_output<K: StageKind>(out: &mut Outputs, role: &str, path: &Path, n_join
     Ok(())
 }
 
+/// Writes the outputs `roles` of kind `K` to `DIR/<role>.parquet`, one thread per table
+/// (a large table's Parquet encoding is partly serial); errors in role order.
+fn write_outputs<K: StageKind>(out: &mut Outputs, roles: &[&str], dir: &Path, n_joints: usize) -> Result<()> {
+    let mut jobs = Vec::new();
+    for role in roles {
+        let mut one = Outputs::new();
+        if let Some(df) = out.take(role) {
+            one = one.table(port_role::<K>(role)?, df);
+        }
+        jobs.push((role, one));
+    }
+    let results: Vec<Result<()>> = std::thread::scope(|s| {
+        let handles: Vec<_> = jobs
+            .iter_mut()
+            .map(|(role, one)| {
+                let path = dir.join(format!("{role}.parquet"));
+                s.spawn(move || write_output::<K>(one, role, &path, n_joints))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("writing a table panicked")))
+            })
+            .collect()
+    });
+    results.into_iter().collect()
+}
+
+/// The `&'static` role name of output `role` of kind `K`.
+fn port_role<K: StageKind>(role: &str) -> Result<&'static str> {
+    K::OUTPUTS
+        .iter()
+        .find(|p| p.role == role)
+        .map(|p| p.role)
+        .with_context(|| format!("stage kind {} has no output {role}", K::NAME))
+}
+
 /// An input table read from a file, for the stage context.
 fn read(path: &Path) -> Result<polars::prelude::DataFrame> {
     Ok(table::read_user_table(path)?)
@@ -138,14 +177,8 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
     sf.check_model(&model, &model_path, &a.session)?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
-    for role in ["joints", "tracker", "quarantine"] {
-        write_output::<Ingest>(
-            &mut out,
-            role,
-            &a.out.join(format!("{role}.parquet")),
-            model.n_joints(),
-        )?;
-    }
+    let roles = ["joints", "tracker", "quarantine"];
+    write_outputs::<Ingest>(&mut out, &roles, &a.out, model.n_joints())?;
     for line in &out.notes {
         println!("{line}");
     }

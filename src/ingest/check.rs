@@ -262,8 +262,9 @@ pub(super) fn after_ingest(
         if d.is_empty() {
             continue;
         }
-        d.sort_unstable();
-        let med = d[d.len() / 2];
+        // The median (the element a sort would put at len/2), in linear time.
+        let half = d.len() / 2;
+        let med = *d.select_nth_unstable(half).1;
         if med < 1_000 {
             warnings.push(format!(
                 "{}: the median sample spacing is {med} ns (faster than 1 MHz): is [{section}] time_unit right?",

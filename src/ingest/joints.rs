@@ -36,7 +36,7 @@ pub fn ingest_joints(
     let (mut t, mut q) = (Vec::with_capacity(1), Vec::with_capacity(n));
     while let Some((row, cells)) = rows.next_row(quarantine)? {
         let row = &row;
-        let cells = &cells[..];
+        let cells = &cells;
         if !parse_cells_into(cells, &[ti], &names_t, &src, *row, quarantine, &mut t) {
             continue;
         }

@@ -119,8 +119,8 @@ pub fn dwell_windows(j: &Joints, p: &PosesParams) -> Vec<(i64, i64)> {
         return Vec::new();
     }
     let mut dts: Vec<i64> = j.t_ns.windows(2).map(|w| w[1] - w[0]).collect();
-    dts.sort_unstable();
-    let dt = dts[dts.len() / 2].max(1) as f64;
+    let half = dts.len() / 2;
+    let dt = (*dts.select_nth_unstable(half).1).max(1) as f64;
     let h = ((p.speed_window_s * 1e9 / dt / 2.0).round() as usize).max(1);
     let gap = 5.0 * dt;
     let mut still = vec![false; n];
@@ -257,7 +257,8 @@ fn correlation(grid: &[f64], fk: &[Option<f64>], tr: &Interp, a: f64, b: f64) ->
     }
 }
 
-/// Best offset by a scan of `steps` over [lo, hi] followed by a parabola through the peak.
+/// Best offset by a scan of `steps` over [lo, hi] followed by a parabola through the peak
+/// (the offsets on the rayon pool).
 fn scan_offset(
     grid: &[f64],
     fk: &[Option<f64>],
@@ -267,8 +268,12 @@ fn scan_offset(
     steps: usize,
     b: f64,
 ) -> (f64, f64) {
+    use rayon::prelude::*;
     let step = (hi - lo) / steps as f64;
+    // Each offset's correlation is one sequential sum: computed in parallel and collected in
+    // order, the scores do not depend on the thread count.
     let scores: Vec<f64> = (0..=steps)
+        .into_par_iter()
         .map(|i| correlation(grid, fk, tr, lo + step * i as f64, b))
         .collect();
     let mut best = 0;
@@ -298,8 +303,11 @@ pub fn estimate_clock(
     let n = model.n_joints();
     let med_dt = |t: &[i64]| {
         let mut d: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-        d.sort_unstable();
-        d.get(d.len() / 2).copied().unwrap_or(1) as f64
+        if d.is_empty() {
+            return 1.0;
+        }
+        let half = d.len() / 2;
+        *d.select_nth_unstable(half).1 as f64
     };
     // Speeds over at least 40 ms (or the sample spacing if coarser).
     let (dt_j, dt_t) = (med_dt(&j.t_ns), med_dt(&tr.t_ns));

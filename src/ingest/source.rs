@@ -25,6 +25,54 @@ pub(super) struct RowSource {
     src: String,
     kind: SourceKind,
     line: String,
+    /// Byte ranges of the current row's cells in `line` (reused: no allocation per row).
+    spans: Vec<(usize, usize)>,
+}
+
+/// The cells of one row (blanks and double quotes around a cell already stripped):
+/// `cells[i]` is cell i; [`Cells::join`] the row as the quarantine's `raw` text.
+pub(super) struct Cells<'a> {
+    text: &'a str,
+    spans: &'a [(usize, usize)],
+}
+
+impl Cells<'_> {
+    /// The cells joined by `sep` (what `Vec<&str>::join` gave).
+    pub(super) fn join(&self, sep: &str) -> String {
+        let mut s = String::with_capacity(self.text.len());
+        for (k, &(a, b)) in self.spans.iter().enumerate() {
+            if k > 0 {
+                s.push_str(sep);
+            }
+            s.push_str(&self.text[a..b]);
+        }
+        s
+    }
+}
+
+impl std::ops::Index<usize> for Cells<'_> {
+    type Output = str;
+    fn index(&self, i: usize) -> &str {
+        let (a, b) = self.spans[i];
+        &self.text[a..b]
+    }
+}
+
+/// The byte range of [`cell`]`(&text[a..b])` in `text`; the common case (first and last
+/// bytes ASCII, neither blank nor a quote) without looking inside.
+fn cell_span(text: &str, a: usize, b: usize) -> (usize, usize) {
+    let bytes = text.as_bytes();
+    let plain = |c: u8| c.is_ascii() && !c.is_ascii_whitespace() && c != b'"';
+    if b > a && plain(bytes[a]) && plain(bytes[b - 1]) {
+        return (a, b);
+    }
+    let c = cell(&text[a..b]);
+    if c.is_empty() {
+        return (a, a);
+    }
+    // `cell` returns a subslice: its offset in `text`.
+    let start = c.as_ptr() as usize - text.as_ptr() as usize;
+    (start, start + c.len())
 }
 
 pub(super) enum SourceKind {
@@ -114,6 +162,7 @@ impl RowSource {
                 src: src.to_string(),
                 kind: SourceKind::Parquet { cols, next: 0 },
                 line: String::new(),
+                spans: Vec::new(),
             });
         }
         if path.is_dir() {
@@ -162,16 +211,18 @@ impl RowSource {
             src: src.to_string(),
             kind: SourceKind::Csv { reader, row: 0 },
             line: String::new(),
+            spans: Vec::new(),
         })
     }
 
-    /// The next well-formed row: (row number, cells, raw line).
+    /// The next well-formed row: (row number, cells).
     pub(super) fn next_row(
         &mut self,
         quarantine: &mut Vec<QuarantineRow>,
-    ) -> Result<Option<(i64, Vec<&str>)>, IngestError> {
+    ) -> Result<Option<(i64, Cells<'_>)>, IngestError> {
         let width = self.header.len();
         let mut bytes = std::mem::take(&mut self.line).into_bytes();
+        self.spans.clear();
         match &mut self.kind {
             SourceKind::Csv { reader, row } => loop {
                 let (n, long) =
@@ -208,15 +259,28 @@ impl RowSource {
                     bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
-                // Fields counted with memchr (no split of a line that is then refused).
-                if memchr::memchr_iter(b',', text.as_bytes()).count() + 1 != width {
+                // Fields found with memchr (no split of a line that is then refused).
+                let mut a = 0;
+                for c in memchr::memchr_iter(b',', text.as_bytes()) {
+                    self.spans.push((a, c));
+                    a = c + 1;
+                }
+                self.spans.push((a, text.len()));
+                if self.spans.len() != width {
                     let raw = text.to_string();
                     push(quarantine, &self.src, r, String::new(), "field_count", raw);
+                    self.spans.clear();
                     bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
-                let text = self.line.trim_end_matches(['\n', '\r']);
-                return Ok(Some((r, text.split(',').map(cell).collect())));
+                for s in self.spans.iter_mut() {
+                    *s = cell_span(text, s.0, s.1);
+                }
+                let cells = Cells {
+                    text: &self.line,
+                    spans: &self.spans,
+                };
+                return Ok(Some((r, cells)));
             },
             SourceKind::Parquet { cols, next } => {
                 if cols.is_empty() || *next >= cols[0].len() {
@@ -224,8 +288,20 @@ impl RowSource {
                 }
                 let k = *next;
                 *next += 1;
-                self.line = cols.iter().map(|c| c[k].as_str()).collect::<Vec<_>>().join(",");
-                Ok(Some((k as i64 + 1, cols.iter().map(|c| c[k].as_str()).collect())))
+                // The cells one after the other (a cell may hold commas).
+                let mut line = String::from_utf8(bytes).unwrap_or_default();
+                line.clear();
+                for c in cols.iter() {
+                    let a = line.len();
+                    line.push_str(&c[k]);
+                    self.spans.push((a, line.len()));
+                }
+                self.line = line;
+                let cells = Cells {
+                    text: &self.line,
+                    spans: &self.spans,
+                };
+                Ok(Some((k as i64 + 1, cells)))
             }
         }
     }
@@ -296,9 +372,49 @@ fn read_parquet_cells(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), In
     Ok((header, cols))
 }
 
+/// Powers of ten exactly representable as f64 (10^0 … 10^22).
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18,
+    1e19, 1e20, 1e21, 1e22,
+];
+
+/// `s.parse::<f64>()`, with the common case of a log cell — `[-]digits[.digits]`, at most
+/// 19 digits — on Clinger's fast path: the digits as an integer m < 2⁵³
+/// and the number of decimals e ≤ 22 are both exact in f64, so m / 10^e is the correctly
+/// rounded value, bit for bit what the standard parser returns. Anything else (exponents,
+/// `+`, `inf`, `NaN`, more digits, no digit on one side of the point) goes to the standard
+/// parser.
+pub(super) fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
+    let b = s.as_bytes();
+    let (neg, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        _ => (false, b),
+    };
+    let (mut m, mut n_int, mut n_frac, mut dot) = (0u64, 0usize, 0usize, false);
+    for &c in digits {
+        match c {
+            b'0'..=b'9' if n_int + n_frac < 19 => {
+                m = m * 10 + u64::from(c - b'0');
+                if dot {
+                    n_frac += 1;
+                } else {
+                    n_int += 1;
+                }
+            }
+            b'.' if !dot => dot = true,
+            _ => return s.parse::<f64>(),
+        }
+    }
+    if n_int == 0 || (dot && n_frac == 0) || m >= 1 << 53 || n_frac > 22 {
+        return s.parse::<f64>();
+    }
+    let v = m as f64 / POW10[n_frac];
+    Ok(if neg { -v } else { v })
+}
+
 /// Parses the named cells of a row; quarantines the row on the first bad cell.
 pub(super) fn parse_cells(
-    cells: &[&str],
+    cells: &Cells,
     idx: &[usize],
     names: &[String],
     src: &str,
@@ -312,7 +428,7 @@ pub(super) fn parse_cells(
 /// [`parse_cells`] into a reused buffer (cleared first; no allocation per row); false when
 /// the row was quarantined.
 pub(super) fn parse_cells_into(
-    cells: &[&str],
+    cells: &Cells,
     idx: &[usize],
     names: &[String],
     src: &str,
@@ -322,11 +438,11 @@ pub(super) fn parse_cells_into(
 ) -> bool {
     out.clear();
     for (&i, name) in idx.iter().zip(names) {
-        let raw = cells[i];
+        let raw = &cells[i];
         let reason = if raw.is_empty() {
             Some("missing_value")
         } else {
-            match raw.parse::<f64>() {
+            match parse_f64(raw) {
                 Ok(v) if v.is_finite() => {
                     out.push(v);
                     None

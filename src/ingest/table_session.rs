@@ -11,7 +11,7 @@
 //! streams), `poses` writes one pose per accepted row.
 
 use super::poses::DwellPose;
-use super::source::{RowSource, parse_cells};
+use super::source::{Cells, RowSource, parse_cells};
 use super::{AngleUnit, IngestError, LengthUnit, QuarantineRow, QuatOrder};
 use crate::lie::Se3;
 use crate::model::{JointKind, Model};
@@ -177,7 +177,7 @@ impl MeasurementTable {
     }
 }
 
-fn quarantine(src: &str, row: i64, column: &str, reason: &'static str, cells: &[&str]) -> QuarantineRow {
+fn quarantine(src: &str, row: i64, column: &str, reason: &'static str, cells: &Cells) -> QuarantineRow {
     QuarantineRow {
         source: src.to_string(),
         row,

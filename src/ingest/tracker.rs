@@ -3,7 +3,7 @@
 //! of a T-Mac (6D), a single SMR, a three-SMR nest (nest frame and its three points) or
 //! motion-capture markers (k points, each possibly missing).
 
-use super::source::{RowSource, check_time_order, join_values, median, parse_cells, parse_cells_into};
+use super::source::{Cells, RowSource, check_time_order, join_values, median, parse_cells, parse_cells_into};
 use super::*;
 
 /// The value columns of the format, in order (3 per point, +4 for a T-Mac quaternion).
@@ -71,7 +71,7 @@ impl Accepted {
 /// Parses the value cells of a marker row: a group of three empty cells is a marker not
 /// seen (NaN); otherwise every cell must parse. None (row quarantined) on a bad cell.
 fn parse_marker_cells(
-    cells: &[&str],
+    cells: &Cells,
     idx: &[usize],
     names: &[String],
     src: &str,
@@ -115,7 +115,7 @@ fn read_rows(
     };
     let (mut t, mut buf) = (Vec::with_capacity(1), Vec::with_capacity(vi.len()));
     while let Some((row, cells)) = rows.next_row(quarantine)? {
-        let cells = &cells[..];
+        let cells = &cells;
         if !parse_cells_into(cells, &[ti], &names_t, &src, row, quarantine, &mut t) {
             continue;
         }

@@ -72,9 +72,19 @@ impl StageKind for Ingest {
             q.len(),
             ingest::count_reasons(&q)
         );
+        // The two large tables are encoded on two threads (each independent of the other).
+        let (jdf, tdf) = std::thread::scope(|sc| {
+            let t = sc.spawn(|| codec::encode_tracker(&tracker));
+            let j = codec::encode_joints(joints);
+            (j, t.join())
+        });
+        let tdf = tdf.map_err(|_| StageError::Data {
+            table: "tracker".into(),
+            message: "encoding the tracker table panicked".into(),
+        })?;
         let mut out = Outputs::new()
-            .table("joints", codec::encode_joints(joints)?)
-            .table("tracker", codec::encode_tracker(&tracker)?)
+            .table("joints", jdf?)
+            .table("tracker", tdf?)
             .table("quarantine", codec::encode_quarantine(&q)?)
             .note(note);
         if let Some(points) = &tracker.points {

@@ -42,43 +42,98 @@ pub fn decode_joints(df: &DataFrame, n_joints: usize, path: &Path) -> Result<Joi
     })
 }
 
+/// The rows of the `tracker` table in order of (time, source row): index k < n for valid
+/// sample k, n + i for flagged sample i (n valid samples). The valid samples are sorted (ingest
+/// keeps strictly increasing times), so the flagged ones are sorted and merged in — the
+/// order a stable sort of valid then flagged samples by (time, row) gives, ties to the valid
+/// one; unsorted valid samples are sorted like that.
+fn tracker_row_order(t: &Tracker) -> Vec<usize> {
+    let n = t.t_ns.len();
+    let key = |k: usize| {
+        if k < n {
+            (t.t_ns[k], t.source_row[k])
+        } else {
+            (t.invalid_t_ns[k - n], t.invalid_source_row[k - n])
+        }
+    };
+    let total = n + t.invalid_t_ns.len();
+    if !(1..n).all(|k| key(k - 1) <= key(k)) {
+        let mut order: Vec<usize> = (0..total).collect();
+        order.sort_by_key(|&k| key(k));
+        return order;
+    }
+    let mut flagged: Vec<usize> = (n..total).collect();
+    flagged.sort_by_key(|&k| key(k));
+    let mut order = Vec::with_capacity(total);
+    let (mut v, mut f) = (0, 0);
+    while v < n || f < flagged.len() {
+        if f == flagged.len() || (v < n && key(v) <= key(flagged[f])) {
+            order.push(v);
+            v += 1;
+        } else {
+            order.push(flagged[f]);
+            f += 1;
+        }
+    }
+    order
+}
+
+/// A nullable f64 column from its values and the validity of the rows (no validity mask when
+/// every row is valid, as the builder of `Vec<Option<f64>>` gives).
+fn masked_f64(name: &str, values: Vec<f64>, valid: &BooleanChunked, all_valid: bool) -> Column {
+    let mask = (!all_valid)
+        .then(|| valid.downcast_iter().next().map(|a| a.values().clone()))
+        .flatten();
+    Float64Chunked::from_vec_validity(name.into(), values, mask).into_column()
+}
+
 /// `tracker` table: valid samples and flagged ones (valid = false, null values), by time.
 pub fn encode_tracker(t: &Tracker) -> Result<DataFrame, TableError> {
-    let mut rows: Vec<(i64, i64, Option<usize>)> = t
-        .t_ns
+    let n = t.t_ns.len();
+    let order = tracker_row_order(t);
+    let valid = BooleanChunked::from_iter_values("valid".into(), order.iter().map(|&k| k < n));
+    let all_valid = order.len() == n;
+    let pos = |ax: usize| -> Vec<f64> {
+        order
+            .iter()
+            .map(|&k| if k < n { t.pos_m[k][ax] } else { 0.0 })
+            .collect()
+    };
+    let quat = |c: usize| -> Column {
+        let name = ["qw", "qx", "qy", "qz"][c];
+        match &t.quat_wxyz {
+            Some(q) => {
+                let v = order.iter().map(|&k| if k < n { q[k][c] } else { 0.0 }).collect();
+                masked_f64(name, v, &valid, all_valid)
+            }
+            None => opt_f64(name, vec![None; order.len()]),
+        }
+    };
+    let t_ns = order
         .iter()
-        .zip(&t.source_row)
-        .enumerate()
-        .map(|(k, (&tn, &r))| (tn, r, Some(k)))
+        .map(|&k| if k < n { t.t_ns[k] } else { t.invalid_t_ns[k - n] })
         .collect();
-    for (&tn, &r) in t.invalid_t_ns.iter().zip(&t.invalid_source_row) {
-        rows.push((tn, r, None));
-    }
-    rows.sort_by_key(|r| (r.0, r.1));
-    let pos = |ax: usize| {
-        rows.iter()
-            .map(|r| r.2.map(|k| t.pos_m[k][ax]))
-            .collect::<Vec<_>>()
-    };
-    let quat = |c: usize| {
-        rows.iter()
-            .map(|r| r.2.and_then(|k| t.quat_wxyz.as_ref().map(|q| q[k][c])))
-            .collect::<Vec<_>>()
-    };
+    let rows = order
+        .iter()
+        .map(|&k| {
+            if k < n {
+                t.source_row[k]
+            } else {
+                t.invalid_source_row[k - n]
+            }
+        })
+        .collect();
     frame_from(vec![
-        col_i64("t_ns", rows.iter().map(|r| r.0).collect()),
-        opt_f64("x_m", pos(0)),
-        opt_f64("y_m", pos(1)),
-        opt_f64("z_m", pos(2)),
-        opt_f64("qw", quat(0)),
-        opt_f64("qx", quat(1)),
-        opt_f64("qy", quat(2)),
-        opt_f64("qz", quat(3)),
-        Column::new(
-            "valid".into(),
-            rows.iter().map(|r| r.2.is_some()).collect::<Vec<bool>>(),
-        ),
-        col_i64("source_row", rows.iter().map(|r| r.1).collect()),
+        col_i64("t_ns", t_ns),
+        masked_f64("x_m", pos(0), &valid, all_valid),
+        masked_f64("y_m", pos(1), &valid, all_valid),
+        masked_f64("z_m", pos(2), &valid, all_valid),
+        quat(0),
+        quat(1),
+        quat(2),
+        quat(3),
+        valid.clone().into_column(),
+        col_i64("source_row", rows),
     ])
 }
 
