@@ -11,7 +11,7 @@ use poecal::stages::fk_nominal::{FkNominal, FkNominalParams};
 use poecal::stages::ingest::{Ingest, IngestParams};
 use poecal::stages::poses::Poses;
 use poecal::stages::select::Select;
-use poecal::stages::{Outputs, SessionCtx, StageCtx, StageKind, run_kind};
+use poecal::stages::{Outputs, SessionCtx, StageCtx, StageKind, run_kind, run_kind_owned};
 use poecal::table::{self, codec};
 use poecal::{catalog, schema};
 use std::path::Path;
@@ -192,12 +192,20 @@ pub fn poses(a: PosesArgs) -> Result<()> {
     sf.check_model(&model, &model_path, &a.session)?;
     let params = a.params.into_params()?;
     let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
-    for role in ["joints", "tracker"] {
-        let p = a.dir.join(format!("{role}.parquet"));
-        ctx = ctx.with_input(role, p.display().to_string(), read(&p)?);
+    let paths = ["joints", "tracker"].map(|role| a.dir.join(format!("{role}.parquet")));
+    // Both files are checked by their guard children at once (each reads its file in a child
+    // process), then read here one after the other.
+    let checks: Vec<Result<()>> = std::thread::scope(|s| {
+        let hs: Vec<_> = paths.iter().map(|p| s.spawn(move || Ok(table::guard::check_user_table(p)?))).collect();
+        hs.into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("checking a table panicked"))))
+            .collect()
+    });
+    for (role, (p, checked)) in ["joints", "tracker"].into_iter().zip(paths.iter().zip(checks)) {
+        checked?;
+        ctx = ctx.with_input(role, p.display().to_string(), table::read_table(p)?);
     }
-    let mut out = run_kind::<Poses>(&ctx, &params)?;
-    drop(ctx);
+    let mut out = run_kind_owned::<Poses>(ctx, &params)?;
     for role in ["poses", "poses_quarantine"] {
         write_output::<Poses>(
             &mut out,

@@ -409,8 +409,8 @@ impl<'o> Run<'o> {
             stage: inst.name.clone(),
             source: Box::new(source),
         };
-        let mut produced = kind.run(&ctx, &inst.params).map_err(stage_err)?;
-        drop(ctx);
+        // The kind owns the context: it may free each input once decoded (run_owned).
+        let mut produced = kind.run_owned(ctx, &inst.params).map_err(stage_err)?;
         for note in &produced.notes {
             self.log(note);
         }

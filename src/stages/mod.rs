@@ -130,6 +130,13 @@ pub trait StageKind: 'static {
     const OUTPUTS: &'static [Port];
     const EXTERNAL: &'static [External] = &[];
     fn run(ctx: &StageCtx, p: &Self::Params) -> Result<Outputs, StageError>;
+    /// [`run`](Self::run) on a context the kind owns: a kind that decodes large inputs may
+    /// move each out ([`StageCtx::take_input`]) and free it once decoded, instead of keeping
+    /// every input table alive beside its decoded copy. The pipeline runner and the
+    /// single-stage commands call this; the default is `run`.
+    fn run_owned(ctx: StageCtx, p: &Self::Params) -> Result<Outputs, StageError> {
+        Self::run(&ctx, p)
+    }
 }
 
 /// A stage kind behind a trait object, for the registry.
@@ -143,6 +150,8 @@ pub trait Kind: Sync {
     /// Parses and checks `params`; returns them resolved (every parameter with its value).
     fn resolve(&self, params: &toml::Table) -> Result<toml::Table, ParamError>;
     fn run(&self, ctx: &StageCtx, params: &toml::Table) -> Result<Outputs, StageError>;
+    /// [`run`](Kind::run) through [`StageKind::run_owned`] (the context is consumed).
+    fn run_owned(&self, ctx: StageCtx, params: &toml::Table) -> Result<Outputs, StageError>;
 }
 
 struct Registered<K>(std::marker::PhantomData<fn() -> K>);
@@ -172,6 +181,10 @@ impl<K: StageKind> Kind for Registered<K> {
     fn run(&self, ctx: &StageCtx, params: &toml::Table) -> Result<Outputs, StageError> {
         let p = K::Params::from_table(params)?;
         run_kind::<K>(ctx, &p)
+    }
+    fn run_owned(&self, ctx: StageCtx, params: &toml::Table) -> Result<Outputs, StageError> {
+        let p = K::Params::from_table(params)?;
+        run_kind_owned::<K>(ctx, &p)
     }
 }
 
@@ -207,7 +220,15 @@ pub fn kind(name: &str) -> Option<&'static dyn Kind> {
 /// `Optional` output port is produced when the kind's parameters and inputs call for it,
 /// e.g. `measured_points` for a point measurement).
 pub fn run_kind<K: StageKind>(ctx: &StageCtx, p: &K::Params) -> Result<Outputs, StageError> {
-    let out = K::run(ctx, p)?;
+    check_outputs::<K>(K::run(ctx, p)?)
+}
+
+/// [`run_kind`] through [`StageKind::run_owned`]: the kind may free its inputs as it goes.
+pub fn run_kind_owned<K: StageKind>(ctx: StageCtx, p: &K::Params) -> Result<Outputs, StageError> {
+    check_outputs::<K>(K::run_owned(ctx, p)?)
+}
+
+fn check_outputs<K: StageKind>(out: Outputs) -> Result<Outputs, StageError> {
     for port in K::OUTPUTS {
         if port.arity == Arity::One && !out.tables.contains_key(port.role) {
             return Err(StageError::Data {
@@ -286,6 +307,22 @@ impl<'a> StageCtx<'a> {
                 message: "no table given".into(),
             }),
         }
+    }
+
+    /// Moves the one table of input `role` out of the context (see
+    /// [`StageKind::run_owned`]); a second take of the role is an error like a missing input.
+    pub fn take_input(&mut self, role: &str) -> Result<Input, StageError> {
+        self.input(role)?;
+        let mut v = self.inputs.remove(role).unwrap_or_default();
+        v.pop().ok_or_else(|| StageError::Input {
+            role: role.into(),
+            message: "no table given".into(),
+        })
+    }
+
+    /// Moves the table of optional input `role` out of the context, if one was given.
+    pub fn take_optional(&mut self, role: &str) -> Option<Input> {
+        self.inputs.remove(role).and_then(|mut v| (!v.is_empty()).then(|| v.swap_remove(0)))
     }
 
     /// The table of optional input `role`, if one was given.

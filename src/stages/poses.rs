@@ -4,7 +4,8 @@
 //! section, then from [`PosesParams::default`](crate::ingest::poses::PosesParams).
 
 use super::params::Check;
-use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
+use super::{External, Input, Outputs, Port, StageCtx, StageError, StageKind};
+use std::path::Path;
 use crate::ingest::{self, IngestError, SessionSource, poses, table_session};
 use crate::table::codec;
 
@@ -72,59 +73,95 @@ impl StageKind for Poses {
     const EXTERNAL: &'static [External] = &[External::SessionLogs];
 
     fn run(ctx: &StageCtx, p: &PosesStageParams) -> Result<Outputs, StageError> {
-        let s = ctx.session()?;
-        if let SessionSource::Table(table) = s.file.source().map_err(IngestError::Config)? {
-            // One pose per accepted row; the rejected ones are in ingest's quarantine.
-            let poses = table_session::read_measurement_table(s.dir, table, ctx.model, &mut Vec::new())?;
-            let note = format!(
-                "poses {}: {} poses from the measurement table {}",
-                s.file.robot,
-                poses.len(),
-                table.path
-            );
-            return Ok(Outputs::new()
-                .table("poses", codec::encode_dwell_poses(&poses)?)
-                .table("poses_quarantine", codec::encode_quarantine(&[])?)
-                .note(note));
+        if let Some(out) = from_measurement_table(ctx)? {
+            return Ok(out);
         }
-        let (j, t) = (ctx.input("joints")?, ctx.input("tracker")?);
-        let joints = codec::decode_joints(&j.df, ctx.model.n_joints(), j.path())?;
-        let mut tracker = codec::decode_tracker(t.df.clone(), t.path())?;
-        if let Some(tp) = ctx.optional("tracker_points") {
-            tracker.points = Some(codec::decode_tracker_points(&tp.df, tp.path())?);
-        }
-        let params = p.resolve(&s.file.poses);
-        let mut q = Vec::new();
-        let res = poses::extract_poses(
-            ctx.model,
-            &joints,
-            &tracker,
-            &params,
-            s.file.measurement_file(),
-            &mut q,
-        )?;
-        let note = format!(
-            "poses {}: {} dwells found, {} poses, quarantined: {}; tracker clock offset {:.3} ms, drift {:.2} ppm (speed correlation {:.4})",
-            s.file.robot,
-            res.n_dwells,
-            res.poses.len(),
-            ingest::count_reasons(&q),
-            res.clock.offset_ns * 1e-6,
-            res.clock.drift * 1e6,
-            res.clock.correlation
-        );
-        let mut out = Outputs::new()
-            .table("poses", codec::encode_dwell_poses(&res.poses)?)
-            .table("poses_quarantine", codec::encode_quarantine(&q)?)
-            .note(note);
-        if tracker.points.is_some() {
-            out = out
-                .note(format!(
-                    "poses: {} points (marker means per dwell)",
-                    res.points.len()
-                ))
-                .table("points", codec::encode_dwell_points(&res.points)?);
-        }
-        Ok(out)
+        // The tables are shared (polars columns are reference counted): cheap clones.
+        let (j, t) = (ctx.input("joints")?.clone(), ctx.input("tracker")?.clone());
+        extract(ctx, p, j, t, ctx.optional("tracker_points").cloned())
     }
+
+    /// Each input is moved out of the context and dropped once decoded (the 1-hour bench
+    /// session: 3.5 M rows each), so the peak holds one table beside the decoded logs.
+    fn run_owned(mut ctx: StageCtx, p: &PosesStageParams) -> Result<Outputs, StageError> {
+        if let Some(out) = from_measurement_table(&ctx)? {
+            return Ok(out);
+        }
+        let (j, t) = (ctx.take_input("joints")?, ctx.take_input("tracker")?);
+        let tp = ctx.take_optional("tracker_points");
+        extract(&ctx, p, j, t, tp)
+    }
+}
+
+/// One pose per accepted row of a measurement-table session (the rejected ones are in
+/// ingest's quarantine); None for a session of logs.
+fn from_measurement_table(ctx: &StageCtx) -> Result<Option<Outputs>, StageError> {
+    let s = ctx.session()?;
+    let SessionSource::Table(table) = s.file.source().map_err(IngestError::Config)? else {
+        return Ok(None);
+    };
+    let poses = table_session::read_measurement_table(s.dir, table, ctx.model, &mut Vec::new())?;
+    let note = format!(
+        "poses {}: {} poses from the measurement table {}",
+        s.file.robot,
+        poses.len(),
+        table.path
+    );
+    Ok(Some(
+        Outputs::new()
+            .table("poses", codec::encode_dwell_poses(&poses)?)
+            .table("poses_quarantine", codec::encode_quarantine(&[])?)
+            .note(note),
+    ))
+}
+
+/// Dwells, clock and poses from the joint and tracker tables (consumed: each is dropped
+/// once decoded).
+fn extract(
+    ctx: &StageCtx,
+    p: &PosesStageParams,
+    j: Input,
+    t: Input,
+    tp: Option<Input>,
+) -> Result<Outputs, StageError> {
+    let s = ctx.session()?;
+    let joints = codec::decode_joints(&j.df, ctx.model.n_joints(), j.path())?;
+    drop(j.df);
+    let mut tracker = codec::decode_tracker(t.df, Path::new(&t.name))?;
+    if let Some(tp) = tp {
+        tracker.points = Some(codec::decode_tracker_points(&tp.df, tp.path())?);
+    }
+    let params = p.resolve(&s.file.poses);
+    let mut q = Vec::new();
+    let res = poses::extract_poses(
+        ctx.model,
+        &joints,
+        &tracker,
+        &params,
+        s.file.measurement_file(),
+        &mut q,
+    )?;
+    let note = format!(
+        "poses {}: {} dwells found, {} poses, quarantined: {}; tracker clock offset {:.3} ms, drift {:.2} ppm (speed correlation {:.4})",
+        s.file.robot,
+        res.n_dwells,
+        res.poses.len(),
+        ingest::count_reasons(&q),
+        res.clock.offset_ns * 1e-6,
+        res.clock.drift * 1e6,
+        res.clock.correlation
+    );
+    let mut out = Outputs::new()
+        .table("poses", codec::encode_dwell_poses(&res.poses)?)
+        .table("poses_quarantine", codec::encode_quarantine(&q)?)
+        .note(note);
+    if tracker.points.is_some() {
+        out = out
+            .note(format!(
+                "poses: {} points (marker means per dwell)",
+                res.points.len()
+            ))
+            .table("points", codec::encode_dwell_points(&res.points)?);
+    }
+    Ok(out)
 }

@@ -61,10 +61,17 @@ fn is_parquet(path: &Path) -> bool {
 /// Reads a table a user named (a command-line argument, a session's log): through the
 /// guard when it is Parquet, and with panics caught.
 pub fn read_user_table(path: &Path) -> Result<DataFrame, TableError> {
+    check_user_table(path)?;
+    super::read_table(path)
+}
+
+/// The guard's check of a table a user named, without reading it ([`read_user_table`] is
+/// this, then [`super::read_table`]): lets a command check several files at once.
+pub fn check_user_table(path: &Path) -> Result<(), TableError> {
     if is_parquet(path) && path.is_file() {
         check_parquet(path).map_err(|m| io_err(path, m))?;
     }
-    super::read_table(path)
+    Ok(())
 }
 
 /// The address-space limit of the child that reads a Parquet file first (4 GiB).

@@ -242,6 +242,16 @@ pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, T
         cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
         cast.f64().map_err(|e| io_err(path, e))?
     };
+    // Chunks without nulls and with finite values only (the common case) are copied whole.
+    if ca.null_count() == 0 {
+        let mut out = Vec::with_capacity(ca.len());
+        for arr in ca.downcast_iter() {
+            out.extend_from_slice(arr.values().as_slice());
+        }
+        if out.iter().all(|x| x.is_finite()) {
+            return Ok(out);
+        }
+    }
     ca.iter()
         .enumerate()
         .map(|(row, v)| match v {
@@ -273,6 +283,13 @@ pub fn i64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<i64>, T
     let col = df.column(name).map_err(|e| io_err(path, e))?;
     let cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
     let ca = cast.i64().map_err(|e| io_err(path, e))?;
+    if ca.null_count() == 0 {
+        let mut out = Vec::with_capacity(ca.len());
+        for arr in ca.downcast_iter() {
+            out.extend_from_slice(arr.values().as_slice());
+        }
+        return Ok(out);
+    }
     ca.iter()
         .enumerate()
         .map(|(row, v)| v.ok_or_else(|| bad(path, row, name, "value is missing".into())))
