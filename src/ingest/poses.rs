@@ -228,7 +228,9 @@ impl Interp<'_> {
     }
 }
 
-/// Pearson correlation of s_fk(t_i) with s_tr(a + (1 + b)·t_i) over a grid.
+/// Pearson correlation of s_fk(t_i) with s_tr(a + (1 + b)·t_i) over a grid (the reference
+/// of [`correlations`]).
+#[cfg(test)]
 fn correlation(grid: &[f64], fk: &[Option<f64>], tr: &Interp, a: f64, b: f64) -> f64 {
     let (mut n, mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     let mut hint = 0;
@@ -244,6 +246,39 @@ fn correlation(grid: &[f64], fk: &[Option<f64>], tr: &Interp, a: f64, b: f64) ->
         syy += y * y;
         sxy += x * y;
     }
+    pearson([n, sx, sy, sxx, syy, sxy])
+}
+
+/// Offsets evaluated together by [`correlations`].
+const LANES: usize = 8;
+
+/// [`correlation`] at `LANES` offsets in one pass over the grid: each offset has its own
+/// sums, added in the same order as alone, so each result is bit for bit the one offset's
+/// correlation; interleaving them lets the CPU overlap the sums and the interpolations.
+fn correlations(grid: &[f64], fk: &[Option<f64>], tr: &Interp, a: [f64; LANES], b: f64) -> [f64; LANES] {
+    let mut acc = [[0.0f64; 6]; LANES];
+    let mut hint = [0usize; LANES];
+    for (t, x) in grid.iter().zip(fk) {
+        let Some(x) = *x else { continue };
+        for k in 0..LANES {
+            let Some(y) = tr.at(a[k] + (1.0 + b) * t, &mut hint[k]) else {
+                continue;
+            };
+            let s = &mut acc[k];
+            s[0] += 1.0;
+            s[1] += x;
+            s[2] += y;
+            s[3] += x * x;
+            s[4] += y * y;
+            s[5] += x * y;
+        }
+    }
+    acc.map(pearson)
+}
+
+/// The correlation from its sums [n, Σx, Σy, Σx², Σy², Σxy]; −1 for fewer than 10 pairs
+/// or a constant series.
+fn pearson([n, sx, sy, sxx, syy, sxy]: [f64; 6]) -> f64 {
     if n < 10.0 {
         return -1.0;
     }
@@ -272,10 +307,13 @@ fn scan_offset(
     let step = (hi - lo) / steps as f64;
     // Each offset's correlation is one sequential sum: computed in parallel and collected in
     // order, the scores do not depend on the thread count.
-    let scores: Vec<f64> = (0..=steps)
+    let offset = |i: usize| lo + step * i.min(steps) as f64;
+    let blocks: Vec<[f64; LANES]> = (0..=steps / LANES)
         .into_par_iter()
-        .map(|i| correlation(grid, fk, tr, lo + step * i as f64, b))
+        .map(|c| correlations(grid, fk, tr, std::array::from_fn(|k| offset(c * LANES + k)), b))
         .collect();
+    // The last block is padded with the last offset; its extra lanes are dropped.
+    let scores: Vec<f64> = blocks.into_iter().flatten().take(steps + 1).collect();
     let mut best = 0;
     for i in 1..scores.len() {
         if scores[i] > scores[best] {
@@ -412,6 +450,31 @@ mod tests {
         let neg = q.map(|x| -x);
         let m = crate::geometry::mean_quaternion(&[q, neg, q]);
         assert!(crate::geometry::quat_angle(&m, &q) < 1e-7);
+    }
+
+    #[test]
+    fn interleaved_correlations_equal_one_at_a_time() {
+        // A speed profile with a gap, and a grid with holes: every lane bit for bit.
+        let t: Vec<f64> = (0..400).filter(|k| !(200..210).contains(k)).map(|k| k as f64 * 40.0).collect();
+        let v: Vec<f64> = t.iter().map(|x| (x * 1e-3).sin().abs() + 1e-3 * x).collect();
+        let tr = Interp {
+            t: &t,
+            v: &v,
+            max_gap: 120.0,
+        };
+        let grid: Vec<f64> = (0..3000).map(|k| k as f64 * 5.0).collect();
+        let fk: Vec<Option<f64>> = grid
+            .iter()
+            .map(|x| (x % 700.0 > 30.0).then(|| (x * 1e-3 + 0.01).sin().abs()))
+            .collect();
+        let a: [f64; LANES] = std::array::from_fn(|k| -300.0 + 77.7 * k as f64);
+        for b in [0.0, 2e-5] {
+            let got = correlations(&grid, &fk, &tr, a, b);
+            for k in 0..LANES {
+                let want = correlation(&grid, &fk, &tr, a[k], b);
+                assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}, b {b}");
+            }
+        }
     }
 
     #[test]
