@@ -196,9 +196,15 @@ pub fn poses(a: PosesArgs) -> Result<()> {
     // Both files are checked by their guard children at once (each reads its file in a child
     // process), then read here one after the other.
     let checks: Vec<Result<()>> = std::thread::scope(|s| {
-        let hs: Vec<_> = paths.iter().map(|p| s.spawn(move || Ok(table::guard::check_user_table(p)?))).collect();
+        let hs: Vec<_> = paths
+            .iter()
+            .map(|p| s.spawn(move || Ok(table::guard::check_user_table(p)?)))
+            .collect();
         hs.into_iter()
-            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("checking a table panicked"))))
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("checking a table panicked")))
+            })
             .collect()
     });
     for (role, (p, checked)) in ["joints", "tracker"].into_iter().zip(paths.iter().zip(checks)) {

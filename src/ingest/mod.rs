@@ -11,6 +11,7 @@
 //! motion-capture markers (k points, each possibly missing in a sample). This module
 //! computes; the command layer writes the tables.
 
+mod cells;
 mod check;
 mod config;
 mod joints;

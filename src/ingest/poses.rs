@@ -455,7 +455,10 @@ mod tests {
     #[test]
     fn interleaved_correlations_equal_one_at_a_time() {
         // A speed profile with a gap, and a grid with holes: every lane bit for bit.
-        let t: Vec<f64> = (0..400).filter(|k| !(200..210).contains(k)).map(|k| k as f64 * 40.0).collect();
+        let t: Vec<f64> = (0..400)
+            .filter(|k| !(200..210).contains(k))
+            .map(|k| k as f64 * 40.0)
+            .collect();
         let v: Vec<f64> = t.iter().map(|x| (x * 1e-3).sin().abs() + 1e-3 * x).collect();
         let tr = Interp {
             t: &t,

@@ -7,6 +7,7 @@
 //! is dropped; UTF-16 and binary files, and headers separated by `;` or tabs, are refused
 //! with what they are. Cells may be quoted (`"1.5"`). Blank lines are skipped.
 
+use super::cells::{Cells, cell, cell_span, parse_f64};
 use super::{IngestError, QuarantineRow};
 use std::io::BufRead;
 use std::path::Path;
@@ -27,52 +28,6 @@ pub(super) struct RowSource {
     line: String,
     /// Byte ranges of the current row's cells in `line` (reused: no allocation per row).
     spans: Vec<(usize, usize)>,
-}
-
-/// The cells of one row (blanks and double quotes around a cell already stripped):
-/// `cells[i]` is cell i; [`Cells::join`] the row as the quarantine's `raw` text.
-pub(super) struct Cells<'a> {
-    text: &'a str,
-    spans: &'a [(usize, usize)],
-}
-
-impl Cells<'_> {
-    /// The cells joined by `sep` (what `Vec<&str>::join` gave).
-    pub(super) fn join(&self, sep: &str) -> String {
-        let mut s = String::with_capacity(self.text.len());
-        for (k, &(a, b)) in self.spans.iter().enumerate() {
-            if k > 0 {
-                s.push_str(sep);
-            }
-            s.push_str(&self.text[a..b]);
-        }
-        s
-    }
-}
-
-impl std::ops::Index<usize> for Cells<'_> {
-    type Output = str;
-    fn index(&self, i: usize) -> &str {
-        let (a, b) = self.spans[i];
-        &self.text[a..b]
-    }
-}
-
-/// The byte range of [`cell`]`(&text[a..b])` in `text`; the common case (first and last
-/// bytes ASCII, neither blank nor a quote) without looking inside.
-fn cell_span(text: &str, a: usize, b: usize) -> (usize, usize) {
-    let bytes = text.as_bytes();
-    let plain = |c: u8| c.is_ascii() && !c.is_ascii_whitespace() && c != b'"';
-    if b > a && plain(bytes[a]) && plain(bytes[b - 1]) {
-        return (a, b);
-    }
-    let c = cell(&text[a..b]);
-    if c.is_empty() {
-        return (a, a);
-    }
-    // `cell` returns a subslice: its offset in `text`.
-    let start = c.as_ptr() as usize - text.as_ptr() as usize;
-    (start, start + c.len())
 }
 
 pub(super) enum SourceKind {
@@ -135,12 +90,6 @@ fn push(q: &mut Vec<QuarantineRow>, src: &str, row: i64, column: String, reason:
         reason,
         raw,
     });
-}
-
-/// A cell without surrounding blanks and double quotes.
-fn cell(c: &str) -> &str {
-    let c = c.trim();
-    c.strip_prefix('"').and_then(|c| c.strip_suffix('"')).unwrap_or(c)
 }
 
 impl RowSource {
@@ -370,46 +319,6 @@ fn read_parquet_cells(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), In
         cols.push(ca.iter().map(|v| v.unwrap_or("").to_string()).collect());
     }
     Ok((header, cols))
-}
-
-/// Powers of ten exactly representable as f64 (10^0 … 10^22).
-const POW10: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18,
-    1e19, 1e20, 1e21, 1e22,
-];
-
-/// `s.parse::<f64>()`, with the common case of a log cell — `[-]digits[.digits]`, at most
-/// 19 digits — on Clinger's fast path: the digits as an integer m < 2⁵³
-/// and the number of decimals e ≤ 22 are both exact in f64, so m / 10^e is the correctly
-/// rounded value, bit for bit what the standard parser returns. Anything else (exponents,
-/// `+`, `inf`, `NaN`, more digits, no digit on one side of the point) goes to the standard
-/// parser.
-pub(super) fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
-    let b = s.as_bytes();
-    let (neg, digits) = match b.first() {
-        Some(b'-') => (true, &b[1..]),
-        _ => (false, b),
-    };
-    let (mut m, mut n_int, mut n_frac, mut dot) = (0u64, 0usize, 0usize, false);
-    for &c in digits {
-        match c {
-            b'0'..=b'9' if n_int + n_frac < 19 => {
-                m = m * 10 + u64::from(c - b'0');
-                if dot {
-                    n_frac += 1;
-                } else {
-                    n_int += 1;
-                }
-            }
-            b'.' if !dot => dot = true,
-            _ => return s.parse::<f64>(),
-        }
-    }
-    if n_int == 0 || (dot && n_frac == 0) || m >= 1 << 53 || n_frac > 22 {
-        return s.parse::<f64>();
-    }
-    let v = m as f64 / POW10[n_frac];
-    Ok(if neg { -v } else { v })
 }
 
 /// Parses the named cells of a row; quarantines the row on the first bad cell.

@@ -10,8 +10,9 @@
 //! `ingest` writes the quarantine (and empty `joints` / `tracker` tables: there are no
 //! streams), `poses` writes one pose per accepted row.
 
+use super::cells::Cells;
 use super::poses::DwellPose;
-use super::source::{Cells, RowSource, parse_cells};
+use super::source::{RowSource, parse_cells};
 use super::{AngleUnit, IngestError, LengthUnit, QuarantineRow, QuatOrder};
 use crate::lie::Se3;
 use crate::model::{JointKind, Model};

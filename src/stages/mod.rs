@@ -322,7 +322,9 @@ impl<'a> StageCtx<'a> {
 
     /// Moves the table of optional input `role` out of the context, if one was given.
     pub fn take_optional(&mut self, role: &str) -> Option<Input> {
-        self.inputs.remove(role).and_then(|mut v| (!v.is_empty()).then(|| v.swap_remove(0)))
+        self.inputs
+            .remove(role)
+            .and_then(|mut v| (!v.is_empty()).then(|| v.swap_remove(0)))
     }
 
     /// The table of optional input `role`, if one was given.

@@ -5,9 +5,9 @@
 
 use super::params::Check;
 use super::{External, Input, Outputs, Port, StageCtx, StageError, StageKind};
-use std::path::Path;
 use crate::ingest::{self, IngestError, SessionSource, poses, table_session};
 use crate::table::codec;
+use std::path::Path;
 
 crate::stage_params! {
     /// Parameters of stage `poses` (unset: the session's `[poses]` value).

@@ -423,3 +423,59 @@ fn point_tables_from_csv_and_their_errors() {
     let e = err("pose_id,q_1,q_2,x_m,y_m,z_m,frame\n1,0.1,0.2,1,2,3,robot\n");
     assert!(e.contains("'robot' is not one of base, tracker"), "{e}");
 }
+
+#[test]
+fn tracker_rows_merge_flagged_samples_by_time_then_row() {
+    use crate::ingest::Tracker;
+    let mut t = Tracker {
+        t_ns: vec![0, 10, 20, 30],
+        source_row: vec![1, 3, 5, 7],
+        pos_m: (0..4)
+            .map(|k| nalgebra::Vector3::new(k as f64, 0.0, 0.0))
+            .collect(),
+        quat_wxyz: Some(vec![[1.0, 0.0, 0.0, 0.0]; 4]),
+        invalid_t_ns: vec![25, 10, 5],
+        invalid_source_row: vec![6, 4, 2],
+        ..Tracker::default()
+    };
+    let df = encode_tracker(&t).unwrap();
+    exact(&df, "tracker", 0);
+    let i64s = |c: &str| {
+        df.column(c)
+            .unwrap()
+            .i64()
+            .unwrap()
+            .into_no_null_iter()
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(i64s("t_ns"), [0, 5, 10, 10, 20, 25, 30]);
+    assert_eq!(
+        i64s("source_row"),
+        [1, 2, 3, 4, 5, 6, 7],
+        "a tie in time goes by row"
+    );
+    let x: Vec<Option<f64>> = df.column("x_m").unwrap().f64().unwrap().iter().collect();
+    assert_eq!(x, [Some(0.0), None, Some(1.0), None, Some(2.0), None, Some(3.0)]);
+    let qw = df.column("qw").unwrap().f64().unwrap();
+    assert_eq!(qw.null_count(), 3);
+    let back = decode_tracker(df, Path::new("t")).unwrap();
+    assert_eq!(
+        (back.t_ns.clone(), back.pos_m.clone()),
+        (t.t_ns.clone(), t.pos_m.clone())
+    );
+    assert_eq!(back.invalid_source_row, [2, 4, 6]);
+    // Without flagged samples the columns have no nulls; unsorted valid samples are sorted.
+    t.invalid_t_ns.clear();
+    t.invalid_source_row.clear();
+    t.t_ns.swap(0, 3);
+    let df = encode_tracker(&t).unwrap();
+    assert_eq!(df.column("x_m").unwrap().null_count(), 0);
+    let rows: Vec<i64> = df
+        .column("source_row")
+        .unwrap()
+        .i64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    assert_eq!(rows, [7, 3, 5, 1]);
+}
