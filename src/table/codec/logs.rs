@@ -109,31 +109,41 @@ pub fn encode_tracker(t: &Tracker) -> Result<DataFrame, TableError> {
             None => opt_f64(name, vec![None; order.len()]),
         }
     };
-    let t_ns = order
-        .iter()
-        .map(|&k| if k < n { t.t_ns[k] } else { t.invalid_t_ns[k - n] })
-        .collect();
-    let rows = order
-        .iter()
-        .map(|&k| {
-            if k < n {
-                t.source_row[k]
-            } else {
-                t.invalid_source_row[k - n]
-            }
-        })
-        .collect();
+    let times_rows = || {
+        let t_ns = order
+            .iter()
+            .map(|&k| if k < n { t.t_ns[k] } else { t.invalid_t_ns[k - n] })
+            .collect();
+        let rows = order
+            .iter()
+            .map(|&k| {
+                if k < n {
+                    t.source_row[k]
+                } else {
+                    t.invalid_source_row[k - n]
+                }
+            })
+            .collect();
+        (col_i64("t_ns", t_ns), col_i64("source_row", rows))
+    };
+    let axis = |ax: usize| masked_f64(["x_m", "y_m", "z_m"][ax], pos(ax), &valid, all_valid);
+    // Two halves of the columns on the rayon pool (each column a plain copy: the same table
+    // whatever the thread count).
+    let (((t_ns, rows), x), ([y, z], [qw, qx, qy, qz])) = rayon::join(
+        || rayon::join(times_rows, || axis(0)),
+        || rayon::join(|| [1, 2].map(axis), || [0, 1, 2, 3].map(quat)),
+    );
     frame_from(vec![
-        col_i64("t_ns", t_ns),
-        masked_f64("x_m", pos(0), &valid, all_valid),
-        masked_f64("y_m", pos(1), &valid, all_valid),
-        masked_f64("z_m", pos(2), &valid, all_valid),
-        quat(0),
-        quat(1),
-        quat(2),
-        quat(3),
+        t_ns,
+        x,
+        y,
+        z,
+        qw,
+        qx,
+        qy,
+        qz,
         valid.clone().into_column(),
-        col_i64("source_row", rows),
+        rows,
     ])
 }
 
