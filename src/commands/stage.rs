@@ -11,7 +11,7 @@ use poecal::stages::fk_nominal::{FkNominal, FkNominalParams};
 use poecal::stages::ingest::{Ingest, IngestParams};
 use poecal::stages::poses::Poses;
 use poecal::stages::select::Select;
-use poecal::stages::{Outputs, SessionCtx, StageCtx, StageKind, run_kind};
+use poecal::stages::{Outputs, SessionCtx, StageCtx, StageKind, run_kind, run_kind_owned};
 use poecal::table::{self, codec};
 use poecal::{catalog, schema};
 use std::path::Path;
@@ -29,6 +29,45 @@ fn write_output<K: StageKind>(out: &mut Outputs, role: &str, path: &Path, n_join
     table::validate(&df, sch, n_joints, path)?;
     table::write_table(&mut df, path, sch, n_joints)?;
     Ok(())
+}
+
+/// Writes the outputs `roles` of kind `K` to `DIR/<role>.parquet`, one thread per table
+/// (a large table's Parquet encoding is partly serial); errors in role order.
+fn write_outputs<K: StageKind>(out: &mut Outputs, roles: &[&str], dir: &Path, n_joints: usize) -> Result<()> {
+    let mut jobs = Vec::new();
+    for role in roles {
+        let mut one = Outputs::new();
+        if let Some(df) = out.take(role) {
+            one = one.table(port_role::<K>(role)?, df);
+        }
+        jobs.push((role, one));
+    }
+    let results: Vec<Result<()>> = std::thread::scope(|s| {
+        let handles: Vec<_> = jobs
+            .iter_mut()
+            .map(|(role, one)| {
+                let path = dir.join(format!("{role}.parquet"));
+                s.spawn(move || write_output::<K>(one, role, &path, n_joints))
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("writing a table panicked")))
+            })
+            .collect()
+    });
+    results.into_iter().collect()
+}
+
+/// The `&'static` role name of output `role` of kind `K`.
+fn port_role<K: StageKind>(role: &str) -> Result<&'static str> {
+    K::OUTPUTS
+        .iter()
+        .find(|p| p.role == role)
+        .map(|p| p.role)
+        .with_context(|| format!("stage kind {} has no output {role}", K::NAME))
 }
 
 /// An input table read from a file, for the stage context.
@@ -155,14 +194,8 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
     sf.check_model(&model, &model_path, &a.session)?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
-    for role in ["joints", "tracker", "quarantine"] {
-        write_output::<Ingest>(
-            &mut out,
-            role,
-            &a.out.join(format!("{role}.parquet")),
-            model.n_joints(),
-        )?;
-    }
+    let roles = ["joints", "tracker", "quarantine"];
+    write_outputs::<Ingest>(&mut out, &roles, &a.out, model.n_joints())?;
     for line in &out.notes {
         println!("{line}");
     }
@@ -176,12 +209,26 @@ pub fn poses(a: PosesArgs) -> Result<()> {
     sf.check_model(&model, &model_path, &a.session)?;
     let params = a.params.into_params()?;
     let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
-    for role in ["joints", "tracker"] {
-        let p = a.dir.join(format!("{role}.parquet"));
-        ctx = ctx.with_input(role, p.display().to_string(), read(&p)?);
+    let paths = ["joints", "tracker"].map(|role| a.dir.join(format!("{role}.parquet")));
+    // Both files are checked by their guard children at once (each reads its file in a child
+    // process), then read here one after the other.
+    let checks: Vec<Result<()>> = std::thread::scope(|s| {
+        let hs: Vec<_> = paths
+            .iter()
+            .map(|p| s.spawn(move || Ok(table::guard::check_user_table(p)?)))
+            .collect();
+        hs.into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(anyhow::anyhow!("checking a table panicked")))
+            })
+            .collect()
+    });
+    for (role, (p, checked)) in ["joints", "tracker"].into_iter().zip(paths.iter().zip(checks)) {
+        checked?;
+        ctx = ctx.with_input(role, p.display().to_string(), table::read_table(p)?);
     }
-    let mut out = run_kind::<Poses>(&ctx, &params)?;
-    drop(ctx);
+    let mut out = run_kind_owned::<Poses>(ctx, &params)?;
     for role in ["poses", "poses_quarantine"] {
         write_output::<Poses>(
             &mut out,

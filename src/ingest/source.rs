@@ -7,6 +7,7 @@
 //! is dropped; UTF-16 and binary files, and headers separated by `;` or tabs, are refused
 //! with what they are. Cells may be quoted (`"1.5"`). Blank lines are skipped.
 
+use super::cells::{Cells, cell, cell_span, parse_f64};
 use super::{IngestError, QuarantineRow};
 use std::io::BufRead;
 use std::path::Path;
@@ -25,6 +26,8 @@ pub(super) struct RowSource {
     src: String,
     kind: SourceKind,
     line: String,
+    /// Byte ranges of the current row's cells in `line` (reused: no allocation per row).
+    spans: Vec<(usize, usize)>,
 }
 
 pub(super) enum SourceKind {
@@ -89,12 +92,6 @@ fn push(q: &mut Vec<QuarantineRow>, src: &str, row: i64, column: String, reason:
     });
 }
 
-/// A cell without surrounding blanks and double quotes.
-fn cell(c: &str) -> &str {
-    let c = c.trim();
-    c.strip_prefix('"').and_then(|c| c.strip_suffix('"')).unwrap_or(c)
-}
-
 impl RowSource {
     pub(super) fn open(path: &Path, src: &str) -> Result<RowSource, IngestError> {
         let p = path.display().to_string();
@@ -114,6 +111,7 @@ impl RowSource {
                 src: src.to_string(),
                 kind: SourceKind::Parquet { cols, next: 0 },
                 line: String::new(),
+                spans: Vec::new(),
             });
         }
         if path.is_dir() {
@@ -162,16 +160,18 @@ impl RowSource {
             src: src.to_string(),
             kind: SourceKind::Csv { reader, row: 0 },
             line: String::new(),
+            spans: Vec::new(),
         })
     }
 
-    /// The next well-formed row: (row number, cells, raw line).
+    /// The next well-formed row: (row number, cells).
     pub(super) fn next_row(
         &mut self,
         quarantine: &mut Vec<QuarantineRow>,
-    ) -> Result<Option<(i64, Vec<&str>)>, IngestError> {
+    ) -> Result<Option<(i64, Cells<'_>)>, IngestError> {
         let width = self.header.len();
         let mut bytes = std::mem::take(&mut self.line).into_bytes();
+        self.spans.clear();
         match &mut self.kind {
             SourceKind::Csv { reader, row } => loop {
                 let (n, long) =
@@ -208,15 +208,28 @@ impl RowSource {
                     bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
-                // Fields counted with memchr (no split of a line that is then refused).
-                if memchr::memchr_iter(b',', text.as_bytes()).count() + 1 != width {
+                // Fields found with memchr (no split of a line that is then refused).
+                let mut a = 0;
+                for c in memchr::memchr_iter(b',', text.as_bytes()) {
+                    self.spans.push((a, c));
+                    a = c + 1;
+                }
+                self.spans.push((a, text.len()));
+                if self.spans.len() != width {
                     let raw = text.to_string();
                     push(quarantine, &self.src, r, String::new(), "field_count", raw);
+                    self.spans.clear();
                     bytes = std::mem::take(&mut self.line).into_bytes();
                     continue;
                 }
-                let text = self.line.trim_end_matches(['\n', '\r']);
-                return Ok(Some((r, text.split(',').map(cell).collect())));
+                for s in self.spans.iter_mut() {
+                    *s = cell_span(text, s.0, s.1);
+                }
+                let cells = Cells {
+                    text: &self.line,
+                    spans: &self.spans,
+                };
+                return Ok(Some((r, cells)));
             },
             SourceKind::Parquet { cols, next } => {
                 if cols.is_empty() || *next >= cols[0].len() {
@@ -224,8 +237,20 @@ impl RowSource {
                 }
                 let k = *next;
                 *next += 1;
-                self.line = cols.iter().map(|c| c[k].as_str()).collect::<Vec<_>>().join(",");
-                Ok(Some((k as i64 + 1, cols.iter().map(|c| c[k].as_str()).collect())))
+                // The cells one after the other (a cell may hold commas).
+                let mut line = String::from_utf8(bytes).unwrap_or_default();
+                line.clear();
+                for c in cols.iter() {
+                    let a = line.len();
+                    line.push_str(&c[k]);
+                    self.spans.push((a, line.len()));
+                }
+                self.line = line;
+                let cells = Cells {
+                    text: &self.line,
+                    spans: &self.spans,
+                };
+                Ok(Some((k as i64 + 1, cells)))
             }
         }
     }
@@ -298,7 +323,7 @@ fn read_parquet_cells(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), In
 
 /// Parses the named cells of a row; quarantines the row on the first bad cell.
 pub(super) fn parse_cells(
-    cells: &[&str],
+    cells: &Cells,
     idx: &[usize],
     names: &[String],
     src: &str,
@@ -312,7 +337,7 @@ pub(super) fn parse_cells(
 /// [`parse_cells`] into a reused buffer (cleared first; no allocation per row); false when
 /// the row was quarantined.
 pub(super) fn parse_cells_into(
-    cells: &[&str],
+    cells: &Cells,
     idx: &[usize],
     names: &[String],
     src: &str,
@@ -322,11 +347,11 @@ pub(super) fn parse_cells_into(
 ) -> bool {
     out.clear();
     for (&i, name) in idx.iter().zip(names) {
-        let raw = cells[i];
+        let raw = &cells[i];
         let reason = if raw.is_empty() {
             Some("missing_value")
         } else {
-            match raw.parse::<f64>() {
+            match parse_f64(raw) {
                 Ok(v) if v.is_finite() => {
                     out.push(v);
                     None

@@ -10,6 +10,7 @@
 //! `ingest` writes the quarantine (and empty `joints` / `tracker` tables: there are no
 //! streams), `poses` writes one pose per accepted row.
 
+use super::cells::Cells;
 use super::poses::DwellPose;
 use super::source::{RowSource, parse_cells};
 use super::{AngleUnit, IngestError, LengthUnit, QuarantineRow, QuatOrder};
@@ -177,7 +178,7 @@ impl MeasurementTable {
     }
 }
 
-fn quarantine(src: &str, row: i64, column: &str, reason: &'static str, cells: &[&str]) -> QuarantineRow {
+fn quarantine(src: &str, row: i64, column: &str, reason: &'static str, cells: &Cells) -> QuarantineRow {
     QuarantineRow {
         source: src.to_string(),
         row,
