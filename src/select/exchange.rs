@@ -16,6 +16,7 @@
 //! result is not guaranteed to be a local optimum; on the paper configuration it reaches
 //! the best of the GA and DETMAX on every index O1–O5 within 100 ms (`poecal bench select`).
 
+use super::batch::{self, Score};
 use super::detmax::Detmax;
 use super::update::Cholesky;
 use super::{SelectError, Selection, Selector, check_request};
@@ -60,7 +61,7 @@ fn start_rng(seed: u64, i: usize) -> ChaCha8Rng {
 }
 
 /// Candidates whose gains are refreshed together (in parallel) by the lazy greedy.
-const LAZY_BATCH: usize = 16;
+const LAZY_BATCH: usize = 32;
 
 /// Greedy forward selection on O1 with lazy evaluations (Minoux's accelerated greedy):
 /// the gain of adding c, ln det(M + G_c) − ln det(M) = ln det(I_r + W_cᵀW_c) (determinant
@@ -84,7 +85,6 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
     let mut taken = vec![false; n];
     let mut set = Vec::with_capacity(size);
     let mut evaluations = 0u64;
-    let wlen = pool.rows * m + pool.rows * pool.rows;
     while set.len() < size {
         let Some(chol) = Cholesky::new(&info, m) else {
             break;
@@ -96,15 +96,9 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
             if best.is_some_and(|(_, g)| g >= bound[batch[0]]) {
                 break;
             }
-            let gains: Vec<f64> = batch
-                .par_iter()
-                .map_init(
-                    || vec![0.0; wlen],
-                    |w, &c| {
-                        chol.lemma_logdet_ratio(pool.k_of(c), 1.0, w)
-                            .unwrap_or(f64::NEG_INFINITY)
-                    },
-                )
+            let gains: Vec<f64> = batch::scores(pool, chol.factor(), batch, 1.0, Score::LogDetRatio)
+                .into_iter()
+                .map(|g| g.unwrap_or(f64::NEG_INFINITY))
                 .collect();
             evaluations += batch.len() as u64;
             for (&c, &g) in batch.iter().zip(&gains) {

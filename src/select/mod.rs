@@ -9,6 +9,7 @@
 //! the same selection and history (but for the wall-clock `elapsed_s` column) whatever the
 //! number of threads: random draws happen on one thread, parallel work is pure.
 
+mod batch;
 pub mod detmax;
 pub mod exchange;
 pub mod ga;

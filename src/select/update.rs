@@ -3,6 +3,7 @@
 //! kinds, 3 per point; the determinant lemma for O1 works on an r × r matrix), and the best
 //! addition found with Rayleigh-quotient upper bounds that skip most candidates exactly.
 
+use super::batch::{self, Score};
 use crate::observability::{
     Index, InfoPool, Spectrum, Workspace, add_assign, dot, extreme_eigenvectors, index_of_info,
     packed_matvec, row_offset,
@@ -24,33 +25,21 @@ pub(crate) fn score_updates(
         && let Some(chol) = Cholesky::new(info, m)
     {
         let logdet = chol.logdet();
-        return cands
-            .par_iter()
-            .with_min_len(16)
-            .map_init(
-                || vec![0.0; pool.rows * m + pool.rows * pool.rows],
-                |w, &c| match chol.lemma_logdet_ratio(pool.k_of(c), sign, w) {
-                    Some(r) => Index::O1.value(Spectrum::LogDet(logdet + r), m, l_after),
-                    None => 0.0,
-                },
-            )
+        return batch::scores(pool, &chol.l, cands, sign, Score::LogDetRatio)
+            .into_iter()
+            .map(|r| r.map_or(0.0, |r| Index::O1.value(Spectrum::LogDet(logdet + r), m, l_after)))
             .collect();
     }
     if index == Index::O5
         && let Some(chol) = Cholesky::new(info, m)
         && let Some(tr) = chol.trace_inverse()
     {
-        let r = pool.rows;
-        return cands
-            .par_iter()
-            .with_min_len(16)
-            .map_init(
-                || vec![0.0; 2 * r * m + r * r],
-                |w, &c| match chol.woodbury_trace_delta(pool.k_of(c), sign, w) {
-                    Some(d) if tr + d > 0.0 => Index::O5.value(Spectrum::TraceInverse(tr + d), m, l_after),
-                    _ => 0.0,
-                },
-            )
+        return batch::scores(pool, &chol.l, cands, sign, Score::TraceDelta)
+            .into_iter()
+            .map(|d| match d {
+                Some(d) if tr + d > 0.0 => Index::O5.value(Spectrum::TraceInverse(tr + d), m, l_after),
+                _ => 0.0,
+            })
             .collect();
     }
     cands
@@ -215,6 +204,11 @@ impl Cholesky {
         Some(Cholesky { l, m })
     }
 
+    /// The packed lower factor L.
+    pub(crate) fn factor(&self) -> &[f64] {
+        &self.l
+    }
+
     pub(crate) fn logdet(&self) -> f64 {
         2.0 * (0..self.m).map(|i| self.l[row_offset(i) + i].ln()).sum::<f64>()
     }
@@ -243,6 +237,7 @@ impl Cholesky {
     }
 
     /// x ← L⁻ᵀ x (back substitution).
+    #[cfg(test)]
     fn backward(&self, x: &mut [f64]) {
         for i in (0..self.m).rev() {
             let mut acc = x[i];
@@ -258,6 +253,7 @@ impl Cholesky {
     /// change is −s·trace(A⁻¹ VᵀV) = −s·‖R⁻¹Vᵀ‖_F², A = I + s·WᵀW = R Rᵀ (r × r). None when
     /// the updated matrix is not positive definite (A not positive definite).
     /// `w` holds 2·r·m + r² values.
+    #[cfg(test)]
     pub(crate) fn woodbury_trace_delta(&self, k: &[f64], s: f64, w: &mut [f64]) -> Option<f64> {
         let m = self.m;
         let r_n = k.len() / m.max(1);
@@ -316,6 +312,7 @@ impl Cholesky {
     /// ln det(I_r + s·WᵀW), W = L⁻¹ Kᵀ (K: r × m), i.e. ln det(M + s·KᵀK) − ln det(M) by the
     /// matrix determinant lemma; None when the updated matrix is not positive definite.
     /// `w` holds r·m + r² values (W, then the r × r matrix).
+    #[cfg(test)]
     pub(crate) fn lemma_logdet_ratio(&self, k: &[f64], s: f64, w: &mut [f64]) -> Option<f64> {
         let m = self.m;
         let r_n = k.len() / m.max(1);
