@@ -45,6 +45,7 @@ fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
                 o1_full_swap: f[1] == "1",
                 swap_shortlist: f[2].parse().unwrap_or(0),
                 o1_first: f.get(3) != Some(&"0"),
+                subsample: f.get(4).and_then(|x| x.parse().ok()).unwrap_or(0.0),
             }));
         }
     }

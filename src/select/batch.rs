@@ -34,8 +34,42 @@ pub(crate) fn scores(pool: &InfoPool, l: &[f64], cands: &[usize], s: f64, what: 
     out
 }
 
-/// One block: fills `out[j]` for candidate `cands[j]`.
+/// One block: fills `out[j]` for candidate `cands[j]`; with AVX2 where the CPU has it (the
+/// same operations in the same order, 4 lanes wide, so the same bits).
 fn score_block(
+    pool: &InfoPool,
+    l: &[f64],
+    cands: &[usize],
+    s: f64,
+    what: Score,
+    buf: &mut Vec<f64>,
+    out: &mut [Option<f64>],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above).
+        unsafe { score_block_avx2(pool, l, cands, s, what, buf, out) };
+        return;
+    }
+    score_block_impl(pool, l, cands, s, what, buf, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn score_block_avx2(
+    pool: &InfoPool,
+    l: &[f64],
+    cands: &[usize],
+    s: f64,
+    what: Score,
+    buf: &mut Vec<f64>,
+    out: &mut [Option<f64>],
+) {
+    score_block_impl(pool, l, cands, s, what, buf, out)
+}
+
+#[inline(always)]
+fn score_block_impl(
     pool: &InfoPool,
     l: &[f64],
     cands: &[usize],
@@ -84,6 +118,7 @@ fn score_block(
 }
 
 /// X ← L⁻¹X (L packed lower, X m × w row-major): row i of X minus L_ik·(row k), k < i.
+#[inline(always)]
 fn forward(l: &[f64], m: usize, w: usize, x: &mut [f64]) {
     for i in 0..m {
         let (done, rest) = x.split_at_mut(i * w);
@@ -102,6 +137,7 @@ fn forward(l: &[f64], m: usize, w: usize, x: &mut [f64]) {
 }
 
 /// Y ← L⁻ᵀY: rows from the last, row i minus L_ki·(row k), k > i.
+#[inline(always)]
 fn backward(l: &[f64], m: usize, w: usize, y: &mut [f64]) {
     for i in (0..m).rev() {
         let (head, tail) = y.split_at_mut((i + 1) * w);
@@ -120,6 +156,7 @@ fn backward(l: &[f64], m: usize, w: usize, y: &mut [f64]) {
 
 /// Per candidate j the packed r × r Gram matrix of its r columns: entry (p, q ≤ p) of
 /// candidate j at `(p(p+1)/2 + q)·b + j`.
+#[inline(always)]
 fn gram(x: &[f64], m: usize, r: usize, b: usize) -> Vec<f64> {
     let w = r * b;
     let mut g = vec![0.0; r * (r + 1) / 2 * b];

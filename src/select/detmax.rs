@@ -12,7 +12,7 @@
 //! (L the Cholesky factor of M), so no m × m factorisation is done per candidate. Other
 //! indices take the extreme eigenvalues of the updated m × m matrix.
 
-use super::update::{argmax, best_addition, rayleigh_bounds, score_updates};
+use super::update::{argmax, best_addition, best_score, rayleigh_bounds, score_updates};
 use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request, greedy};
 use crate::observability::{Index, InfoPool, Workspace, add_assign, index_of_info};
 use rand::SeedableRng;
@@ -93,7 +93,14 @@ impl Detmax {
             if outside.is_empty() {
                 break;
             }
-            let (found, evals) = best_addition(pool, &info, l + 1, &outside, index, f64::NEG_INFINITY);
+            // O1 and O5 score every outside candidate exactly; the swap check's shortlist
+            // reuses those scores.
+            let add_scores = matches!(index, Index::O1 | Index::O5)
+                .then(|| score_updates(pool, &info, l + 1, &outside, 1.0, index));
+            let (found, evals) = match &add_scores {
+                Some(s) => (best_score(s, f64::NEG_INFINITY), outside.len() as u64),
+                None => best_addition(pool, &info, l + 1, &outside, index, f64::NEG_INFINITY),
+            };
             evaluations += evals;
             let c = outside[found.map_or(0, |f| f.0)];
             let mut bigger = info.clone();
@@ -113,7 +120,7 @@ impl Detmax {
                 (true, r, c)
             } else if self.full_swap_check {
                 let floor = value * (1.0 + MIN_GAIN);
-                let list = self.shortlist(pool, &info, l + 1, &outside, index, &mut evaluations);
+                let list = self.shortlist(pool, &info, &outside, index, add_scores);
                 match self.best_swap(pool, &info, &set, &list, index, floor, &mut evaluations) {
                     Some((out, inn, v)) if v > value * (1.0 + MIN_GAIN) => (true, out, inn),
                     _ => (false, 0, 0),
@@ -158,26 +165,21 @@ impl Detmax {
     }
 
     /// The outside candidates the swap check tries: all, or the `swap_shortlist` best by
-    /// addition score (ties: lowest row).
+    /// addition score (`add_scores`, the exact scores for O1 and O5; the Rayleigh bounds
+    /// for O2–O4; ties: lowest row).
     fn shortlist(
         &self,
         pool: &InfoPool,
         info: &[f64],
-        l_after: usize,
         outside: &[usize],
         index: Index,
-        evaluations: &mut u64,
+        add_scores: Option<Vec<f64>>,
     ) -> Vec<usize> {
         let n = self.swap_shortlist;
         if n == 0 || n >= outside.len() {
             return outside.to_vec();
         }
-        let scores = if matches!(index, Index::O1 | Index::O5) {
-            *evaluations += outside.len() as u64;
-            score_updates(pool, info, l_after, outside, 1.0, index)
-        } else {
-            rayleigh_bounds(pool, info, outside, index)
-        };
+        let scores = add_scores.unwrap_or_else(|| rayleigh_bounds(pool, info, outside, index));
         let mut order: Vec<usize> = (0..outside.len()).collect();
         order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]).then(a.cmp(&b)));
         let mut list: Vec<usize> = order[..n].iter().map(|&i| outside[i]).collect();

@@ -1,20 +1,21 @@
-//! Exchange selection: greedy start, exchange on the D-optimal index (cheap exact rank-r
-//! updates by the determinant lemma), then exchange on the requested index, from several
-//! deterministic starts run in parallel; the best local optimum wins.
+//! Exchange selection (the default strategy of `select`): greedy starts, exchange on the
+//! D-optimal index (cheap exact rank-r updates by the determinant lemma), then exchange on
+//! the requested index, from a few deterministic starts run in parallel; the best local
+//! optimum wins.
 //!
-//! 1. Start 0 is the greedy forward selection on O1 (lazy: [`lazy_greedy_o1`]); starts 1, 2, … are random sets drawn
-//!    from `seed` (one ChaCha8 stream per start, so a start does not depend on the others
-//!    nor on the thread count).
-//! 2. From each start, DETMAX on O1 (with the full-swap check), then, for an index other
-//!    than O1, DETMAX on that index from the O1 optimum. Both steps are exact (see
-//!    [`super::detmax`]): the result is a local optimum of the chosen index, no single
-//!    exchange improves it.
+//! 1. Start 0 is the greedy forward selection on O1 (lazy: [`lazy_greedy_o1`]); starts
+//!    1, 2, … are the lazy greedy sets of random halves of the pool (`subsample`; one
+//!    ChaCha8 stream per start drawn from `seed`, so a start depends neither on the others
+//!    nor on the thread count): as good a start as the greedy one, in another basin.
+//! 2. From each start, DETMAX on O1 (with the swap check when the index is O1), then, for
+//!    another index, DETMAX on that index from the O1 optimum (see [`super::detmax`]).
 //! 3. The best value wins; ties go to the lowest start. Its history is the exchange steps
 //!    of its last stage.
 //!
 //! The swap checks try a shortlist of candidates (see [`Detmax::swap_shortlist`]), so the
-//! result is not guaranteed to be a local optimum; on the paper configuration it reaches
-//! the best of the GA and DETMAX on every index O1–O5 within 100 ms (`poecal bench select`).
+//! result is not guaranteed to be a local optimum. Candidate scores are batched
+//! (`super::batch`). On the paper configuration it reaches the best of the GA, DETMAX and
+//! the hybrid within 0.1 % on every index O1–O5 (`poecal bench select`; times there).
 
 use super::batch::{self, Score};
 use super::detmax::Detmax;
@@ -29,7 +30,7 @@ use std::time::Instant;
 /// Exchange parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Exchange {
-    /// Starts besides the greedy one (random sets).
+    /// Starts besides the greedy one (see `subsample`); they run in parallel.
     pub restarts: usize,
     /// Exchange on O1 first (the D-optimal set is a good start for every index).
     pub o1_first: bool,
@@ -40,15 +41,19 @@ pub struct Exchange {
     /// The swap check of both stages tries only this many candidates (see
     /// [`Detmax::swap_shortlist`]; 0 = all).
     pub swap_shortlist: usize,
+    /// When > 0, the restarts are lazy greedy sets on a random fraction `subsample` of the
+    /// pool (diverse starts close to good optima) instead of random sets.
+    pub subsample: f64,
 }
 
 impl Default for Exchange {
     fn default() -> Self {
         Exchange {
-            restarts: 0,
+            restarts: 1,
             o1_first: true,
             o1_full_swap: false,
             swap_shortlist: 50,
+            subsample: 0.5,
         }
     }
 }
@@ -71,6 +76,12 @@ const LAZY_BATCH: usize = 32;
 /// is at least every remaining bound. M starts at ε·I as in [`super::greedy`], so the set is
 /// the greedy one. Returns (set in the order added, gains evaluated).
 pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) {
+    let all: Vec<usize> = (0..pool.len()).collect();
+    lazy_greedy_o1_among(pool, &all, size)
+}
+
+/// [`lazy_greedy_o1`] over the pool rows `rows` only (then filled up from the whole pool).
+pub(crate) fn lazy_greedy_o1_among(pool: &InfoPool, rows: &[usize], size: usize) -> (Vec<usize>, u64) {
     let (m, n) = (pool.m, pool.len());
     let mut mean_diag = 0.0;
     for p in 0..n {
@@ -82,7 +93,10 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
         info[row_offset(i) + i] = 1e-9 * mean_diag.max(f64::MIN_POSITIVE);
     }
     let mut bound = vec![f64::INFINITY; n];
-    let mut taken = vec![false; n];
+    let mut taken = vec![true; n];
+    for &r in rows {
+        taken[r] = false;
+    }
     let mut set = Vec::with_capacity(size);
     let mut evaluations = 0u64;
     while set.len() < size {
@@ -113,12 +127,13 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
         set.push(c);
         add_assign(&mut info, pool.info_of(c), 1.0);
     }
-    // A pool too degenerate for a Cholesky factor: fill up with the lowest free rows.
+    // A pool too degenerate for a Cholesky factor, or too few rows: fill up with the lowest
+    // free rows.
     for c in 0..n {
         if set.len() == size {
             break;
         }
-        if !taken[c] {
+        if !set.contains(&c) {
             set.push(c);
         }
     }
@@ -126,6 +141,28 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
 }
 
 impl Exchange {
+    /// Start `i` of a seeded run, descended: 0 from the lazy greedy set of the whole pool;
+    /// i ≥ 1 from the lazy greedy set of a random `subsample` fraction of the pool (a
+    /// start as good as the greedy one, in another basin), or from a random set when
+    /// `subsample` is 0.
+    fn run_start(&self, pool: &InfoPool, size: usize, index: Index, seed: u64, i: usize) -> Selection {
+        let (start, e) = if i == 0 {
+            lazy_greedy_o1(pool, size)
+        } else {
+            let mut rng = start_rng(seed, i - 1);
+            if self.subsample > 0.0 {
+                let k = ((pool.len() as f64 * self.subsample) as usize).clamp(size, pool.len());
+                let rows = rand::seq::index::sample(&mut rng, pool.len(), k).into_vec();
+                lazy_greedy_o1_among(pool, &rows, size)
+            } else {
+                (rand::seq::index::sample(&mut rng, pool.len(), size).into_vec(), 0)
+            }
+        };
+        let mut s = self.descend(pool, start, index);
+        s.evaluations += e;
+        s
+    }
+
     /// One local search from `start`: (selection, evaluations).
     fn descend(&self, pool: &InfoPool, start: Vec<usize>, index: Index) -> Selection {
         let second = Detmax {
@@ -162,17 +199,13 @@ impl Selector for Exchange {
     ) -> Result<Selection, SelectError> {
         check_request(pool, size)?;
         let t0 = Instant::now();
-        let (greedy, mut evaluations) = lazy_greedy_o1(pool, size);
-        let mut starts = vec![greedy];
-        for i in 0..self.restarts {
-            let mut rng = start_rng(seed, i);
-            starts.push(rand::seq::index::sample(&mut rng, pool.len(), size).into_vec());
-        }
-        let results: Vec<Selection> = starts
+        let results: Vec<Selection> = (0..=self.restarts)
+            .collect::<Vec<_>>()
             .into_par_iter()
             .with_max_len(1)
-            .map(|s| self.descend(pool, s, index))
+            .map(|i| self.run_start(pool, size, index, seed, i))
             .collect();
+        let mut evaluations = 0;
         evaluations += results.iter().map(|r| r.evaluations).sum::<u64>();
         let best = results
             .into_iter()

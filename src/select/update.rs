@@ -81,10 +81,7 @@ pub(crate) fn best_addition(
     }
     if matches!(index, Index::O1 | Index::O5) {
         let scores = score_updates(pool, a, l_after, cands, 1.0, index);
-        let best = argmax(&scores)
-            .filter(|&i| scores[i] > floor)
-            .map(|i| (i, scores[i]));
-        return (best, cands.len() as u64);
+        return (best_score(&scores, floor), cands.len() as u64);
     }
     let bounds = rayleigh_bounds(pool, a, cands, index);
     let m = pool.m;
@@ -358,6 +355,13 @@ impl Cholesky {
         }
         Some(logdet)
     }
+}
+
+/// The best score above `floor`: (position, score), ties to the lowest position.
+pub(crate) fn best_score(scores: &[f64], floor: f64) -> Option<(usize, f64)> {
+    argmax(scores)
+        .filter(|&i| scores[i] > floor)
+        .map(|i| (i, scores[i]))
 }
 
 /// Index of the best score (ties: lowest position), or None for an empty list.
