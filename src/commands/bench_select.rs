@@ -1,7 +1,7 @@
 //! `poecal bench select`: every strategy on every index on one random pool (the paper's
 //! configuration by default), timed in the same run, then per index which strategy is best
-//! and whether the exchange strategy is within 0.1 % of the best value (and of the best of
-//! the paper's GA and DETMAX) and within 100 ms.
+//! and whether the default strategy of `select` is within 0.1 % of the best value (of all,
+//! and of the best of the paper's GA, DETMAX and the hybrid) and within 100 ms.
 
 use super::bench::{kind_setup, median};
 use super::load_model;
@@ -42,6 +42,7 @@ fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
         if f.len() >= 3 {
             all.push(Box::new(Exchange {
                 restarts: f[0].parse().unwrap_or(0),
+                small_pool_work: 0,
                 o1_full_swap: f[1] == "1",
                 swap_shortlist: f[2].parse().unwrap_or(0),
                 o1_first: f.get(3) != Some(&"0"),
@@ -134,14 +135,11 @@ pub fn select(a: BenchSelectArgs) -> Result<()> {
 }
 
 /// Per index: every strategy's value and median time, the best one, and whether the
-/// exchange strategy is within 0.1 % of the best (of all, and of GA / DETMAX) and 100 ms.
+/// default strategy of `select` is within 0.1 % of the best (of all, and of GA / DETMAX /
+/// hybrid) and 100 ms. (The first row named like the default is the default's settings.)
 fn summary(table: &[(Index, Vec<Row>)]) {
-    let default = poecal::stages::select::SelectParams::default().strategy;
-    let dname = Strategy::Exchange.name();
-    println!(
-        "\nper index (value @ median ms); checked: {dname} (default strategy of `select`: {})",
-        default.name()
-    );
+    let dname = poecal::stages::select::SelectParams::default().strategy.name();
+    println!("\nper index (value @ median ms); checked: {dname}, the default strategy of `select`");
     let mut all_ok = true;
     for (idx, rows) in table {
         let cells: Vec<String> = rows
@@ -154,7 +152,11 @@ fn summary(table: &[(Index, Vec<Row>)]) {
         });
         let ref_best = rows
             .iter()
-            .filter(|r| r.name == Strategy::Ga.name() || r.name == Strategy::Detmax.name())
+            .filter(|r| {
+                [Strategy::Ga, Strategy::Detmax, Strategy::Hybrid]
+                    .iter()
+                    .any(|s| s.name() == r.name)
+            })
             .map(|r| r.value)
             .fold(f64::NEG_INFINITY, f64::max);
         let Some(best) = best else { continue };
@@ -166,7 +168,7 @@ fn summary(table: &[(Index, Vec<Row>)]) {
                     && d.tmed <= 0.1;
                 all_ok &= ok;
                 format!(
-                    "{dname}: {:+.3} % below best, {:+.3} % below best of ga/detmax, {:.0} ms (min {:.0}) → {}",
+                    "default {dname}: {:+.3} % below best, {:+.3} % below best of ga/detmax/hybrid, {:.0} ms (min {:.0}) → {}",
                     gap(best.value),
                     gap(ref_best),
                     d.tmed * 1e3,
@@ -182,7 +184,7 @@ fn summary(table: &[(Index, Vec<Row>)]) {
         println!("  {idx}: {} | best {} | {verdict}", cells.join(", "), best.name);
     }
     println!(
-        "{dname} within 0.1 % of the best value and within 100 ms on every index: {}",
+        "default ({dname}) within 0.1 % of the best value and within 100 ms on every index: {}",
         if all_ok { "yes" } else { "no" }
     );
 }

@@ -32,6 +32,9 @@ use std::time::Instant;
 pub struct Exchange {
     /// Starts besides the greedy one (see `subsample`); they run in parallel.
     pub restarts: usize,
+    /// Small pools get more starts, as cheap as they are: at least `small_pool_work / n`
+    /// starts in all for a pool of n candidates, at most [`MAX_STARTS`].
+    pub small_pool_work: usize,
     /// Exchange on O1 first (the D-optimal set is a good start for every index).
     pub o1_first: bool,
     /// Run the swap check in the O1 stage also when the index is not O1 (for O1 it always
@@ -50,6 +53,7 @@ impl Default for Exchange {
     fn default() -> Self {
         Exchange {
             restarts: 1,
+            small_pool_work: 1000,
             o1_first: true,
             o1_full_swap: false,
             swap_shortlist: 50,
@@ -57,6 +61,9 @@ impl Default for Exchange {
         }
     }
 }
+
+/// Most starts the small-pool rule gives.
+pub const MAX_STARTS: usize = 16;
 
 /// The stream of start `i` of a seeded run (independent of the other starts).
 fn start_rng(seed: u64, i: usize) -> ChaCha8Rng {
@@ -199,7 +206,9 @@ impl Selector for Exchange {
     ) -> Result<Selection, SelectError> {
         check_request(pool, size)?;
         let t0 = Instant::now();
-        let results: Vec<Selection> = (0..=self.restarts)
+        let small = (self.small_pool_work / pool.len().max(1)).min(MAX_STARTS);
+        let starts = (self.restarts + 1).max(small);
+        let results: Vec<Selection> = (0..starts)
             .collect::<Vec<_>>()
             .into_par_iter()
             .with_max_len(1)

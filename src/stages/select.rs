@@ -19,13 +19,14 @@ crate::param_value_via_str!(ColumnScaling, |x| x.name());
 crate::param_value_via_str!(Strategy, |x| x.name());
 
 crate::stage_params! {
-    /// Parameters of stage `select` (the GA settings default to the paper's, [`Ga::paper`]).
+    /// Parameters of stage `select` (strategy `exchange` by default; the GA settings default to
+    /// the paper's, [`Ga::paper`]).
     pub struct SelectParams, cli = SelectFlags {
         measurement: MeasurementKind = MeasurementKind::Pose => "the measurement kind whose Jacobian the indices are of: pose, pose_twist (the paper's K), point or markers",
         register: bool = true => "register the measurement frame in closed form first, when the pool has measurements (the Jacobian is then taken at the registered tool point / marker offsets)",
         weight_position: f64 = 1.0 => "row weight of the position rows (1/m)",
         weight_orientation: f64 = 1.0 => "row weight of the orientation rows (1/rad)",
-        strategy: Strategy = Strategy::Ga => "ga (the paper's GA), detmax, greedy, random, hybrid (GA + exchange) or exchange (greedy start + exchange: the best of GA and DETMAX in about the GA's time)",
+        strategy: Strategy = Strategy::Exchange => "exchange (greedy starts + exchange: the best of GA, DETMAX and hybrid on every index in about the GA's time; the default), ga (the paper's GA), detmax, greedy, random or hybrid (GA + exchange)",
         index: Index = Index::O2 => "O1 (D), O2 (G), O3 (E), O4 (A, paper), O5 (true A)",
         poses_per_set: usize = 20 => "set size L",
         seed: u64 = 1 => "seed of the random choices",
