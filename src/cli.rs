@@ -403,4 +403,14 @@ pub struct BenchSelectArgs {
     /// pose, point (an SMR 80 mm off the flange axis) or markers (three markers).
     #[arg(long, default_value = "pose_twist")]
     pub measurement: poecal::measurement::MeasurementKind,
+    /// Scale instead: for each pool size, time and peak memory of the set-up and of the
+    /// default strategy's selection (and the GA's up to --scale-ga-max), each in a child.
+    #[arg(long, value_delimiter = ',')]
+    pub pools: Vec<usize>,
+    /// Largest pool the GA is run on in the scale bench.
+    #[arg(long, default_value_t = 100_000)]
+    pub scale_ga_max: usize,
+    /// (internal) one scale measurement in this process: pool size and strategy.
+    #[arg(long, hide = true, num_args = 2, value_names = ["N", "STRATEGY"])]
+    pub scale_child: Vec<String>,
 }

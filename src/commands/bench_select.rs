@@ -56,6 +56,9 @@ fn strategies(only: &[String]) -> Vec<Box<dyn Selector>> {
 }
 
 pub fn select(a: BenchSelectArgs) -> Result<()> {
+    if !a.scale_child.is_empty() || !a.pools.is_empty() {
+        return super::bench_select_scale::scale(&a);
+    }
     let model = load_model(&a.model)?;
     let (l, repeats, seed) = (a.poses_per_set, a.repeats.max(1), a.seed);
     let home = sim::paper_home_pose();

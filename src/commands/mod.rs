@@ -7,6 +7,7 @@ mod bench_accuracy;
 mod bench_copy;
 mod bench_kinds;
 mod bench_select;
+mod bench_select_scale;
 mod inspect;
 pub mod model;
 pub mod plan;
