@@ -35,9 +35,10 @@ pub fn scale(a: &BenchSelectArgs) -> Result<()> {
     );
     println!(
         "{:>8} {:<9} {:>10} {:>13} {:>10} {:>15} {:>9} {:>12}",
-        "pool", "strategy", "set-up s", "set-up MB", "select s", "select +MB", "value", "evaluations"
+        "pool", "strategy", "set-up s", "set-up +MB", "select s", "select +MB", "value", "evaluations"
     );
     let mut fits: BTreeMap<&str, Vec<(f64, f64)>> = BTreeMap::new();
+    let mut last_base = f64::NAN;
     for &n in &a.pools {
         let mut strategies = vec![default];
         if n <= a.scale_ga_max && default != Strategy::Ga {
@@ -45,6 +46,7 @@ pub fn scale(a: &BenchSelectArgs) -> Result<()> {
         }
         for s in strategies {
             let r = run_child(a, n, s)?;
+            last_base = r["base_kb"];
             let mb = |k: f64| k / 1024.0;
             println!(
                 "{:>8} {:<9} {:>10.3} {:>13.1} {:>10.3} {:>15.1} {:>9.5} {:>12}",
@@ -76,6 +78,7 @@ pub fn scale(a: &BenchSelectArgs) -> Result<()> {
             }
         }
     }
+    let base = last_base / 1024.0;
     println!("\ngrowth over the pool sizes (least squares on log–log):");
     for (what, pts) in &fits {
         if let Some(e) = exponent(pts) {
@@ -83,7 +86,7 @@ pub fn scale(a: &BenchSelectArgs) -> Result<()> {
         }
     }
     println!(
-        "(set-up MB: peak resident memory of building the pool; select +MB: peak above the resident memory at its start)"
+        "(+MB: peak resident memory of the phase above the resident memory at its start; the process held {base:.0} MB before the set-up at the largest pool)"
     );
     Ok(())
 }
@@ -181,10 +184,11 @@ fn child(a: &BenchSelectArgs) -> Result<()> {
     let ids: Vec<i64> = (0..n as i64).collect();
     let (est, meas) = kind_setup(&model, a.measurement);
     reset_peak();
+    let base = status_kb("VmRSS:").unwrap_or(f64::NAN);
     let t0 = Instant::now();
     let pool = InfoPool::for_kind(&est, &meas, &ids, &qs, None, ColumnScaling::None)?;
     let setup_s = t0.elapsed().as_secs_f64();
-    let setup_peak = status_kb("VmHWM:").unwrap_or(f64::NAN);
+    let setup_peak = status_kb("VmHWM:").unwrap_or(f64::NAN) - base;
     reset_peak();
     let before = status_kb("VmRSS:").unwrap_or(f64::NAN);
     let t1 = Instant::now();
@@ -193,7 +197,7 @@ fn child(a: &BenchSelectArgs) -> Result<()> {
         .select(&pool, a.poses_per_set, INDEX, a.seed)?;
     let select_s = t1.elapsed().as_secs_f64();
     let extra = status_kb("VmHWM:").unwrap_or(f64::NAN) - before;
-    println!("setup_s={setup_s}\nsetup_peak_kb={setup_peak}\nselect_s={select_s}");
+    println!("base_kb={base}\nsetup_s={setup_s}\nsetup_peak_kb={setup_peak}\nselect_s={select_s}");
     println!(
         "select_extra_kb={extra}\nvalue={}\nevaluations={}",
         sel.value, sel.evaluations
