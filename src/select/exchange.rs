@@ -266,11 +266,20 @@ mod tests {
                 .install(|| Exchange::default().select(&p, 20, idx, 3).unwrap())
         };
         let mut ws = Workspace::new(p.m);
-        for idx in [Index::O1, Index::O2, Index::O5] {
+        for idx in Index::ALL {
             let a = run(1, idx);
             let b = run(3, idx);
             assert_eq!(a.set, b.set);
             assert_eq!(a.value, b.value);
+            // The history (but for elapsed_s) too: evaluation counts included.
+            assert_eq!(a.evaluations, b.evaluations, "{idx}");
+            let evals = |s: &Selection| {
+                s.history
+                    .iter()
+                    .map(|h| (h.best, h.evaluations))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(evals(&a), evals(&b), "{idx}");
             assert_eq!(a.value, p.index_of(&a.set, idx, &mut ws));
             let g = crate::select::greedy::Greedy.select(&p, 20, idx, 3).unwrap();
             assert!(

@@ -89,8 +89,9 @@ pub(crate) fn best_addition(
     order.sort_by(|&x, &y| bounds[y].total_cmp(&bounds[x]).then(x.cmp(&y)));
     let mut best: Option<(usize, f64)> = None;
     let mut evaluations = 0u64;
-    // Evaluate in chunks so the exact evaluations can run in parallel.
-    let chunk = 8 * rayon::current_num_threads().max(1);
+    // Evaluate in chunks so the exact evaluations can run in parallel; a fixed chunk, so
+    // the evaluation count (in the history) does not depend on the thread count.
+    let chunk = 16;
     let mut start = 0;
     while start < order.len() {
         let threshold = best.map_or(floor, |b| b.1.max(floor));
