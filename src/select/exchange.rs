@@ -1,21 +1,23 @@
-//! Exchange selection: greedy start, exchange on the D-optimal index (cheap exact rank-r
-//! updates by the determinant lemma), then exchange on the requested index, from several
-//! deterministic starts run in parallel; the best local optimum wins.
+//! Exchange selection (the default strategy of `select`): greedy starts, exchange on the
+//! D-optimal index (cheap exact rank-r updates by the determinant lemma), then exchange on
+//! the requested index, from a few deterministic starts run in parallel; the best local
+//! optimum wins.
 //!
-//! 1. Start 0 is the greedy forward selection on O1 (lazy: [`lazy_greedy_o1`]); starts 1, 2, … are random sets drawn
-//!    from `seed` (one ChaCha8 stream per start, so a start does not depend on the others
-//!    nor on the thread count).
-//! 2. From each start, DETMAX on O1 (with the full-swap check), then, for an index other
-//!    than O1, DETMAX on that index from the O1 optimum. Both steps are exact (see
-//!    [`super::detmax`]): the result is a local optimum of the chosen index, no single
-//!    exchange improves it.
+//! 1. Start 0 is the greedy forward selection on O1 (lazy: [`lazy_greedy_o1`]); starts
+//!    1, 2, … are the lazy greedy sets of random halves of the pool (`subsample`; one
+//!    ChaCha8 stream per start drawn from `seed`, so a start depends neither on the others
+//!    nor on the thread count): as good a start as the greedy one, in another basin.
+//! 2. From each start, DETMAX on O1 (with the swap check when the index is O1), then, for
+//!    another index, DETMAX on that index from the O1 optimum (see [`super::detmax`]).
 //! 3. The best value wins; ties go to the lowest start. Its history is the exchange steps
 //!    of its last stage.
 //!
 //! The swap checks try a shortlist of candidates (see [`Detmax::swap_shortlist`]), so the
-//! result is not guaranteed to be a local optimum; on the paper configuration it reaches
-//! the best of the GA and DETMAX on every index O1–O5 within 100 ms (`poecal bench select`).
+//! result is not guaranteed to be a local optimum. Candidate scores are batched
+//! (`super::batch`). On the paper configuration it reaches the best of the GA, DETMAX and
+//! the hybrid within 0.1 % on every index O1–O5 (`poecal bench select`; times there).
 
+use super::batch::{self, Score};
 use super::detmax::Detmax;
 use super::update::Cholesky;
 use super::{SelectError, Selection, Selector, check_request};
@@ -28,8 +30,11 @@ use std::time::Instant;
 /// Exchange parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Exchange {
-    /// Starts besides the greedy one (random sets).
+    /// Starts besides the greedy one (see `subsample`); they run in parallel.
     pub restarts: usize,
+    /// Small pools get more starts, as cheap as they are: at least `small_pool_work / n`
+    /// starts in all for a pool of n candidates, at most [`MAX_STARTS`].
+    pub small_pool_work: usize,
     /// Exchange on O1 first (the D-optimal set is a good start for every index).
     pub o1_first: bool,
     /// Run the swap check in the O1 stage also when the index is not O1 (for O1 it always
@@ -39,18 +44,26 @@ pub struct Exchange {
     /// The swap check of both stages tries only this many candidates (see
     /// [`Detmax::swap_shortlist`]; 0 = all).
     pub swap_shortlist: usize,
+    /// When > 0, the restarts are lazy greedy sets on a random fraction `subsample` of the
+    /// pool (diverse starts close to good optima) instead of random sets.
+    pub subsample: f64,
 }
 
 impl Default for Exchange {
     fn default() -> Self {
         Exchange {
-            restarts: 0,
+            restarts: 1,
+            small_pool_work: 1000,
             o1_first: true,
             o1_full_swap: false,
             swap_shortlist: 50,
+            subsample: 0.5,
         }
     }
 }
+
+/// Most starts the small-pool rule gives.
+pub const MAX_STARTS: usize = 16;
 
 /// The stream of start `i` of a seeded run (independent of the other starts).
 fn start_rng(seed: u64, i: usize) -> ChaCha8Rng {
@@ -60,7 +73,7 @@ fn start_rng(seed: u64, i: usize) -> ChaCha8Rng {
 }
 
 /// Candidates whose gains are refreshed together (in parallel) by the lazy greedy.
-const LAZY_BATCH: usize = 16;
+const LAZY_BATCH: usize = 32;
 
 /// Greedy forward selection on O1 with lazy evaluations (Minoux's accelerated greedy):
 /// the gain of adding c, ln det(M + G_c) − ln det(M) = ln det(I_r + W_cᵀW_c) (determinant
@@ -70,6 +83,12 @@ const LAZY_BATCH: usize = 16;
 /// is at least every remaining bound. M starts at ε·I as in [`super::greedy`], so the set is
 /// the greedy one. Returns (set in the order added, gains evaluated).
 pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) {
+    let all: Vec<usize> = (0..pool.len()).collect();
+    lazy_greedy_o1_among(pool, &all, size)
+}
+
+/// [`lazy_greedy_o1`] over the pool rows `rows` only (then filled up from the whole pool).
+pub(crate) fn lazy_greedy_o1_among(pool: &InfoPool, rows: &[usize], size: usize) -> (Vec<usize>, u64) {
     let (m, n) = (pool.m, pool.len());
     let mut mean_diag = 0.0;
     for p in 0..n {
@@ -81,10 +100,12 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
         info[row_offset(i) + i] = 1e-9 * mean_diag.max(f64::MIN_POSITIVE);
     }
     let mut bound = vec![f64::INFINITY; n];
-    let mut taken = vec![false; n];
+    let mut taken = vec![true; n];
+    for &r in rows {
+        taken[r] = false;
+    }
     let mut set = Vec::with_capacity(size);
     let mut evaluations = 0u64;
-    let wlen = pool.rows * m + pool.rows * pool.rows;
     while set.len() < size {
         let Some(chol) = Cholesky::new(&info, m) else {
             break;
@@ -96,15 +117,9 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
             if best.is_some_and(|(_, g)| g >= bound[batch[0]]) {
                 break;
             }
-            let gains: Vec<f64> = batch
-                .par_iter()
-                .map_init(
-                    || vec![0.0; wlen],
-                    |w, &c| {
-                        chol.lemma_logdet_ratio(pool.k_of(c), 1.0, w)
-                            .unwrap_or(f64::NEG_INFINITY)
-                    },
-                )
+            let gains: Vec<f64> = batch::scores(pool, chol.factor(), batch, 1.0, Score::LogDetRatio)
+                .into_iter()
+                .map(|g| g.unwrap_or(f64::NEG_INFINITY))
                 .collect();
             evaluations += batch.len() as u64;
             for (&c, &g) in batch.iter().zip(&gains) {
@@ -119,12 +134,13 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
         set.push(c);
         add_assign(&mut info, pool.info_of(c), 1.0);
     }
-    // A pool too degenerate for a Cholesky factor: fill up with the lowest free rows.
+    // A pool too degenerate for a Cholesky factor, or too few rows: fill up with the lowest
+    // free rows.
     for c in 0..n {
         if set.len() == size {
             break;
         }
-        if !taken[c] {
+        if !set.contains(&c) {
             set.push(c);
         }
     }
@@ -132,6 +148,28 @@ pub(crate) fn lazy_greedy_o1(pool: &InfoPool, size: usize) -> (Vec<usize>, u64) 
 }
 
 impl Exchange {
+    /// Start `i` of a seeded run, descended: 0 from the lazy greedy set of the whole pool;
+    /// i ≥ 1 from the lazy greedy set of a random `subsample` fraction of the pool (a
+    /// start as good as the greedy one, in another basin), or from a random set when
+    /// `subsample` is 0.
+    fn run_start(&self, pool: &InfoPool, size: usize, index: Index, seed: u64, i: usize) -> Selection {
+        let (start, e) = if i == 0 {
+            lazy_greedy_o1(pool, size)
+        } else {
+            let mut rng = start_rng(seed, i - 1);
+            if self.subsample > 0.0 {
+                let k = ((pool.len() as f64 * self.subsample) as usize).clamp(size, pool.len());
+                let rows = rand::seq::index::sample(&mut rng, pool.len(), k).into_vec();
+                lazy_greedy_o1_among(pool, &rows, size)
+            } else {
+                (rand::seq::index::sample(&mut rng, pool.len(), size).into_vec(), 0)
+            }
+        };
+        let mut s = self.descend(pool, start, index);
+        s.evaluations += e;
+        s
+    }
+
     /// One local search from `start`: (selection, evaluations).
     fn descend(&self, pool: &InfoPool, start: Vec<usize>, index: Index) -> Selection {
         let second = Detmax {
@@ -168,17 +206,15 @@ impl Selector for Exchange {
     ) -> Result<Selection, SelectError> {
         check_request(pool, size)?;
         let t0 = Instant::now();
-        let (greedy, mut evaluations) = lazy_greedy_o1(pool, size);
-        let mut starts = vec![greedy];
-        for i in 0..self.restarts {
-            let mut rng = start_rng(seed, i);
-            starts.push(rand::seq::index::sample(&mut rng, pool.len(), size).into_vec());
-        }
-        let results: Vec<Selection> = starts
+        let small = (self.small_pool_work / pool.len().max(1)).min(MAX_STARTS);
+        let starts = (self.restarts + 1).max(small);
+        let results: Vec<Selection> = (0..starts)
+            .collect::<Vec<_>>()
             .into_par_iter()
             .with_max_len(1)
-            .map(|s| self.descend(pool, s, index))
+            .map(|i| self.run_start(pool, size, index, seed, i))
             .collect();
+        let mut evaluations = 0;
         evaluations += results.iter().map(|r| r.evaluations).sum::<u64>();
         let best = results
             .into_iter()
@@ -230,11 +266,20 @@ mod tests {
                 .install(|| Exchange::default().select(&p, 20, idx, 3).unwrap())
         };
         let mut ws = Workspace::new(p.m);
-        for idx in [Index::O1, Index::O2, Index::O5] {
+        for idx in Index::ALL {
             let a = run(1, idx);
             let b = run(3, idx);
             assert_eq!(a.set, b.set);
             assert_eq!(a.value, b.value);
+            // The history (but for elapsed_s) too: evaluation counts included.
+            assert_eq!(a.evaluations, b.evaluations, "{idx}");
+            let evals = |s: &Selection| {
+                s.history
+                    .iter()
+                    .map(|h| (h.best, h.evaluations))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(evals(&a), evals(&b), "{idx}");
             assert_eq!(a.value, p.index_of(&a.set, idx, &mut ws));
             let g = crate::select::greedy::Greedy.select(&p, 20, idx, 3).unwrap();
             assert!(
