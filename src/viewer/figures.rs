@@ -3,6 +3,7 @@
 //! bar charts with their own x axis, so they show on every timeline.
 
 use super::hooks::grey;
+use super::sdk as rerun;
 use super::{Run, Viewer, ViewerError, col, icol, is_family, rr};
 use polars::prelude::DataFrame;
 use std::collections::BTreeMap;

@@ -8,6 +8,7 @@
 //! time-series view shows the whole timeline.
 
 use super::{Run, ViewerError, is_family, rr};
+use super::sdk as rerun;
 use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,

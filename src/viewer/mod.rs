@@ -41,6 +41,9 @@
 mod figures;
 mod hooks;
 mod layout;
+mod sdk;
+
+use sdk as rerun;
 
 use crate::model::Model;
 use crate::table;
