@@ -331,6 +331,30 @@ fn scan_offset(
     (a, scores[best])
 }
 
+/// The median spacing of timestamps `t` (ns; 1 for fewer than two).
+fn median_step_ns(t: &[i64]) -> f64 {
+    let mut d: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    if d.is_empty() {
+        return 1.0;
+    }
+    let half = d.len() / 2;
+    *d.select_nth_unstable(half).1 as f64
+}
+
+/// Least-squares line y = a + b·x through `pts` (x, y); None for fewer than two points.
+fn fit_line(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let m = pts.len() as f64;
+    let st: f64 = pts.iter().map(|p| p.0).sum();
+    let sa: f64 = pts.iter().map(|p| p.1).sum();
+    let stt: f64 = pts.iter().map(|p| p.0 * p.0).sum();
+    let sta: f64 = pts.iter().map(|p| p.0 * p.1).sum();
+    let b = (m * sta - st * sa) / (m * stt - st * st);
+    Some(((sa - b * st) / m, b))
+}
+
 /// Estimates the tracker clock against the controller clock from the tool speed profiles.
 pub fn estimate_clock(
     model: &Model,
@@ -339,16 +363,8 @@ pub fn estimate_clock(
     p: &PosesParams,
 ) -> Result<ClockFit, PosesError> {
     let n = model.n_joints();
-    let med_dt = |t: &[i64]| {
-        let mut d: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-        if d.is_empty() {
-            return 1.0;
-        }
-        let half = d.len() / 2;
-        *d.select_nth_unstable(half).1 as f64
-    };
     // Speeds over at least 40 ms (or the sample spacing if coarser).
-    let (dt_j, dt_t) = (med_dt(&j.t_ns), med_dt(&tr.t_ns));
+    let (dt_j, dt_t) = (median_step_ns(&j.t_ns), median_step_ns(&tr.t_ns));
     let step_j = (40e6f64).max(dt_j) as i64;
     let step_t = (40e6f64).max(dt_t) as i64;
     let idx_j = decimate(&j.t_ns, step_j);
@@ -417,17 +433,7 @@ pub fn estimate_clock(
         }
     }
     // local offset(t) = a + b·t (least squares); fall back to no drift with < 2 segments.
-    let (a, b) = if pts.len() >= 2 {
-        let m = pts.len() as f64;
-        let st: f64 = pts.iter().map(|p| p.0).sum();
-        let sa: f64 = pts.iter().map(|p| p.1).sum();
-        let stt: f64 = pts.iter().map(|p| p.0 * p.0).sum();
-        let sta: f64 = pts.iter().map(|p| p.0 * p.1).sum();
-        let b = (m * sta - st * sa) / (m * stt - st * st);
-        ((sa - b * st) / m, b)
-    } else {
-        (a_coarse, 0.0)
-    };
+    let (a, b) = fit_line(&pts).unwrap_or((a_coarse, 0.0));
     // Final refinement of the offset with the drift fixed, over the whole session.
     let (a, c) = scan_offset(&g, &gv, &tr_i, a - 2e6, a + 2e6, 40, b);
     Ok(ClockFit {

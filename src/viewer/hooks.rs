@@ -1,7 +1,7 @@
 //! One hook per table kind: a table in, Rerun archetypes out (entity layout in `mod.rs`).
 
-use super::{Run, State, Viewer, ViewerError, col, f32s, icol, is_family, rr, scol};
 use super::sdk as rerun;
+use super::{Run, State, Viewer, ViewerError, col, f32s, icol, is_family, rr, scol};
 use crate::lie::Se3;
 use crate::model::Model;
 use nalgebra::Vector3;

@@ -7,8 +7,8 @@
 //! the errors view show it. The viewer opens on `time`, paused at its start; every
 //! time-series view shows the whole timeline.
 
-use super::{Run, ViewerError, is_family, rr};
 use super::sdk as rerun;
+use super::{Run, ViewerError, is_family, rr};
 use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
