@@ -122,9 +122,10 @@ fn default_run_writes_a_report_with_its_figures() {
             "quarantine",
         ],
     );
-    // Fig. 4 ×2, Fig. 6, index vs random sets, joint coverage, 2 histograms, 2 per-pose
-    // charts, 2 parameter charts, quarantine.
-    assert_eq!(n, 12, "figures of the default report");
+    // Fig. 4 ×2, Fig. 6, joint coverage, 2 histograms, 2 per-pose charts, 2 parameter
+    // charts, quarantine (no "index vs random sets": the default strategy, exchange, has no
+    // random generation 0 to compare with; the paper run's GA has).
+    assert_eq!(n, 11, "figures of the default report");
     assert!(html.contains("G-optimality") && html.contains("tracker_status"));
     // The summary's numbers are the verification summary's.
     let vs = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();

@@ -87,6 +87,16 @@ impl NamedCovariance {
     /// over every frame component and offset, and Σ's parameters are picked from it by
     /// name; Err names a parameter this model and these markers do not have.
     pub fn predicted_pos_std(&self, est: &Estimate, marker_ids: &[i64], q: &[f64]) -> Result<f64, String> {
+        Ok(self.predictor(est, marker_ids)?(q))
+    }
+
+    /// σ_P as a function of q, with Σ's parameters matched to the Jacobian's columns once
+    /// (see [`Self::predicted_pos_std`]).
+    pub fn predictor<'a>(
+        &'a self,
+        est: &'a Estimate,
+        marker_ids: &[i64],
+    ) -> Result<impl Fn(&[f64]) -> f64 + 'a, String> {
         let markers = self.names.iter().any(|n| n.starts_with("marker_"));
         let n_markers = if markers { est.offsets.len() } else { 0 };
         let unk = super::Unknowns::full(&est.model, n_markers);
@@ -110,9 +120,10 @@ impl NamedCovariance {
         } else {
             Measure::new(MeasurementKind::Pose, 0)
         };
-        let full = position_jacobian(est, &meas, &unk, q);
-        let jp = full.select_columns(cols.iter());
-        Ok(sigma_p(&jp, &self.covariance, self.position_variance))
+        Ok(move |q: &[f64]| {
+            let jp = position_jacobian(est, &meas, &unk, q).select_columns(cols.iter());
+            sigma_p(&jp, &self.covariance, self.position_variance)
+        })
     }
 }
 

@@ -274,8 +274,8 @@ fn fig6(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         svgs.push(plot::xy(&c)?);
     }
     if !svgs.is_empty() {
-        p.h2("fig6", "Pose selection: GA fitness per generation (Fig. 6)");
-        p.note("Index value of the population's best, mean and worst set per generation (larger is better).");
+        p.h2("fig6", "Pose selection: search history (Fig. 6 for the GA)");
+        p.note("Index value per generation (GA: the population's best, mean and worst set) or per improving step (exchange, DETMAX, greedy: one set, so the three lines coincide); larger is better.");
         p.figures(svgs);
     }
     Ok(())
@@ -300,8 +300,11 @@ fn selection(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError>
             .of_run("selection_history", run)
             .map(|e| read(&e.path))
             .transpose()?;
+        // Only the GA's generation 0 is a population of random sets; other strategies'
+        // histories start from a greedy set, which is no random baseline.
+        let ga = strs(&s, "strategy")?[0] == "ga";
         let g0 = match &hist {
-            Some(h) if h.height() > 1 => {
+            Some(h) if ga && h.height() > 1 => {
                 Some((f64s(h, "best")?[0], f64s(h, "mean")?[0], f64s(h, "worst")?[0]))
             }
             _ => None,
@@ -329,7 +332,7 @@ fn selection(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError>
             ];
         }
     }
-    p.note("Generation 0 of the GA is a population of random sets drawn from the pool: its mean is what a random choice of as many poses gives.");
+    p.note("Generation 0 of the GA is a population of random sets drawn from the pool: its mean is what a random choice of as many poses gives. Other strategies start from a greedy set, so they get no random baseline here.");
     p.table(
         &[
             "run",

@@ -126,15 +126,11 @@ fn predicted_std(
         Data::Points(s) => s.markers.clone(),
         Data::Poses(_) => Vec::new(),
     };
-    (0..data.len())
-        .map(|i| {
-            cov.predicted_pos_std(calibrated, &ids, data.q(i))
-                .map_err(|m| StageError::Data {
-                    table: table.clone(),
-                    message: format!("column 'row': {m}; bind the covariance of this calibration"),
-                })
-        })
-        .collect()
+    let sigma_p = cov.predictor(calibrated, &ids).map_err(|m| StageError::Data {
+        table: table.clone(),
+        message: format!("column 'row': {m}; bind the covariance of this calibration"),
+    })?;
+    Ok((0..data.len()).map(|i| sigma_p(data.q(i))).collect())
 }
 
 impl StageKind for Verify {

@@ -135,9 +135,11 @@ fn blueprint(runs: &BTreeMap<String, Run>) -> Blueprint {
             .filter(|(_, r)| r.history_rows > 1)
             .map(|(k, r)| {
                 let label = r.index_label.clone().unwrap_or_default();
-                BarChartView::new(format!("Fig. 6 {k}: {label}, GA best and mean per generation"))
-                    .with_origin(format!("selection/{k}"))
-                    .into()
+                BarChartView::new(format!(
+                    "Fig. 6 {k}: {label}, best and mean per generation (GA) or step"
+                ))
+                .with_origin(format!("selection/{k}"))
+                .into()
             })
             .collect()
     };
