@@ -298,7 +298,9 @@ pub fn extract_poses(
     }
     let clock = estimate_clock(model, j, tr, p)?;
     let t_ctrl: Vec<f64> = tr.t_ns.iter().map(|&t| clock.to_controller(t)).collect();
-    let invalid_ctrl: Vec<f64> = tr.invalid_t_ns.iter().map(|&t| clock.to_controller(t)).collect();
+    // sorted, so that a window's beam breaks are counted by two binary searches
+    let mut invalid_ctrl: Vec<f64> = tr.invalid_t_ns.iter().map(|&t| clock.to_controller(t)).collect();
+    invalid_ctrl.sort_by(f64::total_cmp);
     let (mut jk, mut tk) = (0, 0);
     let mut clean = Vec::new();
     let mut poses = Vec::new();
@@ -312,9 +314,8 @@ pub fn extract_poses(
             n_joint_samples,
         };
         let breaks = invalid_ctrl
-            .iter()
-            .filter(|&&t| t >= a as f64 && t <= b as f64)
-            .count();
+            .partition_point(|&t| t <= b as f64)
+            .saturating_sub(invalid_ctrl.partition_point(|&t| t < a as f64));
         if breaks > 0 {
             let detail = format!("{breaks} invalid tracker samples in the window");
             quarantine.push(dwell_row(&w, "dwell_dropout", detail));

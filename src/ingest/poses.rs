@@ -174,13 +174,13 @@ fn decimate(t_ns: &[i64], min_step_ns: i64) -> Vec<usize> {
     out
 }
 
-/// Speed (m/s) of a point path sampled at `idx` (midpoint times); pairs across a gap
-/// longer than `max_gap_ns` are skipped; a median of three removes single-sample spikes.
-fn speed_profile(t_ns: &[i64], pos: &[Vector3<f64>], idx: &[usize], max_gap_ns: f64) -> (Vec<f64>, Vec<f64>) {
-    let mut t = Vec::with_capacity(idx.len());
-    let mut v = Vec::with_capacity(idx.len());
-    for w in idx.windows(2) {
-        let (a, b) = (w[0], w[1]);
+/// Speed (m/s) of a point path sampled at times `t_ns` (midpoint times); pairs across a
+/// gap longer than `max_gap_ns` are skipped; a median of three removes single-sample spikes.
+fn speed_profile(t_ns: &[i64], pos: &[Vector3<f64>], max_gap_ns: f64) -> (Vec<f64>, Vec<f64>) {
+    let mut t = Vec::with_capacity(t_ns.len());
+    let mut v = Vec::with_capacity(t_ns.len());
+    for b in 1..t_ns.len() {
+        let a = b - 1;
         let dt = (t_ns[b] - t_ns[a]) as f64;
         if dt <= 0.0 || dt > max_gap_ns {
             continue;
@@ -292,43 +292,126 @@ fn pearson([n, sx, sy, sxx, syy, sxy]: [f64; 6]) -> f64 {
     }
 }
 
-/// Best offset by a scan of `steps` over [lo, hi] followed by a parabola through the peak
-/// (the offsets on the rayon pool).
+/// A scan of the offsets a_i = lo + step·i, i = 0..=steps (step = (hi − lo)/steps), of
+/// the tracker speed profile against the controller's, at drift `b`: each score is
+/// [`correlations`]' Pearson correlation of that offset, computed once (memoised).
+struct Scan<'a> {
+    grid: &'a [f64],
+    fk: &'a [Option<f64>],
+    tr: &'a Interp<'a>,
+    lo: f64,
+    step: f64,
+    steps: usize,
+    b: f64,
+    scores: Vec<Option<f64>>,
+}
+
+impl Scan<'_> {
+    fn offset(&self, i: usize) -> f64 {
+        self.lo + self.step * i.min(self.steps) as f64
+    }
+
+    /// Scores offsets `idx` not scored yet, `LANES` at a time on the rayon pool. Each
+    /// offset's correlation is one sequential sum, so the scores do not depend on the
+    /// thread count or on which offsets share a pass.
+    fn score(&mut self, idx: impl IntoIterator<Item = usize>) {
+        use rayon::prelude::*;
+        let todo: Vec<usize> = idx.into_iter().filter(|&i| self.scores[i].is_none()).collect();
+        let this = &*self;
+        let got: Vec<f64> = todo
+            .par_chunks(LANES)
+            .flat_map_iter(|c| {
+                // a short last chunk repeats its last offset in the spare lanes
+                let a = std::array::from_fn(|k| this.offset(c[k.min(c.len() - 1)]));
+                let s = correlations(this.grid, this.fk, this.tr, a, this.b);
+                s.into_iter().take(c.len())
+            })
+            .collect();
+        for (i, v) in todo.into_iter().zip(got) {
+            self.scores[i] = Some(v);
+        }
+    }
+
+    /// The best scored offset (the first of equal scores).
+    fn best(&self, range: std::ops::RangeInclusive<usize>) -> Option<usize> {
+        let mut best: Option<(usize, f64)> = None;
+        for i in range {
+            if let Some(v) = self.scores[i]
+                && best.is_none_or(|(_, b)| v > b)
+            {
+                best = Some((i, v));
+            }
+        }
+        best.map(|(i, _)| i)
+    }
+}
+
+/// Best offset over [lo, hi] in `steps` steps, followed by a parabola through the peak.
+///
+/// Coarse to fine: every `stride`-th offset first, then every offset within `stride` of the
+/// `keep` best local maxima of those, each window widened while its best offset is on its
+/// edge. The correlation peak spans many strides (its width is that of a move's speed
+/// profile), so this finds the best of all `steps + 1` offsets — the same offset, bit for
+/// bit, as scoring every one (`stride` = 1) — at a fraction of the cost.
 fn scan_offset(
     grid: &[f64],
     fk: &[Option<f64>],
     tr: &Interp,
-    lo: f64,
-    hi: f64,
-    steps: usize,
+    (lo, hi, steps): (f64, f64, usize),
     b: f64,
+    stride: usize,
+    keep: usize,
 ) -> (f64, f64) {
-    use rayon::prelude::*;
+    let stride = stride.max(1);
     let step = (hi - lo) / steps as f64;
-    // Each offset's correlation is one sequential sum: computed in parallel and collected in
-    // order, the scores do not depend on the thread count.
-    let offset = |i: usize| lo + step * i.min(steps) as f64;
-    let blocks: Vec<[f64; LANES]> = (0..=steps / LANES)
-        .into_par_iter()
-        .map(|c| correlations(grid, fk, tr, std::array::from_fn(|k| offset(c * LANES + k)), b))
+    let mut s = Scan {
+        grid,
+        fk,
+        tr,
+        lo,
+        step,
+        steps,
+        b,
+        scores: vec![None; steps + 1],
+    };
+    let mut level1: Vec<usize> = (0..=steps).step_by(stride).collect();
+    if level1.last() != Some(&steps) {
+        level1.push(steps);
+    }
+    s.score(level1.iter().copied());
+    let score = |s: &Scan, i: usize| s.scores[i].unwrap_or(f64::NEG_INFINITY);
+    // The level-1 local maxima, best first (ties: the earlier offset).
+    let mut peaks: Vec<usize> = (0..level1.len())
+        .filter(|&k| {
+            let v = score(&s, level1[k]);
+            (k == 0 || v >= score(&s, level1[k - 1]))
+                && (k + 1 == level1.len() || v >= score(&s, level1[k + 1]))
+        })
+        .map(|k| level1[k])
         .collect();
-    // The last block is padded with the last offset; its extra lanes are dropped.
-    let scores: Vec<f64> = blocks.into_iter().flatten().take(steps + 1).collect();
-    let mut best = 0;
-    for i in 1..scores.len() {
-        if scores[i] > scores[best] {
-            best = i;
+    peaks.sort_by(|&x, &y| score(&s, y).total_cmp(&score(&s, x)).then(x.cmp(&y)));
+    for &c in peaks.iter().take(keep.max(1)) {
+        let (mut a, mut z) = (c.saturating_sub(stride), (c + stride).min(steps));
+        loop {
+            s.score(a..=z);
+            match s.best(a..=z) {
+                Some(i) if i == a && a > 0 => a = a.saturating_sub(stride),
+                Some(i) if i == z && z < steps => z = (z + stride).min(steps),
+                _ => break,
+            }
         }
     }
+    let best = s.best(0..=steps).unwrap_or(0);
     let mut a = lo + step * best as f64;
     if best > 0 && best < steps {
-        let (y0, y1, y2) = (scores[best - 1], scores[best], scores[best + 1]);
+        s.score([best - 1, best + 1]);
+        let (y0, y1, y2) = (score(&s, best - 1), score(&s, best), score(&s, best + 1));
         let denom = y0 - 2.0 * y1 + y2;
         if denom < 0.0 {
             a += 0.5 * step * (y0 - y2) / denom;
         }
     }
-    (a, scores[best])
+    (a, score(&s, best))
 }
 
 /// The median spacing of timestamps `t` (ns; 1 for fewer than two).
@@ -369,17 +452,23 @@ pub fn estimate_clock(
     let step_t = (40e6f64).max(dt_t) as i64;
     let idx_j = decimate(&j.t_ns, step_j);
     let idx_t = decimate(&tr.t_ns, step_t);
+    // Nominal FK at the decimated joint samples only.
     let mut q = vec![0.0; n];
-    let mut fk_pos = vec![Vector3::zeros(); j.t_ns.len()];
-    for &k in &idx_j {
-        for (i, qi) in q.iter_mut().enumerate() {
-            *qi = j.q[i][k];
-        }
-        fk_pos[k] = model.fk_unchecked(&q).end.trans;
-    }
+    let fk_pos: Vec<Vector3<f64>> = idx_j
+        .iter()
+        .map(|&k| {
+            for (i, qi) in q.iter_mut().enumerate() {
+                *qi = j.q[i][k];
+            }
+            model.fk_unchecked(&q).end.trans
+        })
+        .collect();
+    let t_j: Vec<i64> = idx_j.iter().map(|&k| j.t_ns[k]).collect();
+    let (t_t, pos_t): (Vec<i64>, Vec<Vector3<f64>>) =
+        idx_t.iter().map(|&k| (tr.t_ns[k], tr.pos_m[k])).unzip();
     let (dt_j, dt_t) = (step_j as f64 * 1.5, step_t as f64 * 1.5);
-    let (tf, vf) = speed_profile(&j.t_ns, &fk_pos, &idx_j, 3.0 * dt_j);
-    let (tt, vt) = speed_profile(&tr.t_ns, &tr.pos_m, &idx_t, 3.0 * dt_t);
+    let (tf, vf) = speed_profile(&t_j, &fk_pos, 3.0 * dt_j);
+    let (tt, vt) = speed_profile(&t_t, &pos_t, 3.0 * dt_t);
     let fk_i = Interp {
         t: &tf,
         v: &vf,
@@ -407,35 +496,40 @@ pub fn estimate_clock(
     let range = p.clock_search_s * 1e9;
     let (g, gv) = make_grid(50e6, t0, t1);
     let steps = ((2.0 * range) / 20e6).ceil() as usize;
-    let (a_coarse, c_coarse) = scan_offset(&g, &gv, &tr_i, a0 - range, a0 + range, steps, 0.0);
+    // every 200 ms first, then 20 ms around the three best peaks of those
+    let (a_coarse, c_coarse) = scan_offset(&g, &gv, &tr_i, (a0 - range, a0 + range, steps), 0.0, 10, 3);
     if c_coarse < 0.5 {
         return Err(PosesError::NoClock(c_coarse));
     }
     // Fine: local offsets on four segments give offset and drift.
     let (g, gv) = make_grid(5e6, t0, t1);
+    // (every 4 ms first, then 0.5 ms around the best; the segments on the rayon pool, in order)
     let segs = 4;
-    let mut pts = Vec::new();
-    for s in 0..segs {
-        let lo = g.len() * s / segs;
-        let hi = g.len() * (s + 1) / segs;
-        let (a, c) = scan_offset(
-            &g[lo..hi],
-            &gv[lo..hi],
-            &tr_i,
-            a_coarse - 40e6,
-            a_coarse + 40e6,
-            160,
-            0.0,
-        );
-        if c > 0.5 {
-            let tm = 0.5 * (g[lo] + g[hi - 1]);
-            pts.push((tm, a));
-        }
-    }
+    let pts: Vec<(f64, f64)> = {
+        use rayon::prelude::*;
+        (0..segs)
+            .into_par_iter()
+            .filter_map(|s| {
+                let lo = g.len() * s / segs;
+                let hi = g.len() * (s + 1) / segs;
+                let (a, c) = scan_offset(
+                    &g[lo..hi],
+                    &gv[lo..hi],
+                    &tr_i,
+                    (a_coarse - 40e6, a_coarse + 40e6, 160),
+                    0.0,
+                    8,
+                    1,
+                );
+                (c > 0.5).then(|| (0.5 * (g[lo] + g[hi - 1]), a))
+            })
+            .collect()
+    };
     // local offset(t) = a + b·t (least squares); fall back to no drift with < 2 segments.
     let (a, b) = fit_line(&pts).unwrap_or((a_coarse, 0.0));
     // Final refinement of the offset with the drift fixed, over the whole session.
-    let (a, c) = scan_offset(&g, &gv, &tr_i, a - 2e6, a + 2e6, 40, b);
+    // (every 0.5 ms first, then 0.1 ms around the best)
+    let (a, c) = scan_offset(&g, &gv, &tr_i, (a - 2e6, a + 2e6, 40), b, 5, 1);
     Ok(ClockFit {
         offset_ns: a,
         drift: b,
@@ -483,6 +577,63 @@ mod tests {
                 let want = correlation(&grid, &fk, &tr, a[k], b);
                 assert_eq!(got[k].to_bits(), want.to_bits(), "lane {k}, b {b}");
             }
+        }
+    }
+
+    #[test]
+    fn strided_scan_finds_the_exhaustive_scans_offset() {
+        // Bumps of speed at irregular times (a move every 3.3 s or so), the tracker's the
+        // same 1.234 s later with some noise: every search equals scoring every offset.
+        let bump = |x: f64| -> f64 {
+            let starts = [1.0, 4.1, 7.7, 10.6, 14.2, 17.0, 20.9, 24.1, 27.3, 30.8];
+            starts
+                .iter()
+                .enumerate()
+                .map(|(k, &s)| {
+                    let u = (x - s) / (0.8 + 0.1 * k as f64);
+                    if (0.0..1.0).contains(&u) {
+                        (1.0 + 0.2 * k as f64) * (std::f64::consts::PI * u).sin()
+                    } else {
+                        0.0
+                    }
+                })
+                .sum()
+        };
+        let tf: Vec<f64> = (0..850).map(|k| k as f64 * 0.04).collect();
+        let vf: Vec<f64> = tf.iter().map(|&x| bump(x)).collect();
+        let tt: Vec<f64> = (0..850).map(|k| k as f64 * 0.04 + 0.013).collect();
+        let vt: Vec<f64> = tt
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| bump(x - 1.234) + 1e-3 * ((k * 7919) % 13) as f64)
+            .collect();
+        let fk_i = Interp {
+            t: &tf,
+            v: &vf,
+            max_gap: 0.2,
+        };
+        let tr = Interp {
+            t: &tt,
+            v: &vt,
+            max_gap: 0.2,
+        };
+        let grid: Vec<f64> = (0..6000).map(|k| k as f64 * 0.005).collect();
+        let mut hint = 0;
+        let fk: Vec<Option<f64>> = grid.iter().map(|&x| fk_i.at(x, &mut hint)).collect();
+        for (range, stride, keep) in [
+            ((-5.0, 5.0, 500), 10, 3),
+            ((1.0, 1.5, 160), 8, 1),
+            ((1.2, 1.25, 40), 5, 1),
+            ((-5.0, 5.0, 500), 7, 1),
+        ] {
+            let all = scan_offset(&grid, &fk, &tr, range, 0.0, 1, 1);
+            let got = scan_offset(&grid, &fk, &tr, range, 0.0, stride, keep);
+            assert_eq!(
+                (got.0.to_bits(), got.1.to_bits()),
+                (all.0.to_bits(), all.1.to_bits()),
+                "{range:?} stride {stride}"
+            );
+            assert!((all.0 - 1.234).abs() < 0.005 && all.1 > 0.99, "{all:?}");
         }
     }
 
