@@ -29,10 +29,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Stages => inspect::stages(),
         Command::Tables { dir } => inspect::tables(&dir),
         Command::Schema { table } => inspect::schema(table.as_deref()),
-        Command::CheckParquet { file } => {
-            poecal::table::read_table(&file)?;
-            Ok(())
-        }
+        Command::CheckParquet { file } => Ok(poecal::table::read_parquet_by_column(&file)?),
         Command::Roundtrip(a) => sim::roundtrip(a),
         Command::Simulate(a) => sim::simulate(a),
         Command::Fk(a) => stage::fk(a),

@@ -31,14 +31,11 @@ struct Window {
     n_joint_samples: usize,
 }
 
-/// Mean joint vector over [a, b] (the cursor `jk` moves to the window's first sample).
-fn joint_mean(j: &Joints, n: usize, a: i64, b: i64, jk: &mut usize) -> (Vec<f64>, usize) {
-    while *jk < j.t_ns.len() && j.t_ns[*jk] < a {
-        *jk += 1;
-    }
+/// Mean joint vector over [a, b] (the joint log's times are sorted: found by binary search).
+fn joint_mean(j: &Joints, n: usize, a: i64, b: i64) -> (Vec<f64>, usize) {
     let mut q = vec![0.0; n];
     let mut nj = 0;
-    let mut k = *jk;
+    let mut k = j.t_ns.partition_point(|&t| t < a);
     while k < j.t_ns.len() && j.t_ns[k] <= b {
         for (i, qi) in q.iter_mut().enumerate() {
             *qi += j.q[i][k];
@@ -51,17 +48,10 @@ fn joint_mean(j: &Joints, n: usize, a: i64, b: i64, jk: &mut usize) -> (Vec<f64>
 }
 
 /// Indices of the (time-sorted) samples with controller time in [a, b].
-fn window_samples(t_ctrl: &[f64], a: i64, b: i64, tk: &mut usize) -> Vec<usize> {
-    while *tk < t_ctrl.len() && t_ctrl[*tk] < a as f64 {
-        *tk += 1;
-    }
-    let mut idx = Vec::new();
-    let mut k = *tk;
-    while k < t_ctrl.len() && t_ctrl[k] <= b as f64 {
-        idx.push(k);
-        k += 1;
-    }
-    idx
+fn window_samples(t_ctrl: &[f64], a: i64, b: i64) -> Vec<usize> {
+    let lo = t_ctrl.partition_point(|&t| t < a as f64);
+    let hi = lo + t_ctrl[lo..].partition_point(|&t| t <= b as f64);
+    (lo..hi).collect()
 }
 
 /// Per-axis median of the positions (upper median).
@@ -74,8 +64,12 @@ fn median_position(pos: &[Vector3<f64>], idx: &[usize]) -> Vector3<f64> {
     }
     let mut m = Vector3::zeros();
     for (ax, v) in c.iter_mut().enumerate() {
-        v.sort_by(|x, y| x.total_cmp(y));
-        m[ax] = if v.is_empty() { 0.0 } else { v[v.len() / 2] };
+        let half = v.len() / 2;
+        m[ax] = if v.is_empty() {
+            0.0
+        } else {
+            *v.select_nth_unstable_by(half, |x, y| x.total_cmp(y)).1
+        };
     }
     m
 }
@@ -301,36 +295,50 @@ pub fn extract_poses(
     // sorted, so that a window's beam breaks are counted by two binary searches
     let mut invalid_ctrl: Vec<f64> = tr.invalid_t_ns.iter().map(|&t| clock.to_controller(t)).collect();
     invalid_ctrl.sort_by(f64::total_cmp);
-    let (mut jk, mut tk) = (0, 0);
+    // Each window on its own (on the rayon pool), collected in window order.
+    let per_window: Vec<(Window, bool, Option<DwellPose>, Vec<QuarantineRow>)> = {
+        use rayon::prelude::*;
+        windows
+            .par_iter()
+            .enumerate()
+            .map(|(id, &(a, b))| {
+                let (q, n_joint_samples) = joint_mean(j, model.n_joints(), a, b);
+                let w = Window {
+                    pose_id: id as i64,
+                    a,
+                    b,
+                    q,
+                    n_joint_samples,
+                };
+                let mut rows = Vec::new();
+                let breaks = invalid_ctrl
+                    .partition_point(|&t| t <= b as f64)
+                    .saturating_sub(invalid_ctrl.partition_point(|&t| t < a as f64));
+                if breaks > 0 {
+                    let detail = format!("{breaks} invalid tracker samples in the window");
+                    rows.push(dwell_row(&w, "dwell_dropout", detail));
+                    return (w, false, None, rows);
+                }
+                let idx = window_samples(&t_ctrl, a, b);
+                let pose = dwell_pose(&w, tr, &idx, p, tracker_source, &mut rows);
+                (w, true, pose, rows)
+            })
+            .collect()
+    };
     let mut clean = Vec::new();
     let mut poses = Vec::new();
-    for (id, &(a, b)) in windows.iter().enumerate() {
-        let (q, n_joint_samples) = joint_mean(j, model.n_joints(), a, b, &mut jk);
-        let w = Window {
-            pose_id: id as i64,
-            a,
-            b,
-            q,
-            n_joint_samples,
-        };
-        let breaks = invalid_ctrl
-            .partition_point(|&t| t <= b as f64)
-            .saturating_sub(invalid_ctrl.partition_point(|&t| t < a as f64));
-        if breaks > 0 {
-            let detail = format!("{breaks} invalid tracker samples in the window");
-            quarantine.push(dwell_row(&w, "dwell_dropout", detail));
-            continue;
+    for (w, is_clean, pose, rows) in per_window {
+        quarantine.extend(rows);
+        poses.extend(pose);
+        if is_clean {
+            clean.push(w);
         }
-        let idx = window_samples(&t_ctrl, a, b, &mut tk);
-        poses.extend(dwell_pose(&w, tr, &idx, p, tracker_source, quarantine));
-        clean.push(w);
     }
     let mut points = Vec::new();
     if let Some(tp) = &tr.points {
         let tp_ctrl: Vec<f64> = tp.t_ns.iter().map(|&t| clock.to_controller(t)).collect();
-        let mut pk = 0;
         for w in &clean {
-            let idx = window_samples(&tp_ctrl, w.a, w.b, &mut pk);
+            let idx = window_samples(&tp_ctrl, w.a, w.b);
             points.extend(dwell_points(w, tp, &idx, p, tracker_source, quarantine));
         }
         points = drop_single_sightings(points, quarantine);

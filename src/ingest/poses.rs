@@ -123,15 +123,25 @@ pub fn dwell_windows(j: &Joints, p: &PosesParams) -> Vec<(i64, i64)> {
     let dt = (*dts.select_nth_unstable(half).1).max(1) as f64;
     let h = ((p.speed_window_s * 1e9 / dt / 2.0).round() as usize).max(1);
     let gap = 5.0 * dt;
+    // (each sample on its own: in parallel, in blocks)
     let mut still = vec![false; n];
-    for k in h..n.saturating_sub(h) {
-        let span = (j.t_ns[k + h] - j.t_ns[k - h]) as f64;
-        if span > gap * (2 * h) as f64 {
-            continue; // samples missing here: do not call it still
-        }
-        still[k] =
-            j.q.iter()
-                .all(|q| ((q[k + h] - q[k - h]) / (span * 1e-9)).abs() < p.max_speed_rad_s);
+    {
+        use rayon::prelude::*;
+        still.par_chunks_mut(1 << 16).enumerate().for_each(|(c, block)| {
+            for (o, s) in block.iter_mut().enumerate() {
+                let k = (c << 16) + o;
+                if k < h || k + h >= n {
+                    continue;
+                }
+                let span = (j.t_ns[k + h] - j.t_ns[k - h]) as f64;
+                if span > gap * (2 * h) as f64 {
+                    continue; // samples missing here: do not call it still
+                }
+                *s =
+                    j.q.iter()
+                        .all(|q| ((q[k + h] - q[k - h]) / (span * 1e-9)).abs() < p.max_speed_rad_s);
+            }
+        });
     }
     let mut out = Vec::new();
     let mut k = 0;

@@ -125,9 +125,13 @@ fn extract(
     tp: Option<Input>,
 ) -> Result<Outputs, StageError> {
     let s = ctx.session()?;
-    let joints = codec::decode_joints(&j.df, ctx.model.n_joints(), j.path())?;
-    drop(j.df);
-    let mut tracker = codec::decode_tracker(t.df, Path::new(&t.name))?;
+    // The two tables decoded on two threads (each freed column by column as it goes).
+    let n = ctx.model.n_joints();
+    let (joints, tracker) = rayon::join(
+        || codec::decode_joints(j.df, n, Path::new(&j.name)),
+        || codec::decode_tracker(t.df, Path::new(&t.name)),
+    );
+    let (joints, mut tracker) = (joints?, tracker?);
     if let Some(tp) = tp {
         tracker.points = Some(codec::decode_tracker_points(&tp.df, tp.path())?);
     }

@@ -98,6 +98,27 @@ fn read_table_unguarded(path: &Path) -> Result<DataFrame, TableError> {
     }
 }
 
+/// Reads every column of a Parquet file, one column at a time, and drops it (panics are
+/// errors): what the Parquet guard's child does. Each page is decoded as by
+/// [`read_table`], but the memory holds one column at most, so the check of a large log
+/// costs a fraction of the page faults of reading it whole.
+pub fn read_parquet_by_column(path: &Path) -> Result<(), TableError> {
+    guard::catch(path, || {
+        let open = || std::fs::File::open(path).map_err(|e| io_err(path, e));
+        let mut first = ParquetReader::new(open()?);
+        let n = first.schema().map_err(|e| io_err(path, e))?.len();
+        let meta = first.get_metadata().map_err(|e| io_err(path, e))?.clone();
+        for i in 0..n {
+            let mut r = ParquetReader::new(open()?);
+            r.set_metadata(meta.clone());
+            r.with_projection(Some(vec![i]))
+                .finish()
+                .map_err(|e| io_err(path, e))?;
+        }
+        Ok(())
+    })
+}
+
 /// A CSV read error, located when the cause is bytes that are not UTF-8 (polars does not
 /// say where).
 fn csv_error(path: &Path, e: PolarsError) -> TableError {
@@ -234,7 +255,11 @@ pub fn validate(df: &DataFrame, schema: &Schema, n_joints: usize, path: &Path) -
 
 /// A numeric column as f64 values; nulls and non-finite values are errors naming the row.
 pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
-    let col = df.column(name).map_err(|e| io_err(path, e))?;
+    f64_values(df.column(name).map_err(|e| io_err(path, e))?, name, path)
+}
+
+/// [`f64_column`] of a column taken out of its table.
+pub fn f64_values(col: &Column, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
     let cast;
     let ca = if col.dtype() == &DataType::Float64 {
         col.f64().map_err(|e| io_err(path, e))?
@@ -262,6 +287,42 @@ pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, T
         .collect()
 }
 
+/// Visits the values of a numeric column at the rows where `keep` is true, in order, as
+/// (index among the kept rows, value); a null at a kept row is an error naming the row, with
+/// `missing` as the message. Other rows may be null.
+pub fn for_kept_f64(
+    col: &Column,
+    keep: &[bool],
+    path: &Path,
+    missing: &str,
+    mut visit: impl FnMut(usize, f64),
+) -> Result<(), TableError> {
+    let name = col.name().to_string();
+    let cast;
+    let ca = if col.dtype() == &DataType::Float64 {
+        col.f64().map_err(|e| io_err(path, e))?
+    } else {
+        cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+        cast.f64().map_err(|e| io_err(path, e))?
+    };
+    let (mut row, mut kept) = (0, 0);
+    for arr in ca.downcast_iter() {
+        let values = arr.values().as_slice();
+        let validity = arr.validity();
+        for (k, &v) in values.iter().enumerate() {
+            if keep.get(row).copied().unwrap_or(false) {
+                if validity.is_some_and(|b| !b.get_bit(k)) {
+                    return Err(bad(path, row, &name, missing.into()));
+                }
+                visit(kept, v);
+                kept += 1;
+            }
+            row += 1;
+        }
+    }
+    Ok(())
+}
+
 /// A numeric column whose NaN means "not measured" (the orientation errors of point
 /// measurements): like [`f64_column`], but NaN is kept (±inf and nulls are still errors).
 pub fn f64_column_nan(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
@@ -280,9 +341,18 @@ pub fn f64_column_nan(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64
 
 /// An integer column as i64 values (no nulls).
 pub fn i64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<i64>, TableError> {
-    let col = df.column(name).map_err(|e| io_err(path, e))?;
-    let cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
-    let ca = cast.i64().map_err(|e| io_err(path, e))?;
+    i64_values(df.column(name).map_err(|e| io_err(path, e))?, name, path)
+}
+
+/// [`i64_column`] of a column taken out of its table.
+pub fn i64_values(col: &Column, name: &str, path: &Path) -> Result<Vec<i64>, TableError> {
+    let cast;
+    let ca = if col.dtype() == &DataType::Int64 {
+        col.i64().map_err(|e| io_err(path, e))?
+    } else {
+        cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
+        cast.i64().map_err(|e| io_err(path, e))?
+    };
     if ca.null_count() == 0 {
         let mut out = Vec::with_capacity(ca.len());
         for arr in ca.downcast_iter() {
@@ -294,6 +364,11 @@ pub fn i64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<i64>, T
         .enumerate()
         .map(|(row, v)| v.ok_or_else(|| bad(path, row, name, "value is missing".into())))
         .collect()
+}
+
+/// Takes column `name` out of `df` (so that it is freed once its values are copied).
+pub fn take_column(df: &mut DataFrame, name: &str, path: &Path) -> Result<Column, TableError> {
+    df.drop_in_place(name).map_err(|e| io_err(path, e))
 }
 
 pub(crate) fn bad(path: &Path, row: usize, column: &str, message: String) -> TableError {

@@ -3,7 +3,10 @@
 use crate::ingest::poses::DwellPose;
 use crate::ingest::{Joints, QuarantineRow, Tracker};
 use crate::schema;
-use crate::table::{TableError, bad, f64_column, frame_from, i64_column, io_err, validate};
+use crate::table::{
+    TableError, f64_column, f64_values, for_kept_f64, frame_from, i64_column, i64_values, io_err,
+    take_column, validate,
+};
 use nalgebra::Vector3;
 use polars::prelude::*;
 use std::path::Path;
@@ -30,16 +33,19 @@ pub fn encode_joints(j: Joints) -> Result<DataFrame, TableError> {
     frame_from(cols)
 }
 
-/// Joints from a `joints` table.
-pub fn decode_joints(df: &DataFrame, n_joints: usize, path: &Path) -> Result<Joints, TableError> {
-    validate(df, schema::get("joints")?, n_joints, path)?;
-    Ok(Joints {
-        t_ns: i64_column(df, "t_ns", path)?,
-        source_row: i64_column(df, "source_row", path)?,
-        q: (1..=n_joints)
-            .map(|i| f64_column(df, &format!("q_{i}"), path))
-            .collect::<Result<_, _>>()?,
-    })
+/// Joints from a `joints` table (consumed: each column is freed once copied, so the peak
+/// holds the table and one column more).
+pub fn decode_joints(mut df: DataFrame, n_joints: usize, path: &Path) -> Result<Joints, TableError> {
+    validate(&df, schema::get("joints")?, n_joints, path)?;
+    let mut i64s = |name: &str| i64_values(&take_column(&mut df, name, path)?, name, path);
+    let (t_ns, source_row) = (i64s("t_ns")?, i64s("source_row")?);
+    let q = (1..=n_joints)
+        .map(|i| {
+            let name = format!("q_{i}");
+            f64_values(&take_column(&mut df, &name, path)?, &name, path)
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(Joints { t_ns, source_row, q })
 }
 
 /// The rows of the `tracker` table in order of (time, source row): index k < n for valid
@@ -147,56 +153,63 @@ pub fn encode_tracker(t: &Tracker) -> Result<DataFrame, TableError> {
     ])
 }
 
-/// Tracker samples from a `tracker` table (consumed to keep the peak memory low).
-pub fn decode_tracker(df: DataFrame, path: &Path) -> Result<Tracker, TableError> {
+/// Tracker samples from a `tracker` table (consumed: each column is freed once decoded, to
+/// keep the peak memory low).
+pub fn decode_tracker(mut df: DataFrame, path: &Path) -> Result<Tracker, TableError> {
     validate(&df, schema::get("tracker")?, 0, path)?;
-    let t_ns = i64_column(&df, "t_ns", path)?;
-    let rows = i64_column(&df, "source_row", path)?;
-    let valid: Vec<bool> = df
-        .column("valid")
-        .map_err(|e| io_err(path, e))?
-        .bool()
-        .map_err(|e| io_err(path, e))?
-        .iter()
-        .map(|v| v.unwrap_or(false))
-        .collect();
-    let col = |name: &str| -> Result<Float64Chunked, TableError> {
-        let c = df.column(name).map_err(|e| io_err(path, e))?;
-        let c = c.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
-        Ok(c.f64().map_err(|e| io_err(path, e))?.clone())
+    let t_ns = i64_values(&take_column(&mut df, "t_ns", path)?, "t_ns", path)?;
+    let rows = i64_values(&take_column(&mut df, "source_row", path)?, "source_row", path)?;
+    let valid: Vec<bool> = {
+        let c = take_column(&mut df, "valid", path)?;
+        let b = c.bool().map_err(|e| io_err(path, e))?;
+        b.iter().map(|v| v.unwrap_or(false)).collect()
     };
-    let (x, y, z) = (col("x_m")?, col("y_m")?, col("z_m")?);
-    let (qw, qx, qy, qz) = (col("qw")?, col("qx")?, col("qy")?, col("qz")?);
-    drop(df);
-    let mut out = Tracker::default();
-    let has_quat = qw.iter().zip(&valid).any(|(q, v)| *v && q.is_some());
-    let mut quats = Vec::new();
-    let mut it = x
-        .iter()
-        .zip(y.iter())
-        .zip(z.iter())
-        .zip(qw.iter().zip(qx.iter()).zip(qy.iter().zip(qz.iter())));
-    for k in 0..t_ns.len() {
-        let (((xv, yv), zv), ((wv, iv), (jv, lv))) = it.next().unwrap_or_default();
-        if !valid[k] {
-            out.invalid_t_ns.push(t_ns[k]);
-            out.invalid_source_row.push(rows[k]);
-            continue;
-        }
-        let (Some(a), Some(b), Some(c)) = (xv, yv, zv) else {
-            return Err(bad(path, k, "x_m", "a valid sample has no position".into()));
-        };
-        out.t_ns.push(t_ns[k]);
-        out.source_row.push(rows[k]);
-        out.pos_m.push(Vector3::new(a, b, c));
-        if has_quat {
-            match (wv, iv, jv, lv) {
-                (Some(w), Some(i), Some(j), Some(l)) => quats.push([w, i, j, l]),
-                _ => return Err(bad(path, k, "qw", "a valid sample has no orientation".into())),
-            }
+    let n_valid = valid.iter().filter(|&&v| v).count();
+    let mut out = Tracker {
+        t_ns: Vec::with_capacity(n_valid),
+        source_row: Vec::with_capacity(n_valid),
+        ..Tracker::default()
+    };
+    for (k, &ok) in valid.iter().enumerate() {
+        let (t, r) = (
+            t_ns.get(k).copied().unwrap_or(0),
+            rows.get(k).copied().unwrap_or(0),
+        );
+        if ok {
+            out.t_ns.push(t);
+            out.source_row.push(r);
+        } else {
+            out.invalid_t_ns.push(t);
+            out.invalid_source_row.push(r);
         }
     }
+    drop((t_ns, rows));
+    out.pos_m = vec![Vector3::zeros(); n_valid];
+    for (c, name) in ["x_m", "y_m", "z_m"].into_iter().enumerate() {
+        let col = take_column(&mut df, name, path)?;
+        for_kept_f64(&col, &valid, path, "a valid sample has no position", |i, v| {
+            out.pos_m[i][c] = v
+        })?;
+    }
+    // Orientation when any valid sample has one (then every valid sample needs it).
+    let qw = take_column(&mut df, "qw", path)?;
+    let has_quat = qw
+        .is_not_null()
+        .iter()
+        .zip(&valid)
+        .any(|(q, &v)| v && q == Some(true));
     if has_quat {
+        let mut quats = vec![[0.0; 4]; n_valid];
+        for (c, name) in ["qw", "qx", "qy", "qz"].into_iter().enumerate() {
+            let col = if c == 0 {
+                qw.clone()
+            } else {
+                take_column(&mut df, name, path)?
+            };
+            for_kept_f64(&col, &valid, path, "a valid sample has no orientation", |i, v| {
+                quats[i][c] = v
+            })?;
+        }
         out.quat_wxyz = Some(quats);
     }
     Ok(out)

@@ -270,7 +270,7 @@ fn log_codecs_match_schemas() {
     };
     let df = encode_joints(j.clone()).unwrap();
     exact(&df, "joints", 2);
-    assert_eq!(decode_joints(&df, 2, Path::new("j")).unwrap(), j);
+    assert_eq!(decode_joints(df, 2, Path::new("j")).unwrap(), j);
     let q = vec![crate::ingest::QuarantineRow {
         source: "tracker.csv".into(),
         row: 3,
