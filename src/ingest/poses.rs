@@ -457,22 +457,33 @@ pub fn estimate_clock(
 ) -> Result<ClockFit, PosesError> {
     let n = model.n_joints();
     // Speeds over at least 40 ms (or the sample spacing if coarser).
-    let (dt_j, dt_t) = (median_step_ns(&j.t_ns), median_step_ns(&tr.t_ns));
-    let step_j = (40e6f64).max(dt_j) as i64;
-    let step_t = (40e6f64).max(dt_t) as i64;
-    let idx_j = decimate(&j.t_ns, step_j);
-    let idx_t = decimate(&tr.t_ns, step_t);
-    // Nominal FK at the decimated joint samples only.
-    let mut q = vec![0.0; n];
-    let fk_pos: Vec<Vector3<f64>> = idx_j
-        .iter()
-        .map(|&k| {
-            for (i, qi) in q.iter_mut().enumerate() {
-                *qi = j.q[i][k];
-            }
-            model.fk_unchecked(&q).end.trans
-        })
-        .collect();
+    // (the two logs side by side)
+    let ((step_j, idx_j), (step_t, idx_t)) = rayon::join(
+        || {
+            let step = (40e6f64).max(median_step_ns(&j.t_ns)) as i64;
+            (step, decimate(&j.t_ns, step))
+        },
+        || {
+            let step = (40e6f64).max(median_step_ns(&tr.t_ns)) as i64;
+            (step, decimate(&tr.t_ns, step))
+        },
+    );
+    // Nominal FK at the decimated joint samples only (in parallel, collected in order).
+    let fk_pos: Vec<Vector3<f64>> = {
+        use rayon::prelude::*;
+        idx_j
+            .par_iter()
+            .map_init(
+                || vec![0.0; n],
+                |q, &k| {
+                    for (i, qi) in q.iter_mut().enumerate() {
+                        *qi = j.q[i][k];
+                    }
+                    model.fk_unchecked(q).end.trans
+                },
+            )
+            .collect()
+    };
     let t_j: Vec<i64> = idx_j.iter().map(|&k| j.t_ns[k]).collect();
     let (t_t, pos_t): (Vec<i64>, Vec<Vector3<f64>>) =
         idx_t.iter().map(|&k| (tr.t_ns[k], tr.pos_m[k])).unzip();

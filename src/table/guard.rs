@@ -9,7 +9,9 @@
 //!   child process first (`poecal check-parquet FILE`, with a memory limit), so that an
 //!   abort or a memory blow-up becomes an error too. [`read_user_table`] applies both; the
 //!   pipeline's own intermediate tables are read directly (their content hashes are in the
-//!   lock file, and a damaged one is rewritten by rerunning its stage).
+//!   lock file, and a damaged one is rewritten by rerunning its stage), and so is a file a
+//!   user names that carries poecal's stamp with unchanged bytes ([`super::stamp`]: e.g. the
+//!   tables of `poecal ingest --out DIR` read back by `poecal poses --dir DIR`).
 
 use super::{TableError, io_err};
 use polars::prelude::DataFrame;
@@ -26,9 +28,11 @@ pub fn set_parquet_guard(g: ParquetGuard) {
     let _ = GUARD.set(g);
 }
 
-/// The guard's verdict on `path` (Ok when none is installed).
+/// The guard's verdict on `path` (Ok when none is installed, and for a file poecal wrote
+/// whose bytes are unchanged: see [`super::stamp`]).
 pub fn check_parquet(path: &Path) -> Result<(), String> {
     match GUARD.get() {
+        Some(_) if super::stamp::verified(path) => Ok(()),
         Some(g) => g(path),
         None => Ok(()),
     }

@@ -5,6 +5,7 @@
 
 pub mod codec;
 pub mod guard;
+pub mod stamp;
 pub use guard::read_user_table;
 
 use crate::schema::{self, ColumnType, Schema};
@@ -186,13 +187,18 @@ pub fn write_table(
     crate::catalog::atomic::write_with(path, |f| match format {
         Format::Parquet => {
             let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints));
-            // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB).
-            ParquetWriter::new(f)
+            // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB). The
+            // bytes are hashed on their way out and the file stamped (see `stamp`), so that
+            // poecal can tell its own tables from files that may be damaged.
+            let mut w = stamp::HashingWriter::new(&mut *f);
+            ParquetWriter::new(&mut w)
                 .with_compression(ParquetCompression::Snappy)
                 .with_key_value_metadata(Some(md))
                 .finish(df)
-                .map(|_| ())
-                .map_err(|e| io_err(path, e))
+                .map_err(|e| io_err(path, e))?;
+            let h = w.finish();
+            stamp::set(f, h);
+            Ok(())
         }
         Format::Csv => CsvWriter::new(f)
             .include_header(true)
@@ -364,6 +370,35 @@ pub fn i64_values(col: &Column, name: &str, path: &Path) -> Result<Vec<i64>, Tab
         .enumerate()
         .map(|(row, v)| v.ok_or_else(|| bad(path, row, name, "value is missing".into())))
         .collect()
+}
+
+/// Visits the values of an integer column in order, as (row, value), without copying the
+/// column; a null is an error naming its row.
+pub fn for_each_i64(
+    col: &Column,
+    name: &str,
+    path: &Path,
+    mut visit: impl FnMut(usize, i64),
+) -> Result<(), TableError> {
+    let cast;
+    let ca = if col.dtype() == &DataType::Int64 {
+        col.i64().map_err(|e| io_err(path, e))?
+    } else {
+        cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
+        cast.i64().map_err(|e| io_err(path, e))?
+    };
+    if ca.null_count() > 0 {
+        let row = ca.iter().position(|v| v.is_none()).unwrap_or(0);
+        return Err(bad(path, row, name, "value is missing".into()));
+    }
+    let mut row = 0;
+    for arr in ca.downcast_iter() {
+        for &v in arr.values().as_slice() {
+            visit(row, v);
+            row += 1;
+        }
+    }
+    Ok(())
 }
 
 /// Takes column `name` out of `df` (so that it is freed once its values are copied).

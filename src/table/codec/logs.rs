@@ -4,8 +4,8 @@ use crate::ingest::poses::DwellPose;
 use crate::ingest::{Joints, QuarantineRow, Tracker};
 use crate::schema;
 use crate::table::{
-    TableError, f64_column, f64_values, for_kept_f64, frame_from, i64_column, i64_values, io_err,
-    take_column, validate,
+    TableError, f64_column, f64_values, for_each_i64, for_kept_f64, frame_from, i64_column, i64_values,
+    io_err, take_column, validate,
 };
 use nalgebra::Vector3;
 use polars::prelude::*;
@@ -157,8 +157,6 @@ pub fn encode_tracker(t: &Tracker) -> Result<DataFrame, TableError> {
 /// keep the peak memory low).
 pub fn decode_tracker(mut df: DataFrame, path: &Path) -> Result<Tracker, TableError> {
     validate(&df, schema::get("tracker")?, 0, path)?;
-    let t_ns = i64_values(&take_column(&mut df, "t_ns", path)?, "t_ns", path)?;
-    let rows = i64_values(&take_column(&mut df, "source_row", path)?, "source_row", path)?;
     let valid: Vec<bool> = {
         let c = take_column(&mut df, "valid", path)?;
         let b = c.bool().map_err(|e| io_err(path, e))?;
@@ -170,20 +168,24 @@ pub fn decode_tracker(mut df: DataFrame, path: &Path) -> Result<Tracker, TableEr
         source_row: Vec::with_capacity(n_valid),
         ..Tracker::default()
     };
-    for (k, &ok) in valid.iter().enumerate() {
-        let (t, r) = (
-            t_ns.get(k).copied().unwrap_or(0),
-            rows.get(k).copied().unwrap_or(0),
-        );
-        if ok {
-            out.t_ns.push(t);
-            out.source_row.push(r);
+    // Times and rows split into valid and flagged samples straight from the columns.
+    for name in ["t_ns", "source_row"] {
+        let (ok, flagged) = if name == "t_ns" {
+            (&mut out.t_ns, &mut out.invalid_t_ns)
         } else {
-            out.invalid_t_ns.push(t);
-            out.invalid_source_row.push(r);
+            (&mut out.source_row, &mut out.invalid_source_row)
+        };
+        let col = take_column(&mut df, name, path)?;
+        if col.len() != valid.len() {
+            return Err(io_err(
+                path,
+                format!("column {name} has {} rows, valid {}", col.len(), valid.len()),
+            ));
         }
+        for_each_i64(&col, name, path, |k, v| {
+            if valid[k] { ok.push(v) } else { flagged.push(v) }
+        })?;
     }
-    drop((t_ns, rows));
     out.pos_m = vec![Vector3::zeros(); n_valid];
     for (c, name) in ["x_m", "y_m", "z_m"].into_iter().enumerate() {
         let col = take_column(&mut df, name, path)?;
