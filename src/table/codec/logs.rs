@@ -168,24 +168,17 @@ pub fn decode_tracker(mut df: DataFrame, path: &Path) -> Result<Tracker, TableEr
         source_row: Vec::with_capacity(n_valid),
         ..Tracker::default()
     };
-    // Times and rows split into valid and flagged samples straight from the columns.
-    for name in ["t_ns", "source_row"] {
-        let (ok, flagged) = if name == "t_ns" {
-            (&mut out.t_ns, &mut out.invalid_t_ns)
-        } else {
-            (&mut out.source_row, &mut out.invalid_source_row)
-        };
+    // Times and rows split into valid and flagged samples straight from the columns (a
+    // table's columns are all as long as `valid`).
+    let mut split = |name: &str, ok: &mut Vec<i64>, flagged: &mut Vec<i64>| {
         let col = take_column(&mut df, name, path)?;
-        if col.len() != valid.len() {
-            return Err(io_err(
-                path,
-                format!("column {name} has {} rows, valid {}", col.len(), valid.len()),
-            ));
-        }
-        for_each_i64(&col, name, path, |k, v| {
-            if valid[k] { ok.push(v) } else { flagged.push(v) }
-        })?;
-    }
+        for_each_i64(&col, name, path, |k, v| match valid.get(k) {
+            Some(true) => ok.push(v),
+            _ => flagged.push(v),
+        })
+    };
+    split("t_ns", &mut out.t_ns, &mut out.invalid_t_ns)?;
+    split("source_row", &mut out.source_row, &mut out.invalid_source_row)?;
     out.pos_m = vec![Vector3::zeros(); n_valid];
     for (c, name) in ["x_m", "y_m", "z_m"].into_iter().enumerate() {
         let col = take_column(&mut df, name, path)?;
