@@ -4,14 +4,15 @@
 //! - [`atomic`]: every file poecal writes goes to a temporary name beside its target and is
 //!   renamed into place, so a killed run never leaves a half-written file; [`atomic::sweep`]
 //!   removes the temporaries a killed run left.
-//! - [`hash_file`]: content hashes (FNV-1a, 64 bit) for the lock file and the fleet.
+//! - [`hash_file`]: content hashes ([`hash`], 64 bit) for the lock file and the stamps.
 //! - [`RunFolder`]: a pipeline run's output folder, one `<table>.parquet` per table.
 //! - [`Dataset`]: the fleet's Hive-partitioned dataset, `<table>/robot=…/date=…/session=…/part-0.parquet`.
+
+pub mod hash;
 
 use crate::schema::Schema;
 use crate::table::{self, TableError};
 use polars::prelude::DataFrame;
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// FNV-1a (64 bit) of bytes, continuing from `h`. Not cryptographic: it detects changes.
@@ -31,19 +32,19 @@ pub fn hash_str(text: &str) -> String {
     format!("{:016x}", fnv1a(text.as_bytes(), FNV_OFFSET))
 }
 
-/// Content hash of a file, as 16 hex digits.
+/// The content hash the lock file records ([`hash`]); a lock written with another one
+/// (FNV-1a, before) is stale as a whole.
+pub const CONTENT_HASH: &str = "poecal-lanes64-v1";
+
+/// Content hash of a file ([`hash::Hasher`]), as 16 hex digits.
 pub fn hash_file(path: &Path) -> std::io::Result<String> {
-    let mut f = std::fs::File::open(path)?;
-    let mut buf = vec![0u8; 1 << 20];
-    let mut h = FNV_OFFSET;
-    loop {
-        let n = f.read(&mut buf)?;
-        if n == 0 {
-            break;
-        }
-        h = fnv1a(&buf[..n], h);
-    }
-    Ok(format!("{h:016x}"))
+    let (h, _) = hash::hash_reader(std::fs::File::open(path)?)?;
+    Ok(hex(h))
+}
+
+/// A content hash as 16 hex digits.
+pub fn hex(h: u64) -> String {
+    format!("{h:016x}")
 }
 
 /// An I/O error with the path it happened on.
@@ -211,8 +212,8 @@ impl RunFolder {
     ) -> Result<String, TableError> {
         let file = self.table_path(name);
         table::validate(df, schema, n_joints, &file)?;
-        table::write_table(df, &file, schema, n_joints)?;
-        hash_file(&file).map_err(|e| TableError::from(IoError::new(&file, e)))
+        // the hash of the bytes as they were written (the same as hash_file of the file)
+        Ok(hex(table::write_table(df, &file, schema, n_joints)?))
     }
 
     /// Content hash of table `name`.
@@ -291,7 +292,7 @@ impl Dataset {
     ) -> Result<(), TableError> {
         let file = self.part_path(table, partition);
         table::validate(df, schema, 0, &file)?;
-        table::write_table(df, &file, schema, 0)
+        table::write_table(df, &file, schema, 0).map(|_| ())
     }
 
     /// Removes temporaries a killed run left in this partition of every table. Only this
@@ -375,7 +376,9 @@ mod tests {
         assert_eq!(atomic::sweep(&d.join("a")), 1);
         assert!(atomic::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
         assert!(!atomic::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
-        assert_eq!(hash_file(&f).unwrap(), hash_str("hello"));
+        let mut h = hash::Hasher::default();
+        h.update(b"hello");
+        assert_eq!(hash_file(&f).unwrap(), hex(h.finish().0));
         let _ = std::fs::remove_dir_all(&d);
     }
 }

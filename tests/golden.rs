@@ -89,7 +89,7 @@ fn pipeline_tables_match_the_golden_hashes() {
     let fixture = root().join("tests/fixtures/golden_tables.toml");
     if std::env::var_os("POECAL_BLESS").is_some() {
         let mut text = String::from(
-            "# Content hashes (FNV-1a, as poecal::catalog::hash_file) of every table the default, paper and\n\
+            "# Content hashes (poecal's content hash, poecal::catalog::hash_file) of every table the default, paper and\n\
              # nightly pipelines write on the bundled data. tests/golden.rs reruns the pipelines and compares.\n\
              # A change here must be deliberate: regenerate with POECAL_BLESS=1 cargo test --release --test golden\n\
              # and say in the commit why the tables changed.\n",

@@ -34,6 +34,36 @@ fn ran(stdout: &str) -> usize {
 }
 
 #[test]
+fn a_lock_made_with_the_old_content_hash_reruns_every_stage_once() {
+    let out = tmp("oldhash");
+    let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
+    assert!(ok, "{e}");
+    assert_eq!(ran(&o), 10, "{o}");
+    let first = hashes(&out);
+    // A lock from before the content_hash field (its hashes were FNV-1a).
+    let lock = out.join("poecal.lock");
+    let text = std::fs::read_to_string(&lock).unwrap();
+    assert!(text.contains("content_hash = \"poecal-lanes64-v1\""), "{text}");
+    let old: String = text
+        .lines()
+        .filter(|l| !l.starts_with("content_hash"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&lock, old).unwrap();
+    let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
+    assert!(ok, "{e}");
+    assert_eq!(ran(&o), 10, "every stage reruns: {o}");
+    assert!(
+        e.contains("another content hash (fnv1a -> poecal-lanes64-v1)"),
+        "the reason is given: {e}"
+    );
+    assert_eq!(hashes(&out), first, "the same tables");
+    let (ok, o, _) = poecal_env(&["run", "--out", s(&out)], &[]);
+    assert!(ok);
+    assert_eq!(ran(&o), 0, "once: {o}");
+}
+
+#[test]
 fn skips_unchanged_and_reruns_only_affected_stages() {
     let out = tmp("incr");
     let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);

@@ -32,6 +32,10 @@ pub struct LockEntry {
 /// The whole lock file.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Lock {
+    /// The content hash its hashes were made with ([`crate::catalog::CONTENT_HASH`]; empty
+    /// in a lock written before the field: FNV-1a).
+    #[serde(default)]
+    pub content_hash: String,
     #[serde(default)]
     pub entries: BTreeMap<String, LockEntry>,
 }
@@ -65,9 +69,11 @@ impl Lock {
     }
 
     pub fn save(&self, path: &Path) -> Result<(), LockError> {
+        let mut lock = self.clone();
+        lock.content_hash = crate::catalog::CONTENT_HASH.into();
         let text = format!(
             "# poecal lock file: what each stage instance read and wrote (do not edit)\n{}",
-            toml::to_string(self)?
+            toml::to_string(&lock)?
         );
         Ok(atomic::write_text(path, &text)?)
     }
@@ -83,6 +89,17 @@ impl Lock {
         let Some(e) = self.entries.get(name) else {
             return Some("no lock entry (first run)".into());
         };
+        if self.content_hash != crate::catalog::CONTENT_HASH {
+            return Some(format!(
+                "the lock's hashes were made with another content hash ({} -> {})",
+                if self.content_hash.is_empty() {
+                    "fnv1a"
+                } else {
+                    &self.content_hash
+                },
+                crate::catalog::CONTENT_HASH
+            ));
+        }
         if e.poecal_version != env!("CARGO_PKG_VERSION") {
             return Some(format!(
                 "poecal version changed ({} -> {})",

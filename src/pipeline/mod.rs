@@ -233,6 +233,9 @@ struct Run<'o> {
     lock: Lock,
     lock_path: PathBuf,
     forced: BTreeSet<String>,
+    /// Content hashes of the tables this run wrote (hashed as they were written), so that a
+    /// later stage's inputs are not read again just to hash them.
+    written: BTreeMap<String, String>,
 }
 
 fn hash(path: &Path) -> Result<String, IoError> {
@@ -285,6 +288,7 @@ impl<'o> Run<'o> {
             lock,
             lock_path,
             forced,
+            written: BTreeMap::new(),
         })
     }
 
@@ -299,6 +303,10 @@ impl<'o> Run<'o> {
             inputs.extend(self.external[external_key(*e)].clone());
         }
         for t in inst.uses() {
+            if let Some(h) = self.written.get(t) {
+                inputs.insert(t.clone(), h.clone());
+                continue;
+            }
             let h = self.folder.hash(t).map_err(|_| PipelineError::MissingInput {
                 stage: inst.name.clone(),
                 table: t.clone(),
@@ -367,6 +375,7 @@ impl<'o> Run<'o> {
         self.log(&format!("run  {:<40} {reason}", inst.name));
         let t0 = Instant::now();
         let outputs = self.execute(inst, kind, observer)?;
+        self.written.extend(outputs.clone());
         self.lock.entries.insert(
             inst.name.clone(),
             LockEntry {

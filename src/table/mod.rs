@@ -55,6 +55,7 @@ pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> TableError {
     }
 }
 
+#[derive(Clone, Copy, PartialEq)]
 enum Format {
     Parquet,
     Csv,
@@ -176,35 +177,42 @@ fn first_offender(col: &Column, want: ColumnType) -> Option<String> {
     })
 }
 
-/// Writes `df` atomically to `path` (Parquet with the schema's metadata, or CSV).
+/// Writes `df` atomically to `path` (Parquet with the schema's metadata, or CSV) and
+/// returns the content hash of the bytes written ([`crate::catalog::hash`]).
 pub fn write_table(
     df: &mut DataFrame,
     path: &Path,
     schema: &Schema,
     n_joints: usize,
-) -> Result<(), TableError> {
+) -> Result<u64, TableError> {
     let format = format_of(path)?;
-    crate::catalog::atomic::write_with(path, |f| match format {
-        Format::Parquet => {
-            let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints));
-            // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB). The
-            // bytes are hashed on their way out and the file stamped (see `stamp`), so that
-            // poecal can tell its own tables from files that may be damaged.
-            let mut w = stamp::HashingWriter::new(&mut *f);
-            ParquetWriter::new(&mut w)
-                .with_compression(ParquetCompression::Snappy)
-                .with_key_value_metadata(Some(md))
+    let mut hash = 0;
+    crate::catalog::atomic::write_with(path, |f| -> Result<(), TableError> {
+        let mut w = stamp::HashingWriter::new(&mut *f);
+        match format {
+            Format::Parquet => {
+                let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints));
+                // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB).
+                ParquetWriter::new(&mut w)
+                    .with_compression(ParquetCompression::Snappy)
+                    .with_key_value_metadata(Some(md))
+                    .finish(df)
+                    .map_err(|e| io_err(path, e))?;
+            }
+            Format::Csv => CsvWriter::new(&mut w)
+                .include_header(true)
                 .finish(df)
-                .map_err(|e| io_err(path, e))?;
-            let h = w.finish();
-            stamp::set(f, h);
-            Ok(())
+                .map_err(|e| io_err(path, e))?,
         }
-        Format::Csv => CsvWriter::new(f)
-            .include_header(true)
-            .finish(df)
-            .map_err(|e| io_err(path, e)),
-    })
+        let h = w.finish();
+        hash = h.0;
+        // The stamp tells poecal's own Parquet tables from files that may be damaged.
+        if format == Format::Parquet {
+            stamp::set(f, h);
+        }
+        Ok(())
+    })?;
+    Ok(hash)
 }
 
 /// Checks that `df` has every column of `schema` with a compatible type.
