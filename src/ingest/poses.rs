@@ -448,16 +448,28 @@ fn fit_line(pts: &[(f64, f64)]) -> Option<(f64, f64)> {
     Some(((sa - b * st) / m, b))
 }
 
-/// Estimates the tracker clock against the controller clock from the tool speed profiles.
-pub fn estimate_clock(
-    model: &Model,
-    j: &Joints,
-    tr: &Tracker,
-    p: &PosesParams,
-) -> Result<ClockFit, PosesError> {
+/// A speed profile (midpoint times, m/s) and the longest gap it interpolates across.
+struct Profile {
+    t: Vec<f64>,
+    v: Vec<f64>,
+    max_gap: f64,
+}
+
+impl Profile {
+    fn interp(&self) -> Interp<'_> {
+        Interp {
+            t: &self.t,
+            v: &self.v,
+            max_gap: self.max_gap,
+        }
+    }
+}
+
+/// The tool speed profiles of the nominal FK over the joint log (controller clock) and of the
+/// tracked point (tracker clock), over steps of at least 40 ms (or the sample spacing if
+/// coarser); the two logs side by side.
+fn speed_profiles(model: &Model, j: &Joints, tr: &Tracker) -> (Profile, Profile) {
     let n = model.n_joints();
-    // Speeds over at least 40 ms (or the sample spacing if coarser).
-    // (the two logs side by side)
     let ((step_j, idx_j), (step_t, idx_t)) = rayon::join(
         || {
             let step = (40e6f64).max(median_step_ns(&j.t_ns)) as i64;
@@ -487,19 +499,33 @@ pub fn estimate_clock(
     let t_j: Vec<i64> = idx_j.iter().map(|&k| j.t_ns[k]).collect();
     let (t_t, pos_t): (Vec<i64>, Vec<Vector3<f64>>) =
         idx_t.iter().map(|&k| (tr.t_ns[k], tr.pos_m[k])).unzip();
-    let (dt_j, dt_t) = (step_j as f64 * 1.5, step_t as f64 * 1.5);
-    let (tf, vf) = speed_profile(&t_j, &fk_pos, 3.0 * dt_j);
-    let (tt, vt) = speed_profile(&t_t, &pos_t, 3.0 * dt_t);
-    let fk_i = Interp {
-        t: &tf,
-        v: &vf,
-        max_gap: 3.0 * dt_j,
-    };
-    let tr_i = Interp {
-        t: &tt,
-        v: &vt,
-        max_gap: 3.0 * dt_t,
-    };
+    // pairs over at most three times 1.5 steps
+    let (gap_j, gap_t) = (3.0 * (step_j as f64 * 1.5), 3.0 * (step_t as f64 * 1.5));
+    let (tf, vf) = speed_profile(&t_j, &fk_pos, gap_j);
+    let (tt, vt) = speed_profile(&t_t, &pos_t, gap_t);
+    (
+        Profile {
+            t: tf,
+            v: vf,
+            max_gap: gap_j,
+        },
+        Profile {
+            t: tt,
+            v: vt,
+            max_gap: gap_t,
+        },
+    )
+}
+
+/// Estimates the tracker clock against the controller clock from the tool speed profiles.
+pub fn estimate_clock(
+    model: &Model,
+    j: &Joints,
+    tr: &Tracker,
+    p: &PosesParams,
+) -> Result<ClockFit, PosesError> {
+    let (fk_p, tr_p) = speed_profiles(model, j, tr);
+    let (fk_i, tr_i) = (fk_p.interp(), tr_p.interp());
     let (t0, t1) = (j.t_ns[0] as f64, j.t_ns[j.t_ns.len() - 1] as f64);
     let make_grid = |step: f64, lo: f64, hi: f64| -> (Vec<f64>, Vec<Option<f64>>) {
         let mut g = Vec::new();

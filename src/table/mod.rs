@@ -272,21 +272,33 @@ pub fn f64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, T
     f64_values(df.column(name).map_err(|e| io_err(path, e))?, name, path)
 }
 
+/// A numeric column as f64 chunks (cast when it is not f64; a shared copy when it is).
+fn as_f64(col: &Column, path: &Path) -> Result<Float64Chunked, TableError> {
+    let c = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
+    Ok(c.f64().map_err(|e| io_err(path, e))?.clone())
+}
+
+/// An integer column as i64 chunks (cast when it is not i64; a shared copy when it is).
+fn as_i64(col: &Column, path: &Path) -> Result<Int64Chunked, TableError> {
+    let c = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
+    Ok(c.i64().map_err(|e| io_err(path, e))?.clone())
+}
+
+/// The values of a column without nulls, chunk by chunk into one vector.
+fn copy_values<T: PolarsNumericType>(ca: &ChunkedArray<T>) -> Vec<T::Native> {
+    let mut out = Vec::with_capacity(ca.len());
+    for arr in ca.downcast_iter() {
+        out.extend_from_slice(arr.values().as_slice());
+    }
+    out
+}
+
 /// [`f64_column`] of a column taken out of its table.
 pub fn f64_values(col: &Column, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
-    let cast;
-    let ca = if col.dtype() == &DataType::Float64 {
-        col.f64().map_err(|e| io_err(path, e))?
-    } else {
-        cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
-        cast.f64().map_err(|e| io_err(path, e))?
-    };
+    let ca = as_f64(col, path)?;
     // Chunks without nulls and with finite values only (the common case) are copied whole.
     if ca.null_count() == 0 {
-        let mut out = Vec::with_capacity(ca.len());
-        for arr in ca.downcast_iter() {
-            out.extend_from_slice(arr.values().as_slice());
-        }
+        let out = copy_values(&ca);
         if out.iter().all(|x| x.is_finite()) {
             return Ok(out);
         }
@@ -312,13 +324,7 @@ pub fn for_kept_f64(
     mut visit: impl FnMut(usize, f64),
 ) -> Result<(), TableError> {
     let name = col.name().to_string();
-    let cast;
-    let ca = if col.dtype() == &DataType::Float64 {
-        col.f64().map_err(|e| io_err(path, e))?
-    } else {
-        cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
-        cast.f64().map_err(|e| io_err(path, e))?
-    };
+    let ca = as_f64(col, path)?;
     let (mut row, mut kept) = (0, 0);
     for arr in ca.downcast_iter() {
         let values = arr.values().as_slice();
@@ -340,9 +346,7 @@ pub fn for_kept_f64(
 /// A numeric column whose NaN means "not measured" (the orientation errors of point
 /// measurements): like [`f64_column`], but NaN is kept (±inf and nulls are still errors).
 pub fn f64_column_nan(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<f64>, TableError> {
-    let col = df.column(name).map_err(|e| io_err(path, e))?;
-    let cast = col.cast(&DataType::Float64).map_err(|e| io_err(path, e))?;
-    let ca = cast.f64().map_err(|e| io_err(path, e))?;
+    let ca = as_f64(df.column(name).map_err(|e| io_err(path, e))?, path)?;
     ca.iter()
         .enumerate()
         .map(|(row, v)| match v {
@@ -360,19 +364,9 @@ pub fn i64_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<i64>, T
 
 /// [`i64_column`] of a column taken out of its table.
 pub fn i64_values(col: &Column, name: &str, path: &Path) -> Result<Vec<i64>, TableError> {
-    let cast;
-    let ca = if col.dtype() == &DataType::Int64 {
-        col.i64().map_err(|e| io_err(path, e))?
-    } else {
-        cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
-        cast.i64().map_err(|e| io_err(path, e))?
-    };
+    let ca = as_i64(col, path)?;
     if ca.null_count() == 0 {
-        let mut out = Vec::with_capacity(ca.len());
-        for arr in ca.downcast_iter() {
-            out.extend_from_slice(arr.values().as_slice());
-        }
-        return Ok(out);
+        return Ok(copy_values(&ca));
     }
     ca.iter()
         .enumerate()
@@ -388,13 +382,7 @@ pub fn for_each_i64(
     path: &Path,
     mut visit: impl FnMut(usize, i64),
 ) -> Result<(), TableError> {
-    let cast;
-    let ca = if col.dtype() == &DataType::Int64 {
-        col.i64().map_err(|e| io_err(path, e))?
-    } else {
-        cast = col.cast(&DataType::Int64).map_err(|e| io_err(path, e))?;
-        cast.i64().map_err(|e| io_err(path, e))?
-    };
+    let ca = as_i64(col, path)?;
     if ca.null_count() > 0 {
         let row = ca.iter().position(|v| v.is_none()).unwrap_or(0);
         return Err(bad(path, row, name, "value is missing".into()));
