@@ -125,6 +125,20 @@ fn skip_rerun_on_change_and_queries() {
     assert!(reasons.iter().any(|r| r == "tracker_status"), "{q}");
     let sessions = fleet::read_dataset(&out, "sessions").unwrap();
     assert_eq!(sessions.height(), 6);
+    // Every session's error bar and how many verification errors it covers (the nightly
+    // pipeline calibrates with a parameter covariance).
+    let f64s = |c: &str| -> Vec<f64> {
+        sessions
+            .column(c)
+            .unwrap()
+            .f64()
+            .unwrap()
+            .into_no_null_iter()
+            .collect()
+    };
+    let (std, within) = (f64s("verification_pos_std_m"), f64s("verification_within_2sigma"));
+    assert!(std.iter().all(|x| *x > 0.0 && *x < 1e-3), "{std:?}");
+    assert!(within.iter().all(|x| (0.5..=1.0).contains(x)), "{within:?}");
 }
 
 #[test]

@@ -210,7 +210,7 @@ pub struct RowState<'a> {
 impl SessionRow {
     pub fn encode(&self, st: RowState) -> Result<DataFrame, TableError> {
         let s = &self.summary;
-        let v = s.verification;
+        let (v, eb) = (s.verification, s.verification_error_bar);
         let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
         let c = |n: &str, x: f64| Column::new(n.into(), vec![x]);
         frame_from(vec![
@@ -223,6 +223,8 @@ impl SessionRow {
             c("dp_after_m", nan(v.map(|x| x.after.mean_pos_m))),
             c("dr_before_rad", nan(v.map(|x| x.before.mean_rot_rad))),
             c("dr_after_rad", nan(v.map(|x| x.after.mean_rot_rad))),
+            c("verification_pos_std_m", nan(eb.map(|e| e.mean_pos_std_m))),
+            c("verification_within_2sigma", nan(eb.map(|e| e.within_2sigma))),
             c("index_value", nan(s.index_value)),
             Column::new("poecal_version".into(), vec![self.poecal_version.clone()]),
             Column::new("pipeline_hash".into(), vec![self.pipeline_hash.clone()]),
