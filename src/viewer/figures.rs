@@ -1,4 +1,4 @@
-//! The figures of the recording: GA fitness per generation (Fig. 6), ΔP and ΔR per
+//! The figures of the recording: the selection's search history (Fig. 6), ΔP and ΔR per
 //! iteration (Fig. 4, grouped bars logged on finish) and the parameter corrections — static
 //! bar charts with their own x axis, so they show on every timeline.
 

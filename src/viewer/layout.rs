@@ -1,7 +1,7 @@
 //! The blueprint: which views, where, and what each shows — fitted to the recorded runs.
 //!
-//! Left: the 3D cell over the run log. Right: the GA fitness per generation (Fig. 6, one
-//! view per GA run), ΔP and ΔR per iteration (Fig. 4, the runs side by side) and the
+//! Left: the 3D cell over the run log. Right: the search history (Fig. 6, one
+//! view per run that has one), ΔP and ΔR per iteration (Fig. 4, the runs side by side) and the
 //! primary run's parameter corrections, then the errors per pose and the joints. The
 //! primary run is the one with the smallest calibrated verification error; the 3D view and
 //! the errors view show it. The viewer opens on `time`, paused at its start; every
@@ -115,34 +115,43 @@ pub(super) fn send(
     Ok(())
 }
 
-fn blueprint(runs: &BTreeMap<String, Run>) -> Blueprint {
-    let head: Vec<(&String, &Run)> = runs.iter().filter(|(k, _)| !is_family(k)).collect();
-    let primary = head
-        .iter()
+/// The run the single-run views show: the smallest calibrated error on the verification
+/// poses, else the first run, else `main`.
+fn primary_run(head: &[(&String, &Run)]) -> String {
+    head.iter()
         .filter_map(|(k, r)| r.verification_mean_m.map(|m| (*k, m)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(k, _)| k.clone())
         .or_else(|| head.first().map(|(k, _)| (*k).clone()))
-        .unwrap_or_else(|| "main".into());
-    let fig6: Vec<ContainerLike> = if runs.is_empty() {
-        vec![
-            BarChartView::new("GA fitness per generation (Fig. 6)")
+        .unwrap_or_else(|| "main".into())
+}
+
+/// Fig. 6: one bar chart per run with a search history (one placeholder without runs).
+fn fig6_views(runs: &BTreeMap<String, Run>, head: &[(&String, &Run)]) -> Vec<ContainerLike> {
+    if runs.is_empty() {
+        return vec![
+            BarChartView::new("Fig. 6: best and mean per generation (GA) or step")
                 .with_origin("selection")
                 .into(),
-        ]
-    } else {
-        head.iter()
-            .filter(|(_, r)| r.history_rows > 1)
-            .map(|(k, r)| {
-                let label = r.index_label.clone().unwrap_or_default();
-                BarChartView::new(format!(
-                    "Fig. 6 {k}: {label}, best and mean per generation (GA) or step"
-                ))
-                .with_origin(format!("selection/{k}"))
-                .into()
-            })
-            .collect()
-    };
+        ];
+    }
+    head.iter()
+        .filter(|(_, r)| r.history_rows > 1)
+        .map(|(k, r)| {
+            let label = r.index_label.clone().unwrap_or_default();
+            BarChartView::new(format!(
+                "Fig. 6 {k}: {label}, best and mean per generation (GA) or step"
+            ))
+            .with_origin(format!("selection/{k}"))
+            .into()
+        })
+        .collect()
+}
+
+fn blueprint(runs: &BTreeMap<String, Run>) -> Blueprint {
+    let head: Vec<(&String, &Run)> = runs.iter().filter(|(k, _)| !is_family(k)).collect();
+    let primary = primary_run(&head);
+    let fig6 = fig6_views(runs, &head);
     let with_iterations: Vec<&String> = head
         .iter()
         .filter(|(_, r)| !r.iterations.is_empty())

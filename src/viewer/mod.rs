@@ -29,7 +29,7 @@
 //! | `cell/verification/<run>` | verification residuals at the measured poses, green → red | static |
 //! | `errors/gross_err_pos_mm` | ‖l‖ position part per pose | time, pose |
 //! | `errors/<run>/{calibration,verification}/{nominal,calibrated}_mm` | residual per pose | time, pose |
-//! | `selection/<run>/{best,mean}` | GA fitness per generation (Fig. 6), bar charts | static |
+//! | `selection/<run>/{best,mean}` | search history, best and mean per generation (GA) or step (Fig. 6), bar charts | static |
 //! | `calibration/<run>/{dP_mm,dR_rad}` | errors per iteration (Fig. 4), grouped bars | static |
 //! | `calibration/<run>/{correction,two_sigma}` | δp per identified parameter (mm, mrad) and 2σ | static |
 //! | `log/…` | run summary, registration, selection and calibration per run, quarantine counts | static |
