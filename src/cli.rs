@@ -285,6 +285,23 @@ pub enum BenchWhat {
     /// Held-out accuracy on small sets (15, 20, 30 poses) of simulated sessions with low and
     /// paper-like unmodelled errors: full fit, each named candidate, MAP, cross-validated.
     Accuracy(BenchAccuracyArgs),
+    /// The defaults of `poecal calibrate` against a grid of tuned settings on pose-table
+    /// sessions, held out by a 3-fold split of the rows: held-out error, iterations, status.
+    Defaults(BenchDefaultsArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchDefaultsArgs {
+    /// Measurement-table sessions (session.toml with a [measurements] section).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_values_t = ["datasets/arm6-lab/session.toml".to_string(), "datasets/mobile-lab/session.toml".to_string(), "datasets/humanoid-lab/session.toml".to_string()]
+    )]
+    pub sessions: Vec<String>,
+    /// Outer folds of the held-out check (fold k holds out rows i mod folds = k).
+    #[arg(long, default_value_t = 3)]
+    pub outer_folds: usize,
 }
 
 #[derive(Args, Debug)]

@@ -5,6 +5,7 @@
 mod bench;
 mod bench_accuracy;
 mod bench_copy;
+mod bench_defaults;
 mod bench_kinds;
 mod bench_select;
 mod bench_select_scale;
@@ -46,6 +47,7 @@ pub fn run(cli: Cli) -> Result<()> {
             BenchWhat::Plan(a) => bench::plan(a),
             BenchWhat::Kinds(a) => bench_kinds::kinds(a),
             BenchWhat::Accuracy(a) => bench_accuracy::accuracy(a),
+            BenchWhat::Defaults(a) => bench_defaults::defaults(a),
         },
     }
 }
@@ -100,6 +102,14 @@ fn print_iterations(its: &[poecal::measurement::IterationRecord]) {
             r.summary.mean_rot_rad,
             r.summary.max_rot_rad,
             r.condition_number
+        );
+    }
+    if let Some((r, s)) = its.last().and_then(|r| r.status.map(|s| (r, s))) {
+        println!(
+            "  {} after {} iterations (scaled gradient {:.1e})",
+            s.describe(),
+            r.iteration,
+            r.gradient
         );
     }
 }

@@ -146,7 +146,12 @@ fn print_run_summary(s: &RunSummary) {
     }
     for (set, ba) in sets {
         let Some(ba) = ba else { continue };
-        for (model, d) in [("nominal", ba.before), ("calibrated", ba.after)] {
+        let levels = [
+            ("nominal", Some(ba.before)),
+            ("frames only", ba.frames_only),
+            ("calibrated", Some(ba.after)),
+        ];
+        for (model, d) in levels.into_iter().filter_map(|(m, d)| d.map(|d| (m, d))) {
             // A point or marker kind measures no orientation: "-" rather than NaN.
             let dr = if d.mean_rot_rad.is_finite() {
                 format!("{:.6}", d.mean_rot_rad)

@@ -105,6 +105,8 @@ pub struct FoldRow {
     pub n_params: usize,
     pub train: DeviationSummary,
     pub test: DeviationSummary,
+    /// How the fold's fit ended (converged, iteration cap, stalled).
+    pub status: super::solve::lm::Status,
 }
 
 /// The score of one setting over all folds.
@@ -118,6 +120,10 @@ pub struct Score {
     pub test_pos_se_m: f64,
     /// The first failure, when a fold could not be fitted.
     pub failure: Option<String>,
+    /// Fold fits made, and how many of them ended without converging (iteration cap or
+    /// stalled): their held-out errors are those of unfinished fits.
+    pub fits: usize,
+    pub unconverged: usize,
 }
 
 /// Everything a cross-validation found.
@@ -205,6 +211,7 @@ fn score_setting(
     opts.candidate = setting.candidate;
     opts.prior.lambda = setting.lambda;
     let (mut rows, mut devs, mut fold_means, mut failure) = (Vec::new(), Vec::new(), Vec::new(), None);
+    let (mut fits, mut unconverged) = (0, 0);
     for (r, f, parts) in folds {
         let Some((start, train, test)) = parts else {
             failure.get_or_insert(format!(
@@ -215,6 +222,9 @@ fn score_setting(
         };
         match solve(start, train, meas, &opts) {
             Ok(cal) => {
+                fits += 1;
+                unconverged += usize::from(!cal.converged);
+                let status = cal.status;
                 let est = Estimate {
                     model: cal.model,
                     offsets: cal.offsets,
@@ -230,6 +240,7 @@ fn score_setting(
                     n_params: cal.n_params,
                     train: DeviationSummary::from_deviations(&evaluate(&est, train)),
                     test: test_s,
+                    status,
                 });
             }
             Err(e) => {
@@ -253,6 +264,8 @@ fn score_setting(
         test_pos_m: mean,
         test_pos_se_m: se,
         failure,
+        fits,
+        unconverged,
     };
     (rows, score)
 }
@@ -337,6 +350,131 @@ pub fn cross_validate(
         chosen,
         lowest,
         rule,
+    })
+}
+
+/// Multiples of σ̂² in the default λ grid ([`lambda_grid`]).
+pub const LAMBDA_FACTORS: [f64; 4] = [0.1, 0.3, 1.0, 3.0];
+
+/// The default prior strengths, from the data: 0 (plain least squares) and σ̂² × 0.1, 0.3,
+/// 1, 3, with σ̂² the variance of one position coordinate's residual of the plain full fit
+/// of every pose (its degrees of freedom counted: Σ ΔP² / (3N) · rows / (rows − m); the
+/// base-and-tool fit's when the full one cannot be fitted). λ = σ_e² is the MAP prior of
+/// [`super::prior`] for rows that err by σ_e, so the grid brackets it by a decade whatever
+/// the set-up's scale (0.03 mm of a laser tracker, 2 mm of motion capture) and however
+/// many rows the set has. Empty when neither fit is possible.
+pub fn lambda_grid(start: &Estimate, data: &Data, meas: &Measure, base: &CalibOptions) -> Vec<f64> {
+    let fit = |candidate| {
+        let opts = CalibOptions {
+            candidate,
+            prior: super::prior::Prior {
+                lambda: 0.0,
+                ..base.prior
+            },
+            ..base.clone()
+        };
+        solve(start, data, meas, &opts).ok()
+    };
+    let Some(cal) = fit(Candidate::Full).or_else(|| fit(Candidate::BaseTool)) else {
+        return Vec::new();
+    };
+    let s2 = cal.position_variance;
+    let mut grid = vec![0.0];
+    if s2.is_finite() && s2 > 0.0 {
+        grid.extend(LAMBDA_FACTORS.iter().map(|f| f * s2));
+    }
+    grid
+}
+
+/// The folds of a k-fold cross-validation of `n` poses asked for `k`: min(k, n), so a set
+/// smaller than k is left out one pose at a time; None below 3 poses (nothing to hold out).
+pub fn folds_for(n: usize, k: usize) -> Option<usize> {
+    (k >= 2 && n >= 3).then(|| k.min(n))
+}
+
+/// What cross-validation chooses among, and how: the defaults of stage `calibrate` and
+/// `poecal calibrate` are every candidate, the λ grid from the data, 10 folds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Choice {
+    pub candidates: Vec<Candidate>,
+    /// Prior strengths; empty: [`lambda_grid`].
+    pub lambdas: Vec<f64>,
+    /// Folds asked for (the set's size caps them: [`folds_for`]; 0: no cross-validation).
+    pub folds: usize,
+    pub repeats: usize,
+    pub seed: u64,
+    pub rule: Rule,
+}
+
+impl Default for Choice {
+    fn default() -> Self {
+        Choice {
+            candidates: Candidate::ALL.to_vec(),
+            lambdas: Vec::new(),
+            folds: 10,
+            repeats: 1,
+            seed: 1,
+            rule: Rule::Min,
+        }
+    }
+}
+
+/// What [`choose`] found.
+#[derive(Clone, Debug)]
+pub struct Chosen {
+    /// `base` with the chosen candidate and λ (`base` itself without cross-validation).
+    pub options: CalibOptions,
+    /// The λ grid taken from the data (None: given, or no cross-validation).
+    pub grid: Option<Vec<f64>>,
+    pub cv: Option<CvResult>,
+}
+
+/// The default calibration procedure's choice: cross-validates `choice`'s settings on
+/// `cv_data` (from `cv_start`: raw data registered per fold, or fixed) when the set is large
+/// enough ([`folds_for`]), with the λ grid from `start` and `data` (the registered set) when
+/// `choice.lambdas` is empty. Stage `calibrate` and `poecal bench defaults` both call this,
+/// so what the bench measures is what a user gets.
+pub fn choose(
+    cv_start: Start,
+    cv_data: &Data,
+    start: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    base: &CalibOptions,
+    choice: &Choice,
+) -> Result<Chosen, CalibError> {
+    let Some(folds) = folds_for(cv_data.len(), choice.folds) else {
+        return Ok(Chosen {
+            options: base.clone(),
+            grid: None,
+            cv: None,
+        });
+    };
+    let (lambdas, grid) = if choice.lambdas.is_empty() {
+        let g = lambda_grid(start, data, meas, base);
+        let l = if g.is_empty() { vec![0.0] } else { g.clone() };
+        (l, Some(g))
+    } else {
+        (choice.lambdas.clone(), None)
+    };
+    let settings: Vec<Setting> = choice
+        .candidates
+        .iter()
+        .flat_map(|&candidate| lambdas.iter().map(move |&lambda| Setting { candidate, lambda }))
+        .collect();
+    let cfg = CvConfig {
+        folds,
+        repeats: choice.repeats,
+        seed: choice.seed,
+        rule: choice.rule,
+    };
+    let cv = cross_validate(cv_start, cv_data, meas, base, &settings, cfg)?;
+    let mut options = base.clone();
+    (options.candidate, options.prior.lambda) = (cv.chosen().setting.candidate, cv.chosen().setting.lambda);
+    Ok(Chosen {
+        options,
+        grid,
+        cv: Some(cv),
     })
 }
 

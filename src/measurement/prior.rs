@@ -54,7 +54,9 @@ impl Candidate {
     }
 
     /// The unknowns of this candidate for `kind` (for `full`: [`Unknowns::for_kind`]; the
-    /// others keep the kind's restrictions on the tool frame and its marker offsets).
+    /// others keep the kind's restrictions on the tool frame and its marker offsets, and
+    /// only the columns the kind can identify on this robot together:
+    /// [`super::unknowns::identifiable_subset`]).
     pub fn unknowns(&self, model: &Model, kind: MeasurementKind, n_markers: usize) -> Unknowns {
         let mut unk = Unknowns::for_kind(model, kind, n_markers);
         if *self == Candidate::Full {
@@ -72,8 +74,9 @@ impl Candidate {
             cols.extend((1..n.saturating_sub(1)).map(|f| (f, 5)));
         }
         cols.extend((0..6).filter(|c| tool_ok(*c)).map(|c| (n, c)));
-        cols.sort();
-        unk.frames.columns = cols;
+        // Base and tool first: a joint offset that duplicates one of theirs is the one dropped.
+        cols.sort_by_key(|&(f, c)| (f != 0 && f != n, f, c));
+        unk.frames.columns = super::unknowns::identifiable_subset(model, kind, n_markers, &cols);
         unk
     }
 }

@@ -3,15 +3,17 @@
 //! SVD (eq. 7), update the frames by eq. (8) and the marker offsets additively, repeat until
 //! the mean errors change by less than the tolerance.
 //!
-//! A Gauss–Newton step that does not reduce the cost ‖r‖² (beyond rounding: a rise of more
-//! than 1e-9 relative) is replaced by Levenberg–Marquardt steps (JᵀJ + λ diag(JᵀJ)) δ = Jᵀ r,
-//! λ = s · max diag(JᵀJ) growing tenfold until the cost falls (s starts at 1e-4 and carries
-//! over: a tenth of the last successful value); when no λ does within 13 tries, the
-//! estimate is a minimum and the iteration stops. Far from the optimum this keeps a start
-//! of tens of centimetres and degrees from diverging (a point 90° off converges where
-//! Gauss–Newton alone ends 77 mm away, see the tests); near it every Gauss–Newton step is
-//! accepted and the iteration is the paper's. Large starts are registered in closed form
-//! first ([`super::register`]).
+//! The step is Gauss–Newton while it lowers the cost ‖r‖², and a Levenberg–Marquardt trust
+//! region with Moré's column scaling and Nielsen's damping update where it does not; the
+//! iteration stops on the scaled gradient, the cost reduction or (the paper's rule) the
+//! change of the mean errors, and says how it ended — converged, iteration cap, stalled —
+//! in [`Calibration::status`] ([`lm`] has the formulas and tolerances). Far from the
+//! optimum the damping keeps a start of tens of centimetres and degrees from diverging (a
+//! point 90° off converges where Gauss–Newton alone ends 77 mm away, see the tests); on a
+//! well-posed problem near it every Gauss–Newton step is taken and the iteration is the
+//! paper's; on an ill-conditioned one (a spherical wrist seen through one marker near its
+//! centre) the damped steps converge where Gauss–Newton steps overshoot. Large starts are
+//! registered in closed form first ([`super::register`]).
 //!
 //! Options choose a candidate model (a subset of the unknowns) and a prior; with a prior
 //! (λ > 0) the system is augmented by its rows (MAP, see [`super::prior`]) and the cost is
@@ -24,12 +26,15 @@ use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
 use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
 use crate::lie::Twist;
 use crate::model::Model;
+use lm::{Damping, Status, Test};
 use nalgebra::{DMatrix, DVector, Vector3};
 
 /// Options of [`solve`] and [`calibrate`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct CalibOptions {
-    /// Stop when the mean position (m) and orientation (rad) errors change by less than this.
+    /// Stop when a Gauss–Newton step changes the mean position (m) and orientation (rad)
+    /// errors by less than this (the paper's rule; the gradient and cost tests of [`lm`]
+    /// apply too). 0: take every iteration `max_iterations` allows.
     pub tolerance: f64,
     /// Maximum number of least-squares iterations.
     pub max_iterations: usize,
@@ -49,7 +54,7 @@ impl Default for CalibOptions {
     fn default() -> Self {
         CalibOptions {
             tolerance: 1e-9,
-            max_iterations: 10,
+            max_iterations: 100,
             rank_tolerance: 1e-10,
             damping: true,
             candidate: Candidate::Full,
@@ -71,6 +76,15 @@ pub struct IterationRecord {
     pub step_norm: f64,
     /// Condition number σ_max/σ_min of the stacked reduced J used for the step (0 for iteration 0).
     pub condition_number: f64,
+    /// Cost ‖r‖² of this model (+ the prior's λ Σ (x_k/σ_k)²; IRLS-weighted with a robust loss).
+    pub cost: f64,
+    /// Scaled gradient of the cost at this model, max_k |J_kᵀ r| / (‖J_k‖ ‖r‖) ([`lm`]).
+    pub gradient: f64,
+    /// Levenberg–Marquardt λ of the step that produced this model (0: Gauss–Newton, and at
+    /// iteration 0).
+    pub damping: f64,
+    /// How the iteration ended, on the last record; None on the others.
+    pub status: Option<Status>,
 }
 
 /// One estimated parameter: total correction relative to the starting estimate and its
@@ -98,8 +112,10 @@ pub struct Calibration {
     pub rank: usize,
     pub n_params: usize,
     pub parameters: Vec<ParameterEstimate>,
-    /// Whether the tolerance was reached (or no step reduced the cost) before `max_iterations`.
+    /// Whether a stopping test was met before `max_iterations` (= `status.is_converged()`).
     pub converged: bool,
+    /// How the iteration ended: converged (and by which test), iteration cap or stalled.
+    pub status: Status,
     /// Iterations whose step needed Levenberg–Marquardt damping.
     pub damped_steps: usize,
     /// Robust loss: each pose's (pose_id, final IRLS weight, residual norm); empty for l2.
@@ -188,9 +204,26 @@ fn stacked_system(
     unk: &Unknowns,
     w: Option<&[f64]>,
 ) -> (DMatrix<f64>, DVector<f64>) {
-    let (m, r) = (unk.len(), meas.rows());
+    let (a, b) = stacked(est, data, meas, Some(unk), w);
+    (a.unwrap_or_else(|| DMatrix::zeros(b.len(), 0)), b)
+}
+
+/// The stacked weighted residual r alone (the rows of [`stacked_system`]).
+fn stacked_residual(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]>) -> DVector<f64> {
+    stacked(est, data, meas, None, w).1
+}
+
+/// r and, given the unknowns, J over the rows actually measured (unseen markers skipped).
+fn stacked(
+    est: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: Option<&Unknowns>,
+    w: Option<&[f64]>,
+) -> (Option<DMatrix<f64>>, DVector<f64>) {
+    let (m, r) = (unk.map_or(0, |u| u.len()), meas.rows());
     let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
-    let mut a = DMatrix::zeros(rows, m);
+    let mut a = unk.map(|_| DMatrix::zeros(rows, m));
     let mut b = DVector::zeros(rows);
     let (mut jb, mut rb, mut kb) = (vec![0.0; r * m], vec![0.0; r], Vec::new());
     let mut row = 0;
@@ -202,15 +235,19 @@ fn stacked_system(
             Observed::Points(p) => Some(p),
             Observed::Pose(_) => None,
         };
-        meas.jacobian_into(est, &fk, seen, unk, &mut kb, &mut jb);
+        if let Some(unk) = unk {
+            meas.jacobian_into(est, &fk, seen, unk, &mut kb, &mut jb);
+        }
         let sw = w.map_or(1.0, |w| w[i].sqrt());
         for rr in 0..r {
             if seen.is_some_and(|p| p.get(rr / 3).is_none_or(|x| x.is_none())) {
                 continue;
             }
             b[row] = sw * rb[rr];
-            for k in 0..m {
-                a[(row, k)] = sw * jb[rr * m + k];
+            if let Some(a) = a.as_mut() {
+                for k in 0..m {
+                    a[(row, k)] = sw * jb[rr * m + k];
+                }
             }
             row += 1;
         }
@@ -227,6 +264,22 @@ fn cost(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]>) -> f64 {
             w.map_or(1.0, |w| w[i]) * rb.iter().map(|x| x * x).sum::<f64>()
         })
         .sum()
+}
+
+/// The stacked system, with the prior's rows when there is a prior.
+fn augmented_system(
+    est: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: &Unknowns,
+    w: Option<&[f64]>,
+    prior: Option<&PriorRows>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let (a, b) = stacked_system(est, data, meas, unk, w);
+    match prior {
+        Some(p) => p.augment(a, b),
+        None => (a, b),
+    }
 }
 
 /// The prior's rows: weights √λ/σ_k and the parameters' change so far x (sum of the steps).
@@ -254,44 +307,67 @@ impl PriorRows<'_> {
     }
 }
 
-/// Levenberg–Marquardt: the first λ whose step lowers the cost below `c0`, or None.
+/// One accepted step from `est` ([`lm`]): the next estimate, the step δ, its cost and the
+/// λ it was taken with (0: Gauss–Newton); None when no step lowers the cost `c0`.
 #[allow(clippy::too_many_arguments)]
-fn damped_step(
+fn take_step(
     est: &Estimate,
     data: &Data,
     meas: &Measure,
     unk: &Unknowns,
+    svd: &nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
     a: &DMatrix<f64>,
+    h: &DMatrix<f64>,
+    g: &DVector<f64>,
     b: &DVector<f64>,
     c0: f64,
-    lambda_scale: &mut f64,
+    damping: &mut Damping,
     prior: Option<&PriorRows>,
     w: Option<&[f64]>,
-) -> Option<(Estimate, DVector<f64>)> {
-    let h = a.transpose() * a;
-    let g = a.transpose() * b;
-    let dmax = h.diagonal().iter().cloned().fold(0.0, f64::max);
-    // λ = scale · max diag(JᵀJ); the scale carries over between iterations (÷10 after a
-    // success, ×10 per failure), from 1e-4 the first time.
-    let mut lambda = *lambda_scale * dmax;
-    for _ in 0..13 {
-        let mut hl = h.clone();
-        for i in 0..h.nrows() {
-            hl[(i, i)] += lambda * h[(i, i)].max(1e-12 * dmax);
-        }
-        if let Some(ch) = hl.cholesky() {
-            let delta = ch.solve(&g);
-            let mut cand = est.clone();
-            unk.apply(&mut cand, delta.as_slice());
-            if cost(&cand, data, meas, w) + prior.map_or(0.0, |p| p.cost(&delta)) < c0 {
-                *lambda_scale = (lambda / dmax / 10.0).max(1e-12);
-                return Some((cand, delta));
+    it: usize,
+) -> Result<Option<(Estimate, DVector<f64>, f64, f64)>, CalibError> {
+    let cost_of = |delta: &DVector<f64>| {
+        let mut cand = est.clone();
+        unk.apply(&mut cand, delta.as_slice());
+        let c = cost(&cand, data, meas, w) + prior.map_or(0.0, |p| p.cost(delta));
+        (cand, c)
+    };
+    for tries in 0.. {
+        let lambda = damping.lambda;
+        let trial = if lambda == 0.0 {
+            let delta = svd
+                .solve(b, 0.0)
+                .map_err(|_| CalibError::Diverged { iteration: it })?;
+            let predicted = 2.0 * delta.dot(g) - (h * &delta).dot(&delta);
+            Some(lm::Trial { delta, predicted })
+        } else {
+            damping.damped(h, g).and_then(|t| {
+                let r_h = {
+                    let mut cand = est.clone();
+                    unk.apply(&mut cand, (&t.trial.delta * lm::ACCEL_STEP).as_slice());
+                    stacked_residual(&cand, data, meas, w)
+                };
+                damping.accelerated(t, a, b, &r_h)
+            })
+        };
+        if let Some(t) = trial {
+            let (cand, c1) = cost_of(&t.delta);
+            // Gauss–Newton: within rounding of the cost (the paper's step); damped: lower.
+            let accepted = if lambda == 0.0 {
+                c1 <= c0 * (1.0 + 1e-9) || !damping.enabled
+            } else {
+                c1 < c0
+            };
+            if accepted {
+                damping.accept((c0 - c1) / t.predicted);
+                return Ok(Some((cand, t.delta, c1, lambda)));
             }
         }
-        lambda *= 10.0;
+        if !damping.reject(tries) {
+            return Ok(None);
+        }
     }
-    *lambda_scale = 1e-4;
-    None
+    Ok(None)
 }
 
 /// At least as many measured rows as identifiable parameters (else `TooFewPoses`).
@@ -336,44 +412,59 @@ pub fn solve(
         summary: DeviationSummary::from_deviations(&evaluate(&est, data)),
         step_norm: 0.0,
         condition_number: 0.0,
+        cost: f64::NAN,
+        gradient: f64::NAN,
+        damping: 0.0,
+        status: None,
     }];
-    let (mut converged, mut rank, mut damped_steps) = (false, 0, 0);
-    let mut lambda_scale = 1e-4;
+    let (mut rank, mut damped_steps) = (0, 0);
+    let mut status = Status::IterationCap;
+    let mut damping = Damping::new(opts.damping);
     for it in 1..=opts.max_iterations {
         crate::progress::report("iteration", it as u64, opts.max_iterations as u64);
         let w = opts.loss.weights(&residual_norms(&est, data, meas));
-        let (a, b) = stacked_system(&est, data, meas, &unk, w.as_deref());
         let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
-        let (a, b) = match &prior {
-            Some(p) => p.augment(a, b),
-            None => (a, b),
-        };
+        let (a, b) = augmented_system(&est, data, meas, &unk, w.as_deref(), prior.as_ref());
+        let (h, g) = (a.transpose() * &a, a.transpose() * &b);
+        let c0 = b.norm_squared();
+        let gradient = lm::scaled_gradient(&h.diagonal(), &g, c0);
+        if let Some(last) = iterations.last_mut() {
+            (last.cost, last.gradient) = (c0, gradient);
+        }
         let svd = a.clone().svd(true, true);
         let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
         rank = r;
         check_rank(r, m, &est, data, meas)?;
-        let delta = svd
-            .solve(&b, 0.0)
-            .map_err(|_| CalibError::Diverged { iteration: it })?;
-        let mut next = est.clone();
-        unk.apply(&mut next, delta.as_slice());
-        let mut step = delta;
-        if opts.damping {
-            let c0 = b.norm_squared();
-            let c1 = cost(&next, data, meas, w.as_deref()) + prior.as_ref().map_or(0.0, |p| p.cost(&step));
-            if !(c1 <= c0 * (1.0 + 1e-9)) {
-                let (p, w) = (prior.as_ref(), w.as_deref());
-                match damped_step(&est, data, meas, &unk, &a, &b, c0, &mut lambda_scale, p, w) {
-                    Some((cand, d)) => {
-                        (next, step) = (cand, d);
-                        damped_steps += 1;
-                    }
-                    None => {
-                        converged = true;
-                        break;
-                    }
-                }
-            }
+        // tolerance = 0: every iteration the cap allows (the paper's Fig. 4 takes ten).
+        let stop_tests = opts.tolerance > 0.0;
+        if stop_tests && gradient <= lm::GRADIENT_TOLERANCE {
+            status = Status::Converged { by: Test::Gradient };
+            break;
+        }
+        damping.observe(&h);
+        let Some((next, step, c1, lambda)) = take_step(
+            &est,
+            data,
+            meas,
+            &unk,
+            &svd,
+            &a,
+            &h,
+            &g,
+            &b,
+            c0,
+            &mut damping,
+            prior.as_ref(),
+            w.as_deref(),
+            it,
+        )?
+        else {
+            status = Damping::no_descent_status(gradient);
+            break;
+        };
+        let gauss_newton = lambda == 0.0;
+        if !gauss_newton {
+            damped_steps += 1;
         }
         est = next;
         acc += &step;
@@ -387,19 +478,45 @@ pub fn solve(
             summary,
             step_norm: step.norm(),
             condition_number: cond,
+            cost: c1,
+            gradient: f64::NAN,
+            damping: lambda,
+            status: None,
         });
         let change = (prev.mean_pos_m - summary.mean_pos_m)
             .abs()
             .max((prev.mean_rot_rad - summary.mean_rot_rad).abs());
-        if change < opts.tolerance {
-            converged = true;
+        if gauss_newton && change < opts.tolerance {
+            status = Status::Converged { by: Test::Errors };
             break;
         }
+        if stop_tests && c0 - c1 <= lm::COST_TOLERANCE * c0 {
+            status = Status::Converged { by: Test::Cost };
+            break;
+        }
+    }
+    // The gradient at the final estimate (the record of the last step's result).
+    if let Some(last) = iterations.last_mut()
+        && last.gradient.is_nan()
+    {
+        let w = opts.loss.weights(&residual_norms(&est, data, meas));
+        let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
+        let (a, b) = augmented_system(&est, data, meas, &unk, w.as_deref(), prior.as_ref());
+        let c = b.norm_squared();
+        let h_diag = DVector::from_iterator(a.ncols(), a.column_iter().map(|c| c.norm_squared()));
+        (last.cost, last.gradient) = (c, lm::scaled_gradient(&h_diag, &(a.transpose() * &b), c));
+    }
+    if let Some(last) = iterations.last_mut() {
+        // The cap reached at a minimum is a converged fit.
+        if status == Status::IterationCap && last.gradient <= lm::GRADIENT_TOLERANCE {
+            status = Status::Converged { by: Test::Gradient };
+        }
+        last.status = Some(status);
     }
     let progress = Progress {
         iterations,
         rank,
-        converged,
+        status,
         damped_steps,
     };
     Ok(finish(
@@ -434,7 +551,7 @@ fn check_rank(r: usize, m: usize, est: &Estimate, data: &Data, meas: &Measure) -
 struct Progress {
     iterations: Vec<IterationRecord>,
     rank: usize,
-    converged: bool,
+    status: Status,
     damped_steps: usize,
 }
 
@@ -456,7 +573,7 @@ fn finish(
     let Progress {
         iterations,
         rank,
-        converged,
+        status,
         damped_steps,
     } = progress;
     let prior = weights.map(|w| PriorRows { w, acc });
@@ -486,7 +603,8 @@ fn finish(
         rank,
         n_params: m,
         parameters,
-        converged,
+        converged: status.is_converged(),
+        status,
         damped_steps,
         pose_weights,
         covariance,
@@ -590,8 +708,13 @@ fn parameter_estimates(
     (parameters, covariance, sigma2)
 }
 
+pub mod lm;
+
 #[cfg(test)]
 mod tests;
 
 #[cfg(test)]
 mod map_tests;
+
+#[cfg(test)]
+pub(crate) mod convergence_tests;

@@ -93,6 +93,21 @@ pub fn check_request(pool: &InfoPool, size: usize) -> Result<(), SelectError> {
     Ok(())
 }
 
+/// The whole pool as the selection (a pool no larger than the set asked for: nothing to
+/// choose), with its index value; `strategy` is "all".
+pub fn whole_pool(pool: &InfoPool, index: Index) -> Selection {
+    let set: Vec<usize> = (0..pool.len()).collect();
+    let value = pool.index_of(&set, index, &mut Workspace::new(pool.m));
+    Selection {
+        strategy: "all",
+        index,
+        set,
+        value,
+        history: Vec::new(),
+        evaluations: 1,
+    }
+}
+
 /// Per-pose contribution: index(set) − index(set without the pose), and the rank of each
 /// pose in the set by contribution (1 = most important). Returned in the order of `set`.
 pub fn contributions(pool: &InfoPool, set: &[usize], index: Index) -> Vec<(f64, usize)> {

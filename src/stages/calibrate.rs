@@ -6,7 +6,7 @@
 use super::measured::{self, decode_for, measurement_input, registration_note};
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::measurement::cv::{CvConfig, Rule, Start, cross_validate};
+use crate::measurement::cv::{Choice, Rule, Start, choose};
 use crate::measurement::markers::tie_tool_to_markers;
 use crate::measurement::prior::{Candidate, Prior};
 use crate::measurement::register::Apply;
@@ -20,7 +20,7 @@ crate::stage_params! {
     pub struct CalibrateParams, cli = CalibrateFlags {
         measurement: MeasurementKind = MeasurementKind::Pose => "pose (6D, position and orientation error), pose_twist (6D, the paper's eq. 5), point (one point) or markers (k markers)",
         register: bool = true => "register the measurement frame in closed form before iterating (base side, and the tool side: offset, point or marker offsets)",
-        max_iterations: usize = 10 => "least-squares iterations at most",
+        max_iterations: usize = 100 => "least-squares iterations at most (the iteration stops earlier on its convergence tests; a fit that reaches this cap says so: status iteration_cap)",
         tolerance: f64 = 1e-9 => "stop when the mean pose errors change less than this (m and rad)",
         weight_position: f64 = 1.0 => "row weight of the position rows (1/m; 1 = unweighted, as in the paper)",
         weight_orientation: f64 = 1.0 => "row weight of the orientation rows (1/rad; 1 = unweighted, as in the paper)",
@@ -36,12 +36,12 @@ crate::stage_params! {
         prior_link_rad: f64 = 0.01 => "prior 1σ of the link frames' rotation (rad)",
         prior_marker_m: f64 = 0.1 => "prior 1σ of each marker offset coordinate (m; markers)",
         loss: Loss = Loss::L2 => "l2 (plain least squares, the paper's), huber or cauchy (IRLS: each pose weighted by its residual against the median; see poses weighted down in the summary)",
-        cv_folds: usize = 0 => "k-fold cross-validation over cv_candidates × cv_lambdas, choosing the setting with the lowest held-out position error, then refitting on every pose; 0 = off (candidate and prior_lambda are used)",
+        cv_folds: usize = 10 => "k-fold cross-validation over cv_candidates × cv_lambdas, choosing the setting with the lowest held-out position error, then refitting on every pose; with fewer poses than k, one pose per fold (leave-one-out); 0 = off (candidate and prior_lambda are used)",
         cv_repeats: usize = 1 => "repeats of the k-fold split, each with its own shuffle (seeds cv_seed, cv_seed + 1, …): more repeats, a steadier choice",
         cv_seed: u64 = 1 => "seed of the shuffle that deals the poses into folds",
         cv_rule: Rule = Rule::Min => "how cross-validation chooses: min (the lowest held-out error) or one_se (the simplest setting within one standard error of the lowest: fewest parameters, then strongest prior)",
         cv_candidates: Vec<String> = vec!["base_tool".into(), "offsets_base_tool".into(), "full".into()] => "candidate models cross-validation chooses among",
-        cv_lambdas: Vec<f64> = vec![0.0, 3e-7, 1e-6, 3e-6] => "prior strengths cross-validation chooses among (0 = plain least squares)",
+        cv_lambdas: Vec<f64> = vec![] => "prior strengths cross-validation chooses among (0 = plain least squares); empty = from the data: 0 and σ̂² × 0.1, 0.3, 1, 3, σ̂² the position residual variance of the plain full fit",
     }
 }
 
@@ -91,7 +91,7 @@ impl Check for CalibrateParams {
         if self.cv_repeats == 0 {
             return Err(ParamError::new("cv_repeats", "must be at least 1"));
         }
-        cv::settings(self)?;
+        cv::settings(self, &self.cv_lambdas)?;
         if !(self.tolerance >= 0.0) {
             return Err(ParamError::new(
                 "tolerance",
@@ -113,6 +113,18 @@ impl CalibrateParams {
             loss: self.loss,
             ..CalibOptions::default()
         }
+    }
+
+    /// What cross-validation chooses among (`cv_folds` = 0: none).
+    pub fn choice(&self) -> Result<Choice, ParamError> {
+        Ok(Choice {
+            candidates: cv::candidates(self)?,
+            lambdas: self.cv_lambdas.clone(),
+            folds: self.cv_folds,
+            repeats: self.cv_repeats,
+            seed: self.cv_seed,
+            rule: self.cv_rule,
+        })
     }
 
     /// The MAP prior of the parameters (off when `prior_lambda` = 0).
@@ -216,16 +228,13 @@ fn notes(
     }
     lines.extend([
         format!(
-            "calibrated {} from {} poses: rank {}/{}, {n_it} iterations{damped}{}",
+            "calibrated {} from {} poses: rank {}/{}, {n_it} iterations{damped}, {} (scaled gradient {:.1e})",
             ctx.model.name,
             n,
             cal.rank,
             cal.n_params,
-            if cal.converged {
-                ""
-            } else {
-                " (max iterations reached)"
-            }
+            cal.status.describe(),
+            cal.iterations.last().map_or(f64::NAN, |r| r.gradient),
         ),
         format!(
             "calibrate: {} poses, {n_it} iterations, ΔP {:.4} mm{orientation} on the calibration poses ({})",
@@ -275,42 +284,44 @@ impl StageKind for Calibrate {
         let (start, data, reg) = measured::start(ctx, &input, data, frame, &meas, p.register)?;
         let qs: Vec<&[f64]> = (0..data.len()).map(|i| data.q(i)).collect();
         super::hints::check_motion(&qs, ctx.model, &input.name)?;
-        let mut opts = p.options();
+        let opts = p.options();
         let mut out = Outputs::new();
         if let Some(r) = &reg {
             out = out.note(registration_note("calibrate", r));
         }
-        if p.cv_folds > 0 {
-            let settings = cv::settings(p)?;
-            let apply = if frame == codec::PointFrame::Tracker {
-                Apply::ToData
-            } else {
-                Apply::ToModel
-            };
-            let (fold_start, cv_data) = match &raw {
-                Some(raw) => (
-                    Start::Register {
-                        model: ctx.model,
-                        apply,
-                    },
-                    raw,
-                ),
-                None => (Start::Fixed(&start), &data),
-            };
-            let cfg = CvConfig {
-                folds: p.cv_folds,
-                repeats: p.cv_repeats,
-                seed: p.cv_seed,
-                rule: p.cv_rule,
-            };
-            let res = cross_validate(fold_start, cv_data, &meas, &opts, &settings, cfg)?;
-            (opts.candidate, opts.prior.lambda) =
-                (res.chosen().setting.candidate, res.chosen().setting.lambda);
-            for line in cv::notes(&res, data.len(), p.cv_seed, raw.is_some()) {
+        let apply = if frame == codec::PointFrame::Tracker {
+            Apply::ToData
+        } else {
+            Apply::ToModel
+        };
+        let (cv_start, cv_data) = match &raw {
+            Some(raw) => (
+                Start::Register {
+                    model: ctx.model,
+                    apply,
+                },
+                raw,
+            ),
+            None => (Start::Fixed(&start), &data),
+        };
+        let chosen = choose(cv_start, cv_data, &start, &data, &meas, &opts, &p.choice()?)?;
+        if let Some(grid) = &chosen.grid {
+            out = out.note(cv::grid_note(grid));
+        }
+        if let Some(res) = &chosen.cv {
+            for line in cv::notes(res, data.len(), p.cv_seed, raw.is_some()) {
                 out = out.note(line);
             }
-            out = out.table("cross_validation", codec::encode_cross_validation(&res)?);
+            out = out.table("cross_validation", codec::encode_cross_validation(res)?);
+        } else if p.cv_folds > 0 {
+            out = out.note(format!(
+                "calibrate: no cross-validation: {} poses are too few to hold any out (candidate {}, λ = {})",
+                data.len(),
+                opts.candidate,
+                cv::lambda(opts.prior.lambda)
+            ));
         }
+        let opts = chosen.options;
         let mut cal = measurement::solve(&start, &data, &meas, &opts)
             .map_err(|e| super::hints::calibration_error(e, &qs, ctx.model, &input.name))?;
         let mut cov = NamedCovariance::of(&cal);

@@ -142,13 +142,23 @@ impl StageKind for Select {
         let input = ctx.input("pool")?;
         let (ids, pool, note) = pool_of(ctx, input, p)?;
         let t0 = std::time::Instant::now();
-        let sel = p
-            .strategy
-            .selector(&p.ga())
-            .select(&pool, p.poses_per_set, p.index, p.seed)?;
+        let mut out = Outputs::new();
+        // A pool no larger than the set: every pose is calibrated on (min(L, pool)).
+        let sel = if pool.len() <= p.poses_per_set {
+            select::check_request(&pool, pool.len())?;
+            out = out.note(format!(
+                "select: the pool has {} poses, no more than the {} poses per set asked: all of them are used (nothing to choose)",
+                pool.len(),
+                p.poses_per_set
+            ));
+            select::whole_pool(&pool, p.index)
+        } else {
+            p.strategy
+                .selector(&p.ga())
+                .select(&pool, p.poses_per_set, p.index, p.seed)?
+        };
         let dt = t0.elapsed().as_secs_f64();
         let contrib = select::contributions(&pool, &sel.set, p.index);
-        let mut out = Outputs::new();
         if let Some(n) = note {
             out = out.note(n);
         }

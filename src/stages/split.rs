@@ -13,13 +13,31 @@ use std::collections::BTreeSet;
 crate::stage_params! {
     /// Parameters of stage `split`.
     pub struct SplitParams, cli = SplitFlags {
-        verify: usize = 60 => "poses held out for verification",
+        verify: usize = 60 => "poses held out for verification, at most max_fraction of the measured poses",
+        max_fraction: f64 = 0.5 => "the largest fraction of the measured poses held out: a small session keeps the rest for calibration (23 poses, verify = 60: 11 held out, 12 calibrate)",
         seed: u64 = 1 => "seed of the shuffle",
         last: bool = false => "hold out the last `verify` poses (time order) instead of a seeded random choice: a session that visits a plan and then verification poses",
     }
 }
 
-impl Check for SplitParams {}
+impl Check for SplitParams {
+    fn check(&self) -> Result<(), super::params::ParamError> {
+        if !(self.max_fraction > 0.0 && self.max_fraction < 1.0) {
+            return Err(super::params::ParamError::new(
+                "max_fraction",
+                format!("must be between 0 and 1 (exclusive), got {}", self.max_fraction),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl SplitParams {
+    /// Poses held out of `n`: `verify`, at most ⌊max_fraction · n⌋.
+    pub fn held_out(&self, n: usize) -> usize {
+        self.verify.min((self.max_fraction * n as f64).floor() as usize)
+    }
+}
 
 /// Stage kind `split`.
 pub struct Split;
@@ -38,7 +56,7 @@ fn take_rows(input: &Input, rows: Vec<u32>) -> Result<DataFrame, StageError> {
 /// The `n` poses in the order they are held out: the first `verify` go to verification
 /// (the last poses with `last`, else a seeded shuffle).
 fn held_out_first(n: usize, p: &SplitParams) -> Result<Vec<usize>, StageError> {
-    if p.verify >= n {
+    if p.held_out(n) >= n {
         return Err(super::params::ParamError::new(
             "verify",
             format!(
@@ -57,6 +75,20 @@ fn held_out_first(n: usize, p: &SplitParams) -> Result<Vec<usize>, StageError> {
     Ok(order)
 }
 
+/// A note when `max_fraction` held out fewer than `verify` poses.
+fn capped_note(out: Outputs, n: usize, p: &SplitParams) -> Outputs {
+    let k = p.held_out(n);
+    if k == p.verify {
+        return out;
+    }
+    out.note(format!(
+        "split: {k} of {n} poses held out for verification (verify = {} is more than max_fraction = {} of them); {} left for calibration",
+        p.verify,
+        p.max_fraction,
+        n - k
+    ))
+}
+
 /// Points: the distinct poses (in table order) are shuffled and split; every row of a pose
 /// goes with it.
 fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
@@ -70,7 +102,7 @@ fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
     }
     let n = distinct.len();
     let order = held_out_first(n, p)?;
-    let ver: BTreeSet<i64> = order[..p.verify].iter().map(|&i| distinct[i]).collect();
+    let ver: BTreeSet<i64> = order[..p.held_out(n)].iter().map(|&i| distinct[i]).collect();
     let (mut vrows, mut prows) = (Vec::new(), Vec::new());
     for (r, id) in ids.iter().enumerate() {
         if ver.contains(id) {
@@ -80,7 +112,7 @@ fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
         }
     }
     let take = |rows| take_rows(input, rows);
-    Ok(Outputs::new()
+    Ok(capped_note(Outputs::new(), n, p)
         .table("pool_points", take(prows)?)
         .table("verification_points", take(vrows)?))
 }
@@ -114,12 +146,13 @@ impl StageKind for Split {
         };
         let n = input.df.height();
         let order = held_out_first(n, p)?;
-        let mut ver: Vec<u32> = order[..p.verify].iter().map(|&i| i as u32).collect();
-        let mut pool: Vec<u32> = order[p.verify..].iter().map(|&i| i as u32).collect();
+        let k = p.held_out(n);
+        let mut ver: Vec<u32> = order[..k].iter().map(|&i| i as u32).collect();
+        let mut pool: Vec<u32> = order[k..].iter().map(|&i| i as u32).collect();
         ver.sort_unstable();
         pool.sort_unstable();
         let take = |rows| take_rows(input, rows);
-        Ok(Outputs::new()
+        Ok(capped_note(Outputs::new(), n, p)
             .table("pool", take(pool)?)
             .table("verification_poses", take(ver)?))
     }

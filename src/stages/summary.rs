@@ -26,6 +26,7 @@ fn before_after(s: &VerificationSummary, set: &str) -> Option<BeforeAfter> {
         n_poses: a.n_poses as i64,
         before: *b,
         after: *a,
+        frames_only: s.get(set, "frames_only").copied(),
     })
 }
 

@@ -85,6 +85,42 @@ fn estimates(ctx: &StageCtx, cal: Model, data: &Data) -> Result<(Estimate, Estim
     Ok((nominal, calibrated))
 }
 
+/// The nominal estimate with only its base and tool frames fitted to the calibration poses
+/// (candidate `base_tool`; markers: base and offsets): the "frames only" level between
+/// nominal and calibrated — what a correct set-up gives without calibrating the links.
+/// None when that fit is not possible (too few poses, say).
+fn frames_only(nominal: &Estimate, calset: &Data) -> Option<Estimate> {
+    let kind = match calset {
+        Data::Poses(_) => MeasurementKind::Pose,
+        Data::Points(_) if nominal.offsets.is_empty() => MeasurementKind::Point,
+        Data::Points(_) => MeasurementKind::Markers,
+    };
+    let opts = measurement::CalibOptions {
+        candidate: crate::measurement::prior::Candidate::BaseTool,
+        max_iterations: 100,
+        ..Default::default()
+    };
+    let meas = measurement::Measure::new(kind, calset.n_markers());
+    let cal = measurement::solve(nominal, calset, &meas, &opts).ok()?;
+    Some(Estimate {
+        model: cal.model,
+        offsets: cal.offsets,
+    })
+}
+
+/// The frames-only fit with the marker offsets fitted for the calibration poses' markers,
+/// matched by position to `like` (the nominal estimate for another pose set).
+fn with_offsets(fit: &Estimate, like: &Estimate) -> Estimate {
+    Estimate {
+        model: fit.model.clone(),
+        offsets: if fit.offsets.len() == like.offsets.len() {
+            fit.offsets.clone()
+        } else {
+            like.offsets.clone()
+        },
+    }
+}
+
 /// The verification and pool tables (6D or points), decoded; points must be registered.
 fn load(ctx: &StageCtx, role: &str) -> Result<Data, StageError> {
     let (six, pts) = match role {
@@ -164,8 +200,18 @@ impl StageKind for Verify {
             .transpose()?;
         let mut rows = Vec::new();
         let mut summary = VerificationSummary::default();
+        let frames_only = frames_only(&estimates(ctx, cal.clone(), &calset)?.0, &calset);
         for (set, data) in [("calibration", &calset), ("verification", &ver)] {
             let (nominal, calibrated) = estimates(ctx, cal.clone(), data)?;
+            if let Some(f) = &frames_only {
+                let d = measurement::solve::evaluate(&with_offsets(f, &nominal), data);
+                summary.rows.push((
+                    set.to_string(),
+                    "frames_only".to_string(),
+                    DeviationSummary::from_deviations(&d),
+                    ErrorBar::NONE,
+                ));
+            }
             let nom = measurement::solve::evaluate(&nominal, data);
             let after = measurement::solve::evaluate(&calibrated, data);
             let std = predicted_std(cov.as_ref(), &calibrated, data)?;

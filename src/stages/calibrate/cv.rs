@@ -8,7 +8,15 @@ use crate::stages::params::ParamError;
 
 /// λ for a summary line: 0, or 1e-6.
 pub(super) fn lambda(l: f64) -> String {
-    if l == 0.0 { "0".into() } else { format!("{l:e}") }
+    if l == 0.0 {
+        return "0".into();
+    }
+    // Three significant digits, trailing zeros trimmed: 1e-6, 3.2e-7, 1.23e-7.
+    let s = format!("{l:.2e}");
+    match s.split_once('e') {
+        Some((m, e)) => format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.')),
+        None => s,
+    }
 }
 
 /// The candidates of `cv_candidates`.
@@ -28,27 +36,37 @@ pub(super) fn candidates(p: &CalibrateParams) -> Result<Vec<Candidate>, ParamErr
         .collect()
 }
 
-/// Every (candidate, λ) of `cv_candidates` × `cv_lambdas`, candidates outermost.
-pub(super) fn settings(p: &CalibrateParams) -> Result<Vec<Setting>, ParamError> {
-    if p.cv_lambdas.is_empty() {
-        return Err(ParamError::new(
-            "cv_lambdas",
-            "needs at least one value (0 = plain least squares)",
-        ));
-    }
-    if let Some(l) = p.cv_lambdas.iter().find(|l| !(**l >= 0.0 && l.is_finite())) {
+/// Every (candidate, λ) of `cv_candidates` × `lambdas` (`cv_lambdas`; 0 alone when that is
+/// empty: the grid from the data is taken at run time), candidates outermost; checks them.
+pub(super) fn settings(p: &CalibrateParams, lambdas: &[f64]) -> Result<Vec<Setting>, ParamError> {
+    if let Some(l) = lambdas.iter().find(|l| !(**l >= 0.0 && l.is_finite())) {
         return Err(ParamError::new(
             "cv_lambdas",
             format!("values must be zero or positive, got {l}"),
         ));
     }
+    let lambdas = if lambdas.is_empty() { &[0.0][..] } else { lambdas };
     let mut out = Vec::new();
     for candidate in candidates(p)? {
-        for &lambda in &p.cv_lambdas {
+        for &lambda in lambdas {
             out.push(Setting { candidate, lambda });
         }
     }
     Ok(out)
+}
+
+/// The λ grid taken from the data, for the summary.
+pub(super) fn grid_note(grid: &[f64]) -> String {
+    let list: Vec<String> = grid.iter().map(|l| lambda(*l)).collect();
+    match grid.get(3) {
+        Some(s2) => format!(
+            "calibrate: cross-validation λ grid from the data: {} (σ̂ = {:.4} mm per coordinate, the plain fit's residual)",
+            list.join(", "),
+            s2.sqrt() * 1e3
+        ),
+        None => "calibrate: cross-validation λ grid: 0 only (no plain fit to take the residual's scale from)"
+            .into(),
+    }
 }
 
 /// What cross-validation chose and why: the chosen score, the full fit's, and every
@@ -108,6 +126,26 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
         "calibrate: cross-validation held-out ΔP (mm): {}",
         others.join(", ")
     ));
+    let unconverged: Vec<String> = cv
+        .scores
+        .iter()
+        .filter(|s| s.unconverged > 0)
+        .map(|s| {
+            format!(
+                "{} λ {} ({} of {})",
+                s.setting.candidate,
+                lambda(s.setting.lambda),
+                s.unconverged,
+                s.fits
+            )
+        })
+        .collect();
+    if !unconverged.is_empty() {
+        lines.push(format!(
+            "calibrate: cross-validation: fold fits that did not converge (the scores compare them with converged ones): {}",
+            unconverged.join(", ")
+        ));
+    }
     for s in cv.scores.iter().filter(|s| s.failure.is_some()) {
         lines.push(format!(
             "calibrate: cross-validation: {} λ {} not fitted ({})",

@@ -33,6 +33,12 @@ pub fn encode_cross_validation(cv: &CvResult) -> Result<DataFrame, TableError> {
             "chosen".into(),
             rows.iter().map(|r| r.setting == chosen).collect::<Vec<bool>>(),
         ),
+        Column::new(
+            "fit_status".into(),
+            rows.iter()
+                .map(|r| r.status.name().to_string())
+                .collect::<Vec<_>>(),
+        ),
     ])
 }
 
@@ -68,6 +74,7 @@ mod tests {
                     n_params: 12,
                     train: sum(1e-3),
                     test: sum(2e-3 + i as f64 * 1e-4),
+                    status: crate::measurement::solve::lm::Status::IterationCap,
                 })
                 .collect(),
             scores: settings
@@ -77,6 +84,8 @@ mod tests {
                     test_pos_m: 1e-3,
                     test_pos_se_m: 0.0,
                     failure: None,
+                    fits: 2,
+                    unconverged: 2,
                 })
                 .collect(),
             chosen: 1,

@@ -3,6 +3,7 @@
 //! `run_summary`, `sessions`.
 
 use crate::identification::{DeviationSummary, PoseDeviation};
+use crate::measurement::solve::lm::Status;
 use crate::measurement::unknowns::component_name;
 use crate::measurement::{IterationRecord, ParameterEstimate};
 use crate::schema;
@@ -37,6 +38,21 @@ pub fn encode_iterations(its: &[IterationRecord]) -> Result<DataFrame, TableErro
         col_f64("max_rot_err_rad", f(|r| r.summary.max_rot_rad)),
         col_f64("step_norm", f(|r| r.step_norm)),
         col_f64("condition_number", f(|r| r.condition_number)),
+        col_f64("cost", f(|r| r.cost)),
+        col_f64("gradient", f(|r| r.gradient)),
+        col_f64("damping", f(|r| r.damping)),
+        col_str(
+            "status",
+            its.iter()
+                .map(|r| r.status.map_or("step", |s| s.name()).to_string())
+                .collect(),
+        ),
+        col_str(
+            "stop_test",
+            its.iter()
+                .map(|r| r.status.map_or("", |s| s.test_name()).to_string())
+                .collect(),
+        ),
     ])
 }
 
@@ -53,10 +69,17 @@ pub fn decode_iterations(df: &DataFrame, path: &Path) -> Result<Vec<IterationRec
         "max_rot_err_rad",
         "step_norm",
         "condition_number",
+        "cost",
+        "gradient",
+        "damping",
     ]
     .iter()
     .map(|n| f64_column_nan(df, n, path))
     .collect::<Result<_, _>>()?;
+    let (status, test) = (
+        str_column(df, "status", path)?,
+        str_column(df, "stop_test", path)?,
+    );
     Ok((0..it.len())
         .map(|k| IterationRecord {
             iteration: it[k].max(0) as usize,
@@ -71,6 +94,10 @@ pub fn decode_iterations(df: &DataFrame, path: &Path) -> Result<Vec<IterationRec
             },
             step_norm: c[6][k],
             condition_number: c[7][k],
+            cost: c[8][k],
+            gradient: c[9][k],
+            damping: c[10][k],
+            status: Status::parse(&status[k], &test[k]),
         })
         .collect())
 }

@@ -8,12 +8,14 @@ use crate::table::{TableError, frame_from, validate};
 use polars::prelude::*;
 use std::path::Path;
 
-/// The deviations of one pose set before and after calibration.
+/// The deviations of one pose set before and after calibration, and with the base and tool
+/// frames fitted only (what a correct set-up gives without calibrating the links).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BeforeAfter {
     pub n_poses: i64,
     pub before: DeviationSummary,
     pub after: DeviationSummary,
+    pub frames_only: Option<DeviationSummary>,
 }
 
 /// What a run found, one row: whatever of poses, registration, selection and verification
@@ -52,6 +54,10 @@ fn set_columns(prefix: &str, s: Option<BeforeAfter>) -> Vec<Column> {
         opt_f64(&format!("{prefix}_dp_after_m"), g(|x| x.after.mean_pos_m)),
         opt_f64(&format!("{prefix}_dr_before_rad"), g(|x| x.before.mean_rot_rad)),
         opt_f64(&format!("{prefix}_dr_after_rad"), g(|x| x.after.mean_rot_rad)),
+        opt_f64(
+            &format!("{prefix}_dp_frames_only_m"),
+            s.and_then(|x| x.frames_only).map(|d| d.mean_pos_m),
+        ),
     ]
 }
 
@@ -89,6 +95,10 @@ fn get_set(df: &DataFrame, prefix: &str) -> Option<BeforeAfter> {
             mean_rot_rad: mean("dr_after_rad")?,
             ..Default::default()
         },
+        frames_only: mean("dp_frames_only_m").map(|mean_pos_m| DeviationSummary {
+            mean_pos_m,
+            ..Default::default()
+        }),
     })
 }
 

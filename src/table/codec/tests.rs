@@ -101,20 +101,32 @@ fn pose_codecs_match_schemas_and_round_trip() {
 
 #[test]
 fn result_codecs_match_schemas_and_round_trip() {
-    let its = vec![IterationRecord {
-        iteration: 0,
+    use crate::measurement::solve::lm::{Status, Test};
+    let record = |iteration, status| IterationRecord {
+        iteration,
         summary: summary(1e-3),
         step_norm: 0.0,
         condition_number: 0.0,
-    }];
+        cost: 2.5e-6,
+        gradient: 1e-12,
+        damping: 0.0,
+        status,
+    };
+    let its = vec![
+        record(0, None),
+        record(1, Some(Status::Converged { by: Test::Gradient })),
+    ];
     let df = encode_iterations(&its).unwrap();
     exact(&df, "calibration_iterations", 0);
-    assert_eq!(
-        decode_iterations(&df, Path::new("i")).unwrap()[0]
-            .summary
-            .rms_pos_m,
-        2e-3
-    );
+    let back = decode_iterations(&df, Path::new("i")).unwrap();
+    assert_eq!(back[0].summary.rms_pos_m, 2e-3);
+    assert_eq!(back[0].status, None);
+    assert_eq!(back[1].status, its[1].status);
+    assert_eq!(back[1].cost, 2.5e-6);
+    for s in [Status::IterationCap, Status::Stalled] {
+        let df = encode_iterations(&[record(0, Some(s))]).unwrap();
+        assert_eq!(decode_iterations(&df, Path::new("i")).unwrap()[0].status, Some(s));
+    }
     let ps = vec![ParameterEstimate {
         name: "T_0_1.vx".into(),
         frame: 0,
@@ -208,6 +220,10 @@ fn summary_codecs_match_schemas_and_round_trip() {
             mean_rot_rad: 1e-4,
             ..Default::default()
         },
+        frames_only: Some(DeviationSummary {
+            mean_pos_m: 5e-4,
+            ..Default::default()
+        }),
     };
     let full = RunSummary {
         n_poses: Some(278),
