@@ -79,8 +79,8 @@ fn numbers<const N: usize>(path: &str, line: u32, what: &str, text: &str) -> Res
     Ok(out)
 }
 
-/// Refuses xacro sources before parsing: a `.xacro` name or `<xacro:` elements.
-fn check_not_xacro(text: &str, path: &str) -> Result<(), RobotError> {
+/// Refuses a `.xacro` file name before reading anything.
+fn check_not_xacro_name(path: &str) -> Result<(), RobotError> {
     if path.ends_with(".xacro") {
         return Err(RobotError::Xacro {
             path: path.into(),
@@ -88,51 +88,66 @@ fn check_not_xacro(text: &str, path: &str) -> Result<(), RobotError> {
             what: "the file name ends in .xacro".into(),
         });
     }
-    if let Some(pos) = text.find("<xacro:") {
-        let line = text[..pos].matches('\n').count() as u32 + 1;
-        return Err(RobotError::Xacro {
-            path: path.into(),
-            line: Some(line),
-            what: "it has <xacro:…> elements".into(),
-        });
+    Ok(())
+}
+
+/// Whether namespace `ns` of an element or attribute of `n` is xacro's: one of the xacro
+/// URIs, or whatever URI the `xacro:` prefix is bound to there.
+fn is_xacro_ns(n: roxmltree::Node, ns: Option<&str>) -> bool {
+    ns.is_some_and(|ns| XACRO_NS.contains(&ns) || n.lookup_namespace_uri(Some("xacro")) == Some(ns))
+}
+
+/// Refuses unexpanded xacro, decided from the parsed document (so xacro text in comments and
+/// a bare `xmlns:xacro` declaration, both common in xacro's own output, are fine): an element
+/// or attribute in the xacro namespace, or a `${…}` / `$(…)` in an attribute value.
+fn check_not_xacro(doc: &roxmltree::Document, path: &str) -> Result<(), RobotError> {
+    for n in doc.descendants().filter(|n| n.is_element()) {
+        let what = if is_xacro_ns(n, n.tag_name().namespace()) {
+            Some(format!("<xacro:{}> is a xacro element", n.tag_name().name()))
+        } else if let Some(a) = n.attributes().find(|a| is_xacro_ns(n, a.namespace())) {
+            Some(format!("xacro:{} is a xacro attribute", a.name()))
+        } else {
+            n.attributes()
+                .find(|a| a.value().contains("${") || a.value().contains("$("))
+                .map(|a| format!("unexpanded expression {}=\"{}\"", a.name(), a.value()))
+        };
+        if let Some(what) = what {
+            return Err(RobotError::Xacro {
+                path: path.into(),
+                line: Some(doc.text_pos_at(n.range().start).row),
+                what,
+            });
+        }
     }
     Ok(())
 }
 
 /// Parses URDF text; `path` names the file in errors.
 pub fn parse(text: &str, path: &str) -> Result<UrdfRobot, RobotError> {
-    check_not_xacro(text, path)?;
+    check_not_xacro_name(path)?;
     let opts = roxmltree::ParsingOptions {
         allow_dtd: true,
         ..Default::default()
     };
-    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| {
-        let p = e.pos();
-        RobotError::Xml {
+    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| match e {
+        // `xacro:` used without declaring the namespace: still a xacro element or attribute.
+        roxmltree::Error::UnknownNamespace(ref prefix, p) if prefix == "xacro" => RobotError::Xacro {
             path: path.into(),
-            line: p.row,
-            col: p.col,
-            message: e.to_string(),
+            line: Some(p.row),
+            what: "it has <xacro:…> elements or xacro:… attributes".into(),
+        },
+        _ => {
+            let p = e.pos();
+            RobotError::Xml {
+                path: path.into(),
+                line: p.row,
+                col: p.col,
+                message: e.to_string(),
+            }
         }
     })?;
+    check_not_xacro(&doc, path)?;
     let line_of = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row;
-    for n in doc.descendants().filter(|n| n.is_element()) {
-        let xacro_ns = n.tag_name().namespace().is_some_and(|ns| XACRO_NS.contains(&ns));
-        let expr = n
-            .attributes()
-            .find(|a| a.value().contains("${") || a.value().contains("$("));
-        if xacro_ns || expr.is_some() {
-            let what = match expr {
-                Some(a) if !xacro_ns => format!("unexpanded expression {}=\"{}\"", a.name(), a.value()),
-                _ => format!("<{}> is a xacro element", n.tag_name().name()),
-            };
-            return Err(RobotError::Xacro {
-                path: path.into(),
-                line: Some(line_of(n)),
-                what,
-            });
-        }
-    }
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
         return Err(invalid(

@@ -248,3 +248,57 @@ fn xacro_files_are_recognised() {
     );
     assert!(import(&t, "arm.urdf", &spec("world", "flange")).is_ok());
 }
+
+#[test]
+fn xacro_is_decided_from_the_parsed_document() {
+    // xacro's own output: the namespace declared, xacro text in comments. Not a xacro file.
+    let expanded = ARM
+        .replace(
+            "<robot name=\"toy\">",
+            "<robot name=\"toy\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n  <!-- <xacro:include filename=\"$(find toy)/urdf/arm.xacro\"/> -->",
+        )
+        .replace(
+            "<link name=\"l3\"/>",
+            "<!-- xacro:macro name=\"toy_arm\" params=\"prefix ${d}\" -->\n  <link name=\"l3\"/>",
+        );
+    assert!(import(&expanded, "arm.urdf", &spec("world", "flange")).is_ok());
+    // A real xacro element, with the namespace declared (any URI bound to the prefix).
+    for ns in ["http://www.ros.org/wiki/xacro", "http://ros.org/wiki/xacro"] {
+        let t = ARM
+            .replace(
+                "<robot name=\"toy\">",
+                &format!("<robot name=\"toy\" xmlns:xacro=\"{ns}\">"),
+            )
+            .replace(
+                "<link name=\"l3\"/>",
+                "<xacro:macro name=\"m\" params=\"p\"/>\n  <link name=\"l3\"/>",
+            );
+        let e = err(&t, "arm.urdf", "world", "flange");
+        assert!(
+            e.starts_with("arm.urdf:9: this is a xacro file (<xacro:macro> is a xacro element)")
+                && e.contains("xacro arm.urdf > robot.urdf"),
+            "{e}"
+        );
+    }
+    // A xacro attribute, and a $(…) substitution.
+    let t = ARM
+        .replace(
+            "<robot name=\"toy\">",
+            "<robot name=\"toy\" xmlns:xacro=\"http://wiki.ros.org/xacro\">",
+        )
+        .replace("<link name=\"l3\"/>", "<link name=\"l3\" xacro:if=\"1\"/>");
+    let e = err(&t, "arm.urdf", "world", "flange");
+    assert!(
+        e.starts_with("arm.urdf:9:") && e.contains("xacro:if is a xacro attribute"),
+        "{e}"
+    );
+    let t = ARM.replace(
+        "<link name=\"l3\"/>",
+        "<link name=\"l3\"><visual><geometry><mesh filename=\"$(find toy)/l3.stl\"/></geometry></visual></link>",
+    );
+    let e = err(&t, "arm.urdf", "world", "flange");
+    assert!(
+        e.starts_with("arm.urdf:9:") && e.contains("unexpanded expression filename=\"$(find toy)/l3.stl\""),
+        "{e}"
+    );
+}
