@@ -101,6 +101,8 @@ enum Cell {
 struct Row {
     /// 1-based data row.
     row: usize,
+    /// 1-based line of a CSV row (TOML tables have none).
+    line: Option<usize>,
     cells: BTreeMap<String, Cell>,
 }
 
@@ -178,6 +180,7 @@ fn csv_rows(text: &str, path: &str) -> Result<Vec<Row>, RobotError> {
         }
         rows.push(Row {
             row: k + 1,
+            line: Some(line_no + 1),
             cells: map,
         });
     }
@@ -224,7 +227,11 @@ fn toml_rows(text: &str, path: &str) -> Result<(BTreeMap<String, String>, Vec<Ro
                         };
                         cells.insert(c, cell);
                     }
-                    rows.push(Row { row: i + 1, cells });
+                    rows.push(Row {
+                        row: i + 1,
+                        line: None,
+                        cells,
+                    });
                 }
             }
             (other, _) => {
@@ -241,6 +248,11 @@ fn toml_rows(text: &str, path: &str) -> Result<(BTreeMap<String, String>, Vec<Ro
 }
 
 impl Row {
+    /// " (line N)" for a CSV row, else nothing.
+    fn at_line(&self) -> String {
+        self.line.map(|l| format!(" (line {l})")).unwrap_or_default()
+    }
+
     fn num(&self, path: &str, key: &str) -> Result<Option<f64>, RobotError> {
         match self.cells.get(key) {
             None => Ok(None),
@@ -377,6 +389,28 @@ fn dh_row(r: &Row, path: &str) -> Result<DhRow, RobotError> {
     })
 }
 
+/// Refuses a joint name given to two rows (`table[k]` read as `rows[k]`).
+fn check_unique_names(table: &[Row], rows: &[DhRow], path: &str) -> Result<(), RobotError> {
+    let mut seen: BTreeMap<&str, &Row> = BTreeMap::new();
+    for (t, r) in table.iter().zip(rows) {
+        if let Some(first) = seen.insert(&r.name, t) {
+            return Err(table_err(
+                path,
+                t.row,
+                "name",
+                format!(
+                    "joint '{}'{} has the name of row {}{}: joint names must be unique; rename one of them",
+                    r.name,
+                    t.at_line(),
+                    first.row,
+                    first.at_line()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Reads a DH table (TOML when `path` ends in .toml, else CSV) and builds the model.
 /// `default_name` names the model when the table does not; `tool` is x y z roll pitch yaw
 /// (m, rad) after the last frame; `source_path` is recorded in the model.
@@ -388,7 +422,7 @@ pub fn import(
     default_name: &str,
     source_path: &str,
 ) -> Result<Model, RobotError> {
-    let (meta, rows) = if path.ends_with(".toml") {
+    let (meta, table) = if path.ends_with(".toml") {
         toml_rows(text, path)?
     } else {
         (BTreeMap::new(), csv_rows(text, path)?)
@@ -404,10 +438,11 @@ pub fn import(
             ),
         });
     }
-    let rows = rows
+    let rows = table
         .iter()
         .map(|r| dh_row(r, path))
         .collect::<Result<Vec<_>, _>>()?;
+    check_unique_names(&table, &rows, path)?;
     if rows.is_empty() {
         return Err(RobotError::Other {
             path: path.into(),

@@ -5,9 +5,9 @@
 //! and `<joint>` children of `<robot>` count (a `<joint>` inside `<transmission>` does not).
 //! Joints of the chain: revolute, continuous and prismatic with any axis (normalised; the
 //! local frame is rotated so that the axis is local z, see [`super::chain`]), fixed joints
-//! folded into the next frame. Rejected with the line: floating and planar joints, mimic
-//! joints, zero-length axes, missing or empty limits; xacro files are recognised and the user
-//! is told to expand them first.
+//! folded into the next frame. Rejected with the line: two links or two joints of one name,
+//! floating and planar joints, mimic joints, zero-length axes, missing or empty limits; xacro
+//! files are recognised and the user is told to expand them first.
 
 use super::RobotError;
 use super::chain::{self, ChainJoint, ChainKind};
@@ -161,15 +161,21 @@ pub fn parse(text: &str, path: &str) -> Result<UrdfRobot, RobotError> {
     }
     let mut links = Vec::new();
     let mut joints = Vec::new();
+    let (mut link_lines, mut joint_lines) = (HashMap::new(), HashMap::new());
     for n in root.children().filter(|n| n.is_element()) {
         match n.tag_name().name() {
             "link" => {
                 let name = n
                     .attribute("name")
                     .ok_or_else(|| invalid(path, line_of(n), "<link> without a name".into()))?;
+                check_unique(&mut link_lines, "link", name, line_of(n), path)?;
                 links.push(name.to_string());
             }
-            "joint" => joints.push(parse_joint(n, text, path, line_of(n))?),
+            "joint" => {
+                let j = parse_joint(n, text, path, line_of(n))?;
+                check_unique(&mut joint_lines, "joint", &j.name, j.line, path)?;
+                joints.push(j);
+            }
             _ => {}
         }
     }
@@ -180,6 +186,27 @@ pub fn parse(text: &str, path: &str) -> Result<UrdfRobot, RobotError> {
         joints,
         end_of_robot,
     })
+}
+
+/// Refuses a second `<link>` or `<joint>` (`what`) of the same name; `seen` maps the names so
+/// far to their lines.
+fn check_unique(
+    seen: &mut HashMap<String, u32>,
+    what: &str,
+    name: &str,
+    line: u32,
+    path: &str,
+) -> Result<(), RobotError> {
+    match seen.insert(name.to_string(), line) {
+        Some(first) => Err(invalid(
+            path,
+            line,
+            format!(
+                "a second {what} named '{name}' (the first is on line {first}): {what} names must be unique in a URDF; rename or remove one of them"
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 fn parse_joint(n: roxmltree::Node, text: &str, path: &str, line: u32) -> Result<UrdfJoint, RobotError> {

@@ -146,3 +146,31 @@ fn bad_tables_name_the_row_and_column() {
     let e = err("jont = []\n", "t.toml");
     assert!(e.contains("unknown or mistyped key 'jont'"), "{e}");
 }
+
+#[test]
+fn duplicate_joint_names_are_refused_with_the_rows() {
+    let e = err(&PA10_CSV.replace("W1,", "E1,"), "t.csv");
+    assert!(
+        e.contains("t.csv: row 6, column 'name': joint 'E1' (line 8) has the name of row 4 (line 6)")
+            && e.contains("joint names must be unique; rename one of them"),
+        "{e}"
+    );
+    assert!(PA10_CSV.lines().nth(5).unwrap().starts_with("E1,"));
+    let row = "[[joint]]\nname = \"q\"\na_m = 0\nalpha_deg = 0\nd_m = 0\nlower_deg = -1\nupper_deg = 1\n";
+    let e = err(&format!("{row}{row}"), "t.toml");
+    assert!(
+        e.contains(
+            "t.toml: row 2, column 'name': joint 'q' has the name of row 1: joint names must be unique"
+        ),
+        "{e}"
+    );
+    // A default name (j<row>) counts too.
+    let e = err(
+        &format!("{}{row}", row.replace("name = \"q\"\n", "")).replace("\"q\"", "\"j1\""),
+        "t.toml",
+    );
+    assert!(
+        e.contains("row 2, column 'name': joint 'j1' has the name of row 1"),
+        "{e}"
+    );
+}

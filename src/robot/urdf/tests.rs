@@ -302,3 +302,27 @@ fn xacro_is_decided_from_the_parsed_document() {
         "{e}"
     );
 }
+
+#[test]
+fn duplicate_joint_and_link_names_are_refused_with_both_lines() {
+    let t = ARM.replace("<joint name=\"j3\"", "<joint name=\"j1\"");
+    let e = err(&t, "toy.urdf", "world", "flange");
+    assert!(
+        e.starts_with("toy.urdf:41: a second joint named 'j1' (the first is on line 18)")
+            && e.contains("rename or remove one of them"),
+        "{e}"
+    );
+    assert_eq!(
+        ARM.lines().nth(17).unwrap().trim(),
+        "<joint name=\"j1\" type=\"revolute\">"
+    );
+    let t = ARM.replace("<link name=\"l3\"/>", "<link name=\"l1\"/>");
+    let e = err(&t, "toy.urdf", "world", "flange");
+    assert!(
+        e.starts_with("toy.urdf:9: a second link named 'l1' (the first is on line 5)")
+            && e.contains("link names must be unique"),
+        "{e}"
+    );
+    // The <joint name="j1"> inside <transmission> is not a second joint j1.
+    assert!(parse(ARM, "toy.urdf").is_ok());
+}
