@@ -23,7 +23,7 @@ pub enum ModelWhat {
     FromUrdf {
         /// The URDF file (expand a .xacro first: `xacro robot.urdf.xacro > robot.urdf`).
         urdf: PathBuf,
-        /// Base link of the chain.
+        /// Base link of the chain (`universe`, Pinocchio's name, means the URDF's root link).
         #[arg(long)]
         base: String,
         /// Tip link of the chain (e.g. tool0 or the flange).
@@ -227,17 +227,18 @@ fn from_urdf(
         m.name = n;
     }
     write_model(&m, out)?;
-    let src = m
-        .source
-        .as_ref()
-        .map(|s| s.frame.iter().map(|f| f.urdf_joints.len()).sum::<usize>());
+    let src = m.source.as_ref();
+    let link = src.and_then(|s| s.base_link.as_deref()).unwrap_or(base);
     println!(
-        "{}: {} moving joints from {base} to {tip} ({} URDF joints in the chain) -> {}",
+        "{}: {} moving joints from {link} to {tip} ({} URDF joints in the chain) -> {}",
         p,
         m.n_joints(),
-        src.unwrap_or(0),
+        src.map_or(0, |s| s.frame.iter().map(|f| f.urdf_joints.len()).sum::<usize>()),
         out.display()
     );
+    if let Some(note) = urdf::base_note(base, link) {
+        println!("  note: {note}");
+    }
     print_model(&m);
     Ok(())
 }

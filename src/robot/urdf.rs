@@ -56,6 +56,15 @@ pub struct UrdfRobot {
     pub end_of_robot: usize,
 }
 
+/// What Pinocchio and FIGAROH call the root of a URDF tree; as `--base` it means the URDF's
+/// root link (see [`UrdfRobot::base_link`]).
+pub const UNIVERSE: &str = "universe";
+
+/// The note for a `--base` that [`UrdfRobot::base_link`] resolved to another link.
+pub fn base_note(base: &str, link: &str) -> Option<String> {
+    (base != link).then(|| format!("base '{base}' taken as the URDF's root link '{link}'"))
+}
+
 const XACRO_NS: [&str; 2] = ["http://www.ros.org/wiki/xacro", "http://wiki.ros.org/xacro"];
 
 fn invalid(path: &str, line: u32, message: String) -> RobotError {
@@ -316,6 +325,35 @@ impl UrdfRobot {
         })
     }
 
+    /// The link `--base` names: the link itself, or for [`UNIVERSE`] (when no link has that
+    /// name) the URDF's root link, the one link that is no joint's child.
+    pub fn base_link<'a>(&'a self, base: &'a str, path: &str) -> Result<&'a str, RobotError> {
+        if base != UNIVERSE || self.links.iter().any(|l| l == base) {
+            return Ok(base);
+        }
+        let roots: Vec<&str> = self
+            .links
+            .iter()
+            .map(|l| l.as_str())
+            .filter(|l| !self.joints.iter().any(|j| j.child == *l))
+            .collect();
+        match roots[..] {
+            [root] => Ok(root),
+            _ => Err(RobotError::Chain {
+                path: path.into(),
+                message: format!(
+                    "--base {UNIVERSE} (Pinocchio's name for the root of the tree) needs one root link (a link that is no joint's child), this URDF has {}{}: give the base link by name",
+                    roots.len(),
+                    if roots.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({})", roots.join(", "))
+                    }
+                ),
+            }),
+        }
+    }
+
     /// Links from `link` up to the root, with the joints between them.
     fn path_up<'a>(
         &'a self,
@@ -467,14 +505,15 @@ pub struct ImportSpec<'a> {
 /// Imports the chain `spec.base` → `spec.tip` of URDF `text` as a local POE model.
 pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotError> {
     let robot = parse(text, path)?;
-    let idx = robot.chain(spec.base, spec.tip, path)?;
+    let base = robot.base_link(spec.base, path)?;
+    let idx = robot.chain(base, spec.tip, path)?;
     let chain = robot.chain_joints(&idx, path)?;
     if !chain.iter().any(|j| j.kind.is_moving()) {
         return Err(RobotError::Chain {
             path: path.into(),
             message: format!(
-                "no revolute, continuous or prismatic joint between '{}' and '{}'",
-                spec.base, spec.tip
+                "no revolute, continuous or prismatic joint between '{base}' and '{}'",
+                spec.tip
             ),
         });
     }
@@ -511,16 +550,18 @@ pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotE
     Ok(Model {
         name: robot.name.clone(),
         description: format!(
-            "imported from {} ({} → {}: {} moving joints, {fixed} fixed joints folded in){}",
+            "imported from {} ({base} → {}: {} moving joints, {fixed} fixed joints folded in){}{}",
             spec.source_path,
-            spec.base,
             spec.tip,
             joints.len(),
             if spec.tool.is_some() {
                 ", with a tool offset"
             } else {
                 ""
-            }
+            },
+            base_note(spec.base, base)
+                .map(|n| format!("; {n}"))
+                .unwrap_or_default()
         ),
         capsule_radius_m: vec![None; frames.len()],
         joints,
@@ -530,7 +571,7 @@ pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotE
             kind: SourceKind::Urdf,
             path: spec.source_path.clone(),
             sha256: super::sha256_hex(text.as_bytes()),
-            base_link: Some(spec.base.to_string()),
+            base_link: Some(base.to_string()),
             tip_link: Some(spec.tip.to_string()),
             convention: None,
             tool_xyz_rpy: spec.tool,

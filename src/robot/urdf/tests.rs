@@ -326,3 +326,40 @@ fn duplicate_joint_and_link_names_are_refused_with_both_lines() {
     // The <joint name="j1"> inside <transmission> is not a second joint j1.
     assert!(parse(ARM, "toy.urdf").is_ok());
 }
+
+#[test]
+fn universe_is_the_root_link() {
+    let m = import(ARM, "toy.urdf", &spec("universe", "flange")).unwrap();
+    let w = import(ARM, "toy.urdf", &spec("world", "flange")).unwrap();
+    assert_eq!(m.frames.len(), w.frames.len());
+    for (a, b) in m.frames.iter().zip(&w.frames) {
+        assert_eq!(a.to_matrix(), b.to_matrix());
+    }
+    let src = m.source.as_ref().unwrap();
+    assert_eq!(src.base_link.as_deref(), Some("world"));
+    assert!(
+        m.description.contains("(world → flange:")
+            && m.description
+                .ends_with("; base 'universe' taken as the URDF's root link 'world'"),
+        "{}",
+        m.description
+    );
+    assert_eq!(w.description, m.description.split("; base").next().unwrap());
+    // Two roots: which one is meant is not clear.
+    let t = ARM.replace(
+        "<link name=\"camera\"/>",
+        "<link name=\"camera\"/>\n  <link name=\"table\"/>",
+    );
+    let e = err(&t, "toy.urdf", "universe", "flange");
+    assert!(
+        e.contains("toy.urdf: --base universe")
+            && e.contains("this URDF has 2 (world, table)")
+            && e.contains("give the base link by name"),
+        "{e}"
+    );
+    // A link really named universe is that link.
+    let t = ARM.replace("\"world\"", "\"universe\"");
+    let m = import(&t, "toy.urdf", &spec("universe", "flange")).unwrap();
+    assert!(!m.description.contains("taken as"), "{}", m.description);
+    assert_eq!(base_note("world", "world"), None);
+}
