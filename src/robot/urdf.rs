@@ -5,9 +5,9 @@
 //! and `<joint>` children of `<robot>` count (a `<joint>` inside `<transmission>` does not).
 //! Joints of the chain: revolute, continuous and prismatic with any axis (normalised; the
 //! local frame is rotated so that the axis is local z, see [`super::chain`]), fixed joints
-//! folded into the next frame. Rejected with the line: floating and planar joints, mimic
-//! joints, zero-length axes, missing or empty limits; xacro files are recognised and the user
-//! is told to expand them first.
+//! folded into the next frame. Rejected with the line: two links or two joints of one name,
+//! floating and planar joints, mimic joints, zero-length axes, missing or empty limits; xacro
+//! files are recognised and the user is told to expand them first.
 
 use super::RobotError;
 use super::chain::{self, ChainJoint, ChainKind};
@@ -56,6 +56,15 @@ pub struct UrdfRobot {
     pub end_of_robot: usize,
 }
 
+/// What Pinocchio and FIGAROH call the root of a URDF tree; as `--base` it means the URDF's
+/// root link (see [`UrdfRobot::base_link`]).
+pub const UNIVERSE: &str = "universe";
+
+/// The note for a `--base` that [`UrdfRobot::base_link`] resolved to another link.
+pub fn base_note(base: &str, link: &str) -> Option<String> {
+    (base != link).then(|| format!("base '{base}' taken as the URDF's root link '{link}'"))
+}
+
 const XACRO_NS: [&str; 2] = ["http://www.ros.org/wiki/xacro", "http://wiki.ros.org/xacro"];
 
 fn invalid(path: &str, line: u32, message: String) -> RobotError {
@@ -79,8 +88,8 @@ fn numbers<const N: usize>(path: &str, line: u32, what: &str, text: &str) -> Res
     Ok(out)
 }
 
-/// Refuses xacro sources before parsing: a `.xacro` name or `<xacro:` elements.
-fn check_not_xacro(text: &str, path: &str) -> Result<(), RobotError> {
+/// Refuses a `.xacro` file name before reading anything.
+fn check_not_xacro_name(path: &str) -> Result<(), RobotError> {
     if path.ends_with(".xacro") {
         return Err(RobotError::Xacro {
             path: path.into(),
@@ -88,51 +97,66 @@ fn check_not_xacro(text: &str, path: &str) -> Result<(), RobotError> {
             what: "the file name ends in .xacro".into(),
         });
     }
-    if let Some(pos) = text.find("<xacro:") {
-        let line = text[..pos].matches('\n').count() as u32 + 1;
-        return Err(RobotError::Xacro {
-            path: path.into(),
-            line: Some(line),
-            what: "it has <xacro:…> elements".into(),
-        });
+    Ok(())
+}
+
+/// Whether namespace `ns` of an element or attribute of `n` is xacro's: one of the xacro
+/// URIs, or whatever URI the `xacro:` prefix is bound to there.
+fn is_xacro_ns(n: roxmltree::Node, ns: Option<&str>) -> bool {
+    ns.is_some_and(|ns| XACRO_NS.contains(&ns) || n.lookup_namespace_uri(Some("xacro")) == Some(ns))
+}
+
+/// Refuses unexpanded xacro, decided from the parsed document (so xacro text in comments and
+/// a bare `xmlns:xacro` declaration, both common in xacro's own output, are fine): an element
+/// or attribute in the xacro namespace, or a `${…}` / `$(…)` in an attribute value.
+fn check_not_xacro(doc: &roxmltree::Document, path: &str) -> Result<(), RobotError> {
+    for n in doc.descendants().filter(|n| n.is_element()) {
+        let what = if is_xacro_ns(n, n.tag_name().namespace()) {
+            Some(format!("<xacro:{}> is a xacro element", n.tag_name().name()))
+        } else if let Some(a) = n.attributes().find(|a| is_xacro_ns(n, a.namespace())) {
+            Some(format!("xacro:{} is a xacro attribute", a.name()))
+        } else {
+            n.attributes()
+                .find(|a| a.value().contains("${") || a.value().contains("$("))
+                .map(|a| format!("unexpanded expression {}=\"{}\"", a.name(), a.value()))
+        };
+        if let Some(what) = what {
+            return Err(RobotError::Xacro {
+                path: path.into(),
+                line: Some(doc.text_pos_at(n.range().start).row),
+                what,
+            });
+        }
     }
     Ok(())
 }
 
 /// Parses URDF text; `path` names the file in errors.
 pub fn parse(text: &str, path: &str) -> Result<UrdfRobot, RobotError> {
-    check_not_xacro(text, path)?;
+    check_not_xacro_name(path)?;
     let opts = roxmltree::ParsingOptions {
         allow_dtd: true,
         ..Default::default()
     };
-    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| {
-        let p = e.pos();
-        RobotError::Xml {
+    let doc = roxmltree::Document::parse_with_options(text, opts).map_err(|e| match e {
+        // `xacro:` used without declaring the namespace: still a xacro element or attribute.
+        roxmltree::Error::UnknownNamespace(ref prefix, p) if prefix == "xacro" => RobotError::Xacro {
             path: path.into(),
-            line: p.row,
-            col: p.col,
-            message: e.to_string(),
+            line: Some(p.row),
+            what: "it has <xacro:…> elements or xacro:… attributes".into(),
+        },
+        _ => {
+            let p = e.pos();
+            RobotError::Xml {
+                path: path.into(),
+                line: p.row,
+                col: p.col,
+                message: e.to_string(),
+            }
         }
     })?;
+    check_not_xacro(&doc, path)?;
     let line_of = |n: roxmltree::Node| doc.text_pos_at(n.range().start).row;
-    for n in doc.descendants().filter(|n| n.is_element()) {
-        let xacro_ns = n.tag_name().namespace().is_some_and(|ns| XACRO_NS.contains(&ns));
-        let expr = n
-            .attributes()
-            .find(|a| a.value().contains("${") || a.value().contains("$("));
-        if xacro_ns || expr.is_some() {
-            let what = match expr {
-                Some(a) if !xacro_ns => format!("unexpanded expression {}=\"{}\"", a.name(), a.value()),
-                _ => format!("<{}> is a xacro element", n.tag_name().name()),
-            };
-            return Err(RobotError::Xacro {
-                path: path.into(),
-                line: Some(line_of(n)),
-                what,
-            });
-        }
-    }
     let root = doc.root_element();
     if root.tag_name().name() != "robot" {
         return Err(invalid(
@@ -146,15 +170,21 @@ pub fn parse(text: &str, path: &str) -> Result<UrdfRobot, RobotError> {
     }
     let mut links = Vec::new();
     let mut joints = Vec::new();
+    let (mut link_lines, mut joint_lines) = (HashMap::new(), HashMap::new());
     for n in root.children().filter(|n| n.is_element()) {
         match n.tag_name().name() {
             "link" => {
                 let name = n
                     .attribute("name")
                     .ok_or_else(|| invalid(path, line_of(n), "<link> without a name".into()))?;
+                check_unique(&mut link_lines, "link", name, line_of(n), path)?;
                 links.push(name.to_string());
             }
-            "joint" => joints.push(parse_joint(n, text, path, line_of(n))?),
+            "joint" => {
+                let j = parse_joint(n, text, path, line_of(n))?;
+                check_unique(&mut joint_lines, "joint", &j.name, j.line, path)?;
+                joints.push(j);
+            }
             _ => {}
         }
     }
@@ -165,6 +195,27 @@ pub fn parse(text: &str, path: &str) -> Result<UrdfRobot, RobotError> {
         joints,
         end_of_robot,
     })
+}
+
+/// Refuses a second `<link>` or `<joint>` (`what`) of the same name; `seen` maps the names so
+/// far to their lines.
+fn check_unique(
+    seen: &mut HashMap<String, u32>,
+    what: &str,
+    name: &str,
+    line: u32,
+    path: &str,
+) -> Result<(), RobotError> {
+    match seen.insert(name.to_string(), line) {
+        Some(first) => Err(invalid(
+            path,
+            line,
+            format!(
+                "a second {what} named '{name}' (the first is on line {first}): {what} names must be unique in a URDF; rename or remove one of them"
+            ),
+        )),
+        None => Ok(()),
+    }
 }
 
 fn parse_joint(n: roxmltree::Node, text: &str, path: &str, line: u32) -> Result<UrdfJoint, RobotError> {
@@ -272,6 +323,35 @@ impl UrdfRobot {
                 list.join(", ")
             ),
         })
+    }
+
+    /// The link `--base` names: the link itself, or for [`UNIVERSE`] (when no link has that
+    /// name) the URDF's root link, the one link that is no joint's child.
+    pub fn base_link<'a>(&'a self, base: &'a str, path: &str) -> Result<&'a str, RobotError> {
+        if base != UNIVERSE || self.links.iter().any(|l| l == base) {
+            return Ok(base);
+        }
+        let roots: Vec<&str> = self
+            .links
+            .iter()
+            .map(|l| l.as_str())
+            .filter(|l| !self.joints.iter().any(|j| j.child == *l))
+            .collect();
+        match roots[..] {
+            [root] => Ok(root),
+            _ => Err(RobotError::Chain {
+                path: path.into(),
+                message: format!(
+                    "--base {UNIVERSE} (Pinocchio's name for the root of the tree) needs one root link (a link that is no joint's child), this URDF has {}{}: give the base link by name",
+                    roots.len(),
+                    if roots.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({})", roots.join(", "))
+                    }
+                ),
+            }),
+        }
     }
 
     /// Links from `link` up to the root, with the joints between them.
@@ -425,14 +505,15 @@ pub struct ImportSpec<'a> {
 /// Imports the chain `spec.base` → `spec.tip` of URDF `text` as a local POE model.
 pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotError> {
     let robot = parse(text, path)?;
-    let idx = robot.chain(spec.base, spec.tip, path)?;
+    let base = robot.base_link(spec.base, path)?;
+    let idx = robot.chain(base, spec.tip, path)?;
     let chain = robot.chain_joints(&idx, path)?;
     if !chain.iter().any(|j| j.kind.is_moving()) {
         return Err(RobotError::Chain {
             path: path.into(),
             message: format!(
-                "no revolute, continuous or prismatic joint between '{}' and '{}'",
-                spec.base, spec.tip
+                "no revolute, continuous or prismatic joint between '{base}' and '{}'",
+                spec.tip
             ),
         });
     }
@@ -469,16 +550,18 @@ pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotE
     Ok(Model {
         name: robot.name.clone(),
         description: format!(
-            "imported from {} ({} → {}: {} moving joints, {fixed} fixed joints folded in){}",
+            "imported from {} ({base} → {}: {} moving joints, {fixed} fixed joints folded in){}{}",
             spec.source_path,
-            spec.base,
             spec.tip,
             joints.len(),
             if spec.tool.is_some() {
                 ", with a tool offset"
             } else {
                 ""
-            }
+            },
+            base_note(spec.base, base)
+                .map(|n| format!("; {n}"))
+                .unwrap_or_default()
         ),
         capsule_radius_m: vec![None; frames.len()],
         joints,
@@ -488,7 +571,7 @@ pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotE
             kind: SourceKind::Urdf,
             path: spec.source_path.clone(),
             sha256: super::sha256_hex(text.as_bytes()),
-            base_link: Some(spec.base.to_string()),
+            base_link: Some(base.to_string()),
             tip_link: Some(spec.tip.to_string()),
             convention: None,
             tool_xyz_rpy: spec.tool,

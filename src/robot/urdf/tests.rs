@@ -248,3 +248,118 @@ fn xacro_files_are_recognised() {
     );
     assert!(import(&t, "arm.urdf", &spec("world", "flange")).is_ok());
 }
+
+#[test]
+fn xacro_is_decided_from_the_parsed_document() {
+    // xacro's own output: the namespace declared, xacro text in comments. Not a xacro file.
+    let expanded = ARM
+        .replace(
+            "<robot name=\"toy\">",
+            "<robot name=\"toy\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n  <!-- <xacro:include filename=\"$(find toy)/urdf/arm.xacro\"/> -->",
+        )
+        .replace(
+            "<link name=\"l3\"/>",
+            "<!-- xacro:macro name=\"toy_arm\" params=\"prefix ${d}\" -->\n  <link name=\"l3\"/>",
+        );
+    assert!(import(&expanded, "arm.urdf", &spec("world", "flange")).is_ok());
+    // A real xacro element, with the namespace declared (any URI bound to the prefix).
+    for ns in ["http://www.ros.org/wiki/xacro", "http://ros.org/wiki/xacro"] {
+        let t = ARM
+            .replace(
+                "<robot name=\"toy\">",
+                &format!("<robot name=\"toy\" xmlns:xacro=\"{ns}\">"),
+            )
+            .replace(
+                "<link name=\"l3\"/>",
+                "<xacro:macro name=\"m\" params=\"p\"/>\n  <link name=\"l3\"/>",
+            );
+        let e = err(&t, "arm.urdf", "world", "flange");
+        assert!(
+            e.starts_with("arm.urdf:9: this is a xacro file (<xacro:macro> is a xacro element)")
+                && e.contains("xacro arm.urdf > robot.urdf"),
+            "{e}"
+        );
+    }
+    // A xacro attribute, and a $(…) substitution.
+    let t = ARM
+        .replace(
+            "<robot name=\"toy\">",
+            "<robot name=\"toy\" xmlns:xacro=\"http://wiki.ros.org/xacro\">",
+        )
+        .replace("<link name=\"l3\"/>", "<link name=\"l3\" xacro:if=\"1\"/>");
+    let e = err(&t, "arm.urdf", "world", "flange");
+    assert!(
+        e.starts_with("arm.urdf:9:") && e.contains("xacro:if is a xacro attribute"),
+        "{e}"
+    );
+    let t = ARM.replace(
+        "<link name=\"l3\"/>",
+        "<link name=\"l3\"><visual><geometry><mesh filename=\"$(find toy)/l3.stl\"/></geometry></visual></link>",
+    );
+    let e = err(&t, "arm.urdf", "world", "flange");
+    assert!(
+        e.starts_with("arm.urdf:9:") && e.contains("unexpanded expression filename=\"$(find toy)/l3.stl\""),
+        "{e}"
+    );
+}
+
+#[test]
+fn duplicate_joint_and_link_names_are_refused_with_both_lines() {
+    let t = ARM.replace("<joint name=\"j3\"", "<joint name=\"j1\"");
+    let e = err(&t, "toy.urdf", "world", "flange");
+    assert!(
+        e.starts_with("toy.urdf:41: a second joint named 'j1' (the first is on line 18)")
+            && e.contains("rename or remove one of them"),
+        "{e}"
+    );
+    assert_eq!(
+        ARM.lines().nth(17).unwrap().trim(),
+        "<joint name=\"j1\" type=\"revolute\">"
+    );
+    let t = ARM.replace("<link name=\"l3\"/>", "<link name=\"l1\"/>");
+    let e = err(&t, "toy.urdf", "world", "flange");
+    assert!(
+        e.starts_with("toy.urdf:9: a second link named 'l1' (the first is on line 5)")
+            && e.contains("link names must be unique"),
+        "{e}"
+    );
+    // The <joint name="j1"> inside <transmission> is not a second joint j1.
+    assert!(parse(ARM, "toy.urdf").is_ok());
+}
+
+#[test]
+fn universe_is_the_root_link() {
+    let m = import(ARM, "toy.urdf", &spec("universe", "flange")).unwrap();
+    let w = import(ARM, "toy.urdf", &spec("world", "flange")).unwrap();
+    assert_eq!(m.frames.len(), w.frames.len());
+    for (a, b) in m.frames.iter().zip(&w.frames) {
+        assert_eq!(a.to_matrix(), b.to_matrix());
+    }
+    let src = m.source.as_ref().unwrap();
+    assert_eq!(src.base_link.as_deref(), Some("world"));
+    assert!(
+        m.description.contains("(world → flange:")
+            && m.description
+                .ends_with("; base 'universe' taken as the URDF's root link 'world'"),
+        "{}",
+        m.description
+    );
+    assert_eq!(w.description, m.description.split("; base").next().unwrap());
+    // Two roots: which one is meant is not clear.
+    let t = ARM.replace(
+        "<link name=\"camera\"/>",
+        "<link name=\"camera\"/>\n  <link name=\"table\"/>",
+    );
+    let e = err(&t, "toy.urdf", "universe", "flange");
+    assert!(
+        e.contains("toy.urdf: --base universe")
+            && e.contains("this URDF has 2 (world, table)")
+            && e.contains("give the base link by name"),
+        "{e}"
+    );
+    // A link really named universe is that link.
+    let t = ARM.replace("\"world\"", "\"universe\"");
+    let m = import(&t, "toy.urdf", &spec("universe", "flange")).unwrap();
+    assert!(!m.description.contains("taken as"), "{}", m.description);
+    assert_eq!(base_note("world", "world"), None);
+}
