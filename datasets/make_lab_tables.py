@@ -17,7 +17,7 @@ simulate.toml:
      orientation as a quaternion (x, y, z, w).
 
     cargo build --release
-    python3 datasets/make_lab_tables.py [arm6-lab|mobile-lab|humanoid-lab …]   # PyPI polars
+    python3 datasets/make_lab_tables.py [--from-robot-urdf] [arm6-lab|mobile-lab|humanoid-lab …]   # PyPI polars
 
 POECAL (default: target/release/poecal, or $CARGO_TARGET_DIR/release/poecal) names the
 binary, RAW_ROOT (default /tmp/poecal-lab-raw) the scratch folder of the raw logs. Run from
@@ -181,13 +181,16 @@ def write_table(raw: Path, folder: Path, cfg):
     print(f"{folder.name}: wrote poses.csv, {poses.height} rows")
 
 
-def make(name):
+def make(name, direct):
     cfg = SETS[name]
     folder = ROOT / "datasets" / name
     raw = RAW_ROOT / name
     poecal = poecal_bin()
-    strip_xacro(folder / "robot.urdf", folder / "robot_noxacro.urdf")
-    args = [poecal, "model", "from-urdf", folder / "robot_noxacro.urdf", "--base", cfg["base"],
+    urdf = folder / "robot.urdf"
+    if not direct:
+        urdf = folder / "robot_noxacro.urdf"
+        strip_xacro(folder / "robot.urdf", urdf)
+    args = [poecal, "model", "from-urdf", urdf, "--base", cfg["base"],
             "--tip", cfg["tip"], "--name", f"{name}-nominal", "--out", folder / "model.toml"]
     if cfg["tool"]:
         args[8:8] = ["--tool", cfg["tool"]]
@@ -207,7 +210,12 @@ def make(name):
 
 
 if __name__ == "__main__":
-    for name in sys.argv[1:] or list(SETS):
+    # --from-robot-urdf: import robot.urdf itself (once from-urdf accepts an exported file's
+    # xacro comments); the model's frames, and so every other file, stay the same: only its
+    # [source] path and sha256 change (then robot_noxacro.urdf can go).
+    direct = "--from-robot-urdf" in sys.argv[1:]
+    names = [a for a in sys.argv[1:] if a != "--from-robot-urdf"]
+    for name in names or list(SETS):
         if name not in SETS:
             sys.exit(f"unknown set {name!r}; the sets are {', '.join(SETS)}")
-        make(name)
+        make(name, direct)
