@@ -1,0 +1,143 @@
+//! The three sample sets shaped like other labs' data (datasets/arm6-lab, mobile-lab,
+//! humanoid-lab; made by datasets/make_lab_tables.py): each table reads whole (23 / 34 / 61
+//! rows, nothing quarantined), each model.toml is what `poecal model from-urdf` makes of the
+//! set's URDF, and a calibration on every pose leaves a real arm's residual (0.5–3 mm).
+
+mod common;
+use common::{poecal, root, s, tmp};
+
+use poecal::model::Model;
+use poecal::table;
+use std::fmt::Write;
+use std::path::Path;
+
+/// (folder, rows, measurement kind, from-urdf arguments after the URDF).
+const SETS: [(&str, usize, &str, &[&str]); 3] = [
+    (
+        "arm6-lab",
+        23,
+        "pose",
+        &[
+            "--base",
+            "base_link",
+            "--tip",
+            "tool0",
+            "--tool",
+            "0.06 0 0.08 0 0 0",
+        ],
+    ),
+    (
+        "mobile-lab",
+        34,
+        "point",
+        &["--base", "base_link", "--tip", "gripper_link"],
+    ),
+    (
+        "humanoid-lab",
+        61,
+        "point",
+        &["--base", "pelvis", "--tip", "r_hand_link"],
+    ),
+];
+
+/// ingest + poses of a set into `dir`; the poses table.
+fn poses(set: &str, dir: &Path) -> polars::prelude::DataFrame {
+    let session = format!("datasets/{set}/session.toml");
+    let (ok, _, e) = poecal(&["ingest", "--session", &session, "--out", s(dir)]);
+    assert!(ok, "{set}: {e}");
+    let (ok, _, e) = poecal(&["poses", "--session", &session, "--dir", s(dir)]);
+    assert!(ok, "{set}: {e}");
+    let q = table::read_table(&dir.join("quarantine.parquet")).unwrap();
+    assert_eq!(q.height(), 0, "{set}: {q}");
+    table::read_table(&dir.join("poses.parquet")).unwrap()
+}
+
+#[test]
+fn lab_tables_read_whole_and_models_match_their_urdf() {
+    for (set, rows, _, args) in SETS {
+        let d = tmp(&format!("lab-{set}"));
+        assert_eq!(poses(set, &d).height(), rows, "{set}");
+        let urdf = root().join(format!("datasets/{set}/robot_noxacro.urdf"));
+        let out = d.join("model.toml");
+        let mut all = vec!["model", "from-urdf", s(&urdf)];
+        all.extend_from_slice(args);
+        all.extend_from_slice(&["--out", s(&out)]);
+        let (ok, _, e) = poecal(&all);
+        assert!(ok, "{set}: {e}");
+        let (fresh, kept) = (
+            Model::from_toml_file(&out).unwrap(),
+            Model::from_toml_file(&root().join(format!("datasets/{set}/model.toml"))).unwrap(),
+        );
+        assert_eq!(
+            fresh.joints, kept.joints,
+            "{set}: rerun datasets/make_lab_tables.py"
+        );
+        assert_eq!(
+            fresh.frames, kept.frames,
+            "{set}: rerun datasets/make_lab_tables.py"
+        );
+    }
+}
+
+#[test]
+fn a_calibration_on_every_lab_pose_leaves_millimetres() {
+    for (set, rows, kind, _) in SETS {
+        let d = tmp(&format!("lab-cal-{set}"));
+        let p = poses(set, &d);
+        let input = if kind == "pose" {
+            d.join("poses.parquet")
+        } else {
+            // A point table's poses have no orientation: calibrate takes them as a
+            // measured_points table in the tracker frame.
+            let n = p
+                .get_column_names()
+                .iter()
+                .filter(|c| c.starts_with("q_"))
+                .count();
+            let col = |c: &str| table::f64_column(&p, c, Path::new("poses")).unwrap();
+            let ids = table::i64_column(&p, "pose_id", Path::new("poses")).unwrap();
+            let qs: Vec<Vec<f64>> = (1..=n).map(|i| col(&format!("q_{i}"))).collect();
+            let xyz = [col("x_m"), col("y_m"), col("z_m")];
+            let mut text = String::from("pose_id");
+            for i in 1..=n {
+                let _ = write!(text, ",q_{i}");
+            }
+            text.push_str(",x_m,y_m,z_m,frame\n");
+            for (r, id) in ids.iter().enumerate() {
+                let _ = write!(text, "{id}");
+                for v in qs.iter().map(|q| q[r]).chain(xyz.iter().map(|x| x[r])) {
+                    let _ = write!(text, ",{v:.17e}");
+                }
+                text.push_str(",tracker\n");
+            }
+            let f = d.join("points.csv");
+            std::fs::write(&f, text).unwrap();
+            f
+        };
+        let model = root().join(format!("datasets/{set}/model.toml"));
+        let it = d.join("iterations.parquet");
+        let (ok, o, e) = poecal(&[
+            "calibrate",
+            "--model",
+            s(&model),
+            "--poses",
+            s(&input),
+            "--measurement",
+            kind,
+            "--out-model",
+            s(&d.join("cal.toml")),
+            "--iterations",
+            s(&it),
+        ]);
+        assert!(ok, "{set}: {e}");
+        assert!(o.contains(&format!("from {rows} poses")), "{set}: {o}");
+        let t = table::read_table(&it).unwrap();
+        let pos = table::f64_column(&t, "mean_pos_err_m", Path::new("it")).unwrap();
+        let (first, last) = (pos[0], pos[pos.len() - 1]);
+        assert!(first > last, "{set}: {pos:?}");
+        assert!(
+            (5e-4..3e-3).contains(&last),
+            "{set}: ΔP after calibration {last} m: {o}"
+        );
+    }
+}
