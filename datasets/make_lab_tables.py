@@ -211,8 +211,10 @@ def make(name, direct):
 
 if __name__ == "__main__":
     # --from-robot-urdf: import robot.urdf itself (once from-urdf accepts an exported file's
-    # xacro comments); the model's frames, and so every other file, stay the same: only its
-    # [source] path and sha256 change (then robot_noxacro.urdf can go).
+    # xacro comments). The frames stay the same, and so do poses.csv, plan.csv and truth.toml:
+    # only the description and [source] path / sha256 of model.toml and truth_model.toml
+    # change (checked with the binary of branch robot at 6235615). Then robot_noxacro.urdf
+    # can go.
     direct = "--from-robot-urdf" in sys.argv[1:]
     names = [a for a in sys.argv[1:] if a != "--from-robot-urdf"]
     for name in names or list(SETS):
