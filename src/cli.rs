@@ -302,6 +302,16 @@ pub struct BenchDefaultsArgs {
     /// Outer folds of the held-out check (fold k holds out rows i mod folds = k).
     #[arg(long, default_value_t = 3)]
     pub outer_folds: usize,
+    /// Also score a variant of the default: cross-validation repeats (default procedure: 1).
+    #[arg(long)]
+    pub variant_repeats: Option<usize>,
+    /// Also score a variant of the default: multiples of σ̂² in the λ grid (default
+    /// procedure: 2; 0 = plain least squares).
+    #[arg(long, value_delimiter = ',')]
+    pub variant_factors: Option<Vec<f64>>,
+    /// Also score a variant of the default: folds.
+    #[arg(long)]
+    pub variant_folds: Option<usize>,
 }
 
 #[derive(Args, Debug)]

@@ -162,6 +162,45 @@ fn iterations(fits: &[Calibration]) -> String {
     )
 }
 
+/// The cross-validated procedure `choice` on every outer fold, printed as one row.
+fn cross_validated(
+    model: &Model,
+    folds: &[Outer],
+    meas: &Measure,
+    choice: &Choice,
+    name: &str,
+) -> Result<Scored> {
+    let base = CalibOptions::default();
+    let chosen: std::cell::RefCell<Vec<String>> = Default::default();
+    let s = score(folds, |f| {
+        let c = choose(
+            Start::Register {
+                model,
+                apply: Apply::ToData,
+            },
+            &f.raw_train,
+            &f.start,
+            &f.train,
+            meas,
+            &base,
+            choice,
+        )?;
+        chosen.borrow_mut().push(format!(
+            "{} λ={:.2e}",
+            c.options.candidate, c.options.prior.lambda
+        ));
+        Ok(solve(&f.start, &f.train, meas, &c.options)?)
+    })?;
+    println!(
+        "  {name:<30} {:>10.4}  {:<20} {:>8.3}   chose {}",
+        s.held_out_m * 1e3,
+        iterations(&s.fits),
+        s.seconds,
+        chosen.borrow().join(", ")
+    );
+    Ok(s)
+}
+
 /// One session: the grid, the default and the verdict. Returns default / best − 1.
 fn bench_session(path: &Path, a: &BenchDefaultsArgs) -> Result<f64> {
     let (model, data, kind) = load(path)?;
@@ -209,40 +248,35 @@ fn bench_session(path: &Path, a: &BenchDefaultsArgs) -> Result<f64> {
             }
         }
     }
-    let base = CalibOptions::default();
-    let choice = Choice::default();
-    let chosen: std::cell::RefCell<Vec<String>> = Default::default();
-    let s = score(&folds, |f| {
-        let c = choose(
-            Start::Register {
-                model: &model,
-                apply: Apply::ToData,
-            },
-            &f.raw_train,
-            &f.start,
-            &f.train,
-            &meas,
-            &base,
-            &choice,
-        )?;
-        chosen.borrow_mut().push(format!(
-            "{} λ={:.2e}",
-            c.options.candidate, c.options.prior.lambda
-        ));
-        Ok(solve(&f.start, &f.train, &meas, &c.options)?)
-    })?;
+    let default = cross_validated(
+        &model,
+        &folds,
+        &meas,
+        &Choice::default(),
+        "default (cross-validated)",
+    )?;
+    let mut variant = Choice::default();
+    if let Some(r) = a.variant_repeats {
+        variant.repeats = r;
+    }
+    if let Some(f) = &a.variant_factors {
+        variant.lambda_factors = f.clone();
+    }
+    if let Some(k) = a.variant_folds {
+        variant.folds = k;
+    }
+    if variant != Choice::default() {
+        let name = format!(
+            "variant ({}×{} folds, σ̂² × {:?})",
+            variant.repeats, variant.folds, variant.lambda_factors
+        );
+        cross_validated(&model, &folds, &meas, &variant, &name)?;
+    }
+    let s = default;
     let t_fit = Instant::now();
     let last = folds.last().context("no folds")?;
     let fit = solve(&last.start, &last.train, &meas, &CalibOptions::default())?;
     let fit_s = t_fit.elapsed().as_secs_f64();
-    println!(
-        "  {:<30} {:>10.4}  {:<20} {:>8.3}   chose {}",
-        "default (cross-validated)",
-        s.held_out_m * 1e3,
-        iterations(&s.fits),
-        s.seconds,
-        chosen.borrow().join(", ")
-    );
     let (b, name) = best.context("no tuned setting could be fitted")?;
     let ratio = s.held_out_m / b - 1.0;
     println!(

@@ -198,7 +198,7 @@ fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> R
         let l = if lambda[i] == 0.0 {
             "0".to_string()
         } else {
-            format!("{:e}", lambda[i])
+            format!("{:.2e}", lambda[i])
         };
         println!(
             "  cross-validation: chose {} with λ = {l} ({folds}, held-out ΔP {:.4} mm)",

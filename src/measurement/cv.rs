@@ -353,17 +353,30 @@ pub fn cross_validate(
     })
 }
 
-/// Multiples of σ̂² in the default λ grid ([`lambda_grid`]).
-pub const LAMBDA_FACTORS: [f64; 4] = [0.1, 0.3, 1.0, 3.0];
+/// Multiples of σ̂² in the default λ grid ([`lambda_grid`]): one, 2σ̂², so that by default
+/// cross-validation chooses the candidate and the prior is the MAP prior at twice the
+/// residual variance. Measured with `poecal bench defaults` (three lab-shaped sessions,
+/// held out by a 3-fold split of their rows): a fixed 2σ̂² lands within 0.2 / 1.8 / 0.2 %
+/// of the best of 24 tuned settings, where cross-validating λ over σ̂² × {0, 0.1, 0.3, 1, 3}
+/// lands within 0.0 / 8.4 / −0.3 %: on 20–40 training poses the folds' choice of λ is
+/// noisier than λ's effect. 0 in the list is plain least squares.
+pub const LAMBDA_FACTORS: [f64; 1] = [2.0];
 
-/// The default prior strengths, from the data: 0 (plain least squares) and σ̂² × 0.1, 0.3,
-/// 1, 3, with σ̂² the variance of one position coordinate's residual of the plain full fit
-/// of every pose (its degrees of freedom counted: Σ ΔP² / (3N) · rows / (rows − m); the
-/// base-and-tool fit's when the full one cannot be fitted). λ = σ_e² is the MAP prior of
-/// [`super::prior`] for rows that err by σ_e, so the grid brackets it by a decade whatever
-/// the set-up's scale (0.03 mm of a laser tracker, 2 mm of motion capture) and however
-/// many rows the set has. Empty when neither fit is possible.
-pub fn lambda_grid(start: &Estimate, data: &Data, meas: &Measure, base: &CalibOptions) -> Vec<f64> {
+/// The prior strengths from the data: σ̂² × each factor (the default [`LAMBDA_FACTORS`]),
+/// with σ̂² the variance of one position coordinate's residual of the
+/// plain full fit of every pose (its degrees of freedom counted: Σ ΔP² / (3N) · rows /
+/// (rows − m); the base-and-tool fit's when the full one cannot be fitted). λ = σ_e² is the
+/// MAP prior of [`super::prior`] for rows that err by σ_e, so the grid follows the set-up's
+/// scale (0.03 mm of a laser tracker, 2 mm of motion capture) where a fixed λ cannot (on the
+/// simulated UR10e table λ = 1e-6 is 20 % worse held out than 2σ̂² ≈ 5e-10). Returns (σ̂²,
+/// grid); None when neither fit is possible.
+pub fn lambda_grid(
+    start: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    base: &CalibOptions,
+    factors: &[f64],
+) -> Option<(f64, Vec<f64>)> {
     let fit = |candidate| {
         let opts = CalibOptions {
             candidate,
@@ -375,15 +388,12 @@ pub fn lambda_grid(start: &Estimate, data: &Data, meas: &Measure, base: &CalibOp
         };
         solve(start, data, meas, &opts).ok()
     };
-    let Some(cal) = fit(Candidate::Full).or_else(|| fit(Candidate::BaseTool)) else {
-        return Vec::new();
-    };
+    let cal = fit(Candidate::Full).or_else(|| fit(Candidate::BaseTool))?;
     let s2 = cal.position_variance;
-    let mut grid = vec![0.0];
-    if s2.is_finite() && s2 > 0.0 {
-        grid.extend(LAMBDA_FACTORS.iter().map(|f| f * s2));
-    }
-    grid
+    let s2 = if s2.is_finite() && s2 > 0.0 { s2 } else { 0.0 };
+    let mut grid: Vec<f64> = factors.iter().map(|f| f * s2).collect();
+    grid.dedup();
+    Some((s2, grid))
 }
 
 /// The folds of a k-fold cross-validation of `n` poses asked for `k`: min(k, n), so a set
@@ -397,8 +407,10 @@ pub fn folds_for(n: usize, k: usize) -> Option<usize> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Choice {
     pub candidates: Vec<Candidate>,
-    /// Prior strengths; empty: [`lambda_grid`].
+    /// Prior strengths; empty: [`lambda_grid`] with `lambda_factors`.
     pub lambdas: Vec<f64>,
+    /// Multiples of σ̂² in the grid from the data (default [`LAMBDA_FACTORS`]).
+    pub lambda_factors: Vec<f64>,
     /// Folds asked for (the set's size caps them: [`folds_for`]; 0: no cross-validation).
     pub folds: usize,
     pub repeats: usize,
@@ -411,6 +423,7 @@ impl Default for Choice {
         Choice {
             candidates: Candidate::ALL.to_vec(),
             lambdas: Vec::new(),
+            lambda_factors: LAMBDA_FACTORS.to_vec(),
             folds: 10,
             repeats: 1,
             seed: 1,
@@ -424,8 +437,9 @@ impl Default for Choice {
 pub struct Chosen {
     /// `base` with the chosen candidate and λ (`base` itself without cross-validation).
     pub options: CalibOptions,
-    /// The λ grid taken from the data (None: given, or no cross-validation).
-    pub grid: Option<Vec<f64>>,
+    /// σ̂² and the λ grid taken from the data (None: given, no cross-validation, or no
+    /// plain fit to take σ̂² from).
+    pub grid: Option<(f64, Vec<f64>)>,
     pub cv: Option<CvResult>,
 }
 
@@ -451,9 +465,10 @@ pub fn choose(
         });
     };
     let (lambdas, grid) = if choice.lambdas.is_empty() {
-        let g = lambda_grid(start, data, meas, base);
-        let l = if g.is_empty() { vec![0.0] } else { g.clone() };
-        (l, Some(g))
+        match lambda_grid(start, data, meas, base, &choice.lambda_factors) {
+            Some((s2, g)) => (g.clone(), Some((s2, g))),
+            None => (vec![0.0], None),
+        }
     } else {
         (choice.lambdas.clone(), None)
     };

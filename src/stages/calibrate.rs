@@ -41,7 +41,7 @@ crate::stage_params! {
         cv_seed: u64 = 1 => "seed of the shuffle that deals the poses into folds",
         cv_rule: Rule = Rule::Min => "how cross-validation chooses: min (the lowest held-out error) or one_se (the simplest setting within one standard error of the lowest: fewest parameters, then strongest prior)",
         cv_candidates: Vec<String> = vec!["base_tool".into(), "offsets_base_tool".into(), "full".into()] => "candidate models cross-validation chooses among",
-        cv_lambdas: Vec<f64> = vec![] => "prior strengths cross-validation chooses among (0 = plain least squares); empty = from the data: 0 and σ̂² × 0.1, 0.3, 1, 3, σ̂² the position residual variance of the plain full fit",
+        cv_lambdas: Vec<f64> = vec![] => "prior strengths cross-validation chooses among (0 = plain least squares); empty = from the data: 2σ̂², σ̂² the position residual variance of the plain full fit (so cross-validation chooses the candidate)",
     }
 }
 
@@ -120,6 +120,7 @@ impl CalibrateParams {
         Ok(Choice {
             candidates: cv::candidates(self)?,
             lambdas: self.cv_lambdas.clone(),
+            lambda_factors: crate::measurement::cv::LAMBDA_FACTORS.to_vec(),
             folds: self.cv_folds,
             repeats: self.cv_repeats,
             seed: self.cv_seed,
@@ -305,8 +306,8 @@ impl StageKind for Calibrate {
             None => (Start::Fixed(&start), &data),
         };
         let chosen = choose(cv_start, cv_data, &start, &data, &meas, &opts, &p.choice()?)?;
-        if let Some(grid) = &chosen.grid {
-            out = out.note(cv::grid_note(grid));
+        if let Some((s2, grid)) = &chosen.grid {
+            out = out.note(cv::grid_note(*s2, grid));
         }
         if let Some(res) = &chosen.cv {
             for line in cv::notes(res, data.len(), p.cv_seed, raw.is_some()) {

@@ -55,18 +55,14 @@ pub(super) fn settings(p: &CalibrateParams, lambdas: &[f64]) -> Result<Vec<Setti
     Ok(out)
 }
 
-/// The λ grid taken from the data, for the summary.
-pub(super) fn grid_note(grid: &[f64]) -> String {
+/// The λ grid taken from the data (σ̂², grid), for the summary.
+pub(super) fn grid_note(s2: f64, grid: &[f64]) -> String {
     let list: Vec<String> = grid.iter().map(|l| lambda(*l)).collect();
-    match grid.get(3) {
-        Some(s2) => format!(
-            "calibrate: cross-validation λ grid from the data: {} (σ̂ = {:.4} mm per coordinate, the plain fit's residual)",
-            list.join(", "),
-            s2.sqrt() * 1e3
-        ),
-        None => "calibrate: cross-validation λ grid: 0 only (no plain fit to take the residual's scale from)"
-            .into(),
-    }
+    format!(
+        "calibrate: cross-validation λ grid from the data: {} (σ̂ = {:.4} mm per coordinate, the plain fit's residual)",
+        list.join(", "),
+        s2.sqrt() * 1e3
+    )
 }
 
 /// What cross-validation chose and why: the chosen score, the full fit's, and every

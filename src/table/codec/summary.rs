@@ -58,6 +58,10 @@ fn set_columns(prefix: &str, s: Option<BeforeAfter>) -> Vec<Column> {
             &format!("{prefix}_dp_frames_only_m"),
             s.and_then(|x| x.frames_only).map(|d| d.mean_pos_m),
         ),
+        opt_f64(
+            &format!("{prefix}_dr_frames_only_rad"),
+            s.and_then(|x| x.frames_only).map(|d| d.mean_rot_rad),
+        ),
     ]
 }
 
@@ -97,6 +101,7 @@ fn get_set(df: &DataFrame, prefix: &str) -> Option<BeforeAfter> {
         },
         frames_only: mean("dp_frames_only_m").map(|mean_pos_m| DeviationSummary {
             mean_pos_m,
+            mean_rot_rad: mean("dr_frames_only_rad").unwrap_or(f64::NAN),
             ..Default::default()
         }),
     })

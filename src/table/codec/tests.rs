@@ -222,6 +222,7 @@ fn summary_codecs_match_schemas_and_round_trip() {
         },
         frames_only: Some(DeviationSummary {
             mean_pos_m: 5e-4,
+            mean_rot_rad: 2e-4,
             ..Default::default()
         }),
     };
