@@ -3,9 +3,9 @@ like data sets another lab hands over: a URDF exported by xacro and one CSV of j
 and measurements, one row per pose. For each set, from its committed robot.urdf and
 simulate.toml:
 
-  1. robot_noxacro.urdf: robot.urdf with its comments and the xmlns:xacro attribute
-     stripped (poecal's from-urdf refuses the xacro traces of an exported file for now);
-  2. model.toml: `poecal model from-urdf robot_noxacro.urdf --base … --tip … [--tool …]`;
+  1. (robot.urdf keeps what xacro leaves in an exported file: xacro text in comments and
+     the xmlns:xacro declaration; from-urdf reads it as it is);
+  2. model.toml: `poecal model from-urdf robot.urdf --base … --tip … [--tool …]`;
   3. (mobile-lab, humanoid-lab) plan.csv: the joint targets, drawn here uniformly from a
      box per joint with a seeded generator (simulate's home_deg / range_deg give every joint
      the same ±range and read a prismatic joint's value in degrees);
@@ -17,7 +17,7 @@ simulate.toml:
      orientation as a quaternion (x, y, z, w).
 
     cargo build --release
-    python3 datasets/make_lab_tables.py [--from-robot-urdf] [arm6-lab|mobile-lab|humanoid-lab …]   # PyPI polars
+    python3 datasets/make_lab_tables.py [arm6-lab|mobile-lab|humanoid-lab …]   # PyPI polars
 
 POECAL (default: target/release/poecal, or $CARGO_TARGET_DIR/release/poecal) names the
 binary, RAW_ROOT (default /tmp/poecal-lab-raw) the scratch folder of the raw logs. Run from
@@ -25,7 +25,6 @@ the repository root. Every step is deterministic: the same inputs give the same 
 """
 import os
 import random
-import re
 import shutil
 import subprocess
 import sys
@@ -110,14 +109,6 @@ def run(args):
     subprocess.run([str(a) for a in args], check=True, cwd=ROOT)
 
 
-def strip_xacro(src: Path, dst: Path):
-    text = src.read_text()
-    text = re.sub(r"<!--.*?-->", "", text, flags=re.S)
-    text = re.sub(r'\s+xmlns:xacro="[^"]*"', "", text)
-    text = "\n".join(line for line in text.splitlines() if line.strip()) + "\n"
-    dst.write_text(text)
-
-
 def write_plan(folder: Path, cfg):
     p = cfg["plan"]
     rng = random.Random(p["seed"])
@@ -181,15 +172,12 @@ def write_table(raw: Path, folder: Path, cfg):
     print(f"{folder.name}: wrote poses.csv, {poses.height} rows")
 
 
-def make(name, direct):
+def make(name):
     cfg = SETS[name]
     folder = ROOT / "datasets" / name
     raw = RAW_ROOT / name
     poecal = poecal_bin()
     urdf = folder / "robot.urdf"
-    if not direct:
-        urdf = folder / "robot_noxacro.urdf"
-        strip_xacro(folder / "robot.urdf", urdf)
     args = [poecal, "model", "from-urdf", urdf, "--base", cfg["base"],
             "--tip", cfg["tip"], "--name", f"{name}-nominal", "--out", folder / "model.toml"]
     if cfg["tool"]:
@@ -210,14 +198,8 @@ def make(name, direct):
 
 
 if __name__ == "__main__":
-    # --from-robot-urdf: import robot.urdf itself (once from-urdf accepts an exported file's
-    # xacro comments). The frames stay the same, and so do poses.csv, plan.csv and truth.toml:
-    # only the description and [source] path / sha256 of model.toml and truth_model.toml
-    # change (checked with the binary of branch robot at 6235615). Then robot_noxacro.urdf
-    # can go.
-    direct = "--from-robot-urdf" in sys.argv[1:]
-    names = [a for a in sys.argv[1:] if a != "--from-robot-urdf"]
+    names = sys.argv[1:]
     for name in names or list(SETS):
         if name not in SETS:
             sys.exit(f"unknown set {name!r}; the sets are {', '.join(SETS)}")
-        make(name, direct)
+        make(name)

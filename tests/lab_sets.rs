@@ -57,11 +57,8 @@ fn lab_tables_read_whole_and_models_match_their_urdf() {
     for (set, rows, _, args) in SETS {
         let d = tmp(&format!("lab-{set}"));
         assert_eq!(poses(set, &d).height(), rows, "{set}");
-        // robot_noxacro.urdf while from-urdf refuses the xacro comments of robot.urdf.
-        let mut urdf = root().join(format!("datasets/{set}/robot_noxacro.urdf"));
-        if !urdf.exists() {
-            urdf = root().join(format!("datasets/{set}/robot.urdf"));
-        }
+        // The URDF as xacro exported it: xacro text in comments, xmlns:xacro declared.
+        let urdf = root().join(format!("datasets/{set}/robot.urdf"));
         let out = d.join("model.toml");
         let mut all = vec!["model", "from-urdf", s(&urdf)];
         all.extend_from_slice(args);
