@@ -41,11 +41,11 @@ fn real_pipeline_cross_validates_inside_calibrate() {
         .iter()
         .map(|b| b == Some(true))
         .collect();
-    assert!(
-        t.height() >= 10 * 9 && t.height() <= 10 * 12,
-        "{} rows",
-        t.height()
-    );
+    // The default settings: the three candidates at λ = 2σ̂² (one λ from the data), every
+    // fold fitted and converged.
+    assert_eq!(t.height(), 10 * 3, "{} rows", t.height());
+    let status = poecal::table::str_column(&t, "fit_status", p).unwrap();
+    assert!(status.iter().all(|s| s == "converged"), "{status:?}");
     assert!(fold.iter().all(|f| (1..=10).contains(f)));
     assert_eq!(
         chosen.iter().filter(|c| **c).count(),
@@ -157,7 +157,7 @@ fn calibrate_command_writes_pose_weights_covariance_and_cross_validation() {
     assert!(wt[lowest] < 0.5);
     let n = poecal::table::read_table(&c).unwrap().height();
     assert_eq!(n, 34 * 34);
-    assert!(poecal::table::read_table(&cv).unwrap().height() >= 5 * 9);
+    assert_eq!(poecal::table::read_table(&cv).unwrap().height(), 5 * 3);
     let (ok, _o, e) = poecal(&[
         "calibrate",
         "--model",

@@ -167,8 +167,12 @@ fn bad_input_gives_clear_errors() {
     assert!(!ok && err.contains("unknown observability index 'O9'"), "{err}");
     let (ok, _, err) = poecal(&[&base[..], &["--strategy", "annealing"]].concat());
     assert!(!ok && err.contains("unknown selection strategy"), "{err}");
-    let (ok, _, err) = poecal(&[&base[..], &["--poses-per-set", "40"]].concat());
-    assert!(!ok && err.contains("fewer than the 40 poses"), "{err}");
+    // A pool no larger than the set asked for: every pose is taken, and the summary says so.
+    let (ok, out, err) = poecal(&[&base[..], &["--poses-per-set", "40"]].concat());
+    assert!(
+        ok && format!("{out}{err}").contains("no more than the 40 poses per set asked: all of them are used"),
+        "{err}"
+    );
     let (ok, _, err) = poecal(&[&base[..], &["--poses-per-set", "5"]].concat());
     assert!(!ok && err.contains("at least 6 poses"), "{err}");
     let nan = d.join("nan.csv");

@@ -95,7 +95,8 @@ fn skip_rerun_on_change_and_queries() {
     );
     // The dataset reads back as one partitioned table per name.
     let vs = fleet::read_dataset(&out, "verification_summary").unwrap();
-    assert_eq!(vs.height(), 6 * 4);
+    // 6 sessions × 2 sets × 3 levels (nominal, frames only, calibrated).
+    assert_eq!(vs.height(), 6 * 6);
     // The README's analyst queries.
     let drift = queries::verification_drift(&out).unwrap();
     assert_eq!(drift.height(), 6);

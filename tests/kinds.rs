@@ -4,7 +4,7 @@
 //! as three points.
 
 mod common;
-use common::{poecal, root, s, tmp};
+use common::{poecal, root, s, summary_dp, tmp};
 
 use nalgebra::Vector3;
 use poecal::lie::{Se3, so3_exp};
@@ -290,9 +290,11 @@ fn an_smr_nest_session_calibrates_as_three_markers() {
     assert!(out.join("recording.rrd").is_file(), "{o}");
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(!html.contains("NaN") && html.contains("ΔR is not shown"), "{o}");
-    let v = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
-    let dp = poecal::table::f64_column(&v, "mean_pos_err_m", Path::new("v")).unwrap();
-    assert!(dp[3] < 1e-4 && dp[2] > 5.0 * dp[3], "{o}");
+    let (nominal, calibrated) = (
+        summary_dp(&out, "verification", "nominal"),
+        summary_dp(&out, "verification", "calibrated"),
+    );
+    assert!(calibrated < 1e-4 && nominal > 5.0 * calibrated, "{o}");
     let p = poecal::table::read_table(&out.join("parameters.parquet")).unwrap();
     assert_eq!(p.height(), 28 + 9, "4R·7 + 3 per marker");
 }

@@ -142,3 +142,33 @@ fn a_calibration_on_every_lab_pose_leaves_millimetres() {
         );
     }
 }
+
+/// Issue 25's acceptance on the three sets: `poecal bench defaults` (held out by a 3-fold
+/// split of the rows) finds the defaults within 3 % of the best held-out error over its grid
+/// of 24 tuned settings on every set, and every default fit converged.
+#[test]
+fn defaults_land_within_3_percent_of_the_best_tuned_setting() {
+    let (ok, out, err) = poecal(&["bench", "defaults"]);
+    assert!(ok, "{err}");
+    let defaults: Vec<&str> = out
+        .lines()
+        .filter(|l| l.trim_start().starts_with("default (cross-validated)"))
+        .collect();
+    assert_eq!(defaults.len(), 3, "{out}");
+    for line in defaults {
+        assert!(!line.contains("not converged"), "{line}");
+    }
+    let verdicts: Vec<&str> = out.lines().filter(|l| l.contains(" vs best tuned ")).collect();
+    assert_eq!(verdicts.len(), 3, "{out}");
+    for v in verdicts {
+        // "default 1.1048 mm vs best tuned 1.1054 mm (…): -0.1 % (target …"
+        let pct: f64 = v
+            .split("): ")
+            .nth(1)
+            .and_then(|r| r.split(" %").next())
+            .and_then(|x| x.trim().parse().ok())
+            .unwrap_or_else(|| panic!("no percentage in {v}"));
+        assert!(pct <= 3.0, "{v}");
+    }
+    assert!(out.contains("on every session: yes"), "{out}");
+}

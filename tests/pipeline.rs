@@ -2,7 +2,7 @@
 //! across thread counts, bad pipeline files.
 
 mod common;
-use common::{poecal_env, root, s, tmp};
+use common::{poecal_env, root, s, summary_dp, tmp};
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -258,8 +258,9 @@ fn smr_session_calibrates_with_a_tool_offset() {
         &[],
     );
     assert!(ok, "{e}");
-    let v = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
-    let dp = poecal::table::f64_column(&v, "mean_pos_err_m", Path::new("v")).unwrap();
-    // rows: calibration nominal, calibration calibrated, verification nominal, verification calibrated
-    assert!(dp[3] < 5e-4 && dp[2] > 10.0 * dp[3], "{o}");
+    let (nominal, calibrated) = (
+        summary_dp(&out, "verification", "nominal"),
+        summary_dp(&out, "verification", "calibrated"),
+    );
+    assert!(calibrated < 5e-4 && nominal > 10.0 * calibrated, "{o}");
 }

@@ -73,11 +73,6 @@ fn bad_cells_and_requests_are_clear_errors() {
             vec!["--set", "pool.max_samples=3000", "--set", "pool.candidates=100"],
             "distance rejected the most",
         ),
-        (
-            good.clone(),
-            vec!["--set", "pool.candidates=10"],
-            "fewer than the 20 poses",
-        ),
         (good.clone(), vec!["--set", "pool.mode=box"], "parameter 'mode'"),
     ];
     for (i, (cell, extra, expect)) in cases.iter().enumerate() {

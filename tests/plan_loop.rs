@@ -6,7 +6,7 @@
 //! random poses of the paper's ±15° joint box, and the GA's choice from that joint box.
 
 mod common;
-use common::{poecal, root, s, tmp};
+use common::{poecal, root, s, summary_dp, summary_n, tmp};
 use std::path::{Path, PathBuf};
 
 fn plan(pipeline: &str, out: &Path, set: &[&str]) -> PathBuf {
@@ -82,24 +82,12 @@ fn execute(d: &Path, name: &str, robot: &Robot, plans: [&Path; 2], verify: usize
     ]);
     assert!(ok, "{so}{se}");
     assert!(so.contains("0 dwells quarantined"), "{so}");
-    // Rows: calibration nominal, calibrated; verification nominal, calibrated.
-    let df = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
-    let dp: Vec<f64> = df
-        .column("mean_pos_err_m")
-        .unwrap()
-        .f64()
-        .unwrap()
-        .into_no_null_iter()
-        .collect();
-    let n: Vec<i64> = df
-        .column("n_poses")
-        .unwrap()
-        .i64()
-        .unwrap()
-        .into_no_null_iter()
-        .collect();
-    assert_eq!(n[2], verify as i64, "verification poses");
-    (n[0], dp[2], dp[3])
+    assert_eq!(summary_n(&out, "verification"), verify, "verification poses");
+    (
+        summary_n(&out, "calibration") as i64,
+        summary_dp(&out, "verification", "nominal"),
+        summary_dp(&out, "verification", "calibrated"),
+    )
 }
 
 #[test]

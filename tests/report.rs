@@ -7,7 +7,7 @@
 mod common;
 #[path = "common/screen.rs"]
 mod screen;
-use common::{poecal, root, s, tmp};
+use common::{poecal, root, s, summary_dp, tmp};
 use screen::Image;
 use std::path::Path;
 
@@ -128,10 +128,9 @@ fn default_run_writes_a_report_with_its_figures() {
     assert_eq!(n, 11, "figures of the default report");
     assert!(html.contains("G-optimality") && html.contains("tracker_status"));
     // The summary's numbers are the verification summary's.
-    let vs = poecal::table::read_table(&out.join("verification_summary.parquet")).unwrap();
-    let cal = poecal::table::f64_column(&vs, "mean_pos_err_m", Path::new("v")).unwrap();
+    let cal = summary_dp(&out, "verification", "calibrated");
     assert!(
-        html.contains(&format!("{:.4}", cal[3] * 1e3)),
+        html.contains(&format!("{:.4}", cal * 1e3)),
         "calibrated verification ΔP in the summary"
     );
     check_in_browser(&path, n, "default", 3400);

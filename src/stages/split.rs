@@ -14,7 +14,7 @@ crate::stage_params! {
     /// Parameters of stage `split`.
     pub struct SplitParams, cli = SplitFlags {
         verify: usize = 60 => "poses held out for verification, at most max_fraction of the measured poses",
-        max_fraction: f64 = 0.5 => "the largest fraction of the measured poses held out: a small session keeps the rest for calibration (23 poses, verify = 60: 11 held out, 12 calibrate)",
+        max_fraction: f64 = 0.5 => "the largest fraction of the measured poses held out (not with last): a small session keeps the rest for calibration (23 poses, verify = 60: 11 held out, 12 calibrate)",
         seed: u64 = 1 => "seed of the shuffle",
         last: bool = false => "hold out the last `verify` poses (time order) instead of a seeded random choice: a session that visits a plan and then verification poses",
     }
@@ -33,8 +33,12 @@ impl Check for SplitParams {
 }
 
 impl SplitParams {
-    /// Poses held out of `n`: `verify`, at most ⌊max_fraction · n⌋.
+    /// Poses held out of `n`: `verify`, at most ⌊max_fraction · n⌋ (with `last`, exactly
+    /// `verify`: the session was recorded with its verification poses at the end).
     pub fn held_out(&self, n: usize) -> usize {
+        if self.last {
+            return self.verify;
+        }
         self.verify.min((self.max_fraction * n as f64).floor() as usize)
     }
 }

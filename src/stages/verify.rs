@@ -203,15 +203,6 @@ impl StageKind for Verify {
         let frames_only = frames_only(&estimates(ctx, cal.clone(), &calset)?.0, &calset);
         for (set, data) in [("calibration", &calset), ("verification", &ver)] {
             let (nominal, calibrated) = estimates(ctx, cal.clone(), data)?;
-            if let Some(f) = &frames_only {
-                let d = measurement::solve::evaluate(&with_offsets(f, &nominal), data);
-                summary.rows.push((
-                    set.to_string(),
-                    "frames_only".to_string(),
-                    DeviationSummary::from_deviations(&d),
-                    ErrorBar::NONE,
-                ));
-            }
             let nom = measurement::solve::evaluate(&nominal, data);
             let after = measurement::solve::evaluate(&calibrated, data);
             let std = predicted_std(cov.as_ref(), &calibrated, data)?;
@@ -225,10 +216,18 @@ impl StageKind for Verify {
                 });
             }
             let err: Vec<f64> = after.iter().map(|d| d.pos_m).collect();
-            for (model, d, bar) in [
-                ("nominal", &nom, ErrorBar::NONE),
-                ("calibrated", &after, ErrorBar::of(&err, &std)),
-            ] {
+            // The three levels in order: nominal, frames only (when it could be fitted),
+            // calibrated.
+            let frames = frames_only
+                .as_ref()
+                .map(|f| measurement::solve::evaluate(&with_offsets(f, &nominal), data));
+            let levels = [
+                ("nominal", Some(&nom), ErrorBar::NONE),
+                ("frames_only", frames.as_ref(), ErrorBar::NONE),
+                ("calibrated", Some(&after), ErrorBar::of(&err, &std)),
+            ];
+            for (model, d, bar) in levels {
+                let Some(d) = d else { continue };
                 summary.rows.push((
                     set.to_string(),
                     model.to_string(),

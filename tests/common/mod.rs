@@ -41,3 +41,22 @@ pub fn tmp(tag: &str) -> PathBuf {
 pub fn s(p: &Path) -> &str {
     p.to_str().expect("utf-8 path")
 }
+
+/// Mean position error (m) of `model` (nominal, frames_only, calibrated) on `set`
+/// (calibration, verification) in the `verification_summary` table of run folder `out`.
+pub fn summary_dp(out: &Path, set: &str, model: &str) -> f64 {
+    let p = out.join("verification_summary.parquet");
+    let df = poecal::table::read_table(&p).expect("verification_summary");
+    let vs = poecal::table::codec::VerificationSummary::decode(&df, &p).expect("decode");
+    vs.get(set, model)
+        .unwrap_or_else(|| panic!("no row ({set}, {model}) in {}", p.display()))
+        .mean_pos_m
+}
+
+/// Poses of `set` in the `verification_summary` table of run folder `out`.
+pub fn summary_n(out: &Path, set: &str) -> usize {
+    let p = out.join("verification_summary.parquet");
+    let df = poecal::table::read_table(&p).expect("verification_summary");
+    let vs = poecal::table::codec::VerificationSummary::decode(&df, &p).expect("decode");
+    vs.get(set, "calibrated").expect("calibrated row").n_poses
+}
