@@ -8,7 +8,6 @@ use common::{poecal, root, s, tmp};
 
 use poecal::model::Model;
 use poecal::table;
-use std::fmt::Write;
 use std::path::Path;
 
 /// (folder, rows, measurement kind, from-urdf arguments after the URDF).
@@ -85,36 +84,29 @@ fn a_calibration_on_every_lab_pose_leaves_millimetres() {
     for (set, rows, kind, _) in SETS {
         let d = tmp(&format!("lab-cal-{set}"));
         let p = poses(set, &d);
-        let input = if kind == "pose" {
-            d.join("poses.parquet")
-        } else {
-            // A point table's poses have no orientation: calibrate takes them as a
-            // measured_points table in the tracker frame.
-            let n = p
-                .get_column_names()
-                .iter()
-                .filter(|c| c.starts_with("q_"))
-                .count();
-            let col = |c: &str| table::f64_column(&p, c, Path::new("poses")).unwrap();
-            let ids = table::i64_column(&p, "pose_id", Path::new("poses")).unwrap();
-            let qs: Vec<Vec<f64>> = (1..=n).map(|i| col(&format!("q_{i}"))).collect();
-            let xyz = [col("x_m"), col("y_m"), col("z_m")];
-            let mut text = String::from("pose_id");
-            for i in 1..=n {
-                let _ = write!(text, ",q_{i}");
-            }
-            text.push_str(",x_m,y_m,z_m,frame\n");
-            for (r, id) in ids.iter().enumerate() {
-                let _ = write!(text, "{id}");
-                for v in qs.iter().map(|q| q[r]).chain(xyz.iter().map(|x| x[r])) {
-                    let _ = write!(text, ",{v:.17e}");
-                }
-                text.push_str(",tracker\n");
-            }
-            let f = d.join("points.csv");
-            std::fs::write(&f, text).unwrap();
-            f
-        };
+        // A point table's poses have no orientation (qw … qz all null): calibrate takes
+        // them as points, one per pose.
+        let input = d.join("poses.parquet");
+        if kind == "point" {
+            let qw = p.column("qw").unwrap();
+            assert_eq!(qw.null_count(), rows, "{set}");
+            // A 6D kind on them is a clear error that names the fix.
+            let (ok, _, e) = poecal(&[
+                "calibrate",
+                "--model",
+                s(&root().join(format!("datasets/{set}/model.toml"))),
+                "--poses",
+                s(&input),
+                "--measurement",
+                "pose",
+                "--out-model",
+                s(&d.join("cal6.toml")),
+            ]);
+            assert!(
+                !ok && e.contains("hold no value in any row") && e.contains("use measurement = point"),
+                "{set}: {e}"
+            );
+        }
         let model = root().join(format!("datasets/{set}/model.toml"));
         let it = d.join("iterations.parquet");
         let (ok, o, e) = poecal(&[

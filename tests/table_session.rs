@@ -165,3 +165,77 @@ fn a_fleet_mixes_robots_of_different_models() {
     let drift = poecal::fleet::queries::verification_drift(&out).unwrap();
     assert_eq!(drift.height(), 3);
 }
+
+/// A point-kind measurement table (one marker position per row) runs through the point
+/// pipeline: ingest leaves an empty `tracker_points`, poses writes one point per row (marker
+/// 1, tracker frame), and the calibration beats the nominal model on the held-out poses.
+#[test]
+fn a_point_table_session_runs_the_point_pipeline() {
+    for (set, rows) in [("mobile-lab", 34), ("humanoid-lab", 61)] {
+        let out = tmp(&format!("table-points-{set}"));
+        let session = format!("datasets/{set}/session.toml");
+        let (ok, o, e) = poecal(&[
+            "run",
+            "pipelines/points.toml",
+            "--session",
+            &session,
+            "--out",
+            s(&out),
+            "--rerun",
+            "off",
+        ]);
+        assert!(ok, "{set}: {e}");
+        let p = Path::new("t");
+        let tp = table::read_table(&out.join("tracker_points.parquet")).unwrap();
+        assert_eq!(tp.height(), 0, "{set}: {tp}");
+        let points = table::read_table(&out.join("points.parquet")).unwrap();
+        assert_eq!(points.height(), rows, "{set}");
+        assert!(
+            table::i64_column(&points, "marker", p)
+                .unwrap()
+                .iter()
+                .all(|&m| m == 1)
+        );
+        assert!(
+            table::str_column(&points, "frame", p)
+                .unwrap()
+                .iter()
+                .all(|f| f == "tracker")
+        );
+        // The points are the poses' positions (the table's rows, mm → m).
+        let poses = table::read_table(&out.join("poses.parquet")).unwrap();
+        assert_eq!(
+            table::i64_column(&points, "pose_id", p).unwrap(),
+            table::i64_column(&poses, "pose_id", p).unwrap(),
+            "{set}"
+        );
+        for c in ["x_m", "y_m", "z_m", "q_1"] {
+            assert_eq!(
+                table::f64_column(&points, c, p).unwrap(),
+                table::f64_column(&poses, c, p).unwrap(),
+                "{set}: {c}"
+            );
+        }
+        let v = table::read_table(&out.join("verification_summary.parquet")).unwrap();
+        let vs = codec::VerificationSummary::decode(&v, p).unwrap();
+        let (before, after) = (
+            vs.get("verification", "nominal").unwrap(),
+            vs.get("verification", "calibrated").unwrap(),
+        );
+        assert_eq!(after.n_poses, 12, "{set}");
+        assert!(
+            after.mean_pos_m < before.mean_pos_m && after.mean_pos_m < 3e-3,
+            "{set}: verification ΔP {} m calibrated vs {} m nominal: {o}",
+            after.mean_pos_m,
+            before.mean_pos_m
+        );
+        assert!(o.contains(&format!("poses: {rows} found")), "{set}: {o}");
+        for row in [
+            "verification  nominal",
+            "verification  calibrated",
+            "calibration   calibrated",
+        ] {
+            assert!(o.contains(row), "{set}: no '{row}' in the run summary: {o}");
+        }
+    }
+}

@@ -8,9 +8,11 @@
 //!
 //! Stages `ingest` and `poses` read such a session themselves (the pipeline is the same):
 //! `ingest` writes the quarantine (and empty `joints` / `tracker` tables: there are no
-//! streams), `poses` writes one pose per accepted row.
+//! streams; for kind `point` an empty `tracker_points` too), `poses` writes one pose per
+//! accepted row and, for kind `point`, one point per row (`points`, marker 1, tracker frame).
 
 use super::cells::Cells;
+use super::dwell::DwellPoint;
 use super::poses::DwellPose;
 use super::source::{RowSource, parse_cells};
 use super::{AngleUnit, IngestError, LengthUnit, QuarantineRow, QuatOrder};
@@ -282,6 +284,24 @@ pub fn read_measurement_table(
     }
     out.sort_by_key(|p| p.pose_id);
     Ok(out)
+}
+
+/// The points of a point table's poses (kind `point`, no orientation): one per pose, marker
+/// 1, tracker frame, with the pose's joints and statistics (a `points` table).
+pub fn points_of_rows(poses: &[DwellPose]) -> Vec<DwellPoint> {
+    poses
+        .iter()
+        .map(|p| DwellPoint {
+            pose_id: p.pose_id,
+            marker: 1,
+            t_start_ns: p.t_start_ns,
+            t_end_ns: p.t_end_ns,
+            q: p.q.clone(),
+            pos_m: p.pos_m,
+            n_tracker_samples: p.n_tracker_samples,
+            std_pos_m: p.std_pos_m,
+        })
+        .collect()
 }
 
 fn names_id(cfg: &MeasurementTable) -> String {

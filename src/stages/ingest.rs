@@ -2,7 +2,7 @@
 //! `quarantine`, and for a point tracker (smr1, smr3, markers) `tracker_points` (see
 //! [`crate::ingest`]). For a session given as a measurement table
 //! ([`crate::ingest::table_session`]) it checks the table's rows (quarantine) and writes
-//! empty `joints` and `tracker` tables.
+//! empty `joints` and `tracker` tables (and for kind `point` an empty `tracker_points`).
 
 use super::params::Check;
 use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
@@ -63,7 +63,15 @@ impl StageKind for Ingest {
                     ..Default::default()
                 };
                 let counts = format!("{} measurements in {}", poses.len(), table.path);
-                (j, ingest::Tracker::default(), q, counts)
+                // A point table: an empty `tracker_points` table (the points are in the
+                // table, one per row, and go straight to the poses stage's `points`), so a
+                // point pipeline (pipelines/points.toml) binds the same ports as for logs.
+                let tracker = ingest::Tracker {
+                    points: (table.kind == table_session::TableKind::Point)
+                        .then(ingest::TrackerPoints::default),
+                    ..Default::default()
+                };
+                (j, tracker, q, counts)
             }
         };
         let note = format!(

@@ -34,11 +34,22 @@ pub fn points_of_poses(poses: &[Measurement]) -> PointSet {
     }
 }
 
-/// Whether a table has the columns of 6D poses.
+const QUAT: [&str; 4] = ["qw", "qx", "qy", "qz"];
+
+/// Whether a table holds 6D poses: the orientation columns are there and hold values. A
+/// `poses` table of a point session (kind `point`: a measurement table of positions, or a
+/// point tracker) has the columns but every value null: it holds points.
 fn has_orientation(input: &Input) -> bool {
-    ["qw", "qx", "qy", "qz"]
-        .iter()
-        .all(|c| input.df.column(c).is_ok())
+    QUAT.iter().all(|c| input.df.column(c).is_ok()) && !orientation_is_empty(input)
+}
+
+/// Whether a table has orientation columns with no value in any row (and at least one row).
+fn orientation_is_empty(input: &Input) -> bool {
+    let h = input.df.height();
+    h > 0
+        && QUAT
+            .iter()
+            .all(|c| input.df.column(c).is_ok_and(|col| col.null_count() == h))
 }
 
 /// Whether a table is a point table (a `marker` or `frame` column, no orientation).
@@ -56,6 +67,14 @@ pub fn decode_for(
 ) -> Result<(Data, PointFrame), StageError> {
     let path = input.path();
     if kind.is_6d() {
+        if orientation_is_empty(input) {
+            return Err(data_err(
+                input,
+                format!(
+                    "columns 'qw', 'qx', 'qy', 'qz' hold no value in any row: these poses are positions only (a point session, e.g. [measurements] kind = \"point\"), and measurement = {kind} needs 6D poses; use measurement = point"
+                ),
+            ));
+        }
         if is_point_table(input) {
             return Err(data_err(
                 input,
@@ -215,4 +234,61 @@ pub fn registration_note(stage: &str, reg: &Registered) -> String {
         reg.rms_m * 1e3,
         reg.max_m * 1e3
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::poses::DwellPose;
+    use nalgebra::Vector3;
+
+    fn poses_table(quat: Option<[f64; 4]>) -> Input {
+        let poses: Vec<DwellPose> = (1..=3)
+            .map(|k| DwellPose {
+                pose_id: k,
+                t_start_ns: 0,
+                t_end_ns: 0,
+                q: vec![0.1 * k as f64, -0.2],
+                pos_m: Vector3::new(k as f64, 0.5, 0.25),
+                quat_wxyz: quat,
+                n_joint_samples: 1,
+                n_tracker_samples: 1,
+                std_pos_m: 0.0,
+                std_rot_rad: 0.0,
+            })
+            .collect();
+        Input {
+            name: "poses.parquet".into(),
+            df: codec::encode_dwell_poses(&poses).unwrap(),
+        }
+    }
+
+    #[test]
+    fn a_poses_table_with_null_orientation_holds_points() {
+        let pts = poses_table(None);
+        assert!(!has_orientation(&pts));
+        let (data, frame) = decode_for(MeasurementKind::Point, &pts, 2).unwrap();
+        let Data::Points(set) = data else {
+            panic!("points expected");
+        };
+        assert_eq!(
+            (set.markers.clone(), set.poses.len(), frame),
+            (vec![1], 3, PointFrame::Base)
+        );
+        assert_eq!(set.poses[2].points[0], Some(Vector3::new(3.0, 0.5, 0.25)));
+        let e = decode_for(MeasurementKind::Pose, &pts, 2)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("hold no value in any row") && e.contains("use measurement = point"),
+            "{e}"
+        );
+        // 6D poses still read as poses (their positions for kind point).
+        let six = poses_table(Some([1.0, 0.0, 0.0, 0.0]));
+        assert!(has_orientation(&six));
+        assert!(matches!(
+            decode_for(MeasurementKind::Pose, &six, 2).unwrap().0,
+            Data::Poses(_)
+        ));
+    }
 }

@@ -94,7 +94,7 @@ impl StageKind for Poses {
 }
 
 /// One pose per accepted row of a measurement-table session (the rejected ones are in
-/// ingest's quarantine); None for a session of logs.
+/// ingest's quarantine), and for kind `point` one point per row; None for a session of logs.
 fn from_measurement_table(ctx: &StageCtx) -> Result<Option<Outputs>, StageError> {
     let s = ctx.session()?;
     let SessionSource::Table(table) = s.file.source().map_err(IngestError::Config)? else {
@@ -107,12 +107,21 @@ fn from_measurement_table(ctx: &StageCtx) -> Result<Option<Outputs>, StageError>
         poses.len(),
         table.path
     );
-    Ok(Some(
-        Outputs::new()
-            .table("poses", codec::encode_dwell_poses(&poses)?)
-            .table("poses_quarantine", codec::encode_quarantine(&[])?)
-            .note(note),
-    ))
+    let mut out = Outputs::new()
+        .table("poses", codec::encode_dwell_poses(&poses)?)
+        .table("poses_quarantine", codec::encode_quarantine(&[])?)
+        .note(note);
+    if table.kind == table_session::TableKind::Point {
+        // One point per row: marker 1, in the tracker frame, as the raw-log path writes them.
+        let points = table_session::points_of_rows(&poses);
+        out = out
+            .note(format!(
+                "poses: {} points (one per row of the measurement table)",
+                points.len()
+            ))
+            .table("points", codec::encode_dwell_points(&points)?);
+    }
+    Ok(Some(out))
 }
 
 /// Dwells, clock and poses from the joint and tracker tables (consumed: each is dropped
