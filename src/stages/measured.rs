@@ -92,7 +92,11 @@ pub fn decode_for(
         let poses = codec::decode_measurements(&input.df, n_joints, path)?;
         return Ok((Data::Points(points_of_poses(&poses)), PointFrame::Base));
     }
-    let (set, frame) = codec::decode_measured_points(&input.df, n_joints, path)?;
+    let (set, mut frame) = codec::decode_measured_points(&input.df, n_joints, path)?;
+    if orientation_is_empty(input) && input.df.column("frame").is_err() {
+        // A `poses` table of a point session: its positions are in the tracker frame.
+        frame = PointFrame::Tracker;
+    }
     if kind == MeasurementKind::Point && set.markers.len() != 1 {
         return Err(data_err(
             input,
@@ -273,7 +277,7 @@ mod tests {
         };
         assert_eq!(
             (set.markers.clone(), set.poses.len(), frame),
-            (vec![1], 3, PointFrame::Base)
+            (vec![1], 3, PointFrame::Tracker)
         );
         assert_eq!(set.poses[2].points[0], Some(Vector3::new(3.0, 0.5, 0.25)));
         let e = decode_for(MeasurementKind::Pose, &pts, 2)
