@@ -263,7 +263,7 @@ mod tests {
             .collect();
         Input {
             name: "poses.parquet".into(),
-            df: codec::encode_dwell_poses(&poses).unwrap(),
+            df: codec::encode_dwell_poses(&poses, poses.first().map_or(0, |p| p.q.len())).unwrap(),
         }
     }
 

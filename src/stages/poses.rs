@@ -108,7 +108,7 @@ fn from_measurement_table(ctx: &StageCtx) -> Result<Option<Outputs>, StageError>
         table.path
     );
     let mut out = Outputs::new()
-        .table("poses", codec::encode_dwell_poses(&poses)?)
+        .table("poses", codec::encode_dwell_poses(&poses, ctx.model.n_joints())?)
         .table("poses_quarantine", codec::encode_quarantine(&[])?)
         .note(note);
     if table.kind == table_session::TableKind::Point {
@@ -165,9 +165,17 @@ fn extract(
         res.clock.correlation
     );
     let mut out = Outputs::new()
-        .table("poses", codec::encode_dwell_poses(&res.poses)?)
+        .table("poses", codec::encode_dwell_poses(&res.poses, n)?)
         .table("poses_quarantine", codec::encode_quarantine(&q)?)
         .note(note);
+    if res.poses.is_empty() && res.n_dwells > 0 {
+        out = out.note(format!(
+            "poses: none of the {} dwells gave a pose — every one is in poses_quarantine (reasons: {}); the [poses] thresholds of {} may be too tight for this tracker (e.g. max_std_pos_m for motion capture)",
+            res.n_dwells,
+            ingest::count_reasons(&q),
+            s.file.robot
+        ));
+    }
     if tracker.points.is_some() {
         out = out
             .note(format!(

@@ -222,9 +222,10 @@ pub fn encode_quarantine(q: &[QuarantineRow]) -> Result<DataFrame, TableError> {
     ])
 }
 
-/// `poses` table.
-pub fn encode_dwell_poses(p: &[DwellPose]) -> Result<DataFrame, TableError> {
-    let n = p.first().map(|x| x.q.len()).unwrap_or(0);
+/// `poses` table of a model with `n_joints` joints (its q columns even when no dwell gave a
+/// pose, so an empty table still has the schema).
+pub fn encode_dwell_poses(p: &[DwellPose], n_joints: usize) -> Result<DataFrame, TableError> {
+    let n = n_joints;
     let mut cols = vec![
         col_i64("pose_id", p.iter().map(|x| x.pose_id).collect()),
         col_i64("t_start_ns", p.iter().map(|x| x.t_start_ns).collect()),
