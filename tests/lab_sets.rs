@@ -164,3 +164,27 @@ fn defaults_land_within_3_percent_of_the_best_tuned_setting() {
     }
     assert!(out.contains("on every session: yes"), "{out}");
 }
+
+/// `poecal run --session …` with the default pipeline runs every lab set, whatever it
+/// measured: the point sets through the bundled `points` pipeline (the run says so), and the
+/// calibration beats the nominal model at the held-out poses.
+#[test]
+fn the_default_run_takes_every_lab_set() {
+    for (set, _, kind, _) in SETS {
+        let out = tmp(&format!("lab-run-{set}"));
+        let session = root().join(format!("datasets/{set}/session.toml"));
+        let (ok, o, e) = poecal(&["run", "--session", s(&session), "--out", s(&out), "--rerun", "off"]);
+        assert!(ok, "{set}: {e}");
+        assert_eq!(
+            e.contains("the session measures one point per pose: running the bundled pipeline 'points'"),
+            kind == "point",
+            "{set}: {e}"
+        );
+        let (nominal, calibrated) = (
+            common::summary_dp(&out, "verification", "nominal"),
+            common::summary_dp(&out, "verification", "calibrated"),
+        );
+        assert!(calibrated < nominal && calibrated < 3e-3, "{set}: {o}");
+        assert!(o.contains("verification  frames only"), "{set}: {o}");
+    }
+}

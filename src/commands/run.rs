@@ -10,7 +10,35 @@ use poecal::table::codec::{self, RunSummary, SessionStatus};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The bundled pipeline for what a session measured, when the default pipeline was asked
+/// for: one point per pose (an SMR, one marker: `smr1` logs or a `[measurements]` table of
+/// kind `point`) → `points`, motion-capture markers → `markers`; 6D sessions keep
+/// `default`. A session that cannot be read is left to the run to report.
+fn pipeline_for_session(pipeline: &Path, session: Option<&Path>) -> Option<(&'static str, &'static str)> {
+    use poecal::ingest::{SessionFile, SessionSource, TrackerKind};
+    use poecal::ingest::table_session::TableKind;
+    if pipeline != Path::new("default") {
+        return None;
+    }
+    let file = SessionFile::load(session?).ok()?;
+    match file.source().ok()? {
+        SessionSource::Table(t) if t.kind == TableKind::Point => Some(("points", "one point per pose")),
+        SessionSource::Logs { tracker, .. } => match tracker.format {
+            TrackerKind::Smr1 => Some(("points", "one SMR per pose")),
+            TrackerKind::Markers => Some(("markers", "motion-capture markers")),
+            TrackerKind::Tmac | TrackerKind::Smr3 => None,
+        },
+        _ => None,
+    }
+}
+
 pub fn run_pipeline(mut a: RunArgs, quiet: bool) -> Result<()> {
+    if let Some((name, what)) = pipeline_for_session(&a.pipeline, a.session.as_deref()) {
+        tracing::info!(
+            "the session measures {what}: running the bundled pipeline '{name}' (pipelines/{name}.toml), the default pipeline's stages for that measurement"
+        );
+        a.pipeline = PathBuf::from(name);
+    }
     let (file, note) = poecal::bundled::resolve_pipeline(&a.pipeline)?;
     if let Some(note) = note {
         tracing::info!("{note}");
