@@ -173,7 +173,15 @@ fn the_default_run_takes_every_lab_set() {
     for (set, _, kind, _) in SETS {
         let out = tmp(&format!("lab-run-{set}"));
         let session = root().join(format!("datasets/{set}/session.toml"));
-        let (ok, o, e) = poecal(&["run", "--session", s(&session), "--out", s(&out), "--rerun", "off"]);
+        let (ok, o, e) = poecal(&[
+            "run",
+            "--session",
+            s(&session),
+            "--out",
+            s(&out),
+            "--rerun",
+            "off",
+        ]);
         assert!(ok, "{set}: {e}");
         assert_eq!(
             e.contains("the session measures one point per pose: running the bundled pipeline 'points'"),

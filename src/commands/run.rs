@@ -15,8 +15,8 @@ use std::time::Instant;
 /// kind `point`) → `points`, motion-capture markers → `markers`; 6D sessions keep
 /// `default`. A session that cannot be read is left to the run to report.
 fn pipeline_for_session(pipeline: &Path, session: Option<&Path>) -> Option<(&'static str, &'static str)> {
-    use poecal::ingest::{SessionFile, SessionSource, TrackerKind};
     use poecal::ingest::table_session::TableKind;
+    use poecal::ingest::{SessionFile, SessionSource, TrackerKind};
     if pipeline != Path::new("default") {
         return None;
     }

@@ -28,6 +28,7 @@ use crate::lie::Twist;
 use crate::model::Model;
 use lm::{Damping, Status, Test};
 use nalgebra::{DMatrix, DVector, Vector3};
+use system::{PriorRows, augmented_system, cost, stacked_residual, stacked_system};
 
 /// Options of [`solve`] and [`calibrate`].
 #[derive(Clone, Debug, PartialEq)]
@@ -85,6 +86,22 @@ pub struct IterationRecord {
     pub damping: f64,
     /// How the iteration ended, on the last record; None on the others.
     pub status: Option<Status>,
+}
+
+impl IterationRecord {
+    /// A record with its cost and gradient still to be evaluated (NaN), no damping, no status.
+    fn new(iteration: usize, summary: DeviationSummary, step_norm: f64, condition_number: f64) -> Self {
+        IterationRecord {
+            iteration,
+            summary,
+            step_norm,
+            condition_number,
+            cost: f64::NAN,
+            gradient: f64::NAN,
+            damping: 0.0,
+            status: None,
+        }
+    }
 }
 
 /// One estimated parameter: total correction relative to the starting estimate and its
@@ -196,136 +213,33 @@ pub fn evaluate(est: &Estimate, data: &Data) -> Vec<PoseDeviation> {
         .collect()
 }
 
-/// The stacked weighted system J δ = r over the rows actually measured.
-fn stacked_system(
-    est: &Estimate,
-    data: &Data,
-    meas: &Measure,
-    unk: &Unknowns,
-    w: Option<&[f64]>,
-) -> (DMatrix<f64>, DVector<f64>) {
-    let (a, b) = stacked(est, data, meas, Some(unk), w);
-    (a.unwrap_or_else(|| DMatrix::zeros(b.len(), 0)), b)
-}
-
-/// The stacked weighted residual r alone (the rows of [`stacked_system`]).
-fn stacked_residual(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]>) -> DVector<f64> {
-    stacked(est, data, meas, None, w).1
-}
-
-/// r and, given the unknowns, J over the rows actually measured (unseen markers skipped).
-fn stacked(
-    est: &Estimate,
-    data: &Data,
-    meas: &Measure,
-    unk: Option<&Unknowns>,
-    w: Option<&[f64]>,
-) -> (Option<DMatrix<f64>>, DVector<f64>) {
-    let (m, r) = (unk.map_or(0, |u| u.len()), meas.rows());
-    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
-    let mut a = unk.map(|_| DMatrix::zeros(rows, m));
-    let mut b = DVector::zeros(rows);
-    let (mut jb, mut rb, mut kb) = (vec![0.0; r * m], vec![0.0; r], Vec::new());
-    let mut row = 0;
-    for i in 0..data.len() {
-        let fk = est.model.fk_unchecked(data.q(i));
-        let obs = data.observed(i);
-        meas.residual_into(est, &fk, obs, &mut rb);
-        let seen = match obs {
-            Observed::Points(p) => Some(p),
-            Observed::Pose(_) => None,
-        };
-        if let Some(unk) = unk {
-            meas.jacobian_into(est, &fk, seen, unk, &mut kb, &mut jb);
-        }
-        let sw = w.map_or(1.0, |w| w[i].sqrt());
-        for rr in 0..r {
-            if seen.is_some_and(|p| p.get(rr / 3).is_none_or(|x| x.is_none())) {
-                continue;
-            }
-            b[row] = sw * rb[rr];
-            if let Some(a) = a.as_mut() {
-                for k in 0..m {
-                    a[(row, k)] = sw * jb[rr * m + k];
-                }
-            }
-            row += 1;
-        }
-    }
-    (a, b)
-}
-
-/// ‖r‖² of the estimate (Σ w_i ‖r_i‖² with IRLS weights).
-fn cost(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]>) -> f64 {
-    let mut rb = vec![0.0; meas.rows()];
-    (0..data.len())
-        .map(|i| {
-            meas.residual_into(est, &est.model.fk_unchecked(data.q(i)), data.observed(i), &mut rb);
-            w.map_or(1.0, |w| w[i]) * rb.iter().map(|x| x * x).sum::<f64>()
-        })
-        .sum()
-}
-
-/// The stacked system, with the prior's rows when there is a prior.
-fn augmented_system(
-    est: &Estimate,
-    data: &Data,
-    meas: &Measure,
-    unk: &Unknowns,
-    w: Option<&[f64]>,
-    prior: Option<&PriorRows>,
-) -> (DMatrix<f64>, DVector<f64>) {
-    let (a, b) = stacked_system(est, data, meas, unk, w);
-    match prior {
-        Some(p) => p.augment(a, b),
-        None => (a, b),
-    }
-}
-
-/// The prior's rows: weights √λ/σ_k and the parameters' change so far x (sum of the steps).
-struct PriorRows<'a> {
-    w: &'a DVector<f64>,
-    acc: &'a DVector<f64>,
-}
-
-impl PriorRows<'_> {
-    /// λ Σ ((x_k + δ_k)/σ_k)².
-    fn cost(&self, delta: &DVector<f64>) -> f64 {
-        self.w.component_mul(&(self.acc + delta)).norm_squared()
-    }
-
-    /// [J; diag(w)] and [r; −w∘x].
-    fn augment(&self, a: DMatrix<f64>, b: DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
-        let (rows, m) = a.shape();
-        let mut aa = a.resize_vertically(rows + m, 0.0);
-        let mut bb = b.resize_vertically(rows + m, 0.0);
-        for k in 0..m {
-            aa[(rows + k, k)] = self.w[k];
-            bb[rows + k] = -self.w[k] * self.acc[k];
-        }
-        (aa, bb)
-    }
+/// The system linearised at the current estimate: J (`a`), r (`b`), JᵀJ, Jᵀr, the cost ‖r‖²
+/// and the SVD of J (the Gauss–Newton step, eq. 7).
+struct Linearised {
+    svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    h: DMatrix<f64>,
+    g: DVector<f64>,
+    c0: f64,
 }
 
 /// One accepted step from `est` ([`lm`]): the next estimate, the step δ, its cost and the
-/// λ it was taken with (0: Gauss–Newton); None when no step lowers the cost `c0`.
+/// λ it was taken with (0: Gauss–Newton); None when no step lowers the cost.
 #[allow(clippy::too_many_arguments)]
 fn take_step(
     est: &Estimate,
     data: &Data,
     meas: &Measure,
     unk: &Unknowns,
-    svd: &nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
-    a: &DMatrix<f64>,
-    h: &DMatrix<f64>,
-    g: &DVector<f64>,
-    b: &DVector<f64>,
-    c0: f64,
+    lin: &Linearised,
     damping: &mut Damping,
     prior: Option<&PriorRows>,
     w: Option<&[f64]>,
     it: usize,
 ) -> Result<Option<(Estimate, DVector<f64>, f64, f64)>, CalibError> {
+    let Linearised { svd, a, b, h, g, c0 } = lin;
+    let c0 = *c0;
     let cost_of = |delta: &DVector<f64>| {
         let mut cand = est.clone();
         unk.apply(&mut cand, delta.as_slice());
@@ -407,16 +321,12 @@ pub fn solve(
     }
     let mut acc = DVector::<f64>::zeros(m);
     let mut est = start.clone();
-    let mut iterations = vec![IterationRecord {
-        iteration: 0,
-        summary: DeviationSummary::from_deviations(&evaluate(&est, data)),
-        step_norm: 0.0,
-        condition_number: 0.0,
-        cost: f64::NAN,
-        gradient: f64::NAN,
-        damping: 0.0,
-        status: None,
-    }];
+    let mut iterations = vec![IterationRecord::new(
+        0,
+        DeviationSummary::from_deviations(&evaluate(&est, data)),
+        0.0,
+        0.0,
+    )];
     let (mut rank, mut damped_steps) = (0, 0);
     let mut status = Status::IterationCap;
     let mut damping = Damping::new(opts.damping);
@@ -436,23 +346,18 @@ pub fn solve(
         rank = r;
         check_rank(r, m, &est, data, meas)?;
         // tolerance = 0: every iteration the cap allows (the paper's Fig. 4 takes ten).
-        let stop_tests = opts.tolerance > 0.0;
-        if stop_tests && gradient <= lm::GRADIENT_TOLERANCE {
+        if opts.tolerance > 0.0 && gradient <= lm::GRADIENT_TOLERANCE {
             status = Status::Converged { by: Test::Gradient };
             break;
         }
         damping.observe(&h);
+        let lin = Linearised { svd, a, b, h, g, c0 };
         let Some((next, step, c1, lambda)) = take_step(
             &est,
             data,
             meas,
             &unk,
-            &svd,
-            &a,
-            &h,
-            &g,
-            &b,
-            c0,
+            &lin,
             &mut damping,
             prior.as_ref(),
             w.as_deref(),
@@ -474,45 +379,26 @@ pub fn solve(
         }
         let prev = iterations[iterations.len() - 1].summary;
         iterations.push(IterationRecord {
-            iteration: it,
-            summary,
-            step_norm: step.norm(),
-            condition_number: cond,
             cost: c1,
-            gradient: f64::NAN,
             damping: lambda,
-            status: None,
+            ..IterationRecord::new(it, summary, step.norm(), cond)
         });
-        let change = (prev.mean_pos_m - summary.mean_pos_m)
-            .abs()
-            .max((prev.mean_rot_rad - summary.mean_rot_rad).abs());
-        if gauss_newton && change < opts.tolerance {
-            status = Status::Converged { by: Test::Errors };
-            break;
-        }
-        if stop_tests && c0 - c1 <= lm::COST_TOLERANCE * c0 {
-            status = Status::Converged { by: Test::Cost };
+        if let Some(s) = stop_after_step(&prev, &summary, gauss_newton, c0, c1, opts) {
+            status = s;
             break;
         }
     }
-    // The gradient at the final estimate (the record of the last step's result).
-    if let Some(last) = iterations.last_mut()
-        && last.gradient.is_nan()
-    {
-        let w = opts.loss.weights(&residual_norms(&est, data, meas));
-        let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
-        let (a, b) = augmented_system(&est, data, meas, &unk, w.as_deref(), prior.as_ref());
-        let c = b.norm_squared();
-        let h_diag = DVector::from_iterator(a.ncols(), a.column_iter().map(|c| c.norm_squared()));
-        (last.cost, last.gradient) = (c, lm::scaled_gradient(&h_diag, &(a.transpose() * &b), c));
-    }
-    if let Some(last) = iterations.last_mut() {
-        // The cap reached at a minimum is a converged fit.
-        if status == Status::IterationCap && last.gradient <= lm::GRADIENT_TOLERANCE {
-            status = Status::Converged { by: Test::Gradient };
-        }
-        last.status = Some(status);
-    }
+    let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
+    let status = close(
+        &mut iterations,
+        status,
+        &est,
+        data,
+        meas,
+        &unk,
+        opts,
+        prior.as_ref(),
+    );
     let progress = Progress {
         iterations,
         rank,
@@ -530,6 +416,57 @@ pub fn solve(
         &acc,
         progress,
     ))
+}
+
+/// The stopping tests after an accepted step from `c0` to `c1` ([`lm`]): the paper's rule
+/// on a Gauss–Newton step (the mean errors changed by less than the tolerance), then the
+/// cost's relative reduction; none with tolerance 0 (every iteration the cap allows).
+fn stop_after_step(
+    prev: &DeviationSummary,
+    now: &DeviationSummary,
+    gauss_newton: bool,
+    c0: f64,
+    c1: f64,
+    opts: &CalibOptions,
+) -> Option<Status> {
+    let change = (prev.mean_pos_m - now.mean_pos_m)
+        .abs()
+        .max((prev.mean_rot_rad - now.mean_rot_rad).abs());
+    if gauss_newton && change < opts.tolerance {
+        return Some(Status::Converged { by: Test::Errors });
+    }
+    (opts.tolerance > 0.0 && c0 - c1 <= lm::COST_TOLERANCE * c0)
+        .then_some(Status::Converged { by: Test::Cost })
+}
+
+/// The last record's cost, gradient (at the final estimate, when the loop ended before
+/// taking it) and status; the cap reached at a minimum is a converged fit.
+#[allow(clippy::too_many_arguments)]
+fn close(
+    iterations: &mut [IterationRecord],
+    mut status: Status,
+    est: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    unk: &Unknowns,
+    opts: &CalibOptions,
+    prior: Option<&PriorRows>,
+) -> Status {
+    let Some(last) = iterations.last_mut() else {
+        return status;
+    };
+    if last.gradient.is_nan() {
+        let w = opts.loss.weights(&residual_norms(est, data, meas));
+        let (a, b) = augmented_system(est, data, meas, unk, w.as_deref(), prior);
+        let c = b.norm_squared();
+        let h_diag = DVector::from_iterator(a.ncols(), a.column_iter().map(|c| c.norm_squared()));
+        (last.cost, last.gradient) = (c, lm::scaled_gradient(&h_diag, &(a.transpose() * &b), c));
+    }
+    if status == Status::IterationCap && last.gradient <= lm::GRADIENT_TOLERANCE {
+        status = Status::Converged { by: Test::Gradient };
+    }
+    last.status = Some(status);
+    status
 }
 
 /// Full rank, or why not (points on the last joint's axis, or too few distinct poses).
@@ -709,6 +646,7 @@ fn parameter_estimates(
 }
 
 pub mod lm;
+mod system;
 
 #[cfg(test)]
 mod tests;

@@ -450,32 +450,18 @@ pub fn import(
         });
     }
     let t_tool = tool.map(super::chain::xyz_rpy).unwrap_or_else(Se3::identity);
-    let frames = dh_frames(&rows, convention, &t_tool);
-    let joints = rows
-        .iter()
-        .map(|r| Joint {
-            name: r.name.clone(),
-            kind: r.kind,
-            lower: r.lower,
-            upper: r.upper,
-        })
-        .collect::<Vec<_>>();
+    let name = meta
+        .get("name")
+        .cloned()
+        .unwrap_or_else(|| default_name.to_string());
+    let description = meta.get("description").cloned().unwrap_or_else(|| {
+        format!(
+            "from the {} DH table {source_path} ({} joints)",
+            convention.name(),
+            rows.len()
+        )
+    });
     Ok(Model {
-        name: meta
-            .get("name")
-            .cloned()
-            .unwrap_or_else(|| default_name.to_string()),
-        description: meta.get("description").cloned().unwrap_or_else(|| {
-            format!(
-                "from the {} DH table {source_path} ({} joints)",
-                convention.name(),
-                joints.len()
-            )
-        }),
-        frame_names: super::frame_names(frames.len()),
-        capsule_radius_m: vec![None; frames.len()],
-        joints,
-        frames,
         source: Some(ModelSource {
             kind: SourceKind::Dh,
             path: source_path.into(),
@@ -486,7 +472,37 @@ pub fn import(
             tool_xyz_rpy: tool,
             frame: Vec::new(),
         }),
+        ..model_of(name, description, &rows, convention, &t_tool)
     })
+}
+
+/// The local POE model of DH rows (no `[source]`): frames by [`dh_frames`], the rows'
+/// joints, default frame names and capsules.
+pub fn model_of(
+    name: String,
+    description: String,
+    rows: &[DhRow],
+    convention: Convention,
+    tool: &Se3,
+) -> Model {
+    let frames = dh_frames(rows, convention, tool);
+    Model {
+        name,
+        description,
+        joints: rows
+            .iter()
+            .map(|r| Joint {
+                name: r.name.clone(),
+                kind: r.kind,
+                lower: r.lower,
+                upper: r.upper,
+            })
+            .collect(),
+        frame_names: super::frame_names(frames.len()),
+        capsule_radius_m: vec![None; frames.len()],
+        frames,
+        source: None,
+    }
 }
 
 #[cfg(test)]

@@ -5,8 +5,8 @@
 use super::*;
 use crate::lie::Se3;
 use crate::measurement::{PointPose, PointSet};
-use crate::model::{Joint, JointKind};
-use crate::robot::dh::{Convention, DhRow, dh_frames};
+use crate::model::JointKind;
+use crate::robot::dh::{self, Convention, DhRow};
 use crate::sim;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -68,25 +68,8 @@ pub(crate) fn mobile() -> Model {
 }
 
 fn chain(name: &str, rows: Vec<DhRow>, tool_m: Vector3<f64>) -> Model {
-    let frames = dh_frames(&rows, Convention::Standard, &Se3::from_translation(tool_m));
-    let n = rows.len();
-    Model {
-        name: name.into(),
-        description: String::new(),
-        joints: rows
-            .iter()
-            .map(|r| Joint {
-                name: r.name.clone(),
-                kind: r.kind,
-                lower: r.lower,
-                upper: r.upper,
-            })
-            .collect(),
-        frame_names: (0..=n).map(|i| format!("T_{i}_{}", i + 1)).collect(),
-        frames,
-        source: None,
-        capsule_radius_m: vec![None; n + 1],
-    }
+    let tool = Se3::from_translation(tool_m);
+    dh::model_of(name.into(), String::new(), &rows, Convention::Standard, &tool)
 }
 
 /// `n` points of the actual robot (1 mm / 2 mrad frame errors) at random poses within ±40°
