@@ -12,6 +12,7 @@ pub fn esc(s: &str) -> String {
 const CSS: &str = "body{font-family:sans-serif;margin:16px 22px;color:#222;max-width:1400px}\
 h1{font-size:22px;margin:4px 0}h2{font-size:17px;margin:18px 0 6px;border-bottom:1px solid #ddd}\
 p.note{color:#555;font-size:13px;margin:4px 0 8px}\
+p.warn{color:#7a3b00;background:#fff1d6;border-left:4px solid #e69500;font-size:13px;margin:4px 0 8px;padding:4px 8px}\
 table{border-collapse:collapse;font-size:13px;margin:4px 0 8px}\
 td,th{border:1px solid #ccc;padding:2px 7px;text-align:right}th{background:#f2f2f2}\
 td.l,th.l{text-align:left}tr.bad td{background:#fde2e2}summary{font-size:13px;cursor:pointer;margin:4px 0}\
@@ -45,6 +46,13 @@ impl Page {
 
     pub fn note(&mut self, t: &str) {
         self.body.push_str(&format!("<p class=\"note\">{}</p>\n", esc(t)));
+    }
+
+    /// A warning: something the reader must not miss (a calibration that did not converge,
+    /// or that does worse than frames only at held-out poses).
+    pub fn warn(&mut self, t: &str) {
+        self.body
+            .push_str(&format!("<p class=\"note warn\">&#9888; {}</p>\n", esc(t)));
     }
 
     /// A table folded under a summary line (native `<details>`, no script).

@@ -33,10 +33,17 @@ fn fig5(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         if !is_family(&run) {
             continue;
         }
-        let s = summary_of(&read(&e.path)?)?;
-        let g = |set: &str| s.get(&(set.to_string(), "calibrated".to_string())).copied();
-        if let (Some(c), Some(v)) = (g("calibration"), g("verification")) {
-            by_size.entry(c.0).or_default().push([c.1, c.2, v.1, v.2]);
+        let s = summary_of(&e.path)?;
+        if let (Some(c), Some(v)) = (
+            s.get("calibration", "calibrated"),
+            s.get("verification", "calibrated"),
+        ) {
+            by_size.entry(c.n_poses as i64).or_default().push([
+                c.mean_pos_m,
+                c.mean_rot_rad,
+                v.mean_pos_m,
+                v.mean_rot_rad,
+            ]);
         }
     }
     if by_size.len() < 2 {
@@ -56,6 +63,7 @@ fn fig5(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
             format!("{what} ({unit})"),
         );
         c.size = (560, 320);
+        c.x_integer = true;
         for (j, set) in ["calibration", "verification"].iter().enumerate() {
             let k = ix + 2 * j;
             let dots = by_size

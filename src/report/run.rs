@@ -4,59 +4,34 @@
 use super::ReportError;
 use super::folder::{Folder, f64s, i64s, is_family, read, strs};
 use super::html::Page;
-use super::plot::{self, CALIBRATED, Chart, GREY, Kind, NOMINAL, Series, color, num};
+use super::plot::{self, CALIBRATED, Chart, FRAMES_ONLY, GREY, Kind, NOMINAL, RGBColor, Series, color, num};
+use crate::measurement::IterationRecord;
+use crate::measurement::solve::lm::Status;
+use crate::table::codec::{self, RunSummary, VerificationSummary};
 use polars::prelude::DataFrame;
 use std::collections::BTreeMap;
 
-/// (set, model) → (n_poses, mean ΔP m, mean ΔR rad, mean σ_P m, fraction within 2σ_P) of
-/// a verification_summary table (the last two NaN without error bars, or in tables written
-/// before schema version 2).
-pub type Summary = BTreeMap<(String, String), (i64, f64, f64, f64, f64)>;
-
-pub fn summary_of(df: &DataFrame) -> Result<Summary, ReportError> {
-    let (set, model) = (strs(df, "set")?, strs(df, "model")?);
-    let (n, p, r) = (
-        i64s(df, "n_poses")?,
-        f64s(df, "mean_pos_err_m")?,
-        f64s(df, "mean_rot_err_rad")?,
-    );
-    let nan = vec![f64::NAN; df.height()];
-    let opt = |c: &str| -> Result<Vec<f64>, ReportError> {
-        if df.column(c).is_ok() {
-            f64s(df, c)
-        } else {
-            Ok(nan.clone())
-        }
-    };
-    let (sd, w) = (opt("mean_pos_std_m")?, opt("within_2sigma")?);
-    Ok((0..df.height())
-        .map(|k| {
-            (
-                (set[k].clone(), model[k].clone()),
-                (n[k], p[k], r[k], sd[k], w[k]),
-            )
-        })
-        .collect())
+/// The verification summary of one run (decoded by its codec): per set (calibration /
+/// verification) and model (nominal / frames_only / calibrated), the deviations.
+pub fn summary_of(path: &std::path::Path) -> Result<VerificationSummary, ReportError> {
+    Ok(VerificationSummary::decode(&read(path)?, path)?)
 }
 
 /// The runs that are not matrix-family members, with their verification summaries.
-fn headline(f: &Folder) -> Result<BTreeMap<String, Summary>, ReportError> {
+fn headline(f: &Folder) -> Result<BTreeMap<String, VerificationSummary>, ReportError> {
     let mut out = BTreeMap::new();
     for (run, e) in f.runs("verification_summary") {
         if !is_family(&run) {
-            out.insert(run, summary_of(&read(&e.path)?)?);
+            out.insert(run, summary_of(&e.path)?);
         }
     }
     Ok(out)
 }
 
 /// The run with the smallest calibrated error on the verification poses.
-fn primary(h: &BTreeMap<String, Summary>) -> Option<String> {
+fn primary(h: &BTreeMap<String, VerificationSummary>) -> Option<String> {
     h.iter()
-        .filter_map(|(k, s)| {
-            s.get(&("verification".into(), "calibrated".into()))
-                .map(|v| (k, v.1))
-        })
+        .filter_map(|(k, s)| s.get("verification", "calibrated").map(|v| (k, v.mean_pos_m)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .map(|(k, _)| k.clone())
 }
@@ -72,11 +47,11 @@ pub fn page(f: &Folder) -> Result<String, ReportError> {
         f.entries.len(),
         if h.is_empty() { "none".to_string() } else { h.keys().cloned().collect::<Vec<_>>().join(", ") }
     ));
-    summary(&mut p, f, &h)?;
-    fig4(&mut p, f)?;
+    summary(&mut p, f, &h, &primary)?;
+    fig4(&mut p, f, &h)?;
     fig6(&mut p, f)?;
     selection(&mut p, f, &primary)?;
-    residuals(&mut p, f, &primary)?;
+    residuals(&mut p, f, &primary, &h)?;
     parameters(&mut p, f, &primary)?;
     quarantine(&mut p, f)?;
     super::paper::sections(&mut p, f)?;
@@ -84,7 +59,47 @@ pub fn page(f: &Folder) -> Result<String, ReportError> {
     Ok(p.finish(&format!("poecal report {}", f.dir.display())))
 }
 
-fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<(), ReportError> {
+/// The three model levels of a verification summary, in the order the page shows them:
+/// (table model name, label on the page, colour).
+pub const LEVELS: [(&str, &str, RGBColor); 3] = [
+    ("nominal", "nominal (as given)", NOMINAL),
+    ("frames_only", "frames only", FRAMES_ONLY),
+    ("calibrated", "calibrated", CALIBRATED),
+];
+
+/// How the page names a pose set.
+fn set_label(set: &str) -> &'static str {
+    if set == "verification" {
+        "held-out (verification)"
+    } else {
+        "calibration"
+    }
+}
+
+/// A calibration that does not beat frames only at the poses it did not see: (calibrated,
+/// frames only) mean ΔP on the verification poses.
+fn no_better_than_frames(s: &VerificationSummary) -> Option<(f64, f64)> {
+    let (c, fo) = (
+        s.get("verification", "calibrated")?,
+        s.get("verification", "frames_only")?,
+    );
+    (c.mean_pos_m >= fo.mean_pos_m).then_some((c.mean_pos_m, fo.mean_pos_m))
+}
+
+fn mm(x: f64) -> String {
+    if x.is_finite() {
+        format!("{:.4}", x * 1e3)
+    } else {
+        "—".into()
+    }
+}
+
+fn summary(
+    p: &mut Page,
+    f: &Folder,
+    h: &BTreeMap<String, VerificationSummary>,
+    primary: &str,
+) -> Result<(), ReportError> {
     p.h2("summary", "Run summary");
     let mut lines = Vec::new();
     if let Some(poses) = f.read("poses")? {
@@ -106,6 +121,23 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
             i64s(&r, "n_poses")?[0]
         ));
     }
+    // The pipeline's own summary (stage summary): the three levels in one line per set.
+    if let Some(e) = f.named("run_summary") {
+        let rs = RunSummary::decode(&read(&e.path)?, &e.path)?;
+        for (set, ba) in [("calibration", rs.calibration), ("verification", rs.verification)] {
+            if let Some(ba) = ba {
+                lines.push(format!(
+                    "run summary, {} poses ({}): mean ΔP nominal {} mm → frames only {} → calibrated {} mm",
+                    set_label(set),
+                    ba.n_poses,
+                    mm(ba.before.mean_pos_m),
+                    ba.frames_only
+                        .map_or("—".to_string(), |d| format!("{} mm", mm(d.mean_pos_m))),
+                    mm(ba.after.mean_pos_m),
+                ));
+            }
+        }
+    }
     for l in lines {
         p.note(&l);
     }
@@ -125,28 +157,39 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
             _ => (String::new(), String::new()),
         };
         for set in ["calibration", "verification"] {
-            let g = |m: &str| s.get(&(set.to_string(), m.to_string())).copied();
-            if let (Some(n), Some(c)) = (g("nominal"), g("calibrated")) {
-                rows.push((
-                    false,
-                    vec![
-                        run.clone(),
-                        strategy.clone(),
-                        index.clone(),
-                        set.to_string(),
-                        n.0.to_string(),
-                        format!("{:.4}", n.1 * 1e3),
-                        format!("{:.4}", c.1 * 1e3),
-                        rad(n.2),
-                        rad(c.2),
-                        if c.4.is_finite() {
-                            format!("{:.4} mm; {:.0} % within 2σ_P", c.3 * 1e3, c.4 * 100.0)
-                        } else {
-                            "—".into()
-                        },
-                    ],
-                ));
-            }
+            let Some(c) = s.get(set, "calibrated") else {
+                continue;
+            };
+            let level = |m: &str| s.get(set, m);
+            let dp = |m: &str| level(m).map_or("—".to_string(), |d| mm(d.mean_pos_m));
+            let dr = |m: &str| level(m).map_or("—".to_string(), |d| rad(d.mean_rot_rad));
+            let bar = s.error_bar(set, "calibrated");
+            let worse =
+                set == "verification" && level("frames_only").is_some_and(|fo| c.mean_pos_m >= fo.mean_pos_m);
+            rows.push((
+                worse,
+                vec![
+                    run.clone(),
+                    strategy.clone(),
+                    index.clone(),
+                    set_label(set).to_string(),
+                    c.n_poses.to_string(),
+                    dp("nominal"),
+                    dp("frames_only"),
+                    dp("calibrated"),
+                    dr("nominal"),
+                    dr("frames_only"),
+                    dr("calibrated"),
+                    match bar {
+                        Some(b) if b.within_2sigma.is_finite() => format!(
+                            "{:.4} mm; {:.0} % within 2σ_P",
+                            b.mean_pos_std_m * 1e3,
+                            b.within_2sigma * 100.0
+                        ),
+                        _ => "—".into(),
+                    },
+                ],
+            ));
         }
     }
     p.table(
@@ -157,8 +200,10 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
             "poses",
             "n",
             "ΔP nominal (mm)",
+            "ΔP frames only (mm)",
             "ΔP calibrated (mm)",
             "ΔR nominal (rad)",
+            "ΔR frames only (rad)",
             "ΔR calibrated (rad)",
             "predicted σ_P (calibrated)",
         ],
@@ -166,9 +211,28 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
         4,
     );
     p.note(
+        "Three models, mean deviations over each pose set: nominal — the model as given (no frame fitted); \
+         frames only — its base and tool frames fitted to the calibration poses, the links as given: what a correct set-up gives without calibrating; \
+         calibrated — the full calibration. The held-out (verification) poses were used by neither fit.",
+    );
+    p.note(
         "σ_P: the calibrated model's predicted 1σ position uncertainty, mean over the set, from the parameter covariance and the residual no parameter explains; \
          the share of the set's errors within 2σ_P says how honest that error bar is (— without calibrate's parameter_covariance).",
     );
+    for (run, s) in h {
+        if let Some((c, fo)) = no_better_than_frames(s) {
+            p.warn(&format!(
+                "{run}: on the held-out poses the full calibration ({} mm) does not beat frames only ({} mm): \
+                 the link corrections fitted the calibration poses but do not carry over to poses the calibration did not see. \
+                 Frames only is the better model here; more calibration poses, or poses spread wider, may change that.",
+                mm(c),
+                mm(fo)
+            ));
+        }
+    }
+    if let Some(s) = h.get(primary) {
+        p.figures(vec![levels_chart(s, primary)?]);
+    }
     let families = f
         .runs("verification_summary")
         .keys()
@@ -182,6 +246,50 @@ fn summary(p: &mut Page, f: &Folder, h: &BTreeMap<String, Summary>) -> Result<()
     Ok(())
 }
 
+/// Mean ΔP of the three models side by side, on the calibration and the held-out poses.
+fn levels_chart(s: &VerificationSummary, run: &str) -> Result<String, ReportError> {
+    let sets: Vec<&str> = ["calibration", "verification"]
+        .into_iter()
+        .filter(|set| s.get(set, "calibrated").is_some())
+        .collect();
+    let mut c = Chart::new(
+        format!("mean ΔP: nominal, frames only, calibrated ({run})"),
+        "",
+        "mean ΔP (mm, log)",
+    );
+    c.log_y = true;
+    c.size = (560, 300);
+    c.x_names = sets
+        .iter()
+        .map(|set| {
+            format!(
+                "{} poses ({})",
+                if *set == "verification" {
+                    "held-out"
+                } else {
+                    "calibration"
+                },
+                s.get(set, "calibrated").map_or(0, |d| d.n_poses)
+            )
+        })
+        .collect();
+    for (j, (model, label, cl)) in LEVELS.iter().enumerate() {
+        let pts: Vec<(f64, f64)> = sets
+            .iter()
+            .enumerate()
+            .filter_map(|(k, set)| {
+                s.get(set, model)
+                    .map(|d| (k as f64 + 0.26 * (j as f64 - 1.0), d.mean_pos_m * 1e3))
+            })
+            .collect();
+        if !pts.is_empty() {
+            c.series
+                .push(Series::new(*label, *cl, Kind::Bars(0.24), pts).labelled());
+        }
+    }
+    plot::xy(&c)
+}
+
 /// An orientation error in rad for a table, "—" where none was measured (point kinds).
 fn rad(x: f64) -> String {
     if x.is_finite() {
@@ -191,41 +299,142 @@ fn rad(x: f64) -> String {
     }
 }
 
-/// Fig. 4: ΔP and ΔR per iteration, every headline calibration.
-fn fig4(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
-    let runs: Vec<(String, DataFrame)> = f
+/// Fig. 4: ΔP and ΔR per iteration, every headline calibration, with how each stopped.
+fn fig4(p: &mut Page, f: &Folder, h: &BTreeMap<String, VerificationSummary>) -> Result<(), ReportError> {
+    let runs: Vec<(String, Vec<IterationRecord>)> = f
         .runs("calibration_iterations")
         .into_iter()
         .filter(|(k, _)| !is_family(k))
-        .map(|(k, e)| read(&e.path).map(|d| (k, d)))
-        .collect::<Result<_, _>>()?;
+        .map(|(k, e)| {
+            let d = read(&e.path)?;
+            Ok((k, codec::decode_iterations(&d, &e.path)?))
+        })
+        .collect::<Result<_, ReportError>>()?;
     if runs.is_empty() {
         return Ok(());
     }
     p.h2("fig4", "Calibration: ΔP and ΔR per iteration (Fig. 4)");
-    p.note(
-        "Mean deviations on the calibration poses (eqs. 10–11); iteration 0 is the nominal model. Log scale.",
-    );
+    // With one run, its nominal and frames-only levels on the same poses go on the chart.
+    let single = (runs.len() == 1).then(|| &runs[0].0);
+    let levels = single.and_then(|r| h.get(r));
+    let mut start = Vec::new();
+    for (run, its) in &runs {
+        let (Some(first), Some(s)) = (its.first(), h.get(run)) else {
+            continue;
+        };
+        if let Some(nom) = s.get("calibration", "nominal") {
+            let same =
+                (first.summary.mean_pos_m - nom.mean_pos_m).abs() <= 1e-9 + 1e-6 * nom.mean_pos_m.abs();
+            start.push(if same {
+                format!(
+                    "{run}: iteration 0 ({} mm) is the model as given, the summary's nominal (calibrate registered no frames).",
+                    mm(first.summary.mean_pos_m)
+                )
+            } else {
+                format!(
+                    "{run}: iteration 0 ({} mm) is not the summary's nominal ({} mm): it is calibrate's starting model, \
+                     the model as given with its base and tool frames registered in closed form before the first iteration; \
+                     the nominal is the model as given, no frame fitted{}.",
+                    mm(first.summary.mean_pos_m),
+                    mm(nom.mean_pos_m),
+                    s.get("calibration", "frames_only")
+                        .map(|fo| format!(
+                            "; frames only ({} mm) fits the same two frames by least squares",
+                            mm(fo.mean_pos_m)
+                        ))
+                        .unwrap_or_default()
+                )
+            });
+        }
+    }
+    let dashed = if levels.is_some() {
+        " Dashed: the nominal and frames-only levels on the same poses (the summary's numbers)."
+    } else {
+        ""
+    };
+    p.note(&format!(
+        "Mean deviations on the calibration poses (eqs. 10–11) after each iteration, log scale.{dashed}{}",
+        if start.is_empty() {
+            " Iteration 0 is calibrate's starting model: the model as given after calibrate's closed-form registration \
+             of the base and tool frames (the measurement frame), not the model as given."
+        } else {
+            ""
+        }
+    ));
+    for l in start {
+        p.note(&l);
+    }
+    for (run, its) in &runs {
+        let n = its.last().map_or(0, |r| r.iteration);
+        let end = its.last().map(|r| (r.summary.mean_pos_m, r.gradient));
+        let final_dp = end
+            .map(|e| format!("; final ΔP {} mm", mm(e.0)))
+            .unwrap_or_default();
+        match its.last().and_then(|r| r.status) {
+            Some(st) if st.is_converged() => p.note(&format!(
+                "{run}: {} after {n} iteration{}{final_dp}.",
+                st.describe(),
+                if n == 1 { "" } else { "s" }
+            )),
+            Some(st) => p.warn(&format!(
+                "{run}: {} after {n} iterations{final_dp}, scaled gradient {}: the calibration did not converge, \
+                 its parameters are not a minimum of the cost. {}",
+                st.describe(),
+                end.map_or("—".to_string(), |e| num(e.1)),
+                if st == Status::IterationCap {
+                    "Raise calibrate's max_iterations, or look at the conditioning of the pose set."
+                } else {
+                    "The model or the data may be wrong (a gross error, the wrong measurement kind)."
+                }
+            )),
+            None => p.note(&format!(
+                "{run}: {n} iterations; the table records no stopping status."
+            )),
+        }
+    }
     let mut cp = Chart::new("ΔP per iteration", "iteration", "ΔP (mm)");
     let mut cr = Chart::new("ΔR per iteration", "iteration", "ΔR (rad)");
-    cp.log_y = true;
-    cr.log_y = true;
-    for (k, (run, d)) in runs.iter().enumerate() {
-        let it: Vec<f64> = i64s(d, "iteration")?.iter().map(|i| *i as f64).collect();
-        let (dp, dr) = (f64s(d, "mean_pos_err_m")?, f64s(d, "mean_rot_err_rad")?);
-        let pts = |v: &[f64], s: f64| it.iter().zip(v).map(|(x, y)| (*x, y * s)).collect::<Vec<_>>();
+    for c in [&mut cp, &mut cr] {
+        c.log_y = true;
+        c.x_integer = true;
+    }
+    for (k, (run, its)) in runs.iter().enumerate() {
+        let it: Vec<f64> = its.iter().map(|r| r.iteration as f64).collect();
+        let pts = |g: fn(&IterationRecord) -> f64, s: f64| {
+            it.iter()
+                .zip(its)
+                .map(|(x, r)| (*x, g(r) * s))
+                .collect::<Vec<_>>()
+        };
+        let name = if single.is_some() {
+            format!("iterations ({run})")
+        } else {
+            run.clone()
+        };
+        let cl = if single.is_some() { color(0) } else { color(k) };
         cp.series.push(Series::new(
-            run.clone(),
-            color(k),
+            name.clone(),
+            cl,
             Kind::LineMarkers,
-            pts(&dp, 1e3),
+            pts(|r| r.summary.mean_pos_m, 1e3),
         ));
         cr.series.push(Series::new(
-            run.clone(),
-            color(k),
+            name,
+            cl,
             Kind::LineMarkers,
-            pts(&dr, 1.0),
+            pts(|r| r.summary.mean_rot_rad, 1.0),
         ));
+    }
+    if let (Some(s), Some((_, its))) = (levels, runs.first()) {
+        let last = its.last().map_or(1, |r| r.iteration.max(1)) as f64;
+        for (model, label, cl) in LEVELS.iter().take(2) {
+            if let Some(d) = s.get("calibration", model) {
+                for (c, v) in [(&mut cp, d.mean_pos_m * 1e3), (&mut cr, d.mean_rot_rad)] {
+                    c.series
+                        .push(Series::new(*label, *cl, Kind::Dashed, vec![(0.0, v), (last, v)]));
+                }
+            }
+        }
     }
     // Point and marker kinds measure no orientation: ΔR is not there to plot.
     let has_rot = cr
@@ -258,6 +467,7 @@ fn fig6(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         };
         let g: Vec<f64> = i64s(&d, "generation")?.iter().map(|x| *x as f64).collect();
         let mut c = Chart::new(format!("{run}: {label}"), "generation", "index value");
+        c.x_integer = true;
         for (k, (col, name)) in [("best", "best"), ("mean", "mean"), ("worst", "worst")]
             .iter()
             .enumerate()
@@ -405,34 +615,46 @@ fn coverage(pool: &DataFrame, sel: &DataFrame, run: &str) -> Result<String, Repo
     plot::xy(&c)
 }
 
-/// Residuals per pose, before and after, for the primary run; verification poses apart.
-fn residuals(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError> {
+/// Residuals per pose, before and after, for the primary run; verification poses apart. The
+/// frames-only model has no per-pose errors in the tables: its mean is a dashed level.
+fn residuals(
+    p: &mut Page,
+    f: &Folder,
+    primary: &str,
+    h: &BTreeMap<String, VerificationSummary>,
+) -> Result<(), ReportError> {
     let Some(e) = f.of_run("verification", primary) else {
         return Ok(());
     };
     let d = read(&e.path)?;
     let (ids, set) = (i64s(&d, "pose_id")?, strs(&d, "set")?);
     let (nom, cal) = (f64s(&d, "nominal_err_pos_m")?, f64s(&d, "calibrated_err_pos_m")?);
+    let summary = h.get(primary);
     p.h2(
         "residuals",
         &format!("Position residuals per pose, before and after calibration ({primary})"),
     );
-    p.note("|P_a − P| per pose for the nominal (before) and calibrated (after) model; the verification poses were not used by the calibration.");
+    p.note(
+        "|P_a − P| per pose for the nominal model (before: the model as given) and the calibrated one (after); \
+         the held-out (verification) poses were not used by the calibration. \
+         Dashed: the frames-only model's mean over the set (the verification table has no per-pose errors of it).",
+    );
     let mut svgs = Vec::new();
     for (m, v, cl) in [
-        ("before (nominal)", &nom, NOMINAL),
-        ("after (calibrated)", &cal, CALIBRATED),
+        ("before: nominal (as given)", &nom, NOMINAL),
+        ("after: calibrated", &cal, CALIBRATED),
     ] {
-        svgs.push(histogram(&format!("histogram {m}"), &set, v, cl)?);
+        svgs.push(histogram(&format!("histogram, {m}"), &set, v, cl)?);
     }
     for s in ["calibration", "verification"] {
         let k: Vec<usize> = (0..ids.len()).filter(|&k| set[k] == s).collect();
         let mut c = Chart::new(
-            format!("{s} poses ({})", k.len()),
+            format!("{} poses ({})", set_label(s), k.len()),
             "pose (in pose_id order)",
             "error (mm)",
         );
         c.log_y = true;
+        c.x_integer = true;
         c.size = (560, 300);
         let mut order = k.clone();
         order.sort_by_key(|&k| ids[k]);
@@ -443,10 +665,29 @@ fn residuals(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError>
                 .map(|(j, &k)| (j as f64 + dx, v[k] * 1e3))
                 .collect::<Vec<_>>()
         };
-        c.series
-            .push(Series::new("before", NOMINAL, Kind::Bars(0.4), pts(&nom, -0.2)));
-        c.series
-            .push(Series::new("after", CALIBRATED, Kind::Bars(0.4), pts(&cal, 0.2)));
+        c.series.push(Series::new(
+            "nominal (as given)",
+            NOMINAL,
+            Kind::Bars(0.4),
+            pts(&nom, -0.2),
+        ));
+        c.series.push(Series::new(
+            "calibrated",
+            CALIBRATED,
+            Kind::Bars(0.4),
+            pts(&cal, 0.2),
+        ));
+        if let Some(fo) = summary.and_then(|x| x.get(s, "frames_only"))
+            && !order.is_empty()
+        {
+            let v = fo.mean_pos_m * 1e3;
+            c.series.push(Series::new(
+                "frames only (mean)",
+                FRAMES_ONLY,
+                Kind::Dashed,
+                vec![(-0.4, v), (order.len() as f64 - 0.6, v)],
+            ));
+        }
         svgs.push(plot::xy(&c)?);
     }
     p.figures(svgs);
@@ -463,6 +704,7 @@ fn histogram(title: &str, set: &[String], v: &[f64], cl: plot::RGBColor) -> Resu
     let w = ((hi - lo) / bins as f64).max(1e-12);
     let mut c = Chart::new(title, "position error (mm)", "poses");
     c.y_zero = true;
+    c.y_integer = true;
     for (j, s) in ["calibration", "verification"].iter().enumerate() {
         let mut counts = vec![0usize; bins];
         for (x, t) in mm.iter().zip(set) {
@@ -573,6 +815,7 @@ fn quarantine(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     }
     let mut c = Chart::new("quarantined rows by reason", "", "rows (log)");
     c.log_y = true;
+    c.y_integer = true;
     c.x_names = by_reason.keys().map(|s| s.to_string()).collect();
     for (k, n) in by_reason.values().enumerate() {
         c.series.push(Series::new(
