@@ -327,9 +327,10 @@ pub fn tick_label(v: f64) -> String {
     }
 }
 
-/// The approximate width in pixels of `s` in a sans-serif font of `px` pixels.
-fn text_width(s: &str, px: f64) -> i32 {
-    (s.chars().count() as f64 * px * 0.6).ceil() as i32
+/// The approximate width in pixels of `s` in a sans-serif font of plotters size `size`
+/// (which the SVG backend writes as `size / 1.24` px).
+fn text_width(s: &str, size: f64) -> i32 {
+    (s.chars().count() as f64 * size / 1.24 * 0.58).ceil() as i32
 }
 
 /// Legend layout: the named series flowed into rows that fit `width` pixels; each entry is
@@ -338,7 +339,7 @@ fn legend_rows(c: &Chart, width: i32) -> Vec<Vec<(usize, i32)>> {
     let mut rows: Vec<Vec<(usize, i32)>> = Vec::new();
     let mut x = 0;
     for (k, s) in c.series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()) {
-        let w = LEGEND_SWATCH + 6 + text_width(&s.name, LEGEND_FONT) + 16;
+        let w = LEGEND_SWATCH + 6 + text_width(&s.name, LEGEND_FONT) + 18;
         if rows.is_empty() || (x + w > width && x > 0) {
             rows.push(Vec::new());
             x = 0;
@@ -349,7 +350,9 @@ fn legend_rows(c: &Chart, width: i32) -> Vec<Vec<(usize, i32)>> {
     rows
 }
 
-const LEGEND_FONT: f64 = 12.0;
+const LEGEND_FONT: f64 = 14.0;
+/// Tick labels and axis names.
+const LABEL_FONT: u32 = 13;
 const LEGEND_SWATCH: i32 = 16;
 const LEGEND_ROW: i32 = 17;
 /// Pixel widths of the label areas left of and below the plot.
@@ -481,6 +484,8 @@ fn render<Y: Ranged<ValueType = f64> + ValueFormatter<f64>>(
         .y_desc(&c.y_desc)
         .x_label_formatter(&xfmt)
         .y_label_formatter(&|v: &f64| tick_label(*v))
+        .label_style(("sans-serif", LABEL_FONT))
+        .axis_desc_style(("sans-serif", LABEL_FONT))
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(|e| err(&e))?;

@@ -86,6 +86,10 @@ fn no_better_than_frames(s: &VerificationSummary) -> Option<(f64, f64)> {
     (c.mean_pos_m >= fo.mean_pos_m).then_some((c.mean_pos_m, fo.mean_pos_m))
 }
 
+/// What a calibration that does not beat frames only at held-out poses means.
+const NOT_BETTER: &str = "the link corrections fitted the calibration poses (their noise, or errors the model cannot describe) and do not carry over. \
+     Frames only is the better model here; more calibration poses, or poses spread wider, may change that.";
+
 fn mm(x: f64) -> String {
     if x.is_finite() {
         format!("{:.4}", x * 1e3)
@@ -121,25 +125,37 @@ fn summary(
             i64s(&r, "n_poses")?[0]
         ));
     }
-    // The pipeline's own summary (stage summary): the three levels in one line per set.
-    if let Some(e) = f.named("run_summary") {
-        let rs = RunSummary::decode(&read(&e.path)?, &e.path)?;
-        for (set, ba) in [("calibration", rs.calibration), ("verification", rs.verification)] {
-            if let Some(ba) = ba {
-                lines.push(format!(
-                    "run summary, {} poses ({}): mean ΔP nominal {} mm → frames only {} → calibrated {} mm",
-                    set_label(set),
-                    ba.n_poses,
-                    mm(ba.before.mean_pos_m),
-                    ba.frames_only
-                        .map_or("—".to_string(), |d| format!("{} mm", mm(d.mean_pos_m))),
-                    mm(ba.after.mean_pos_m),
-                ));
-            }
-        }
-    }
     for l in lines {
         p.note(&l);
+    }
+    // The pipeline's own summary (stage summary): the three levels on the held-out poses,
+    // and whether the full calibration beats frames only there.
+    let mut said: Option<(f64, f64)> = None;
+    if let Some(e) = f.named("run_summary") {
+        let rs = RunSummary::decode(&read(&e.path)?, &e.path)?;
+        if let Some(v) = rs.verification {
+            let line = format!(
+                "On the {} held-out (verification) poses, mean ΔP: nominal {} mm, frames only {}, calibrated {} mm",
+                v.n_poses,
+                mm(v.before.mean_pos_m),
+                v.frames_only
+                    .map_or("—".to_string(), |d| format!("{} mm", mm(d.mean_pos_m))),
+                mm(v.after.mean_pos_m),
+            );
+            match v.frames_only {
+                Some(fo) if v.after.mean_pos_m >= fo.mean_pos_m => {
+                    said = Some((v.after.mean_pos_m, fo.mean_pos_m));
+                    p.warn(&format!(
+                        "{line}: the full calibration does not beat frames only at poses it did not see; {NOT_BETTER}"
+                    ));
+                }
+                Some(fo) => p.note(&format!(
+                    "{line}: the full calibration is {:.1}× better than frames only at poses it did not see.",
+                    fo.mean_pos_m / v.after.mean_pos_m
+                )),
+                None => p.note(&format!("{line}.")),
+            }
+        }
     }
     let mut rows = Vec::new();
     for (run, s) in h {
@@ -220,11 +236,11 @@ fn summary(
          the share of the set's errors within 2σ_P says how honest that error bar is (— without calibrate's parameter_covariance).",
     );
     for (run, s) in h {
-        if let Some((c, fo)) = no_better_than_frames(s) {
+        if let Some((c, fo)) = no_better_than_frames(s)
+            && said != Some((c, fo))
+        {
             p.warn(&format!(
-                "{run}: on the held-out poses the full calibration ({} mm) does not beat frames only ({} mm): \
-                 the link corrections fitted the calibration poses but do not carry over to poses the calibration did not see. \
-                 Frames only is the better model here; more calibration poses, or poses spread wider, may change that.",
+                "{run}: on the held-out poses the full calibration ({} mm) does not beat frames only ({} mm); {NOT_BETTER}",
                 mm(c),
                 mm(fo)
             ));
