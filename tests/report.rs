@@ -7,7 +7,8 @@
 mod common;
 #[path = "common/screen.rs"]
 mod screen;
-use common::{poecal, root, s, summary_dp, tmp};
+use common::{poecal, root, s, tmp};
+use poecal::table::codec::VerificationSummary;
 use screen::Image;
 use std::path::Path;
 
@@ -122,18 +123,115 @@ fn default_run_writes_a_report_with_its_figures() {
             "quarantine",
         ],
     );
-    // Fig. 4 ×2, Fig. 6, joint coverage, 2 histograms, 2 per-pose charts, 2 parameter
-    // charts, quarantine (no "index vs random sets": the default strategy, exchange, has no
-    // random generation 0 to compare with; the paper run's GA has).
-    assert_eq!(n, 11, "figures of the default report");
+    // The three-level chart, Fig. 4 ×2, Fig. 6, joint coverage, 2 histograms, 2 per-pose
+    // charts, 2 parameter charts, quarantine (no "index vs random sets": the default
+    // strategy, exchange, has no random generation 0 to compare with; the paper run's GA has).
+    assert_eq!(n, 12, "figures of the default report");
     assert!(html.contains("G-optimality") && html.contains("tracker_status"));
-    // The summary's numbers are the verification summary's.
-    let cal = summary_dp(&out, "verification", "calibrated");
-    assert!(
-        html.contains(&format!("{:.4}", cal * 1e3)),
-        "calibrated verification ΔP in the summary"
+    check_levels(&out, &html);
+    check_iteration_axes(&html);
+    check_in_browser(&path, n, "default", 4200);
+}
+
+/// The summary shows the three models' numbers (the verification summary's, through its
+/// codec), says what iteration 0 of Fig. 4 is, how the solver stopped, and whether the full
+/// calibration beats frames only on the held-out poses.
+fn check_levels(out: &Path, html: &str) {
+    let path = out.join("verification_summary.parquet");
+    let df = poecal::table::read_table(&path).unwrap();
+    let vs = VerificationSummary::decode(&df, &path).unwrap();
+    for set in ["calibration", "verification"] {
+        for model in ["nominal", "frames_only", "calibrated"] {
+            let d = vs.get(set, model).unwrap_or_else(|| panic!("{set} {model}"));
+            assert!(
+                html.contains(&format!("<td>{:.4}</td>", d.mean_pos_m * 1e3)),
+                "{set} ΔP {model} in the summary table"
+            );
+        }
+    }
+    let summary = html.split("<h2 id=\"summary\"").nth(1).unwrap();
+    let summary = summary.split("<h2 ").next().unwrap();
+    assert!(summary.contains("<th>ΔP frames only (mm)</th>"));
+    let (cal, fo) = (
+        vs.get("verification", "calibrated").unwrap().mean_pos_m,
+        vs.get("verification", "frames_only").unwrap().mean_pos_m,
     );
-    check_in_browser(&path, n, "default", 3400);
+    if cal >= fo {
+        assert!(
+            summary.contains("class=\"note warn\"") && summary.contains("does not beat frames only"),
+            "a calibration no better than frames only on the held-out poses is flagged"
+        );
+    } else {
+        assert!(summary.contains("better than frames only") && !summary.contains("does not beat"));
+    }
+    let fig4 = html.split("<h2 id=\"fig4\"").nth(1).unwrap();
+    assert!(
+        fig4.contains("iteration 0 (") && fig4.contains("registered in closed form"),
+        "Fig. 4 says what iteration 0 is"
+    );
+    assert!(
+        fig4.contains("converged (") || fig4.contains("class=\"note warn\""),
+        "Fig. 4 says how the solver stopped"
+    );
+}
+
+/// The tick labels of an SVG: (text-anchor, label) of each `<text>` that is a number.
+fn tick_labels(svg: &str) -> Vec<(String, f64)> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            let anchor = t.split("text-anchor=\"").nth(1)?.split('"').next()?.to_string();
+            let label = t.split_once('>')?.1.split("</text>").next()?.trim();
+            Some((anchor, label.parse::<f64>().ok()?))
+        })
+        .collect()
+}
+
+/// Fig. 4's charts: labelled y ticks (at least three, whatever the range) and whole-number
+/// iterations only on the x axis.
+fn check_iteration_axes(html: &str) {
+    let fig4 = html.split("<h2 id=\"fig4\"").nth(1).unwrap();
+    let fig4 = fig4.split("<h2 ").next().unwrap();
+    let charts: Vec<&str> = fig4.split("<figure class=\"plot\"").skip(1).collect();
+    assert!(!charts.is_empty());
+    for svg in charts {
+        let labels = tick_labels(svg);
+        let y = labels.iter().filter(|l| l.0 == "end").count();
+        assert!(y >= 3, "Fig. 4: {y} labelled y ticks: {labels:?}");
+        let x: Vec<f64> = labels.iter().filter(|l| l.0 == "middle").map(|l| l.1).collect();
+        assert!(x.len() >= 2, "Fig. 4: x ticks {labels:?}");
+        assert!(
+            x.iter().all(|v| v.fract() == 0.0),
+            "Fig. 4: an iteration tick is not a whole number: {x:?}"
+        );
+    }
+}
+
+#[test]
+fn lab_set_report_labels_its_axes_and_shows_the_three_levels() {
+    // A lab's 23 poses, residuals of a real arm (0.5–3 mm): Fig. 4 stays within one decade.
+    let out = tmp("report-lab");
+    let (ok, _, e) = poecal(&[
+        "run",
+        "pipelines/ur10.toml",
+        "--session",
+        "datasets/arm6-lab/session.toml",
+        "--out",
+        s(&out),
+        "-q",
+        "--rerun",
+        "off",
+    ]);
+    assert!(ok, "{e}");
+    let path = out.join("report.html");
+    let html = std::fs::read_to_string(&path).unwrap();
+    let n = check_html(
+        &html,
+        &["summary", "fig4", "selection", "residuals", "parameters"],
+    );
+    check_levels(&out, &html);
+    check_iteration_axes(&html);
+    check_in_browser(&path, n, "lab", 4200);
 }
 
 #[test]

@@ -330,24 +330,29 @@ pub fn tick_label(v: f64) -> String {
 /// The approximate width in pixels of `s` in a sans-serif font of plotters size `size`
 /// (which the SVG backend writes as `size / 1.24` px).
 fn text_width(s: &str, size: f64) -> i32 {
-    (s.chars().count() as f64 * size / 1.24 * 0.58).ceil() as i32
+    (s.chars().count() as f64 * size / 1.24 * 0.54).ceil() as i32
 }
 
-/// Legend layout: the named series flowed into rows that fit `width` pixels; each entry is
-/// (series index, x offset of the entry in its row).
+/// Legend layout: the named series flowed into rows that fit `width` pixels, each row
+/// centred; each entry is (series index, x offset of the entry).
 fn legend_rows(c: &Chart, width: i32) -> Vec<Vec<(usize, i32)>> {
-    let mut rows: Vec<Vec<(usize, i32)>> = Vec::new();
-    let mut x = 0;
+    let mut rows: Vec<(Vec<(usize, i32)>, i32)> = Vec::new();
     for (k, s) in c.series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()) {
-        let w = LEGEND_SWATCH + 6 + text_width(&s.name, LEGEND_FONT) + 18;
-        if rows.is_empty() || (x + w > width && x > 0) {
-            rows.push(Vec::new());
-            x = 0;
+        let w = LEGEND_SWATCH + 5 + text_width(&s.name, LEGEND_FONT) + 16;
+        match rows.last_mut() {
+            Some((row, x)) if *x + w <= width => {
+                row.push((k, *x));
+                *x += w;
+            }
+            _ => rows.push((vec![(k, 0)], w)),
         }
-        rows.last_mut().unwrap().push((k, x));
-        x += w;
     }
-    rows
+    rows.into_iter()
+        .map(|(row, used)| {
+            let shift = ((width - used) / 2).max(0);
+            row.into_iter().map(|(k, x)| (k, x + shift)).collect()
+        })
+        .collect()
 }
 
 const LEGEND_FONT: f64 = 14.0;
@@ -436,7 +441,7 @@ fn render<Y: Ranged<ValueType = f64> + ValueFormatter<f64>>(
     pts: &dyn Fn(&Series) -> Vec<(f64, f64)>,
 ) -> Result<(), ReportError> {
     let err = |e: &dyn std::fmt::Display| chart_err(&c.title, e);
-    let legend = legend_rows(c, c.size.0 as i32 - Y_LABELS - 2 * MARGIN);
+    let legend = legend_rows(c, c.size.0 as i32 - 2 * MARGIN);
     let legend_h = if legend.is_empty() {
         0
     } else {
@@ -453,7 +458,7 @@ fn render<Y: Ranged<ValueType = f64> + ValueFormatter<f64>>(
     for (r, row) in legend.iter().enumerate() {
         let y = r as i32 * LEGEND_ROW + 2;
         for &(k, x) in row {
-            legend_entry(&key, &c.series[k], (Y_LABELS + x, y)).map_err(|e| err(&e))?;
+            legend_entry(&key, &c.series[k], (x, y)).map_err(|e| err(&e))?;
         }
     }
     let mut ch = ChartBuilder::on(&plot_area)
@@ -823,7 +828,7 @@ mod tests {
                 vec![(0.0, 1.0), (1.0, 2.0)],
             ));
         }
-        assert!(legend_rows(&wide, 440 - Y_LABELS - 2 * MARGIN).len() >= 3);
+        assert!(legend_rows(&wide, 440 - 2 * MARGIN).len() >= 3);
         let h = |svg: &str| attr(svg, "height").unwrap();
         assert!(h(&xy(&wide).unwrap()) > h(&svg));
     }

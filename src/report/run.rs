@@ -315,6 +315,94 @@ fn rad(x: f64) -> String {
     }
 }
 
+/// How one calibration started and stopped (a `calibration_iterations` table beside its
+/// run's verification summary).
+struct Stop {
+    run: String,
+    /// Mean ΔP of iteration 0, of the last iteration (m).
+    it0: f64,
+    last: f64,
+    gradient: f64,
+    iterations: usize,
+    status: Option<Status>,
+    /// The summary's nominal and frames-only mean ΔP on the calibration poses (m).
+    nominal: Option<f64>,
+    frames: Option<f64>,
+}
+
+impl Stop {
+    fn of(run: &str, its: &[IterationRecord], s: Option<&VerificationSummary>) -> Stop {
+        let level = |m: &str| s.and_then(|s| s.get("calibration", m)).map(|d| d.mean_pos_m);
+        Stop {
+            run: run.to_string(),
+            it0: its.first().map_or(f64::NAN, |r| r.summary.mean_pos_m),
+            last: its.last().map_or(f64::NAN, |r| r.summary.mean_pos_m),
+            gradient: its.last().map_or(f64::NAN, |r| r.gradient),
+            iterations: its.last().map_or(0, |r| r.iteration),
+            status: its.last().and_then(|r| r.status),
+            nominal: level("nominal"),
+            frames: level("frames_only"),
+        }
+    }
+
+    /// Converged, or no status recorded (nothing to warn of).
+    fn converged(&self) -> bool {
+        self.status.is_none_or(|s| s.is_converged())
+    }
+
+    /// Whether calibrate registered frames before iterating: iteration 0 differs from the
+    /// model as given (None without a summary).
+    fn registered(&self) -> Option<bool> {
+        self.nominal.map(|n| (self.it0 - n).abs() > 1e-9 + 1e-6 * n.abs())
+    }
+
+    /// What iteration 0 is, with the numbers.
+    fn sentence(&self) -> String {
+        let (run, it0) = (&self.run, mm(self.it0));
+        match (self.registered(), self.nominal) {
+            (Some(true), Some(n)) => format!(
+                "{run}: iteration 0 ({it0} mm) is not the summary's nominal ({} mm): it is the model as given \
+                 with its base and tool frames registered in closed form before the first iteration{}.",
+                mm(n),
+                self.frames
+                    .map(|fo| format!(
+                        "; frames only ({} mm) fits the same two frames by least squares",
+                        mm(fo)
+                    ))
+                    .unwrap_or_default()
+            ),
+            (Some(false), _) => format!(
+                "{run}: iteration 0 ({it0} mm) is the model as given, the summary's nominal (calibrate registered no frames)."
+            ),
+            _ => format!("{run}: iteration 0 at {it0} mm."),
+        }
+    }
+
+    /// How the iteration stopped: a note when converged, the words of a warning otherwise.
+    fn stopped(&self) -> String {
+        let (run, n) = (&self.run, self.iterations);
+        let its = if n == 1 { "iteration" } else { "iterations" };
+        let last = mm(self.last);
+        match self.status {
+            Some(st) if st.is_converged() => {
+                format!("{run}: {} after {n} {its}; final ΔP {last} mm.", st.describe())
+            }
+            Some(st) => format!(
+                "{run}: {} after {n} {its} (final ΔP {last} mm, scaled gradient {}): the calibration did not converge, \
+                 its parameters are not a minimum of the cost. {}",
+                st.describe(),
+                num(self.gradient),
+                if st == Status::IterationCap {
+                    "Raise calibrate's max_iterations, or look at the conditioning of the pose set."
+                } else {
+                    "The model or the data may be wrong (a gross error, the wrong measurement kind)."
+                }
+            ),
+            None => format!("{run}: {n} {its}; the table records no stopping status."),
+        }
+    }
+}
+
 /// Fig. 4: ΔP and ΔR per iteration, every headline calibration, with how each stopped.
 fn fig4(p: &mut Page, f: &Folder, h: &BTreeMap<String, VerificationSummary>) -> Result<(), ReportError> {
     let runs: Vec<(String, Vec<IterationRecord>)> = f
@@ -333,79 +421,66 @@ fn fig4(p: &mut Page, f: &Folder, h: &BTreeMap<String, VerificationSummary>) -> 
     // With one run, its nominal and frames-only levels on the same poses go on the chart.
     let single = (runs.len() == 1).then(|| &runs[0].0);
     let levels = single.and_then(|r| h.get(r));
-    let mut start = Vec::new();
-    for (run, its) in &runs {
-        let (Some(first), Some(s)) = (its.first(), h.get(run)) else {
-            continue;
-        };
-        if let Some(nom) = s.get("calibration", "nominal") {
-            let same =
-                (first.summary.mean_pos_m - nom.mean_pos_m).abs() <= 1e-9 + 1e-6 * nom.mean_pos_m.abs();
-            start.push(if same {
-                format!(
-                    "{run}: iteration 0 ({} mm) is the model as given, the summary's nominal (calibrate registered no frames).",
-                    mm(first.summary.mean_pos_m)
-                )
-            } else {
-                format!(
-                    "{run}: iteration 0 ({} mm) is not the summary's nominal ({} mm): it is calibrate's starting model, \
-                     the model as given with its base and tool frames registered in closed form before the first iteration; \
-                     the nominal is the model as given, no frame fitted{}.",
-                    mm(first.summary.mean_pos_m),
-                    mm(nom.mean_pos_m),
-                    s.get("calibration", "frames_only")
-                        .map(|fo| format!(
-                            "; frames only ({} mm) fits the same two frames by least squares",
-                            mm(fo.mean_pos_m)
-                        ))
-                        .unwrap_or_default()
-                )
-            });
-        }
-    }
     let dashed = if levels.is_some() {
         " Dashed: the nominal and frames-only levels on the same poses (the summary's numbers)."
     } else {
         ""
     };
     p.note(&format!(
-        "Mean deviations on the calibration poses (eqs. 10–11) after each iteration, log scale.{dashed}{}",
-        if start.is_empty() {
-            " Iteration 0 is calibrate's starting model: the model as given after calibrate's closed-form registration \
-             of the base and tool frames (the measurement frame), not the model as given."
-        } else {
-            ""
-        }
+        "Mean deviations on the calibration poses (eqs. 10–11) after each iteration, log scale.{dashed} \
+         Iteration 0 is calibrate's starting model: the model as given after calibrate's closed-form registration \
+         of its base and tool frames (the measurement frame; none with register = false), so it need not be the summary's nominal, \
+         the model as given with no frame fitted."
     ));
-    for l in start {
-        p.note(&l);
+    let rows: Vec<Stop> = runs
+        .iter()
+        .map(|(run, its)| Stop::of(run, its, h.get(run)))
+        .collect();
+    if let [r] = rows.as_slice() {
+        p.note(&r.sentence());
+        if r.converged() {
+            p.note(&r.stopped());
+        }
+    } else {
+        p.table(
+            &[
+                "run",
+                "iteration 0: ΔP (mm)",
+                "the summary's nominal (mm)",
+                "frames only (mm)",
+                "iteration 0 is",
+                "iterations",
+                "stopped",
+                "final ΔP (mm)",
+            ],
+            &rows
+                .iter()
+                .map(|r| {
+                    (
+                        !r.converged(),
+                        vec![
+                            r.run.clone(),
+                            mm(r.it0),
+                            r.nominal.map_or("—".into(), mm),
+                            r.frames.map_or("—".into(), mm),
+                            match r.registered() {
+                                Some(true) => "frames registered in closed form".into(),
+                                Some(false) => "the model as given".into(),
+                                None => "—".into(),
+                            },
+                            r.iterations.to_string(),
+                            r.status.map_or("not recorded".into(), |s| s.describe()),
+                            mm(r.last),
+                        ],
+                    )
+                })
+                .collect::<Vec<_>>(),
+            1,
+        );
     }
-    for (run, its) in &runs {
-        let n = its.last().map_or(0, |r| r.iteration);
-        let end = its.last().map(|r| (r.summary.mean_pos_m, r.gradient));
-        let final_dp = end
-            .map(|e| format!("; final ΔP {} mm", mm(e.0)))
-            .unwrap_or_default();
-        match its.last().and_then(|r| r.status) {
-            Some(st) if st.is_converged() => p.note(&format!(
-                "{run}: {} after {n} iteration{}{final_dp}.",
-                st.describe(),
-                if n == 1 { "" } else { "s" }
-            )),
-            Some(st) => p.warn(&format!(
-                "{run}: {} after {n} iterations{final_dp}, scaled gradient {}: the calibration did not converge, \
-                 its parameters are not a minimum of the cost. {}",
-                st.describe(),
-                end.map_or("—".to_string(), |e| num(e.1)),
-                if st == Status::IterationCap {
-                    "Raise calibrate's max_iterations, or look at the conditioning of the pose set."
-                } else {
-                    "The model or the data may be wrong (a gross error, the wrong measurement kind)."
-                }
-            )),
-            None => p.note(&format!(
-                "{run}: {n} iterations; the table records no stopping status."
-            )),
+    for r in &rows {
+        if !r.converged() {
+            p.warn(&r.stopped());
         }
     }
     let mut cp = Chart::new("ΔP per iteration", "iteration", "ΔP (mm)");
@@ -484,24 +559,32 @@ fn fig6(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
         let g: Vec<f64> = i64s(&d, "generation")?.iter().map(|x| *x as f64).collect();
         let mut c = Chart::new(format!("{run}: {label}"), "generation", "index value");
         c.x_integer = true;
-        for (k, (col, name)) in [("best", "best"), ("mean", "mean"), ("worst", "worst")]
-            .iter()
-            .enumerate()
-        {
-            let v = f64s(&d, col)?;
-            let cl = if k == 2 { GREY } else { color(k) };
+        let cols = [f64s(&d, "best")?, f64s(&d, "mean")?, f64s(&d, "worst")?];
+        // One set per step (exchange, DETMAX, greedy): best, mean and worst are the same
+        // line; drawn once, in colour, rather than three lines under the grey one.
+        if cols[1..].iter().all(|v| v == &cols[0]) {
             c.series.push(Series::new(
-                *name,
-                cl,
-                Kind::Line,
-                g.iter().copied().zip(v).collect(),
+                "index value (one set per step)",
+                color(0),
+                Kind::LineMarkers,
+                g.iter().copied().zip(cols[0].iter().copied()).collect(),
             ));
+        } else {
+            for (k, (v, name)) in cols.iter().zip(["best", "mean", "worst"]).enumerate() {
+                let cl = if k == 2 { GREY } else { color(k) };
+                c.series.push(Series::new(
+                    name,
+                    cl,
+                    Kind::Line,
+                    g.iter().copied().zip(v.iter().copied()).collect(),
+                ));
+            }
         }
         svgs.push(plot::xy(&c)?);
     }
     if !svgs.is_empty() {
         p.h2("fig6", "Pose selection: search history (Fig. 6 for the GA)");
-        p.note("Index value per generation (GA: the population's best, mean and worst set) or per improving step (exchange, DETMAX, greedy: one set, so the three lines coincide); larger is better.");
+        p.note("Index value per generation (GA: the population's best, mean and worst set) or per improving step (exchange, DETMAX, greedy: one set, one line); larger is better.");
         p.figures(svgs);
     }
     Ok(())
