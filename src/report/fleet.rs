@@ -249,6 +249,7 @@ fn quarantine(p: &mut Page, out: &Path) -> Result<(), ReportError> {
         .collect();
     let mut c = Chart::new("quarantined rows by reason", "", "rows (log)");
     c.log_y = true;
+    c.y_integer = true;
     c.x_names = reasons.clone();
     c.size = (560, 300);
     let w = 0.8 / robots.len() as f64;

@@ -428,8 +428,8 @@ fn fig4(p: &mut Page, f: &Folder, h: &BTreeMap<String, VerificationSummary>) -> 
     };
     p.note(&format!(
         "Mean deviations on the calibration poses (eqs. 10–11) after each iteration, log scale.{dashed} \
-         Iteration 0 is calibrate's starting model: the model as given after calibrate's closed-form registration \
-         of its base and tool frames (the measurement frame; none with register = false), so it need not be the summary's nominal, \
+         Iteration 0 is calibrate's starting model: the model as given with its base and tool frames (the measurement frame) \
+         registered in closed form (none with register = false), so it need not be the summary's nominal, \
          the model as given with no frame fitted."
     ));
     let rows: Vec<Stop> = runs
