@@ -927,3 +927,109 @@ fn quarantine(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     p.figures(vec![plot::xy(&c)?]);
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identification::DeviationSummary;
+    use crate::schema;
+    use crate::table::codec::{ErrorBar, encode_iterations};
+    use crate::table::write_table;
+
+    fn dev(n: usize, mm: f64, rad: f64) -> DeviationSummary {
+        DeviationSummary {
+            n_poses: n,
+            mean_pos_m: mm * 1e-3,
+            rms_pos_m: mm * 1e-3,
+            max_pos_m: mm * 2e-3,
+            mean_rot_rad: rad,
+            rms_rot_rad: rad,
+            max_rot_rad: rad,
+        }
+    }
+
+    fn iteration(k: usize, mm: f64, status: Option<Status>) -> IterationRecord {
+        IterationRecord {
+            iteration: k,
+            summary: dev(12, mm, 1e-3),
+            step_norm: 0.0,
+            condition_number: 0.0,
+            cost: 1.0,
+            gradient: 0.3,
+            damping: 0.0,
+            status,
+        }
+    }
+
+    /// A folder of a real-like run whose full calibration loses to frames only on the
+    /// held-out poses and whose solver hit the iteration cap: the page says both, in
+    /// warnings, and labels the three levels.
+    #[test]
+    fn a_calibration_no_better_than_frames_only_and_a_capped_solver_are_flagged() {
+        let dir = std::env::temp_dir().join(format!("poecal-report-run-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut rows = Vec::new();
+        for (set, n, [nom, fo, cal]) in [
+            ("calibration", 12, [3.4, 1.3, 0.6]),
+            ("verification", 11, [3.3, 1.1, 1.4]),
+        ] {
+            for (model, mm) in [("nominal", nom), ("frames_only", fo), ("calibrated", cal)] {
+                rows.push((
+                    set.to_string(),
+                    model.to_string(),
+                    dev(n, mm, 2e-3),
+                    ErrorBar::NONE,
+                ));
+            }
+        }
+        let mut vs = VerificationSummary { rows }.encode().unwrap();
+        let vs_path = dir.join("verification_summary.parquet");
+        write_table(&mut vs, &vs_path, schema::get("verification_summary").unwrap(), 0).unwrap();
+        let its: Vec<IterationRecord> = [1.2, 0.8, 0.7, 0.65]
+            .iter()
+            .enumerate()
+            .map(|(k, mm)| iteration(k, *mm, (k == 3).then_some(Status::IterationCap)))
+            .collect();
+        let mut it = encode_iterations(&its).unwrap();
+        let it_path = dir.join("calibration_iterations.parquet");
+        write_table(
+            &mut it,
+            &it_path,
+            schema::get("calibration_iterations").unwrap(),
+            0,
+        )
+        .unwrap();
+        let html = page(&Folder::open(&dir).unwrap()).unwrap();
+        std::fs::remove_dir_all(&dir).ok();
+
+        let summary = html.split("id=\"fig4\"").next().unwrap();
+        assert!(
+            summary.contains("<tr class=\"bad\"><td class=\"l\">main</td>")
+                && summary.contains("<td class=\"l\">held-out (verification)</td>"),
+            "the held-out row is flagged"
+        );
+        assert!(
+            summary.contains("does not beat frames only (1.1000 mm)")
+                && summary.contains("full calibration (1.4000 mm)"),
+            "{summary}"
+        );
+        assert_eq!(summary.matches("class=\"note warn\"").count(), 1, "one warning");
+        for level in ["nominal (as given)", "frames only", "calibrated"] {
+            assert!(
+                summary.contains(&format!(">\n{level}\n<")),
+                "levels chart legend: {level}"
+            );
+        }
+        let fig4 = html.split("id=\"fig4\"").nth(1).unwrap();
+        assert!(
+            fig4.contains("class=\"note warn\"")
+                && fig4.contains("main: iteration cap reached after 3 iterations")
+                && fig4.contains("did not converge"),
+            "{fig4}"
+        );
+        assert!(
+            fig4.contains("iteration 0 (1.2000 mm) is not the summary's nominal (3.4000 mm)"),
+            "{fig4}"
+        );
+    }
+}
