@@ -228,9 +228,11 @@ fn bad_point_tables_are_clear_errors() {
         e.contains("column 'frame'") && e.contains("never registered"),
         "{e}"
     );
-    // A point session through the 6D default pipeline: told to use a point pipeline.
+    // A point session through the 6D default pipeline named as a file: told to use a point
+    // pipeline. (`poecal run --session` alone takes the bundled points pipeline: below.)
     let (ok, _, e) = poecal(&[
         "run",
+        "pipelines/default.toml",
         "--session",
         "datasets/pa10-sim-smr1/session.toml",
         "--out",
@@ -241,6 +243,20 @@ fn bad_point_tables_are_clear_errors() {
     ]);
     assert!(
         !ok && e.contains("column 'qw'") && e.contains("use measurement = point or markers"),
+        "{e}"
+    );
+    let (ok, o, e) = poecal(&[
+        "run",
+        "--session",
+        "datasets/pa10-sim-smr1/session.toml",
+        "--out",
+        s(&d.join("run-auto")),
+        "--rerun",
+        "off",
+    ]);
+    assert!(
+        ok && e.contains("the session measures one SMR per pose: running the bundled pipeline 'points'")
+            && o.contains("pipeline points:"),
         "{e}"
     );
 }
