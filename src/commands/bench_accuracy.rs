@@ -12,6 +12,9 @@
 //! - `cv`: k-fold cross-validation (`--cv-folds`, 10) over the 3 candidates × `--cv-lambdas`
 //!   (the stage's default λ ∈ {0, 3e-7, 1e-6, 3e-6}), then
 //!   the chosen setting refitted on all training poses;
+//! - `default`: what `poecal calibrate` does with no setting given
+//!   ([`poecal::measurement::cv::choose`] with its default choice: the three candidates at
+//!   λ = 2σ̂² from the data, 10 folds), refitted on all training poses;
 //!
 //! and the held-out RMS position error printed (mm, mean over sessions and training sets),
 //! with the fraction of held-out errors inside 2σ_P for the full fit and the CV choice.
@@ -19,7 +22,7 @@
 use crate::cli::BenchAccuracyArgs;
 use anyhow::{Context, Result, bail};
 use poecal::identification::{DeviationSummary, Measurement};
-use poecal::measurement::cv::{CvConfig, Rule, Setting, Start, cross_validate};
+use poecal::measurement::cv::{Choice, CvConfig, Rule, Setting, Start, choose, cross_validate};
 use poecal::measurement::prior::Candidate;
 use poecal::measurement::uncertainty::predicted_pos_std;
 use poecal::measurement::{CalibOptions, Data, Estimate, Measure, MeasurementKind, solve};
@@ -30,7 +33,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 
-const METHODS: [&str; 5] = ["full", "offsets_base_tool", "base_tool", "map", "cv"];
+const METHODS: [&str; 6] = ["full", "offsets_base_tool", "base_tool", "map", "cv", "default"];
 
 /// Simulates one session (level, seed) in `dir` and returns its registered poses.
 fn session_poses(
@@ -171,6 +174,16 @@ fn methods(
     };
     let cv = cross_validate(Start::Fixed(&start), &data, &meas, &base, &settings, cfg)?;
     let c = cv.chosen().setting;
+    // What `poecal calibrate` does with no setting given (λ from the data).
+    let choice = Choice {
+        seed,
+        ..Choice::default()
+    };
+    let chosen = choose(Start::Fixed(&start), &data, &start, &data, &meas, &base, &choice)?;
+    let default = {
+        let cal = solve(&start, &data, &meas, &chosen.options)?;
+        assess(&cal, chosen.options.candidate, train, test, &meas)
+    };
     Ok((
         vec![
             fit(Candidate::Full, 0.0)?,
@@ -178,6 +191,7 @@ fn methods(
             fit(Candidate::BaseTool, 0.0)?,
             fit(Candidate::Full, a.map_lambda)?,
             fit(c.candidate, c.lambda)?,
+            default,
         ],
         c,
     ))
@@ -218,8 +232,8 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
         a.seeds, a.sets, a.poses, a.cv_folds, a.cv_repeats, a.cv_rule, a.cv_lambdas
     );
     println!(
-        "  level       train  held-out | {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8} | cv/best cv/full | 2σ: full     cv | CV chose",
-        "full:trn", "full", "off+b+t", "base+t", "map", "cv"
+        "  level       train  held-out | {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | cv/best cv/full dflt/best | 2σ: full     cv | CV chose",
+        "full:trn", "full", "off+b+t", "base+t", "map", "cv", "default"
     );
     let mut verdict = Verdict::default();
     for level in ["low", "paper-like"] {
@@ -272,15 +286,17 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
             let runs = acc[0].runs as f64;
             let chose: Vec<String> = chose.iter().map(|(k, v)| format!("{k} ×{v}")).collect();
             println!(
-                "  {level:<11} {n:>5} {n_test:>9} | {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>+6.1}% {:>+6.1}% | {:>7.1} % {:>5.1} % | {}",
+                "  {level:<11} {n:>5} {n_test:>9} | {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>+6.1}% {:>+6.1}% {:>+8.1}% | {:>7.1} % {:>5.1} % | {}",
                 train_sum_m / runs * 1e3,
                 mm(0),
                 mm(1),
                 mm(2),
                 mm(3),
                 mm(4),
+                mm(5),
                 100.0 * vs_best,
                 100.0 * vs_full,
+                100.0 * (mm(5) / (0..4).map(mm).fold(f64::INFINITY, f64::min) - 1.0),
                 cover(0),
                 cover(4),
                 chose.join(", ")
