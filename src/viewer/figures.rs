@@ -42,7 +42,7 @@ impl Viewer {
             self.note(
                 &format!("log/calibration/{run}"),
                 &format!(
-                    "calibration {run}: ΔP {:.4} → {:.4} mm{} in {} iterations",
+                    "calibration {run}: ΔP {:.4} → {:.4} mm{} in {} iterations{}",
                     a.1 * 1e3,
                     b.1 * 1e3,
                     if a.2.is_nan() {
@@ -50,7 +50,12 @@ impl Viewer {
                     } else {
                         format!(", ΔR {:.6} → {:.6} rad", a.2, b.2)
                     },
-                    b.0
+                    b.0,
+                    // How the solver ended (the table's last row), through the codec.
+                    crate::table::codec::decode_iterations(df, std::path::Path::new(run))
+                        .ok()
+                        .and_then(|r| r.last().and_then(|x| x.status))
+                        .map_or(String::new(), |s| format!(", {}", s.describe()))
                 ),
             )?;
         }
