@@ -205,18 +205,22 @@ fn print_run_summary(s: &RunSummary) {
     }
 }
 
-/// The setting cross-validation chose: its candidate, λ and mean held-out ΔP over the folds.
+/// The setting cross-validation chose: its candidate, λ and mean held-out ΔP over every
+/// held-out pose of its folds.
 fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> Result<()> {
     let chosen = df.column("chosen")?.bool()?.clone();
     let cand = df.column("candidate")?.str()?.clone();
     let lambda = poecal::table::f64_column(df, "lambda", path)?;
     let test = poecal::table::f64_column(df, "test_mean_pos_err_m", path)?;
+    let n_test = poecal::table::i64_column(df, "n_test", path)?;
     let repeat = poecal::table::i64_column(df, "repeat", path)?;
     let rows: Vec<usize> = (0..df.height())
         .filter(|&i| chosen.get(i) == Some(true))
         .collect();
     if let Some(&i) = rows.first() {
-        let mean = rows.iter().map(|&k| test[k]).sum::<f64>() / rows.len() as f64;
+        // Pooled over every held-out pose, as calibrate's own summary line says it.
+        let poses: i64 = rows.iter().map(|&k| n_test[k]).sum();
+        let mean = rows.iter().map(|&k| test[k] * n_test[k] as f64).sum::<f64>() / poses.max(1) as f64;
         let repeats = rows.iter().map(|&k| repeat[k]).max().unwrap_or(1).max(1) as usize;
         let folds = if repeats > 1 {
             format!("{} folds × {repeats} repeats", rows.len() / repeats)
