@@ -24,11 +24,11 @@ use super::prior::{Candidate, Prior};
 use super::robust::{Loss, residual_norms};
 use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
 use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
-use crate::lie::Twist;
 use crate::model::Model;
+use estimates::parameter_estimates;
 use lm::{Damping, Status, Test};
 use nalgebra::{DMatrix, DVector, Vector3};
-use system::{PriorRows, augmented_system, cost, stacked_residual, stacked_system};
+use system::{PriorRows, augmented_system, cost, stacked_residual};
 
 /// Options of [`solve`] and [`calibrate`].
 #[derive(Clone, Debug, PartialEq)]
@@ -224,6 +224,24 @@ struct Linearised {
     c0: f64,
 }
 
+impl Linearised {
+    /// The (weighted, prior-augmented) system at `est`.
+    fn at(
+        est: &Estimate,
+        data: &Data,
+        meas: &Measure,
+        unk: &Unknowns,
+        w: Option<&[f64]>,
+        prior: Option<&PriorRows>,
+    ) -> Self {
+        let (a, b) = augmented_system(est, data, meas, unk, w, prior);
+        let (h, g) = (a.transpose() * &a, a.transpose() * &b);
+        let c0 = b.norm_squared();
+        let svd = a.clone().svd(true, true);
+        Linearised { svd, a, b, h, g, c0 }
+    }
+}
+
 /// One accepted step from `est` ([`lm`]): the next estimate, the step δ, its cost and the
 /// λ it was taken with (0: Gauss–Newton); None when no step lowers the cost.
 #[allow(clippy::too_many_arguments)]
@@ -334,15 +352,12 @@ pub fn solve(
         crate::progress::report("iteration", it as u64, opts.max_iterations as u64);
         let w = opts.loss.weights(&residual_norms(&est, data, meas));
         let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
-        let (a, b) = augmented_system(&est, data, meas, &unk, w.as_deref(), prior.as_ref());
-        let (h, g) = (a.transpose() * &a, a.transpose() * &b);
-        let c0 = b.norm_squared();
-        let gradient = lm::scaled_gradient(&h.diagonal(), &g, c0);
+        let lin = Linearised::at(&est, data, meas, &unk, w.as_deref(), prior.as_ref());
+        let (c0, gradient) = (lin.c0, lm::scaled_gradient(&lin.h.diagonal(), &lin.g, lin.c0));
         if let Some(last) = iterations.last_mut() {
             (last.cost, last.gradient) = (c0, gradient);
         }
-        let svd = a.clone().svd(true, true);
-        let (r, cond) = rank_and_condition(&svd.singular_values, opts.rank_tolerance);
+        let (r, cond) = rank_and_condition(&lin.svd.singular_values, opts.rank_tolerance);
         rank = r;
         check_rank(r, m, &est, data, meas)?;
         // tolerance = 0: every iteration the cap allows (the paper's Fig. 4 takes ten).
@@ -350,8 +365,7 @@ pub fn solve(
             status = Status::Converged { by: Test::Gradient };
             break;
         }
-        damping.observe(&h);
-        let lin = Linearised { svd, a, b, h, g, c0 };
+        damping.observe(&lin.h);
         let Some((next, step, c1, lambda)) = take_step(
             &est,
             data,
@@ -560,91 +574,7 @@ pub fn calibrate(
     solve(&Estimate::of(start), &Data::Poses(poses.to_vec()), &meas, opts)
 }
 
-/// Totals per parameter — log(T_start⁻¹ T_cal) of the frames, the offsets' changes — and
-/// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
-/// calibrated estimate, and the covariance σ̂² (JᵀJ)⁻¹ with σ̂². With a prior, J is the augmented [J; diag(w)] (the MAP estimate's
-/// covariance σ̂² (JᵀJ + λ diag(1/σ²))⁻¹) and σ̂² counts the measurement rows only.
-#[allow(clippy::too_many_arguments)]
-fn parameter_estimates(
-    start: &Estimate,
-    cal: &Estimate,
-    data: &Data,
-    meas: &Measure,
-    unk: &Unknowns,
-    prior: Option<&PriorRows>,
-    w: Option<&[f64]>,
-    lambda: f64,
-) -> (Vec<ParameterEstimate>, DMatrix<f64>, f64) {
-    let (a, b) = stacked_system(cal, data, meas, unk, w);
-    let m = unk.len();
-    let n_meas = a.nrows();
-    let dof = n_meas.saturating_sub(m);
-    let (a, b) = match prior {
-        Some(p) => p.augment(a, b),
-        None => (a, b),
-    };
-    let svd = a.clone().svd(true, true);
-    let residual_sq = match svd.solve(&b, 0.0) {
-        Ok(d) => (&b - &a * d).rows(0, n_meas).norm_squared(),
-        Err(_) => f64::NAN,
-    };
-    let sigma2 = if dof > 0 {
-        residual_sq / dof as f64
-    } else {
-        f64::NAN
-    };
-    // (JᵀJ)⁻¹ = V Σ⁻² Vᵀ
-    let var_diag: Vec<f64> = match &svd.v_t {
-        Some(vt) => (0..m)
-            .map(|k| {
-                (0..svd.singular_values.len())
-                    .map(|i| {
-                        let s = svd.singular_values[i];
-                        if s > 0.0 {
-                            (vt[(i, k)] / s).powi(2)
-                        } else {
-                            f64::INFINITY
-                        }
-                    })
-                    .sum()
-            })
-            .collect(),
-        None => vec![f64::NAN; m],
-    };
-    let covariance = super::uncertainty::block_covariance(&a, &b, n_meas, meas, lambda);
-    let totals: Vec<Twist> = start
-        .model
-        .frames
-        .iter()
-        .zip(&cal.model.frames)
-        .map(|(s, c)| (s.inverse() * *c).log())
-        .collect();
-    let marker_ids: Vec<i64> = match data {
-        Data::Points(p) => p.markers.clone(),
-        Data::Poses(_) => Vec::new(),
-    };
-    let tool = start.model.n_joints();
-    let parameters = (0..m)
-        .map(|k| {
-            let (frame, component, value) = if k < unk.frames.len() {
-                let (f, c) = unk.frames.columns[k];
-                (f, c, totals[f][c])
-            } else {
-                let (j, axis) = ((k - unk.frames.len()) / 3, (k - unk.frames.len()) % 3);
-                (tool, 6 + axis, cal.offsets[j][axis] - start.offsets[j][axis])
-            };
-            ParameterEstimate {
-                name: unk.column_name(&start.model, &marker_ids, k),
-                frame,
-                component,
-                value,
-                std: (sigma2 * var_diag[k]).sqrt(),
-            }
-        })
-        .collect();
-    (parameters, covariance, sigma2)
-}
-
+mod estimates;
 pub mod lm;
 mod system;
 

@@ -133,6 +133,26 @@ pub(super) fn fig4(
          registered in closed form (none with register = false), so it need not be the summary's nominal, \
          the model as given with no frame fitted."
     ));
+    stops(p, &runs, h);
+    let (cp, cr) = charts(&runs, single, levels);
+    // Point and marker kinds measure no orientation: ΔR is not there to plot.
+    let has_rot = cr
+        .series
+        .iter()
+        .any(|s| s.points.iter().any(|q| q.1.is_finite() && q.1 > 0.0));
+    let mut figs = vec![plot::xy(&cp)?];
+    if has_rot {
+        figs.push(plot::xy(&cr)?);
+    } else {
+        p.note("No orientation was measured (a point or marker kind): ΔR is not shown.");
+    }
+    p.figures(figs);
+    Ok(())
+}
+
+/// How each run started and stopped: a sentence for one run, a table for several; a
+/// warning for every run that did not converge.
+fn stops(p: &mut Page, runs: &[(String, Vec<IterationRecord>)], h: &BTreeMap<String, VerificationSummary>) {
     let rows: Vec<Stop> = runs
         .iter()
         .map(|(run, its)| Stop::of(run, its, h.get(run)))
@@ -184,6 +204,15 @@ pub(super) fn fig4(
             p.warn(&r.stopped());
         }
     }
+}
+
+/// The ΔP and ΔR charts: every run's iterations, and with a single run (`single`) its
+/// nominal and frames-only levels dashed.
+fn charts(
+    runs: &[(String, Vec<IterationRecord>)],
+    single: Option<&String>,
+    levels: Option<&VerificationSummary>,
+) -> (Chart, Chart) {
     let mut cp = Chart::new("ΔP per iteration", "iteration", "ΔP (mm)");
     let mut cr = Chart::new("ΔR per iteration", "iteration", "ΔR (rad)");
     for c in [&mut cp, &mut cr] {
@@ -228,17 +257,5 @@ pub(super) fn fig4(
             }
         }
     }
-    // Point and marker kinds measure no orientation: ΔR is not there to plot.
-    let has_rot = cr
-        .series
-        .iter()
-        .any(|s| s.points.iter().any(|q| q.1.is_finite() && q.1 > 0.0));
-    let mut figs = vec![plot::xy(&cp)?];
-    if has_rot {
-        figs.push(plot::xy(&cr)?);
-    } else {
-        p.note("No orientation was measured (a point or marker kind): ΔR is not shown.");
-    }
-    p.figures(figs);
-    Ok(())
+    (cp, cr)
 }
