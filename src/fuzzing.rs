@@ -1,5 +1,5 @@
 //! Entry points that read untrusted bytes the way the commands do, for the fuzz targets in
-//! `fuzz/` (`cargo fuzz`) and the seeded mutation test of the suite (`tests/fuzz_readers.rs`).
+//! `fuzz/` (`cargo fuzz`) and the seeded mutation test of the suite (`tests/it/fuzz_readers.rs`).
 //!
 //! Each takes the bytes of one input file, runs the reader poecal uses for it, and returns
 //! the outcome: `Ok` with a short summary, or `Err` with the error message a user would see.

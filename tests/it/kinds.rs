@@ -3,8 +3,7 @@
 //! sessions through their pipelines against their unmodelled-error floors, an SMR nest used
 //! as three points.
 
-mod common;
-use common::{poecal, root, s, summary_dp, tmp};
+use crate::common::{poecal, root, s, summary_dp, tmp};
 
 use nalgebra::Vector3;
 use poecal::lie::{Se3, so3_exp};

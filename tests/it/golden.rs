@@ -1,10 +1,9 @@
 //! The tables of the default, paper and nightly pipelines on the bundled data, byte for
 //! byte: every table's content hash against `tests/fixtures/golden_tables.toml`. A refactor
 //! must leave them identical; a deliberate change regenerates the fixture with
-//! `POECAL_BLESS=1 cargo test --release --test golden` (and the commit says why).
+//! `POECAL_BLESS=1 cargo test --release --test it golden::` (and the commit says why).
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::catalog::hash_file;
 use std::collections::BTreeMap;
@@ -90,8 +89,8 @@ fn pipeline_tables_match_the_golden_hashes() {
     if std::env::var_os("POECAL_BLESS").is_some() {
         let mut text = String::from(
             "# Content hashes (poecal's content hash, poecal::catalog::hash_file) of every table the default, paper and\n\
-             # nightly pipelines write on the bundled data. tests/golden.rs reruns the pipelines and compares.\n\
-             # A change here must be deliberate: regenerate with POECAL_BLESS=1 cargo test --release --test golden\n\
+             # nightly pipelines write on the bundled data. tests/it/golden.rs reruns the pipelines and compares.\n\
+             # A change here must be deliberate: regenerate with POECAL_BLESS=1 cargo test --release --test it golden::\n\
              # and say in the commit why the tables changed.\n",
         );
         text.push_str(&toml::to_string(&now).unwrap());

@@ -1,8 +1,7 @@
 //! Ingest and pose extraction measured against the simulator's hidden truth, through the
 //! CLI (files) and the library (clock fit).
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::ingest::{self, SessionFile, poses};
 use poecal::model::Model;

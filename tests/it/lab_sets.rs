@@ -3,8 +3,7 @@
 //! rows, nothing quarantined), each model.toml is what `poecal model from-urdf` makes of the
 //! set's URDF, and a calibration on every pose leaves a real arm's residual (0.5–3 mm).
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::model::Model;
 use poecal::table;
@@ -189,8 +188,8 @@ fn the_default_run_takes_every_lab_set() {
             "{set}: {e}"
         );
         let (nominal, calibrated) = (
-            common::summary_dp(&out, "verification", "nominal"),
-            common::summary_dp(&out, "verification", "calibrated"),
+            crate::common::summary_dp(&out, "verification", "nominal"),
+            crate::common::summary_dp(&out, "verification", "calibrated"),
         );
         assert!(calibrated < nominal && calibrated < 3e-3, "{set}: {o}");
         assert!(o.contains("verification  frames only"), "{set}: {o}");

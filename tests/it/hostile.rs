@@ -12,10 +12,9 @@
 //!   and that the expected quarantine rows are there (`quarantine`);
 //! - that a failed command left no temporary file behind.
 //!
-//! `cargo test --release --test hostile -- --nocapture` prints the corpus size.
+//! `cargo test --release --test it hostile:: -- --nocapture` prints the corpus size.
 
-mod common;
-use common::root;
+use crate::common::root;
 
 use poecal::table::read_table;
 use serde::Deserialize;
@@ -487,7 +486,7 @@ fn every_bad_input_gets_a_clear_answer() {
     let corpus: Corpus = toml::from_str(&text).unwrap();
     let names: BTreeSet<&str> = corpus.case.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names.len(), corpus.case.len(), "case names repeat");
-    let base = common::tmp("hostile");
+    let base = crate::common::tmp("hostile");
     // Two workers: every case is a process of its own.
     let problems: Vec<String> = std::thread::scope(|s| {
         let workers: Vec<_> = (0..2)

@@ -2,8 +2,7 @@
 //! the same pipelines as raw-log sessions; bad tables are clear errors or quarantined rows;
 //! a fleet can mix robots of different models.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::table::{self, codec};
 use std::path::Path;

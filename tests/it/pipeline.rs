@@ -1,8 +1,7 @@
 //! The pipeline runner through the CLI: incremental reruns, kill -9 safety, determinism
 //! across thread counts, bad pipeline files.
 
-mod common;
-use common::{poecal_env, root, s, summary_dp, tmp};
+use crate::common::{poecal_env, root, s, summary_dp, tmp};
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -1,7 +1,6 @@
 //! Integration tests: run the `poecal` binary on small data and read back what it wrote.
 
-mod common;
-use common::{poecal, s, tmp};
+use crate::common::{poecal, s, tmp};
 
 use poecal::model::Model;
 use poecal::table::codec;

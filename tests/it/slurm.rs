@@ -11,8 +11,7 @@
 //! POECAL_REQUIRE_SLURM=1, as `.ci/run` does once its cluster is up, to make that a failure).
 //! `a_locked_session_waits_or_is_left_busy` checks the lock through the CLI alone.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::fleet::{self, shard_of};
 use std::collections::{BTreeMap, BTreeSet};
@@ -50,7 +49,7 @@ fn cluster() -> Option<Cluster> {
     let required = std::env::var("POECAL_REQUIRE_SLURM").is_ok_and(|v| v == "1");
     let skip = |why: String| -> Option<Cluster> {
         assert!(!required, "POECAL_REQUIRE_SLURM=1 but {why}");
-        eprintln!("SKIPPED tests/slurm.rs: {why}");
+        eprintln!("SKIPPED tests/it/slurm.rs: {why}");
         None
     };
     let script = root().join(SCRIPT);

@@ -3,10 +3,7 @@
 //! and sets POECAL_RERUN_BIN).
 #![cfg(feature = "viewer")]
 
-mod common;
-#[path = "common/screen.rs"]
-mod screen;
-use common::{poecal, s, tmp};
+use crate::common::{poecal, s, tmp};
 use std::collections::BTreeMap;
 use std::process::Command;
 
@@ -201,7 +198,7 @@ fn default_run_writes_a_recording_the_pinned_viewer_reads() {
 /// in), the log must show its lines, and the viewer's error icon red must be absent.
 #[test]
 fn default_recording_shows_data_in_every_view() {
-    let (Some(bin), true) = (rerun_bin(), screen::xvfb()) else {
+    let (Some(bin), true) = (rerun_bin(), crate::screen::xvfb()) else {
         assert!(
             std::env::var("CI").is_err(),
             "CI must provide the rerun CLI and xvfb-run (see .ci/run)"
@@ -241,10 +238,10 @@ fn default_recording_shows_data_in_every_view() {
         std::thread::sleep(std::time::Duration::from_millis(200));
     }
     assert!(png.exists(), "the viewer wrote no screenshot");
-    if let Some(k) = screen::keep(&png) {
+    if let Some(k) = crate::screen::keep(&png) {
         eprintln!("screenshot kept: {}", k.display());
     }
-    let img = screen::Image::read(&png);
+    let img = crate::screen::Image::read(&png);
     let (w, h) = (img.w as f64, img.h as f64);
     assert!(
         (w / h - 1.6).abs() < 0.01,

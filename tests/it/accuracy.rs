@@ -2,8 +2,7 @@
 //! pipeline with cross-validation inside calibrate, and the calibrate command's prior and
 //! candidate flags.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 use std::path::Path;
 
 /// pipelines/real.toml: 10-fold cross-validation over 3 candidates × 4 λ on 20 poses writes

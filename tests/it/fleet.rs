@@ -2,8 +2,7 @@
 //! failing session isolated, kill -9 and resume, shards whose union is a single run, and the
 //! README's analyst queries.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::fleet::{self, queries};
 use std::collections::BTreeMap;

@@ -5,8 +5,7 @@
 //! Python lacks polars, pyarrow or duckdb the test says so and stops, unless
 //! `POECAL_REQUIRE_PY=1` (set by `.ci/run`, which installs them).
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 use std::process::Command;
 
 /// The body of the first fenced block of `lang` after `after` in the README.

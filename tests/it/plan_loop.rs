@@ -5,8 +5,7 @@
 //! task-space pool must beat, on those held-out poses, a session of the same length with
 //! random poses of the paper's ±15° joint box, and the GA's choice from that joint box.
 
-mod common;
-use common::{poecal, root, s, summary_dp, summary_n, tmp};
+use crate::common::{poecal, root, s, summary_dp, summary_n, tmp};
 use std::path::{Path, PathBuf};
 
 fn plan(pipeline: &str, out: &Path, set: &[&str]) -> PathBuf {

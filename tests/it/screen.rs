@@ -1,6 +1,5 @@
 //! Screenshots for the viewer and report tests: finding the programs, taking the shot,
 //! reading the PNG, and measuring what is drawn inside a rectangle.
-#![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -1,5 +1,4 @@
-//! Helpers shared by the integration tests: run the binary, scratch folders.
-#![allow(dead_code)]
+//! Helpers shared by the integration tests: run the binary, scratch folders, read summaries.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -29,9 +28,12 @@ pub fn poecal(args: &[&str]) -> (bool, String, String) {
     poecal_env(args, &[])
 }
 
-/// A fresh, empty scratch folder unique to this test process.
+/// A fresh, empty scratch folder unique to this call (every module shares one test process,
+/// so the process id alone does not tell two tests' folders apart).
 pub fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("poecal-it-{tag}-{}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("poecal-it-{tag}-{}-{n}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("create scratch folder");
     d

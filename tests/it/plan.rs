@@ -1,8 +1,7 @@
 //! Planning through the CLI: `poecal plan` on the bundled cells writes a plan the controller
 //! can read; bad cells and requests are clear errors.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use poecal::table;
 use std::path::Path;

@@ -3,8 +3,7 @@
 //! table is half-written, no temporary is left, and a rerun finishes the job with the
 //! tables of an undisturbed run.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::Command;

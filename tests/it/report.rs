@@ -4,12 +4,9 @@
 //! (`apt-get install chromium`, or POECAL_CHROMIUM) the browser part is skipped with a
 //! note; `.ci/run` installs it. POECAL_SCREENS=DIR keeps the screenshots.
 
-mod common;
-#[path = "common/screen.rs"]
-mod screen;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
+use crate::screen::Image;
 use poecal::table::codec::VerificationSummary;
-use screen::Image;
 use std::path::Path;
 
 /// Checks the page text: the sections, one `<svg>` per figure with marks in it, no NaN
@@ -61,7 +58,7 @@ fn check_html(html: &str, sections: &[&str]) -> usize {
 /// screenshot (its border colour rgb(200,200,100+k)), of a plausible size, with content
 /// and coloured data inside. Skipped with a note without Chromium.
 fn check_in_browser(html: &Path, n: usize, tag: &str, height: u32) {
-    let Some(chrome) = screen::chromium() else {
+    let Some(chrome) = crate::screen::chromium() else {
         assert!(
             std::env::var("CI").is_err(),
             "CI must provide chromium (see .ci/run)"
@@ -72,8 +69,8 @@ fn check_in_browser(html: &Path, n: usize, tag: &str, height: u32) {
         return;
     };
     let png = html.with_file_name(format!("report-{tag}.png"));
-    screen::browser_shot(&chrome, html, &png, 1400, height);
-    if let Some(k) = screen::keep(&png) {
+    crate::screen::browser_shot(&chrome, html, &png, 1400, height);
+    if let Some(k) = crate::screen::keep(&png) {
         eprintln!("screenshot kept: {}", k.display());
     }
     let img = Image::read(&png);

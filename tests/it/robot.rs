@@ -1,8 +1,7 @@
 //! Robots in and out: the Pinocchio oracle fixtures (URDF import FK; export round trip), the
 //! bundled UR10e against its published DH table, and `poecal model` through the CLI.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 
 use nalgebra::Matrix4;
 use poecal::model::Model;

@@ -1,0 +1,29 @@
+//! poecal's integration tests: one binary (as ripgrep does), one module per feature, each
+//! running the `poecal` binary on small data or the library on bundled sessions. The index
+//! from feature to module is `tests/README.md`; shared helpers are in [`common`] (running the
+//! binary, scratch folders, reading summaries) and [`screen`] (screenshots).
+//!
+//! Run one feature with a filter: `cargo test --release --test it golden::`.
+
+mod common;
+mod screen;
+
+mod accuracy;
+mod cli;
+mod conditions;
+mod fleet;
+mod fuzz_readers;
+mod golden;
+mod hostile;
+mod ingest;
+mod kinds;
+mod lab_sets;
+mod pipeline;
+mod plan;
+mod plan_loop;
+mod readme_queries;
+mod report;
+mod robot;
+mod slurm;
+mod table_session;
+mod viewer;
