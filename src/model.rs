@@ -6,6 +6,7 @@
 //! is specified in `schemas/model.toml`. A model imported from a URDF or a DH table also
 //! records where it came from ([`source::ModelSource`]), so that an export can refer back.
 
+pub mod inertia;
 pub mod source;
 
 use crate::lie::{Se3, Twist};
@@ -85,6 +86,8 @@ pub struct Model {
     /// Radius of the link capsule from each frame's origin to the next one (m), for the
     /// planner's self-collision and line-of-sight checks; None: the cell's default.
     pub capsule_radius_m: Vec<Option<f64>>,
+    /// The bodies' mass properties and gravity (from a URDF's `<inertial>`s), if known.
+    pub mass: Option<inertia::MassProperties>,
 }
 
 /// Result of forward kinematics: the end pose and every intermediate frame.
@@ -155,10 +158,12 @@ impl Model {
             version: VERSION,
             name: self.name.clone(),
             description: self.description.clone(),
+            gravity_m_s2: self.mass.as_ref().map(|m| m.gravity_m_s2.into()),
             joint: self
                 .joints
                 .iter()
-                .map(|j| JointEntry {
+                .enumerate()
+                .map(|(i, j)| JointEntry {
                     name: j.name.clone(),
                     kind: j.kind,
                     continuous: j.is_continuous().then_some(true),
@@ -173,6 +178,12 @@ impl Model {
                         JointKind::Revolute => None,
                         JointKind::Prismatic => Some([j.lower, j.upper]),
                     },
+                    body_mass_kg: self.mass.as_ref().map(|m| m.bodies[i].mass_kg),
+                    body_com_m: self.mass.as_ref().map(|m| m.bodies[i].com_m.into()),
+                    body_inertia_kgm2: self.mass.as_ref().map(|m| {
+                        let i = &m.bodies[i].inertia_kgm2;
+                        [i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]]
+                    }),
                 })
                 .collect(),
             frame: self
@@ -236,6 +247,9 @@ struct ModelFile {
     name: String,
     #[serde(default)]
     description: String,
+    /// Gravity in the base frame (m/s²), with the joints' body_* keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    gravity_m_s2: Option<[f64; 3]>,
     joint: Vec<JointEntry>,
     frame: Vec<FrameEntry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -256,6 +270,15 @@ struct JointEntry {
     limits_rad: Option<[f64; 2]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     limits_m: Option<[f64; 2]>,
+    /// Mass of the body this joint moves (kg; see `model::inertia`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    body_mass_kg: Option<f64>,
+    /// Its centre of mass in the frame the joint carries (m).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    body_com_m: Option<[f64; 3]>,
+    /// Its inertia about the centre of mass: ixx, iyy, izz, ixy, ixz, iyz (kg m²).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    body_inertia_kgm2: Option<[f64; 6]>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -315,6 +338,7 @@ impl ModelFile {
                 self.frame.len()
             )));
         }
+        let mass = mass_properties(&self.joint, self.gravity_m_s2).map_err(invalid)?;
         let mut joints = Vec::with_capacity(self.joint.len());
         for (i, j) in self.joint.into_iter().enumerate() {
             let (lower, upper) =
@@ -355,8 +379,62 @@ impl ModelFile {
             frame_names,
             source: self.source,
             capsule_radius_m,
+            mass,
         })
     }
+}
+
+/// The mass properties of the `[[joint]]` entries' body_* keys: on every joint or none;
+/// masses zero or positive, everything finite; `gravity` defaults to 9.81 m/s² along −z.
+fn mass_properties(
+    joints: &[JointEntry],
+    gravity: Option<[f64; 3]>,
+) -> Result<Option<inertia::MassProperties>, String> {
+    let given =
+        |j: &JointEntry| j.body_mass_kg.is_some() || j.body_com_m.is_some() || j.body_inertia_kgm2.is_some();
+    if !joints.iter().any(given) {
+        return match gravity {
+            Some(_) => Err("gravity_m_s2 is given but no joint has body_mass_kg: give the bodies' masses too, or remove gravity_m_s2".into()),
+            None => Ok(None),
+        };
+    }
+    let mut bodies = Vec::with_capacity(joints.len());
+    for (i, j) in joints.iter().enumerate() {
+        let at = || format!("joint {} ('{}')", i + 1, j.name);
+        let Some(m) = j.body_mass_kg else {
+            return Err(format!(
+                "{}: no body_mass_kg, but other joints have one: give every joint's body (body_mass_kg = 0.0 for none) or none",
+                at()
+            ));
+        };
+        if !(m >= 0.0 && m.is_finite()) {
+            return Err(format!(
+                "{}: body_mass_kg must be zero or positive (found {m})",
+                at()
+            ));
+        }
+        let c = j.body_com_m.unwrap_or([0.0; 3]);
+        let k = j.body_inertia_kgm2.unwrap_or([0.0; 6]);
+        if !c.iter().chain(&k).all(|x| x.is_finite()) {
+            return Err(format!(
+                "{}: body_com_m and body_inertia_kgm2 must be finite",
+                at()
+            ));
+        }
+        bodies.push(inertia::Body {
+            mass_kg: m,
+            com_m: Vector3::from(c),
+            inertia_kgm2: Matrix3::new(k[0], k[3], k[4], k[3], k[1], k[5], k[4], k[5], k[2]),
+        });
+    }
+    let mut mass = inertia::MassProperties::new(bodies);
+    if let Some(g) = gravity {
+        if !g.iter().all(|x| x.is_finite()) {
+            return Err("gravity_m_s2 must be finite".into());
+        }
+        mass.gravity_m_s2 = Vector3::from(g);
+    }
+    Ok(Some(mass))
 }
 
 /// Limits (rad or m) of a joint entry: exactly one of limits_deg / limits_rad (revolute),
@@ -454,6 +532,38 @@ mod tests {
             "datasets/models/pa10.toml",
         )
         .unwrap()
+    }
+
+    /// Mass properties survive the model file, and a file giving some joints a body and not
+    /// others, a negative mass or gravity without masses is refused, naming the joint.
+    #[test]
+    fn mass_properties_round_trip_and_partial_bodies_are_refused() {
+        let mut m = pa10();
+        let bodies = (0..m.n_joints())
+            .map(|i| inertia::Body {
+                mass_kg: 1.0 + i as f64,
+                com_m: Vector3::new(0.01 * i as f64, -0.02, 0.1),
+                inertia_kgm2: Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.2, 0.03, 0.02, 0.03, 0.1),
+            })
+            .collect();
+        let mut mass = inertia::MassProperties::new(bodies);
+        mass.gravity_m_s2 = Vector3::new(0.0, 0.5, -9.8);
+        m.mass = Some(mass);
+        let text = m.to_toml_string().unwrap();
+        assert_eq!(Model::from_toml_str(&text, "m.toml").unwrap().mass, m.mass);
+        let first = text.replacen("body_mass_kg = 1.0\n", "", 1);
+        let e = Model::from_toml_str(&first, "m.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("m.toml") && e.contains("joint 1") && e.contains("body_mass_kg"),
+            "{e}"
+        );
+        let negative = text.replacen("body_mass_kg = 2.0", "body_mass_kg = -2.0", 1);
+        let e = Model::from_toml_str(&negative, "m.toml").unwrap_err().to_string();
+        assert!(e.contains("joint 2") && e.contains("zero or positive"), "{e}");
+        let mut plain = pa10().to_toml_string().unwrap();
+        plain = plain.replacen("[[joint]]", "gravity_m_s2 = [0.0, 0.0, -9.81]\n\n[[joint]]", 1);
+        let e = Model::from_toml_str(&plain, "m.toml").unwrap_err().to_string();
+        assert!(e.contains("gravity_m_s2"), "{e}");
     }
 
     #[test]

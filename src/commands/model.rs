@@ -239,6 +239,20 @@ fn from_urdf(
     if let Some(note) = urdf::base_note(base, link) {
         println!("  note: {note}");
     }
+    match &m.mass {
+        Some(mass) => {
+            let g = mass.gravity_m_s2;
+            println!(
+                "  mass properties: {} bodies, {:.3} kg in all (links' <inertial>s folded in), gravity [{} {} {}] m/s² in the base frame",
+                mass.bodies.len(),
+                mass.bodies.iter().map(|b| b.mass_kg).sum::<f64>(),
+                g.x,
+                g.y,
+                g.z
+            );
+        }
+        None => println!("  no mass properties: no link below {link} has an <inertial>"),
+    }
     print_model(&m);
     Ok(())
 }

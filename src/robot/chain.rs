@@ -317,6 +317,7 @@ mod tests {
             frame_names: (0..n).map(|i| format!("T_{i}_{}", i + 1)).collect(),
             source: None,
             capsule_radius_m: vec![None; n],
+            mass: None,
         }
     }
 

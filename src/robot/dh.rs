@@ -500,6 +500,7 @@ pub fn model_of(
             .collect(),
         frame_names: super::frame_names(frames.len()),
         capsule_radius_m: vec![None; frames.len()],
+        mass: None,
         frames,
         source: None,
     }

@@ -130,6 +130,42 @@ fn urdf_import_agrees_with_pinocchio() {
     assert!(import_fixture(&robots[3]).joints[0].is_continuous());
 }
 
+/// External oracle: Pinocchio's `computeGeneralizedGravity` (joints outside the chain locked
+/// at zero) against poecal's static gravity torques of the imported model, whose bodies fold
+/// every link's `<inertial>` (fixed links, side branches, links past the tip) into the
+/// chain's bodies: the example-robot-data URDFs and the bundled ones, ≤ 1e-9 relative.
+#[test]
+fn gravity_torques_agree_with_pinocchio() {
+    let t = fixtures("pinocchio_gravity.toml");
+    let robots = t["robot"].as_array().unwrap();
+    assert!(robots.len() >= 9);
+    for r in robots {
+        let name = r["name"].as_str().unwrap();
+        let path = root().join(r["urdf"].as_str().unwrap());
+        let mut m = import_at(r, &path);
+        let mass = m
+            .mass
+            .as_mut()
+            .unwrap_or_else(|| panic!("{name}: no mass properties imported"));
+        let g = floats(&r["gravity_base"]);
+        mass.gravity_m_s2 = nalgebra::Vector3::new(g[0], g[1], g[2]);
+        let mut worst = 0.0f64;
+        for c in r["case"].as_array().unwrap() {
+            let expected = floats(&c["tau"]);
+            let tau = poecal::model::inertia::gravity_torques(&m, m.mass.as_ref().unwrap(), &floats(&c["q"]));
+            let scale = expected.iter().fold(1e-12f64, |a, x| a.max(x.abs()));
+            for (a, b) in tau.iter().zip(&expected) {
+                worst = worst.max((a - b).abs() / scale);
+            }
+        }
+        println!("{name:<12} gravity torques vs Pinocchio: max relative error {worst:.1e}");
+        assert!(
+            worst <= 1e-9,
+            "{name}: gravity torques differ from Pinocchio by {worst:e} (relative)"
+        );
+    }
+}
+
 /// Real files: the Panda's second finger mimics the first.
 #[test]
 fn panda_finger_chain_is_refused_for_its_mimic_joint() {
