@@ -1,5 +1,5 @@
-//! The README's analyst snippets, run as written: a nightly run of the bundled fleet into
-//! `out/nightly` of a scratch folder, then every statement of the README's ```sql block
+//! The analyst snippets of `docs/fleet.md`, run as written: a nightly run of the bundled fleet
+//! into `out/nightly` of a scratch folder, then every statement of the page's ```sql block
 //! through DuckDB and its ```python block through polars and pyarrow (the Python of
 //! `POECAL_PYTHON`, else `/root/.cache/poecal/py/bin/python`, else `python3`). Where that
 //! Python lacks polars, pyarrow or duckdb the test says so and stops, unless
@@ -9,11 +9,11 @@ mod common;
 use common::{poecal, root, s, tmp};
 use std::process::Command;
 
-/// The body of the first fenced block of `lang` after `after` in the README.
+/// The body of the first fenced block of `lang` after `after` in the page.
 fn block(readme: &str, after: &str, lang: &str) -> String {
-    let start = readme.find(after).expect("README anchor");
+    let start = readme.find(after).expect("docs/fleet.md anchor");
     let fence = format!("```{lang}\n");
-    let b = readme[start..].find(&fence).expect("README block") + start + fence.len();
+    let b = readme[start..].find(&fence).expect("docs/fleet.md block") + start + fence.len();
     let e = readme[b..].find("```").expect("block end") + b;
     readme[b..e].to_string()
 }
@@ -55,7 +55,7 @@ fn the_readme_queries_run_on_a_nightly_run() {
         "off",
     ]);
     assert!(ok, "{so}{se}");
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(root().join("docs/fleet.md")).unwrap();
     let sql = block(&readme, "Analyst queries (DuckDB", "sql");
     let python_block = block(&readme, "In Python (polars", "python");
     // Each SQL statement returns rows; the Python block's frames carry the Hive columns.
