@@ -395,14 +395,23 @@ fn every_repository_path_shown_in_the_manual_exists() {
     );
 }
 
-/// The run time of a `pipeline …: … in 0.66 s; …` line, which varies, masked.
+/// Run times, which vary, masked: every `in 0.66 s` (or `0.232 s`) becomes `in <t> s`.
 fn mask_time(line: &str) -> String {
-    match (line.find(" in "), line.find(" s; tables in ")) {
-        (Some(a), Some(b)) if a < b && line.starts_with("pipeline ") => {
-            format!("{} in <t>{}", &line[..a], &line[b..])
+    let mut out = String::new();
+    let mut rest = line;
+    while let Some(k) = rest.find(" in ") {
+        out.push_str(&rest[..k + 4]);
+        rest = &rest[k + 4..];
+        let n = rest
+            .find(|c: char| !(c.is_ascii_digit() || c == '.'))
+            .unwrap_or(rest.len());
+        if n > 0 && rest[n..].starts_with(" s") {
+            out.push_str("<t>");
+            rest = &rest[n..];
         }
-        _ => line.to_string(),
     }
+    out.push_str(rest);
+    out
 }
 
 /// Compares a README block with what a run printed, line by line (times masked).
@@ -509,6 +518,83 @@ fn the_readmes_tour_runs_as_written() {
     );
 }
 
+/// A line of output as the manual shows it: times masked, a log line's ` INFO ` prefix and
+/// the output folder after `tables in ` / `report: ` / `plan: ` left out.
+fn comparable(line: &str) -> String {
+    let l = line.strip_prefix(" INFO ").unwrap_or(line);
+    let mut l = mask_time(l);
+    for key in ["tables in ", "report: ", "plan: "] {
+        if let Some(k) = l.find(key) {
+            l.truncate(k + key.len());
+        }
+    }
+    l.trim_end().to_string()
+}
+
+/// Blocks marked `<!-- checked by tests/docs.rs: output of poecal ARGS -->` in README.md and
+/// docs/*.md: the command is run (`run` into a scratch folder with `--rerun off`, `plan` into
+/// a scratch folder) and every line shown must be among the lines it printed.
+#[test]
+fn every_marked_output_is_what_the_command_prints() {
+    const MARK: &str = "<!-- checked by tests/docs.rs: output of poecal ";
+    let d = tmp("docs-outputs");
+    let mut checked = 0;
+    let mut stale = Vec::new();
+    for p in manual() {
+        let mut from = 0;
+        while let Some(k) = p.text[from..].find(MARK) {
+            let at = from + k;
+            let end = p.text[at..].find("-->").expect("marker end") + at;
+            let args: Vec<String> = p.text[at + MARK.len()..end]
+                .split_whitespace()
+                .map(String::from)
+                .collect();
+            from = end;
+            let fence = p.text[end..].find("```").expect("fence") + end;
+            let body = p.text[fence..].find('\n').expect("fence line") + fence + 1;
+            let stop = p.text[body..].find("```").expect("closing fence") + body;
+            let first = line_of(&p.text, body);
+            let out = d.join(format!("out-{checked}"));
+            let mut a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
+            match a.first().copied() {
+                Some("run") => a.extend(["--out", s(&out), "--rerun", "off"]),
+                Some("plan") => a.extend(["--out", s(&out)]),
+                _ => panic!(
+                    "{}:{first}: only poecal run and poecal plan outputs are checked",
+                    p.rel
+                ),
+            }
+            let (ok, so, se) = poecal(&a);
+            assert!(
+                ok,
+                "{}:{first}: `poecal {}` failed:\n{so}{se}",
+                p.rel,
+                args.join(" ")
+            );
+            let printed: Vec<String> = so.lines().chain(se.lines()).map(comparable).collect();
+            for (i, line) in p.text[body..stop].lines().enumerate() {
+                let want = comparable(line);
+                let shown_cmd = line.trim_start().starts_with("$ poecal");
+                if !want.trim().is_empty() && !shown_cmd && !printed.contains(&want) {
+                    stale.push(format!(
+                        "{}:{}: `poecal {}` no longer prints\n    {line}",
+                        p.rel,
+                        first + i,
+                        args.join(" ")
+                    ));
+                }
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked >= 5, "only {checked} marked outputs found");
+    assert!(
+        stale.is_empty(),
+        "stale outputs in the manual:\n  {}",
+        stale.join("\n  ")
+    );
+}
+
 #[test]
 fn the_scanners_see_what_they_should() {
     let c = code(
@@ -538,6 +624,11 @@ fn the_scanners_see_what_they_should() {
         mask_time("pipeline default: 10 ran in 0.66 s; tables in out"),
         "pipeline default: 10 ran in <t> s; tables in out"
     );
+    assert_eq!(
+        mask_time("O2 = 0.37 in 0.232 s (6 evaluations) in out"),
+        "O2 = 0.37 in <t> s (6 evaluations) in out"
+    );
+    assert_eq!(comparable(" INFO plan: out/plan/plan.csv (20 poses)"), "plan:");
     assert_eq!(
         links("[a](docs/x.md#y) [b](https://e.org) ![c](screens/p.png)"),
         vec![(1, "docs/x.md".to_string()), (1, "screens/p.png".to_string())]
