@@ -531,9 +531,37 @@ fn comparable(line: &str) -> String {
     l.trim_end().to_string()
 }
 
-/// Blocks marked `<!-- checked by tests/docs.rs: output of poecal ARGS -->` in README.md and
-/// docs/*.md: the command is run (`run` into a scratch folder with `--rerun off`, `plan` into
-/// a scratch folder) and every line shown must be among the lines it printed.
+/// Runs one marked command in scratch folder `d`: arguments `out/…` become `d/out/…`; `run`
+/// without `--out` writes to `d/out-K` with `--rerun off`, `plan` without `--out` to `d/out-K`.
+/// Returns what it printed, stdout then stderr.
+fn run_marked(d: &Path, k: usize, at: &str, cmd: &str) -> String {
+    let mut a: Vec<String> = cmd
+        .split_whitespace()
+        .map(|x| {
+            if x.starts_with("out/") {
+                s(&d.join(x)).to_string()
+            } else {
+                x.to_string()
+            }
+        })
+        .collect();
+    let has_out = a.iter().any(|x| x == "--out");
+    let out = s(&d.join(format!("out-{k}"))).to_string();
+    match a.first().map(|x| x.as_str()) {
+        Some("run") if !has_out => a.extend(["--out".into(), out, "--rerun".into(), "off".into()]),
+        Some("run") => a.extend(["--rerun".into(), "off".into()]),
+        Some("plan") if !has_out => a.extend(["--out".into(), out]),
+        _ => {}
+    }
+    let args: Vec<&str> = a.iter().map(|x| x.as_str()).collect();
+    let (ok, so, se) = poecal(&args);
+    assert!(ok, "{at}: `poecal {cmd}` failed:\n{so}{se}");
+    format!("{so}{se}")
+}
+
+/// Blocks marked `<!-- checked by tests/docs.rs: output of poecal ARGS[; poecal ARGS…] -->` in
+/// README.md and docs/*.md: the commands are run in order in a scratch folder (see
+/// [`run_marked`]) and every line shown must be among the lines they printed.
 #[test]
 fn every_marked_output_is_what_the_command_prints() {
     const MARK: &str = "<!-- checked by tests/docs.rs: output of poecal ";
@@ -545,33 +573,25 @@ fn every_marked_output_is_what_the_command_prints() {
         while let Some(k) = p.text[from..].find(MARK) {
             let at = from + k;
             let end = p.text[at..].find("-->").expect("marker end") + at;
-            let args: Vec<String> = p.text[at + MARK.len()..end]
-                .split_whitespace()
-                .map(String::from)
+            let cmds: Vec<String> = p.text[at + MARK.len()..end]
+                .split("; poecal ")
+                .map(|c| c.split_whitespace().collect::<Vec<_>>().join(" "))
                 .collect();
             from = end;
             let fence = p.text[end..].find("```").expect("fence") + end;
             let body = p.text[fence..].find('\n').expect("fence line") + fence + 1;
             let stop = p.text[body..].find("```").expect("closing fence") + body;
             let first = line_of(&p.text, body);
-            let out = d.join(format!("out-{checked}"));
-            let mut a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
-            match a.first().copied() {
-                Some("run") => a.extend(["--out", s(&out), "--rerun", "off"]),
-                Some("plan") => a.extend(["--out", s(&out)]),
-                _ => panic!(
-                    "{}:{first}: only poecal run and poecal plan outputs are checked",
-                    p.rel
-                ),
-            }
-            let (ok, so, se) = poecal(&a);
-            assert!(
-                ok,
-                "{}:{first}: `poecal {}` failed:\n{so}{se}",
-                p.rel,
-                args.join(" ")
-            );
-            let printed: Vec<String> = so.lines().chain(se.lines()).map(comparable).collect();
+            let where_ = format!("{}:{first}", p.rel);
+            let printed: Vec<String> = cmds
+                .iter()
+                .enumerate()
+                .map(|(i, c)| run_marked(&d, checked * 10 + i, &where_, c))
+                .collect::<Vec<_>>()
+                .join("\n")
+                .lines()
+                .map(comparable)
+                .collect();
             for (i, line) in p.text[body..stop].lines().enumerate() {
                 let want = comparable(line);
                 let shown_cmd = line.trim_start().starts_with("$ poecal");
@@ -580,7 +600,7 @@ fn every_marked_output_is_what_the_command_prints() {
                         "{}:{}: `poecal {}` no longer prints\n    {line}",
                         p.rel,
                         first + i,
-                        args.join(" ")
+                        cmds.join("; poecal ")
                     ));
                 }
             }
