@@ -1,10 +1,14 @@
-//! The manual against the code, so that it cannot drift: every Rust file under `src/` is named
-//! in `docs/architecture.md`; every `poecal <command> [<sub>]` (and `cargo run --release --
-//! <command>`) shown in README.md and docs/*.md exists, with the flags shown; every relative
-//! link of README.md, CHANGELOG.md and docs/*.md, and every repository path shown in code in
-//! README.md and docs/*.md, points at a file that exists; and the README's shown outputs — the
-//! default run, the tour — are those of a real run. Failures name the file and line of the
-//! stale text.
+//! The manual against the code, so that it cannot drift:
+//! - every Rust file under `src/` is named in `docs/architecture.md`;
+//! - every `poecal <command> [<sub>]` (and `cargo run --release -- <command>`) shown in
+//!   README.md and docs/*.md exists (`--help` succeeds), with the flags shown;
+//! - every relative link of README.md, CHANGELOG.md and docs/*.md, and every repository path
+//!   shown in code in README.md and docs/*.md, points at a file that exists;
+//! - the README's shown outputs (the default run, the tour, run as written) and every output
+//!   block marked `<!-- checked by tests/docs.rs: output of poecal … -->` are what the
+//!   commands print (run times masked).
+//!
+//! Failures name the file and line of the stale text.
 
 mod common;
 use common::{poecal, root, s, tmp};
