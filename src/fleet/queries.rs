@@ -1,4 +1,4 @@
-//! The three analyst queries of the README, in eager polars over the dataset.
+//! The three analyst queries of docs/fleet.md, in eager polars over the dataset.
 
 use super::{FleetError, read_dataset};
 use crate::table::str_column;

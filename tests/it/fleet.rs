@@ -1,6 +1,6 @@
 //! Nightly fleet runs through the CLI: skip on unchanged, rerun on a changed parameter, a
 //! failing session isolated, kill -9 and resume, shards whose union is a single run, and the
-//! README's analyst queries.
+//! analyst queries of docs/fleet.md.
 
 use crate::common::{poecal, root, s, tmp};
 
@@ -96,7 +96,7 @@ fn skip_rerun_on_change_and_queries() {
     let vs = fleet::read_dataset(&out, "verification_summary").unwrap();
     // 6 sessions × 2 sets × 3 levels (nominal, frames only, calibrated).
     assert_eq!(vs.height(), 6 * 6);
-    // The README's analyst queries.
+    // The analyst queries of docs/fleet.md.
     let drift = queries::verification_drift(&out).unwrap();
     assert_eq!(drift.height(), 6);
     let robots: Vec<String> = drift

@@ -11,6 +11,7 @@ mod screen;
 mod accuracy;
 mod cli;
 mod conditions;
+mod docs;
 mod fleet;
 mod fuzz_readers;
 mod golden;

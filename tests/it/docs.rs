@@ -5,13 +5,12 @@
 //! - every relative link of README.md, CHANGELOG.md and docs/*.md, and every repository path
 //!   shown in code in README.md and docs/*.md, points at a file that exists;
 //! - the README's shown outputs (the default run, the tour, run as written) and every output
-//!   block marked `<!-- checked by tests/docs.rs: output of poecal … -->` are what the
+//!   block marked `<!-- checked by tests/it/docs.rs: output of poecal … -->` are what the
 //!   commands print (run times masked).
 //!
 //! Failures name the file and line of the stale text.
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -107,10 +106,10 @@ fn code(text: &str) -> Vec<(usize, String)> {
     out
 }
 
-/// The fenced block that follows the marker `<!-- checked by tests/docs.rs: NAME -->`:
+/// The fenced block that follows the marker `<!-- checked by tests/it/docs.rs: NAME -->`:
 /// (line of its first line, its text).
 fn checked_block(p: &Page, name: &str) -> (usize, String) {
-    let marker = format!("<!-- checked by tests/docs.rs: {name} -->");
+    let marker = format!("<!-- checked by tests/it/docs.rs: {name} -->");
     let at = p
         .text
         .find(&marker)
@@ -563,12 +562,12 @@ fn run_marked(d: &Path, k: usize, at: &str, cmd: &str) -> String {
     format!("{so}{se}")
 }
 
-/// Blocks marked `<!-- checked by tests/docs.rs: output of poecal ARGS[; poecal ARGS…] -->` in
+/// Blocks marked `<!-- checked by tests/it/docs.rs: output of poecal ARGS[; poecal ARGS…] -->` in
 /// README.md and docs/*.md: the commands are run in order in a scratch folder (see
 /// [`run_marked`]) and every line shown must be among the lines they printed.
 #[test]
 fn every_marked_output_is_what_the_command_prints() {
-    const MARK: &str = "<!-- checked by tests/docs.rs: output of poecal ";
+    const MARK: &str = "<!-- checked by tests/it/docs.rs: output of poecal ";
     let d = tmp("docs-outputs");
     let mut checked = 0;
     let mut stale = Vec::new();
