@@ -12,6 +12,12 @@
 //! - Modified (Craig) DH, row i = (a_{i-1}, α_{i-1}, d_i, θ_i):
 //!   T_{i-1,i} = Rx(α_{i-1}) Tx(a_{i-1}) Rz(θ_i + q_i) Tz(d_i), so
 //!   T_{i-1,i}(0) = Rx(α_{i-1}) Tx(a_{i-1}) Rz(θ_i) Tz(d_i) and T_{n,n+1}(0) = T_tool.
+//!
+//! Optional columns `mass_kg` and `com_x`, `com_y`, `com_z` (`_m` or `_mm`; default 0) give
+//! link i's mass and centre of mass in DH link frame i (every row or none; no inertia: a
+//! datasheet seldom has one, and static gravity torques do not need it). In the model they
+//! are body i of [`crate::model::inertia`], whose frame is DH frame i turned by Rz(q_i) before
+//! Tz(d_i) Tx(a_i) Rx(α_i) (standard: c = T_{i,i+1}(0) c_DH) or DH frame i itself (modified).
 
 use super::RobotError;
 use crate::lie::Se3;
@@ -125,6 +131,13 @@ const KNOWN: &[&str] = &[
     "upper_rad",
     "upper_m",
     "upper_mm",
+    "mass_kg",
+    "com_x_m",
+    "com_x_mm",
+    "com_y_m",
+    "com_y_mm",
+    "com_z_m",
+    "com_z_mm",
 ];
 
 fn table_err(path: &str, row: usize, column: &str, message: String) -> RobotError {
@@ -443,6 +456,10 @@ pub fn import(
         .map(|r| dh_row(r, path))
         .collect::<Result<Vec<_>, _>>()?;
     check_unique_names(&table, &rows, path)?;
+    let masses = table
+        .iter()
+        .map(|r| link_mass(r, path))
+        .collect::<Result<Vec<_>, _>>()?;
     if rows.is_empty() {
         return Err(RobotError::Other {
             path: path.into(),
@@ -461,6 +478,8 @@ pub fn import(
             rows.len()
         )
     });
+    let mut model = model_of(name, description, &rows, convention, &t_tool);
+    model.mass = mass_properties(&table, &masses, &rows, convention, path)?;
     Ok(Model {
         source: Some(ModelSource {
             kind: SourceKind::Dh,
@@ -472,8 +491,81 @@ pub fn import(
             tool_xyz_rpy: tool,
             frame: Vec::new(),
         }),
-        ..model_of(name, description, &rows, convention, &t_tool)
+        ..model
     })
+}
+
+/// A row's `mass_kg` and centre of mass (DH link frame, m), if it gives a mass.
+fn link_mass(r: &Row, path: &str) -> Result<Option<(f64, Vector3<f64>)>, RobotError> {
+    let com = [
+        r.quantity(path, "com_x", LEN, false)?,
+        r.quantity(path, "com_y", LEN, false)?,
+        r.quantity(path, "com_z", LEN, false)?,
+    ];
+    let Some(m) = r.num(path, "mass_kg")? else {
+        if com.iter().any(Option::is_some) {
+            return Err(table_err(
+                path,
+                r.row,
+                "mass_kg",
+                "a centre of mass without a mass: give mass_kg too".into(),
+            ));
+        }
+        return Ok(None);
+    };
+    if !(m >= 0.0) {
+        return Err(table_err(
+            path,
+            r.row,
+            "mass_kg",
+            format!("{m} kg: a mass is zero or positive"),
+        ));
+    }
+    Ok(Some((
+        m,
+        Vector3::new(
+            com[0].unwrap_or(0.0),
+            com[1].unwrap_or(0.0),
+            com[2].unwrap_or(0.0),
+        ),
+    )))
+}
+
+/// The model's bodies from the rows' masses (module docs): every row or none.
+fn mass_properties(
+    table: &[Row],
+    masses: &[Option<(f64, Vector3<f64>)>],
+    rows: &[DhRow],
+    convention: Convention,
+    path: &str,
+) -> Result<Option<crate::model::inertia::MassProperties>, RobotError> {
+    use crate::model::inertia::{Body, MassProperties};
+    if masses.iter().all(Option::is_none) {
+        return Ok(None);
+    }
+    let mut bodies = Vec::with_capacity(masses.len());
+    for ((r, m), dh) in table.iter().zip(masses).zip(rows) {
+        let Some((mass_kg, c)) = m else {
+            return Err(table_err(
+                path,
+                r.row,
+                "mass_kg",
+                "missing, but other rows have one: give every link's mass (0 for none) or none".into(),
+            ));
+        };
+        let com_m = match convention {
+            Convention::Standard => {
+                dh_standard(dh.d_m, dh.theta_rad, dh.a_m, dh.alpha_rad).transform_point(c)
+            }
+            Convention::Modified => *c,
+        };
+        bodies.push(Body {
+            mass_kg: *mass_kg,
+            com_m,
+            inertia_kgm2: Matrix3::zeros(),
+        });
+    }
+    Ok(Some(MassProperties::new(bodies)))
 }
 
 /// The local POE model of DH rows (no `[source]`): frames by [`dh_frames`], the rows'

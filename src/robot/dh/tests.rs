@@ -174,3 +174,66 @@ fn duplicate_joint_names_are_refused_with_the_rows() {
         "{e}"
     );
 }
+
+/// Link masses from a DH table: the gravity torques of the model are the gradient of the
+/// potential energy of point masses placed by the DH link transforms themselves (standard:
+/// A_i = Rz(θ_i + q_i) Tz(d_i) Tx(a_i) Rx(α_i); modified: Rx(α) Tx(a) Rz(θ + q) Tz(d)), for
+/// either convention; a row without a mass while others have one is refused.
+#[test]
+fn link_masses_give_the_gravity_torques_of_the_dh_chain() {
+    let text = "\
+name,a_mm,alpha_deg,d_mm,theta_deg,lower_deg,upper_deg,mass_kg,com_x_mm,com_y_mm,com_z_mm
+j1,0,-90,317,0,-177,177,4.0,10,-20,-50
+j2,250,90,0,15,-91,91,3.0,-120,0,5
+j3,0,-90,450,0,-174,174,2.5,0,30,-80
+j4,40,0,0,-30,-137,137,1.5,-20,10,40
+";
+    for convention in [Convention::Standard, Convention::Modified] {
+        let m = import(text, "t.csv", convention, None, "t", "t.csv").unwrap();
+        let mass = m.mass.clone().unwrap();
+        let rows: Vec<[f64; 4]> = vec![
+            [0.0, -90.0, 317.0, 0.0],
+            [250.0, 90.0, 0.0, 15.0],
+            [0.0, -90.0, 450.0, 0.0],
+            [40.0, 0.0, 0.0, -30.0],
+        ];
+        let coms = [
+            [10.0, -20.0, -50.0],
+            [-120.0, 0.0, 5.0],
+            [0.0, 30.0, -80.0],
+            [-20.0, 10.0, 40.0],
+        ];
+        let kg = [4.0, 3.0, 2.5, 1.5];
+        let potential = |q: &[f64]| {
+            let mut t = Se3::identity();
+            let mut u = 0.0;
+            for i in 0..4 {
+                let [a, al, d, th] = rows[i];
+                let (a, al, d, th) = (a * 1e-3, al.to_radians(), d * 1e-3, th.to_radians() + q[i]);
+                t = t * match convention {
+                    Convention::Standard => dh_standard(d, th, a, al),
+                    Convention::Modified => dh_modified(a, al, d, th),
+                };
+                let c = Vector3::new(coms[i][0], coms[i][1], coms[i][2]) * 1e-3;
+                u -= kg[i] * mass.gravity_m_s2.dot(&t.transform_point(&c));
+            }
+            u
+        };
+        let q = [0.3, -0.7, 1.1, 0.4];
+        let tau = crate::model::inertia::gravity_torques(&m, &mass, &q);
+        for i in 0..4 {
+            let (mut a, mut b) = (q, q);
+            a[i] += 1e-6;
+            b[i] -= 1e-6;
+            let fd = (potential(&a) - potential(&b)) / 2e-6;
+            assert!(
+                (fd - tau[i]).abs() < 1e-6,
+                "{convention:?} joint {i}: τ {} vs ∂U/∂q {fd}",
+                tau[i]
+            );
+        }
+    }
+    let partial = text.replace(",1.5,-20,10,40", ",,-20,10,40");
+    let e = err(&partial, "t.csv");
+    assert!(e.contains("t.csv") && e.contains("mass_kg"), "{e}");
+}
