@@ -3,6 +3,7 @@
 //! order (a test checks every one), and its decoder validates a table against the schema
 //! before reading it, so errors name the file, the row and the column.
 
+pub mod columns;
 mod covariance;
 mod cross_validation;
 mod logs;
@@ -11,6 +12,10 @@ mod points;
 mod poses;
 mod results;
 mod summary;
+pub mod table;
+
+use crate::table::TableError;
+use polars::prelude::DataFrame;
 
 pub use covariance::{
     LOW_WEIGHT, decode_parameter_covariance, encode_parameter_covariance, encode_pose_weights,
@@ -38,6 +43,49 @@ pub use results::{
     encode_verification,
 };
 pub use summary::{BeforeAfter, RowState, RunSummary, SessionRow, SessionStatus};
+pub use table::{ColumnValues, JointColumns, Table, joints_in};
+
+use std::path::Path;
+
+impl Table for Registration {
+    const SCHEMA: &'static str = "registration";
+    fn encode(&self) -> Result<DataFrame, TableError> {
+        Registration::encode(self)
+    }
+    fn decode(df: &DataFrame, _: usize, path: &Path) -> Result<Self, TableError> {
+        Registration::decode(df, path)
+    }
+}
+
+impl Table for RunSummary {
+    const SCHEMA: &'static str = "run_summary";
+    fn encode(&self) -> Result<DataFrame, TableError> {
+        RunSummary::encode(self)
+    }
+    fn decode(df: &DataFrame, _: usize, path: &Path) -> Result<Self, TableError> {
+        RunSummary::decode(df, path)
+    }
+}
+
+impl Table for VerificationSummary {
+    const SCHEMA: &'static str = "verification_summary";
+    fn encode(&self) -> Result<DataFrame, TableError> {
+        VerificationSummary::encode(self)
+    }
+    fn decode(df: &DataFrame, _: usize, path: &Path) -> Result<Self, TableError> {
+        VerificationSummary::decode(df, path)
+    }
+}
+
+impl Table for JointPoses {
+    const SCHEMA: &'static str = "joint_poses";
+    fn encode(&self) -> Result<DataFrame, TableError> {
+        JointPoses::encode(self)
+    }
+    fn decode(df: &DataFrame, n_joints: usize, path: &Path) -> Result<Self, TableError> {
+        JointPoses::decode(df, n_joints, path)
+    }
+}
 
 #[cfg(test)]
 mod tests;
