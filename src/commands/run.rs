@@ -208,15 +208,11 @@ fn print_run_summary(s: &RunSummary) {
 /// The setting cross-validation chose: its candidate, λ and mean held-out ΔP over every
 /// held-out pose of its folds.
 fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> Result<()> {
-    let chosen = df.column("chosen")?.bool()?.clone();
-    let cand = df.column("candidate")?.str()?.clone();
-    let lambda = poecal::table::f64_column(df, "lambda", path)?;
-    let test = poecal::table::f64_column(df, "test_mean_pos_err_m", path)?;
-    let n_test = poecal::table::i64_column(df, "n_test", path)?;
-    let repeat = poecal::table::i64_column(df, "repeat", path)?;
-    let rows: Vec<usize> = (0..df.height())
-        .filter(|&i| chosen.get(i) == Some(true))
-        .collect();
+    use poecal::table::codec::{Table, columns::CrossValidation};
+    let cv = CrossValidation::decode(df, 0, path)?;
+    let (cand, lambda, test) = (&cv.candidate, &cv.lambda, &cv.test_mean_pos_err_m);
+    let (n_test, repeat) = (&cv.n_test, &cv.repeat);
+    let rows: Vec<usize> = (0..cv.chosen.len()).filter(|&i| cv.chosen[i]).collect();
     if let Some(&i) = rows.first() {
         // Pooled over every held-out pose, as calibrate's own summary line says it.
         let poses: i64 = rows.iter().map(|&k| n_test[k]).sum();
@@ -234,7 +230,7 @@ fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> R
         };
         println!(
             "  cross-validation: chose {} with λ = {l} ({folds}, held-out ΔP {:.4} mm)",
-            cand.get(i).unwrap_or("?"),
+            cand[i],
             mean * 1e3
         );
     }

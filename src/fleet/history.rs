@@ -50,9 +50,10 @@ pub struct TablesState {
 /// The previous `sessions` row's `tables_run_id` (or its `run_id` for a row of schema
 /// version 2, which had none: unknown, so None).
 fn previous_tables_run(dataset: &Dataset, part: &Partition) -> Option<String> {
-    let df = read_table(&dataset.part_path("sessions", part)).ok()?;
-    let c = df.column("tables_run_id").ok()?;
-    c.str().ok()?.get(0).map(|s| s.to_string())
+    use crate::table::codec::{Table, columns::Sessions};
+    let path = dataset.part_path("sessions", part);
+    let row = Sessions::decode(&read_table(&path).ok()?, 0, &path).ok()?;
+    row.tables_run_id.into_iter().next().flatten()
 }
 
 /// Whether any table (other than the bookkeeping ones) has a part file for the session.

@@ -316,6 +316,26 @@ pub fn read_dataset(out: &Path, table_name: &str) -> Result<DataFrame, FleetErro
     acc.ok_or_else(|| FleetError::NoParts(out.join(table_name)))
 }
 
+/// Every part file of dataset table `table_name`, decoded as `T`, with its partition
+/// (robot, date, session), in the catalog's order.
+pub fn read_parts<T: crate::table::codec::Table>(
+    out: &Path,
+    table_name: &str,
+) -> Result<Vec<([String; 3], T)>, FleetError> {
+    let mut parts = Vec::new();
+    for f in Dataset::at(out).part_files(table_name) {
+        let df = crate::table::read_table(&f)?;
+        let dir = f.parent().unwrap_or(out);
+        let key = |k: &str| catalog::partition_value(dir, k).unwrap_or_default();
+        let n = crate::table::codec::joints_in(&df);
+        parts.push(([key("robot"), key("date"), key("session")], T::decode(&df, n, &f)?));
+    }
+    if parts.is_empty() {
+        return Err(FleetError::NoParts(out.join(table_name)));
+    }
+    Ok(parts)
+}
+
 /// `a` over `b`, columns matched by name: a column one of them lacks (robots with different
 /// joint counts have different `q_i` columns) is null there, as `union_by_name` does.
 fn stack_by_name(mut a: DataFrame, mut b: DataFrame) -> Result<DataFrame, FleetError> {

@@ -582,6 +582,30 @@ writes = ["poses", "pq"]
         assert!(e.contains("must put its matrix keys"), "{e}");
     }
 
+    /// An output name that is not one of the kind's ports (a misspelled role in `writes`) is
+    /// an error naming the pipeline file and the stage's line, never a table dropped.
+    #[test]
+    fn a_misspelled_output_name_fails_with_the_file_and_line() {
+        let text = OK.replace(
+            "writes = [\"poses\", \"pq\"]",
+            "writes = { poses = \"poses\", quarantin = \"pq\" }",
+        );
+        let e = check(&text).unwrap_err();
+        let line = text
+            .lines()
+            .position(|l| l.contains("kind = \"poses\""))
+            .map(|k| k + 1)
+            .unwrap();
+        assert!(
+            e.contains(&format!("t.toml:{}", line - 1)) || e.contains(&format!("t.toml:{line}")),
+            "{e}"
+        );
+        assert!(
+            e.contains("`writes` names role 'quarantin'") && e.contains("did you mean 'quarantine'"),
+            "{e}"
+        );
+    }
+
     #[test]
     fn roles_by_name_bind_like_lists() {
         let a = check(OK).unwrap();

@@ -3,7 +3,8 @@
 //! their error; quarantine counts per robot and reason.
 
 use super::ReportError;
-use super::folder::{f64s, i64s, read_dataset, strs};
+use super::folder::read_dataset;
+use crate::table::codec::columns::{Quarantine, Sessions};
 use super::html::Page;
 use super::plot::{self, CALIBRATED, Chart, Kind, NOMINAL, Series, num};
 use std::collections::BTreeMap;
@@ -23,30 +24,26 @@ struct Row {
 }
 
 fn rows_by_robot(out: &Path) -> Result<BTreeMap<String, Vec<Row>>, ReportError> {
-    let Some(df) = read_dataset(out, "sessions")? else {
+    let parts = read_dataset::<Sessions>(out, "sessions")?;
+    if parts.is_empty() {
         return Err(ReportError::Empty(out.join("sessions").display().to_string()));
-    };
-    let (robot, date, session) = (strs(&df, "robot")?, strs(&df, "date")?, strs(&df, "session")?);
-    let (status, reason) = (strs(&df, "status")?, strs(&df, "reason")?);
-    let (np, nq) = (i64s(&df, "n_poses")?, i64s(&df, "n_quarantined")?);
-    let (b, a, r) = (
-        f64s(&df, "dp_before_m")?,
-        f64s(&df, "dp_after_m")?,
-        f64s(&df, "dr_after_rad")?,
-    );
+    }
     let mut out: BTreeMap<String, Vec<Row>> = BTreeMap::new();
-    for k in 0..df.height() {
-        out.entry(robot[k].clone()).or_default().push(Row {
-            date: date[k].clone(),
-            session: session[k].clone(),
-            status: status[k].clone(),
-            reason: reason[k].clone(),
-            n_poses: np[k],
-            n_quarantined: nq[k],
-            dp_before: b[k],
-            dp_after: a[k],
-            dr_after: r[k],
-        });
+    let key = |keys: &BTreeMap<String, String>, k: &str| keys.get(k).cloned().unwrap_or_default();
+    for (keys, t) in parts {
+        for k in 0..t.status.len() {
+            out.entry(key(&keys, "robot")).or_default().push(Row {
+                date: key(&keys, "date"),
+                session: key(&keys, "session"),
+                status: t.status[k].clone(),
+                reason: t.reason[k].clone(),
+                n_poses: t.n_poses[k],
+                n_quarantined: t.n_quarantined[k],
+                dp_before: t.dp_before_m[k].unwrap_or(f64::NAN),
+                dp_after: t.dp_after_m[k].unwrap_or(f64::NAN),
+                dr_after: t.dr_after_rad[k].unwrap_or(f64::NAN),
+            });
+        }
     }
     for v in out.values_mut() {
         v.sort_by(|x, y| (&x.date, &x.session).cmp(&(&y.date, &y.session)));
@@ -219,9 +216,10 @@ fn failed(p: &mut Page, robots: &BTreeMap<String, Vec<Row>>) {
 fn quarantine(p: &mut Page, out: &Path) -> Result<(), ReportError> {
     let mut counts: BTreeMap<(String, String), usize> = BTreeMap::new();
     for t in ["quarantine", "poses_quarantine"] {
-        if let Some(df) = read_dataset(out, t)? {
-            for (robot, reason) in strs(&df, "robot")?.into_iter().zip(strs(&df, "reason")?) {
-                *counts.entry((robot, reason)).or_default() += 1;
+        for (keys, q) in read_dataset::<Quarantine>(out, t)? {
+            let robot = keys.get("robot").cloned().unwrap_or_default();
+            for reason in q.reason {
+                *counts.entry((robot.clone(), reason)).or_default() += 1;
             }
         }
     }

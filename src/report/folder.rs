@@ -9,7 +9,9 @@
 //! family (the paper's Exp. 2: `size50_3`).
 
 use super::ReportError;
+use crate::pipeline::lock::Lock;
 use crate::table;
+use crate::table::codec::{Table, joints_in};
 use polars::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -28,6 +30,9 @@ pub struct Entry {
 pub struct Folder {
     pub dir: PathBuf,
     pub entries: Vec<Entry>,
+    /// The folder's `poecal.lock`: which stage instance (of which kind) wrote and read which
+    /// table (empty without one).
+    lock: Lock,
 }
 
 /// The `poecal.table` key of a Parquet file's metadata, if any.
@@ -102,10 +107,41 @@ impl Folder {
             return Err(ReportError::Empty(dir.display().to_string()));
         }
         entries.sort_by(|a, b| a.name.cmp(&b.name));
+        let lock_path = dir.join("poecal.lock");
+        let lock = Lock::load(&lock_path).map_err(|e| read_err(&lock_path, e))?;
         Ok(Folder {
             dir: dir.to_path_buf(),
             entries,
+            lock,
         })
+    }
+
+    /// The stage kind that wrote table `name` (from the lock).
+    pub fn producer(&self, name: &str) -> Option<&str> {
+        self.lock
+            .entries
+            .values()
+            .find(|e| e.outputs.contains_key(name))
+            .map(|e| e.kind.as_str())
+    }
+
+    /// The table of `kind` a run has one of (poses, registration, run_summary): the bare
+    /// run's, else the first.
+    pub fn one(&self, kind: &str) -> Option<&Entry> {
+        let runs = self.runs(kind);
+        runs.get("main").or_else(|| runs.values().next()).copied()
+    }
+
+    /// The tables of `kind` that the stage instance which wrote table `name` read (the
+    /// candidate pool of a selection).
+    pub fn inputs_of(&self, name: &str, kind: &str) -> Vec<&Entry> {
+        let Some(inst) = self.lock.entries.values().find(|e| e.outputs.contains_key(name)) else {
+            return Vec::new();
+        };
+        self.entries
+            .iter()
+            .filter(|e| e.kind == kind && inst.inputs.contains_key(&e.name))
+            .collect()
     }
 
     /// Tables of one kind, by run (sorted by run name).
@@ -115,16 +151,6 @@ impl Folder {
             .filter(|e| e.kind == kind)
             .map(|e| (run_of(kind, &e.name), e))
             .collect()
-    }
-
-    /// The table `name`, when the folder has it.
-    pub fn named(&self, name: &str) -> Option<&Entry> {
-        self.entries.iter().find(|e| e.name == name)
-    }
-
-    /// Reads the table `name`, when the folder has it.
-    pub fn read(&self, name: &str) -> Result<Option<DataFrame>, ReportError> {
-        self.named(name).map(|e| read(&e.path)).transpose()
     }
 
     /// The table of `kind` and `run` (e.g. the verification of run `ga_O2`).
@@ -137,44 +163,18 @@ pub fn read(path: &Path) -> Result<DataFrame, ReportError> {
     Ok(table::read_table(path)?)
 }
 
-pub fn f64s(df: &DataFrame, c: &str) -> Result<Vec<f64>, ReportError> {
-    Ok(df
-        .column(c)
-        .and_then(|s| s.cast(&DataType::Float64))
-        .map_err(|e| read_err(Path::new(c), e))?
-        .f64()
-        .map_err(|e| read_err(Path::new(c), e))?
-        .iter()
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect())
+/// Reads and decodes the table at `path` as `T` (its joint count from its `q_{i}` columns).
+pub fn load<T: Table>(path: &Path) -> Result<T, ReportError> {
+    let df = read(path)?;
+    Ok(T::decode(&df, joints_in(&df), path)?)
 }
 
-pub fn i64s(df: &DataFrame, c: &str) -> Result<Vec<i64>, ReportError> {
-    Ok(df
-        .column(c)
-        .and_then(|s| s.cast(&DataType::Int64))
-        .map_err(|e| read_err(Path::new(c), e))?
-        .i64()
-        .map_err(|e| read_err(Path::new(c), e))?
-        .iter()
-        .map(|v| v.unwrap_or(0))
-        .collect())
-}
-
-pub fn strs(df: &DataFrame, c: &str) -> Result<Vec<String>, ReportError> {
-    Ok(df
-        .column(c)
-        .map_err(|e| read_err(Path::new(c), e))?
-        .str()
-        .map_err(|e| read_err(Path::new(c), e))?
-        .iter()
-        .map(|v| v.unwrap_or("").to_string())
-        .collect())
-}
-
-/// Every `part-*.parquet` below `OUT/<table>/`, with the Hive partition values of its path
-/// (`robot=…/date=…/session=…`) as string columns.
-pub fn read_dataset(out: &Path, table_name: &str) -> Result<Option<DataFrame>, ReportError> {
+/// Every `part-*.parquet` below `OUT/<table>/`, decoded as `T`, with the Hive partition
+/// values of its path (`robot=…/date=…/session=…`).
+pub fn read_dataset<T: Table>(
+    out: &Path,
+    table_name: &str,
+) -> Result<Vec<(BTreeMap<String, String>, T)>, ReportError> {
     let root = out.join(table_name);
     // Part files of the table (the catalog's listing: `part-*` files, sorted).
     let files: Vec<_> = crate::catalog::Dataset::at(out)
@@ -182,26 +182,19 @@ pub fn read_dataset(out: &Path, table_name: &str) -> Result<Option<DataFrame>, R
         .into_iter()
         .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
         .collect();
-    let mut acc: Option<DataFrame> = None;
+    let mut parts = Vec::new();
     for f in files {
-        let mut df = read(&f)?;
-        let h = df.height();
         let rel = f.strip_prefix(&root).unwrap_or(&f).to_path_buf();
-        for part in rel.components() {
-            let s = part.as_os_str().to_string_lossy();
-            if let Some((k, v)) = s.split_once('=')
-                && df.column(k).is_err()
-            {
-                df.with_column(Column::new(k.into(), vec![v.to_string(); h]))
-                    .map_err(|e| read_err(&f, e))?;
-            }
-        }
-        acc = Some(match acc {
-            None => df,
-            Some(a) => a.vstack(&df).map_err(|e| read_err(&f, e))?,
-        });
+        let keys: BTreeMap<String, String> = rel
+            .components()
+            .filter_map(|part| {
+                let s = part.as_os_str().to_string_lossy();
+                s.split_once('=').map(|(k, v)| (k.to_string(), v.to_string()))
+            })
+            .collect();
+        parts.push((keys, load::<T>(&f)?));
     }
-    Ok(acc)
+    Ok(parts)
 }
 
 #[cfg(test)]

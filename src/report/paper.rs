@@ -3,7 +3,8 @@
 //! `verification_summary` tables, and Table 1 beside the paper's numbers.
 
 use super::ReportError;
-use super::folder::{Folder, f64s, i64s, is_family, read, strs};
+use super::folder::{Folder, is_family, load};
+use crate::table::codec::columns::PaperTable1;
 use super::html::Page;
 use super::plot::{self, Chart, Kind, Series, color};
 use super::run::summary_of;
@@ -104,17 +105,17 @@ fn fig5(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
 /// Table 1 (a `paper_table1` table with the paper's row labels) beside the paper.
 fn table1(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     for e in f.entries.iter().filter(|e| e.kind == "paper_table1") {
-        let d = read(&e.path)?;
-        let types = strs(&d, "type")?;
+        let d: PaperTable1 = load(&e.path)?;
+        let types = &d.r#type;
         if !types.iter().any(|t| PAPER_TABLE1.iter().any(|r| r.0 == t)) {
             continue;
         }
-        let n = i64s(&d, "n_calibration_poses")?;
+        let n = &d.n_calibration_poses;
         let cols = [
-            f64s(&d, "calibration_pos_err_mm")?,
-            f64s(&d, "calibration_rot_err_rad")?,
-            f64s(&d, "verification_pos_err_mm")?,
-            f64s(&d, "verification_rot_err_rad")?,
+            &d.calibration_pos_err_mm,
+            &d.calibration_rot_err_rad,
+            &d.verification_pos_err_mm,
+            &d.verification_rot_err_rad,
         ];
         p.h2("table1", &format!("Table 1 beside the paper ({})", e.name));
         p.note("Ours: this run on the simulated PA-10; paper: Arifin et al., Table 1 (real PA-10, laser tracker). \

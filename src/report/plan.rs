@@ -4,10 +4,10 @@
 //! the predicted position uncertainty over the workspace.
 
 use super::ReportError;
-use super::folder::{Folder, f64s, i64s, strs};
+use super::folder::{Folder, load};
+use crate::table::codec::columns::{Plan, PlanCandidates, PlanGrid};
 use super::html::Page;
 use super::plot::{self, Chart, Kind, Series};
-use polars::prelude::DataFrame;
 use std::collections::BTreeMap;
 
 /// Colour of a rejection reason (accepted candidates are grey).
@@ -31,16 +31,14 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     let Some(c) = f.runs("plan_candidates").into_values().next() else {
         return Ok(());
     };
-    let cand = super::folder::read(&c.path)?;
-    let (x, y, z) = (f64s(&cand, "x_m")?, f64s(&cand, "y_m")?, f64s(&cand, "z_m")?);
-    let reason = strs(&cand, "reason")?;
-    let ids = i64s(&cand, "pose_id")?;
-    let plan = match f.runs("plan").into_values().next() {
-        Some(e) => Some(super::folder::read(&e.path)?),
+    let cand: PlanCandidates = load(&c.path)?;
+    let (x, y, z, reason, ids) = (cand.x_m, cand.y_m, cand.z_m, cand.reason, cand.pose_id);
+    let plan: Option<Plan> = match f.runs("plan").into_values().next() {
+        Some(e) => Some(load(&e.path)?),
         None => None,
     };
     let order: Vec<i64> = match &plan {
-        Some(df) => i64s(df, "pose_id")?,
+        Some(pl) => pl.pose_id.clone(),
         None => Vec::new(),
     };
     let index: BTreeMap<i64, usize> = ids.iter().enumerate().map(|(k, id)| (*id, k)).collect();
@@ -110,8 +108,8 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
 }
 
 /// The plan's duration: moves, dwells and the whole session.
-fn plan_note(p: &mut Page, df: &DataFrame) -> Result<(), ReportError> {
-    let (m, a, d) = (f64s(df, "move_s")?, f64s(df, "arrive_s")?, f64s(df, "dwell_s")?);
+fn plan_note(p: &mut Page, plan: &Plan) -> Result<(), ReportError> {
+    let (m, a, d) = (&plan.move_s, &plan.arrive_s, &plan.dwell_s);
     let total = a.last().copied().unwrap_or(0.0) + d.last().copied().unwrap_or(0.0);
     p.note(&format!(
         "The plan: {} poses, {:.1} s of moves and {:.1} s of dwells, {:.1} min in all (nearest neighbour + 2-opt on joint move times).",
@@ -126,9 +124,9 @@ fn plan_note(p: &mut Page, df: &DataFrame) -> Result<(), ReportError> {
 /// The predicted position uncertainty over the workspace test grid.
 fn grid_figure(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     if let Some(g) = f.runs("plan_grid").into_values().next() {
-        let grid = super::folder::read(&g.path)?;
-        let s: Vec<f64> = f64s(&grid, "sigma_pos_m")?.iter().map(|v| v * 1e6).collect();
-        let gx = f64s(&grid, "x_m")?;
+        let grid: PlanGrid = load(&g.path)?;
+        let s: Vec<f64> = grid.sigma_pos_m.iter().map(|v| v * 1e6).collect();
+        let gx = grid.x_m;
         let mut ch = Chart::new(
             "predicted position 1σ after calibration",
             "x (m, base frame)",

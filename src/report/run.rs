@@ -2,17 +2,17 @@
 //! residuals per pose, parameter corrections, quarantine; the paper's figures when present.
 
 use super::ReportError;
-use super::folder::{Folder, f64s, i64s, is_family, read, strs};
+use super::folder::{Folder, is_family, load};
 use super::html::Page;
 use super::plot::{self, CALIBRATED, Chart, FRAMES_ONLY, GREY, Kind, NOMINAL, RGBColor, Series, color, num};
 use crate::table::codec::VerificationSummary;
-use polars::prelude::DataFrame;
+use crate::table::codec::columns::{MeasuredPoses, Parameters, Quarantine, Selection, SelectionHistory, Verification};
 use std::collections::BTreeMap;
 
 /// The verification summary of one run (decoded by its codec): per set (calibration /
 /// verification) and model (nominal / frames_only / calibrated), the deviations.
 pub fn summary_of(path: &std::path::Path) -> Result<VerificationSummary, ReportError> {
-    Ok(VerificationSummary::decode(&read(path)?, path)?)
+    load(path)
 }
 
 /// The runs that are not matrix-family members, with their verification summaries.
@@ -75,20 +75,19 @@ use summary::{set_label, summary};
 fn fig6(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     let mut svgs = Vec::new();
     for (run, e) in f.runs("selection_history") {
-        let d = read(&e.path)?;
-        if is_family(&run) || d.height() < 2 {
+        let d: SelectionHistory = load(&e.path)?;
+        if is_family(&run) || d.generation.len() < 2 {
             continue;
         }
-        let label = match f.of_run("selection", &run).map(|e| read(&e.path)).transpose()? {
-            Some(s) if s.height() > 0 => {
-                format!("{} ({})", strs(&s, "index_label")?[0], strs(&s, "index")?[0])
-            }
+        let sel: Option<Selection> = f.of_run("selection", &run).map(|e| load(&e.path)).transpose()?;
+        let label = match sel {
+            Some(s) if !s.pose_id.is_empty() => format!("{} ({})", s.index_label[0], s.index[0]),
             _ => String::new(),
         };
-        let g: Vec<f64> = i64s(&d, "generation")?.iter().map(|x| *x as f64).collect();
+        let g: Vec<f64> = d.generation.iter().map(|x| *x as f64).collect();
         let mut c = Chart::new(format!("{run}: {label}"), "generation", "index value");
         c.x_integer = true;
-        let cols = [f64s(&d, "best")?, f64s(&d, "mean")?, f64s(&d, "worst")?];
+        let cols = [d.best, d.mean, d.worst];
         // One set per step (exchange, DETMAX, greedy): best, mean and worst are the same
         // line; drawn once, in colour, rather than three lines under the grey one.
         if cols[1..].iter().all(|v| v == &cols[0]) {
@@ -129,31 +128,29 @@ fn selection(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError>
     let mut rows = Vec::new();
     let mut bars = Vec::new();
     for (run, e) in &sels {
-        let s = read(&e.path)?;
-        if is_family(run) || s.height() == 0 {
+        let s: Selection = load(&e.path)?;
+        if is_family(run) || s.pose_id.is_empty() {
             continue;
         }
-        let v = f64s(&s, "index_value")?[0];
-        let hist = f
+        let v = s.index_value[0];
+        let hist: Option<SelectionHistory> = f
             .of_run("selection_history", run)
-            .map(|e| read(&e.path))
+            .map(|e| load(&e.path))
             .transpose()?;
         // Only the GA's generation 0 is a population of random sets; other strategies'
         // histories start from a greedy set, which is no random baseline.
-        let ga = strs(&s, "strategy")?[0] == "ga";
+        let ga = s.strategy[0] == "ga";
         let g0 = match &hist {
-            Some(h) if ga && h.height() > 1 => {
-                Some((f64s(h, "best")?[0], f64s(h, "mean")?[0], f64s(h, "worst")?[0]))
-            }
+            Some(h) if ga && h.generation.len() > 1 => Some((h.best[0], h.mean[0], h.worst[0])),
             _ => None,
         };
         rows.push((
             false,
             vec![
                 run.clone(),
-                strs(&s, "strategy")?[0].clone(),
-                format!("{} {}", strs(&s, "index")?[0], strs(&s, "index_label")?[0]),
-                s.height().to_string(),
+                s.strategy[0].clone(),
+                format!("{} {}", s.index[0], s.index_label[0]),
+                s.pose_id.len().to_string(),
                 num(v),
                 g0.map(|g| num(g.1)).unwrap_or_default(),
                 g0.map(|g| format!("{:.2}×", v / g.1)).unwrap_or_default(),
@@ -200,20 +197,21 @@ fn selection(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError>
         }
         svgs.push(plot::xy(&c)?);
     }
-    if let (Some(pool), Some(sel)) = (f.read("pool")?, f.of_run("selection", primary)) {
-        svgs.push(coverage(&pool, &read(&sel.path)?, primary)?);
+    // The candidate pool: the measured poses the stage that wrote the selection read.
+    if let Some(sel) = f.of_run("selection", primary)
+        && let Some(pool) = f.inputs_of(&sel.name, "measured_poses").first()
+    {
+        svgs.push(coverage(&load(&pool.path)?, &load(&sel.path)?, primary)?);
     }
     p.figures(svgs);
     Ok(())
 }
 
 /// Joint coverage: every joint's values over the pool (grey) and the selected poses.
-fn coverage(pool: &DataFrame, sel: &DataFrame, run: &str) -> Result<String, ReportError> {
-    let ids = i64s(pool, "pose_id")?;
-    let chosen: std::collections::BTreeSet<i64> = i64s(sel, "pose_id")?.into_iter().collect();
-    let n = (1..)
-        .take_while(|i| pool.column(&format!("q_{i}")).is_ok())
-        .count();
+fn coverage(pool: &MeasuredPoses, sel: &Selection, run: &str) -> Result<String, ReportError> {
+    let ids = &pool.pose_id;
+    let chosen: std::collections::BTreeSet<i64> = sel.pose_id.iter().copied().collect();
+    let n = pool.q.len();
     let mut c = Chart::new(
         format!("joint coverage: pool vs selected ({run})"),
         "joint",
@@ -223,7 +221,7 @@ fn coverage(pool: &DataFrame, sel: &DataFrame, run: &str) -> Result<String, Repo
     c.size = (560, 300);
     let (mut all, mut picked) = (Vec::new(), Vec::new());
     for i in 0..n {
-        let q = f64s(pool, &format!("q_{}", i + 1))?;
+        let q = &pool.q.0[i];
         for (k, id) in ids.iter().enumerate() {
             let deg = q[k].to_degrees();
             if chosen.contains(id) {
@@ -254,9 +252,9 @@ fn residuals(
     let Some(e) = f.of_run("verification", primary) else {
         return Ok(());
     };
-    let d = read(&e.path)?;
-    let (ids, set) = (i64s(&d, "pose_id")?, strs(&d, "set")?);
-    let (nom, cal) = (f64s(&d, "nominal_err_pos_m")?, f64s(&d, "calibrated_err_pos_m")?);
+    let d: Verification = load(&e.path)?;
+    let (ids, set) = (&d.pose_id, &d.set);
+    let (nom, cal) = (&d.nominal_err_pos_m, &d.calibrated_err_pos_m);
     let summary = h.get(primary);
     p.h2(
         "residuals",
@@ -269,10 +267,10 @@ fn residuals(
     );
     let mut svgs = Vec::new();
     for (m, v, cl) in [
-        ("before: nominal (as given)", &nom, NOMINAL),
-        ("after: calibrated", &cal, CALIBRATED),
+        ("before: nominal (as given)", nom, NOMINAL),
+        ("after: calibrated", cal, CALIBRATED),
     ] {
-        svgs.push(histogram(&format!("histogram, {m}"), &set, v, cl)?);
+        svgs.push(histogram(&format!("histogram, {m}"), set, v, cl)?);
     }
     for s in ["calibration", "verification"] {
         let k: Vec<usize> = (0..ids.len()).filter(|&k| set[k] == s).collect();
@@ -297,13 +295,13 @@ fn residuals(
             "nominal (as given)",
             NOMINAL,
             Kind::Bars(0.4),
-            pts(&nom, -0.2),
+            pts(nom, -0.2),
         ));
         c.series.push(Series::new(
             "calibrated",
             CALIBRATED,
             Kind::Bars(0.4),
-            pts(&cal, 0.2),
+            pts(cal, 0.2),
         ));
         if let Some(fo) = summary.and_then(|x| x.get(s, "frames_only"))
             && !order.is_empty()
@@ -359,9 +357,10 @@ fn parameters(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError
     let Some(e) = f.of_run("parameters", primary) else {
         return Ok(());
     };
-    let d = read(&e.path)?;
-    let (names, comp) = (strs(&d, "name")?, strs(&d, "component")?);
-    let (val, std) = (f64s(&d, "value")?, f64s(&d, "std")?);
+    let d: Parameters = load(&e.path)?;
+    let (names, comp, val) = (&d.name, &d.component, &d.value);
+    // A parameter without a σ (no covariance) shows as NaN.
+    let std: Vec<f64> = d.std.iter().map(|s| s.unwrap_or(f64::NAN)).collect();
     p.h2(
         "parameters",
         &format!("Parameter corrections with their uncertainty ({primary})"),
@@ -422,8 +421,8 @@ fn parameters(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError
 fn quarantine(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     let mut counts: BTreeMap<(String, String, String), usize> = BTreeMap::new();
     for e in f.entries.iter().filter(|e| e.kind == "quarantine") {
-        let d = read(&e.path)?;
-        for (src, r) in strs(&d, "source")?.into_iter().zip(strs(&d, "reason")?) {
+        let d: Quarantine = load(&e.path)?;
+        for (src, r) in d.source.into_iter().zip(d.reason) {
             *counts.entry((e.name.clone(), src, r)).or_default() += 1;
         }
     }

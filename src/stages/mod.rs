@@ -229,6 +229,22 @@ pub fn run_kind_owned<K: StageKind>(ctx: StageCtx, p: &K::Params) -> Result<Outp
 }
 
 fn check_outputs<K: StageKind>(out: Outputs) -> Result<Outputs, StageError> {
+    // An output under a role that is not one of the kind's ports would be dropped unseen.
+    if let Some(role) = out
+        .tables
+        .keys()
+        .find(|r| !K::OUTPUTS.iter().any(|p| p.role == **r))
+    {
+        let ports: Vec<&str> = K::OUTPUTS.iter().map(|p| p.role).collect();
+        return Err(StageError::Data {
+            table: role.to_string(),
+            message: format!(
+                "stage kind '{}' produced output '{role}', which is not one of its ports ({})",
+                K::NAME,
+                ports.join(", ")
+            ),
+        });
+    }
     for port in K::OUTPUTS {
         if port.arity == Arity::One && !out.tables.contains_key(port.role) {
             return Err(StageError::Data {

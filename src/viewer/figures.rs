@@ -4,40 +4,42 @@
 
 use super::hooks::grey;
 use super::sdk as rerun;
-use super::{Run, Viewer, ViewerError, col, icol, is_family, rr};
-use polars::prelude::DataFrame;
+use super::{Run, Viewer, ViewerError, is_family, rr};
+use crate::table::codec::columns::{CalibrationIterations, Parameters, SelectionHistory};
 use std::collections::BTreeMap;
 
 impl Viewer {
-    pub(super) fn history(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let gens: Vec<f64> = icol(df, "generation")?.iter().map(|g| *g as f64).collect();
-        for (c, dx, color) in [
-            ("best", -0.2, rerun::Color::from_rgb(90, 200, 90)),
-            ("mean", 0.2, rerun::Color::from_rgb(240, 160, 40)),
+    pub(super) fn history(&self, run: &str, h: &SelectionHistory) -> Result<(), ViewerError> {
+        let gens: Vec<f64> = h.generation.iter().map(|g| *g as f64).collect();
+        for (c, v, dx, color) in [
+            ("best", &h.best, -0.2, rerun::Color::from_rgb(90, 200, 90)),
+            ("mean", &h.mean, 0.2, rerun::Color::from_rgb(240, 160, 40)),
         ] {
-            let v = col(df, c)?;
             let x: Vec<f64> = gens.iter().map(|g| g + dx).collect();
             self.rec
                 .log_static(
                     format!("selection/{run}/{c}"),
-                    &rerun::BarChart::new(v)
+                    &rerun::BarChart::new(v.clone())
                         .with_abscissa(x)
                         .with_widths([0.4f32])
                         .with_color(color),
                 )
                 .map_err(rr)?;
         }
-        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).history_rows = df.height();
+        Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).history_rows = h.generation.len();
         Ok(())
     }
 
-    pub(super) fn iterations(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let it = icol(df, "iteration")?;
-        let dp = col(df, "mean_pos_err_m")?;
-        // NaN: no orientation measured (point and marker kinds).
-        let dr =
-            crate::table::f64_column_nan(df, "mean_rot_err_rad", std::path::Path::new("mean_rot_err_rad"))?;
-        let rows: Vec<(i64, f64, f64)> = (0..it.len()).map(|k| (it[k], dp[k], dr[k])).collect();
+    pub(super) fn iterations(
+        &self,
+        run: &str,
+        its: &CalibrationIterations,
+        status: Option<crate::measurement::solve::lm::Status>,
+    ) -> Result<(), ViewerError> {
+        // ΔR is NaN without orientation measured (point and marker kinds).
+        let rows: Vec<(i64, f64, f64)> = (0..its.iteration.len())
+            .map(|k| (its.iteration[k], its.mean_pos_err_m[k], its.mean_rot_err_rad[k]))
+            .collect();
         if let (Some(a), Some(b), false) = (rows.first(), rows.last(), is_family(run)) {
             self.note(
                 &format!("log/calibration/{run}"),
@@ -51,11 +53,8 @@ impl Viewer {
                         format!(", ΔR {:.6} → {:.6} rad", a.2, b.2)
                     },
                     b.0,
-                    // How the solver ended (the table's last row), through the codec.
-                    crate::table::codec::decode_iterations(df, std::path::Path::new(run))
-                        .ok()
-                        .and_then(|r| r.last().and_then(|x| x.status))
-                        .map_or(String::new(), |s| format!(", {}", s.describe()))
+                    // How the solver ended (the table's last row).
+                    status.map_or(String::new(), |s| format!(", {}", s.describe()))
                 ),
             )?;
         }
@@ -105,13 +104,10 @@ impl Viewer {
     }
 
     /// δp of each identified parameter in mm (v) or mrad (ω), with 2σ beside it.
-    pub(super) fn parameters(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let v = col(df, "value")?;
-        let s: Vec<f64> = df
-            .column("std")
-            .map_err(rr)?
-            .f64()
-            .map_err(rr)?
+    pub(super) fn parameters(&self, run: &str, p: &Parameters) -> Result<(), ViewerError> {
+        let v = &p.value;
+        let s: Vec<f64> = p
+            .std
             .iter()
             .map(|x| x.filter(|x| x.is_finite()).unwrap_or(0.0))
             .collect();

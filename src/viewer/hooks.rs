@@ -1,11 +1,11 @@
 //! One hook per table kind: a table in, Rerun archetypes out (entity layout in `mod.rs`).
 
 use super::sdk as rerun;
-use super::{Run, State, Viewer, ViewerError, col, f32s, icol, is_family, rr, scol};
+use super::{Run, State, Viewer, ViewerError, f32s, is_family, rr};
+use crate::table::codec::{Registration, columns as t};
 use crate::lie::Se3;
 use crate::model::Model;
 use nalgebra::Vector3;
-use polars::prelude::*;
 use std::collections::BTreeMap;
 
 /// The robot replay samples the joint log at this period (2 Hz).
@@ -61,12 +61,8 @@ impl Viewer {
         (ks, ps, ts)
     }
 
-    pub(super) fn joints(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
-        let t = icol(df, "t_ns")?;
-        let n = model.n_joints();
-        let qs: Vec<Vec<f64>> = (1..=n)
-            .map(|i| col(df, &format!("q_{i}")))
-            .collect::<Result<_, _>>()?;
+    pub(super) fn joints(&self, j: &t::Joints, model: &Model) -> Result<(), ViewerError> {
+        let (t, qs) = (&j.t_ns, &j.q.0);
         for (i, q) in qs.iter().enumerate() {
             let cols = rerun::Scalars::new(q.clone())
                 .columns_of_unit_batches()
@@ -135,21 +131,9 @@ impl Viewer {
             .map_err(rr)
     }
 
-    pub(super) fn tracker(&self, df: &DataFrame) -> Result<(), ViewerError> {
-        let t = icol(df, "t_ns")?;
-        let valid: Vec<bool> = df
-            .column("valid")
-            .map_err(rr)?
-            .bool()
-            .map_err(rr)?
-            .iter()
-            .map(|v| v.unwrap_or(false))
-            .collect();
-        let get = |c: &str| -> Result<Vec<Option<f64>>, ViewerError> {
-            Ok(df.column(c).map_err(rr)?.f64().map_err(rr)?.iter().collect())
-        };
-        let (x, y, z) = (get("x_m")?, get("y_m")?, get("z_m")?);
-        let rows = icol(df, "source_row")?;
+    pub(super) fn tracker(&self, tr: &t::Tracker) -> Result<(), ViewerError> {
+        let (t, valid, rows) = (&tr.t_ns, &tr.valid, &tr.source_row);
+        let (x, y, z) = (&tr.x_m, &tr.y_m, &tr.z_m);
         let (mut times, mut pts) = (Vec::new(), Vec::new());
         let mut st = self.state.lock().map_err(rr)?;
         for k in 0..t.len() {
@@ -172,17 +156,17 @@ impl Viewer {
             .map_err(rr)
     }
 
-    pub(super) fn quarantine(&self, name: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let reasons = scol(df, "reason")?;
+    pub(super) fn quarantine(&self, name: &str, q: &t::Quarantine) -> Result<(), ViewerError> {
+        let reasons = &q.reason;
         let mut counts: BTreeMap<&str, usize> = Default::default();
-        for r in &reasons {
+        for r in reasons {
             *counts.entry(r.as_str()).or_default() += 1;
         }
         let text = if counts.is_empty() {
             format!("{name}: nothing quarantined")
         } else {
             let parts: Vec<String> = counts.iter().map(|(k, v)| format!("{k} {v}")).collect();
-            format!("{name}: {} rows — {}", df.height(), parts.join(", "))
+            format!("{name}: {} rows — {}", reasons.len(), parts.join(", "))
         };
         self.rec
             .log_static(
@@ -191,7 +175,7 @@ impl Viewer {
             )
             .map_err(rr)?;
         // Quarantined tracker samples that have a position: red points labelled with the reason.
-        let rows = icol(df, "row")?;
+        let rows = &q.row;
         let st = self.state.lock().map_err(rr)?;
         let (mut times, mut pts, mut labels) = (Vec::new(), Vec::new(), Vec::new());
         for (k, reason) in reasons.iter().enumerate() {
@@ -220,9 +204,7 @@ impl Viewer {
     }
 
     /// Remembers tool positions by pose (nominal FK or measured, base frame).
-    pub(super) fn remember(&self, df: &DataFrame, nominal: bool) -> Result<(), ViewerError> {
-        let ids = icol(df, "pose_id")?;
-        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
+    pub(super) fn remember(&self, ids: &[i64], [x, y, z]: [&Vec<f64>; 3], nominal: bool) -> Result<(), ViewerError> {
         let mut st = self.state.lock().map_err(rr)?;
         let map = if nominal {
             &mut st.nominal_tool
@@ -236,15 +218,14 @@ impl Viewer {
     }
 
     /// The candidate pool: remembered, and drawn as small grey points (measured tool).
-    pub(super) fn pool(&self, df: &DataFrame) -> Result<(), ViewerError> {
-        self.remember(df, false)?;
-        let ids = icol(df, "pose_id")?;
+    pub(super) fn pool(&self, ids: &[i64], xyz: [&Vec<f64>; 3]) -> Result<(), ViewerError> {
+        self.remember(ids, xyz, false)?;
         let mut st = self.state.lock().map_err(rr)?;
         let pts: Vec<[f32; 3]> = ids
             .iter()
             .filter_map(|id| st.measured_tool.get(id).copied())
             .collect();
-        st.pool = ids;
+        st.pool = ids.to_vec();
         drop(st);
         let n = pts.len();
         self.rec
@@ -257,14 +238,9 @@ impl Viewer {
             .map_err(rr)
     }
 
-    pub(super) fn poses(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
-        let ids = icol(df, "pose_id")?;
-        let t0 = icol(df, "t_start_ns")?;
-        let n = model.n_joints();
-        let qs: Vec<Vec<f64>> = (1..=n)
-            .map(|i| col(df, &format!("q_{i}")))
-            .collect::<Result<_, _>>()?;
-        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
+    pub(super) fn poses(&self, p: &t::Poses, model: &Model) -> Result<(), ViewerError> {
+        let (ids, t0, qs) = (&p.pose_id, &p.t_start_ns, &p.q.0);
+        let (x, y, z) = (&p.x_m, &p.y_m, &p.z_m);
         let mut pose_q = BTreeMap::new();
         for k in 0..ids.len() {
             pose_q.insert(ids[k], qs.iter().map(|c| c[k]).collect::<Vec<f64>>());
@@ -303,15 +279,11 @@ impl Viewer {
         Ok(())
     }
 
-    pub(super) fn registration(&self, df: &DataFrame) -> Result<(), ViewerError> {
-        let g = |c: &str| col(df, c).map(|v| v[0]);
-        let t = [g("tx_m")? as f32, g("ty_m")? as f32, g("tz_m")? as f32];
-        let q = rerun::Quaternion::from_xyzw([
-            g("qx")? as f32,
-            g("qy")? as f32,
-            g("qz")? as f32,
-            g("qw")? as f32,
-        ]);
+    pub(super) fn registration(&self, reg: &Registration) -> Result<(), ViewerError> {
+        let b = reg.t_base_tracker;
+        let t = f32s([b.trans.x, b.trans.y, b.trans.z]);
+        let [qw, qx, qy, qz] = b.quat_wxyz();
+        let q = rerun::Quaternion::from_xyzw([qx as f32, qy as f32, qz as f32, qw as f32]);
         self.rec
             .log_static(
                 "cell/tracker",
@@ -329,15 +301,14 @@ impl Viewer {
         }
         self.note(
             "log/registration",
-            &format!("registration residual RMS {:.3} mm", g("rms_residual_m")? * 1e3),
+            &format!("registration residual RMS {:.3} mm", reg.rms_residual_m * 1e3),
         )
     }
 
-    pub(super) fn gross_errors(&self, df: &DataFrame) -> Result<(), ViewerError> {
-        let ids = icol(df, "pose_id")?;
-        let e = col(df, "err_pos_m")?;
+    pub(super) fn gross_errors(&self, g: &t::GrossErrors) -> Result<(), ViewerError> {
+        let e = &g.err_pos_m;
         let st = self.state.lock().map_err(rr)?;
-        let (ks, ps, ts) = Self::timed(&st, &ids);
+        let (ks, ps, ts) = Self::timed(&st, &g.pose_id);
         let cols = rerun::Scalars::new(ks.iter().map(|&k| e[k] * 1e3))
             .columns_of_unit_batches()
             .map_err(rr)?;
@@ -382,10 +353,9 @@ impl Viewer {
             .map_err(rr)
     }
 
-    pub(super) fn selection(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let v = col(df, "index_value")?;
-        let ids = icol(df, "pose_id")?;
-        let label = match (scol(df, "index_label")?.first(), scol(df, "index")?.first()) {
+    pub(super) fn selection(&self, run: &str, sel: &t::Selection) -> Result<(), ViewerError> {
+        let (v, ids) = (&sel.index_value, &sel.pose_id);
+        let label = match (sel.index_label.first(), sel.index.first()) {
             (Some(l), Some(i)) => format!("{l} ({i})"),
             _ => String::new(),
         };
@@ -414,7 +384,7 @@ impl Viewer {
             &format!("log/selection/{run}"),
             &format!(
                 "selection {run}: {} poses, {label} = {:.6}",
-                df.height(),
+                ids.len(),
                 v.first().copied().unwrap_or(f64::NAN)
             ),
         )
@@ -422,9 +392,9 @@ impl Viewer {
 
     /// The calibrated robot beside the nominal one, along the motion and at every pose
     /// (matrix-family runs are left out: they are many and never in the layout).
-    pub(super) fn calibrated(&self, run: &str, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
-        let (x, y, z) = (col(df, "tx_m")?, col(df, "ty_m")?, col(df, "tz_m")?);
-        let (qw, qx, qy, qz) = (col(df, "qw")?, col(df, "qx")?, col(df, "qy")?, col(df, "qz")?);
+    pub(super) fn calibrated(&self, run: &str, c: &t::CalibratedFrames, model: &Model) -> Result<(), ViewerError> {
+        let (x, y, z) = (&c.tx_m, &c.ty_m, &c.tz_m);
+        let (qw, qx, qy, qz) = (&c.qw, &c.qx, &c.qy, &c.qz);
         if x.len() != model.frames.len() || is_family(run) {
             return Ok(());
         }
@@ -439,16 +409,14 @@ impl Viewer {
         self.robot_poses(&path, &cal, &st.pose_q, CALIBRATED)
     }
 
-    pub(super) fn verification(&self, run: &str, df: &DataFrame) -> Result<(), ViewerError> {
-        let ids = icol(df, "pose_id")?;
-        let set = scol(df, "set")?;
-        let nom = col(df, "nominal_err_pos_m")?;
-        let cal = col(df, "calibrated_err_pos_m")?;
+    pub(super) fn verification(&self, run: &str, v: &t::Verification) -> Result<(), ViewerError> {
+        let (ids, set) = (&v.pose_id, &v.set);
+        let (nom, cal) = (&v.nominal_err_pos_m, &v.calibrated_err_pos_m);
         let mut st = self.state.lock().map_err(rr)?;
         for s in ["calibration", "verification"] {
             let sel: Vec<i64> = ids
                 .iter()
-                .zip(&set)
+                .zip(set)
                 .filter(|(_, x)| x.as_str() == s)
                 .map(|(id, _)| *id)
                 .collect();
@@ -458,8 +426,8 @@ impl Viewer {
                 ks.iter().map(|&k| by[&sel[k]] * 1e3).collect()
             };
             for (m, v, color) in [
-                ("nominal", pick(&nom), rerun::Color::from_rgb(230, 90, 90)),
-                ("calibrated", pick(&cal), rerun::Color::from_rgb(60, 200, 120)),
+                ("nominal", pick(nom), rerun::Color::from_rgb(230, 90, 90)),
+                ("calibrated", pick(cal), rerun::Color::from_rgb(60, 200, 120)),
             ] {
                 let path = format!("errors/{run}/{s}/{m}_mm");
                 let cols = rerun::Scalars::new(v).columns_of_unit_batches().map_err(rr)?;
@@ -490,8 +458,8 @@ impl Viewer {
         // Verification residuals in 3D at the measured tool, green (small) to red (largest).
         let ver: Vec<(i64, f64)> = ids
             .iter()
-            .zip(&set)
-            .zip(&cal)
+            .zip(set)
+            .zip(cal)
             .filter(|((_, s), _)| s.as_str() == "verification")
             .map(|((id, _), e)| (*id, *e))
             .collect();
@@ -532,9 +500,8 @@ impl Viewer {
 impl Viewer {
     /// The planner's candidates at their tool positions, coloured by rejection reason
     /// (`cell/plan/candidates/<reason>`; accepted ones grey).
-    pub(super) fn plan_candidates(&self, df: &DataFrame) -> Result<(), ViewerError> {
-        let (x, y, z) = (col(df, "x_m")?, col(df, "y_m")?, col(df, "z_m")?);
-        let reason = super::scol(df, "reason")?;
+    pub(super) fn plan_candidates(&self, c: &t::PlanCandidates) -> Result<(), ViewerError> {
+        let (x, y, z, reason) = (&c.x_m, &c.y_m, &c.z_m, &c.reason);
         let mut by: BTreeMap<&str, Vec<[f32; 3]>> = BTreeMap::new();
         for k in 0..x.len() {
             by.entry(reason[k].as_str())
@@ -562,15 +529,10 @@ impl Viewer {
 
     /// The planned poses (yellow) and the path between them in visiting order
     /// (`cell/plan/path`), from the nominal tool positions.
-    pub(super) fn plan(&self, df: &DataFrame, model: &Model) -> Result<(), ViewerError> {
-        let n = model.n_joints();
-        let qs: Vec<Vec<f64>> = (1..=n)
-            .map(|i| col(df, &format!("q_{i}")))
-            .collect::<Result<_, _>>()?;
-        let pts: Vec<[f32; 3]> = (0..df.height())
+    pub(super) fn plan(&self, plan: &t::Plan, model: &Model) -> Result<(), ViewerError> {
+        let pts: Vec<[f32; 3]> = (0..plan.pose_id.len())
             .map(|k| {
-                let q: Vec<f64> = qs.iter().map(|c| c[k]).collect();
-                let t = model.fk_unchecked(&q).end.trans;
+                let t = model.fk_unchecked(&plan.q.row(k)).end.trans;
                 f32s([t.x, t.y, t.z])
             })
             .collect();

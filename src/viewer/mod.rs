@@ -47,6 +47,7 @@ use sdk as rerun;
 
 use crate::model::Model;
 use crate::table;
+use crate::table::codec::{self, Table, columns as t};
 use polars::prelude::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -195,25 +196,6 @@ fn f32s(p: [f64; 3]) -> [f32; 3] {
     [p[0] as f32, p[1] as f32, p[2] as f32]
 }
 
-fn col(df: &DataFrame, name: &str) -> Result<Vec<f64>, ViewerError> {
-    Ok(table::f64_column(df, name, Path::new(name))?)
-}
-
-fn icol(df: &DataFrame, name: &str) -> Result<Vec<i64>, ViewerError> {
-    Ok(table::i64_column(df, name, Path::new(name))?)
-}
-
-fn scol(df: &DataFrame, name: &str) -> Result<Vec<String>, ViewerError> {
-    Ok(df
-        .column(name)
-        .map_err(rr)?
-        .str()
-        .map_err(rr)?
-        .iter()
-        .map(|s| s.unwrap_or("").to_string())
-        .collect())
-}
-
 impl Viewer {
     /// Opens a recording for `app` (None for `Sink::Off`). A live viewer gets the generic
     /// layout at once; every sink gets the layout fitted to the recorded runs on `finish`.
@@ -284,24 +266,42 @@ impl Viewer {
         model: &Model,
     ) -> Result<(), ViewerError> {
         let run = run_of(schema, name);
+        let (p, n) = (Path::new(name), model.n_joints());
         match schema {
-            "joints" => self.joints(df, model),
-            "tracker" => self.tracker(df),
-            "quarantine" => self.quarantine(name, df),
-            "poses" => self.poses(df, model),
-            "fk_poses" => self.remember(df, true),
-            "measured_poses" if role == "pool" => self.pool(df),
-            "measured_poses" => self.remember(df, false),
-            "registration" => self.registration(df),
-            "gross_errors" => self.gross_errors(df),
-            "selection_history" => self.history(&run, df),
-            "selection" => self.selection(&run, df),
-            "calibration_iterations" => self.iterations(&run, df),
-            "calibrated_frames" => self.calibrated(&run, df, model),
-            "parameters" => self.parameters(&run, df),
-            "verification" => self.verification(&run, df),
-            "plan_candidates" => self.plan_candidates(df),
-            "plan" => self.plan(df, model),
+            "joints" => self.joints(&t::Joints::decode(df, n, p)?, model),
+            "tracker" => self.tracker(&t::Tracker::decode(df, n, p)?),
+            "quarantine" => self.quarantine(name, &t::Quarantine::decode(df, n, p)?),
+            "poses" => self.poses(&t::Poses::decode(df, n, p)?, model),
+            "fk_poses" => {
+                let f = t::FkPoses::decode(df, n, p)?;
+                self.remember(&f.pose_id, [&f.x_m, &f.y_m, &f.z_m], true)
+            }
+            "measured_poses" => {
+                let m = t::MeasuredPoses::decode(df, n, p)?;
+                let xyz = [&m.x_m, &m.y_m, &m.z_m];
+                if role == "pool" {
+                    // The candidate pool is drawn apart.
+                    self.pool(&m.pose_id, xyz)
+                } else {
+                    self.remember(&m.pose_id, xyz, false)
+                }
+            }
+            "registration" => self.registration(&<codec::Registration as Table>::decode(df, n, p)?),
+            "gross_errors" => self.gross_errors(&t::GrossErrors::decode(df, n, p)?),
+            "selection_history" => self.history(&run, &t::SelectionHistory::decode(df, n, p)?),
+            "selection" => self.selection(&run, &t::Selection::decode(df, n, p)?),
+            "calibration_iterations" => {
+                // How the solver ended: the status of the last row, when the codec reads it.
+                let status = codec::decode_iterations(df, p)
+                    .ok()
+                    .and_then(|r| r.last().and_then(|x| x.status));
+                self.iterations(&run, &t::CalibrationIterations::decode(df, n, p)?, status)
+            }
+            "calibrated_frames" => self.calibrated(&run, &t::CalibratedFrames::decode(df, n, p)?, model),
+            "parameters" => self.parameters(&run, &t::Parameters::decode(df, n, p)?),
+            "verification" => self.verification(&run, &t::Verification::decode(df, n, p)?),
+            "plan_candidates" => self.plan_candidates(&t::PlanCandidates::decode(df, n, p)?),
+            "plan" => self.plan(&t::Plan::decode(df, n, p)?, model),
             _ => Ok(()),
         }
     }

@@ -3,11 +3,12 @@
 //! verdict on the held-out poses.
 
 use super::super::ReportError;
-use super::super::folder::{Folder, f64s, i64s, is_family, read, strs};
+use super::super::folder::{Folder, is_family, load};
 use super::super::html::Page;
 use super::super::plot::{self, Chart, Kind, Series, num};
 use super::LEVELS;
-use crate::table::codec::{RunSummary, VerificationSummary};
+use crate::table::codec::columns::{Poses, Quarantine, Selection};
+use crate::table::codec::{Registration, RunSummary, VerificationSummary};
 use std::collections::BTreeMap;
 
 /// How the page names a pose set.
@@ -105,26 +106,38 @@ pub(super) fn summary(
     Ok(())
 }
 
-/// Poses found and quarantined, and the registration residual.
+/// Poses found and quarantined, and the registration residual. The quarantine tables are
+/// told apart by the stage that wrote them (the lock): the poses stage's holds the dwells it
+/// set aside, the others the rows set aside at ingest.
 fn counts(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     let mut lines = Vec::new();
-    if let Some(poses) = f.read("poses")? {
-        let dwells = match f.read("poses_quarantine")? {
-            Some(q) => strs(&q, "source")?.iter().filter(|s| *s == "poses").count(),
-            None => 0,
-        };
-        let ingest = f.read("quarantine")?.map(|q| q.height()).unwrap_or(0);
+    if let Some(poses) = f.one("poses") {
+        let poses: Poses = load(&poses.path)?;
+        let (mut dwells, mut ingest) = (0, 0);
+        for e in f.entries.iter().filter(|e| e.kind == "quarantine") {
+            let q: Quarantine = load(&e.path)?;
+            let by_poses = match f.producer(&e.name) {
+                Some(stage) => stage == "poses",
+                None => q.source.iter().any(|s| s == "poses"),
+            };
+            if by_poses {
+                dwells += q.source.iter().filter(|s| *s == "poses").count();
+            } else {
+                ingest += q.source.len();
+            }
+        }
         lines.push(format!(
             "poses: {} found, {dwells} dwells quarantined; {ingest} rows quarantined at ingest",
-            poses.height()
+            poses.pose_id.len()
         ));
     }
-    if let Some(r) = f.read("registration")? {
+    if let Some(e) = f.one("registration") {
+        let r: Registration = load(&e.path)?;
         lines.push(format!(
             "registration (nominal FK vs measured): RMS {} mm, max {} mm over {} poses",
-            num(f64s(&r, "rms_residual_m")?[0] * 1e3),
-            num(f64s(&r, "max_residual_m")?[0] * 1e3),
-            i64s(&r, "n_poses")?[0]
+            num(r.rms_residual_m * 1e3),
+            num(r.max_residual_m * 1e3),
+            r.n_poses
         ));
     }
     for l in lines {
@@ -140,8 +153,8 @@ fn held_out_verdict(p: &mut Page, f: &Folder) -> Result<Option<(f64, f64)>, Repo
     // The pipeline's own summary (stage summary): the three levels on the held-out poses,
     // and whether the full calibration beats frames only there.
     let mut said: Option<(f64, f64)> = None;
-    if let Some(e) = f.named("run_summary") {
-        let rs = RunSummary::decode(&read(&e.path)?, &e.path)?;
+    if let Some(e) = f.one("run_summary") {
+        let rs: RunSummary = load(&e.path)?;
         if let Some(v) = rs.verification {
             let line = format!(
                 "On the {} held-out (verification) poses, mean ΔP: nominal {} mm, frames only {}, calibrated {} mm",
@@ -177,16 +190,11 @@ fn level_rows(
 ) -> Result<Vec<(bool, Vec<String>)>, ReportError> {
     let mut rows = Vec::new();
     for (run, s) in h {
-        let sel = f.of_run("selection", run).map(|e| read(&e.path)).transpose()?;
+        let sel: Option<Selection> = f.of_run("selection", run).map(|e| load(&e.path)).transpose()?;
         let (strategy, index) = match &sel {
-            Some(d) if d.height() > 0 => (
-                strs(d, "strategy")?[0].clone(),
-                format!(
-                    "{} {} = {}",
-                    strs(d, "index")?[0],
-                    strs(d, "index_label")?[0],
-                    num(f64s(d, "index_value")?[0])
-                ),
+            Some(d) if !d.pose_id.is_empty() => (
+                d.strategy[0].clone(),
+                format!("{} {} = {}", d.index[0], d.index_label[0], num(d.index_value[0])),
             ),
             _ => (String::new(), String::new()),
         };
