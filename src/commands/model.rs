@@ -7,7 +7,6 @@ use clap::{Args, Subcommand};
 use poecal::model::Model;
 use poecal::robot::{self, dh, export, urdf};
 use poecal::{schema, table};
-use polars::prelude::Column;
 use std::path::{Component, Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -360,28 +359,27 @@ fn to_urdf(
     Ok(())
 }
 
-/// The `urdf_changes` table (schemas/urdf_changes.toml).
+/// The `urdf_changes` table (schemas/urdf_changes.toml), through its table type.
 fn changes_frame(ch: &[export::JointChange]) -> Result<polars::prelude::DataFrame> {
+    use poecal::table::codec::{Table, columns::UrdfChanges};
     let s = |f: fn(&export::JointChange) -> String| ch.iter().map(f).collect::<Vec<_>>();
     let v = |f: &dyn Fn(&export::JointChange) -> f64| ch.iter().map(f).collect::<Vec<f64>>();
     let norm = |a: &[f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-    Ok(table::frame_from(vec![
-        Column::new(
-            "frame".into(),
-            ch.iter().map(|c| c.frame as i64).collect::<Vec<_>>(),
-        ),
-        Column::new("frame_name".into(), s(|c| c.frame_name.clone())),
-        Column::new("urdf_joint".into(), s(|c| c.urdf_joint.clone())),
-        Column::new("parent_link".into(), s(|c| c.parent_link.clone())),
-        Column::new("child_link".into(), s(|c| c.child_link.clone())),
-        Column::new("written".into(), ch.iter().map(|c| c.written).collect::<Vec<_>>()),
-        Column::new("dx_mm".into(), v(&|c| c.dp_m[0] * 1e3)),
-        Column::new("dy_mm".into(), v(&|c| c.dp_m[1] * 1e3)),
-        Column::new("dz_mm".into(), v(&|c| c.dp_m[2] * 1e3)),
-        Column::new("dpos_mm".into(), v(&|c| norm(&c.dp_m) * 1e3)),
-        Column::new("drx_deg".into(), v(&|c| c.dr_rad[0].to_degrees())),
-        Column::new("dry_deg".into(), v(&|c| c.dr_rad[1].to_degrees())),
-        Column::new("drz_deg".into(), v(&|c| c.dr_rad[2].to_degrees())),
-        Column::new("drot_deg".into(), v(&|c| norm(&c.dr_rad).to_degrees())),
-    ])?)
+    Ok(UrdfChanges {
+        frame: ch.iter().map(|c| c.frame as i64).collect(),
+        frame_name: s(|c| c.frame_name.clone()),
+        urdf_joint: s(|c| c.urdf_joint.clone()),
+        parent_link: s(|c| c.parent_link.clone()),
+        child_link: s(|c| c.child_link.clone()),
+        written: ch.iter().map(|c| c.written).collect(),
+        dx_mm: v(&|c| c.dp_m[0] * 1e3),
+        dy_mm: v(&|c| c.dp_m[1] * 1e3),
+        dz_mm: v(&|c| c.dp_m[2] * 1e3),
+        dpos_mm: v(&|c| norm(&c.dp_m) * 1e3),
+        drx_deg: v(&|c| c.dr_rad[0].to_degrees()),
+        dry_deg: v(&|c| c.dr_rad[1].to_degrees()),
+        drz_deg: v(&|c| c.dr_rad[2].to_degrees()),
+        drot_deg: v(&|c| norm(&c.dr_rad).to_degrees()),
+    }
+    .encode()?)
 }

@@ -359,6 +359,7 @@ fn run_with_recording(
     let mut observer = |schema: &str,
                         role: &str,
                         table: &str,
+                        family: Option<&str>,
                         df: &polars::prelude::DataFrame,
                         model: &poecal::model::Model| {
         if failure.is_some() || sink == Sink::Off {
@@ -374,7 +375,7 @@ fn run_with_recording(
             }
         }
         if let Some(v) = &viewer
-            && let Err(e) = v.on_table(schema, role, table, df, model)
+            && let Err(e) = v.on_table(schema, role, table, family, df, model)
         {
             failure.get_or_insert_with(|| anyhow::anyhow!("recording table {table}: {e}"));
         }

@@ -328,7 +328,10 @@ pub fn read_parts<T: crate::table::codec::Table>(
         let dir = f.parent().unwrap_or(out);
         let key = |k: &str| catalog::partition_value(dir, k).unwrap_or_default();
         let n = crate::table::codec::joints_in(&df);
-        parts.push(([key("robot"), key("date"), key("session")], T::decode(&df, n, &f)?));
+        parts.push((
+            [key("robot"), key("date"), key("session")],
+            T::decode(&df, n, &f)?,
+        ));
     }
     if parts.is_empty() {
         return Err(FleetError::NoParts(out.join(table_name)));

@@ -68,7 +68,9 @@ pub fn got_worse(out: &Path) -> Result<DataFrame, FleetError> {
 pub fn quarantine_by_robot(out: &Path) -> Result<DataFrame, FleetError> {
     let mut counts: BTreeMap<(String, String), i64> = BTreeMap::new();
     for t in ["quarantine", "poses_quarantine"] {
-        let Ok(parts) = read_parts::<Quarantine>(out, t) else { continue };
+        let Ok(parts) = read_parts::<Quarantine>(out, t) else {
+            continue;
+        };
         for ([robot, ..], q) in parts {
             for reason in q.reason {
                 *counts.entry((robot.clone(), reason)).or_default() += 1;

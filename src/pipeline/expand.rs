@@ -30,6 +30,11 @@ pub struct Instance {
     pub inputs: Vec<Binding>,
     pub outputs: Vec<Binding>,
     pub line: usize,
+    /// The matrix family the instance belongs to (its stage's name), when its matrix sweeps
+    /// a numeric key (a series over sizes or repeats, such as the paper's Exp. 2): readers
+    /// record such runs but leave them out of overviews. None for a single instance and for
+    /// a matrix over names only (`index = ["O1", "O2"]`: runs to compare one by one).
+    pub family: Option<String>,
 }
 
 impl Instance {
@@ -267,6 +272,11 @@ fn expand_stage(d: &StageDef, line: usize, origin: &str) -> Result<Vec<Instance>
             ));
         }
         let inputs = bind(kind.inputs(), &subst_tables(&d.uses), "uses").map_err(at)?;
+        let family = d
+            .matrix
+            .values()
+            .any(|v| v.len() > 1 && v.iter().all(|x| x.is_integer()))
+            .then(|| d.name.clone());
         out.push(Instance {
             name,
             stage: d.name.clone(),
@@ -275,6 +285,7 @@ fn expand_stage(d: &StageDef, line: usize, origin: &str) -> Result<Vec<Instance>
             inputs,
             outputs,
             line,
+            family,
         });
     }
     Ok(out)
@@ -603,6 +614,32 @@ writes = ["poses", "pq"]
         assert!(
             e.contains("`writes` names role 'quarantin'") && e.contains("did you mean 'quarantine'"),
             "{e}"
+        );
+    }
+
+    /// A matrix over a numeric key makes a family; one over names does not.
+    #[test]
+    fn matrix_families_are_marked_when_expanded() {
+        let text = OK
+            .replace(
+                "matrix = { index = [\"O1\", \"O2\"] }",
+                "matrix = { index = [\"O1\", \"O2\"], seed = [1, 2] }",
+            )
+            .replace(
+                "\"selection_{index}\", \"history_{index}\"",
+                "\"selection_{index}_{seed}\", \"history_{index}_{seed}\"",
+            );
+        let fam: Vec<Option<String>> = check(&text)
+            .unwrap()
+            .into_iter()
+            .filter(|i| i.stage == "sel")
+            .map(|i| i.family)
+            .collect();
+        assert_eq!(fam, vec![Some("sel".to_string()); 4]);
+        let named = check(OK).unwrap();
+        assert!(
+            named.iter().all(|i| i.family.is_none()),
+            "a matrix over names is no family"
         );
     }
 

@@ -27,6 +27,10 @@ pub struct LockEntry {
     pub inputs: BTreeMap<String, String>,
     pub outputs: BTreeMap<String, String>,
     pub poecal_version: String,
+    /// The matrix family of the instance ([`super::expand::Instance::family`]): what tells a
+    /// reader of the folder (the report) which tables belong to a family.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<String>,
 }
 
 /// The whole lock file.

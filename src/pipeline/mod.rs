@@ -131,10 +131,11 @@ pub fn load(path: &Path, set: &[String]) -> Result<(Pipeline, Vec<Instance>), Pi
 }
 
 /// Observer of every table of a run: (its schema, the role of the port that wrote it, table
-/// name, table, nominal model). Called
+/// name, the matrix family of the instance that wrote it, table, nominal model). Called
 /// after a stage's outputs are written, and for the outputs of skipped stages too (read
 /// back), so that a recording always shows the whole run.
-pub type TableObserver<'a> = &'a mut dyn FnMut(&str, &str, &str, &polars::prelude::DataFrame, &Model);
+pub type TableObserver<'a> =
+    &'a mut dyn FnMut(&str, &str, &str, Option<&str>, &polars::prelude::DataFrame, &Model);
 
 /// Runs a pipeline file.
 pub fn run(path: &Path, opts: &RunOptions) -> Result<RunReport, PipelineError> {
@@ -361,7 +362,14 @@ impl<'o> Run<'o> {
             if let Some(obs) = observer.as_mut() {
                 for b in &inst.outputs {
                     for t in &b.tables {
-                        obs(b.schema, b.role, t, &self.folder.read(t)?, &self.model);
+                        obs(
+                            b.schema,
+                            b.role,
+                            t,
+                            inst.family.as_deref(),
+                            &self.folder.read(t)?,
+                            &self.model,
+                        );
                     }
                 }
             }
@@ -385,6 +393,7 @@ impl<'o> Run<'o> {
                 inputs,
                 outputs,
                 poecal_version: env!("CARGO_PKG_VERSION").to_string(),
+                family: inst.family.clone(),
             },
         );
         self.lock.save(&self.lock_path)?;
@@ -444,7 +453,7 @@ impl<'o> Run<'o> {
                 self.folder.write(t, &mut df, sch, self.model.n_joints())?,
             );
             if let Some(obs) = observer.as_mut() {
-                obs(b.schema, b.role, t, &df, &self.model);
+                obs(b.schema, b.role, t, inst.family.as_deref(), &df, &self.model);
             }
         }
         Ok(hashes)

@@ -4,9 +4,9 @@
 
 use super::ReportError;
 use super::folder::read_dataset;
-use crate::table::codec::columns::{Quarantine, Sessions};
 use super::html::Page;
 use super::plot::{self, CALIBRATED, Chart, Kind, NOMINAL, Series, num};
+use crate::table::codec::columns::{Quarantine, Sessions};
 use std::collections::BTreeMap;
 use std::path::Path;
 

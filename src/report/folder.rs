@@ -1,12 +1,13 @@
 //! The tables of an output folder, identified by their schema and grouped into runs.
 //!
 //! A table's kind is the `poecal.table` key of its Parquet metadata (the schema it was
-//! written with); a file without it (a CSV, an older poecal) is taken by its name. Kinds
-//! that several tables share are told apart by name: `measured_poses` is the pool, the
-//! verification poses or all registered poses; `quarantine` is the ingest or the poses
-//! quarantine. A table's run is its name less the kind (`verification_ga_O2` → `ga_O2`,
-//! the bare name → `main`); a run whose name ends in `_<number>` belongs to a matrix
-//! family (the paper's Exp. 2: `size50_3`).
+//! written with); a file without it (a CSV, an older poecal) is taken by its name. Tables
+//! of one kind are told apart by the folder's `poecal.lock` (which stage instance wrote
+//! and read which table): the candidate pool is the `measured_poses` table the selection's
+//! stage read, the dwells quarantine the one the `poses` stage wrote. A table's run is its
+//! name less the kind (`verification_ga_O2` → `ga_O2`, the bare name → `main`); a table
+//! written by a matrix family (the paper's Exp. 2, marked in the lock when the pipeline
+//! was expanded) belongs to that family.
 
 use super::ReportError;
 use crate::pipeline::lock::Lock;
@@ -78,12 +79,6 @@ pub fn run_of(kind: &str, name: &str) -> String {
     }
 }
 
-/// A member of a matrix family (`size50_3`).
-pub fn is_family(run: &str) -> bool {
-    run.rsplit_once('_')
-        .is_some_and(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
-}
-
 impl Folder {
     /// Lists and identifies the Parquet tables of `dir`.
     pub fn open(dir: &Path) -> Result<Folder, ReportError> {
@@ -114,6 +109,15 @@ impl Folder {
             entries,
             lock,
         })
+    }
+
+    /// Whether table `e` was written by a matrix family (the lock records the family the
+    /// pipeline's expansion gave the instance).
+    pub fn in_family(&self, e: &Entry) -> bool {
+        self.lock
+            .entries
+            .values()
+            .any(|i| i.family.is_some() && i.outputs.contains_key(&e.name))
     }
 
     /// The stage kind that wrote table `name` (from the lock).
@@ -202,12 +206,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn names_runs_and_families() {
+    fn names_and_runs() {
         assert_eq!(kind_by_name("verification_summary_ga_O1"), "verification_summary");
         assert_eq!(kind_by_name("verification_ga_O1"), "verification");
         assert_eq!(kind_by_name("pool"), "pool");
         assert_eq!(run_of("selection", "selection"), "main");
         assert_eq!(run_of("selection", "selection_size50_3"), "size50_3");
-        assert!(is_family("size50_3") && !is_family("random50") && !is_family("ga_O4"));
     }
 }

@@ -3,11 +3,11 @@
 //! `verification_summary` tables, and Table 1 beside the paper's numbers.
 
 use super::ReportError;
-use super::folder::{Folder, is_family, load};
-use crate::table::codec::columns::PaperTable1;
+use super::folder::{Folder, load};
 use super::html::Page;
 use super::plot::{self, Chart, Kind, Series, color};
-use super::run::summary_of;
+use crate::table::codec::VerificationSummary;
+use crate::table::codec::columns::PaperTable1;
 use std::collections::BTreeMap;
 
 /// Table 1 of Arifin et al. (`shared/paper/arifin-ga-local-poe.md`, "Calibration Testing
@@ -30,11 +30,11 @@ pub fn sections(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
 fn fig5(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     // poses → [(cal ΔP m, cal ΔR rad, ver ΔP m, ver ΔR rad)] over the sets of that size
     let mut by_size: BTreeMap<i64, Vec<[f64; 4]>> = BTreeMap::new();
-    for (run, e) in f.runs("verification_summary") {
-        if !is_family(&run) {
+    for e in f.runs("verification_summary").into_values() {
+        if !f.in_family(e) {
             continue;
         }
-        let s = summary_of(&e.path)?;
+        let s: VerificationSummary = load(&e.path)?;
         if let (Some(c), Some(v)) = (
             s.get("calibration", "calibrated"),
             s.get("verification", "calibrated"),

@@ -5,9 +5,9 @@
 
 use super::ReportError;
 use super::folder::{Folder, load};
-use crate::table::codec::columns::{Plan, PlanCandidates, PlanGrid};
 use super::html::Page;
 use super::plot::{self, Chart, Kind, Series};
+use crate::table::codec::columns::{Plan, PlanCandidates, PlanGrid};
 use std::collections::BTreeMap;
 
 /// Colour of a rejection reason (accepted candidates are grey).

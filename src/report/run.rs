@@ -2,25 +2,21 @@
 //! residuals per pose, parameter corrections, quarantine; the paper's figures when present.
 
 use super::ReportError;
-use super::folder::{Folder, is_family, load};
+use super::folder::{Folder, load};
 use super::html::Page;
 use super::plot::{self, CALIBRATED, Chart, FRAMES_ONLY, GREY, Kind, NOMINAL, RGBColor, Series, color, num};
 use crate::table::codec::VerificationSummary;
-use crate::table::codec::columns::{MeasuredPoses, Parameters, Quarantine, Selection, SelectionHistory, Verification};
+use crate::table::codec::columns::{
+    MeasuredPoses, Parameters, Quarantine, Selection, SelectionHistory, Verification,
+};
 use std::collections::BTreeMap;
-
-/// The verification summary of one run (decoded by its codec): per set (calibration /
-/// verification) and model (nominal / frames_only / calibrated), the deviations.
-pub fn summary_of(path: &std::path::Path) -> Result<VerificationSummary, ReportError> {
-    load(path)
-}
 
 /// The runs that are not matrix-family members, with their verification summaries.
 fn headline(f: &Folder) -> Result<BTreeMap<String, VerificationSummary>, ReportError> {
     let mut out = BTreeMap::new();
     for (run, e) in f.runs("verification_summary") {
-        if !is_family(&run) {
-            out.insert(run, summary_of(&e.path)?);
+        if !f.in_family(e) {
+            out.insert(run, load::<VerificationSummary>(&e.path)?);
         }
     }
     Ok(out)
@@ -76,7 +72,7 @@ fn fig6(p: &mut Page, f: &Folder) -> Result<(), ReportError> {
     let mut svgs = Vec::new();
     for (run, e) in f.runs("selection_history") {
         let d: SelectionHistory = load(&e.path)?;
-        if is_family(&run) || d.generation.len() < 2 {
+        if f.in_family(e) || d.generation.len() < 2 {
             continue;
         }
         let sel: Option<Selection> = f.of_run("selection", &run).map(|e| load(&e.path)).transpose()?;
@@ -129,7 +125,7 @@ fn selection(p: &mut Page, f: &Folder, primary: &str) -> Result<(), ReportError>
     let mut bars = Vec::new();
     for (run, e) in &sels {
         let s: Selection = load(&e.path)?;
-        if is_family(run) || s.pose_id.is_empty() {
+        if f.in_family(e) || s.pose_id.is_empty() {
             continue;
         }
         let v = s.index_value[0];

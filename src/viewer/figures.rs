@@ -4,7 +4,7 @@
 
 use super::hooks::grey;
 use super::sdk as rerun;
-use super::{Run, Viewer, ViewerError, is_family, rr};
+use super::{Run, Viewer, ViewerError, rr};
 use crate::table::codec::columns::{CalibrationIterations, Parameters, SelectionHistory};
 use std::collections::BTreeMap;
 
@@ -40,7 +40,8 @@ impl Viewer {
         let rows: Vec<(i64, f64, f64)> = (0..its.iteration.len())
             .map(|k| (its.iteration[k], its.mean_pos_err_m[k], its.mean_rot_err_rad[k]))
             .collect();
-        if let (Some(a), Some(b), false) = (rows.first(), rows.last(), is_family(run)) {
+        let family = Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).family;
+        if let (Some(a), Some(b), false) = (rows.first(), rows.last(), family) {
             self.note(
                 &format!("log/calibration/{run}"),
                 &format!(
@@ -67,7 +68,7 @@ impl Viewer {
     pub(super) fn iteration_bars(&self, runs: &BTreeMap<String, Run>) -> Result<(), ViewerError> {
         let head: Vec<(&String, &Run)> = runs
             .iter()
-            .filter(|(k, r)| !is_family(k) && !r.iterations.is_empty())
+            .filter(|(_, r)| !r.family && !r.iterations.is_empty())
             .collect();
         let w = 0.8 / head.len().max(1) as f64;
         for (j, (run, r)) in runs.iter().filter(|(_, r)| !r.iterations.is_empty()).enumerate() {

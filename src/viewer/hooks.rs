@@ -1,10 +1,10 @@
 //! One hook per table kind: a table in, Rerun archetypes out (entity layout in `mod.rs`).
 
 use super::sdk as rerun;
-use super::{Run, State, Viewer, ViewerError, f32s, is_family, rr};
-use crate::table::codec::{Registration, columns as t};
+use super::{Run, State, Viewer, ViewerError, f32s, rr};
 use crate::lie::Se3;
 use crate::model::Model;
+use crate::table::codec::{Registration, columns as t};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
@@ -204,7 +204,12 @@ impl Viewer {
     }
 
     /// Remembers tool positions by pose (nominal FK or measured, base frame).
-    pub(super) fn remember(&self, ids: &[i64], [x, y, z]: [&Vec<f64>; 3], nominal: bool) -> Result<(), ViewerError> {
+    pub(super) fn remember(
+        &self,
+        ids: &[i64],
+        [x, y, z]: [&Vec<f64>; 3],
+        nominal: bool,
+    ) -> Result<(), ViewerError> {
         let mut st = self.state.lock().map_err(rr)?;
         let map = if nominal {
             &mut st.nominal_tool
@@ -367,6 +372,7 @@ impl Viewer {
         let r = Self::run_mut(&mut st, run);
         r.has_selection = true;
         r.index_label = Some(label.clone());
+        let family = r.family;
         drop(st);
         let n = pts.len();
         self.rec
@@ -377,7 +383,7 @@ impl Viewer {
                     .with_radii(vec![0.014f32; n]),
             )
             .map_err(rr)?;
-        if is_family(run) {
+        if family {
             return Ok(());
         }
         self.note(
@@ -392,10 +398,15 @@ impl Viewer {
 
     /// The calibrated robot beside the nominal one, along the motion and at every pose
     /// (matrix-family runs are left out: they are many and never in the layout).
-    pub(super) fn calibrated(&self, run: &str, c: &t::CalibratedFrames, model: &Model) -> Result<(), ViewerError> {
+    pub(super) fn calibrated(
+        &self,
+        run: &str,
+        c: &t::CalibratedFrames,
+        model: &Model,
+    ) -> Result<(), ViewerError> {
         let (x, y, z) = (&c.tx_m, &c.ty_m, &c.tz_m);
         let (qw, qx, qy, qz) = (&c.qw, &c.qx, &c.qy, &c.qz);
-        if x.len() != model.frames.len() || is_family(run) {
+        if x.len() != model.frames.len() || Self::run_mut(&mut *self.state.lock().map_err(rr)?, run).family {
             return Ok(());
         }
         let mut cal = model.clone();

@@ -8,7 +8,7 @@
 //! time-series view shows the whole timeline.
 
 use super::sdk as rerun;
-use super::{Run, ViewerError, is_family, rr};
+use super::{Run, ViewerError, rr};
 use rerun::blueprint::components::{PanelState, PlayState};
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Horizontal, SelectionPanel,
@@ -149,7 +149,7 @@ fn fig6_views(runs: &BTreeMap<String, Run>, head: &[(&String, &Run)]) -> Vec<Con
 }
 
 fn blueprint(runs: &BTreeMap<String, Run>) -> Blueprint {
-    let head: Vec<(&String, &Run)> = runs.iter().filter(|(k, _)| !is_family(k)).collect();
+    let head: Vec<(&String, &Run)> = runs.iter().filter(|(_, r)| !r.family).collect();
     let primary = primary_run(&head);
     let fig6 = fig6_views(runs, &head);
     let with_iterations: Vec<&String> = head

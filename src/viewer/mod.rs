@@ -35,8 +35,8 @@
 //! | `log/…` | run summary, registration, selection and calibration per run, quarantine counts | static |
 //!
 //! `<run>` is the table name less its kind (`selection_history_ga_O2` → `ga_O2`; `main` for
-//! the bare name). Runs whose name ends in `_<number>` are members of a matrix family (the
-//! paper's Exp. 2); they are recorded but left out of the layout.
+//! the bare name). Runs written by a matrix family (marked by the pipeline's expansion, the
+//! paper's Exp. 2) are recorded but left out of the layout.
 
 mod figures;
 mod hooks;
@@ -120,6 +120,9 @@ pub(crate) struct Run {
     has_parameters: bool,
     has_calibrated: bool,
     has_selection: bool,
+    /// Written by a matrix family ([`crate::pipeline::Instance::family`]): recorded, left
+    /// out of the layout.
+    family: bool,
 }
 
 /// Positions remembered across tables, by pose_id (base frame) and tracker source row.
@@ -186,12 +189,6 @@ pub(crate) fn run_of(schema: &str, name: &str) -> String {
     }
 }
 
-/// A member of a matrix family (`size50_3`): recorded, left out of the layout.
-pub(crate) fn is_family(run: &str) -> bool {
-    run.rsplit_once('_')
-        .is_some_and(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
-}
-
 fn f32s(p: [f64; 3]) -> [f32; 3] {
     [p[0] as f32, p[1] as f32, p[2] as f32]
 }
@@ -256,16 +253,21 @@ impl Viewer {
     }
 
     /// The hook of one table, chosen by its schema (and, for measured poses, the role of the
-    /// port that wrote it: the candidate pool is drawn apart); `name` is the table.
+    /// port that wrote it: the candidate pool is drawn apart); `name` is the table, `family`
+    /// the matrix family of the stage instance that wrote it.
     pub fn on_table(
         &self,
         schema: &str,
         role: &str,
         name: &str,
+        family: Option<&str>,
         df: &DataFrame,
         model: &Model,
     ) -> Result<(), ViewerError> {
         let run = run_of(schema, name);
+        if family.is_some() {
+            Self::run_mut(&mut *self.state.lock().map_err(rr)?, &run).family = true;
+        }
         let (p, n) = (Path::new(name), model.n_joints());
         match schema {
             "joints" => self.joints(&t::Joints::decode(df, n, p)?, model),
@@ -354,12 +356,10 @@ mod tests {
     }
 
     #[test]
-    fn runs_and_families() {
+    fn runs_of_tables() {
         assert_eq!(run_of("selection_history", "selection_history"), "main");
         assert_eq!(run_of("selection_history", "selection_history_ga_O2"), "ga_O2");
         assert_eq!(run_of("verification", "verification_size50_3"), "size50_3");
         assert_eq!(run_of("verification", "holdout"), "holdout");
-        assert!(is_family("size50_3") && !is_family("ga_O2") && !is_family("random50"));
-        assert!(!is_family("main"));
     }
 }

@@ -2,7 +2,7 @@
 //! dashed, what iteration 0 is, and how the solver ended.
 
 use super::super::ReportError;
-use super::super::folder::{Folder, is_family, read};
+use super::super::folder::{Folder, read};
 use super::super::html::Page;
 use super::super::plot::{self, Chart, Kind, Series, color, num};
 use super::LEVELS;
@@ -109,7 +109,7 @@ pub(super) fn fig4(
     let runs: Vec<(String, Vec<IterationRecord>)> = f
         .runs("calibration_iterations")
         .into_iter()
-        .filter(|(k, _)| !is_family(k))
+        .filter(|(_, e)| !f.in_family(e))
         .map(|(k, e)| {
             let d = read(&e.path)?;
             Ok((k, codec::decode_iterations(&d, &e.path)?))

@@ -3,7 +3,7 @@
 //! verdict on the held-out poses.
 
 use super::super::ReportError;
-use super::super::folder::{Folder, is_family, load};
+use super::super::folder::{Folder, load};
 use super::super::html::Page;
 use super::super::plot::{self, Chart, Kind, Series, num};
 use super::LEVELS;
@@ -95,8 +95,8 @@ pub(super) fn summary(
     }
     let families = f
         .runs("verification_summary")
-        .keys()
-        .filter(|k| is_family(k))
+        .values()
+        .filter(|e| f.in_family(e))
         .count();
     if families > 0 {
         p.note(&format!(
