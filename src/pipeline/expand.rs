@@ -599,20 +599,18 @@ writes = ["poses", "pq"]
     fn a_misspelled_output_name_fails_with_the_file_and_line() {
         let text = OK.replace(
             "writes = [\"poses\", \"pq\"]",
-            "writes = { poses = \"poses\", quarantin = \"pq\" }",
+            "writes = { poses = \"poses\", poses_quarantin = \"pq\" }",
         );
         let e = check(&text).unwrap_err();
+        // The line of the stage's `[[stage]]` header, counted in the file.
         let line = text
             .lines()
-            .position(|l| l.contains("kind = \"poses\""))
-            .map(|k| k + 1)
-            .unwrap();
+            .position(|l| l == "name = \"poses\"")
+            .expect("the poses stage");
+        assert!(e.starts_with(&format!("t.toml:{line}: stage 'poses'")), "{e}");
         assert!(
-            e.contains(&format!("t.toml:{}", line - 1)) || e.contains(&format!("t.toml:{line}")),
-            "{e}"
-        );
-        assert!(
-            e.contains("`writes` names role 'quarantin'") && e.contains("did you mean 'quarantine'"),
+            e.contains("`writes` names role 'poses_quarantin'")
+                && e.contains("did you mean 'poses_quarantine'"),
             "{e}"
         );
     }
