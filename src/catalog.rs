@@ -1,158 +1,18 @@
 //! The catalog (Kedro's idea): the one place that knows where tables live and how files are
 //! written.
 //!
-//! - [`atomic`]: every file poecal writes goes to a temporary name beside its target and is
-//!   renamed into place, so a killed run never leaves a half-written file; [`atomic::sweep`]
-//!   removes the temporaries a killed run left.
-//! - [`hash_file`]: content hashes ([`hash`], 64 bit) for the lock file and the stamps.
+//! - [`atomic`] and [`hash_file`] (re-exported from the leaf layer [`crate::io`]): every file
+//!   poecal writes goes to a temporary name beside its target and is renamed into place;
+//!   content hashes for the lock file and the stamps.
 //! - [`RunFolder`]: a pipeline run's output folder, one `<table>.parquet` per table.
 //! - [`Dataset`]: the fleet's Hive-partitioned dataset, `<table>/robot=…/date=…/session=…/part-0.parquet`.
 
-pub mod hash;
-
+pub use crate::io::hash::{self, CONTENT_HASH, FNV_OFFSET, fnv1a, hash_file, hash_str, hex};
+pub use crate::io::{IoError, atomic};
 use crate::schema::Schema;
 use crate::table::{self, TableError};
 use polars::prelude::DataFrame;
 use std::path::{Path, PathBuf};
-
-/// FNV-1a (64 bit) of bytes, continuing from `h`. Not cryptographic: it detects changes.
-pub fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// The FNV-1a offset basis (the hash of no bytes).
-pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-
-/// FNV-1a of a string as 16 hex digits.
-pub fn hash_str(text: &str) -> String {
-    format!("{:016x}", fnv1a(text.as_bytes(), FNV_OFFSET))
-}
-
-/// The content hash the lock file records ([`hash`]); a lock written with another one
-/// (FNV-1a, before) is stale as a whole.
-pub const CONTENT_HASH: &str = "poecal-lanes64-v1";
-
-/// Content hash of a file ([`hash::Hasher`]), as 16 hex digits.
-pub fn hash_file(path: &Path) -> std::io::Result<String> {
-    let (h, _) = hash::hash_reader(std::fs::File::open(path)?)?;
-    Ok(hex(h))
-}
-
-/// A content hash as 16 hex digits.
-pub fn hex(h: u64) -> String {
-    format!("{h:016x}")
-}
-
-/// An I/O error with the path it happened on.
-#[derive(Debug, thiserror::Error)]
-#[error("{}: {source}", path.display())]
-pub struct IoError {
-    pub path: PathBuf,
-    #[source]
-    pub source: std::io::Error,
-}
-
-impl IoError {
-    pub fn new(path: &Path, source: std::io::Error) -> Self {
-        IoError {
-            path: path.to_path_buf(),
-            source,
-        }
-    }
-}
-
-/// Atomic file writes: temporary file beside the target, then rename.
-pub mod atomic {
-    use super::IoError;
-    use std::path::{Path, PathBuf};
-
-    /// The temporary name of `path` while it is written: `.NAME.tmp-PID` in the same folder.
-    pub fn tmp_path(path: &Path) -> PathBuf {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
-    }
-
-    /// Whether a file name is one of [`tmp_path`]'s temporaries.
-    pub fn is_temporary(name: &str) -> bool {
-        name.starts_with('.') && name.contains(".tmp-")
-    }
-
-    fn create_parent(path: &Path) -> Result<(), IoError> {
-        match path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            Some(dir) => std::fs::create_dir_all(dir).map_err(|e| IoError::new(dir, e)),
-            None => Ok(()),
-        }
-    }
-
-    /// Writes `path` through `fill` (which writes the temporary file), syncs and renames it
-    /// into place; on any error the temporary file is removed and `path` is untouched.
-    pub fn write_with<E: From<IoError>>(
-        path: &Path,
-        fill: impl FnOnce(&mut std::fs::File) -> Result<(), E>,
-    ) -> Result<(), E> {
-        create_parent(path)?;
-        let tmp = tmp_path(path);
-        let result = (|| -> Result<(), E> {
-            let mut f = std::fs::File::create(&tmp).map_err(|e| IoError::new(&tmp, e))?;
-            fill(&mut f)?;
-            f.sync_all().map_err(|e| IoError::new(&tmp, e))?;
-            std::fs::rename(&tmp, path).map_err(|e| IoError::new(path, e))?;
-            Ok(())
-        })();
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        result
-    }
-
-    /// Writes a text file atomically.
-    pub fn write_text(path: &Path, text: &str) -> Result<(), IoError> {
-        write_with(path, |f| {
-            use std::io::Write;
-            f.write_all(text.as_bytes()).map_err(|e| IoError::new(path, e))
-        })
-    }
-
-    /// Copies `src` to `dst` atomically unless `dst` already has the same content; returns
-    /// whether it copied.
-    pub fn copy_if_changed(src: &Path, dst: &Path) -> Result<bool, IoError> {
-        if let (Ok(a), Ok(b)) = (super::hash_file(src), super::hash_file(dst))
-            && a == b
-        {
-            return Ok(false);
-        }
-        create_parent(dst)?;
-        let tmp = tmp_path(dst);
-        let result = std::fs::copy(src, &tmp)
-            .map_err(|e| IoError::new(src, e))
-            .and_then(|_| std::fs::rename(&tmp, dst).map_err(|e| IoError::new(dst, e)));
-        if result.is_err() {
-            let _ = std::fs::remove_file(&tmp);
-        }
-        result.map(|_| true)
-    }
-
-    /// Removes the temporaries a killed run left in `dir` (not below it); returns how many.
-    pub fn sweep(dir: &Path) -> usize {
-        let Ok(rd) = std::fs::read_dir(dir) else {
-            return 0;
-        };
-        let mut n = 0;
-        for e in rd.flatten() {
-            if is_temporary(&e.file_name().to_string_lossy()) && std::fs::remove_file(e.path()).is_ok() {
-                n += 1;
-            }
-        }
-        n
-    }
-}
 
 /// A pipeline run's output folder: `<root>/<table>.parquet`, plus the lock file and the
 /// recording.
@@ -335,50 +195,4 @@ pub fn partition_value(dir: &Path, key: &str) -> Option<String> {
     dir.components()
         .filter_map(|c| c.as_os_str().to_str())
         .find_map(|c| c.strip_prefix(&format!("{key}=")).map(|v| v.to_string()))
-}
-
-/// The holder a lock file (`OUT/run.flock`, a fleet session's `fleet.flock`) names: the
-/// holder writes its name just after taking the lock, so an empty file is read again for a
-/// moment before "another run" is reported.
-pub fn lock_holder(path: &Path) -> String {
-    for attempt in 0..20 {
-        let text = std::fs::read_to_string(path)
-            .map(|t| t.trim().to_string())
-            .unwrap_or_default();
-        if !text.is_empty() {
-            return text;
-        }
-        if attempt < 19 {
-            std::thread::sleep(std::time::Duration::from_millis(10));
-        }
-    }
-    "another run".into()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn atomic_writes_leave_no_temporaries_and_sweep_finds_stale_ones() {
-        let d = std::env::temp_dir().join(format!("poecal-catalog-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        let f = d.join("a/b.txt");
-        atomic::write_text(&f, "hello").unwrap();
-        assert_eq!(std::fs::read_to_string(&f).unwrap(), "hello");
-        assert_eq!(atomic::sweep(&d.join("a")), 0);
-        // A failing fill leaves the old content and no temporary.
-        let r: Result<(), IoError> =
-            atomic::write_with(&f, |_| Err(IoError::new(&f, std::io::Error::other("disk full"))));
-        assert!(r.is_err());
-        assert_eq!(std::fs::read_to_string(&f).unwrap(), "hello");
-        std::fs::write(d.join("a/.b.txt.tmp-99"), "partial").unwrap();
-        assert_eq!(atomic::sweep(&d.join("a")), 1);
-        assert!(atomic::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
-        assert!(!atomic::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
-        let mut h = hash::Hasher::default();
-        h.update(b"hello");
-        assert_eq!(hash_file(&f).unwrap(), hex(h.finish().0));
-        let _ = std::fs::remove_dir_all(&d);
-    }
 }

@@ -29,8 +29,10 @@
 //! - [`geometry`]: rigid fits and rotation averages (Umeyama, SO(3) projection, quaternion mean).
 //! - [`table`]: Parquet/CSV I/O validated against `schemas/`; [`table::codec`] turns domain
 //!   types into tables and back.
-//! - [`catalog`]: where tables live (a run folder, the fleet's partitioned dataset), atomic
-//!   writes, temporary-file sweeping, content hashes.
+//! - [`catalog`]: where tables live (a run folder, the fleet's partitioned dataset).
+//! - The leaf layer (no poecal imports): [`io`] (atomic writes, content hashes, `flock`
+//!   locks), [`text`] (did-you-mean), [`textfile`] (reading hand-written files), [`runner`]
+//!   (who runs, wall-clock times), [`progress`].
 //! - [`stages`]: the stage kinds (typed params, named ports, a run function each);
 //!   [`pipeline`]: pipeline files, the graph, the lock, the runner; [`fleet`]: many sessions.
 //! - [`robot`]: URDF import, DH tables, calibrated URDF export.
@@ -47,6 +49,7 @@ pub mod fuzzing;
 pub mod geometry;
 pub mod identification;
 pub mod ingest;
+pub mod io;
 pub mod lie;
 pub mod measurement;
 pub mod model;
@@ -56,11 +59,13 @@ pub mod plan;
 pub mod progress;
 pub mod report;
 pub mod robot;
+pub mod runner;
 pub mod schema;
 pub mod select;
 pub mod sim;
 pub mod stages;
 pub mod table;
+pub mod text;
 pub mod textfile;
 #[cfg(feature = "viewer")]
 pub mod viewer;

@@ -13,8 +13,8 @@
 //! Both are written under the session's lock.
 
 use super::SessionOutcome;
-use super::identity::{Runner, now_unix_ns, utc_iso};
 use crate::catalog::{Dataset, Partition};
+use crate::runner::{Runner, now_unix_ns, utc_iso};
 use crate::schema;
 use crate::table::codec::SessionStatus;
 use crate::table::{TableError, frame_from, read_table};

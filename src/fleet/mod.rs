@@ -10,10 +10,10 @@
 //! recorded with its reason and never stops the others. `--shard K/N` keeps the sessions
 //! whose stable hash (FNV-1a of `robot/date/session`) is K modulo N, so N tasks can share one
 //! output root; a per-session lock ([`session_lock`]) keeps two runs over one root off the
-//! same session, and the `sessions` row names the task that processed it ([`identity`]).
+//! same session, and the `sessions` row names the task that processed it ([`crate::runner`]).
 
 pub mod history;
-pub mod identity;
+use crate::runner as identity;
 pub mod queries;
 pub mod session_lock;
 pub use session_lock::IfLocked;

@@ -14,12 +14,11 @@
 //! unchanged) — or left to its holder ([`IfLocked::Skip`]: status `busy`, no `sessions`
 //! row written). Both are logged with the holder's identity.
 
-use super::identity::{Runner, now_unix_ns, utc_iso};
 use super::{SessionOutcome, SessionRef};
+use crate::io::flock;
+use crate::runner::{Runner, now_unix_ns};
 use crate::table::codec::{RunSummary, SessionRow, SessionStatus};
 use std::collections::VecDeque;
-use std::fs::File;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -59,7 +58,7 @@ impl SessionRef {
 /// A held session lock, released when dropped (or when the process dies).
 #[derive(Debug)]
 pub struct SessionLock {
-    _file: File,
+    _lock: flock::Lock,
 }
 
 /// Opens the session's lock file and tries (or, with `block`, waits) to lock it.
@@ -68,35 +67,17 @@ fn lock(out: &Path, s: &SessionRef, block: bool) -> Result<Option<SessionLock>, 
     let dir = s.work_dir(out);
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let path = dir.join("fleet.flock");
-    let mut f = File::options()
-        .create(true)
-        .truncate(false)
-        .read(true)
-        .write(true)
-        .open(&path)
-        .map_err(|e| format!("{}: {e}", path.display()))?;
-    if block {
-        f.lock().map_err(|e| format!("locking {}: {e}", path.display()))?;
+    let lock = if block {
+        Some(flock::lock(&path).map_err(|e| format!("locking {e}"))?)
     } else {
-        match f.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => return Ok(None),
-            Err(std::fs::TryLockError::Error(e)) => return Err(format!("locking {}: {e}", path.display())),
-        }
-    }
-    // Name the holder for whoever finds the session locked (best effort).
-    let who = format!(
-        "{} since {}\n",
-        Runner::current().describe(),
-        utc_iso(now_unix_ns())
-    );
-    let _ = f.set_len(0).and_then(|_| f.write_all(who.as_bytes()));
-    Ok(Some(SessionLock { _file: f }))
+        flock::try_lock(&path).map_err(|e| format!("locking {e}"))?
+    };
+    Ok(lock.map(|l| SessionLock { _lock: l }))
 }
 
 /// The holder a lock file names.
 fn holder(out: &Path, s: &SessionRef) -> String {
-    crate::catalog::lock_holder(&s.work_dir(out).join("fleet.flock"))
+    flock::holder(&s.work_dir(out).join("fleet.flock"))
 }
 
 /// A session handed to a worker.

@@ -3,24 +3,13 @@
 //! per step: the joint mean, beam breaks, the samples in the window, outliers, mean and
 //! dispersion.
 
-use super::poses::{DwellPose, PosesError, PosesParams, PosesResult, dwell_windows, estimate_clock};
+use super::poses::{
+    DwellPoint, DwellPose, PosesError, PosesParams, PosesResult, dwell_windows, estimate_clock,
+};
 use super::{Joints, QuarantineRow, Tracker, TrackerPoints};
 use crate::model::Model;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
-
-/// One averaged point of one marker in one dwell (tracker frame).
-#[derive(Clone, Debug, PartialEq)]
-pub struct DwellPoint {
-    pub pose_id: i64,
-    pub marker: i64,
-    pub t_start_ns: i64,
-    pub t_end_ns: i64,
-    pub q: Vec<f64>,
-    pub pos_m: Vector3<f64>,
-    pub n_tracker_samples: usize,
-    pub std_pos_m: f64,
-}
 
 /// A dwell window with its mean joints.
 struct Window {

@@ -19,15 +19,14 @@ pub mod poses;
 mod source;
 pub mod table_session;
 mod tracker;
+mod units;
 
 pub use check::{MAX_SPAN_NS, check_logs, load_model};
-pub use config::{
-    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, SessionSource, TimeUnit, TrackerKind,
-    TrackerLogConfig,
-};
+pub use config::{JointLogConfig, SessionFile, SessionSource, TrackerKind, TrackerLogConfig};
 pub use joints::ingest_joints;
 pub use source::MAX_LINE_BYTES;
 pub use tracker::ingest_tracker;
+pub use units::{AngleUnit, LengthUnit, QuatOrder, TimeUnit};
 pub mod dwell;
 
 use nalgebra::Vector3;

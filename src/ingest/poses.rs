@@ -88,6 +88,19 @@ pub struct DwellPose {
     pub std_rot_rad: f64,
 }
 
+/// One averaged point of one marker in one dwell (tracker frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DwellPoint {
+    pub pose_id: i64,
+    pub marker: i64,
+    pub t_start_ns: i64,
+    pub t_end_ns: i64,
+    pub q: Vec<f64>,
+    pub pos_m: Vector3<f64>,
+    pub n_tracker_samples: usize,
+    pub std_pos_m: f64,
+}
+
 /// Result of the stage.
 #[derive(Clone, Debug)]
 pub struct PosesResult {
@@ -583,8 +596,6 @@ pub fn estimate_clock(
         correlation: c,
     })
 }
-
-pub use super::dwell::{DwellPoint, extract_poses};
 
 #[cfg(test)]
 mod tests {

@@ -12,8 +12,7 @@
 //! accepted row and, for kind `point`, one point per row (`points`, marker 1, tracker frame).
 
 use super::cells::Cells;
-use super::dwell::DwellPoint;
-use super::poses::DwellPose;
+use super::poses::{DwellPoint, DwellPose};
 use super::source::{RowSource, parse_cells};
 use super::{AngleUnit, IngestError, LengthUnit, QuarantineRow, QuatOrder};
 use crate::lie::Se3;

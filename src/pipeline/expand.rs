@@ -7,7 +7,8 @@
 use super::spec::{OneOrMany, Pipeline, SpecError, StageDef, Tables};
 use crate::catalog;
 use crate::schema;
-use crate::stages::{self, Arity, Kind, Port, did_you_mean};
+use crate::stages::{self, Arity, Kind, Port};
+use crate::text::did_you_mean;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// The tables bound to one port.

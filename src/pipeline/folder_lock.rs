@@ -6,10 +6,7 @@
 //! holder's name ([`OnLocked::Refuse`]). The kernel drops the lock when its holder dies, so
 //! a killed run leaves nothing to clean up; the file stays and names the last holder.
 
-use crate::catalog::IoError;
-use crate::fleet::identity::{Runner, now_unix_ns, utc_iso};
-use std::fs::File;
-use std::io::Write;
+use crate::io::{IoError, flock};
 use std::path::{Path, PathBuf};
 
 /// The lock file's name in the output folder.
@@ -40,7 +37,7 @@ pub enum FolderLockError {
 /// A held output-folder lock; released when dropped (or when the process dies).
 #[derive(Debug)]
 pub struct FolderLock {
-    _file: File,
+    _lock: flock::Lock,
     root: PathBuf,
 }
 
@@ -56,26 +53,20 @@ impl FolderLock {
         }
         std::fs::create_dir_all(root).map_err(|e| IoError::new(root, e))?;
         let path = root.join(LOCK_FILE);
-        let mut f = File::options()
-            .create(true)
-            .truncate(false)
-            .read(true)
-            .write(true)
-            .open(&path)
-            .map_err(|e| {
-                let kind = e.kind();
-                match kind {
-                    std::io::ErrorKind::ReadOnlyFilesystem | std::io::ErrorKind::PermissionDenied => {
-                        let why = format!("{e}: the output folder is not writable (choose another --out)");
-                        IoError::new(&path, std::io::Error::new(kind, why))
-                    }
-                    _ => IoError::new(&path, e),
-                }
-            })?;
-        match f.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                let holder = holder(&path);
+        let not_writable = |e: IoError| match e.source.kind() {
+            kind @ (std::io::ErrorKind::ReadOnlyFilesystem | std::io::ErrorKind::PermissionDenied) => {
+                let why = format!(
+                    "{}: the output folder is not writable (choose another --out)",
+                    e.source
+                );
+                IoError::new(&path, std::io::Error::new(kind, why))
+            }
+            _ => e,
+        };
+        let lock = match flock::try_lock(&path).map_err(not_writable)? {
+            Some(lock) => lock,
+            None => {
+                let holder = flock::holder(&path);
                 if on_locked == OnLocked::Refuse {
                     return Err(FolderLockError::Busy {
                         root: root.to_path_buf(),
@@ -87,25 +78,17 @@ impl FolderLock {
                     root.display()
                 );
                 let t0 = std::time::Instant::now();
-                f.lock().map_err(|e| IoError::new(&path, e))?;
+                let lock = flock::lock(&path)?;
                 tracing::warn!(
                     "{}: waited {:.2} s for the other run",
                     root.display(),
                     t0.elapsed().as_secs_f64()
                 );
+                lock
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(IoError::new(&path, e).into()),
-        }
-        // Name the holder for whoever finds the folder locked (best effort: a full disk
-        // must not stop the run here; it is reported where a table is written).
-        let who = format!(
-            "{} since {}\n",
-            Runner::current().describe(),
-            utc_iso(now_unix_ns())
-        );
-        let _ = f.set_len(0).and_then(|_| f.write_all(who.as_bytes()));
+        };
         Ok(FolderLock {
-            _file: f,
+            _lock: lock,
             root: root.to_path_buf(),
         })
     }
@@ -114,11 +97,6 @@ impl FolderLock {
     pub fn root(&self) -> &Path {
         &self.root
     }
-}
-
-/// The holder the lock file names.
-fn holder(path: &Path) -> String {
-    crate::catalog::lock_holder(path)
 }
 
 #[cfg(test)]

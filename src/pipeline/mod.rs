@@ -199,7 +199,7 @@ fn downstream_of(instances: &[Instance], name: &str) -> Result<BTreeSet<String>,
         .filter(|i| i.stage == name || i.name == name)
         .collect();
     if roots.is_empty() {
-        let hint = stages::did_you_mean(name, instances.iter().map(|i| i.stage.as_str()))
+        let hint = crate::text::did_you_mean(name, instances.iter().map(|i| i.stage.as_str()))
             .map(|s| format!(" (did you mean '{s}'?)"))
             .unwrap_or_default();
         return Err(PipelineError::From {

@@ -1,8 +1,8 @@
 //! Pipeline files: the TOML format, parsing (with line numbers for errors) and `--set`
 //! overrides. Expansion and checks are in [`super::expand`].
 
-use crate::stages::did_you_mean;
 use crate::stages::params::ParamError;
+use crate::text::did_you_mean;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 

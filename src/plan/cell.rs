@@ -253,10 +253,14 @@ impl Cell {
         }
         // A tracker inside the robot: within a link capsule at the zero pose, or in a box.
         let p = Vector3::from(t.position_m);
-        let capsules = super::constraints::capsules(model, self, &vec![0.0; model.n_joints()]);
+        let capsules = super::capsule::capsules(
+            model,
+            self.robot.default_capsule_radius_m,
+            &vec![0.0; model.n_joints()],
+        );
         if let Some(c) = capsules
             .iter()
-            .find(|c| super::constraints::point_segment_distance(&p, &c.a, &c.b) < c.r)
+            .find(|c| super::capsule::point_segment_distance(&p, &c.a, &c.b) < c.r)
         {
             return Err(format!(
                 "[tracker] position_m {:?} is inside the robot (link capsule of frame {} at the zero pose): place the tracker outside the robot",

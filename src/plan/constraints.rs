@@ -16,6 +16,7 @@
 //! 7. `line_of_sight`: the beam from the tracker to the target clears every capsule but the
 //!    tool's own and every keep-out box.
 
+use super::capsule::{Capsule, capsules, segment_distance};
 use super::cell::Cell;
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -58,15 +59,6 @@ impl Reason {
     }
 }
 
-/// One link capsule: axis from `a` to `b`, radius `r`, starting at frame `frame`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Capsule {
-    pub a: Vector3<f64>,
-    pub b: Vector3<f64>,
-    pub r: f64,
-    pub frame: usize,
-}
-
 /// What a candidate looks like to the tracker.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sight {
@@ -76,84 +68,6 @@ pub struct Sight {
     pub elevation_rad: f64,
     pub incidence_rad: f64,
     pub reason: Reason,
-}
-
-/// The robot's capsules at joint vector `q` (zero-length links merged into the next).
-pub fn capsules(model: &Model, cell: &Cell, q: &[f64]) -> Vec<Capsule> {
-    let fk = model.fk_unchecked(q);
-    let mut pts = vec![(Vector3::zeros(), 0usize)];
-    for (k, f) in fk.frames.iter().enumerate() {
-        pts.push((f.trans, k));
-    }
-    let radius = |k: usize| {
-        model
-            .capsule_radius_m
-            .get(k)
-            .copied()
-            .flatten()
-            .unwrap_or(cell.robot.default_capsule_radius_m)
-    };
-    let mut out = Vec::new();
-    let mut start = pts[0];
-    for &(p, k) in &pts[1..] {
-        if (p - start.0).norm() > 1e-6 {
-            out.push(Capsule {
-                a: start.0,
-                b: p,
-                r: radius(start.1),
-                frame: start.1,
-            });
-            start = (p, k);
-        }
-    }
-    out
-}
-
-/// Distance from point `p` to segment ab.
-pub fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    let ab = b - a;
-    let t = if ab.norm_squared() > 0.0 {
-        ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    (a + ab * t - p).norm()
-}
-
-/// Shortest distance between segments p1q1 and p2q2 (Ericson, Real-Time Collision Detection
-/// 5.1.9).
-pub fn segment_distance(p1: &Vector3<f64>, q1: &Vector3<f64>, p2: &Vector3<f64>, q2: &Vector3<f64>) -> f64 {
-    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
-    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
-    let eps = 1e-15;
-    let (s, t) = if a <= eps && e <= eps {
-        (0.0, 0.0)
-    } else if a <= eps {
-        (0.0, (f / e).clamp(0.0, 1.0))
-    } else {
-        let c = d1.dot(&r);
-        if e <= eps {
-            ((-c / a).clamp(0.0, 1.0), 0.0)
-        } else {
-            let b = d1.dot(&d2);
-            let denom = a * e - b * b;
-            let mut s = if denom > eps {
-                ((b * f - c * e) / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let mut t = (b * s + f) / e;
-            if t < 0.0 {
-                t = 0.0;
-                s = (-c / a).clamp(0.0, 1.0);
-            } else if t > 1.0 {
-                t = 1.0;
-                s = ((b - c) / a).clamp(0.0, 1.0);
-            }
-            (s, t)
-        }
-    };
-    ((p1 + d1 * s) - (p2 + d2 * t)).norm()
 }
 
 /// Distance from segment ab to an axis-aligned box (0 when they meet): the distance from the
@@ -241,7 +155,7 @@ pub fn check(model: &Model, cell: &Cell, q: &[f64]) -> Sight {
         incidence_rad: incidence,
         reason: Reason::Ok,
     };
-    let caps = capsules(model, cell, q);
+    let caps = capsules(model, cell.robot.default_capsule_radius_m, q);
     sight.reason = robot_reason(&caps, cell);
     if sight.reason != Reason::Ok {
         return sight;
@@ -279,6 +193,7 @@ fn blocked(caps: &[Capsule], cell: &Cell, from: &Vector3<f64>, to: &Vector3<f64>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::plan::capsule::point_segment_distance;
 
     fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
         Vector3::new(x, y, z)

@@ -9,6 +9,7 @@
 //!
 //! Selection itself is the selectors' ([`crate::select`]) on the accepted pool.
 
+pub mod capsule;
 pub mod cell;
 pub mod constraints;
 pub mod order;

@@ -311,7 +311,7 @@ const ANG: [(&str, f64); 2] = [("deg", std::f64::consts::PI / 180.0), ("rad", 1.
 fn dh_row(r: &Row, path: &str) -> Result<DhRow, RobotError> {
     for k in r.cells.keys() {
         if !KNOWN.contains(&k.as_str()) {
-            let hint = crate::stages::did_you_mean(k, KNOWN.iter().copied())
+            let hint = crate::text::did_you_mean(k, KNOWN.iter().copied())
                 .map(|h| format!(" (did you mean '{h}'?)"))
                 .unwrap_or_default();
             let unit = if ["a", "d", "alpha", "theta", "lower", "upper"].contains(&k.as_str()) {

@@ -385,7 +385,7 @@ impl UrdfRobot {
         if self.links.iter().any(|l| l == link) {
             return Ok(());
         }
-        let hint = crate::stages::did_you_mean(link, self.links.iter().map(|s| s.as_str()))
+        let hint = crate::text::did_you_mean(link, self.links.iter().map(|s| s.as_str()))
             .map(|h| format!(" (did you mean '{h}'?)"))
             .unwrap_or_default();
         let mut list: Vec<&str> = self.links.iter().map(|s| s.as_str()).take(12).collect();

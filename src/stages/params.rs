@@ -9,7 +9,7 @@
 //! - the command-line flags of the single-stage commands (`--poses-per-set 20` for
 //!   `poses_per_set`), as a clap `Args` struct of optional values.
 
-use crate::stages::did_you_mean;
+use crate::text::did_you_mean;
 
 /// One parameter, documented (for `poecal stages`).
 #[derive(Clone, Debug, PartialEq)]

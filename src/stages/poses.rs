@@ -146,7 +146,7 @@ fn extract(
     }
     let params = p.resolve(&s.file.poses);
     let mut q = Vec::new();
-    let res = poses::extract_poses(
+    let res = ingest::dwell::extract_poses(
         ctx.model,
         &joints,
         &tracker,

@@ -1,5 +1,5 @@
 //! Tables on disk: Parquet or CSV (by file extension) through polars, validated against
-//! the schemas in `schemas/`, written atomically (through [`crate::catalog::atomic`]) with the
+//! the schemas in `schemas/`, written atomically (through [`crate::io::atomic`]) with the
 //! schema's key-value metadata in Parquet files. [`codec`] turns domain types into tables and
 //! back.
 
@@ -45,7 +45,7 @@ pub enum TableError {
     #[error(transparent)]
     Schema(#[from] schema::SchemaError),
     #[error(transparent)]
-    File(#[from] crate::catalog::IoError),
+    File(#[from] crate::io::IoError),
 }
 
 pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> TableError {
@@ -178,7 +178,7 @@ fn first_offender(col: &Column, want: ColumnType) -> Option<String> {
 }
 
 /// Writes `df` atomically to `path` (Parquet with the schema's metadata, or CSV) and
-/// returns the content hash of the bytes written ([`crate::catalog::hash`]).
+/// returns the content hash of the bytes written ([`crate::io::hash`]).
 pub fn write_table(
     df: &mut DataFrame,
     path: &Path,
@@ -187,7 +187,7 @@ pub fn write_table(
 ) -> Result<u64, TableError> {
     let format = format_of(path)?;
     let mut hash = 0;
-    crate::catalog::atomic::write_with(path, |f| -> Result<(), TableError> {
+    crate::io::atomic::write_with(path, |f| -> Result<(), TableError> {
         let mut w = stamp::HashingWriter::new(&mut *f);
         match format {
             Format::Parquet => {

@@ -10,11 +10,11 @@
 //! goes through the guard. Not a security boundary: it tells poecal's own output from files of
 //! unknown history.
 //!
-//! The hash is the catalog's content hash ([`crate::catalog::hash`]), computed while the
+//! The hash is the content hash ([`crate::io::hash`]), computed while the
 //! table is written; checking the stamp of a 230 MB table costs a fraction of reading it in a
 //! child process.
 
-pub use crate::catalog::hash::{HashingWriter, hash_reader};
+pub use crate::io::hash::{HashingWriter, hash_reader};
 use std::os::fd::AsRawFd;
 use std::path::Path;
 

@@ -1,8 +1,8 @@
 //! Run summaries ↔ tables: `run_summary` (one row per pipeline run, written by stage
 //! `summary`) and `sessions` (one row per fleet session).
 
-use crate::fleet::identity::Runner;
 use crate::identification::DeviationSummary;
+use crate::runner::Runner;
 use crate::schema;
 use crate::table::{TableError, frame_from, validate};
 use polars::prelude::*;

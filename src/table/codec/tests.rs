@@ -255,7 +255,7 @@ fn summary_codecs_match_schemas_and_round_trip() {
         pipeline_hash: "abc".into(),
         wall_s: 1.0,
         shard: Some("1/4".into()),
-        runner: crate::fleet::identity::Runner::from_vars(|_| None, "host".into(), 7),
+        runner: crate::runner::Runner::from_vars(|_| None, "host".into(), 7),
         started_at_ns: 1,
         finished_at_ns: 2,
     };

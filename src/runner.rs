@@ -1,4 +1,4 @@
-//! Who processed a session, and when: the scheduler task identity (a Slurm job-array
+//! Who is running, and when (the leaf layer: no poecal imports): the scheduler task identity (a Slurm job-array
 //! element, a Kubernetes Indexed Job pod, or a plain process) and wall-clock times, as the
 //! `sessions` table's bookkeeping columns — what a night that failed on one node needs.
 

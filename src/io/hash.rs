@@ -5,6 +5,7 @@
 //! hashes its 1 GB of logs and tables, took 2.5–2.7 s with it and 0.72–0.75 s with this).
 
 use std::io::{Read, Write};
+use std::path::Path;
 
 /// Odd multiplier of the lanes (2⁶⁴ / φ).
 const P: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -132,6 +133,38 @@ pub fn hash_reader(mut r: impl Read) -> std::io::Result<(u64, u64)> {
             Err(e) => return Err(e),
         }
     }
+}
+
+/// FNV-1a (64 bit) of bytes, continuing from `h`. Not cryptographic: it detects changes.
+pub fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The FNV-1a offset basis (the hash of no bytes).
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a of a string as 16 hex digits.
+pub fn hash_str(text: &str) -> String {
+    format!("{:016x}", fnv1a(text.as_bytes(), FNV_OFFSET))
+}
+
+/// The content hash the lock file records ([`Hasher`]); a lock written with another one
+/// (FNV-1a, before) is stale as a whole.
+pub const CONTENT_HASH: &str = "poecal-lanes64-v1";
+
+/// Content hash of a file ([`Hasher`]), as 16 hex digits.
+pub fn hash_file(path: &Path) -> std::io::Result<String> {
+    let (h, _) = hash_reader(std::fs::File::open(path)?)?;
+    Ok(hex(h))
+}
+
+/// A content hash as 16 hex digits.
+pub fn hex(h: u64) -> String {
+    format!("{h:016x}")
 }
 
 #[cfg(test)]
