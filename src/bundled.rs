@@ -149,10 +149,10 @@ pub fn data_dir() -> PathBuf {
         .or_else(|| env("XDG_DATA_HOME").map(|d| d.join("poecal")))
         .or_else(|| env("HOME").map(|h| h.join(".local/share/poecal")))
         .unwrap_or_else(|| std::env::temp_dir().join("poecal"));
-    let mut h = crate::catalog::FNV_OFFSET;
+    let mut h = poecal::io::hash::FNV_OFFSET;
     for (p, b) in FILES {
-        h = crate::catalog::fnv1a(p.as_bytes(), h);
-        h = crate::catalog::fnv1a(b, h);
+        h = poecal::io::hash::fnv1a(p.as_bytes(), h);
+        h = poecal::io::hash::fnv1a(b, h);
     }
     base.join(format!("bundled-{}-{:08x}", env!("CARGO_PKG_VERSION"), h as u32))
 }
@@ -208,9 +208,9 @@ mod tests {
         for name in PIPELINES {
             let path = format!("pipelines/{name}.toml");
             let text = std::str::from_utf8(file(&path).unwrap()).unwrap();
-            let p = crate::pipeline::spec::parse(text, &path).unwrap();
+            let p = poecal::pipeline::spec::parse(text, &path).unwrap();
             let session = normalise(&format!("pipelines/{}", p.session));
-            let s: crate::ingest::SessionFile =
+            let s: poecal::ingest::SessionFile =
                 toml::from_str(std::str::from_utf8(file(&session).expect(&session)).unwrap()).unwrap();
             let dir = session.rsplit_once('/').unwrap().0;
             let mut files = vec![&s.model];

@@ -1,6 +1,8 @@
 //! Command-line arguments (clap derive). Units are in the option names and help texts.
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Arg, ArgAction, ArgMatches, Args, FromArgMatches, Parser, Subcommand};
+use poecal::stages::params::{Check, ParamError, StageParams, cli_help};
+use std::marker::PhantomData;
 use std::path::PathBuf;
 
 /// poecal: local POE robot calibration with observability-driven pose selection.
@@ -49,10 +51,10 @@ pub enum Command {
     /// dwell, from the tables `poecal ingest` wrote.
     Poses(PosesArgs),
     /// Robot models in and out: from a URDF, from a DH table, calibrated model to URDF.
-    Model(crate::commands::model::ModelArgs),
+    Model(ModelArgs),
     /// Plan the next calibration session: measurable candidate poses in the session's cell,
     /// a selected set, a visiting order and OUT/plan.csv for the controller.
-    Plan(crate::commands::plan::PlanArgs),
+    Plan(PlanArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
     /// Print the schema of a table (all tables when none is named).
@@ -185,7 +187,7 @@ pub struct PosesArgs {
     pub dir: PathBuf,
     /// The parameters of stage `poses` (unset: the session's [poses] values).
     #[command(flatten)]
-    pub params: poecal::stages::poses::PosesFlags,
+    pub params: StageFlags<poecal::stages::poses::PosesStageParams>,
 }
 
 #[derive(Args, Debug)]
@@ -235,7 +237,7 @@ pub struct CalibrateArgs {
     pub pose_weights: Option<PathBuf>,
     /// The parameters of stage `calibrate`.
     #[command(flatten)]
-    pub params: poecal::stages::calibrate::CalibrateFlags,
+    pub params: StageFlags<poecal::stages::calibrate::CalibrateParams>,
 }
 
 #[derive(Args, Debug)]
@@ -255,7 +257,7 @@ pub struct SelectArgs {
     pub out_history: Option<PathBuf>,
     /// The parameters of stage `select`.
     #[command(flatten)]
-    pub params: poecal::stages::select::SelectFlags,
+    pub params: StageFlags<poecal::stages::select::SelectParams>,
 }
 
 #[derive(Args, Debug)]
@@ -467,4 +469,199 @@ pub struct BenchSelectArgs {
     /// (internal) one scale measurement in this process: pool size and strategy.
     #[arg(long, hide = true, num_args = 2, value_names = ["N", "STRATEGY"])]
     pub scale_child: Vec<String>,
+}
+
+/// `poecal model` arguments.
+#[derive(Args, Debug)]
+pub struct ModelArgs {
+    #[command(subcommand)]
+    pub what: ModelWhat,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum ModelWhat {
+    /// Import the chain BASE → TIP of a URDF as a local POE model (revolute, continuous,
+    /// prismatic joints with any axis; fixed joints folded in).
+    FromUrdf {
+        /// The URDF file (expand a .xacro first: `xacro robot.urdf.xacro > robot.urdf`).
+        urdf: PathBuf,
+        /// Base link of the chain (`universe`, Pinocchio's name, means the URDF's root link).
+        #[arg(long)]
+        base: String,
+        /// Tip link of the chain (e.g. tool0 or the flange).
+        #[arg(long)]
+        tip: String,
+        /// Tool offset after the tip: "x y z roll pitch yaw" (m, rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
+        #[arg(long, value_name = "X Y Z R P Y")]
+        tool: Option<String>,
+        /// Model name (default: the URDF's robot name).
+        #[arg(long)]
+        name: Option<String>,
+        /// Output model file (TOML, schemas/model.toml).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Build a model from a DH table (TOML or CSV; columns name, kind, a_m|a_mm,
+    /// alpha_deg|alpha_rad, d_m|d_mm, theta_deg|theta_rad, lower_*/upper_* with units).
+    FromDh {
+        /// The table (.toml with [[joint]] entries, or .csv).
+        table: PathBuf,
+        /// standard: Rz(θ+q) Tz(d) Tx(a) Rx(α); modified (Craig): Rx(α_{i-1}) Tx(a_{i-1}) Rz(θ+q) Tz(d).
+        #[arg(long)]
+        convention: String,
+        /// Tool offset after the last frame: "x y z roll pitch yaw" (m, rad).
+        #[arg(long, value_name = "X Y Z R P Y")]
+        tool: Option<String>,
+        /// Model name (default: the table's `name`, else the file name).
+        #[arg(long)]
+        name: Option<String>,
+        /// Output model file (TOML).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write a calibrated model as a URDF: into the original URDF (--template; only the
+    /// chain's joint origins change) or as a new kinematic URDF (axes along local z).
+    ToUrdf {
+        /// Calibrated model (.toml), or a calibrated_frames table (.parquet/.csv) with --model.
+        calibrated: PathBuf,
+        /// The nominal model, when CALIBRATED is a calibrated_frames table.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// The original URDF: everything but the chain's joint origins is kept byte for byte.
+        #[arg(long)]
+        template: Option<PathBuf>,
+        /// Leave the tool frame (the fixed joints after the last moving joint) as it was: its
+        /// correction also contains the measuring target's mounting error.
+        #[arg(long)]
+        keep_tip: bool,
+        /// Per-joint changes relative to the template (.parquet or .csv; default:
+        /// OUT_STEM_changes.parquet next to --out). Needs --template.
+        #[arg(long)]
+        changes: Option<PathBuf>,
+        /// Output URDF.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// `poecal plan` arguments.
+#[derive(Args, Debug)]
+pub struct PlanArgs {
+    /// The planning pipeline.
+    #[arg(long, default_value = "pipelines/plan.toml")]
+    pub pipeline: PathBuf,
+    /// Plan for this session (a session.toml with `cell = …`) instead of the pipeline's.
+    #[arg(long)]
+    pub session: Option<PathBuf>,
+    /// Output folder (default: out/<pipeline name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override a stage parameter, e.g. --set select.poses_per_set=30 (repeatable).
+    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// A stage kind's parameters as command-line flags, one `--name` per parameter of its
+/// [`StageParams::docs`] (each optional: unset keeps the default), so the library's stage
+/// kinds declare no command-line types.
+#[derive(Clone, Debug)]
+pub struct StageFlags<P> {
+    /// The flags given, as the TOML values of a pipeline's `params`.
+    given: toml::Table,
+    _params: PhantomData<P>,
+}
+
+impl<P: StageParams + Check> StageFlags<P> {
+    /// The parameters: defaults overridden by the flags given, then checked.
+    pub fn into_params(self) -> Result<P, ParamError> {
+        P::from_table(&self.given)
+    }
+}
+
+/// A list parameter (`Vec<…>`) takes its flag once per element.
+fn is_list(type_name: &str) -> bool {
+    type_name.starts_with("Vec<") || type_name.starts_with("Vec <")
+}
+
+/// A flag's text as a TOML value: a number, boolean or array as written, anything else a
+/// string (`--strategy ga`).
+fn flag_value(text: &str) -> toml::Value {
+    format!("v = {text}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_string()))
+}
+
+impl<P: StageParams + Check> Args for StageFlags<P> {
+    fn augment_args(cmd: clap::Command) -> clap::Command {
+        P::docs().into_iter().fold(cmd, |cmd, d| {
+            let arg = Arg::new(d.name)
+                .long(d.name.replace('_', "-"))
+                .value_name(d.name.to_uppercase())
+                .help(cli_help::<P>(d.name, d.help))
+                .action(if is_list(d.type_name) {
+                    ArgAction::Append
+                } else {
+                    ArgAction::Set
+                });
+            cmd.arg(arg)
+        })
+    }
+
+    fn augment_args_for_update(cmd: clap::Command) -> clap::Command {
+        Self::augment_args(cmd)
+    }
+}
+
+impl<P: StageParams + Check> FromArgMatches for StageFlags<P> {
+    fn from_arg_matches(m: &ArgMatches) -> Result<Self, clap::Error> {
+        let mut given = toml::Table::new();
+        for d in P::docs() {
+            let Some(values) = m.get_many::<String>(d.name) else {
+                continue;
+            };
+            let mut values: Vec<toml::Value> = values.map(|v| flag_value(v)).collect();
+            let value = if is_list(d.type_name) {
+                toml::Value::Array(values)
+            } else {
+                values.remove(0)
+            };
+            given.insert(d.name.to_string(), value);
+        }
+        Ok(StageFlags {
+            given,
+            _params: PhantomData,
+        })
+    }
+
+    fn update_from_arg_matches(&mut self, m: &ArgMatches) -> Result<(), clap::Error> {
+        *self = Self::from_arg_matches(m)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Parser, Debug)]
+    struct Demo {
+        #[command(flatten)]
+        params: StageFlags<poecal::stages::select::SelectParams>,
+    }
+
+    #[test]
+    fn stage_flags_override_defaults_and_errors_name_the_parameter() {
+        let d = Demo::try_parse_from(["demo", "--strategy", "greedy", "--poses-per-set", "12"]).unwrap();
+        let p = d.params.into_params().unwrap();
+        let default = poecal::stages::select::SelectParams::default();
+        assert_eq!(p.poses_per_set, 12);
+        assert_ne!(p.strategy, default.strategy);
+        assert_eq!(p.seed, default.seed);
+        let d = Demo::try_parse_from(["demo", "--weight-position", "-1"]).unwrap();
+        let e = d.params.into_params().unwrap_err();
+        assert_eq!(e.name, "weight_position");
+        assert!(Demo::try_parse_from(["demo", "--no-such-flag", "1"]).is_err());
+    }
 }

@@ -31,7 +31,7 @@
 //!   types into tables and back.
 //! - [`catalog`]: where tables live (a run folder, the fleet's partitioned dataset).
 //! - The leaf layer (no poecal imports): [`io`] (atomic writes, content hashes, `flock`
-//!   locks), [`text`] (did-you-mean), [`textfile`] (reading hand-written files), [`runner`]
+//!   locks), [`text`] (did-you-mean), [`num`] (positive-and-finite), [`textfile`] (reading hand-written files), [`runner`]
 //!   (who runs, wall-clock times), [`progress`].
 //! - [`stages`]: the stage kinds (typed params, named ports, a run function each);
 //!   [`pipeline`]: pipeline files, the graph, the lock, the runner; [`fleet`]: many sessions.
@@ -42,9 +42,9 @@
 // Index loops mirror the matrix formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-pub mod bundled;
 pub mod catalog;
 pub mod fleet;
+#[cfg(feature = "fuzzing")]
 pub mod fuzzing;
 pub mod geometry;
 pub mod identification;
@@ -53,6 +53,7 @@ pub mod io;
 pub mod lie;
 pub mod measurement;
 pub mod model;
+pub mod num;
 pub mod observability;
 pub mod pipeline;
 pub mod plan;

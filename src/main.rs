@@ -2,6 +2,7 @@
 //! by clap ([`cli`]) and turned into library calls in [`commands`]; errors are reported
 //! once, here, with the causes their message does not already quote.
 
+mod bundled;
 mod cli;
 mod commands;
 

@@ -27,7 +27,7 @@ const LIB_LAYERS: &[(&str, &[&str])] = &[
     // Leaf: no poecal imports but each other. Atomic file I/O, content hashing and flock
     // locks (`io`), did-you-mean (`text`), reading hand-written text files, who runs and
     // when (`runner`), the progress listener.
-    ("leaf", &["io", "text", "textfile", "runner", "progress"]),
+    ("leaf", &["io", "num", "text", "textfile", "runner", "progress"]),
     // Math on its own: Lie groups, rigid fits, the local POE model and its file format.
     ("math", &["lie", "geometry", "model"]),
     // Table schemas, Parquet/CSV I/O validated against them, and where tables live (run

@@ -56,7 +56,7 @@ pub fn run(cli: Cli) -> Result<()> {
 /// outside a checkout) is the copy built into poecal.
 fn load_model(path: &Path) -> Result<Model> {
     if !path.exists()
-        && let Some(bytes) = path.to_str().and_then(poecal::bundled::file)
+        && let Some(bytes) = path.to_str().and_then(crate::bundled::file)
     {
         let text = std::str::from_utf8(bytes)?;
         return Ok(Model::from_toml_str(

@@ -2,85 +2,13 @@
 //! per-joint changes as a table). Arguments and the file handling; the work is in
 //! `poecal::robot`.
 
+use crate::cli::{ModelArgs, ModelWhat};
 use anyhow::{Context, Result, bail};
-use clap::{Args, Subcommand};
 use poecal::model::Model;
 use poecal::robot::{self, dh, export, urdf};
 use poecal::{schema, table};
 use polars::prelude::Column;
 use std::path::{Component, Path, PathBuf};
-
-#[derive(Args, Debug)]
-pub struct ModelArgs {
-    #[command(subcommand)]
-    pub what: ModelWhat,
-}
-
-#[derive(Subcommand, Debug)]
-pub enum ModelWhat {
-    /// Import the chain BASE → TIP of a URDF as a local POE model (revolute, continuous,
-    /// prismatic joints with any axis; fixed joints folded in).
-    FromUrdf {
-        /// The URDF file (expand a .xacro first: `xacro robot.urdf.xacro > robot.urdf`).
-        urdf: PathBuf,
-        /// Base link of the chain (`universe`, Pinocchio's name, means the URDF's root link).
-        #[arg(long)]
-        base: String,
-        /// Tip link of the chain (e.g. tool0 or the flange).
-        #[arg(long)]
-        tip: String,
-        /// Tool offset after the tip: "x y z roll pitch yaw" (m, rad; R = Rz(yaw) Ry(pitch) Rx(roll)).
-        #[arg(long, value_name = "X Y Z R P Y")]
-        tool: Option<String>,
-        /// Model name (default: the URDF's robot name).
-        #[arg(long)]
-        name: Option<String>,
-        /// Output model file (TOML, schemas/model.toml).
-        #[arg(long)]
-        out: PathBuf,
-    },
-    /// Build a model from a DH table (TOML or CSV; columns name, kind, a_m|a_mm,
-    /// alpha_deg|alpha_rad, d_m|d_mm, theta_deg|theta_rad, lower_*/upper_* with units).
-    FromDh {
-        /// The table (.toml with [[joint]] entries, or .csv).
-        table: PathBuf,
-        /// standard: Rz(θ+q) Tz(d) Tx(a) Rx(α); modified (Craig): Rx(α_{i-1}) Tx(a_{i-1}) Rz(θ+q) Tz(d).
-        #[arg(long)]
-        convention: String,
-        /// Tool offset after the last frame: "x y z roll pitch yaw" (m, rad).
-        #[arg(long, value_name = "X Y Z R P Y")]
-        tool: Option<String>,
-        /// Model name (default: the table's `name`, else the file name).
-        #[arg(long)]
-        name: Option<String>,
-        /// Output model file (TOML).
-        #[arg(long)]
-        out: PathBuf,
-    },
-    /// Write a calibrated model as a URDF: into the original URDF (--template; only the
-    /// chain's joint origins change) or as a new kinematic URDF (axes along local z).
-    ToUrdf {
-        /// Calibrated model (.toml), or a calibrated_frames table (.parquet/.csv) with --model.
-        calibrated: PathBuf,
-        /// The nominal model, when CALIBRATED is a calibrated_frames table.
-        #[arg(long)]
-        model: Option<PathBuf>,
-        /// The original URDF: everything but the chain's joint origins is kept byte for byte.
-        #[arg(long)]
-        template: Option<PathBuf>,
-        /// Leave the tool frame (the fixed joints after the last moving joint) as it was: its
-        /// correction also contains the measuring target's mounting error.
-        #[arg(long)]
-        keep_tip: bool,
-        /// Per-joint changes relative to the template (.parquet or .csv; default:
-        /// OUT_STEM_changes.parquet next to --out). Needs --template.
-        #[arg(long)]
-        changes: Option<PathBuf>,
-        /// Output URDF.
-        #[arg(long)]
-        out: PathBuf,
-    },
-}
 
 pub fn run(a: ModelArgs) -> Result<()> {
     match a.what {

@@ -2,32 +2,16 @@
 //! `pipelines/plan.toml`) on a planning session, then `OUT/plan.csv` for the controller:
 //! the poses in visiting order, joint targets in degrees (m for prismatic joints), dwell.
 
-use crate::cli::RunArgs;
+use super::run::SingleRun;
+use crate::cli::PlanArgs;
 use anyhow::{Context, Result};
-use clap::Args;
 use poecal::catalog::{RunFolder, atomic};
-use poecal::ingest::SessionFile;
+use poecal::ingest::Session;
 use poecal::model::{JointKind, Model};
+use poecal::pipeline::RunOptions;
 use poecal::table::codec;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
-
-/// `poecal plan` arguments.
-#[derive(Args, Debug)]
-pub struct PlanArgs {
-    /// The planning pipeline.
-    #[arg(long, default_value = "pipelines/plan.toml")]
-    pub pipeline: PathBuf,
-    /// Plan for this session (a session.toml with `cell = …`) instead of the pipeline's.
-    #[arg(long)]
-    pub session: Option<PathBuf>,
-    /// Output folder (default: out/<pipeline name>).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Override a stage parameter, e.g. --set select.poses_per_set=30 (repeatable).
-    #[arg(long = "set", value_name = "STAGE.PARAM=VALUE")]
-    pub set: Vec<String>,
-}
 
 /// The plan as the controller reads it.
 pub fn plan_csv(model: &Model, rows: &[codec::PlanRow]) -> String {
@@ -54,25 +38,16 @@ pub fn plan_csv(model: &Model, rows: &[codec::PlanRow]) -> String {
     s
 }
 
-fn session_model(session: &Path) -> Result<Model> {
-    let sf = SessionFile::load(session)?;
-    let dir = session.parent().unwrap_or(Path::new("."));
-    Ok(Model::from_toml_file(&dir.join(&sf.model))?)
-}
-
 pub fn run(a: PlanArgs, quiet: bool) -> Result<()> {
-    let run = RunArgs {
+    let run = SingleRun {
         pipeline: a.pipeline.clone(),
-        out: a.out.clone(),
-        set: a.set.clone(),
-        force: false,
-        from: None,
+        opts: RunOptions {
+            out: a.out.clone(),
+            set: a.set.clone(),
+            session: a.session.clone(),
+            ..RunOptions::default()
+        },
         rerun: Some("off".into()),
-        session: a.session.clone(),
-        sessions: None,
-        jobs: None,
-        shard: None,
-        if_locked: Default::default(),
     };
     let report = super::run::run_single(run, quiet)?;
     let folder = RunFolder::at(&report.out);
@@ -88,7 +63,7 @@ pub fn run(a: PlanArgs, quiet: bool) -> Result<()> {
             .unwrap_or(Path::new("."))
             .join(&pipeline.session)
     });
-    let model = session_model(&session)?;
+    let model = Session::open(&session, false)?.model;
     let rows = codec::decode_plan(&folder.read(&name)?, model.n_joints(), &folder.table_path(&name))?;
     let csv = folder.file("plan.csv");
     atomic::write_text(&csv, &plan_csv(&model, &rows))?;

@@ -39,7 +39,7 @@ pub fn run_pipeline(mut a: RunArgs, quiet: bool) -> Result<()> {
         );
         a.pipeline = PathBuf::from(name);
     }
-    let (file, note) = poecal::bundled::resolve_pipeline(&a.pipeline)?;
+    let (file, note) = crate::bundled::resolve_pipeline(&a.pipeline)?;
     if let Some(note) = note {
         tracing::info!("{note}");
     }
@@ -47,23 +47,42 @@ pub fn run_pipeline(mut a: RunArgs, quiet: bool) -> Result<()> {
     if let Some(root) = a.sessions.clone() {
         return run_fleet(&a, &root, quiet);
     }
-    run_single(a, quiet).map(|_| ())
+    run_single(SingleRun::of(a), quiet).map(|_| ())
+}
+
+/// One pipeline run on one session: what `poecal run` (one session) and `poecal plan` run.
+pub struct SingleRun {
+    pub pipeline: PathBuf,
+    pub opts: RunOptions,
+    /// The Rerun sink (`--rerun`; None: OUT/recording.rrd with the `viewer` feature).
+    pub rerun: Option<String>,
+}
+
+impl SingleRun {
+    /// `poecal run`'s arguments for one session.
+    fn of(a: RunArgs) -> SingleRun {
+        let opts = RunOptions {
+            out: a.out,
+            force: a.force,
+            from: a.from,
+            set: a.set,
+            session: a.session,
+            quiet_stages: false,
+            on_locked: match a.if_locked {
+                fleet::IfLocked::Wait => pipeline::folder_lock::OnLocked::Wait,
+                fleet::IfLocked::Skip => pipeline::folder_lock::OnLocked::Refuse,
+            },
+        };
+        SingleRun {
+            pipeline: a.pipeline,
+            opts,
+            rerun: a.rerun,
+        }
+    }
 }
 
 /// One pipeline on one session: the run, its summary, its report.
-pub fn run_single(a: RunArgs, quiet: bool) -> Result<RunReport> {
-    let opts = RunOptions {
-        out: a.out.clone(),
-        force: a.force,
-        from: a.from.clone(),
-        set: a.set.clone(),
-        session: a.session.clone(),
-        quiet_stages: false,
-        on_locked: match a.if_locked {
-            fleet::IfLocked::Wait => pipeline::folder_lock::OnLocked::Wait,
-            fleet::IfLocked::Skip => pipeline::folder_lock::OnLocked::Refuse,
-        },
-    };
+pub fn run_single(run: SingleRun, quiet: bool) -> Result<RunReport> {
     let t0 = Instant::now();
     // A progress bar across stage instances on a terminal (hidden for --quiet and pipes).
     let bar = if quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
@@ -88,7 +107,7 @@ pub fn run_single(a: RunArgs, quiet: bool) -> Result<RunReport> {
             *n = name.to_string();
         }
     };
-    let report = run_with_recording(&a, &opts, &mut progress)?;
+    let report = run_with_recording(&run, &mut progress)?;
     bar.finish_and_clear();
     let ran = report.stages.iter().filter(|s| s.ran).count();
     println!(
@@ -339,18 +358,15 @@ fn run_fleet(a: &RunArgs, root: &Path, quiet: bool) -> Result<()> {
 
 /// Runs the pipeline, streaming every table to Rerun when built with `viewer`.
 #[cfg(feature = "viewer")]
-fn run_with_recording(
-    a: &RunArgs,
-    opts: &RunOptions,
-    progress: &mut dyn FnMut(usize, usize, &str),
-) -> Result<RunReport> {
+fn run_with_recording(run: &SingleRun, progress: &mut dyn FnMut(usize, usize, &str)) -> Result<RunReport> {
+    let opts = &run.opts;
     use poecal::viewer::{Sink, Viewer};
-    let name = pipeline::load(&a.pipeline, &a.set)?.0.name;
+    let name = pipeline::load(&run.pipeline, &opts.set)?.0.name;
     let out = opts
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&name));
-    let sink: Sink = match a.rerun.as_deref() {
+    let sink: Sink = match run.rerun.as_deref() {
         None => Sink::Save(RunFolder::at(&out).file("recording.rrd")),
         Some(s) => s.parse()?,
     };
@@ -383,7 +399,7 @@ fn run_with_recording(
             failure.get_or_insert_with(|| anyhow::anyhow!("recording table {table}: {e}"));
         }
     };
-    let report = pipeline::run_observed(&a.pipeline, opts, progress, Some(&mut observer))?;
+    let report = pipeline::run_observed(&run.pipeline, opts, progress, Some(&mut observer))?;
     if let Some(e) = failure {
         return Err(e);
     }
@@ -406,15 +422,12 @@ fn run_with_recording(
 
 /// Runs the pipeline (this build has no `viewer` feature: `--rerun` other than off is an error).
 #[cfg(not(feature = "viewer"))]
-fn run_with_recording(
-    a: &RunArgs,
-    opts: &RunOptions,
-    progress: &mut dyn FnMut(usize, usize, &str),
-) -> Result<RunReport> {
-    if let Some(s) = a.rerun.as_deref().filter(|s| *s != "off") {
+fn run_with_recording(run: &SingleRun, progress: &mut dyn FnMut(usize, usize, &str)) -> Result<RunReport> {
+    let opts = &run.opts;
+    if let Some(s) = run.rerun.as_deref().filter(|s| *s != "off") {
         bail!(
             "--rerun {s}: this poecal was built without the `viewer` feature (cargo build --release --features viewer)"
         );
     }
-    Ok(pipeline::run_observed(&a.pipeline, opts, progress, None)?)
+    Ok(pipeline::run_observed(&run.pipeline, opts, progress, None)?)
 }

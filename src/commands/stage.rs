@@ -5,7 +5,7 @@
 use super::load_model;
 use crate::cli::{CalibrateArgs, FkArgs, IngestArgs, PosesArgs, SelectArgs};
 use anyhow::{Context, Result};
-use poecal::ingest::SessionFile;
+use poecal::ingest::Session;
 use poecal::stages::calibrate::Calibrate;
 use poecal::stages::fk_nominal::{FkNominal, FkNominalParams};
 use poecal::stages::ingest::{Ingest, IngestParams};
@@ -187,11 +187,8 @@ pub fn select(a: SelectArgs) -> Result<()> {
 }
 
 pub fn ingest(a: IngestArgs) -> Result<()> {
-    let sf = SessionFile::load(&a.session)?;
-    poecal::ingest::check_logs(&a.session, &sf)?;
+    let Session { file: sf, model, .. } = Session::open(&a.session, true)?;
     let dir = session_dir(&a.session);
-    let (model_path, model) = poecal::ingest::load_model(&a.session, &sf)?;
-    sf.check_model(&model, &model_path, &a.session)?;
     let ctx = StageCtx::new(Ingest::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let mut out = run_kind::<Ingest>(&ctx, &IngestParams::default())?;
     let roles = ["joints", "tracker", "quarantine"];
@@ -203,10 +200,8 @@ pub fn ingest(a: IngestArgs) -> Result<()> {
 }
 
 pub fn poses(a: PosesArgs) -> Result<()> {
-    let sf = SessionFile::load(&a.session)?;
+    let Session { file: sf, model, .. } = Session::open(&a.session, false)?;
     let dir = session_dir(&a.session);
-    let (model_path, model) = poecal::ingest::load_model(&a.session, &sf)?;
-    sf.check_model(&model, &model_path, &a.session)?;
     let params = a.params.into_params()?;
     let mut ctx = StageCtx::new(Poses::NAME, &model, Some(SessionCtx { dir, file: &sf }));
     let paths = ["joints", "tracker"].map(|role| a.dir.join(format!("{role}.parquet")));

@@ -23,9 +23,7 @@ fn bad(path: &Path, message: String) -> IngestError {
     }
 }
 
-fn positive(v: f64) -> bool {
-    v > 0.0 && v.is_finite()
-}
+use crate::num::positive_finite as positive;
 
 impl SessionFile {
     /// Values that parse but cannot be right (`path` is the session file, for messages).

@@ -38,6 +38,8 @@ pub enum PipelineError {
     #[error(transparent)]
     Session(#[from] crate::ingest::IngestError),
     #[error(transparent)]
+    OpenSession(#[from] crate::ingest::OpenError),
+    #[error(transparent)]
     Model(#[from] crate::model::ModelError),
     #[error("stage '{stage}': {source}")]
     Stage {
@@ -254,11 +256,13 @@ impl<'o> Run<'o> {
             .filter(|d| !d.as_os_str().is_empty())
             .unwrap_or(Path::new("."));
         let session_path = opts.session.clone().unwrap_or_else(|| base.join(&p.session));
-        let session = SessionFile::load(&session_path)?;
-        crate::ingest::check_logs(&session_path, &session)?;
-        let session_dir = session_path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let (model_path, model) = crate::ingest::load_model(&session_path, &session)?;
-        session.check_model(&model, &model_path, &session_path)?;
+        let crate::ingest::Session {
+            dir: session_dir,
+            file: session,
+            model_path,
+            model,
+            ..
+        } = crate::ingest::Session::open(&session_path, true)?;
         let forced = match &opts.from {
             Some(name) => downstream_of(instances, name)?,
             None => BTreeSet::new(),

@@ -21,6 +21,8 @@
 //! default_capsule_radius_m = 0.06  # link capsules without `capsule_radius_m` in the model
 //! joint_speed_deg_s = 40           # one value, or one per joint
 //! dwell_s = 2.0                    # standstill per planned pose
+//! home_deg = [0, 30, 0, 60, 0, 30, 0]  # optional: the home pose plans start from and the
+//!                                  # joint_box pool is drawn around (default: zero)
 //!
 //! [[keep_out]]
 //! name = "fixture table"
@@ -129,6 +131,10 @@ pub struct RobotCell {
     pub joint_speed_deg_s: PerJoint,
     #[serde(default = "default_dwell")]
     pub dwell_s: f64,
+    /// The home pose (deg or m, one per joint): where a plan starts and what a `joint_box`
+    /// pool is drawn around. None: the zero pose.
+    #[serde(default)]
+    pub home_deg: Option<Vec<f64>>,
 }
 
 fn default_radius() -> f64 {
@@ -225,7 +231,7 @@ impl Cell {
         }
         for i in 0..model.n_joints() {
             let v = r.joint_speed_deg_s.get(i);
-            if !(v > 0.0 && v.is_finite()) {
+            if !crate::num::positive_finite(v) {
                 return Err(format!(
                     "[robot] joint_speed_deg_s: joint {} needs a positive speed (give one value or {} values)",
                     i + 1,
@@ -241,6 +247,15 @@ impl Cell {
                 b.len(),
                 model.name,
                 model.n_joints()
+            ));
+        }
+        if let Some(h) = &r.home_deg
+            && (h.len() != model.n_joints() || !h.iter().all(|v| v.is_finite()))
+        {
+            return Err(format!(
+                "[robot] home_deg = {h:?}: expected {} finite values, one per joint of {}",
+                model.n_joints(),
+                model.name
             ));
         }
         for k in &self.keep_out {

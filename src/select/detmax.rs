@@ -13,7 +13,7 @@
 //! indices take the extreme eigenvalues of the updated m × m matrix.
 
 use super::update::{argmax, best_addition, best_score, rayleigh_bounds, score_updates};
-use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request, greedy};
+use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, greedy};
 use crate::observability::{Index, InfoPool, Workspace, add_assign, index_of_info};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -222,14 +222,13 @@ impl Selector for Detmax {
     fn name(&self) -> &'static str {
         "detmax"
     }
-    fn select(
+    fn choose(
         &self,
         pool: &InfoPool,
         size: usize,
         index: Index,
         seed: u64,
     ) -> Result<Selection, SelectError> {
-        check_request(pool, size)?;
         let start = match &self.start {
             Start::Random => {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);

@@ -20,7 +20,7 @@
 use super::batch::{self, Score};
 use super::detmax::Detmax;
 use super::update::Cholesky;
-use super::{SelectError, Selection, Selector, check_request};
+use super::{SelectError, Selection, Selector};
 use crate::observability::{Index, InfoPool, add_assign, row_offset};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -197,14 +197,13 @@ impl Selector for Exchange {
     fn name(&self) -> &'static str {
         "exchange"
     }
-    fn select(
+    fn choose(
         &self,
         pool: &InfoPool,
         size: usize,
         index: Index,
         seed: u64,
     ) -> Result<Selection, SelectError> {
-        check_request(pool, size)?;
         let t0 = Instant::now();
         let small = (self.small_pool_work / pool.len().max(1)).min(MAX_STARTS);
         let starts = (self.restarts + 1).max(small);

@@ -274,7 +274,7 @@ impl Selector for Ga {
     fn name(&self) -> &'static str {
         "ga"
     }
-    fn select(
+    fn choose(
         &self,
         pool: &InfoPool,
         size: usize,

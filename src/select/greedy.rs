@@ -6,7 +6,7 @@
 //! of the unregularised final set.
 
 use super::update::best_addition;
-use super::{GenerationRecord, SelectError, Selection, Selector, Stamp, check_request};
+use super::{GenerationRecord, SelectError, Selection, Selector, Stamp};
 use crate::observability::{Index, InfoPool, Workspace, add_assign, row_offset};
 use std::time::Instant;
 
@@ -57,14 +57,13 @@ impl Selector for Greedy {
     fn name(&self) -> &'static str {
         "greedy"
     }
-    fn select(
+    fn choose(
         &self,
         pool: &InfoPool,
         size: usize,
         index: Index,
         _seed: u64,
     ) -> Result<Selection, SelectError> {
-        check_request(pool, size)?;
         let t0 = Instant::now();
         let (mut set, trace) = greedy_run(pool, size, index);
         let mut ws = Workspace::new(pool.m);

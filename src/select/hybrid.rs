@@ -11,7 +11,7 @@
 
 use super::detmax::Detmax;
 use super::ga::Ga;
-use super::{SelectError, Selection, Selector, check_request, greedy};
+use super::{SelectError, Selection, Selector, greedy};
 use crate::observability::{Index, InfoPool};
 use std::time::Instant;
 
@@ -41,14 +41,13 @@ impl Selector for Hybrid {
     fn name(&self) -> &'static str {
         "hybrid"
     }
-    fn select(
+    fn choose(
         &self,
         pool: &InfoPool,
         size: usize,
         index: Index,
         seed: u64,
     ) -> Result<Selection, SelectError> {
-        check_request(pool, size)?;
         let t0 = Instant::now();
         let mut ga = self.ga.clone();
         let mut evaluations = 0;

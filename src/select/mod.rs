@@ -69,8 +69,20 @@ pub struct Selection {
 /// A selection strategy.
 pub trait Selector: Sync {
     fn name(&self) -> &'static str;
-    /// Chooses `size` distinct poses of `pool` maximising `index`.
-    fn select(&self, pool: &InfoPool, size: usize, index: Index, seed: u64)
+    /// Chooses `size` distinct poses of `pool` maximising `index`: the request checked
+    /// ([`check_request`]), then the strategy's own [`Selector::choose`].
+    fn select(
+        &self,
+        pool: &InfoPool,
+        size: usize,
+        index: Index,
+        seed: u64,
+    ) -> Result<Selection, SelectError> {
+        check_request(pool, size)?;
+        self.choose(pool, size, index, seed)
+    }
+    /// The strategy itself, on a request [`check_request`] accepted.
+    fn choose(&self, pool: &InfoPool, size: usize, index: Index, seed: u64)
     -> Result<Selection, SelectError>;
 }
 

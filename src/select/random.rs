@@ -1,7 +1,7 @@
 //! Random pose sets: the paper's baseline. [`RandomSet`] returns one seeded random set;
 //! [`random_stats`] gives the mean and spread of an index over many random sets.
 
-use super::{GenerationRecord, SelectError, Selection, Selector, check_request};
+use super::{GenerationRecord, SelectError, Selection, Selector};
 use crate::observability::{Index, InfoPool, Workspace};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -15,14 +15,13 @@ impl Selector for RandomSet {
     fn name(&self) -> &'static str {
         "random"
     }
-    fn select(
+    fn choose(
         &self,
         pool: &InfoPool,
         size: usize,
         index: Index,
         seed: u64,
     ) -> Result<Selection, SelectError> {
-        check_request(pool, size)?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut set = rand::seq::index::sample(&mut rng, pool.len(), size).into_vec();
         set.sort_unstable();

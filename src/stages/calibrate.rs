@@ -17,7 +17,7 @@ use crate::table::codec;
 
 crate::stage_params! {
     /// Parameters of stage `calibrate`.
-    pub struct CalibrateParams, cli = CalibrateFlags {
+    pub struct CalibrateParams {
         measurement: MeasurementKind = MeasurementKind::Pose => "pose (6D, position and orientation error), pose_twist (6D, the paper's eq. 5), point (one point) or markers (k markers)",
         register: bool = true => "register the measurement frame in closed form before iterating (base side, and the tool side: offset, point or marker offsets)",
         max_iterations: usize = 100 => "least-squares iterations at most (the iteration stops earlier on its convergence tests; a fit that reaches this cap says so: status iteration_cap)",
@@ -51,17 +51,10 @@ crate::param_value_via_str!(Rule, |x| x.name());
 
 impl Check for CalibrateParams {
     fn check(&self) -> Result<(), ParamError> {
-        for (name, w) in [
+        super::params::positive(&[
             ("weight_position", self.weight_position),
             ("weight_orientation", self.weight_orientation),
-        ] {
-            if !(w > 0.0 && w.is_finite()) {
-                return Err(ParamError::new(
-                    name,
-                    format!("must be a positive number, got {w}"),
-                ));
-            }
-        }
+        ])?;
         if !(self.prior_lambda >= 0.0 && self.prior_lambda.is_finite()) {
             return Err(ParamError::new(
                 "prior_lambda",
@@ -69,7 +62,7 @@ impl Check for CalibrateParams {
             ));
         }
         let p = self.prior();
-        for (name, v) in [
+        super::params::positive(&[
             ("prior_base_m", p.base_m),
             ("prior_base_rad", p.base_rad),
             ("prior_tool_m", p.tool_m),
@@ -77,14 +70,7 @@ impl Check for CalibrateParams {
             ("prior_link_m", p.link_m),
             ("prior_link_rad", p.link_rad),
             ("prior_marker_m", p.marker_m),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return Err(ParamError::new(
-                    name,
-                    format!("must be a positive number, got {v}"),
-                ));
-            }
-        }
+        ])?;
         if self.cv_folds == 1 {
             return Err(ParamError::new("cv_folds", "must be 0 (off) or at least 2"));
         }

@@ -6,7 +6,7 @@ use crate::table::codec::{self, JointPoses};
 
 crate::stage_params! {
     /// Parameters of stage `fk_nominal` (none).
-    pub struct FkNominalParams, cli = FkNominalFlags {}
+    pub struct FkNominalParams {}
 }
 
 impl Check for FkNominalParams {}

@@ -8,7 +8,7 @@ use crate::table::codec::{self, GrossErrorRow};
 
 crate::stage_params! {
     /// Parameters of stage `gross_error` (none).
-    pub struct GrossErrorParams, cli = GrossErrorFlags {}
+    pub struct GrossErrorParams {}
 }
 
 impl Check for GrossErrorParams {}

@@ -5,7 +5,7 @@ use super::{Outputs, Port, StageCtx, StageError, StageKind};
 
 crate::stage_params! {
     /// Parameters of stage `head`.
-    pub struct HeadParams, cli = HeadFlags {
+    pub struct HeadParams {
         rows: usize = 10 => "rows to keep",
     }
 }

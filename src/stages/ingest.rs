@@ -11,7 +11,7 @@ use crate::table::codec;
 
 crate::stage_params! {
     /// Parameters of stage `ingest` (none: the session file says what to read).
-    pub struct IngestParams, cli = IngestFlags {}
+    pub struct IngestParams {}
 }
 
 impl Check for IngestParams {}

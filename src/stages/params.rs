@@ -7,7 +7,8 @@
 //! - the resolved TOML table that goes into the lock file and the definition hash,
 //! - the documentation printed by `poecal stages`,
 //! - the command-line flags of the single-stage commands (`--poses-per-set 20` for
-//!   `poses_per_set`), as a clap `Args` struct of optional values.
+//!   `poses_per_set`), which the binary builds from [`StageParams::docs`] (clap is the
+//!   binary's: `src/cli.rs`).
 
 use crate::text::did_you_mean;
 
@@ -38,6 +39,18 @@ impl ParamError {
     }
 }
 
+/// Each `(name, value)` a positive, finite number ([`crate::num::positive_finite`]), or the
+/// error naming the first that is not.
+pub fn positive(values: &[(&str, f64)]) -> Result<(), ParamError> {
+    match values.iter().find(|(_, v)| !crate::num::positive_finite(*v)) {
+        Some((name, v)) => Err(ParamError::new(
+            name,
+            format!("must be a positive number, got {v}"),
+        )),
+        None => Ok(()),
+    }
+}
+
 /// The typed parameters of a stage kind (implemented by [`stage_params!`](crate::stage_params)).
 pub trait StageParams: Sized + Clone + Default + std::fmt::Debug + Send + Sync + 'static {
     /// Every parameter: name, type, default, help.
@@ -53,6 +66,14 @@ pub trait StageParams: Sized + Clone + Default + std::fmt::Debug + Send + Sync +
 pub trait Check {
     fn check(&self) -> Result<(), ParamError> {
         Ok(())
+    }
+    /// Where the value of parameter `name` comes from when it is unset and has no default of
+    /// its own (help texts and `poecal stages`); None: nowhere.
+    fn fallback(_name: &str) -> Option<String>
+    where
+        Self: Sized,
+    {
+        None
     }
 }
 
@@ -225,19 +246,19 @@ pub fn value_text<T: ParamValue>(v: &T) -> String {
 }
 
 /// Help text of a command-line flag: the parameter's help and its default.
-pub fn cli_help<P: StageParams>(name: &str, help: &str) -> String {
+pub fn cli_help<P: StageParams + Check>(name: &str, help: &str) -> String {
     match P::docs().into_iter().find(|d| d.name == name) {
         Some(d) if d.default != "-" => format!("{help} [default: {}]", d.default),
         _ => help.to_string(),
     }
 }
 
-/// Declares a stage kind's parameter struct and its command-line flags (see the module docs).
+/// Declares a stage kind's parameter struct (see the module docs).
 ///
 /// ```ignore
 /// stage_params! {
 ///     /// Parameters of stage `split`.
-///     pub struct SplitParams, cli = SplitFlags {
+///     pub struct SplitParams {
 ///         verify: usize = 60 => "poses held out for verification",
 ///         seed: u64 = 1 => "seed of the shuffle",
 ///     }
@@ -248,7 +269,7 @@ pub fn cli_help<P: StageParams>(name: &str, help: &str) -> String {
 macro_rules! stage_params {
     (
         $(#[$meta:meta])*
-        pub struct $name:ident, cli = $flags:ident {
+        pub struct $name:ident {
             $( $field:ident : $ty:ty = $default:expr => $help:literal ),* $(,)?
         }
     ) => {
@@ -271,7 +292,11 @@ macro_rules! stage_params {
                 vec![$( $crate::stages::params::ParamDoc {
                     name: stringify!($field),
                     type_name: stringify!($ty),
-                    default: $crate::stages::params::value_text(&d.$field),
+                    default: match $crate::stages::params::value_text(&d.$field) {
+                        none if none == "-" => <$name as $crate::stages::params::Check>::fallback(stringify!($field))
+                            .unwrap_or(none),
+                        v => v,
+                    },
                     help: $help,
                 } ),*]
             }
@@ -304,26 +329,6 @@ macro_rules! stage_params {
                 t
             }
         }
-
-        /// Command-line flags of the parameters (each optional: unset keeps the default).
-        #[derive(clap::Args, Clone, Debug, Default)]
-        pub struct $flags {
-            $(
-                #[arg(long, help = $crate::stages::params::cli_help::<$name>(stringify!($field), $help))]
-                pub $field: Option<$ty>,
-            )*
-        }
-
-        impl $flags {
-            /// The parameters: defaults overridden by the flags given, then checked.
-            #[allow(unused_mut)]
-            pub fn into_params(self) -> Result<$name, $crate::stages::params::ParamError> {
-                let mut p = <$name as Default>::default();
-                $( if let Some(v) = self.$field { p.$field = v; } )*
-                $crate::stages::params::Check::check(&p)?;
-                Ok(p)
-            }
-        }
     };
 }
 
@@ -333,7 +338,7 @@ mod tests {
 
     crate::stage_params! {
         /// Test parameters.
-        pub struct Demo, cli = DemoFlags {
+        pub struct Demo {
             count: usize = 3 => "how many",
             rate: f64 = 0.5 => "a rate in (0, 1]",
             label: Option<String> = None => "an optional label",
@@ -386,13 +391,6 @@ mod tests {
         let e = Demo::from_table(&table("rate = \"fast\"")).unwrap_err();
         assert!(e.message.contains("expected a number"), "{e}");
         let e = Demo::from_table(&table("rate = 2.0")).unwrap_err();
-        assert_eq!(e.name, "rate");
-        let e = DemoFlags {
-            rate: Some(0.0),
-            ..Default::default()
-        }
-        .into_params()
-        .unwrap_err();
         assert_eq!(e.name, "rate");
     }
 }

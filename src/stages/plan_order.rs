@@ -11,8 +11,8 @@ use crate::table::codec::{self, JointPoses, PlanRow, SelectedSet};
 
 crate::stage_params! {
     /// Parameters of stage `plan_order`.
-    pub struct PlanOrderParams, cli = PlanOrderFlags {
-        home_deg: Vec<f64> = Vec::new() => "start pose, deg (empty: the paper's PA-10 home, or zero)",
+    pub struct PlanOrderParams {
+        home_deg: Vec<f64> = Vec::new() => "start pose, deg (empty: the cell file's [robot] home_deg, or zero)",
     }
 }
 
@@ -57,7 +57,7 @@ impl StageKind for PlanOrder {
                 }
             })
             .collect();
-        let start = home(ctx.model, &p.home_deg);
+        let start = home(ctx.model, &cell, &p.home_deg);
         let tour = order::order(&start, &qs, &speed);
         let (mut at, mut t) = (start.clone(), 0.0);
         let mut rows = Vec::with_capacity(tour.len());

@@ -11,12 +11,12 @@ use crate::table::codec::{self, JointPoses};
 
 crate::stage_params! {
     /// Parameters of stage `plan_pool`.
-    pub struct PlanPoolParams, cli = PlanPoolFlags {
+    pub struct PlanPoolParams {
         candidates: usize = 5000 => "accepted candidates wanted",
         max_samples: usize = 500_000 => "give up after this many samples",
         seed: u64 = 1 => "seed of the samples",
         mode: String = "task".into() => "task (within the joint limits; the cell decides) or joint_box (within range_deg of home_deg, the paper)",
-        home_deg: Vec<f64> = Vec::new() => "home pose of joint_box mode, deg (empty: the paper's PA-10 home, or zero)",
+        home_deg: Vec<f64> = Vec::new() => "home pose of joint_box mode, deg (empty: the cell file's [robot] home_deg, or zero)",
         range_deg: f64 = 15.0 => "half-width of joint_box mode, deg",
     }
 }
@@ -42,18 +42,15 @@ impl Check for PlanPoolParams {
     }
 }
 
-/// The home pose of a planning session (rad): the parameter, else the paper's PA-10 home for
-/// a 7-joint arm, else zero.
-pub fn home(model: &crate::model::Model, home_deg: &[f64]) -> Vec<f64> {
-    if !home_deg.is_empty() {
-        return home_deg.iter().map(|d| d.to_radians()).collect();
-    }
-    let paper = crate::sim::paper_home_pose();
-    if paper.len() == model.n_joints() {
-        paper
-    } else {
-        vec![0.0; model.n_joints()]
-    }
+/// The home pose of a planning session (rad): the parameter, else the cell file's
+/// `[robot] home_deg`, else zero.
+pub fn home(model: &crate::model::Model, cell: &plan::cell::Cell, home_deg: &[f64]) -> Vec<f64> {
+    let deg = match (home_deg, &cell.robot.home_deg) {
+        ([], Some(cell_home)) => cell_home.as_slice(),
+        ([], None) => return vec![0.0; model.n_joints()],
+        (param, _) => param,
+    };
+    deg.iter().map(|d| d.to_radians()).collect()
 }
 
 /// The session's cell.
@@ -85,7 +82,7 @@ impl StageKind for PlanPool {
         let cell = cell(ctx)?;
         let sampling = match p.mode.as_str() {
             "joint_box" => Sampling::AroundHome {
-                home: home(ctx.model, &p.home_deg),
+                home: home(ctx.model, &cell, &p.home_deg),
                 range_rad: p.range_deg.to_radians(),
             },
             _ => Sampling::Limits,

@@ -13,7 +13,7 @@ use crate::table::codec::{self, GridRow, JointPoses, SelectedSet};
 
 crate::stage_params! {
     /// Parameters of stage `plan_uncertainty`.
-    pub struct PlanUncertaintyParams, cli = PlanUncertaintyFlags {
+    pub struct PlanUncertaintyParams {
         grid: usize = 300 => "test poses (every k-th accepted candidate)",
     }
 }

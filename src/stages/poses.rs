@@ -11,32 +11,34 @@ use std::path::Path;
 
 crate::stage_params! {
     /// Parameters of stage `poses` (unset: the session's `[poses]` value).
-    pub struct PosesStageParams, cli = PosesFlags {
-        max_speed_rad_s: Option<f64> = None => "joint speed below which the robot stands still (rad/s; session default 0.001745)",
-        min_dwell_s: Option<f64> = None => "shortest dwell (s; session default 0.5)",
-        max_std_pos_m: Option<f64> = None => "largest position dispersion of a dwell (m; session default 2e-4)",
-        max_std_rot_rad: Option<f64> = None => "largest orientation dispersion of a dwell (rad; session default 3e-3)",
+    pub struct PosesStageParams {
+        max_speed_rad_s: Option<f64> = None => "joint speed below which the robot stands still (rad/s)",
+        min_dwell_s: Option<f64> = None => "shortest dwell (s)",
+        max_std_pos_m: Option<f64> = None => "largest position dispersion of a dwell (m)",
+        max_std_rot_rad: Option<f64> = None => "largest orientation dispersion of a dwell (rad)",
     }
 }
 
 impl Check for PosesStageParams {
     fn check(&self) -> Result<(), super::params::ParamError> {
-        for (name, v) in [
+        let set: Vec<(&str, f64)> = [
             ("max_speed_rad_s", self.max_speed_rad_s),
             ("min_dwell_s", self.min_dwell_s),
             ("max_std_pos_m", self.max_std_pos_m),
             ("max_std_rot_rad", self.max_std_rot_rad),
-        ] {
-            if let Some(x) = v
-                && !(x > 0.0 && x.is_finite())
-            {
-                return Err(super::params::ParamError::new(
-                    name,
-                    format!("must be a positive number, got {x}"),
-                ));
-            }
-        }
-        Ok(())
+        ]
+        .into_iter()
+        .filter_map(|(name, v)| Some((name, v?)))
+        .collect();
+        super::params::positive(&set)
+    }
+
+    /// Unset: the session's `[poses]` value, whose default is [`poses::PosesParams::default`]
+    /// (declared there once).
+    fn fallback(name: &str) -> Option<String> {
+        let defaults = toml::Table::try_from(poses::PosesParams::default()).ok()?;
+        let v = defaults.get(name)?;
+        Some(format!("the session's [poses] {name}, else {v}"))
     }
 }
 

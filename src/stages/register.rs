@@ -25,7 +25,7 @@ use crate::table::codec::{self, PointFrame, Registration};
 
 crate::stage_params! {
     /// Parameters of stage `register`.
-    pub struct RegisterParams, cli = RegisterFlags {
+    pub struct RegisterParams {
         measurement: MeasurementKind = MeasurementKind::Pose => "pose (positions + rotation average), pose_twist (the paper pipeline's Umeyama on positions), point or markers (points; needs the poses stage's points table)",
         tool_offset: bool = false => "6D: also remove the tool-side transform from the poses (SMR nests)",
         iterations: usize = 5 => "alternations of the tool-side estimate",

@@ -21,7 +21,7 @@ crate::param_value_via_str!(Strategy, |x| x.name());
 crate::stage_params! {
     /// Parameters of stage `select` (strategy `exchange` by default; the GA settings default to
     /// the paper's, [`Ga::paper`]).
-    pub struct SelectParams, cli = SelectFlags {
+    pub struct SelectParams {
         measurement: MeasurementKind = MeasurementKind::Pose => "the measurement kind whose Jacobian the indices are of: pose, pose_twist (the paper's K), point or markers",
         register: bool = true => "register the measurement frame in closed form first, when the pool has measurements (the Jacobian is then taken at the registered tool point / marker offsets)",
         weight_position: f64 = 1.0 => "row weight of the position rows (1/m)",
@@ -53,17 +53,10 @@ impl SelectParams {
 
 impl Check for SelectParams {
     fn check(&self) -> Result<(), ParamError> {
-        for (name, w) in [
+        super::params::positive(&[
             ("weight_position", self.weight_position),
             ("weight_orientation", self.weight_orientation),
-        ] {
-            if !(w > 0.0 && w.is_finite()) {
-                return Err(ParamError::new(
-                    name,
-                    format!("must be a positive number, got {w}"),
-                ));
-            }
-        }
+        ])?;
         if self.poses_per_set == 0 {
             return Err(ParamError::new("poses_per_set", "must be at least 1"));
         }

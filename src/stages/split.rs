@@ -12,7 +12,7 @@ use std::collections::BTreeSet;
 
 crate::stage_params! {
     /// Parameters of stage `split`.
-    pub struct SplitParams, cli = SplitFlags {
+    pub struct SplitParams {
         verify: usize = 60 => "poses held out for verification, at most max_fraction of the measured poses",
         max_fraction: f64 = 0.5 => "the largest fraction of the measured poses held out (not with last): a small session keeps the rest for calibration (23 poses, verify = 60: 11 held out, 12 calibrate)",
         seed: u64 = 1 => "seed of the shuffle",

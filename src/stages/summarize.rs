@@ -8,7 +8,7 @@ use crate::table::codec::{self, Table1Row, VerificationSummary};
 
 crate::stage_params! {
     /// Parameters of stage `summarize`.
-    pub struct SummarizeParams, cli = SummarizeFlags {
+    pub struct SummarizeParams {
         labels: Vec<String> = Vec::new() => "row labels, one per used table (empty: the table names)",
         means_by_size: bool = false => "append one row per calibration-set size with the means (Fig. 5)",
     }

@@ -12,7 +12,7 @@ use std::collections::BTreeSet;
 
 crate::stage_params! {
     /// Parameters of stage `summary` (none).
-    pub struct SummaryParams, cli = SummaryFlags {}
+    pub struct SummaryParams {}
 }
 
 impl Check for SummaryParams {}

@@ -21,7 +21,7 @@ use nalgebra::Vector3;
 
 crate::stage_params! {
     /// Parameters of stage `verify` (none).
-    pub struct VerifyParams, cli = VerifyFlags {}
+    pub struct VerifyParams {}
 }
 
 impl Check for VerifyParams {}
