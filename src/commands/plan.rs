@@ -11,7 +11,7 @@ use poecal::model::{JointKind, Model};
 use poecal::pipeline::RunOptions;
 use poecal::table::codec;
 use std::fmt::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The plan as the controller reads it.
 pub fn plan_csv(model: &Model, rows: &[codec::PlanRow]) -> String {

@@ -97,18 +97,18 @@ mod tests {
         let d = std::env::temp_dir().join(format!("poecal-atomic-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         let f = d.join("a/b.txt");
-        atomic::write_text(&f, "hello").unwrap();
+        super::write_text(&f, "hello").unwrap();
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "hello");
-        assert_eq!(atomic::sweep(&d.join("a")), 0);
+        assert_eq!(super::sweep(&d.join("a")), 0);
         // A failing fill leaves the old content and no temporary.
         let r: Result<(), IoError> =
-            atomic::write_with(&f, |_| Err(IoError::new(&f, std::io::Error::other("disk full"))));
+            super::write_with(&f, |_| Err(IoError::new(&f, std::io::Error::other("disk full"))));
         assert!(r.is_err());
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "hello");
         std::fs::write(d.join("a/.b.txt.tmp-99"), "partial").unwrap();
-        assert_eq!(atomic::sweep(&d.join("a")), 1);
-        assert!(atomic::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
-        assert!(!atomic::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
+        assert_eq!(super::sweep(&d.join("a")), 1);
+        assert!(super::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
+        assert!(!super::copy_if_changed(&f, &d.join("c/b.txt")).unwrap());
         let mut h = super::super::hash::Hasher::default();
         h.update(b"hello");
         assert_eq!(

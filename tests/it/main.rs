@@ -13,12 +13,16 @@ mod cli;
 mod conditions;
 mod docs;
 mod fleet;
+// The fuzz entry points are behind the `fuzzing` feature: `cargo test --release --features
+// fuzzing` (as .ci/run does) runs them.
+#[cfg(feature = "fuzzing")]
 mod fuzz_readers;
 mod golden;
 mod hostile;
 mod ingest;
 mod kinds;
 mod lab_sets;
+mod layering;
 mod pipeline;
 mod plan;
 mod plan_loop;
