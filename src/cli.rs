@@ -600,6 +600,8 @@ impl<P: StageParams + Check> Args for StageFlags<P> {
                 .long(d.name.replace('_', "-"))
                 .value_name(d.name.to_uppercase())
                 .help(cli_help::<P>(d.name, d.help))
+                // A negative number is a value (the parameter's check names it), not a flag.
+                .allow_negative_numbers(true)
                 .action(if is_list(d.type_name) {
                     ArgAction::Append
                 } else {
