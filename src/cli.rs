@@ -666,4 +666,18 @@ mod tests {
         assert_eq!(e.name, "weight_position");
         assert!(Demo::try_parse_from(["demo", "--no-such-flag", "1"]).is_err());
     }
+
+    #[test]
+    fn poses_flags_show_the_session_defaults_from_their_one_declaration() {
+        use poecal::stages::poses::PosesStageParams;
+        let d = poecal::ingest::poses::PosesParams::default();
+        let help = cli_help::<PosesStageParams>("min_dwell_s", "shortest dwell (s)");
+        assert_eq!(
+            help,
+            format!(
+                "shortest dwell (s) [default: the session's [poses] min_dwell_s, else {:?}]",
+                d.min_dwell_s
+            )
+        );
+    }
 }
