@@ -234,14 +234,6 @@ impl DeviationSummary {
     }
 }
 
-/// Deviations of `model` against measured poses.
-pub fn evaluate(model: &Model, poses: &[Measurement]) -> Vec<PoseDeviation> {
-    poses
-        .iter()
-        .map(|p| deviation(&p.t_meas, &model.fk_unchecked(&p.q).end))
-        .collect()
-}
-
 /// Checks a pose list against a model: joint counts and finiteness.
 pub fn validate_measurements(model: &Model, poses: &[Measurement]) -> Result<(), CalibError> {
     for p in poses {

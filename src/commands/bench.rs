@@ -7,7 +7,7 @@ use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchPlanArgs};
 use anyhow::{Context, Result, bail};
 use poecal::catalog;
 use poecal::ingest::SessionFile;
-use poecal::measurement::{Estimate, Measure, MeasurementKind};
+use poecal::measurement::{Estimate, Measure, MeasurementKind, Shape};
 use poecal::sim::session::{self, SessionConfig};
 use std::path::Path;
 use std::time::Instant;
@@ -58,17 +58,17 @@ pub(super) fn kind_setup(model: &poecal::model::Model, kind: MeasurementKind) ->
     let mut est = Estimate::of(model);
     let n = model.n_joints();
     let mm = |x: f64, y: f64, z: f64| nalgebra::Vector3::new(x, y, z) * 1e-3;
-    let k = match kind {
-        MeasurementKind::Point => {
+    let k = match (kind.shape(), kind.estimates_offsets()) {
+        (Shape::Points, true) => {
+            est.offsets = vec![mm(60.0, 0.0, 10.0), mm(-30.0, 52.0, 10.0), mm(-30.0, -52.0, 30.0)];
+            3
+        }
+        (Shape::Points, false) => {
             est.model.frames[n] =
                 est.model.frames[n] * poecal::lie::Se3::from_translation(mm(80.0, 0.0, 20.0));
             1
         }
-        MeasurementKind::Markers => {
-            est.offsets = vec![mm(60.0, 0.0, 10.0), mm(-30.0, 52.0, 10.0), mm(-30.0, -52.0, 30.0)];
-            3
-        }
-        _ => 0,
+        (Shape::Poses, _) => 0,
     };
     (est, Measure::new(kind, k))
 }

@@ -25,7 +25,7 @@ use poecal::identification::{DeviationSummary, Measurement};
 use poecal::measurement::cv::{Choice, CvConfig, Rule, Setting, Start, choose, cross_validate};
 use poecal::measurement::prior::Candidate;
 use poecal::measurement::uncertainty::predicted_pos_std;
-use poecal::measurement::{CalibOptions, Data, Estimate, Measure, MeasurementKind, solve};
+use poecal::measurement::{CalibOptions, Data, Estimate, Measure, kinds, solve};
 use poecal::model::Model;
 use poecal::sim::session::SessionConfig;
 use poecal::{catalog, table};
@@ -143,7 +143,7 @@ fn methods(
     seed: u64,
     a: &BenchAccuracyArgs,
 ) -> Result<(Vec<Fit>, Setting)> {
-    let meas = Measure::new(MeasurementKind::Pose, 0);
+    let meas = Measure::new(kinds::POSE, 0);
     let start = Estimate::of(nominal);
     let data = Data::Poses(train.to_vec());
     let mut base = CalibOptions {

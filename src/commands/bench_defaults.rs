@@ -25,7 +25,7 @@ use poecal::measurement::cv::{Choice, Start, choose};
 use poecal::measurement::prior::Candidate;
 use poecal::measurement::register::{Apply, register_start, to_base};
 use poecal::measurement::{
-    CalibOptions, Calibration, Data, Measure, MeasurementKind, PointPose, PointSet, solve,
+    CalibOptions, Calibration, Data, Measure, MeasurementKind, PointPose, PointSet, kinds, solve,
 };
 use poecal::model::Model;
 use std::collections::BTreeSet;
@@ -61,7 +61,7 @@ fn load(path: &Path) -> Result<(Model, Data, MeasurementKind)> {
                 })
             })
             .collect();
-        return Ok((model, Data::Poses(poses), MeasurementKind::Pose));
+        return Ok((model, Data::Poses(poses), kinds::POSE));
     }
     let poses = rows
         .iter()
@@ -75,7 +75,7 @@ fn load(path: &Path) -> Result<(Model, Data, MeasurementKind)> {
         markers: vec![1],
         poses,
     };
-    Ok((model, Data::Points(set), MeasurementKind::Point))
+    Ok((model, Data::Points(set), kinds::POINT))
 }
 
 /// The rows of `data` in (`inside`) or out of outer fold `k` of `folds` (row i mod folds).
@@ -135,7 +135,7 @@ fn score(folds: &[Outer], fit: impl Fn(&Outer) -> Result<Calibration>) -> Result
             model: cal.model.clone(),
             offsets: cal.offsets.clone(),
         };
-        devs.extend(poecal::measurement::solve::evaluate(&est, &f.test));
+        devs.extend(poecal::measurement::evaluate(&est, &f.test));
         fits.push(cal);
     }
     Ok(Scored {

@@ -4,7 +4,7 @@
 use super::load_model;
 use crate::cli::{RoundtripArgs, SimulateArgs};
 use anyhow::{Context, Result, bail};
-use poecal::identification::{self, DeviationSummary, Measurement};
+use poecal::identification::{DeviationSummary, Measurement};
 use poecal::measurement::{self, CalibOptions, Calibration};
 use poecal::model::Model;
 use poecal::table::codec;
@@ -113,8 +113,14 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
         dt.as_secs_f64() * 1e3
     );
     super::print_iterations(&cal.iterations);
-    let before = DeviationSummary::from_deviations(&identification::evaluate(&nominal, &ver_poses));
-    let after = DeviationSummary::from_deviations(&identification::evaluate(&cal.model, &ver_poses));
+    let before = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
+        &poecal::measurement::Estimate::of(&nominal),
+        &poecal::measurement::Data::Poses((&ver_poses).to_vec()),
+    ));
+    let after = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
+        &poecal::measurement::Estimate::of(&cal.model),
+        &poecal::measurement::Data::Poses((&ver_poses).to_vec()),
+    ));
     println!(
         "\nverification on {} unseen poses (true poses of the actual robot):",
         a.verify
@@ -139,7 +145,7 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
 /// unmodelled-error floor.
 fn truth_check(nominal: &Model, s: &sim::session::Session) {
     use poecal::measurement::register::{Apply, register_start};
-    use poecal::measurement::{Data, Measure, MeasurementKind};
+    use poecal::measurement::{Data, Measure, kinds};
     use sim::session::TrackerFormat;
     let meas = s.truth_measurements();
     let n_ver = (meas.len() / 5).min(60);
@@ -148,15 +154,21 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
     }
     let kind = match s.config.tracker_format {
         TrackerFormat::Tmac | TrackerFormat::Smr3 => None,
-        TrackerFormat::Smr1 => Some(MeasurementKind::Point),
-        TrackerFormat::Markers => Some(MeasurementKind::Markers),
+        TrackerFormat::Smr1 => Some(kinds::POINT),
+        TrackerFormat::Markers => Some(kinds::MARKERS),
     };
     let Some(kind) = kind else {
         let (cal, ver) = meas.split_at(meas.len() - n_ver);
-        let before = DeviationSummary::from_deviations(&identification::evaluate(nominal, ver));
+        let before = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
+            &poecal::measurement::Estimate::of(nominal),
+            &poecal::measurement::Data::Poses((ver).to_vec()),
+        ));
         match measurement::calibrate(nominal, cal, &CalibOptions::default()) {
             Ok(c) => {
-                let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+                let after = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
+                    &poecal::measurement::Estimate::of(&c.model),
+                    &poecal::measurement::Data::Poses((ver).to_vec()),
+                ));
                 println!(
                     "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
                     cal.len(),
@@ -171,14 +183,17 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
         }
         // The same with the `pose` residual (the line above is the paper's eq. 5).
         let data = Data::Poses(cal.to_vec());
-        let m = Measure::new(MeasurementKind::Pose, 0);
+        let m = Measure::new(kinds::POSE, 0);
         if let Ok(c) = measurement::solve(
             &poecal::measurement::Estimate::of(nominal),
             &data,
             &m,
             &CalibOptions::default(),
         ) {
-            let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+            let after = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
+                &poecal::measurement::Estimate::of(&c.model),
+                &poecal::measurement::Data::Poses((ver).to_vec()),
+            ));
             println!(
                 "truth check (pose: the same with the position/orientation residual): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
                 before.mean_pos_m * 1e3,
@@ -200,14 +215,14 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
         println!("truth check skipped: the true points do not register");
         return;
     };
-    let before = DeviationSummary::from_deviations(&measurement::solve::evaluate(&start, &ver));
+    let before = DeviationSummary::from_deviations(&measurement::evaluate(&start, &ver));
     match measurement::solve(&start, &cal, &m, &CalibOptions::default()) {
         Ok(c) => {
             let est = poecal::measurement::Estimate {
                 model: c.model,
                 offsets: c.offsets,
             };
-            let after = DeviationSummary::from_deviations(&measurement::solve::evaluate(&est, &ver));
+            let after = DeviationSummary::from_deviations(&measurement::evaluate(&est, &ver));
             println!(
                 "truth check ({kind}: calibrate on the true points of {} dwells from the registered start, verify on the last {}): ΔP {:.3} -> {:.4} mm",
                 cal.len(),

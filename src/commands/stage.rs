@@ -137,8 +137,11 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         write_output::<Calibrate>(&mut out, "parameters", p, n)?;
     }
     if let Some(p) = &a.out_markers {
-        if params.measurement != poecal::measurement::MeasurementKind::Markers {
-            anyhow::bail!("--out-markers: only measurement = markers estimates marker offsets");
+        if !params.measurement.estimates_offsets() {
+            anyhow::bail!(
+                "--out-markers: measurement = {} estimates no marker offsets (markers does)",
+                params.measurement
+            );
         }
         write_output::<Calibrate>(&mut out, "calibrated_markers", p, n)?;
     }

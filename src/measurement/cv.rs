@@ -17,9 +17,10 @@
 //! A setting that cannot be fitted on some fold (too few poses for its parameters, rank
 //! deficient) is not a candidate; its failure is reported, not hidden.
 
+use super::evaluate;
 use super::prior::Candidate;
 use super::register::{Apply, register_start, to_base};
-use super::solve::{CalibOptions, evaluate, solve};
+use super::solve::{CalibOptions, solve};
 use super::{Data, Estimate, Measure};
 use crate::identification::{CalibError, DeviationSummary};
 use crate::model::Model;
@@ -508,7 +509,6 @@ mod tests {
     use super::*;
     use crate::identification::Measurement;
     use crate::identification::tests::pa10;
-    use crate::measurement::MeasurementKind;
     use crate::model::Model;
     use crate::sim;
 
@@ -558,7 +558,7 @@ mod tests {
             actual.frames[f] = sim::perturb_frame(&actual.frames[f], &mut rng, 0.01, 0.03);
         }
         let data = noisy_poses(&actual, 5, 1, 1e-3);
-        let meas = Measure::new(MeasurementKind::Pose, 0);
+        let meas = Measure::new(crate::measurement::kinds::POSE, 0);
         let settings: Vec<Setting> = Candidate::ALL
             .iter()
             .flat_map(|&candidate| [0.0, 1e-6].map(|lambda| Setting { candidate, lambda }))

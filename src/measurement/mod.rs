@@ -1,5 +1,5 @@
-//! Measurement kinds, in the manner of kalibr: each kind of sensor reading has a dimension,
-//! a residual and a Jacobian, all obtained from the identification Jacobian K of eqs. (6)
+//! Measurement kinds, in the manner of kalibr: each kind of sensor reading ([`kinds::Kind`],
+//! found by name in [`kinds`]' registry) has a dimension, a residual and a Jacobian, all obtained from the identification Jacobian K of eqs. (6)
 //! and (12) (the spatial twist of the tool frame, ξ = K δp). Everything downstream —
 //! identifiable set ([`unknowns`]), observability blocks, selection, registration
 //! ([`register`]), calibration ([`solve`]) and verification — goes through a [`Measure`].
@@ -28,7 +28,7 @@ pub mod solve;
 pub mod uncertainty;
 pub mod unknowns;
 
-pub use kinds::{Observed, deviation_of};
+pub use kinds::{MeasurementKind, Observed, Shape, deviation_of};
 pub use solve::{
     CalibOptions, Calibration, IterationRecord, ParameterEstimate, Solution, SolveOptions, calibrate, solve,
 };
@@ -42,61 +42,8 @@ use nalgebra::Vector3;
 /// Errors of measurement setup.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MeasurementError {
-    #[error("unknown measurement kind '{0}': use pose, pose_twist, point or markers")]
-    Unknown(String),
-}
-
-/// A kind of measurement (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
-pub enum MeasurementKind {
-    /// 6D pose fitted on position error and orientation error (the default for 6D sensors).
-    #[default]
-    Pose,
-    /// 6D pose fitted on eq. (5)'s spatial twist (the paper's method).
-    PoseTwist,
-    /// One point (an SMR or one marker): position only.
-    Point,
-    /// k markers fixed to the tool, each an unknown offset in the tool frame.
-    Markers,
-}
-
-impl MeasurementKind {
-    pub const ALL: [MeasurementKind; 4] = [
-        MeasurementKind::Pose,
-        MeasurementKind::PoseTwist,
-        MeasurementKind::Point,
-        MeasurementKind::Markers,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            MeasurementKind::Pose => "pose",
-            MeasurementKind::PoseTwist => "pose_twist",
-            MeasurementKind::Point => "point",
-            MeasurementKind::Markers => "markers",
-        }
-    }
-
-    /// Whether the kind reads 6D poses (`measured_poses`) rather than points.
-    pub fn is_6d(self) -> bool {
-        matches!(self, MeasurementKind::Pose | MeasurementKind::PoseTwist)
-    }
-}
-
-impl std::str::FromStr for MeasurementKind {
-    type Err = MeasurementError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        MeasurementKind::ALL
-            .into_iter()
-            .find(|k| k.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| MeasurementError::Unknown(s.to_string()))
-    }
-}
-
-impl std::fmt::Display for MeasurementKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
+    #[error("unknown measurement kind '{name}': use {known}")]
+    Unknown { name: String, known: String },
 }
 
 /// A measurement kind with its row weights and (points, markers) number of points.
@@ -112,17 +59,14 @@ pub struct Measure {
 }
 
 impl Measure {
-    /// A kind with unit weights; `n_markers` is forced to 1 for `point` and 0 for 6D kinds.
+    /// A kind with unit weights; `n_markers` becomes the kind's points per pose
+    /// ([`kinds::Kind::points_per_pose`]: 1 for `point`, 0 for 6D kinds).
     pub fn new(kind: MeasurementKind, n_markers: usize) -> Self {
         Measure {
             kind,
             weight_position: 1.0,
             weight_orientation: 1.0,
-            n_markers: match kind {
-                MeasurementKind::Pose | MeasurementKind::PoseTwist => 0,
-                MeasurementKind::Point => 1,
-                MeasurementKind::Markers => n_markers,
-            },
+            n_markers: kind.points_per_pose(n_markers),
         }
     }
 
@@ -135,11 +79,7 @@ impl Measure {
 
     /// Rows of one pose's block (unseen markers give zero rows): 6, 3 or 3k.
     pub fn rows(&self) -> usize {
-        match self.kind {
-            MeasurementKind::Pose | MeasurementKind::PoseTwist => 6,
-            MeasurementKind::Point => 3,
-            MeasurementKind::Markers => 3 * self.n_markers,
-        }
+        self.kind.get().rows(self.n_markers)
     }
 
     /// The estimated quantities of this kind for `model` (the identifiable set).
@@ -263,6 +203,14 @@ impl Data {
             Data::Points(p) => Data::Points(p.subset(ids)),
         }
     }
+}
+
+/// Deviations of the estimate against every pose (eqs. 10–11; 6D poses: position and
+/// orientation, points: the mean distance over the points seen).
+pub fn evaluate(est: &Estimate, data: &Data) -> Vec<crate::identification::PoseDeviation> {
+    (0..data.len())
+        .map(|i| deviation_of(est, &est.model.fk_unchecked(data.q(i)), data.observed(i)))
+        .collect()
 }
 
 /// The estimated state: the model and, for `markers`, the marker offsets in the tool frame.

@@ -63,11 +63,7 @@ impl Candidate {
             return unk;
         }
         let n = model.n_joints();
-        let tool_ok = |c: usize| match kind {
-            MeasurementKind::Pose | MeasurementKind::PoseTwist => true,
-            MeasurementKind::Point => c < 3,
-            MeasurementKind::Markers => false,
-        };
+        let tool_ok = |c: usize| kind.get().identifies_tool_component(c);
         let mut cols: Vec<(usize, usize)> = (0..6).map(|c| (0, c)).collect();
         if *self == Candidate::OffsetsBaseTool {
             // Joint 1's offset is the base's ωz; the last joint's is the tool's (it commutes).
@@ -179,15 +175,15 @@ mod tests {
     #[test]
     fn candidates_nest_and_respect_the_kind() {
         let m = pa10();
-        let k = MeasurementKind::Pose;
+        let k = crate::measurement::kinds::POSE;
         let bt = Candidate::BaseTool.unknowns(&m, k, 0);
         let ob = Candidate::OffsetsBaseTool.unknowns(&m, k, 0);
         let full = Candidate::Full.unknowns(&m, k, 0);
         assert_eq!((bt.len(), ob.len(), full.len()), (12, 17, 34));
         assert!(bt.frames.columns.iter().all(|c| ob.frames.columns.contains(c)));
-        let pt = Candidate::BaseTool.unknowns(&m, MeasurementKind::Point, 1);
+        let pt = Candidate::BaseTool.unknowns(&m, crate::measurement::kinds::POINT, 1);
         assert_eq!(pt.len(), 9);
-        let mk = Candidate::OffsetsBaseTool.unknowns(&m, MeasurementKind::Markers, 3);
+        let mk = Candidate::OffsetsBaseTool.unknowns(&m, crate::measurement::kinds::MARKERS, 3);
         assert!(mk.frames.columns.iter().all(|&(f, _)| f != 7));
         assert_eq!(mk.len(), 6 + 5 + 9);
         assert_eq!(
@@ -200,7 +196,7 @@ mod tests {
     #[test]
     fn prior_weights_follow_the_blocks() {
         let m = pa10();
-        let unk = Candidate::Full.unknowns(&m, MeasurementKind::Pose, 0);
+        let unk = Candidate::Full.unknowns(&m, crate::measurement::kinds::POSE, 0);
         assert!(Prior::default().weights(&m, &unk).is_none());
         let p = Prior {
             lambda: 1e-6,

@@ -16,7 +16,7 @@
 //!   paper's method (Umeyama on positions, optional tool offset by chordal means), kept
 //!   exactly.
 
-use super::{Data, Estimate, Measure, MeasurementKind, PointSet};
+use super::{Data, Estimate, Measure, PointSet};
 use crate::geometry::{procrustes, project_so3, rotation_mean, umeyama};
 use crate::identification::Measurement;
 use crate::lie::Se3;
@@ -304,19 +304,20 @@ pub fn register_start(
     apply: Apply,
 ) -> Option<(Estimate, Data, Registered)> {
     let n = model.n_joints();
-    let (reg, kind) = match data {
+    let reg = match data {
         Data::Poses(p) => {
             let qs: Vec<Vec<f64>> = p.iter().map(|m| m.q.clone()).collect();
             let t: Vec<Se3> = p.iter().map(|m| m.t_meas).collect();
             let ratio = meas.weight_orientation / meas.weight_position;
-            (register_pose(model, &qs, &t, ratio, 5)?, meas.kind)
+            register_pose(model, &qs, &t, ratio, 5)?
         }
-        Data::Points(set) => (register_points(model, set, 5)?, meas.kind),
+        Data::Points(set) => register_points(model, set, 5)?,
     };
     let mut est = Estimate::of(model);
-    match kind {
-        MeasurementKind::Markers => est.offsets = reg.offsets.clone(),
-        _ => est.model.frames[n] = est.model.frames[n] * reg.tool,
+    if meas.kind.estimates_offsets() {
+        est.offsets = reg.offsets.clone();
+    } else {
+        est.model.frames[n] = est.model.frames[n] * reg.tool;
     }
     let data = match apply {
         Apply::ToData => to_base(data, &reg.t_base_meas),

@@ -19,11 +19,11 @@
 //! (λ > 0) the system is augmented by its rows (MAP, see [`super::prior`]) and the cost is
 //! ‖r‖² + λ Σ (x_k/σ_k)² throughout, damping included.
 
-use super::kinds::{Observed, deviation_of};
+use super::kinds::Observed;
 use super::prior::{Candidate, Prior};
 use super::robust::{Loss, residual_norms};
-use super::{Data, Estimate, Measure, MeasurementKind, Unknowns};
-use crate::identification::{CalibError, DeviationSummary, Measurement, PoseDeviation, rank_and_condition};
+use super::{Data, Estimate, Measure, Unknowns, evaluate};
+use crate::identification::{CalibError, DeviationSummary, Measurement, rank_and_condition};
 use crate::model::Model;
 use estimates::parameter_estimates;
 use lm::{Damping, Status, Test};
@@ -170,7 +170,7 @@ fn validate(est: &Estimate, data: &Data, meas: &Measure) -> Result<(), CalibErro
         }
         _ => {}
     }
-    if meas.kind == MeasurementKind::Markers && est.offsets.len() != meas.n_markers {
+    if meas.kind.estimates_offsets() && est.offsets.len() != meas.n_markers {
         return mismatch(format!(
             "{} marker offsets for {} markers",
             est.offsets.len(),
@@ -204,13 +204,6 @@ fn validate(est: &Estimate, data: &Data, meas: &Measure) -> Result<(), CalibErro
         }
     }
     Ok(())
-}
-
-/// Deviations of the estimate against every pose (eqs. 10–11, per kind).
-pub fn evaluate(est: &Estimate, data: &Data) -> Vec<PoseDeviation> {
-    (0..data.len())
-        .map(|i| deviation_of(est, &est.model.fk_unchecked(data.q(i)), data.observed(i)))
-        .collect()
 }
 
 /// The system linearised at the current estimate: J (`a`), r (`b`), JᵀJ, Jᵀr, the cost ‖r‖²
@@ -540,7 +533,7 @@ fn finish(
         w.as_deref(),
         opts.prior.lambda,
     );
-    let position_variance = super::uncertainty::position_variance(&est, data, meas, m);
+    let position_variance = estimates::position_variance(&est, data, meas, m);
     let pose_weights = match &w {
         Some(w) => (0..data.len())
             .map(|i| (data.pose_id(i), w[i], norms[i]))
@@ -570,7 +563,7 @@ pub fn calibrate(
     poses: &[Measurement],
     opts: &CalibOptions,
 ) -> Result<Calibration, CalibError> {
-    let meas = Measure::new(MeasurementKind::PoseTwist, 0);
+    let meas = Measure::new(crate::measurement::kinds::POSE_TWIST, 0);
     solve(&Estimate::of(start), &Data::Poses(poses.to_vec()), &meas, opts)
 }
 

@@ -8,11 +8,9 @@
 //! ‖ΔP‖; an error inside 2σ_P holds with 95 % (one dominant direction) to 99 % (isotropic)
 //! probability for Gaussian errors.
 
-use super::Data;
 use super::prior::Candidate;
-use super::solve::evaluate;
-use super::{Calibration, Estimate, Measure, MeasurementKind};
-use nalgebra::{DMatrix, DVector};
+use super::{Calibration, Estimate, Measure, kinds};
+use nalgebra::DMatrix;
 
 /// σ_P at joints `q` for a calibration made with `meas` and `candidate` (see the module docs).
 pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate, q: &[f64]) -> f64 {
@@ -26,24 +24,20 @@ pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate
 }
 
 /// sqrt(trace(J_p Σ J_pᵀ) + 3 σ_e²) (see the module docs).
-fn sigma_p(jp: &DMatrix<f64>, cov: &DMatrix<f64>, pos_var: f64) -> f64 {
+pub fn sigma_p(jp: &DMatrix<f64>, cov: &DMatrix<f64>, pos_var: f64) -> f64 {
     let c = jp * cov * jp.transpose();
     (c.trace() + 3.0 * pos_var).sqrt()
 }
 
-/// J_p(q): the 3 × m Jacobian of the tool point's position (6D kinds: the tool frame's
-/// origin; point kinds: the first point) with respect to `unk`.
-fn position_jacobian(est: &Estimate, meas: &Measure, unk: &super::Unknowns, q: &[f64]) -> DMatrix<f64> {
+/// J_p(q): the 3 × m Jacobian of the tool point's position with respect to `unk`, as the
+/// kind states it ([`kinds::Kind::position_jacobian_into`]: 6D kinds the tool frame's
+/// origin, point kinds the first point).
+pub fn position_jacobian(est: &Estimate, meas: &Measure, unk: &super::Unknowns, q: &[f64]) -> DMatrix<f64> {
     let m = unk.len();
-    let pos = if meas.kind.is_6d() {
-        Measure::new(MeasurementKind::Pose, 0)
-    } else {
-        Measure::new(meas.kind, meas.n_markers)
-    };
     let fk = est.model.fk_unchecked(q);
-    let (mut kb, mut jb) = (Vec::new(), vec![0.0; pos.rows() * m]);
-    pos.jacobian_into(est, &fk, None, unk, &mut kb, &mut jb);
-    DMatrix::from_row_slice(3, m, &jb[..3 * m])
+    let (mut kb, mut jb) = (Vec::new(), vec![0.0; 3 * m]);
+    meas.position_jacobian_into(est, &fk, unk, &mut kb, &mut jb);
+    DMatrix::from_row_slice(3, m, &jb)
 }
 
 /// A parameter covariance by name, as the `parameter_covariance` table holds it: Σ over the
@@ -98,6 +92,11 @@ impl NamedCovariance {
         marker_ids: &[i64],
     ) -> Result<impl Fn(&[f64]) -> f64 + 'a, String> {
         let markers = self.names.iter().any(|n| n.starts_with("marker_"));
+        let shape = if markers {
+            kinds::Shape::Points
+        } else {
+            kinds::Shape::Poses
+        };
         let n_markers = if markers { est.offsets.len() } else { 0 };
         let unk = super::Unknowns::full(&est.model, n_markers);
         let all: Vec<String> = (0..unk.len())
@@ -115,74 +114,11 @@ impl NamedCovariance {
                 })
             })
             .collect::<Result<_, _>>()?;
-        let meas = if markers {
-            Measure::new(MeasurementKind::Markers, n_markers)
-        } else {
-            Measure::new(MeasurementKind::Pose, 0)
-        };
+        let meas = Measure::new(kinds::for_data(shape, markers), n_markers);
         Ok(move |q: &[f64]| {
             let jp = position_jacobian(est, &meas, &unk, q).select_columns(cols.iter());
             sigma_p(&jp, &self.covariance, self.position_variance)
         })
-    }
-}
-
-/// The parameters' covariance with a residual variance per block of rows: (AₛᵀAₛ)⁻¹, Aₛ the
-/// rows of `a` divided by σ̂ of their block (position rows, orientation rows: rows 0–2 and
-/// 3–5 of each 6D pose; all rows of point kinds) and prior rows by √λ (so they become
-/// 1/σ_k: the prior's own scale). Units differ between blocks (m, rad), so one σ̂² for all
-/// rows would mis-scale both. NaN when singular.
-pub(super) fn block_covariance(
-    a: &DMatrix<f64>,
-    b: &DVector<f64>,
-    n_meas: usize,
-    meas: &Measure,
-    lambda: f64,
-) -> DMatrix<f64> {
-    let m = a.ncols();
-    let nan = DMatrix::from_element(m, m, f64::NAN);
-    let Ok(d) = a.clone().svd(true, true).solve(b, 0.0) else {
-        return nan;
-    };
-    let res = b - a * &d;
-    let block = |r: usize| meas.kind.is_6d() && r % 6 >= 3;
-    let mut var = [0.0f64; 2];
-    let mut cnt = [0usize; 2];
-    for r in 0..n_meas {
-        let k = block(r) as usize;
-        var[k] += res[r] * res[r];
-        cnt[k] += 1;
-    }
-    let scale = n_meas as f64 / n_meas.saturating_sub(m).max(1) as f64;
-    let sd: Vec<f64> = (0..2)
-        .map(|k| (var[k] / cnt[k].max(1) as f64 * scale).sqrt())
-        .collect();
-    let mut s = a.clone();
-    for r in 0..a.nrows() {
-        let f = if r < n_meas {
-            sd[block(r) as usize]
-        } else {
-            // prior rows are √λ/σ_k; dividing by √λ leaves 1/σ_k
-            lambda.sqrt()
-        };
-        if !(f > 0.0) {
-            return nan;
-        }
-        for c in 0..m {
-            s[(r, c)] /= f;
-        }
-    }
-    (s.transpose() * s).try_inverse().unwrap_or(nan)
-}
-
-/// σ_e² of [`super::Calibration::position_variance`].
-pub(super) fn position_variance(est: &Estimate, data: &Data, meas: &Measure, m: usize) -> f64 {
-    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
-    let sq: f64 = evaluate(est, data).iter().map(|d| d.pos_m * d.pos_m).sum();
-    if rows > m && !data.is_empty() {
-        sq / (3 * data.len()) as f64 * rows as f64 / (rows - m) as f64
-    } else {
-        f64::NAN
     }
 }
 
@@ -222,7 +158,7 @@ mod tests {
                 .collect()
         };
         let (train, test) = (draw(60), draw(400));
-        let meas = Measure::new(MeasurementKind::Pose, 0);
+        let meas = Measure::new(crate::measurement::kinds::POSE, 0);
         let opts = CalibOptions::default();
         let cal = solve(&Estimate::of(&nominal), &Data::Poses(train), &meas, &opts).unwrap();
         let mut inside = 0;

@@ -23,7 +23,7 @@
 //!   3 with one (no rotation at all) — [`tool_components_identified`]. The tests below prove
 //!   each of these statements by rank tests on the stacked Jacobian.
 
-use super::MeasurementKind;
+use super::{MeasurementKind, Shape};
 use crate::identification::{COMPONENT_NAMES, ParameterSet};
 use crate::model::Model;
 use nalgebra::Vector3;
@@ -41,17 +41,11 @@ impl Unknowns {
     pub fn for_kind(model: &Model, kind: MeasurementKind, n_markers: usize) -> Self {
         let mut frames = ParameterSet::identifiable(model);
         let tool = model.n_joints();
-        let n_markers = match kind {
-            MeasurementKind::Pose | MeasurementKind::PoseTwist => 0,
-            MeasurementKind::Point => {
-                frames.columns.retain(|&(f, c)| !(f == tool && c >= 3));
-                0
-            }
-            MeasurementKind::Markers => {
-                frames.columns.retain(|&(f, _)| f != tool);
-                n_markers
-            }
-        };
+        let k = kind.get();
+        frames
+            .columns
+            .retain(|&(f, c)| f != tool || k.identifies_tool_component(c));
+        let n_markers = if kind.estimates_offsets() { n_markers } else { 0 };
         Unknowns { frames, n_markers }
     }
 
@@ -135,17 +129,17 @@ pub fn identifiable_subset(
             Vector3::new(0.03 + 0.02 * j, 0.01 + 0.03 * j, 0.05 - 0.01 * j)
         })
         .collect();
-    let points: Vec<Vector3<f64>> = match kind {
-        MeasurementKind::Pose | MeasurementKind::PoseTwist => Vec::new(),
-        MeasurementKind::Point => vec![Vector3::zeros()],
-        MeasurementKind::Markers => offsets,
+    let points: Vec<Vector3<f64>> = match kind.shape() {
+        Shape::Poses => Vec::new(),
+        Shape::Points if kind.estimates_offsets() => offsets,
+        Shape::Points => vec![Vector3::zeros()],
     };
     let params = ParameterSet {
         columns: columns.to_vec(),
         n_frames: n + 1,
     };
     let m = columns.len();
-    let n_off = 3 * points.len() * usize::from(kind == MeasurementKind::Markers);
+    let n_off = 3 * points.len() * usize::from(kind.estimates_offsets());
     // Columns of the stacked Jacobian: the offsets' first (always kept), then the frames'.
     let mut cols: Vec<Vec<f64>> = vec![Vec::new(); n_off + m];
     let mut k = vec![0.0; 6 * m];

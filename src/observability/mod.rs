@@ -411,7 +411,7 @@ pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Wo
 pub(crate) mod tests {
     use super::*;
     use crate::identification::tests::pa10;
-    use crate::measurement::MeasurementKind;
+    use crate::measurement::{MeasurementKind, kinds};
     use crate::sim;
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -437,11 +437,11 @@ pub(crate) mod tests {
             .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
             .collect();
         let ids: Vec<i64> = (0..n as i64).collect();
-        let k = if kind == MeasurementKind::Markers { 3 } else { 1 };
+        let k = if kind.estimates_offsets() { 3 } else { 1 };
         let mut est = Estimate::of(&model);
         est.model.frames[7] =
             est.model.frames[7] * crate::lie::Se3::from_translation(Vector3::new(0.06, 0.0, 0.0));
-        if kind == MeasurementKind::Markers {
+        if kind.estimates_offsets() {
             est.offsets = vec![
                 Vector3::new(0.05, 0.0, 0.0),
                 Vector3::new(0.0, 0.05, 0.0),
@@ -451,7 +451,7 @@ pub(crate) mod tests {
         let seen: Vec<Vec<Option<Vector3<f64>>>> = (0..n)
             .map(|p| {
                 (0..k)
-                    .map(|j| (kind != MeasurementKind::Markers || (p + j) % 4 != 0).then(Vector3::zeros))
+                    .map(|j| (!kind.estimates_offsets() || (p + j) % 4 != 0).then(Vector3::zeros))
                     .collect()
             })
             .collect();
@@ -460,14 +460,14 @@ pub(crate) mod tests {
 
     #[test]
     fn indices_match_direct_svd_of_the_stack_for_every_kind() {
-        for kind in MeasurementKind::ALL {
+        for kind in kinds::BUILTIN {
             for scaling in [ColumnScaling::None, ColumnScaling::Unit] {
                 let p = kind_pool(kind, 150, 3, scaling);
                 assert_eq!(
                     p.rows,
                     if kind.is_6d() {
                         6
-                    } else if kind == MeasurementKind::Point {
+                    } else if kind == kinds::POINT {
                         3
                     } else {
                         9
@@ -502,7 +502,7 @@ pub(crate) mod tests {
             .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
             .collect();
         let ids: Vec<i64> = (0..30).collect();
-        let meas = Measure::new(MeasurementKind::PoseTwist, 0);
+        let meas = Measure::new(kinds::POSE_TWIST, 0);
         let q =
             InfoPool::for_kind(&Estimate::of(&model), &meas, &ids, &qs, None, ColumnScaling::None).unwrap();
         assert_eq!((p.k == q.k, p.info == q.info), (true, true));

@@ -291,13 +291,9 @@ mod tests {
 
     #[test]
     fn rank_r_scores_match_recomputation_for_every_kind() {
-        use crate::measurement::MeasurementKind;
+        use crate::measurement::kinds;
         use crate::observability::{ColumnScaling, tests::kind_pool};
-        for kind in [
-            MeasurementKind::Point,
-            MeasurementKind::Markers,
-            MeasurementKind::Pose,
-        ] {
+        for kind in [kinds::POINT, kinds::MARKERS, kinds::POSE] {
             let p = kind_pool(kind, 50, 9, ColumnScaling::None);
             let set: Vec<usize> = (0..20).collect();
             let mut info = p.new_info();

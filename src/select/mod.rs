@@ -276,14 +276,14 @@ pub(crate) mod tests {
 
     #[test]
     fn every_strategy_selects_on_every_kind() {
-        use crate::measurement::MeasurementKind;
+        use crate::measurement::kinds;
         use crate::observability::tests::kind_pool;
         let small_ga = ga::Ga {
             population: 30,
             generations: 15,
             ..ga::Ga::paper()
         };
-        for kind in MeasurementKind::ALL {
+        for kind in kinds::BUILTIN {
             let p = kind_pool(kind, 80, 21, ColumnScaling::None);
             let mut ws = Workspace::new(p.m);
             let l = 15;
@@ -304,7 +304,7 @@ pub(crate) mod tests {
             }
         }
         // 3 rows per point pose: 31 parameters need 11 poses.
-        let p = kind_pool(MeasurementKind::Point, 20, 1, ColumnScaling::None);
+        let p = kind_pool(kinds::POINT, 20, 1, ColumnScaling::None);
         assert!(matches!(
             check_request(&p, 10),
             Err(SelectError::NotIdentifiable {

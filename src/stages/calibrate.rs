@@ -12,13 +12,13 @@ use crate::measurement::prior::{Candidate, Prior};
 use crate::measurement::register::Apply;
 use crate::measurement::robust::Loss;
 use crate::measurement::uncertainty::NamedCovariance;
-use crate::measurement::{self, CalibOptions, Calibration, Data, Estimate, Measure, MeasurementKind};
+use crate::measurement::{self, CalibOptions, Calibration, Data, Estimate, Measure, MeasurementKind, kinds};
 use crate::table::codec;
 
 crate::stage_params! {
     /// Parameters of stage `calibrate`.
     pub struct CalibrateParams, cli = CalibrateFlags {
-        measurement: MeasurementKind = MeasurementKind::Pose => "pose (6D, position and orientation error), pose_twist (6D, the paper's eq. 5), point (one point) or markers (k markers)",
+        measurement: MeasurementKind = kinds::POSE => "pose (6D, position and orientation error), pose_twist (6D, the paper's eq. 5), point (one point) or markers (k markers)",
         register: bool = true => "register the measurement frame in closed form before iterating (base side, and the tool side: offset, point or marker offsets)",
         max_iterations: usize = 100 => "least-squares iterations at most (the iteration stops earlier on its convergence tests; a fit that reaches this cap says so: status iteration_cap)",
         tolerance: f64 = 1e-9 => "stop when the mean pose errors change less than this (m and rad)",
@@ -165,7 +165,7 @@ pub(crate) fn pool_data(
     let input = measurement_input(ctx, kind, pool, points)?;
     let (data, frame) = decode_for(kind, input, ctx.model.n_joints())?;
     let data = measured::selected(ctx, data, "selection")?;
-    if let (MeasurementKind::Markers, Data::Points(set)) = (kind, &data) {
+    if let (true, Data::Points(set)) = (kind.estimates_offsets(), &data) {
         measured::check_markers(set, input, tie_frame)?;
     }
     Ok((data, frame, input.clone()))
@@ -326,7 +326,7 @@ impl StageKind for Calibrate {
         let mut cal = measurement::solve(&start, &data, &meas, &opts)
             .map_err(|e| super::hints::calibration_error(e, &qs, ctx.model, &input.name))?;
         let mut cov = NamedCovariance::of(&cal);
-        if p.measurement == MeasurementKind::Markers && p.marker_frame {
+        if p.measurement.estimates_offsets() && p.marker_frame {
             let mut est = Estimate {
                 model: cal.model.clone(),
                 offsets: cal.offsets.clone(),
@@ -344,7 +344,7 @@ impl StageKind for Calibrate {
                 model: cal.model.clone(),
                 offsets: cal.offsets.clone(),
             };
-            let err: Vec<f64> = measurement::solve::evaluate(&est, &data)
+            let err: Vec<f64> = measurement::evaluate(&est, &data)
                 .iter()
                 .map(|d| d.pos_m)
                 .collect();
@@ -364,7 +364,7 @@ impl StageKind for Calibrate {
             .table("calibrated_frames", codec::encode_calibrated_frames(&cal.model)?)
             .table("parameters", codec::encode_parameters(&cal.parameters)?);
         if let Data::Points(set) = &data
-            && p.measurement == MeasurementKind::Markers
+            && p.measurement.estimates_offsets()
         {
             let df = codec::encode_marker_offsets(&set.markers, &cal.offsets, &set.sightings())?;
             out = out.table("calibrated_markers", df);

@@ -97,11 +97,17 @@ pub fn decode_for(
         // A `poses` table of a point session: its positions are in the tracker frame.
         frame = PointFrame::Tracker;
     }
-    if kind == MeasurementKind::Point && set.markers.len() != 1 {
+    let want = kind.points_per_pose(set.markers.len());
+    if want != set.markers.len() {
+        let what = if want == 1 {
+            "one point".to_string()
+        } else {
+            format!("{want} points")
+        };
         return Err(data_err(
             input,
             format!(
-                "column 'marker': {} distinct markers ({}), but measurement = point takes one point per pose; use measurement = markers",
+                "column 'marker': {} distinct markers ({}), but measurement = {kind} takes {what} per pose; use measurement = markers",
                 set.markers.len(),
                 ids(&set.markers)
             ),
@@ -206,7 +212,7 @@ pub fn start(
             ));
         }
         let mut est = Estimate::of(ctx.model);
-        if meas.kind == MeasurementKind::Markers {
+        if meas.kind.estimates_offsets() {
             est.offsets = vec![nalgebra::Vector3::zeros(); meas.n_markers];
         }
         return Ok((est, data, None));
@@ -244,6 +250,7 @@ pub fn registration_note(stage: &str, reg: &Registered) -> String {
 mod tests {
     use super::*;
     use crate::ingest::poses::DwellPose;
+    use crate::measurement::kinds;
     use nalgebra::Vector3;
 
     fn poses_table(quat: Option<[f64; 4]>) -> Input {
@@ -271,7 +278,7 @@ mod tests {
     fn a_poses_table_with_null_orientation_holds_points() {
         let pts = poses_table(None);
         assert!(!has_orientation(&pts));
-        let (data, frame) = decode_for(MeasurementKind::Point, &pts, 2).unwrap();
+        let (data, frame) = decode_for(kinds::POINT, &pts, 2).unwrap();
         let Data::Points(set) = data else {
             panic!("points expected");
         };
@@ -280,9 +287,7 @@ mod tests {
             (vec![1], 3, PointFrame::Tracker)
         );
         assert_eq!(set.poses[2].points[0], Some(Vector3::new(3.0, 0.5, 0.25)));
-        let e = decode_for(MeasurementKind::Pose, &pts, 2)
-            .unwrap_err()
-            .to_string();
+        let e = decode_for(kinds::POSE, &pts, 2).unwrap_err().to_string();
         assert!(
             e.contains("hold no value in any row") && e.contains("use measurement = point"),
             "{e}"
@@ -291,7 +296,7 @@ mod tests {
         let six = poses_table(Some([1.0, 0.0, 0.0, 0.0]));
         assert!(has_orientation(&six));
         assert!(matches!(
-            decode_for(MeasurementKind::Pose, &six, 2).unwrap().0,
+            decode_for(kinds::POSE, &six, 2).unwrap().0,
             Data::Poses(_)
         ));
     }

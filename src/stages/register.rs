@@ -19,6 +19,7 @@ use super::measured::decode_for;
 use super::params::{Check, ParamError};
 use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
 use crate::lie::Se3;
+use crate::measurement::kinds::{self, Registration as Fit};
 use crate::measurement::register::{Registered, register_points, register_pose, register_pose_twist};
 use crate::measurement::{Data, MeasurementKind};
 use crate::table::codec::{self, PointFrame, Registration};
@@ -26,7 +27,7 @@ use crate::table::codec::{self, PointFrame, Registration};
 crate::stage_params! {
     /// Parameters of stage `register`.
     pub struct RegisterParams, cli = RegisterFlags {
-        measurement: MeasurementKind = MeasurementKind::Pose => "pose (positions + rotation average), pose_twist (the paper pipeline's Umeyama on positions), point or markers (points; needs the poses stage's points table)",
+        measurement: MeasurementKind = kinds::POSE => "pose (positions + rotation average), pose_twist (the paper pipeline's Umeyama on positions), point or markers (points; needs the poses stage's points table)",
         tool_offset: bool = false => "6D: also remove the tool-side transform from the poses (SMR nests)",
         iterations: usize = 5 => "alternations of the tool-side estimate",
     }
@@ -34,7 +35,9 @@ crate::stage_params! {
 
 impl Check for RegisterParams {
     fn check(&self) -> Result<(), ParamError> {
-        if self.iterations == 0 && (self.tool_offset || self.measurement != MeasurementKind::PoseTwist) {
+        if self.iterations == 0
+            && (self.tool_offset || self.measurement.registration() != Fit::PositionsUmeyama)
+        {
             return Err(ParamError::new("iterations", "must be at least 1"));
         }
         Ok(())
@@ -81,8 +84,8 @@ fn register_6d(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError
     }
     let ids: Vec<i64> = poses.iter().map(|d| d.pose_id).collect();
     let qs: Vec<Vec<f64>> = poses.into_iter().map(|d| d.q).collect();
-    let reg = match p.measurement {
-        MeasurementKind::PoseTwist => register_pose_twist(ctx.model, &qs, &meas, p.tool_offset, p.iterations),
+    let reg = match p.measurement.registration() {
+        Fit::PositionsUmeyama => register_pose_twist(ctx.model, &qs, &meas, p.tool_offset, p.iterations),
         _ => register_pose(ctx.model, &qs, &meas, 1.0, p.iterations).ok_or_else(|| StageError::Data {
             table: input.name.clone(),
             message: format!(
@@ -141,7 +144,7 @@ fn register_pts(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageErro
     let _ = frame; // a base-frame table registers to (nearly) the identity
     let base = set.transformed(&reg.t_base_meas);
     let mut r = row(set.poses.len(), &reg);
-    if p.measurement == MeasurementKind::Markers {
+    if p.measurement.estimates_offsets() {
         r.tool_offset = Se3::identity();
     }
     Ok(Outputs::new()

@@ -8,7 +8,7 @@ use super::Input;
 use super::measured::{check_markers, decode_for, registration_note, start};
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
-use crate::measurement::{Data, Estimate, Measure, MeasurementKind};
+use crate::measurement::{Data, Estimate, Measure, MeasurementKind, kinds};
 use crate::observability::{ColumnScaling, Index, InfoPool};
 use crate::select::{self, SelectError, Strategy, ga::Ga};
 use crate::table::codec::{self, JointPoses};
@@ -22,7 +22,7 @@ crate::stage_params! {
     /// Parameters of stage `select` (strategy `exchange` by default; the GA settings default to
     /// the paper's, [`Ga::paper`]).
     pub struct SelectParams, cli = SelectFlags {
-        measurement: MeasurementKind = MeasurementKind::Pose => "the measurement kind whose Jacobian the indices are of: pose, pose_twist (the paper's K), point or markers",
+        measurement: MeasurementKind = kinds::POSE => "the measurement kind whose Jacobian the indices are of: pose, pose_twist (the paper's K), point or markers",
         register: bool = true => "register the measurement frame in closed form first, when the pool has measurements (the Jacobian is then taken at the registered tool point / marker offsets)",
         weight_position: f64 = 1.0 => "row weight of the position rows (1/m)",
         weight_orientation: f64 = 1.0 => "row weight of the orientation rows (1/rad)",
@@ -101,10 +101,13 @@ fn pool_of(
 ) -> Result<(Vec<i64>, InfoPool, Option<String>), StageError> {
     let n = ctx.model.n_joints();
     if !has_measurements(input) {
-        if p.measurement == MeasurementKind::Markers {
+        if p.measurement.estimates_offsets() {
             return Err(StageError::Data {
                 table: input.name.clone(),
-                message: "measurement = markers needs a measured_points table (which markers each pose saw); this table has joint values only".into(),
+                message: format!(
+                    "measurement = {} needs a measured_points table (which markers each pose saw); this table has joint values only",
+                    p.measurement
+                ),
             });
         }
         let JointPoses { ids, qs } = JointPoses::decode(&input.df, n, input.path())?;

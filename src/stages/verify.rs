@@ -14,7 +14,7 @@ use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
 use crate::identification::DeviationSummary;
 use crate::lie::Se3;
 use crate::measurement::uncertainty::NamedCovariance;
-use crate::measurement::{self, Data, Estimate, MeasurementKind};
+use crate::measurement::{self, Data, Estimate, Shape, kinds};
 use crate::model::Model;
 use crate::table::codec::{self, ErrorBar, PointFrame, VerificationRow, VerificationSummary};
 use nalgebra::Vector3;
@@ -90,11 +90,11 @@ fn estimates(ctx: &StageCtx, cal: Model, data: &Data) -> Result<(Estimate, Estim
 /// nominal and calibrated — what a correct set-up gives without calibrating the links.
 /// None when that fit is not possible (too few poses, say).
 fn frames_only(nominal: &Estimate, calset: &Data) -> Option<Estimate> {
-    let kind = match calset {
-        Data::Poses(_) => MeasurementKind::Pose,
-        Data::Points(_) if nominal.offsets.is_empty() => MeasurementKind::Point,
-        Data::Points(_) => MeasurementKind::Markers,
+    let shape = match calset {
+        Data::Poses(_) => Shape::Poses,
+        Data::Points(_) => Shape::Points,
     };
+    let kind = kinds::for_data(shape, !nominal.offsets.is_empty());
     let opts = measurement::CalibOptions {
         candidate: crate::measurement::prior::Candidate::BaseTool,
         max_iterations: 100,
@@ -128,8 +128,8 @@ fn load(ctx: &StageCtx, role: &str) -> Result<Data, StageError> {
         _ => ("pool", "points"),
     };
     let (kind, input) = match (ctx.optional(six), ctx.optional(pts)) {
-        (Some(i), None) => (MeasurementKind::Pose, i),
-        (None, Some(i)) => (MeasurementKind::Markers, i),
+        (Some(i), None) => (kinds::for_data(Shape::Poses, false), i),
+        (None, Some(i)) => (kinds::for_data(Shape::Points, true), i),
         _ => {
             return Err(StageError::Input {
                 role: six.into(),
@@ -203,8 +203,8 @@ impl StageKind for Verify {
         let frames_only = frames_only(&estimates(ctx, cal.clone(), &calset)?.0, &calset);
         for (set, data) in [("calibration", &calset), ("verification", &ver)] {
             let (nominal, calibrated) = estimates(ctx, cal.clone(), data)?;
-            let nom = measurement::solve::evaluate(&nominal, data);
-            let after = measurement::solve::evaluate(&calibrated, data);
+            let nom = measurement::evaluate(&nominal, data);
+            let after = measurement::evaluate(&calibrated, data);
             let std = predicted_std(cov.as_ref(), &calibrated, data)?;
             for (i, (a, b)) in nom.iter().zip(&after).enumerate() {
                 rows.push(VerificationRow {
@@ -220,7 +220,7 @@ impl StageKind for Verify {
             // calibrated.
             let frames = frames_only
                 .as_ref()
-                .map(|f| measurement::solve::evaluate(&with_offsets(f, &nominal), data));
+                .map(|f| measurement::evaluate(&with_offsets(f, &nominal), data));
             let levels = [
                 ("nominal", Some(&nom), ErrorBar::NONE),
                 ("frames_only", frames.as_ref(), ErrorBar::NONE),

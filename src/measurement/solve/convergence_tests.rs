@@ -122,7 +122,7 @@ pub(crate) const MOBILE_HOME: [f64; 8] = [0.2, 0.3, -0.5, 0.4, 1.3, 0.2, 0.7, 0.
 #[ignore]
 fn experiment_humanoid_convergence() {
     let nominal = humanoid();
-    let meas = Measure::new(MeasurementKind::Point, 1);
+    let meas = Measure::new(crate::measurement::kinds::POINT, 1);
     for range_deg in [5.0, 10.0, 20.0, 40.0] {
         let data = simulated_points_within(&nominal, &HUMANOID_HOME, 5, 61, f64::to_radians(range_deg));
         for max_iterations in [10, 300] {
@@ -155,8 +155,8 @@ fn candidates_are_identifiable_on_a_prismatic_torso() {
     use crate::measurement::prior::Candidate;
     let nominal = mobile();
     let data = simulated_points(&nominal, &MOBILE_HOME, 3, 34);
-    let meas = Measure::new(MeasurementKind::Point, 1);
-    let unk = Candidate::OffsetsBaseTool.unknowns(&nominal, MeasurementKind::Point, 1);
+    let meas = Measure::new(crate::measurement::kinds::POINT, 1);
+    let unk = Candidate::OffsetsBaseTool.unknowns(&nominal, crate::measurement::kinds::POINT, 1);
     assert_eq!(unk.len(), 14, "{:?}", unk.frames.columns);
     // The base's ωz is kept; the shoulder pan's offset (frame 1's ωz) duplicates it.
     assert!(unk.frames.columns.contains(&(0, 5)) && !unk.frames.columns.contains(&(1, 5)));
@@ -174,7 +174,7 @@ fn candidates_are_identifiable_on_a_prismatic_torso() {
     let pa10 = crate::identification::tests::pa10();
     assert_eq!(
         Candidate::OffsetsBaseTool
-            .unknowns(&pa10, MeasurementKind::Pose, 0)
+            .unknowns(&pa10, crate::measurement::kinds::POSE, 0)
             .len(),
         17
     );

@@ -1,12 +1,14 @@
 //! The parameters' estimates after a fit: their totals against the start, standard
 //! deviations and covariance (eqs. 7–9 at the calibrated estimate), with the MAP prior's
-//! rows when there is a prior.
+//! rows when there is a prior; the covariance with one residual variance per block of rows
+//! (position, orientation) and σ_e², the position variance the predicted uncertainty
+//! ([`crate::measurement::uncertainty`]) adds.
 
 use super::ParameterEstimate;
-use super::system::{PriorRows, stacked_system};
+use super::system::{PriorRows, orientation_rows, stacked_system};
 use crate::lie::Twist;
 use crate::measurement::{Data, Estimate, Measure, Unknowns};
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 /// Totals per parameter — log(T_start⁻¹ T_cal) of the frames, the offsets' changes — and
 /// their standard deviations σ̂ · sqrt(diag((JᵀJ)⁻¹)), σ̂² = ‖r − J δ‖² / (rows − m), at the
@@ -59,7 +61,7 @@ pub(super) fn parameter_estimates(
             .collect(),
         None => vec![f64::NAN; m],
     };
-    let covariance = crate::measurement::uncertainty::block_covariance(&a, &b, n_meas, meas, lambda);
+    let covariance = block_covariance(&a, &b, &orientation_rows(data, meas), lambda);
     let totals: Vec<Twist> = start
         .model
         .frames
@@ -91,4 +93,67 @@ pub(super) fn parameter_estimates(
         })
         .collect();
     (parameters, covariance, sigma2)
+}
+
+/// The parameters' covariance with a residual variance per block of rows: (AₛᵀAₛ)⁻¹, Aₛ the
+/// rows of `a` divided by σ̂ of their block (position rows, orientation rows: as the kind
+/// says, `orientation[r]` for the measurement rows r < `orientation.len()`) and prior rows by √λ (so they become
+/// 1/σ_k: the prior's own scale). Units differ between blocks (m, rad), so one σ̂² for all
+/// rows would mis-scale both. NaN when singular.
+pub(super) fn block_covariance(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    orientation: &[bool],
+    lambda: f64,
+) -> DMatrix<f64> {
+    let m = a.ncols();
+    let nan = DMatrix::from_element(m, m, f64::NAN);
+    let Ok(d) = a.clone().svd(true, true).solve(b, 0.0) else {
+        return nan;
+    };
+    let res = b - a * &d;
+    let n_meas = orientation.len();
+    let block = |r: usize| orientation[r];
+    let mut var = [0.0f64; 2];
+    let mut cnt = [0usize; 2];
+    for r in 0..n_meas {
+        let k = block(r) as usize;
+        var[k] += res[r] * res[r];
+        cnt[k] += 1;
+    }
+    let scale = n_meas as f64 / n_meas.saturating_sub(m).max(1) as f64;
+    let sd: Vec<f64> = (0..2)
+        .map(|k| (var[k] / cnt[k].max(1) as f64 * scale).sqrt())
+        .collect();
+    let mut s = a.clone();
+    for r in 0..a.nrows() {
+        let f = if r < n_meas {
+            sd[block(r) as usize]
+        } else {
+            // prior rows are √λ/σ_k; dividing by √λ leaves 1/σ_k
+            lambda.sqrt()
+        };
+        if !(f > 0.0) {
+            return nan;
+        }
+        for c in 0..m {
+            s[(r, c)] /= f;
+        }
+    }
+    (s.transpose() * s).try_inverse().unwrap_or(nan)
+}
+
+/// σ_e² of [`super::Calibration::position_variance`]: what no parameter explains of one
+/// position coordinate (see [`crate::measurement::uncertainty`]).
+pub(super) fn position_variance(est: &Estimate, data: &Data, meas: &Measure, m: usize) -> f64 {
+    let rows: usize = (0..data.len()).map(|i| meas.seen_rows(data.observed(i))).sum();
+    let sq: f64 = crate::measurement::evaluate(est, data)
+        .iter()
+        .map(|d| d.pos_m * d.pos_m)
+        .sum();
+    if rows > m && !data.is_empty() {
+        sq / (3 * data.len()) as f64 * rows as f64 / (rows - m) as f64
+    } else {
+        f64::NAN
+    }
 }

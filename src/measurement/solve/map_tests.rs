@@ -28,12 +28,16 @@ fn poses(actual: &Model, n: usize, seed: u64, noise: Option<&sim::MeasurementNoi
 }
 
 fn fit(start: &Model, data: &[Measurement], opts: &CalibOptions) -> Calibration {
-    let meas = Measure::new(MeasurementKind::Pose, 0);
+    let meas = Measure::new(crate::measurement::kinds::POSE, 0);
     solve(&Estimate::of(start), &Data::Poses(data.to_vec()), &meas, opts).unwrap()
 }
 
 fn ver_pos(model: &Model, data: &[Measurement]) -> f64 {
-    DeviationSummary::from_deviations(&crate::identification::evaluate(model, data)).mean_pos_m
+    DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(model),
+        &crate::measurement::Data::Poses((data).to_vec()),
+    ))
+    .mean_pos_m
 }
 
 #[test]
@@ -111,7 +115,7 @@ fn the_prior_shrinks_the_links_towards_the_start() {
                 ..CalibOptions::default()
             },
         );
-        let unk = Candidate::Full.unknowns(&nominal, MeasurementKind::Pose, 0);
+        let unk = Candidate::Full.unknowns(&nominal, crate::measurement::kinds::POSE, 0);
         let s = prior(1.0).sigmas(&nominal, &unk);
         let pen: f64 = c
             .parameters

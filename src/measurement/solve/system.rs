@@ -55,7 +55,7 @@ fn stacked(
         }
         let sw = w.map_or(1.0, |w| w[i].sqrt());
         for rr in 0..r {
-            if seen.is_some_and(|p| p.get(rr / 3).is_none_or(|x| x.is_none())) {
+            if !meas.row_seen(obs, rr) {
                 continue;
             }
             b[row] = sw * rb[rr];
@@ -68,6 +68,21 @@ fn stacked(
         }
     }
     (a, b)
+}
+
+/// For each row of [`stacked_system`], whether it is an orientation row (the kind says
+/// which rows of its block are position rows).
+pub(super) fn orientation_rows(data: &Data, meas: &Measure) -> Vec<bool> {
+    let mut out = Vec::new();
+    for i in 0..data.len() {
+        let obs = data.observed(i);
+        out.extend(
+            (0..meas.rows())
+                .filter(|&r| meas.row_seen(obs, r))
+                .map(|r| !meas.is_position_row(r)),
+        );
+    }
+    out
 }
 
 /// ‖r‖² of the estimate (Σ w_i ‖r_i‖² with IRLS weights).

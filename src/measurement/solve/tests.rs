@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::identification::tests::pa10;
+use crate::measurement::MeasurementKind;
 use crate::sim;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -15,8 +16,11 @@ fn random_qs(model: &Model, n: usize, seed: u64) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn evaluate6(model: &Model, poses: &[Measurement]) -> Vec<PoseDeviation> {
-    crate::identification::evaluate(model, poses)
+fn evaluate6(model: &Model, poses: &[Measurement]) -> Vec<crate::identification::PoseDeviation> {
+    crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(model),
+        &crate::measurement::Data::Poses((poses).to_vec()),
+    )
 }
 
 fn measure(actual: &Model, qs: &[Vec<f64>]) -> Vec<Measurement> {
@@ -111,7 +115,7 @@ mod far_starts {
     use super::*;
     use crate::lie::{Se3, Twist, so3_exp};
     use crate::measurement::register::{Apply, register_start};
-    use crate::measurement::{PointPose, PointSet};
+    use crate::measurement::{MeasurementKind, PointPose, PointSet};
     use nalgebra::Vector3;
 
     /// The measurement frame: 0.5 m from the base, turned 150° about a skew axis.
@@ -140,11 +144,7 @@ mod far_starts {
         let (t_m_b, off) = (meas_frame().inverse(), tool_offset());
         let qs = random_qs(&nominal, 40, seed + 1);
         let noise = sim::MeasurementNoise::leica_tmac();
-        let k = match kind {
-            MeasurementKind::Point => 1,
-            MeasurementKind::Markers => 3,
-            _ => 0,
-        };
+        let k = kind.points_per_pose(3);
         let offsets: Vec<Vector3<f64>> = OFFSETS[..k]
             .iter()
             .map(|o| Vector3::new(o[0], o[1], o[2]))
@@ -188,9 +188,9 @@ mod far_starts {
         };
         let mut near = Estimate::of(&nominal);
         near.model.frames[0] = t_m_b * near.model.frames[0];
-        match kind {
-            MeasurementKind::Markers => near.offsets = offsets,
-            MeasurementKind::Point => {
+        match (kind.shape(), kind.estimates_offsets()) {
+            (crate::measurement::Shape::Points, true) => near.offsets = offsets,
+            (crate::measurement::Shape::Points, false) => {
                 near.model.frames[7] = near.model.frames[7] * Se3::from_translation(offsets[0])
             }
             _ => near.model.frames[7] = near.model.frames[7] * off,
@@ -218,7 +218,7 @@ mod far_starts {
     fn every_kind_reaches_the_near_start_model_from_a_far_start() {
         let nominal = pa10();
         let ver = random_qs(&nominal, 30, 99);
-        for (i, kind) in MeasurementKind::ALL.into_iter().enumerate() {
+        for (i, kind) in crate::measurement::kinds::BUILTIN.into_iter().enumerate() {
             let (data, near, _, meas) = case(kind, 40 + i as u64);
             let opts = CalibOptions {
                 max_iterations: 30,
@@ -243,7 +243,7 @@ mod far_starts {
     #[test]
     fn damping_rescues_a_point_start_90_degrees_off_that_gauss_newton_loses() {
         // Without registration: the base frame turned 90° (and 0.5 m away) from the data's.
-        let (data, near, _, meas) = case(MeasurementKind::Point, 7);
+        let (data, near, _, meas) = case(crate::measurement::kinds::POINT, 7);
         let mut start = near.clone();
         let turn = so3_exp(&(Vector3::new(0.2, 0.5, 0.8).normalize() * 90f64.to_radians()));
         start.model.frames[0] = Se3::new(turn, Vector3::new(0.3, 0.3, 0.2)) * start.model.frames[0];
@@ -307,6 +307,9 @@ fn pose_beats_pose_twist_under_orientation_noise() {
         .unwrap();
         DeviationSummary::from_deviations(&evaluate6(&c.model, &ver)).mean_pos_m
     };
-    let (pose, twist) = (dp(MeasurementKind::Pose), dp(MeasurementKind::PoseTwist));
+    let (pose, twist) = (
+        dp(crate::measurement::kinds::POSE),
+        dp(crate::measurement::kinds::POSE_TWIST),
+    );
     assert!(pose < 0.6 * twist, "pose {pose} m vs pose_twist {twist} m");
 }

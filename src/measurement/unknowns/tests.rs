@@ -70,7 +70,10 @@ fn markers_est(model: &Model, offsets_mm: &[[f64; 3]]) -> Estimate {
 fn six_d_kinds_identify_4r_2p_6() {
     let model = pa10();
     let qs = random_qs(&model, 60, 11);
-    for kind in [MeasurementKind::Pose, MeasurementKind::PoseTwist] {
+    for kind in [
+        crate::measurement::kinds::POSE,
+        crate::measurement::kinds::POSE_TWIST,
+    ] {
         let meas = Measure::new(kind, 0);
         let est = Estimate::of(&model);
         assert_eq!(
@@ -88,7 +91,7 @@ fn six_d_kinds_identify_4r_2p_6() {
 fn point_identifies_4r_2p_3_and_the_6d_rule_is_rank_deficient() {
     let model = pa10();
     let qs = random_qs(&model, 60, 12);
-    let meas = Measure::new(MeasurementKind::Point, 1);
+    let meas = Measure::new(crate::measurement::kinds::POINT, 1);
     // The nominal tool point is on the last joint's axis (170 mm along the flange z): turning
     // joint 7 does not move it, so its axis direction is lost too — two more components.
     let on_axis = Estimate::of(&model);
@@ -110,7 +113,7 @@ fn point_identifies_4r_2p_3_and_the_6d_rule_is_rank_deficient() {
     assert_eq!(set.dropped(&model).len(), 48 - 31);
     assert!(set.dropped(&model).contains(&"T_7_8.wx".to_string()));
     // The 6D rule applied to points: 34 columns, rank 31 (the tool frame's ω is invisible).
-    let six = Measure::new(MeasurementKind::Pose, 0).unknowns(&model);
+    let six = Measure::new(crate::measurement::kinds::POSE, 0).unknowns(&model);
     assert_eq!(rank(&stacked(&est, &meas, &six, &qs, None)), 31);
     // A prismatic joint: 4·6 + 2 + 3.
     let text = include_str!("../../../datasets/models/pa10.toml").replacen(
@@ -167,7 +170,7 @@ fn markers_identify_4r_2p_3k_for_every_layout() {
     for (name, layout, _) in LAYOUTS {
         let k = layout.len();
         let est = markers_est(&model, layout);
-        let meas = Measure::new(MeasurementKind::Markers, k);
+        let meas = Measure::new(crate::measurement::kinds::MARKERS, k);
         // Every marker seen everywhere, and each marker missing in about 30 % of the poses.
         let all = vec![vec![true; k]; qs.len()];
         let gaps: Vec<Vec<bool>> = (0..qs.len())
@@ -198,7 +201,7 @@ fn the_layout_decides_the_tool_frame() {
     for (name, layout, tool) in LAYOUTS {
         let k = layout.len();
         let est = markers_est(&model, layout);
-        let meas = Measure::new(MeasurementKind::Markers, k);
+        let meas = Measure::new(crate::measurement::kinds::MARKERS, k);
         // Offsets known (held), the tool frame's six components estimated.
         let mut frames = ParameterSet::identifiable(&model);
         frames.columns.retain(|&(f, _)| f != 7);
@@ -222,7 +225,7 @@ fn a_marker_seen_once_says_nothing_and_one_never_seen_breaks_the_rank() {
     let qs = random_qs(&model, 40, 17);
     let layout = &LAYOUTS[3].1;
     let est = markers_est(&model, layout);
-    let meas = Measure::new(MeasurementKind::Markers, 3);
+    let meas = Measure::new(crate::measurement::kinds::MARKERS, 3);
     let set = meas.unknowns(&model);
     // Marker 3 only in pose 0: rank still full, but its rows add exactly its own 3 columns.
     let once: Vec<Vec<bool>> = (0..qs.len()).map(|p| vec![true, true, p == 0]).collect();

@@ -1,5 +1,5 @@
 use super::*;
-use crate::identification::{self, DeviationSummary};
+use crate::identification::DeviationSummary;
 use crate::measurement::{self, CalibOptions};
 
 fn pa10() -> Model {
@@ -101,7 +101,10 @@ fn error_profile_and_calibration_floor() {
     let s = simulate(&m, &cfg).unwrap();
     let meas = s.truth_measurements();
     let (cal, ver) = meas.split_at(50);
-    let before = DeviationSummary::from_deviations(&identification::evaluate(&m, ver));
+    let before = DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(&m),
+        &crate::measurement::Data::Poses((ver).to_vec()),
+    ));
     assert!(
         before.mean_pos_m > 0.006 && before.mean_pos_m < 0.02,
         "{before:?}"
@@ -111,7 +114,10 @@ fn error_profile_and_calibration_floor() {
         "{before:?}"
     );
     let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
-    let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+    let after = DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(&c.model),
+        &crate::measurement::Data::Poses((ver).to_vec()),
+    ));
     // Compliance is not a geometric error: a floor remains, far below the start.
     assert!(after.mean_pos_m < 0.05 * before.mean_pos_m, "{after:?}");
     assert!(after.mean_pos_m > 1e-6, "the floor should not be zero: {after:?}");
@@ -126,7 +132,10 @@ fn error_profile_and_calibration_floor() {
     .unwrap();
     let meas = exact.truth_measurements();
     let c = measurement::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
-    let e = DeviationSummary::from_deviations(&identification::evaluate(&c.model, &meas[50..]));
+    let e = DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(&c.model),
+        &crate::measurement::Data::Poses((&meas[50..]).to_vec()),
+    ));
     assert!(e.max_pos_m < 1e-9, "{e:?}");
 }
 

@@ -206,7 +206,7 @@ fn gravity_torques(model: &Model, q: &[f64], masses: &[f64]) -> (Vec<Vector3<f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::identification::{self, DeviationSummary};
+    use crate::identification::DeviationSummary;
     use crate::measurement::{self, CalibOptions};
     use crate::sim::session::simulate;
 
@@ -313,7 +313,11 @@ mod tests {
             let meas = s.truth_measurements();
             let (cal, ver) = meas.split_at(45);
             let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
-            DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver)).mean_pos_m
+            DeviationSummary::from_deviations(&crate::measurement::evaluate(
+                &crate::measurement::Estimate::of(&c.model),
+                &crate::measurement::Data::Poses((ver).to_vec()),
+            ))
+            .mean_pos_m
         };
         let (without, with) = (floor(None), floor(Some(real)));
         assert!(without < 3e-4, "without: {without} m");
