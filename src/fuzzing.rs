@@ -11,7 +11,7 @@
 //! File-based readers get their bytes through a file in `scratch` (a folder the caller owns;
 //! a tmpfs keeps it fast), so that the path the commands take is the one tested.
 
-use crate::ingest::{self, AngleUnit, JointLogConfig, QuatOrder, TimeUnit, TrackerKind, TrackerLogConfig};
+use crate::ingest::{self, AngleUnit, JointLogConfig, QuatOrder, Sensor, TimeUnit, TrackerLogConfig};
 use crate::model::Model;
 use std::path::Path;
 
@@ -90,7 +90,7 @@ pub fn tracker_log(bytes: &[u8], scratch: &Path) -> Result<String, String> {
     let cols = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
     let cfg = TrackerLogConfig {
         path: "tracker.csv".into(),
-        format: TrackerKind::Tmac,
+        format: Sensor::Tmac,
         time_column: "time_s".into(),
         time_unit: TimeUnit::S,
         length_unit: ingest::LengthUnit::Mm,

@@ -16,7 +16,7 @@ use std::time::Instant;
 /// `default`. A session that cannot be read is left to the run to report.
 fn pipeline_for_session(pipeline: &Path, session: Option<&Path>) -> Option<(&'static str, &'static str)> {
     use poecal::ingest::table_session::TableKind;
-    use poecal::ingest::{SessionFile, SessionSource, TrackerKind};
+    use poecal::ingest::{Sensor, SessionFile, SessionSource};
     if pipeline != Path::new("default") {
         return None;
     }
@@ -24,9 +24,9 @@ fn pipeline_for_session(pipeline: &Path, session: Option<&Path>) -> Option<(&'st
     match file.source().ok()? {
         SessionSource::Table(t) if t.kind == TableKind::Point => Some(("points", "one point per pose")),
         SessionSource::Logs { tracker, .. } => match tracker.format {
-            TrackerKind::Smr1 => Some(("points", "one SMR per pose")),
-            TrackerKind::Markers => Some(("markers", "motion-capture markers")),
-            TrackerKind::Tmac | TrackerKind::Smr3 => None,
+            Sensor::Smr1 => Some(("points", "one SMR per pose")),
+            Sensor::Markers => Some(("markers", "motion-capture markers")),
+            Sensor::Tmac | Sensor::Smr3 => None,
         },
         _ => None,
     }

@@ -146,17 +146,12 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
 fn truth_check(nominal: &Model, s: &sim::session::Session) {
     use poecal::measurement::register::{Apply, register_start};
     use poecal::measurement::{Data, Measure, kinds};
-    use sim::session::TrackerFormat;
     let meas = s.truth_measurements();
     let n_ver = (meas.len() / 5).min(60);
     if meas.len() < n_ver + 10 || n_ver == 0 {
         return;
     }
-    let kind = match s.config.tracker_format {
-        TrackerFormat::Tmac | TrackerFormat::Smr3 => None,
-        TrackerFormat::Smr1 => Some(kinds::POINT),
-        TrackerFormat::Markers => Some(kinds::MARKERS),
-    };
+    let kind = Some(s.config.tracker_format.kind()).filter(|k| !k.is_6d());
     let Some(kind) = kind else {
         let (cal, ver) = meas.split_at(meas.len() - n_ver);
         let before = DeviationSummary::from_deviations(&poecal::measurement::evaluate(

@@ -6,7 +6,7 @@
 //! log spanning years.
 
 use super::{
-    AngleUnit, IngestError, JointLogConfig, Joints, LengthUnit, SessionFile, Tracker, TrackerKind,
+    AngleUnit, IngestError, JointLogConfig, Joints, LengthUnit, Sensor, SessionFile, Tracker,
     TrackerLogConfig,
 };
 use std::path::Path;
@@ -109,14 +109,12 @@ fn check_log_sections(j: &JointLogConfig, t: &TrackerLogConfig) -> Result<(), St
         }
     }
     let wants = match t.format {
-        TrackerKind::Tmac => (t.position.len() != 3 || t.quaternion.len() != 4)
+        Sensor::Tmac => (t.position.len() != 3 || t.quaternion.len() != 4)
             .then_some("format = \"tmac\" needs position = [x, y, z] and quaternion = [4 columns]"),
-        TrackerKind::Smr1 => {
-            (t.position.len() != 3).then_some("format = \"smr1\" needs position = [x, y, z]")
-        }
-        TrackerKind::Smr3 => (t.points.len() != 3 || t.points.iter().any(|p| p.len() != 3))
+        Sensor::Smr1 => (t.position.len() != 3).then_some("format = \"smr1\" needs position = [x, y, z]"),
+        Sensor::Smr3 => (t.points.len() != 3 || t.points.iter().any(|p| p.len() != 3))
             .then_some("format = \"smr3\" needs points = [[P1 x, y, z], [P2 …], [P3 …]]"),
-        TrackerKind::Markers => (t.markers.is_empty() || t.markers.iter().any(|p| p.len() != 3))
+        Sensor::Markers => (t.markers.is_empty() || t.markers.iter().any(|p| p.len() != 3))
             .then_some("format = \"markers\" needs markers = [[M1 x, y, z], [M2 …], …]"),
     };
     if let Some(w) = wants {
@@ -128,7 +126,7 @@ fn check_log_sections(j: &JointLogConfig, t: &TrackerLogConfig) -> Result<(), St
             t.status_column.clone().unwrap_or_default()
         ));
     }
-    if t.format == TrackerKind::Smr3 && !positive(t.nest_tolerance_m) {
+    if t.format == Sensor::Smr3 && !positive(t.nest_tolerance_m) {
         return Err(format!(
             "[tracker] nest_tolerance_m = {}: must be a positive number (m)",
             t.nest_tolerance_m
@@ -241,7 +239,7 @@ pub(super) fn after_ingest(
             ));
         }
     }
-    if !t.pos_m.is_empty() && tc.format != TrackerKind::Smr3 {
+    if !t.pos_m.is_empty() && tc.format != Sensor::Smr3 {
         let far = t.pos_m.iter().map(|p| p.norm()).fold(0.0, f64::max);
         let declared = tc.length_unit;
         if declared == LengthUnit::Mm && far < 0.05 {

@@ -59,19 +59,8 @@ pub enum QuatOrder {
     Xyzw,
 }
 
-/// Tracker export format.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackerKind {
-    /// Position + quaternion of a T-Mac probe.
-    Tmac,
-    /// Three SMR reflector positions per sample (a nest on the tool).
-    Smr3,
-    /// One SMR reflector position per sample (position only).
-    Smr1,
-    /// Motion-capture markers: k positions per sample, a marker may be missing (empty cells).
-    Markers,
-}
+/// Tracker export format: the one sensor enum ([`crate::measurement::Sensor`]).
+pub use crate::measurement::Sensor;
 
 /// The controller joint log.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,7 +80,7 @@ pub struct JointLogConfig {
 #[serde(deny_unknown_fields)]
 pub struct TrackerLogConfig {
     pub path: String,
-    pub format: TrackerKind,
+    pub format: Sensor,
     pub time_column: String,
     pub time_unit: TimeUnit,
     pub length_unit: LengthUnit,

@@ -22,7 +22,7 @@ mod tracker;
 
 pub use check::{MAX_SPAN_NS, check_logs, load_model};
 pub use config::{
-    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, SessionSource, TimeUnit, TrackerKind,
+    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, Sensor, SessionFile, SessionSource, TimeUnit,
     TrackerLogConfig,
 };
 pub use joints::ingest_joints;
@@ -236,7 +236,7 @@ mod tests {
         std::fs::write(d.join("m.csv"), text).unwrap();
         let cfg = TrackerLogConfig {
             path: "m.csv".into(),
-            format: TrackerKind::Markers,
+            format: Sensor::Markers,
             time_column: "t".into(),
             time_unit: TimeUnit::S,
             length_unit: LengthUnit::Mm,
@@ -303,7 +303,7 @@ mod tests {
         std::fs::write(d.join("t.csv"), text).unwrap();
         let cfg = TrackerLogConfig {
             path: "t.csv".into(),
-            format: TrackerKind::Smr3,
+            format: Sensor::Smr3,
             time_column: "t".into(),
             time_unit: TimeUnit::S,
             length_unit: LengthUnit::Mm,

@@ -16,7 +16,7 @@ fn value_columns(cfg: &TrackerLogConfig) -> Result<Vec<String>, IngestError> {
         Ok(g.iter().flatten().cloned().collect())
     };
     match cfg.format {
-        TrackerKind::Tmac => {
+        Sensor::Tmac => {
             if cfg.position.len() != 3 || cfg.quaternion.len() != 4 {
                 return Err(IngestError::Config(
                     "[tracker] tmac needs position = [x, y, z] and quaternion = [4 columns]".into(),
@@ -24,7 +24,7 @@ fn value_columns(cfg: &TrackerLogConfig) -> Result<Vec<String>, IngestError> {
             }
             Ok(cfg.position.iter().chain(&cfg.quaternion).cloned().collect())
         }
-        TrackerKind::Smr1 => {
+        Sensor::Smr1 => {
             if cfg.position.len() != 3 {
                 return Err(IngestError::Config(
                     "[tracker] smr1 needs position = [x, y, z]".into(),
@@ -32,12 +32,12 @@ fn value_columns(cfg: &TrackerLogConfig) -> Result<Vec<String>, IngestError> {
             }
             Ok(cfg.position.clone())
         }
-        TrackerKind::Smr3 => groups(
+        Sensor::Smr3 => groups(
             &cfg.points,
             "[tracker] smr3 needs points = [[P1 x, y, z], [P2 …], [P3 …]]",
             Some(3),
         ),
-        TrackerKind::Markers => groups(
+        Sensor::Markers => groups(
             &cfg.markers,
             "[tracker] markers needs markers = [[M1 x, y, z], [M2 …], …] (one x, y, z group per marker)",
             None,
@@ -140,7 +140,7 @@ fn read_rows(
             }
         }
         let parsed = match cfg.format {
-            TrackerKind::Markers => parse_marker_cells(cells, &vi, value_cols, &src, row, quarantine)
+            Sensor::Markers => parse_marker_cells(cells, &vi, value_cols, &src, row, quarantine)
                 .map(|v| buf = v)
                 .is_some(),
             _ => parse_cells_into(cells, &vi, value_cols, &src, row, quarantine, &mut buf),
@@ -318,7 +318,7 @@ fn check_usable(
         .iter()
         .filter(|q| q.reason == "nest_shape" && q.source == cfg.path)
         .count();
-    if cfg.format == TrackerKind::Smr3 && rejected_nest * 2 > out.t_ns.len() + rejected_nest {
+    if cfg.format == Sensor::Smr3 && rejected_nest * 2 > out.t_ns.len() + rejected_nest {
         return Err(IngestError::Unusable {
             path: path.display().to_string(),
             message: format!(
@@ -345,10 +345,10 @@ pub fn ingest_tracker(
         ..Tracker::default()
     };
     match cfg.format {
-        TrackerKind::Tmac => tmac(cfg, &acc, &mut out, quarantine),
-        TrackerKind::Smr1 => smr1(cfg, &acc, &mut out),
-        TrackerKind::Smr3 => smr3(cfg, &acc, &mut out, quarantine),
-        TrackerKind::Markers => markers(cfg, &acc, &mut out, quarantine),
+        Sensor::Tmac => tmac(cfg, &acc, &mut out, quarantine),
+        Sensor::Smr1 => smr1(cfg, &acc, &mut out),
+        Sensor::Smr3 => smr3(cfg, &acc, &mut out, quarantine),
+        Sensor::Markers => markers(cfg, &acc, &mut out, quarantine),
     }
     check_usable(&path, cfg, &out, quarantine)?;
     Ok(out)

@@ -24,11 +24,13 @@ pub mod markers;
 pub mod prior;
 pub mod register;
 pub mod robust;
+pub mod sensor;
 pub mod solve;
 pub mod uncertainty;
 pub mod unknowns;
 
 pub use kinds::{MeasurementKind, Observed, Shape, deviation_of};
+pub use sensor::Sensor;
 pub use solve::{
     CalibOptions, Calibration, IterationRecord, ParameterEstimate, Solution, SolveOptions, calibrate, solve,
 };

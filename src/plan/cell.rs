@@ -12,7 +12,7 @@
 //! noise_rot_deg = 0.01
 //!
 //! [target]
-//! kind = "tmac"                    # tmac | smr | marker
+//! kind = "tmac"                    # tmac | smr | marker (or smr1, smr3, markers)
 //! axis = [0, 0, 1]                 # the target's facing axis in the tool frame
 //! cone_deg = 30                    # it must face the tracker within this half-angle
 //!
@@ -66,24 +66,15 @@ fn default_noise_rot() -> f64 {
     0.01
 }
 
-/// What is measured on the tool.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TargetKind {
-    /// A 6D probe (T-Mac): it must face the tracker.
-    Tmac,
-    /// A retro-reflector: the beam must enter within its acceptance cone (±30° for a
-    /// common 1.5" SMR).
-    Smr,
-    /// A motion-capture marker body facing the cameras.
-    Marker,
-}
+/// What is measured on the tool: the one sensor enum (`tmac`, `smr` = `smr1`, `marker` =
+/// `markers`, or `smr3`).
+pub use crate::measurement::Sensor;
 
 /// The target on the tool.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TargetCell {
-    pub kind: TargetKind,
+    pub kind: Sensor,
     #[serde(default = "default_axis")]
     pub axis: [f64; 3],
     #[serde(default = "default_cone")]

@@ -4,7 +4,7 @@
 //! `truth_poses.csv`, SI units). Formatting is fixed-precision, so the same session gives
 //! the same bytes.
 
-use super::session::{Session, TrackerFormat};
+use super::session::{Sensor, Session};
 use crate::lie::Se3;
 use serde::Serialize;
 use std::fmt::Write;
@@ -43,13 +43,13 @@ fn joints_csv(s: &Session) -> String {
 /// The header of the tracker log and the number of value fields.
 fn tracker_header(s: &Session) -> (String, usize) {
     match s.config.tracker_format {
-        TrackerFormat::Tmac => ("time_s,X_mm,Y_mm,Z_mm,Q0,Q1,Q2,Q3,status\n".into(), 7),
-        TrackerFormat::Smr3 => (
+        Sensor::Tmac => ("time_s,X_mm,Y_mm,Z_mm,Q0,Q1,Q2,Q3,status\n".into(), 7),
+        Sensor::Smr3 => (
             "time_s,P1_X_mm,P1_Y_mm,P1_Z_mm,P2_X_mm,P2_Y_mm,P2_Z_mm,P3_X_mm,P3_Y_mm,P3_Z_mm,status\n".into(),
             9,
         ),
-        TrackerFormat::Smr1 => ("time_s,X_mm,Y_mm,Z_mm,status\n".into(), 3),
-        TrackerFormat::Markers => {
+        Sensor::Smr1 => ("time_s,X_mm,Y_mm,Z_mm,status\n".into(), 3),
+        Sensor::Markers => {
             let mut h = String::from("time_s");
             for j in 1..=s.config.markers_mm.len() {
                 let _ = write!(h, ",M{j}_X_mm,M{j}_Y_mm,M{j}_Z_mm");
@@ -135,7 +135,7 @@ struct Truth {
     note: &'static str,
     seed: u64,
     n_dwells: usize,
-    tracker_format: TrackerFormat,
+    tracker_format: Sensor,
     /// T_tracker_base: maps robot-base coordinates to tracker coordinates.
     t_tracker_base_translation_m: [f64; 3],
     t_tracker_base_quaternion_wxyz: [f64; 4],
@@ -177,11 +177,11 @@ fn truth_toml(s: &Session) -> Result<String, super::session::SimError> {
         compliance_rad_per_nm: s.config.compliance_rad_per_nm,
         encoder_noise_rad: s.config.encoder_noise_deg.to_radians(),
         smr_nest_m: s.config.smr_nest_mm.map(|p| p.map(|x| x * 1e-3)),
-        smr1_offset_m: (s.config.tracker_format == TrackerFormat::Smr1)
+        smr1_offset_m: (s.config.tracker_format == Sensor::Smr1)
             .then(|| s.config.smr1_offset_mm.map(|x| x * 1e-3)),
-        markers_m: (s.config.tracker_format == TrackerFormat::Markers)
+        markers_m: (s.config.tracker_format == Sensor::Markers)
             .then(|| s.config.markers_mm.iter().map(|p| p.map(|x| x * 1e-3)).collect()),
-        marker_occlusions_s: (s.config.tracker_format == TrackerFormat::Markers).then(|| {
+        marker_occlusions_s: (s.config.tracker_format == Sensor::Markers).then(|| {
             s.occlusions
                 .iter()
                 .map(|v| v.iter().map(|d| [d.0, d.1]).collect())
@@ -209,12 +209,7 @@ mod tests {
     #[test]
     fn rendering_is_deterministic_and_parseable() {
         let m = Model::from_toml_str(include_str!("../../datasets/models/pa10.toml"), "pa10").unwrap();
-        for format in [
-            TrackerFormat::Tmac,
-            TrackerFormat::Smr3,
-            TrackerFormat::Smr1,
-            TrackerFormat::Markers,
-        ] {
+        for format in [Sensor::Tmac, Sensor::Smr3, Sensor::Smr1, Sensor::Markers] {
             let cfg = SessionConfig {
                 n_poses: 15,
                 tracker_format: format,

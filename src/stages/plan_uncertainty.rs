@@ -7,8 +7,7 @@ use super::params::{Check, ParamError};
 use super::plan_pool::cell;
 use super::{External, Outputs, Port, StageCtx, StageError, StageKind};
 use crate::identification::COMPONENT_NAMES;
-use crate::plan::cell::TargetKind;
-use crate::plan::uncertainty::{self, Rows};
+use crate::plan::uncertainty;
 use crate::table::codec::{self, GridRow, JointPoses, SelectedSet};
 
 crate::stage_params! {
@@ -57,13 +56,10 @@ impl StageKind for PlanUncertainty {
             .filter(|(id, _)| chosen.contains(id))
             .map(|(_, q)| q.clone())
             .collect();
-        let rows = match cell.target.kind {
-            TargetKind::Tmac => Rows::Pose,
-            TargetKind::Smr | TargetKind::Marker => Rows::Position,
-        };
+        let kind = cell.target.kind.planned_kind();
         let (sp, sr) = (cell.tracker.noise_pos_m, cell.tracker.noise_rot_deg.to_radians());
-        let (cov, rank) = uncertainty::covariance(ctx.model, &qs, rows, sp, sr);
-        let params = uncertainty::parameters(ctx.model, rows);
+        let (cov, rank) = uncertainty::covariance(ctx.model, &qs, kind, sp, sr);
+        let params = uncertainty::parameters(ctx.model, kind);
         let prows: Vec<(String, i64, String, f64)> = params
             .columns
             .iter()
@@ -80,7 +76,7 @@ impl StageKind for PlanUncertainty {
         let step = (all.ids.len() / p.grid).max(1);
         let test: Vec<usize> = (0..all.ids.len()).step_by(step).take(p.grid).collect();
         let test_qs: Vec<Vec<f64>> = test.iter().map(|&k| all.qs[k].clone()).collect();
-        let sigma = uncertainty::position_sigma(ctx.model, &cov, &test_qs, rows);
+        let sigma = uncertainty::position_sigma(ctx.model, &cov, &test_qs, kind);
         let grid: Vec<GridRow> = test
             .iter()
             .zip(&sigma)

@@ -126,11 +126,6 @@ pub trait Kind: Send + Sync + 'static {
         out.fill(0.0);
         point_block(est, fk, k, unk, 0, 1.0, out);
     }
-
-    /// The deviation of one pose, eqs. (10)–(11).
-    fn deviation(&self, est: &Estimate, fk: &FkResult, obs: Observed) -> PoseDeviation {
-        deviation_of(est, fk, obs)
-    }
 }
 
 /// A measurement kind: a `Copy` handle on a registered [`Kind`] (compared and hashed by
@@ -336,11 +331,6 @@ impl Measure {
         k_buf.resize(6 * unk.frames.len(), 0.0);
         jacobian_from_fk(fk, &unk.frames, k_buf);
         self.kind.get().position_jacobian_into(est, fk, k_buf, unk, out)
-    }
-
-    /// The deviation of one pose, eqs. (10)–(11), as the kind states it.
-    pub fn deviation(&self, est: &Estimate, fk: &FkResult, obs: Observed) -> PoseDeviation {
-        self.kind.get().deviation(est, fk, obs)
     }
 }
 

@@ -31,20 +31,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-/// Tracker export format.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackerFormat {
-    /// 6D pose of a T-Mac probe: position (mm) + unit quaternion (w, x, y, z).
-    Tmac,
-    /// Three SMR reflector positions (mm) per sample, from a nest on the tool.
-    Smr3,
-    /// One SMR reflector (mm) per sample, at `smr1_offset_mm` in the tool frame.
-    Smr1,
-    /// Motion-capture markers at `markers_mm` in the tool frame (mm); a marker hidden in a
-    /// sample has empty fields.
-    Markers,
-}
+/// Tracker export format (values in mm in the files written): the one sensor enum.
+pub use crate::measurement::Sensor;
 
 /// Session parameters (the TOML of `poecal simulate --config`). Units are in the names.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -99,7 +87,7 @@ pub struct SessionConfig {
     /// Encoder noise, 1σ per sample (deg).
     pub encoder_noise_deg: f64,
     /// Tracker export format.
-    pub tracker_format: TrackerFormat,
+    pub tracker_format: Sensor,
     /// Distance of the tracker from the robot base (m).
     pub tracker_distance_m: f64,
     /// Tracker position noise per axis: constant (µm) plus a distance-proportional part (µm/m).
@@ -193,7 +181,7 @@ impl Default for SessionConfig {
             compliance_rad_per_nm: 2e-5,
             link_masses_kg: vec![5.0, 5.0, 4.0, 4.0, 2.5, 2.5, 1.0, 1.5],
             encoder_noise_deg: 0.001,
-            tracker_format: TrackerFormat::Tmac,
+            tracker_format: Sensor::Tmac,
             tracker_distance_m: 3.0,
             tracker_pos_noise_um: 15.0,
             tracker_pos_noise_um_per_m: 6.0,
@@ -283,10 +271,10 @@ impl Session {
     pub fn point_offsets(&self) -> Vec<Vector3<f64>> {
         let mm = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]) * 1e-3;
         match self.config.tracker_format {
-            TrackerFormat::Tmac => Vec::new(),
-            TrackerFormat::Smr1 => vec![mm(&self.config.smr1_offset_mm)],
-            TrackerFormat::Smr3 => self.config.smr_nest_mm.iter().map(mm).collect(),
-            TrackerFormat::Markers => self.config.markers_mm.iter().map(mm).collect(),
+            Sensor::Tmac => Vec::new(),
+            Sensor::Smr1 => vec![mm(&self.config.smr1_offset_mm)],
+            Sensor::Smr3 => self.config.smr_nest_mm.iter().map(mm).collect(),
+            Sensor::Markers => self.config.markers_mm.iter().map(mm).collect(),
         }
     }
 
@@ -397,7 +385,7 @@ impl SessionConfig {
         if let Some(u) = &self.unmodelled {
             u.validate().map_err(SimError::Config)?;
         }
-        if self.tracker_format == TrackerFormat::Markers {
+        if self.tracker_format == Sensor::Markers {
             if self.markers_mm.is_empty() {
                 return bad(
                     "tracker_format = \"markers\" needs markers_mm = [[x, y, z], ...] (mm, tool frame)"

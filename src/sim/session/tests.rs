@@ -6,7 +6,7 @@ fn pa10() -> Model {
     Model::from_toml_str(include_str!("../../../datasets/models/pa10.toml"), "pa10").unwrap()
 }
 
-fn small(format: TrackerFormat) -> SessionConfig {
+fn small(format: Sensor) -> SessionConfig {
     SessionConfig {
         n_poses: 80,
         tracker_format: format,
@@ -17,8 +17,8 @@ fn small(format: TrackerFormat) -> SessionConfig {
 #[test]
 fn same_seed_same_session() {
     let m = pa10();
-    let a = simulate(&m, &small(TrackerFormat::Tmac)).unwrap();
-    let b = simulate(&m, &small(TrackerFormat::Tmac)).unwrap();
+    let a = simulate(&m, &small(Sensor::Tmac)).unwrap();
+    let b = simulate(&m, &small(Sensor::Tmac)).unwrap();
     assert_eq!(a.joint_q, b.joint_q);
     assert_eq!(a.tracker, b.tracker);
     assert_eq!(a.dwells, b.dwells);
@@ -26,7 +26,7 @@ fn same_seed_same_session() {
         &m,
         &SessionConfig {
             seed: 2,
-            ..small(TrackerFormat::Tmac)
+            ..small(Sensor::Tmac)
         },
     )
     .unwrap();
@@ -36,7 +36,7 @@ fn same_seed_same_session() {
 #[test]
 fn tracker_samples_match_truth_within_noise() {
     let m = pa10();
-    let cfg = small(TrackerFormat::Tmac);
+    let cfg = small(Sensor::Tmac);
     let s = simulate(&m, &cfg).unwrap();
     let offset = cfg.clock_offset_ms * 1e-3;
     let drift = cfg.clock_drift_ppm * 1e-6;
@@ -70,8 +70,8 @@ fn tracker_samples_match_truth_within_noise() {
 #[test]
 fn smr_nest_keeps_its_shape() {
     let m = pa10();
-    let s = simulate(&m, &small(TrackerFormat::Smr3)).unwrap();
-    let cfg = small(TrackerFormat::Smr3);
+    let s = simulate(&m, &small(Sensor::Smr3)).unwrap();
+    let cfg = small(Sensor::Smr3);
     let d12 = {
         let a = cfg.smr_nest_mm[0];
         let b = cfg.smr_nest_mm[1];
@@ -146,7 +146,7 @@ fn point_formats_follow_the_truth() {
     let m = pa10();
     let cfg = SessionConfig {
         n_poses: 40,
-        tracker_format: TrackerFormat::Markers,
+        tracker_format: Sensor::Markers,
         markers_mm: vec![[60.0, 0.0, 10.0], [-30.0, 52.0, 10.0], [-30.0, -52.0, 30.0]],
         marker_occlusions_per_min: 10.0,
         ..SessionConfig::default()
@@ -187,7 +187,7 @@ fn point_formats_follow_the_truth() {
         &m,
         &SessionConfig {
             n_poses: 20,
-            tracker_format: TrackerFormat::Smr1,
+            tracker_format: Sensor::Smr1,
             smr1_offset_mm: [80.0, 0.0, 20.0],
             ..SessionConfig::default()
         },
@@ -206,7 +206,7 @@ fn point_formats_follow_the_truth() {
 #[test]
 fn dwell_orientation_error_changes_only_the_orientations() {
     let m = pa10();
-    let base = small(TrackerFormat::Tmac);
+    let base = small(Sensor::Tmac);
     let noisy = SessionConfig {
         tracker_rot_dwell_noise_deg: 0.3,
         ..base.clone()
@@ -239,7 +239,7 @@ fn dwell_orientation_error_changes_only_the_orientations() {
     let e = simulate(
         &m,
         &SessionConfig {
-            tracker_format: TrackerFormat::Markers,
+            tracker_format: Sensor::Markers,
             ..base
         },
     )

@@ -7,7 +7,7 @@
 //! markers draw their own noise after these.
 
 use super::motion::{Segment, q_cmd_at};
-use super::{SessionConfig, TrackerFormat, TrackerSample, compliant_joints};
+use super::{Sensor, SessionConfig, TrackerSample, compliant_joints};
 use crate::lie::{Se3, so3_exp};
 use crate::model::Model;
 use crate::sim::std_normal;
@@ -50,7 +50,7 @@ pub(super) fn dropouts(cfg: &SessionConfig, clock: Clock, rng: &mut ChaCha8Rng) 
 
 /// Occlusions of each motion-capture marker (none for the other formats: no draws).
 pub(super) fn occlusions(cfg: &SessionConfig, clock: Clock, rng: &mut ChaCha8Rng) -> Vec<Vec<(f64, f64)>> {
-    if cfg.tracker_format != TrackerFormat::Markers {
+    if cfg.tracker_format != Sensor::Markers {
         return Vec::new();
     }
     (0..cfg.markers_mm.len())
@@ -107,14 +107,14 @@ fn sample(
     let cfg = sc.cfg;
     let mm = |p: &[f64; 3]| Vector3::new(p[0], p[1], p[2]) * 1e-3;
     let (pose, points) = match cfg.tracker_format {
-        TrackerFormat::Tmac => {
+        Sensor::Tmac => {
             let mut rot = t_tr_tool.rot * so3_exp(&d.dw);
             if let Some(e) = sc.dwell_rot.get(seg_i) {
                 rot *= so3_exp(e);
             }
             (Some(Se3::new(rot, t_tr_tool.trans + d.dp + d.jump)), None)
         }
-        TrackerFormat::Smr3 => {
+        Sensor::Smr3 => {
             let nest: Vec<Vector3<f64>> = cfg.smr_nest_mm.iter().map(mm).collect();
             let pts = vec![
                 Some(t_tr_tool.transform_point(&nest[0]) + d.dps[0] + d.jump),
@@ -123,11 +123,11 @@ fn sample(
             ];
             (None, Some(pts))
         }
-        TrackerFormat::Smr1 => {
+        Sensor::Smr1 => {
             let p = t_tr_tool.transform_point(&mm(&cfg.smr1_offset_mm)) + d.dp + d.jump;
             (None, Some(vec![Some(p)]))
         }
-        TrackerFormat::Markers => {
+        Sensor::Markers => {
             let s = cfg.marker_noise_mm * 1e-3;
             let pts = cfg
                 .markers_mm
