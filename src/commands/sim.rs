@@ -115,11 +115,11 @@ pub fn roundtrip(a: RoundtripArgs) -> Result<()> {
     super::print_iterations(&cal.iterations);
     let before = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
         &poecal::measurement::Estimate::of(&nominal),
-        &poecal::measurement::Data::Poses((&ver_poses).to_vec()),
+        &poecal::measurement::Data::Poses(ver_poses.to_vec()),
     ));
     let after = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
         &poecal::measurement::Estimate::of(&cal.model),
-        &poecal::measurement::Data::Poses((&ver_poses).to_vec()),
+        &poecal::measurement::Data::Poses(ver_poses.to_vec()),
     ));
     println!(
         "\nverification on {} unseen poses (true poses of the actual robot):",
@@ -156,13 +156,13 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
         let (cal, ver) = meas.split_at(meas.len() - n_ver);
         let before = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
             &poecal::measurement::Estimate::of(nominal),
-            &poecal::measurement::Data::Poses((ver).to_vec()),
+            &poecal::measurement::Data::Poses(ver.to_vec()),
         ));
         match measurement::calibrate(nominal, cal, &CalibOptions::default()) {
             Ok(c) => {
                 let after = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
                     &poecal::measurement::Estimate::of(&c.model),
-                    &poecal::measurement::Data::Poses((ver).to_vec()),
+                    &poecal::measurement::Data::Poses(ver.to_vec()),
                 ));
                 println!(
                     "truth check (calibrate on {} true dwell poses, verify on the last {}): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",
@@ -187,7 +187,7 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
         ) {
             let after = DeviationSummary::from_deviations(&poecal::measurement::evaluate(
                 &poecal::measurement::Estimate::of(&c.model),
-                &poecal::measurement::Data::Poses((ver).to_vec()),
+                &poecal::measurement::Data::Poses(ver.to_vec()),
             ));
             println!(
                 "truth check (pose: the same with the position/orientation residual): ΔP {:.3} -> {:.4} mm, ΔR {:.4} -> {:.6} rad",

@@ -21,7 +21,7 @@ pub(super) fn check_finite_differences(kind: MeasurementKind) {
     let model = pa10();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let home = sim::paper_home_pose();
-    let offsets = vec![
+    let offsets = [
         Vector3::new(0.05, 0.0, 0.02),
         Vector3::new(-0.03, 0.04, 0.0),
         Vector3::new(0.0, -0.06, 0.03),

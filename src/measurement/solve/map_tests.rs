@@ -35,7 +35,7 @@ fn fit(start: &Model, data: &[Measurement], opts: &CalibOptions) -> Calibration 
 fn ver_pos(model: &Model, data: &[Measurement]) -> f64 {
     DeviationSummary::from_deviations(&crate::measurement::evaluate(
         &crate::measurement::Estimate::of(model),
-        &crate::measurement::Data::Poses((data).to_vec()),
+        &crate::measurement::Data::Poses(data.to_vec()),
     ))
     .mean_pos_m
 }

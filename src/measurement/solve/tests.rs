@@ -19,7 +19,7 @@ fn random_qs(model: &Model, n: usize, seed: u64) -> Vec<Vec<f64>> {
 fn evaluate6(model: &Model, poses: &[Measurement]) -> Vec<crate::identification::PoseDeviation> {
     crate::measurement::evaluate(
         &crate::measurement::Estimate::of(model),
-        &crate::measurement::Data::Poses((poses).to_vec()),
+        &crate::measurement::Data::Poses(poses.to_vec()),
     )
 }
 

@@ -103,7 +103,7 @@ fn error_profile_and_calibration_floor() {
     let (cal, ver) = meas.split_at(50);
     let before = DeviationSummary::from_deviations(&crate::measurement::evaluate(
         &crate::measurement::Estimate::of(&m),
-        &crate::measurement::Data::Poses((ver).to_vec()),
+        &crate::measurement::Data::Poses(ver.to_vec()),
     ));
     assert!(
         before.mean_pos_m > 0.006 && before.mean_pos_m < 0.02,
@@ -116,7 +116,7 @@ fn error_profile_and_calibration_floor() {
     let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
     let after = DeviationSummary::from_deviations(&crate::measurement::evaluate(
         &crate::measurement::Estimate::of(&c.model),
-        &crate::measurement::Data::Poses((ver).to_vec()),
+        &crate::measurement::Data::Poses(ver.to_vec()),
     ));
     // Compliance is not a geometric error: a floor remains, far below the start.
     assert!(after.mean_pos_m < 0.05 * before.mean_pos_m, "{after:?}");
@@ -134,7 +134,7 @@ fn error_profile_and_calibration_floor() {
     let c = measurement::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
     let e = DeviationSummary::from_deviations(&crate::measurement::evaluate(
         &crate::measurement::Estimate::of(&c.model),
-        &crate::measurement::Data::Poses((&meas[50..]).to_vec()),
+        &crate::measurement::Data::Poses(meas[50..].to_vec()),
     ));
     assert!(e.max_pos_m < 1e-9, "{e:?}");
 }

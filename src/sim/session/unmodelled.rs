@@ -315,7 +315,7 @@ mod tests {
             let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
             DeviationSummary::from_deviations(&crate::measurement::evaluate(
                 &crate::measurement::Estimate::of(&c.model),
-                &crate::measurement::Data::Poses((ver).to_vec()),
+                &crate::measurement::Data::Poses(ver.to_vec()),
             ))
             .mean_pos_m
         };
