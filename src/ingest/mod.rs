@@ -23,7 +23,7 @@ mod tracker;
 mod units;
 
 pub use check::{MAX_SPAN_NS, check_logs, load_model};
-pub use config::{JointLogConfig, SessionFile, SessionSource, TrackerKind, TrackerLogConfig};
+pub use config::{JointLogConfig, Sensor, SessionFile, SessionSource, TrackerLogConfig};
 pub use joints::ingest_joints;
 pub use session::{OpenError, Session};
 pub use source::MAX_LINE_BYTES;
@@ -237,7 +237,7 @@ mod tests {
         std::fs::write(d.join("m.csv"), text).unwrap();
         let cfg = TrackerLogConfig {
             path: "m.csv".into(),
-            format: TrackerKind::Markers,
+            format: Sensor::Markers,
             time_column: "t".into(),
             time_unit: TimeUnit::S,
             length_unit: LengthUnit::Mm,
@@ -304,7 +304,7 @@ mod tests {
         std::fs::write(d.join("t.csv"), text).unwrap();
         let cfg = TrackerLogConfig {
             path: "t.csv".into(),
-            format: TrackerKind::Smr3,
+            format: Sensor::Smr3,
             time_column: "t".into(),
             time_unit: TimeUnit::S,
             length_unit: LengthUnit::Mm,

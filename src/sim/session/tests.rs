@@ -1,12 +1,12 @@
 use super::*;
-use crate::identification::{self, DeviationSummary};
+use crate::identification::DeviationSummary;
 use crate::measurement::{self, CalibOptions};
 
 fn pa10() -> Model {
     Model::from_toml_str(include_str!("../../../datasets/models/pa10.toml"), "pa10").unwrap()
 }
 
-fn small(format: TrackerFormat) -> SessionConfig {
+fn small(format: Sensor) -> SessionConfig {
     SessionConfig {
         n_poses: 80,
         tracker_format: format,
@@ -17,8 +17,8 @@ fn small(format: TrackerFormat) -> SessionConfig {
 #[test]
 fn same_seed_same_session() {
     let m = pa10();
-    let a = simulate(&m, &small(TrackerFormat::Tmac)).unwrap();
-    let b = simulate(&m, &small(TrackerFormat::Tmac)).unwrap();
+    let a = simulate(&m, &small(Sensor::Tmac)).unwrap();
+    let b = simulate(&m, &small(Sensor::Tmac)).unwrap();
     assert_eq!(a.joint_q, b.joint_q);
     assert_eq!(a.tracker, b.tracker);
     assert_eq!(a.dwells, b.dwells);
@@ -26,7 +26,7 @@ fn same_seed_same_session() {
         &m,
         &SessionConfig {
             seed: 2,
-            ..small(TrackerFormat::Tmac)
+            ..small(Sensor::Tmac)
         },
     )
     .unwrap();
@@ -36,7 +36,7 @@ fn same_seed_same_session() {
 #[test]
 fn tracker_samples_match_truth_within_noise() {
     let m = pa10();
-    let cfg = small(TrackerFormat::Tmac);
+    let cfg = small(Sensor::Tmac);
     let s = simulate(&m, &cfg).unwrap();
     let offset = cfg.clock_offset_ms * 1e-3;
     let drift = cfg.clock_drift_ppm * 1e-6;
@@ -70,8 +70,8 @@ fn tracker_samples_match_truth_within_noise() {
 #[test]
 fn smr_nest_keeps_its_shape() {
     let m = pa10();
-    let s = simulate(&m, &small(TrackerFormat::Smr3)).unwrap();
-    let cfg = small(TrackerFormat::Smr3);
+    let s = simulate(&m, &small(Sensor::Smr3)).unwrap();
+    let cfg = small(Sensor::Smr3);
     let d12 = {
         let a = cfg.smr_nest_mm[0];
         let b = cfg.smr_nest_mm[1];
@@ -101,7 +101,10 @@ fn error_profile_and_calibration_floor() {
     let s = simulate(&m, &cfg).unwrap();
     let meas = s.truth_measurements();
     let (cal, ver) = meas.split_at(50);
-    let before = DeviationSummary::from_deviations(&identification::evaluate(&m, ver));
+    let before = DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(&m),
+        &crate::measurement::Data::Poses(ver.to_vec()),
+    ));
     assert!(
         before.mean_pos_m > 0.006 && before.mean_pos_m < 0.02,
         "{before:?}"
@@ -111,7 +114,10 @@ fn error_profile_and_calibration_floor() {
         "{before:?}"
     );
     let c = measurement::calibrate(&m, cal, &CalibOptions::default()).unwrap();
-    let after = DeviationSummary::from_deviations(&identification::evaluate(&c.model, ver));
+    let after = DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(&c.model),
+        &crate::measurement::Data::Poses(ver.to_vec()),
+    ));
     // Compliance is not a geometric error: a floor remains, far below the start.
     assert!(after.mean_pos_m < 0.05 * before.mean_pos_m, "{after:?}");
     assert!(after.mean_pos_m > 1e-6, "the floor should not be zero: {after:?}");
@@ -126,7 +132,10 @@ fn error_profile_and_calibration_floor() {
     .unwrap();
     let meas = exact.truth_measurements();
     let c = measurement::calibrate(&m, &meas[..50], &CalibOptions::default()).unwrap();
-    let e = DeviationSummary::from_deviations(&identification::evaluate(&c.model, &meas[50..]));
+    let e = DeviationSummary::from_deviations(&crate::measurement::evaluate(
+        &crate::measurement::Estimate::of(&c.model),
+        &crate::measurement::Data::Poses(meas[50..].to_vec()),
+    ));
     assert!(e.max_pos_m < 1e-9, "{e:?}");
 }
 
@@ -137,7 +146,7 @@ fn point_formats_follow_the_truth() {
     let m = pa10();
     let cfg = SessionConfig {
         n_poses: 40,
-        tracker_format: TrackerFormat::Markers,
+        tracker_format: Sensor::Markers,
         markers_mm: vec![[60.0, 0.0, 10.0], [-30.0, 52.0, 10.0], [-30.0, -52.0, 30.0]],
         marker_occlusions_per_min: 10.0,
         ..SessionConfig::default()
@@ -178,7 +187,7 @@ fn point_formats_follow_the_truth() {
         &m,
         &SessionConfig {
             n_poses: 20,
-            tracker_format: TrackerFormat::Smr1,
+            tracker_format: Sensor::Smr1,
             smr1_offset_mm: [80.0, 0.0, 20.0],
             ..SessionConfig::default()
         },
@@ -197,7 +206,7 @@ fn point_formats_follow_the_truth() {
 #[test]
 fn dwell_orientation_error_changes_only_the_orientations() {
     let m = pa10();
-    let base = small(TrackerFormat::Tmac);
+    let base = small(Sensor::Tmac);
     let noisy = SessionConfig {
         tracker_rot_dwell_noise_deg: 0.3,
         ..base.clone()
@@ -230,7 +239,7 @@ fn dwell_orientation_error_changes_only_the_orientations() {
     let e = simulate(
         &m,
         &SessionConfig {
-            tracker_format: TrackerFormat::Markers,
+            tracker_format: Sensor::Markers,
             ..base
         },
     )
