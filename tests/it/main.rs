@@ -13,9 +13,8 @@ mod cli;
 mod conditions;
 mod docs;
 mod fleet;
-// The fuzz entry points are behind the `fuzzing` feature: `cargo test --release --features
-// fuzzing` (as .ci/run does) runs them.
-#[cfg(feature = "fuzzing")]
+// The fuzz entry points are behind the library's `fuzzing` feature, which the tests turn on
+// (Cargo.toml's dev-dependency on poecal itself).
 mod fuzz_readers;
 mod golden;
 mod hostile;
