@@ -162,6 +162,11 @@ pub struct SimulateArgs {
     /// Override the config's number of dwell poses.
     #[arg(long)]
     pub poses: Option<usize>,
+    /// How to write the logs: `csv` (joints.csv, tracker.csv) or `mcap` (a ROS 2 bag,
+    /// session.mcap: JointState with two extra gripper joints, PoseStamped or PointStamped;
+    /// and its session.toml). tmac and smr1 trackers only for mcap.
+    #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
+    pub format: String,
 }
 
 #[derive(Args, Debug)]

@@ -64,6 +64,9 @@ pub fn joint_log(bytes: &[u8], scratch: &Path) -> Result<String, String> {
         time_unit: TimeUnit::Ns,
         columns: JOINTS.iter().map(|s| s.to_string()).collect(),
         angle_unit: AngleUnit::Deg,
+        topic: None,
+        msg_type: None,
+        stamp: None,
     };
     let limits = vec![(-std::f64::consts::PI, std::f64::consts::PI); JOINTS.len()];
     let mut q = Vec::new();
@@ -102,6 +105,11 @@ pub fn tracker_log(bytes: &[u8], scratch: &Path) -> Result<String, String> {
         status_column: Some("status".into()),
         ok_status: vec![0],
         nest_tolerance_m: 5e-4,
+        topic: None,
+        msg_type: None,
+        frame_id: None,
+        child_frame_id: None,
+        stamp: None,
     };
     let mut q = Vec::new();
     match ingest::ingest_tracker(scratch, &cfg, &mut q) {

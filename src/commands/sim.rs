@@ -220,6 +220,101 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
     }
 }
 
+/// The layout of the bags `simulate --format mcap` writes (the bundled
+/// datasets/pa10-sim-bag's): the model's joints and two gripper joints on /joint_states, the
+/// tracker on /tmac/pose (6D) or /smr/point in frame `tracker`, zstd chunks.
+pub(crate) fn bag_layout(nominal: &Model, point: bool) -> poecal::ingest::bag::write::BagLayout {
+    poecal::ingest::bag::write::BagLayout {
+        joint_topic: "/joint_states".into(),
+        joint_names: nominal.joints.iter().map(|j| j.name.clone()).collect(),
+        extra_joints: vec![
+            ("gripper_left_finger_joint".into(), 0.04),
+            ("gripper_right_finger_joint".into(), 0.04),
+        ],
+        tracker_topic: if point { "/smr/point" } else { "/tmac/pose" }.into(),
+        tracker_frame: "tracker".into(),
+        compression: "zstd".into(),
+    }
+}
+
+/// The CSV session file of a simulated session's logs (the simulator's column names).
+pub(crate) fn sim_csv_logs(
+    s: &poecal::sim::session::SessionConfig,
+    n: usize,
+) -> Result<(poecal::ingest::JointLogConfig, poecal::ingest::TrackerLogConfig)> {
+    let v = |x: &[&str]| x.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+    let (format, quaternion) = match s.tracker_format {
+        poecal::sim::session::TrackerFormat::Tmac => ("tmac", v(&["Q0", "Q1", "Q2", "Q3"])),
+        poecal::sim::session::TrackerFormat::Smr1 => ("smr1", vec![]),
+        f => anyhow::bail!("tracker_format {f:?}: a bag carries a 6D pose (tmac) or one point (smr1)"),
+    };
+    let cols: Vec<String> = (1..=n).map(|i| format!("\"q{i}_deg\"")).collect();
+    let quat: Vec<String> = quaternion.iter().map(|c| format!("\"{c}\"")).collect();
+    let text = format!(
+        "robot = \"sim\"\nmodel = \"m\"\nrecorded_at = \"2026-01-01\"\n[joints]\npath = \"joints.csv\"\ntime_column = \"t_ns\"\ntime_unit = \"ns\"\ncolumns = [{}]\nangle_unit = \"deg\"\n[tracker]\npath = \"tracker.csv\"\nformat = \"{format}\"\ntime_column = \"time_s\"\ntime_unit = \"s\"\nlength_unit = \"mm\"\nposition = [\"X_mm\", \"Y_mm\", \"Z_mm\"]\nquaternion = [{}]\nstatus_column = \"status\"\nok_status = [0]\n",
+        cols.join(", "),
+        quat.join(", ")
+    );
+    let sf: poecal::ingest::SessionFile = toml::from_str(&text)?;
+    Ok((sf.joints.context("joints")?, sf.tracker.context("tracker")?))
+}
+
+/// `simulate --format mcap`: the rendered logs become session.mcap (through a scratch
+/// folder: the bag holds exactly what ingest reads of the CSVs) and session.toml; the other
+/// files (truth) are kept.
+fn write_bag(
+    out: &Path,
+    files: &[(String, String)],
+    nominal: &Model,
+    cfg: &poecal::sim::session::SessionConfig,
+) -> Result<Vec<(String, String)>> {
+    let (jc, tc) = sim_csv_logs(cfg, nominal.n_joints())?;
+    let scratch = out.join(format!(".bag-scratch-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch)?;
+    let mut kept = Vec::new();
+    for (name, body) in files {
+        if name == "joints.csv" || name == "tracker.csv" {
+            std::fs::write(scratch.join(name), body)?;
+        } else {
+            kept.push((name.clone(), body.clone()));
+        }
+    }
+    let limits: Vec<(f64, f64)> = nominal.joints.iter().map(|j| (j.lower, j.upper)).collect();
+    let point = tc.format == poecal::ingest::TrackerKind::Smr1;
+    let layout = bag_layout(nominal, point);
+    let r = poecal::ingest::bag::write::logs_to_bag(
+        &scratch,
+        &jc,
+        &tc,
+        &limits,
+        &layout,
+        &out.join("session.mcap"),
+    );
+    let _ = std::fs::remove_dir_all(&scratch);
+    let counts = r.map_err(|e| anyhow::anyhow!(e))?;
+    println!(
+        "bag: session.mcap, {} JointState + {} tracker messages, {} bytes",
+        counts.joint_messages, counts.tracker_messages, counts.bytes
+    );
+    let model = cfg.model.clone();
+    kept.push((
+        "session.toml".into(),
+        poecal::ingest::bag::write::session_toml(
+            if nominal.name.contains("pa10") {
+                "pa10-sim-01"
+            } else {
+                "sim-01"
+            },
+            &model,
+            "2026-12-14",
+            "session.mcap",
+            &layout,
+            point,
+        ),
+    ));
+    Ok(kept)
+}
+
 pub fn simulate(a: SimulateArgs) -> Result<()> {
     use poecal::sim::session::{self, SessionConfig};
     let text = poecal::textfile::read_text(&a.config, "simulation config")
@@ -245,7 +340,10 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     let s = session::simulate(&nominal, &cfg)?;
     let out = a.out.clone().unwrap_or_else(|| dir.to_path_buf());
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let files = poecal::sim::files::render(&s)?;
+    let mut files = poecal::sim::files::render(&s)?;
+    if a.format == "mcap" {
+        files = write_bag(&out, &files, &nominal, &cfg)?;
+    }
     for (name, body) in &files {
         catalog::atomic::write_text(&out.join(name), body)?;
     }

@@ -7,11 +7,36 @@
 pub(super) struct Cells<'a> {
     pub(super) text: &'a str,
     pub(super) spans: &'a [(usize, usize)],
+    /// A bag's row: the values as numbers (no text; `spans` is empty), the time first, and
+    /// the time exact in ns.
+    pub(super) nums: Option<(&'a [f64], i64)>,
 }
 
-impl Cells<'_> {
+impl<'a> Cells<'a> {
+    /// Cells of a line of text.
+    pub(super) fn text(text: &'a str, spans: &'a [(usize, usize)]) -> Cells<'a> {
+        Cells {
+            text,
+            spans,
+            nums: None,
+        }
+    }
+
+    /// The exact time (ns) of a bag's row.
+    pub(super) fn time_ns(&self) -> Option<i64> {
+        self.nums.map(|n| n.1)
+    }
+
     /// The cells joined by `sep` (what `Vec<&str>::join` gave).
     pub(super) fn join(&self, sep: &str) -> String {
+        if let Some((v, t)) = self.nums {
+            let mut s = format!("t_ns={t}");
+            for x in v.iter().skip(1) {
+                s.push_str(sep);
+                s.push_str(&x.to_string());
+            }
+            return s;
+        }
         let mut s = String::with_capacity(self.text.len());
         for (k, &(a, b)) in self.spans.iter().enumerate() {
             if k > 0 {
@@ -26,7 +51,9 @@ impl Cells<'_> {
 impl std::ops::Index<usize> for Cells<'_> {
     type Output = str;
     fn index(&self, i: usize) -> &str {
-        let (a, b) = self.spans[i];
+        let Some(&(a, b)) = self.spans.get(i) else {
+            return "";
+        };
         &self.text[a..b]
     }
 }

@@ -87,6 +87,10 @@ impl SessionFile {
 
 /// The `[joints]` and `[tracker]` sections of a raw-log session.
 fn check_log_sections(j: &JointLogConfig, t: &TrackerLogConfig) -> Result<(), String> {
+    // A bag section's time and value columns are the message's (see ingest::bag).
+    super::bag::check_tracker_section(t)?;
+    let j = &*super::bag::joint_view(j);
+    let t = &*super::bag::tracker_view(t);
     for (key, v) in [
         ("[joints] path", &j.path),
         ("[tracker] path", &t.path),
@@ -186,7 +190,13 @@ pub fn check_logs(session_path: &Path, s: &SessionFile) -> Result<(), IngestErro
         ("tracker", "tracker log", &t.path),
     ] {
         let p = dir.join(file);
+        let bag = if section == "joints" {
+            j.topic.is_some()
+        } else {
+            t.topic.is_some()
+        };
         let problem = match std::fs::metadata(&p) {
+            Ok(m) if m.is_dir() && bag => continue,
             Ok(m) if m.is_dir() => "is a folder, not a file",
             Ok(_) => continue,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => "no such file",
@@ -218,6 +228,7 @@ pub(super) fn after_ingest(
     j: &Joints,
     t: &Tracker,
 ) -> Result<Vec<String>, IngestError> {
+    let (jc, tc) = (&*super::bag::joint_view(jc), &*super::bag::tracker_view(tc));
     let jp = dir.join(&jc.path);
     let tp = dir.join(&tc.path);
     check_span(&jp, &j.t_ns, &j.source_row, &jc.time_column)?;

@@ -73,26 +73,70 @@ pub enum TrackerKind {
     Markers,
 }
 
+/// Which time of a bag message is the sample's time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stamp {
+    /// The message's `header.stamp` (when the device measured: the default).
+    #[default]
+    Header,
+    /// The bag's log time (when the recorder received the message).
+    Log,
+}
+
+impl Stamp {
+    /// The name of the time "column" in messages about a bag's rows.
+    pub fn column(self) -> &'static str {
+        match self {
+            Stamp::Header => "header.stamp",
+            Stamp::Log => "log_time",
+        }
+    }
+}
+
+fn default_time_unit() -> TimeUnit {
+    TimeUnit::Ns
+}
+
 /// The controller joint log.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointLogConfig {
-    /// File (CSV or Parquet), relative to the session folder.
+    /// File (CSV or Parquet), or a ROS 2 bag (an `.mcap` file or a rosbag2 folder) with
+    /// `topic` set; relative to the session folder.
     pub path: String,
+    /// CSV / Parquet: the time column (a bag: not used, see `stamp`).
+    #[serde(default)]
     pub time_column: String,
+    #[serde(default = "default_time_unit")]
     pub time_unit: TimeUnit,
-    /// One column per joint, in chain order.
+    /// One column per joint, in chain order; for a bag, the `JointState.name` entry of each
+    /// of the model's joints, in chain order (other names in the messages are ignored).
+    #[serde(alias = "joint_names")]
     pub columns: Vec<String>,
     pub angle_unit: AngleUnit,
+    /// A bag: the `sensor_msgs/msg/JointState` topic.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub topic: Option<String>,
+    /// A bag: the message type the topic must have (default: `sensor_msgs/msg/JointState`).
+    #[serde(default, rename = "type", skip_serializing_if = "Option::is_none")]
+    pub msg_type: Option<String>,
+    /// A bag: which time is the sample's (`header` stamp or the bag's `log` time).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stamp: Option<Stamp>,
 }
 
 /// The laser-tracker log.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackerLogConfig {
+    /// File (CSV or Parquet), or a ROS 2 bag with `topic` set; relative to the session folder.
     pub path: String,
     pub format: TrackerKind,
+    /// CSV / Parquet: the time column (a bag: not used, see `stamp`).
+    #[serde(default)]
     pub time_column: String,
+    #[serde(default = "default_time_unit")]
     pub time_unit: TimeUnit,
     pub length_unit: LengthUnit,
     /// tmac / smr1: the x, y, z columns.
@@ -118,6 +162,42 @@ pub struct TrackerLogConfig {
     /// smr3: largest allowed change of an inter-point distance from its median (m).
     #[serde(default = "default_nest_tol")]
     pub nest_tolerance_m: f64,
+    /// A bag: the tracker's topic (`geometry_msgs/msg/PoseStamped`, `TransformStamped` or
+    /// `tf2_msgs/msg/TFMessage` for format tmac; `geometry_msgs/msg/PointStamped` for smr1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub topic: Option<String>,
+    /// A bag: the message type the topic must have (default: any of those of the format).
+    #[serde(default, rename = "type", skip_serializing_if = "Option::is_none")]
+    pub msg_type: Option<String>,
+    /// A bag: the `header.frame_id` the samples must have (TF: the parent frame).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame_id: Option<String>,
+    /// A bag: the `child_frame_id` of the transform (TF, TransformStamped).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub child_frame_id: Option<String>,
+    /// A bag: which time is the sample's (`header` stamp or the bag's `log` time).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stamp: Option<Stamp>,
+}
+
+impl JointLogConfig {
+    /// The `source` of its quarantine rows: the file, or `bag:topic`.
+    pub fn source_name(&self) -> String {
+        match &self.topic {
+            Some(t) => format!("{}:{t}", self.path),
+            None => self.path.clone(),
+        }
+    }
+}
+
+impl TrackerLogConfig {
+    /// The `source` of its quarantine rows: the file, or `bag:topic`.
+    pub fn source_name(&self) -> String {
+        match &self.topic {
+            Some(t) => format!("{}:{t}", self.path),
+            None => self.path.clone(),
+        }
+    }
 }
 
 fn default_quat_order() -> QuatOrder {
@@ -233,14 +313,24 @@ impl SessionFile {
         })
     }
 
-    /// The files the session reads (relative to its folder), for content hashes.
-    pub fn input_files(&self) -> Vec<&str> {
+    /// The files the session reads (relative to its folder `dir`), for content hashes; a
+    /// rosbag2 folder stands for its metadata.yaml and split files, and a bag both sections
+    /// read is listed once.
+    pub fn input_files(&self, dir: &Path) -> Vec<String> {
         let mut files = match self.source() {
-            Ok(SessionSource::Logs { joints, tracker }) => vec![joints.path.as_str(), tracker.path.as_str()],
-            Ok(SessionSource::Table(t)) => vec![t.path.as_str()],
+            Ok(SessionSource::Logs { joints, tracker }) => {
+                let mut f = super::bag::input_files(dir, &joints.path);
+                for t in super::bag::input_files(dir, &tracker.path) {
+                    if !f.contains(&t) {
+                        f.push(t);
+                    }
+                }
+                f
+            }
+            Ok(SessionSource::Table(t)) => vec![t.path.clone()],
             Ok(SessionSource::Plan(_)) | Err(_) => Vec::new(),
         };
-        files.extend(self.cell.as_deref());
+        files.extend(self.cell.clone());
         files
     }
 

@@ -10,8 +10,10 @@ pub fn ingest_joints(
     limits: &[(f64, f64)],
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Result<Joints, IngestError> {
+    let spec = super::bag::joint_spec(cfg);
+    let cfg = &*super::bag::joint_view(cfg);
     let path = dir.join(&cfg.path);
-    let src = cfg.path.clone();
+    let src = cfg.source_name();
     if cfg.columns.len() != limits.len() {
         return Err(IngestError::Config(format!(
             "[joints] columns lists {} joints but the model has {}",
@@ -19,7 +21,7 @@ pub fn ingest_joints(
             limits.len()
         )));
     }
-    let mut rows = RowSource::open(&path, &src)?;
+    let mut rows = RowSource::open_log(&path, &src, spec)?;
     let ti = rows.column_index(&cfg.time_column, &path)?;
     let qi: Vec<usize> = cfg
         .columns
@@ -43,7 +45,9 @@ pub fn ingest_joints(
         if !parse_cells_into(cells, &qi, &cfg.columns, &src, *row, quarantine, &mut q) {
             continue;
         }
-        let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
+        let t_ns = cells
+            .time_ns()
+            .unwrap_or_else(|| cfg.time_unit.to_ns(t[0]).round() as i64);
         let bad = to_radians_checked(cfg.angle_unit, limits, &mut q);
         if let Some((j, reason)) = bad {
             quarantine.push(QuarantineRow {

@@ -11,6 +11,7 @@
 //! motion-capture markers (k points, each possibly missing in a sample). This module
 //! computes; the command layer writes the tables.
 
+pub mod bag;
 mod cells;
 mod check;
 mod config;
@@ -22,8 +23,8 @@ mod tracker;
 
 pub use check::{MAX_SPAN_NS, check_logs, load_model};
 pub use config::{
-    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, SessionSource, TimeUnit, TrackerKind,
-    TrackerLogConfig,
+    AngleUnit, JointLogConfig, LengthUnit, QuatOrder, SessionFile, SessionSource, Stamp, TimeUnit,
+    TrackerKind, TrackerLogConfig,
 };
 pub use joints::ingest_joints;
 pub use source::MAX_LINE_BYTES;
@@ -175,6 +176,9 @@ mod tests {
             time_unit: TimeUnit::Ns,
             columns: vec!["a".into(), "b".into()],
             angle_unit: AngleUnit::Deg,
+            topic: None,
+            msg_type: None,
+            stamp: None,
         }
     }
 
@@ -251,6 +255,11 @@ mod tests {
             status_column: Some("s".into()),
             ok_status: vec![0],
             nest_tolerance_m: 5e-4,
+            topic: None,
+            msg_type: None,
+            frame_id: None,
+            child_frame_id: None,
+            stamp: None,
         };
         let mut q = Vec::new();
         let t = ingest_tracker(&d, &cfg, &mut q).unwrap();
@@ -319,6 +328,11 @@ mod tests {
             status_column: None,
             ok_status: vec![],
             nest_tolerance_m: 5e-4,
+            topic: None,
+            msg_type: None,
+            frame_id: None,
+            child_frame_id: None,
+            stamp: None,
         };
         let mut q = Vec::new();
         let t = ingest_tracker(&d, &cfg, &mut q).unwrap();

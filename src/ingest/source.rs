@@ -28,6 +28,8 @@ pub(super) struct RowSource {
     line: String,
     /// Byte ranges of the current row's cells in `line` (reused: no allocation per row).
     spans: Vec<(usize, usize)>,
+    /// A bag's current row (time first), reused.
+    nums: Vec<f64>,
 }
 
 pub(super) enum SourceKind {
@@ -39,6 +41,8 @@ pub(super) enum SourceKind {
         cols: Vec<Vec<String>>,
         next: usize,
     },
+    /// A topic of a ROS 2 bag (see [`super::bag`]).
+    Bag(Box<super::bag::rows::BagRows>),
 }
 
 /// Reads one line (through its `\n`) into `buf`, keeping at most `cap` bytes of it; returns
@@ -112,6 +116,7 @@ impl RowSource {
                 kind: SourceKind::Parquet { cols, next: 0 },
                 line: String::new(),
                 spans: Vec::new(),
+                nums: Vec::new(),
             });
         }
         if path.is_dir() {
@@ -161,6 +166,33 @@ impl RowSource {
             kind: SourceKind::Csv { reader, row: 0 },
             line: String::new(),
             spans: Vec::new(),
+            nums: Vec::new(),
+        })
+    }
+
+    /// A log that is a bag's topic (`spec`), or else the file (CSV, Parquet) as [`Self::open`].
+    pub(super) fn open_log(
+        path: &Path,
+        src: &str,
+        spec: Option<super::bag::rows::BagSpec>,
+    ) -> Result<RowSource, IngestError> {
+        let Some(spec) = spec else {
+            if super::bag::files::is_bag_path(path) {
+                return Err(IngestError::Unusable {
+                    path: path.display().to_string(),
+                    message: "is a ROS 2 bag, but the section names no topic: add topic = \"/…\" (`poecal bag info` lists the bag's topics)".into(),
+                });
+            }
+            return RowSource::open(path, src);
+        };
+        let rows = super::bag::rows::BagRows::open(path, src, spec)?;
+        Ok(RowSource {
+            header: rows.header.clone(),
+            src: src.to_string(),
+            kind: SourceKind::Bag(Box::new(rows)),
+            line: String::new(),
+            spans: Vec::new(),
+            nums: Vec::new(),
         })
     }
 
@@ -225,10 +257,7 @@ impl RowSource {
                 for s in self.spans.iter_mut() {
                     *s = cell_span(text, s.0, s.1);
                 }
-                let cells = Cells {
-                    text: &self.line,
-                    spans: &self.spans,
-                };
+                let cells = Cells::text(&self.line, &self.spans);
                 return Ok(Some((r, cells)));
             },
             SourceKind::Parquet { cols, next } => {
@@ -246,11 +275,22 @@ impl RowSource {
                     self.spans.push((a, line.len()));
                 }
                 self.line = line;
-                let cells = Cells {
-                    text: &self.line,
-                    spans: &self.spans,
-                };
+                let cells = Cells::text(&self.line, &self.spans);
                 Ok(Some((k as i64 + 1, cells)))
+            }
+            SourceKind::Bag(rows) => {
+                self.line = String::from_utf8(bytes).unwrap_or_default();
+                match rows.next(quarantine, &mut self.nums)? {
+                    None => Ok(None),
+                    Some((index, t_ns)) => Ok(Some((
+                        index,
+                        Cells {
+                            text: "",
+                            spans: &[],
+                            nums: Some((&self.nums, t_ns)),
+                        },
+                    ))),
+                }
             }
         }
     }
@@ -346,6 +386,23 @@ pub(super) fn parse_cells_into(
     out: &mut Vec<f64>,
 ) -> bool {
     out.clear();
+    if let Some((v, _)) = cells.nums {
+        for (&i, name) in idx.iter().zip(names) {
+            let x = v.get(i).copied().unwrap_or(f64::NAN);
+            if !x.is_finite() {
+                quarantine.push(QuarantineRow {
+                    source: src.to_string(),
+                    row,
+                    column: name.clone(),
+                    reason: "non_finite",
+                    raw: cells.join(","),
+                });
+                return false;
+            }
+            out.push(x);
+        }
+        return true;
+    }
     for (&i, name) in idx.iter().zip(names) {
         let raw = &cells[i];
         let reason = if raw.is_empty() {

@@ -97,8 +97,8 @@ fn read_rows(
     value_cols: &[String],
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Result<Accepted, IngestError> {
-    let src = cfg.path.clone();
-    let mut rows = RowSource::open(path, &src)?;
+    let src = cfg.source_name();
+    let mut rows = RowSource::open_log(path, &src, super::bag::tracker_spec(cfg))?;
     let ti = rows.column_index(&cfg.time_column, path)?;
     let vi: Vec<usize> = value_cols
         .iter()
@@ -120,7 +120,9 @@ fn read_rows(
         if !parse_cells_into(cells, &[ti], &names_t, &src, row, quarantine, &mut t) {
             continue;
         }
-        let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
+        let t_ns = cells
+            .time_ns()
+            .unwrap_or_else(|| cfg.time_unit.to_ns(t[0]).round() as i64);
         if let Some(si) = si {
             let ok = cells[si]
                 .parse::<i64>()
@@ -193,7 +195,7 @@ fn tmac(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &
         let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
         if (norm - 1.0).abs() > 1e-3 {
             quarantine.push(QuarantineRow {
-                source: cfg.path.clone(),
+                source: cfg.source_name(),
                 row,
                 column: cfg.quaternion.join("/"),
                 reason: "quaternion_norm",
@@ -250,7 +252,7 @@ fn smr3(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &
                 }
             }
             _ => quarantine.push(QuarantineRow {
-                source: cfg.path.clone(),
+                source: cfg.source_name(),
                 row,
                 column: "P1/P2/P3".into(),
                 reason: "nest_shape",
@@ -274,7 +276,7 @@ fn markers(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine
             .collect();
         if seen.iter().all(|x| x.is_none()) {
             quarantine.push(QuarantineRow {
-                source: cfg.path.clone(),
+                source: cfg.source_name(),
                 row,
                 column: "markers".into(),
                 reason: "markers_missing",
@@ -310,13 +312,13 @@ fn check_usable(
             "tracker",
             out.t_ns.len(),
             quarantine,
-            &cfg.path,
+            &cfg.source_name(),
             "",
         ));
     }
     let rejected_nest = quarantine
         .iter()
-        .filter(|q| q.reason == "nest_shape" && q.source == cfg.path)
+        .filter(|q| q.reason == "nest_shape" && q.source == cfg.source_name())
         .count();
     if cfg.format == TrackerKind::Smr3 && rejected_nest * 2 > out.t_ns.len() + rejected_nest {
         return Err(IngestError::Unusable {
@@ -336,6 +338,7 @@ pub fn ingest_tracker(
     cfg: &TrackerLogConfig,
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Result<Tracker, IngestError> {
+    let cfg = &*super::bag::tracker_view(cfg);
     let path = dir.join(&cfg.path);
     let value_cols = value_columns(cfg)?;
     let mut acc = read_rows(&path, cfg, &value_cols, quarantine)?;

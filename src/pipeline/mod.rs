@@ -272,8 +272,8 @@ impl<'o> Run<'o> {
         let common = BTreeMap::from([(format!("model:{}", session.model), hash(&model_path)?)]);
         let mut logs = BTreeMap::new();
         logs.insert("session.toml".to_string(), hash(&session_path)?);
-        for f in session.input_files() {
-            logs.insert(f.to_string(), hash(&session_dir.join(f))?);
+        for f in session.input_files(&session_dir) {
+            logs.insert(f.clone(), hash(&session_dir.join(&f))?);
         }
         let external = BTreeMap::from([(external_key(External::SessionLogs), logs)]);
         Ok(Run {

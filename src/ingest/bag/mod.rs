@@ -1,0 +1,118 @@
+//! ROS 2 bags as session logs: a `[joints]` or `[tracker]` section whose `path` is a bag (an
+//! `.mcap` file or a rosbag2 folder) and which names a `topic`. The bag's messages become the
+//! rows of the log ([`rows::BagRows`], behind the same row reader as a CSV file), so ingest,
+//! quarantine and every later stage are unchanged.
+//!
+//! - [`files`]: what a bag path is (file, folder with `metadata.yaml` and split files; `.db3`
+//!   and ROS 1 `.bag` refused with how to convert);
+//! - [`read`]: streaming the MCAP records (the `mcap` crate), damage counted;
+//! - [`msgs`]: the message types, CDR through the `re_cdr` crate;
+//! - [`rows`]: a topic as rows; [`write`]: writing a session as a bag (`poecal simulate`).
+
+pub mod files;
+pub mod msgs;
+pub mod read;
+pub mod rows;
+pub mod write;
+
+use super::config::{JointLogConfig, QuatOrder, TrackerKind, TrackerLogConfig};
+use rows::{BagSpec, Want};
+use std::borrow::Cow;
+
+/// The bag topic a `[joints]` section reads, if it names one.
+pub fn joint_spec(cfg: &JointLogConfig) -> Option<BagSpec> {
+    Some(BagSpec {
+        topic: cfg.topic.clone()?,
+        msg_type: cfg.msg_type.clone(),
+        stamp: cfg.stamp.unwrap_or_default(),
+        frame_id: None,
+        child_frame_id: None,
+        want: Want::Joints(cfg.columns.clone()),
+    })
+}
+
+/// The bag topic a `[tracker]` section reads, if it names one.
+pub fn tracker_spec(cfg: &TrackerLogConfig) -> Option<BagSpec> {
+    Some(BagSpec {
+        topic: cfg.topic.clone()?,
+        msg_type: cfg.msg_type.clone(),
+        stamp: cfg.stamp.unwrap_or_default(),
+        frame_id: cfg.frame_id.clone(),
+        child_frame_id: cfg.child_frame_id.clone(),
+        want: match cfg.format {
+            TrackerKind::Smr1 => Want::Point,
+            _ => Want::Pose,
+        },
+    })
+}
+
+/// A joint section as the row reader sees it: for a bag, the time column is the stamp's
+/// (ns); a CSV section unchanged.
+pub fn joint_view(cfg: &JointLogConfig) -> Cow<'_, JointLogConfig> {
+    match &cfg.topic {
+        None => Cow::Borrowed(cfg),
+        Some(_) => {
+            let mut c = cfg.clone();
+            c.time_column = cfg.stamp.unwrap_or_default().column().to_string();
+            c.time_unit = super::TimeUnit::Ns;
+            Cow::Owned(c)
+        }
+    }
+}
+
+/// A tracker section as the row reader sees it: for a bag, the synthetic columns of the
+/// message (position, quaternion w x y z; or the point) and no status column.
+pub fn tracker_view(cfg: &TrackerLogConfig) -> Cow<'_, TrackerLogConfig> {
+    match &cfg.topic {
+        None => Cow::Borrowed(cfg),
+        Some(_) => {
+            let mut c = cfg.clone();
+            c.time_column = cfg.stamp.unwrap_or_default().column().to_string();
+            c.time_unit = super::TimeUnit::Ns;
+            let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+            match cfg.format {
+                TrackerKind::Smr1 => c.position = s(&rows::POINT_COLUMNS),
+                _ => {
+                    c.position = s(&rows::POSE_COLUMNS[..3]);
+                    c.quaternion = s(&rows::POSE_COLUMNS[3..]);
+                    c.quaternion_order = QuatOrder::Wxyz;
+                }
+            }
+            c.status_column = None;
+            c.ok_status.clear();
+            Cow::Owned(c)
+        }
+    }
+}
+
+/// The section checks of a bag section (instead of the CSV column checks): a format the
+/// message types can carry, frames for TF.
+pub fn check_tracker_section(t: &TrackerLogConfig) -> Result<(), String> {
+    if t.topic.is_some() && !matches!(t.format, TrackerKind::Tmac | TrackerKind::Smr1) {
+        return Err(format!(
+            "[tracker] format = \"{:?}\" with a bag topic: a bag gives format = \"tmac\" (PoseStamped, TransformStamped, TFMessage) or \"smr1\" (PointStamped)",
+            t.format
+        )
+        .to_lowercase());
+    }
+    Ok(())
+}
+
+/// The files a bag path stands for, relative to the session folder (for content hashes):
+/// the path itself, or a folder's metadata.yaml and split files.
+pub fn input_files(dir: &std::path::Path, path: &str) -> Vec<String> {
+    let full = dir.join(path);
+    if !full.is_dir() {
+        return vec![path.to_string()];
+    }
+    match files::resolve(&full) {
+        Ok(b) => b
+            .metadata
+            .iter()
+            .chain(&b.files)
+            .filter_map(|f| f.strip_prefix(dir).ok())
+            .map(|f| f.display().to_string())
+            .collect(),
+        Err(_) => vec![path.to_string()],
+    }
+}

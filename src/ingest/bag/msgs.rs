@@ -1,0 +1,276 @@
+//! The ROS 2 messages poecal reads from a bag, as serde types decoded from (and encoded to)
+//! CDR by the `re_cdr` crate: `sensor_msgs/msg/JointState`, `geometry_msgs/msg/PoseStamped`,
+//! `TransformStamped`, `PointStamped` and `tf2_msgs/msg/TFMessage`. The field order is the
+//! `.msg` definitions' (CDR has no field names); strings are borrowed from the message bytes,
+//! so a JointState with its joint names costs no allocation per name.
+//!
+//! A serialized ROS 2 message is a 4-byte encapsulation header (`00 01` little-endian CDR,
+//! `00 00` big-endian, then two option bytes) and the CDR body; alignment is counted from
+//! the body's start.
+
+use serde::{Deserialize, Serialize};
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Time {
+    pub sec: i32,
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// The stamp in ns.
+    pub fn ns(self) -> i64 {
+        i64::from(self.sec) * 1_000_000_000 + i64::from(self.nanosec)
+    }
+
+    /// A stamp from ns (floor division: `nanosec` in [0, 1e9)).
+    pub fn from_ns(t: i64) -> Time {
+        Time {
+            sec: t.div_euclid(1_000_000_000) as i32,
+            nanosec: t.rem_euclid(1_000_000_000) as u32,
+        }
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header<'a> {
+    pub stamp: Time,
+    #[serde(borrow)]
+    pub frame_id: &'a str,
+}
+
+/// `sensor_msgs/msg/JointState`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct JointState<'a> {
+    #[serde(borrow)]
+    pub header: Header<'a>,
+    #[serde(borrow)]
+    pub name: Vec<&'a str>,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    pub effort: Vec<f64>,
+}
+
+/// `geometry_msgs/msg/Point` (and `Vector3`: the same three doubles).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Xyz {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion` (x, y, z, w on the wire).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub w: f64,
+}
+
+/// `geometry_msgs/msg/Pose` and `Transform` (position / translation, orientation / rotation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub position: Xyz,
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/msg/PoseStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseStamped<'a> {
+    #[serde(borrow)]
+    pub header: Header<'a>,
+    pub pose: Pose,
+}
+
+/// `geometry_msgs/msg/TransformStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TransformStamped<'a> {
+    #[serde(borrow)]
+    pub header: Header<'a>,
+    #[serde(borrow)]
+    pub child_frame_id: &'a str,
+    pub transform: Pose,
+}
+
+/// `tf2_msgs/msg/TFMessage`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TfMessage<'a> {
+    #[serde(borrow)]
+    pub transforms: Vec<TransformStamped<'a>>,
+}
+
+/// `geometry_msgs/msg/PointStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PointStamped<'a> {
+    #[serde(borrow)]
+    pub header: Header<'a>,
+    pub point: Xyz,
+}
+
+/// The message types poecal reads, by their ROS 2 names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MsgType {
+    JointState,
+    PoseStamped,
+    TransformStamped,
+    TfMessage,
+    PointStamped,
+}
+
+impl MsgType {
+    pub const ALL: [MsgType; 5] = [
+        MsgType::JointState,
+        MsgType::PoseStamped,
+        MsgType::TransformStamped,
+        MsgType::TfMessage,
+        MsgType::PointStamped,
+    ];
+
+    /// The full ROS 2 name (`pkg/msg/Type`).
+    pub fn name(self) -> &'static str {
+        match self {
+            MsgType::JointState => "sensor_msgs/msg/JointState",
+            MsgType::PoseStamped => "geometry_msgs/msg/PoseStamped",
+            MsgType::TransformStamped => "geometry_msgs/msg/TransformStamped",
+            MsgType::TfMessage => "tf2_msgs/msg/TFMessage",
+            MsgType::PointStamped => "geometry_msgs/msg/PointStamped",
+        }
+    }
+
+    /// A type from its ROS 2 name; `pkg/Type` (ROS 1 style, as some tools write schema
+    /// names) is accepted too.
+    pub fn parse(s: &str) -> Option<MsgType> {
+        let norm = |n: &str| n.replace("/msg/", "/");
+        MsgType::ALL
+            .into_iter()
+            .find(|t| norm(t.name()) == norm(s.trim()))
+    }
+
+    /// The `ros2msg` schema text of the type (its definition, then each nested type's after a
+    /// `===` line, as rosbag2 writes it).
+    pub fn definition(self) -> String {
+        const HEADER: &str = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
+        const TIME: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+        const POINT: &str = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n";
+        const VEC3: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+        const QUAT: &str =
+            "MSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+        const POSE: &str = "MSG: geometry_msgs/Pose\nPoint position\nQuaternion orientation\n";
+        const TF: &str = "MSG: geometry_msgs/Transform\nVector3 translation\nQuaternion rotation\n";
+        const TFS: &str = "MSG: geometry_msgs/TransformStamped\nstd_msgs/Header header\nstring child_frame_id\nTransform transform\n";
+        let (top, parts): (&str, Vec<&str>) = match self {
+            MsgType::JointState => (
+                "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+                vec![HEADER, TIME],
+            ),
+            MsgType::PoseStamped => (
+                "std_msgs/Header header\nPose pose\n",
+                vec![HEADER, TIME, POSE, POINT, QUAT],
+            ),
+            MsgType::TransformStamped => (
+                "std_msgs/Header header\nstring child_frame_id\nTransform transform\n",
+                vec![HEADER, TIME, TF, VEC3, QUAT],
+            ),
+            MsgType::TfMessage => (
+                "geometry_msgs/TransformStamped[] transforms\n",
+                vec![TFS, HEADER, TIME, TF, VEC3, QUAT],
+            ),
+            MsgType::PointStamped => ("std_msgs/Header header\nPoint point\n", vec![HEADER, TIME, POINT]),
+        };
+        let sep = "================================================================================\n";
+        let mut s = top.to_string();
+        for p in parts {
+            s.push_str(sep);
+            s.push_str(p);
+        }
+        s
+    }
+}
+
+/// Decodes a serialized message (encapsulation header + CDR body).
+pub fn decode<'a, T: Deserialize<'a>>(data: &'a [u8]) -> Result<T, String> {
+    if data.len() < 4 {
+        return Err(format!(
+            "{} bytes: shorter than the 4-byte CDR encapsulation header",
+            data.len()
+        ));
+    }
+    let body = &data[4..];
+    let r = match (data[0], data[1]) {
+        (0, 1) | (0, 3) => re_cdr::from_bytes::<T, re_cdr::LittleEndian>(body),
+        (0, 0) | (0, 2) => re_cdr::from_bytes::<T, re_cdr::BigEndian>(body),
+        (a, b) => {
+            return Err(format!(
+                "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
+            ));
+        }
+    };
+    r.map(|(v, _)| v).map_err(|e| e.to_string())
+}
+
+/// Serializes a message: the little-endian CDR encapsulation header, then the body.
+pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
+    let body = re_cdr::to_vec::<_, re_cdr::LittleEndian>(msg).map_err(|e| e.to_string())?;
+    let mut out = Vec::with_capacity(body.len() + 4);
+    out.extend_from_slice(&[0, 1, 0, 0]);
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn joint_state_round_trips_through_cdr() {
+        let m = JointState {
+            header: Header {
+                stamp: Time::from_ns(-1_500_000_001),
+                frame_id: "base",
+            },
+            name: vec!["a", "bb", "ccc"],
+            position: vec![0.1, -2.0, 3.5],
+            velocity: vec![],
+            effort: vec![1.0],
+        };
+        let bytes = encode(&m).unwrap();
+        let back: JointState = decode(&bytes).unwrap();
+        assert_eq!(back, m);
+        assert_eq!(back.header.stamp.ns(), -1_500_000_001);
+        // A body cut short does not decode.
+        assert!(decode::<JointState>(&bytes[..bytes.len() - 3]).is_err());
+        assert!(decode::<JointState>(&bytes[..3]).is_err());
+    }
+
+    #[test]
+    fn the_wire_layout_is_ros2s() {
+        // PointStamped: stamp (sec, nanosec), frame_id "a" (length 2 with the NUL), padding
+        // to 8, three doubles.
+        let m = PointStamped {
+            header: Header {
+                stamp: Time { sec: 1, nanosec: 2 },
+                frame_id: "a",
+            },
+            point: Xyz {
+                x: 1.0,
+                y: 2.0,
+                z: 3.0,
+            },
+        };
+        let b = encode(&m).unwrap();
+        assert_eq!(&b[..4], &[0, 1, 0, 0]);
+        assert_eq!(&b[4..8], &1i32.to_le_bytes());
+        assert_eq!(&b[8..12], &2u32.to_le_bytes());
+        assert_eq!(&b[12..16], &2u32.to_le_bytes());
+        assert_eq!(&b[16..18], b"a\0");
+        assert_eq!(&b[20..28], &1.0f64.to_le_bytes());
+        assert_eq!(b.len(), 4 + 16 + 24);
+        assert_eq!(
+            MsgType::parse("geometry_msgs/PointStamped"),
+            Some(MsgType::PointStamped)
+        );
+        assert!(MsgType::JointState.definition().contains("MSG: std_msgs/Header"));
+    }
+}
