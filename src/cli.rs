@@ -55,6 +55,9 @@ pub enum Command {
     Plan(crate::commands::plan::PlanArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
+    /// ROS 2 bags: `poecal bag info BAG` lists a bag's topics with their message types and
+    /// counts (what a session file's [joints] / [tracker] topic can name).
+    Bag(BagArgs),
     /// Print the schema of a table (all tables when none is named).
     Schema {
         /// Table name, e.g. selection_history.
@@ -167,6 +170,22 @@ pub struct SimulateArgs {
     /// and its session.toml). tmac and smr1 trackers only for mcap.
     #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
     pub format: String,
+}
+
+#[derive(Args, Debug)]
+pub struct BagArgs {
+    #[command(subcommand)]
+    pub what: BagCommand,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BagCommand {
+    /// A bag's files, topics (message type, schema and message encoding, message count) and
+    /// time span; damage (a truncated file, a bad chunk) is reported with what was read.
+    Info {
+        /// An .mcap file or a rosbag2 folder (metadata.yaml and its split files).
+        bag: PathBuf,
+    },
 }
 
 #[derive(Args, Debug)]

@@ -2,6 +2,7 @@
 //! [`stage`] (the single-stage commands, which run the stage kinds), [`sim`] (simulate,
 //! roundtrip), [`bench`], [`bench_kinds`] and [`bench_accuracy`] (benchmarks) and [`inspect`] (stages, tables, schema).
 
+mod bag;
 mod bench;
 mod bench_accuracy;
 mod bench_copy;
@@ -39,6 +40,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ingest(a) => stage::ingest(a),
         Command::Poses(a) => stage::poses(a),
         Command::Model(a) => model::run(a),
+        Command::Bag(a) => bag::run(a),
         Command::Plan(a) => plan::run(a, cli.quiet),
         Command::Bench(b) => match b.what {
             BenchWhat::Fleet(a) => bench::fleet(a),
