@@ -89,6 +89,13 @@ impl SessionFile {
 fn check_log_sections(j: &JointLogConfig, t: &TrackerLogConfig) -> Result<(), String> {
     // A bag section's time and value columns are the message's (see ingest::bag).
     super::bag::check_tracker_section(t)?;
+    for (section, path, topic) in [("joints", &j.path, &j.topic), ("tracker", &t.path, &t.topic)] {
+        if topic.is_none() && super::bag::files::is_bag_path(Path::new(path)) {
+            return Err(format!(
+                "[{section}] path = \"{path}\" is a ROS 2 bag, but the section names no topic: add topic = \"/…\" (`poecal bag info {path}` lists the bag's topics)"
+            ));
+        }
+    }
     let j = &*super::bag::joint_view(j);
     let t = &*super::bag::tracker_view(t);
     for (key, v) in [

@@ -52,6 +52,8 @@ pub struct BagStream {
     /// Messages read per topic.
     pub counts: BTreeMap<String, (ChannelInfo, u64)>,
     pub damage: Vec<Damage>,
+    /// Whether the current file's data section ended (a DataEnd or Footer record).
+    ended: bool,
 }
 
 /// The file being read (`next_file` is one past it).
@@ -83,6 +85,7 @@ impl BagStream {
             messages: 0,
             counts: BTreeMap::new(),
             damage: Vec::new(),
+            ended: false,
         }
     }
 
@@ -113,6 +116,7 @@ impl BagStream {
         self.reader = new_reader();
         self.channels.clear();
         self.schemas.clear();
+        self.ended = false;
         Ok(true)
     }
 
@@ -128,6 +132,14 @@ impl BagStream {
             }
             let event = match self.reader.next_event() {
                 None => {
+                    // A file cut at a record boundary reads without an error: no end records.
+                    if !self.ended {
+                        self.damage.push(Damage {
+                            file: current_path(&self.files, self.next_file),
+                            messages_before: self.messages,
+                            error: "the file ends without its DataEnd / Footer records (cut short)".into(),
+                        });
+                    }
                     self.file = None;
                     continue;
                 }
@@ -209,6 +221,7 @@ impl BagStream {
                                 return Ok(Some(r));
                             }
                         }
+                        Record::DataEnd(_) | Record::Footer(_) => self.ended = true,
                         _ => {}
                     }
                 }

@@ -110,7 +110,7 @@ impl BagRows {
         let p = path.display().to_string();
         let files = super::files::resolve(path).map_err(|message| IngestError::Unusable {
             path: p.clone(),
-            message,
+            message: format!("{message} (reading topic {})", spec.topic),
         })?;
         let header = match &spec.want {
             Want::Joints(names) => joint_header(spec.stamp, names),
@@ -163,7 +163,7 @@ impl BagRows {
                 })
                 .map_err(|(file, message)| IngestError::Unusable {
                     path: file.display().to_string(),
-                    message,
+                    message: format!("{message} (reading topic {})", spec.topic),
                 })?;
             self.note_damage(quarantine);
             match r {
