@@ -452,6 +452,10 @@ pub struct BenchIngestArgs {
     /// Keep the generated files.
     #[arg(long)]
     pub keep: bool,
+    /// `mcap`: also write the session as a ROS 2 bag (JointState + PoseStamped, zstd chunks)
+    /// and ingest both in the same run: rows per second and peak memory of each path.
+    #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
+    pub format: String,
 }
 
 #[derive(Args, Debug)]

@@ -19,7 +19,7 @@ pub(super) fn median(v: &mut [f64]) -> f64 {
 
 /// The bundled session's file with its logs and model replaced: the template of the
 /// benchmarks' generated sessions.
-fn session_file(model: &Path, robot: &str, date: &str) -> Result<String> {
+pub(super) fn session_file(model: &Path, robot: &str, date: &str) -> Result<String> {
     let tpl = Path::new("datasets/pa10-sim/session.toml");
     let mut sf = SessionFile::load(tpl).context("the benchmarks run from the repository root")?;
     sf.model = std::fs::canonicalize(model)
@@ -32,7 +32,7 @@ fn session_file(model: &Path, robot: &str, date: &str) -> Result<String> {
 }
 
 /// Runs this binary as a child; returns (wall s, stdout, peak RSS kB).
-fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
+pub(super) fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
     let exe = std::env::current_exe().context("locating the poecal binary")?;
     let t0 = Instant::now();
     let out = std::process::Command::new(exe)
@@ -115,6 +115,9 @@ pub fn ingest(a: BenchIngestArgs) -> Result<()> {
         t_sim
     );
     drop(s);
+    if a.format == "mcap" {
+        return super::bench_bag::csv_vs_bag(dir, &nominal, a.keep);
+    }
     let session = dir.join("session.toml").display().to_string();
     let out = dir.join("tables").display().to_string();
     let (t_ing, o1, m1) = timed_child(&["ingest", "--session", &session, "--out", &out])?;

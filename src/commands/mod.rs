@@ -4,6 +4,7 @@
 
 mod bag;
 mod bench;
+mod bench_bag;
 mod bench_accuracy;
 mod bench_copy;
 mod bench_defaults;
