@@ -832,3 +832,50 @@ fn bags_written_by_rosbags_are_read_sample_for_sample() {
         );
     }
 }
+
+#[test]
+fn a_fleet_root_mixes_bag_and_csv_sessions() {
+    let d = tmp("bag-fleet");
+    std::fs::create_dir_all(d.join("models")).unwrap();
+    std::fs::copy(
+        root().join("datasets/models/pa10.toml"),
+        d.join("models/pa10.toml"),
+    )
+    .unwrap();
+    for (sub, from, files, robot) in [
+        (
+            "root/a",
+            "datasets/pa10-sim",
+            &["session.toml", "joints.csv", "tracker.csv"][..],
+            "pa10-sim-01",
+        ),
+        (
+            "root/b",
+            "datasets/pa10-sim-bag",
+            &["session.toml", "session.mcap"][..],
+            "pa10-sim-02",
+        ),
+    ] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+        for f in files {
+            std::fs::copy(root().join(from).join(f), d.join(sub).join(f)).unwrap();
+        }
+        let p = d.join(sub).join("session.toml");
+        let text = std::fs::read_to_string(&p)
+            .unwrap()
+            .replace("\"../models/pa10.toml\"", "\"../../models/pa10.toml\"")
+            .replace("\"pa10-sim-01\"", &format!("\"{robot}\""));
+        std::fs::write(&p, text).unwrap();
+    }
+    let (ok, so, se) = poecal(&[
+        "run",
+        "--sessions",
+        s(&d.join("root")),
+        "--out",
+        s(&d.join("out")),
+        "--rerun",
+        "off",
+    ]);
+    assert!(ok, "{se}");
+    assert!(so.contains("2 sessions: 2 ok, 0 skipped, 0 failed"), "{so}");
+}

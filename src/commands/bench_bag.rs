@@ -26,12 +26,21 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
     let limits: Vec<(f64, f64)> = nominal.joints.iter().map(|j| (j.lower, j.upper)).collect();
     let layout = super::sim::bag_layout(nominal, false);
     let t0 = Instant::now();
-    let counts = poecal::ingest::bag::write::logs_to_bag(dir, jc, tc, &limits, &layout, &dir.join("session.mcap"))
-        .map_err(|e| anyhow!(e))?;
-    let text = poecal::ingest::bag::write::session_toml(&sf.robot, &sf.model, &sf.recorded_at, "session.mcap", &layout, false);
+    let counts =
+        poecal::ingest::bag::write::logs_to_bag(dir, jc, tc, &limits, &layout, &dir.join("session.mcap"))
+            .map_err(|e| anyhow!(e))?;
+    let text = poecal::ingest::bag::write::session_toml(
+        &sf.robot,
+        &sf.model,
+        &sf.recorded_at,
+        "session.mcap",
+        &layout,
+        false,
+    );
     let bag_session = dir.join("session-bag.toml");
     catalog::atomic::write_text(&bag_session, &text)?;
-    let csv_bytes = std::fs::metadata(dir.join(&jc.path))?.len() + std::fs::metadata(dir.join(&tc.path))?.len();
+    let csv_bytes =
+        std::fs::metadata(dir.join(&jc.path))?.len() + std::fs::metadata(dir.join(&tc.path))?.len();
     println!(
         "  as a bag: {} JointState ({} names each) + {} PoseStamped messages, {:.1} MB (zstd chunks) vs {:.1} MB of CSV ({:.1} s to write)",
         counts.joint_messages,
@@ -43,9 +52,18 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
     );
     let csv_rows = data_lines(&dir.join(&jc.path))? + data_lines(&dir.join(&tc.path))?;
     let bag_rows = (counts.joint_messages + counts.tracker_messages) as u64;
-    let (cs, bs) = (csv_session.display().to_string(), bag_session.display().to_string());
-    let (co, bo) = (dir.join("tables-csv").display().to_string(), dir.join("tables-bag").display().to_string());
-    let mut best: [(f64, Option<u64>, String); 2] = [(f64::INFINITY, None, String::new()), (f64::INFINITY, None, String::new())];
+    let (cs, bs) = (
+        csv_session.display().to_string(),
+        bag_session.display().to_string(),
+    );
+    let (co, bo) = (
+        dir.join("tables-csv").display().to_string(),
+        dir.join("tables-bag").display().to_string(),
+    );
+    let mut best: [(f64, Option<u64>, String); 2] = [
+        (f64::INFINITY, None, String::new()),
+        (f64::INFINITY, None, String::new()),
+    ];
     for _ in 0..2 {
         for (k, (s, o)) in [(&cs, &co), (&bs, &bo)].into_iter().enumerate() {
             let (t, out, kb) = timed_child(&["ingest", "--session", s, "--out", o])?;
@@ -67,7 +85,11 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
     let ratio = best[1].0 / best[0].0;
     println!(
         "  bag / CSV wall time: {ratio:.2} (target ≤ 1.0: the bag path {} the CSV path)",
-        if ratio <= 1.0 { "is no slower than" } else { "is SLOWER than" }
+        if ratio <= 1.0 {
+            "is no slower than"
+        } else {
+            "is SLOWER than"
+        }
     );
     if !keep {
         let _ = std::fs::remove_dir_all(dir);

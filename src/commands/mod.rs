@@ -4,8 +4,8 @@
 
 mod bag;
 mod bench;
-mod bench_bag;
 mod bench_accuracy;
+mod bench_bag;
 mod bench_copy;
 mod bench_defaults;
 mod bench_kinds;
