@@ -10,6 +10,17 @@ pub fn ingest_joints(
     limits: &[(f64, f64)],
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Result<Joints, IngestError> {
+    ingest_joints_fed(dir, cfg, limits, quarantine, None)
+}
+
+/// [`ingest_joints`], a bag topic's messages coming from a shared reader (`feed`).
+pub(super) fn ingest_joints_fed(
+    dir: &Path,
+    cfg: &JointLogConfig,
+    limits: &[(f64, f64)],
+    quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
+) -> Result<Joints, IngestError> {
     let spec = super::bag::joint_spec(cfg);
     let cfg = &*super::bag::joint_view(cfg);
     let path = dir.join(&cfg.path);
@@ -21,7 +32,7 @@ pub fn ingest_joints(
             limits.len()
         )));
     }
-    let mut rows = RowSource::open_log(&path, &src, spec)?;
+    let mut rows = RowSource::open_log(&path, &src, spec, feed)?;
     let ti = rows.column_index(&cfg.time_column, &path)?;
     let qi: Vec<usize> = cfg
         .columns

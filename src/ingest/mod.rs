@@ -120,14 +120,24 @@ pub fn ingest_session(
     tracker_cfg: &TrackerLogConfig,
     limits: &[(f64, f64)],
 ) -> Result<(Joints, Tracker, Vec<QuarantineRow>), IngestError> {
+    // Both sections on one bag: one pass over it feeds both readers.
+    let (mut jf, mut tf) = (None, None);
+    if let (Some(js), Some(ts)) = (bag::joint_spec(joints_cfg), bag::tracker_spec(tracker_cfg))
+        && joints_cfg.path == tracker_cfg.path
+        && js.topic != ts.topic
+        && let Some(mut feeds) = bag::rows::shared_feeds(&dir.join(&joints_cfg.path), &[js.topic, ts.topic])
+    {
+        tf = feeds.pop();
+        jf = feeds.pop();
+    }
     let (jr, tr) = std::thread::scope(|s| {
         let j = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_joints(dir, joints_cfg, limits, &mut q).map(|j| (j, q))
+            joints::ingest_joints_fed(dir, joints_cfg, limits, &mut q, jf).map(|j| (j, q))
         });
         let t = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_tracker(dir, tracker_cfg, &mut q).map(|t| (t, q))
+            tracker::ingest_tracker_fed(dir, tracker_cfg, &mut q, tf).map(|t| (t, q))
         });
         (j.join(), t.join())
     });

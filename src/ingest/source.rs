@@ -175,6 +175,7 @@ impl RowSource {
         path: &Path,
         src: &str,
         spec: Option<super::bag::rows::BagSpec>,
+        feed: Option<super::bag::rows::Feed>,
     ) -> Result<RowSource, IngestError> {
         let Some(spec) = spec else {
             if super::bag::files::is_bag_path(path) {
@@ -185,7 +186,7 @@ impl RowSource {
             }
             return RowSource::open(path, src);
         };
-        let rows = super::bag::rows::BagRows::open(path, src, spec)?;
+        let rows = super::bag::rows::BagRows::open(path, src, spec, feed)?;
         Ok(RowSource {
             header: rows.header.clone(),
             src: src.to_string(),

@@ -96,9 +96,10 @@ fn read_rows(
     cfg: &TrackerLogConfig,
     value_cols: &[String],
     quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
 ) -> Result<Accepted, IngestError> {
     let src = cfg.source_name();
-    let mut rows = RowSource::open_log(path, &src, super::bag::tracker_spec(cfg))?;
+    let mut rows = RowSource::open_log(path, &src, super::bag::tracker_spec(cfg), feed)?;
     let ti = rows.column_index(&cfg.time_column, path)?;
     let vi: Vec<usize> = value_cols
         .iter()
@@ -338,10 +339,20 @@ pub fn ingest_tracker(
     cfg: &TrackerLogConfig,
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Result<Tracker, IngestError> {
+    ingest_tracker_fed(dir, cfg, quarantine, None)
+}
+
+/// [`ingest_tracker`], a bag topic's messages coming from a shared reader (`feed`).
+pub(super) fn ingest_tracker_fed(
+    dir: &Path,
+    cfg: &TrackerLogConfig,
+    quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
+) -> Result<Tracker, IngestError> {
     let cfg = &*super::bag::tracker_view(cfg);
     let path = dir.join(&cfg.path);
     let value_cols = value_columns(cfg)?;
-    let mut acc = read_rows(&path, cfg, &value_cols, quarantine)?;
+    let mut acc = read_rows(&path, cfg, &value_cols, quarantine, feed)?;
     let mut out = Tracker {
         invalid_t_ns: std::mem::take(&mut acc.invalid_t_ns),
         invalid_source_row: std::mem::take(&mut acc.invalid_source_row),

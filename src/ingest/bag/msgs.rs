@@ -210,6 +210,64 @@ pub fn decode<'a, T: Deserialize<'a>>(data: &'a [u8]) -> Result<T, String> {
     r.map(|(v, _)| v).map_err(|e| e.to_string())
 }
 
+/// Decodes a `JointState`'s stamp, names and positions into reused buffers — the hot path of
+/// a bag's joint topic (1 kHz; what [`decode`] allocates per message, four vectors, is half
+/// the time of reading a bag). Names come back as byte ranges of `data`; velocity and effort
+/// are skipped. The same wire layout as [`JointState`], read with `re_cdr`'s reader.
+pub fn decode_joint_state(
+    data: &[u8],
+    names: &mut Vec<(usize, usize)>,
+    position: &mut Vec<f64>,
+) -> Result<Time, String> {
+    if data.len() < 4 {
+        return Err(format!(
+            "{} bytes: shorter than the 4-byte CDR encapsulation header",
+            data.len()
+        ));
+    }
+    let r = match (data[0], data[1]) {
+        (0, 1) | (0, 3) => joint_state_body::<re_cdr::LittleEndian>(data, names, position),
+        (0, 0) | (0, 2) => joint_state_body::<re_cdr::BigEndian>(data, names, position),
+        (a, b) => {
+            return Err(format!(
+                "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
+            ));
+        }
+    };
+    r.map_err(|e| e.to_string())
+}
+
+fn joint_state_body<BO: re_cdr::ByteOrder>(
+    data: &[u8],
+    names: &mut Vec<(usize, usize)>,
+    position: &mut Vec<f64>,
+) -> re_cdr::Result<Time> {
+    let mut r = re_cdr::CdrReader::<BO>::new(&data[4..]);
+    let sec = r.read_i32()?;
+    let nanosec = r.read_u32()?;
+    let _frame_id = r.read_str()?;
+    let n = r.read_sequence_length()?;
+    names.clear();
+    for _ in 0..n {
+        let s = r.read_str()?;
+        let a = s.as_ptr() as usize - data.as_ptr() as usize;
+        names.push((a, a + s.len()));
+    }
+    let m = r.read_sequence_length()?;
+    position.clear();
+    for _ in 0..m {
+        position.push(r.read_f64()?);
+    }
+    for _ in 0..2 {
+        let k = r.read_sequence_length()?;
+        if k > 0 {
+            r.align(8)?;
+            r.read_bytes(k.saturating_mul(8))?;
+        }
+    }
+    Ok(Time { sec, nanosec })
+}
+
 /// Serializes a message: the little-endian CDR encapsulation header, then the body.
 pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
     let body = re_cdr::to_vec::<_, re_cdr::LittleEndian>(msg).map_err(|e| e.to_string())?;
@@ -239,8 +297,19 @@ mod tests {
         let back: JointState = decode(&bytes).unwrap();
         assert_eq!(back, m);
         assert_eq!(back.header.stamp.ns(), -1_500_000_001);
+        // The allocation-free decoder reads the same.
+        let (mut names, mut pos) = (Vec::new(), Vec::new());
+        let t = decode_joint_state(&bytes, &mut names, &mut pos).unwrap();
+        assert_eq!(t, m.header.stamp);
+        let got: Vec<&str> = names
+            .iter()
+            .map(|&(a, b)| std::str::from_utf8(&bytes[a..b]).unwrap())
+            .collect();
+        assert_eq!(got, m.name);
+        assert_eq!(pos, m.position);
         // A body cut short does not decode.
         assert!(decode::<JointState>(&bytes[..bytes.len() - 3]).is_err());
+        assert!(decode_joint_state(&bytes[..bytes.len() - 3], &mut names, &mut pos).is_err());
         assert!(decode::<JointState>(&bytes[..3]).is_err());
     }
 

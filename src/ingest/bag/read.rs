@@ -34,6 +34,8 @@ pub struct Damage {
 /// One message handed to the caller.
 pub struct Msg<'a> {
     pub channel: &'a ChannelInfo,
+    /// Which channel: (file number, channel id); the same key, the same `channel`.
+    pub key: (usize, u16),
     pub log_time_ns: u64,
     pub data: &'a [u8],
 }
@@ -214,6 +216,7 @@ impl BagStream {
                             }
                             let msg = Msg {
                                 channel: ch,
+                                key: (self.next_file, header.channel_id),
                                 log_time_ns: header.log_time,
                                 data: &data,
                             };
@@ -253,4 +256,133 @@ pub fn topic_lines(counts: &BTreeMap<String, (ChannelInfo, u64)>) -> Vec<String>
             )
         })
         .collect()
+}
+
+/// What the reader thread sends a topic's consumer, in file order.
+pub enum Event {
+    /// Messages of the topic: the channel they are on, then (log time, serialized message).
+    Msgs {
+        channel: ChannelInfo,
+        /// The messages' bytes, one after the other.
+        data: Vec<u8>,
+        /// (log time, start, end in `data`) of each message.
+        items: Vec<(u64, usize, usize)>,
+    },
+    /// A file stopped being readable here.
+    Damage(Damage),
+    /// The end of the bag: messages read and the count per topic.
+    End {
+        messages: u64,
+        counts: BTreeMap<String, (ChannelInfo, u64)>,
+    },
+    /// A file could not be opened (not MCAP, unreadable).
+    Error(PathBuf, String),
+}
+
+/// Messages per [`Event::Msgs`].
+const BATCH: usize = 2048;
+
+/// Reads the bag once on a thread of its own and hands each of `topics` its messages (one
+/// receiver per topic, in that order): both sections of a session that name the same bag
+/// share one pass over it (one decompression of every chunk), while each is parsed on its
+/// own thread. The thread stops when every receiver is gone.
+pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::mpsc::Receiver<Event>> {
+    let (txs, rxs): (Vec<_>, Vec<_>) = topics
+        .iter()
+        .map(|_| std::sync::mpsc::sync_channel::<Event>(8))
+        .unzip();
+    std::thread::spawn(move || {
+        let mut stream = BagStream::new(files);
+        // Per topic: the batch, its channel key and info.
+        let mut pending: Vec<Pending> = topics.iter().map(|_| Pending::default()).collect();
+        let mut alive = vec![true; topics.len()];
+        let send = |alive: &mut Vec<bool>, k: usize, e: Event| {
+            if alive[k] && txs[k].send(e).is_err() {
+                alive[k] = false;
+            }
+        };
+        let flush = |alive: &mut Vec<bool>, pending: &mut Vec<Pending>, k: usize| {
+            let p = &mut pending[k];
+            if !p.items.is_empty() {
+                let e = Event::Msgs {
+                    channel: p.channel.clone(),
+                    data: std::mem::take(&mut p.data),
+                    items: std::mem::take(&mut p.items),
+                };
+                send(alive, k, e);
+            }
+        };
+        let mut damage_seen = 0;
+        loop {
+            let r = stream.next(|m| {
+                let k = topics.iter().position(|t| *t == m.channel.topic)?;
+                let p = &mut pending[k];
+                let new_channel = p.key != Some(m.key);
+                if new_channel && !p.items.is_empty() {
+                    // A batch holds one channel's messages: this one goes into the next.
+                    p.key = Some(m.key);
+                    return Some((k, Some(m.channel.clone()), m.log_time_ns, m.data.to_vec()));
+                }
+                if new_channel {
+                    p.channel = m.channel.clone();
+                }
+                p.key = Some(m.key);
+                let a = p.data.len();
+                p.data.extend_from_slice(m.data);
+                p.items.push((m.log_time_ns, a, p.data.len()));
+                Some((k, None, 0, Vec::new()))
+            });
+            while damage_seen < stream.damage.len() {
+                for k in 0..topics.len() {
+                    flush(&mut alive, &mut pending, k);
+                    send(&mut alive, k, Event::Damage(stream.damage[damage_seen].clone()));
+                }
+                damage_seen += 1;
+            }
+            match r {
+                Ok(Some((k, new_channel, t, data))) => {
+                    if let Some(info) = new_channel {
+                        flush(&mut alive, &mut pending, k);
+                        let p = &mut pending[k];
+                        p.channel = info;
+                        p.data = data;
+                        p.items.push((t, 0, p.data.len()));
+                    }
+                    if pending[k].items.len() >= BATCH {
+                        flush(&mut alive, &mut pending, k);
+                    }
+                }
+                Ok(None) => {
+                    for k in 0..topics.len() {
+                        flush(&mut alive, &mut pending, k);
+                        let e = Event::End {
+                            messages: stream.messages,
+                            counts: stream.counts.clone(),
+                        };
+                        send(&mut alive, k, e);
+                    }
+                    return;
+                }
+                Err((p, m)) => {
+                    for k in 0..topics.len() {
+                        send(&mut alive, k, Event::Error(p.clone(), m.clone()));
+                    }
+                    return;
+                }
+            }
+            if alive.iter().all(|a| !a) {
+                return;
+            }
+        }
+    });
+    rxs
+}
+
+/// A topic's batch being filled by the reader thread.
+#[derive(Default)]
+struct Pending {
+    key: Option<(usize, u16)>,
+    channel: ChannelInfo,
+    data: Vec<u8>,
+    items: Vec<(u64, usize, usize)>,
 }

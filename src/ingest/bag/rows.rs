@@ -11,9 +11,10 @@
 //! `missing_value`, and `bag_damaged` for what a damaged file lost).
 
 use super::msgs::{self, MsgType};
-use super::read::{BagStream, Msg, topic_lines};
+use super::read::{ChannelInfo, Damage, Event, Msg, spawn_reader, topic_lines};
 use crate::ingest::config::Stamp;
 use crate::ingest::{IngestError, QuarantineRow};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// What the topic holds.
@@ -84,14 +85,39 @@ enum One {
     Fatal(String),
 }
 
+/// A topic's messages from a reader thread ([`spawn_reader`]), with `metadata.yaml`'s counts.
+pub struct Feed {
+    pub rx: std::sync::mpsc::Receiver<Event>,
+    pub meta_counts: Vec<(String, u64)>,
+}
+
+/// Feeds for several topics of one bag read once (both sections of a session on one bag).
+pub fn shared_feeds(path: &Path, topics: &[String]) -> Option<Vec<Feed>> {
+    let files = super::files::resolve(path).ok()?;
+    let rxs = spawn_reader(files.files, topics.to_vec());
+    Some(
+        rxs.into_iter()
+            .map(|rx| Feed {
+                rx,
+                meta_counts: files.counts.clone(),
+            })
+            .collect(),
+    )
+}
+
 /// The rows of one topic, streamed.
 pub struct BagRows {
     path: String,
     src: String,
     spec: BagSpec,
-    stream: BagStream,
-    /// metadata.yaml's message counts, to count a damaged split's loss.
-    meta_counts: Vec<(String, u64)>,
+    feed: Feed,
+    /// The batch being read and the next item in it.
+    channel: ChannelInfo,
+    data: Vec<u8>,
+    items: Vec<(u64, usize, usize)>,
+    at: usize,
+    /// The bag's end: messages read, per-topic counts.
+    end: Option<(u64, BTreeMap<String, (ChannelInfo, u64)>)>,
     /// Messages of the topic seen (the last one's index).
     index: i64,
     /// Rows given.
@@ -100,18 +126,30 @@ pub struct BagRows {
     ty: Option<MsgType>,
     /// Where each wanted joint was in the last JointState's names.
     joint_at: Vec<usize>,
-    damage_seen: usize,
+    /// A JointState's name ranges and positions (reused).
+    js: (Vec<(usize, usize)>, Vec<f64>),
     pub header: Vec<String>,
 }
 
 impl BagRows {
-    /// Opens the bag at `path` (named `src` in quarantine rows).
-    pub fn open(path: &Path, src: &str, spec: BagSpec) -> Result<BagRows, IngestError> {
+    /// Opens the bag at `path` (named `src` in quarantine rows), read on a thread of its own
+    /// unless `feed` brings the messages of a shared reader.
+    pub fn open(path: &Path, src: &str, spec: BagSpec, feed: Option<Feed>) -> Result<BagRows, IngestError> {
         let p = path.display().to_string();
-        let files = super::files::resolve(path).map_err(|message| IngestError::Unusable {
-            path: p.clone(),
-            message: format!("{message} (reading topic {})", spec.topic),
-        })?;
+        let feed = match feed {
+            Some(f) => f,
+            None => {
+                let files = super::files::resolve(path).map_err(|message| IngestError::Unusable {
+                    path: p.clone(),
+                    message: format!("{message} (reading topic {})", spec.topic),
+                })?;
+                let rx = spawn_reader(files.files, vec![spec.topic.clone()]).remove(0);
+                Feed {
+                    rx,
+                    meta_counts: files.counts,
+                }
+            }
+        };
         let header = match &spec.want {
             Want::Joints(names) => joint_header(spec.stamp, names),
             w => tracker_header(spec.stamp, w),
@@ -119,13 +157,17 @@ impl BagRows {
         Ok(BagRows {
             path: p,
             src: src.to_string(),
-            stream: BagStream::new(files.files),
-            meta_counts: files.counts,
+            feed,
+            channel: ChannelInfo::default(),
+            data: Vec::new(),
+            items: Vec::new(),
+            at: 0,
+            end: None,
             index: 0,
             rows: 0,
             ty: None,
             joint_at: Vec::new(),
-            damage_seen: 0,
+            js: (Vec::new(), Vec::new()),
             header,
             spec,
         })
@@ -145,86 +187,109 @@ impl BagRows {
         out: &mut Vec<f64>,
     ) -> Result<Option<(i64, i64)>, IngestError> {
         loop {
-            let BagRows {
-                spec,
-                stream,
-                index,
-                ty,
-                joint_at,
-                ..
-            } = self;
-            let r = stream
-                .next(|m| {
-                    if m.channel.topic != spec.topic {
-                        return None;
-                    }
-                    *index += 1;
-                    Some(one(spec, ty, joint_at, &m, *index, out))
-                })
-                .map_err(|(file, message)| IngestError::Unusable {
-                    path: file.display().to_string(),
-                    message: format!("{message} (reading topic {})", spec.topic),
+            if self.at >= self.items.len() {
+                if self.end.is_some() {
+                    return Ok(None);
+                }
+                let ev = self.feed.rx.recv().map_err(|_| IngestError::Unusable {
+                    path: self.path.clone(),
+                    message: format!("topic {}: the bag reader stopped", self.spec.topic),
                 })?;
-            self.note_damage(quarantine);
-            match r {
-                None => return self.finish().map(|_| None),
-                Some(One::Row(t)) => {
+                match ev {
+                    Event::Msgs { channel, data, items } => {
+                        self.channel = channel;
+                        self.data = data;
+                        self.items = items;
+                        self.at = 0;
+                    }
+                    Event::Damage(d) => self.note_damage(&d, quarantine),
+                    Event::End { messages, counts } => {
+                        self.end = Some((messages, counts));
+                        self.finish()?;
+                        return Ok(None);
+                    }
+                    Event::Error(file, message) => {
+                        return Err(IngestError::Unusable {
+                            path: file.display().to_string(),
+                            message: format!("{message} (reading topic {})", self.spec.topic),
+                        });
+                    }
+                }
+                continue;
+            }
+            let (log_time_ns, a, b) = self.items[self.at];
+            self.at += 1;
+            self.index += 1;
+            let m = Msg {
+                channel: &self.channel,
+                key: (0, 0),
+                log_time_ns,
+                data: &self.data[a..b],
+            };
+            match one(
+                &self.spec,
+                &mut self.ty,
+                &mut self.joint_at,
+                &mut self.js,
+                &m,
+                self.index,
+                out,
+            ) {
+                One::Row(t) => {
                     self.rows += 1;
                     return Ok(Some((self.index, t)));
                 }
-                Some(One::Skip) => {}
-                Some(One::Bad { reason, column, raw }) => quarantine.push(QuarantineRow {
+                One::Skip => {}
+                One::Bad { reason, column, raw } => quarantine.push(QuarantineRow {
                     source: self.src.clone(),
                     row: self.index,
                     column,
                     reason,
                     raw,
                 }),
-                Some(One::Fatal(m)) => return Err(self.fail(format!("message {}: {m}", self.index))),
+                One::Fatal(m) => return Err(self.fail(format!("message {}: {m}", self.index))),
             }
         }
     }
 
-    /// New damage: one quarantine row each (`bag_damaged`), with what was lost.
-    fn note_damage(&mut self, quarantine: &mut Vec<QuarantineRow>) {
-        while self.damage_seen < self.stream.damage.len() {
-            let d = &self.stream.damage[self.damage_seen];
-            self.damage_seen += 1;
-            let expected = self
-                .meta_counts
-                .iter()
-                .find(|c| c.0 == self.spec.topic)
-                .map(|c| c.1);
-            let lost = match expected {
-                Some(n) => format!(
-                    "metadata.yaml counts {n} messages of the topic; the messages after index {} in this file are lost",
-                    self.index
-                ),
-                None => format!(
-                    "the rest of the file is lost (the file has no intact summary: how many messages is unknown); {} messages of the topic read so far",
-                    self.index
-                ),
-            };
-            let raw = format!(
-                "{}: {} after {} messages; {lost}",
-                d.file.display(),
-                d.error,
-                d.messages_before
-            );
-            tracing::warn!("{}: topic {}: {raw}", self.path, self.spec.topic);
-            quarantine.push(QuarantineRow {
-                source: self.src.clone(),
-                row: self.index + 1,
-                column: String::new(),
-                reason: "bag_damaged",
-                raw,
-            });
-        }
+    /// Damage: a quarantine row (`bag_damaged`), with what was lost.
+    fn note_damage(&mut self, d: &Damage, quarantine: &mut Vec<QuarantineRow>) {
+        let expected = self
+            .feed
+            .meta_counts
+            .iter()
+            .find(|c| c.0 == self.spec.topic)
+            .map(|c| c.1);
+        let lost = match expected {
+            Some(n) => format!(
+                "metadata.yaml counts {n} messages of the topic; the messages after index {} in this file are lost",
+                self.index
+            ),
+            None => format!(
+                "the rest of the file is lost (the file has no intact summary: how many messages is unknown); {} messages of the topic read so far",
+                self.index
+            ),
+        };
+        let raw = format!(
+            "{}: {} after {} messages; {lost}",
+            d.file.display(),
+            d.error,
+            d.messages_before
+        );
+        tracing::warn!("{}: topic {}: {raw}", self.path, self.spec.topic);
+        quarantine.push(QuarantineRow {
+            source: self.src.clone(),
+            row: self.index + 1,
+            column: String::new(),
+            reason: "bag_damaged",
+            raw,
+        });
     }
 
     /// At the end: a topic that was never there or had no messages is an error.
     fn finish(&mut self) -> Result<(), IngestError> {
-        if self.stream.messages == 0 && self.stream.counts.is_empty() {
+        let (messages, counts) = self.end.clone().unwrap_or_default();
+        if messages == 0 && counts.is_empty() {
             return Err(IngestError::Unusable {
                 path: self.path.clone(),
                 message: format!(
@@ -233,10 +298,10 @@ impl BagRows {
                 ),
             });
         }
-        if !self.stream.counts.contains_key(&self.spec.topic) {
+        if !counts.contains_key(&self.spec.topic) {
             return Err(self.fail(format!(
                 "not in the bag; its topics (type [schema/message encoding], count):\n  {}\nfix the topic in the session file",
-                topic_lines(&self.stream.counts).join("\n  ")
+                topic_lines(&counts).join("\n  ")
             )));
         }
         if self.index == 0 {
@@ -354,6 +419,7 @@ fn one(
     spec: &BagSpec,
     ty: &mut Option<MsgType>,
     joint_at: &mut Vec<usize>,
+    js: &mut (Vec<(usize, usize)>, Vec<f64>),
     m: &Msg<'_>,
     index: i64,
     out: &mut Vec<f64>,
@@ -379,35 +445,43 @@ fn one(
     };
     match (t, &spec.want) {
         (MsgType::JointState, Want::Joints(names)) => {
-            let js: msgs::JointState = match msgs::decode(m.data) {
+            let (spans, position) = (&mut js.0, &mut js.1);
+            let stamp = match msgs::decode_joint_state(m.data, spans, position) {
                 Ok(v) => v,
                 Err(e) => return undecodable(e),
             };
-            let time = match timed(time_of(spec.stamp, js.header.stamp, m)) {
+            let time = match timed(time_of(spec.stamp, stamp, m)) {
                 Ok(t) => t,
                 Err(b) => return b,
             };
-            if js.position.len() != js.name.len() {
+            if position.len() != spans.len() {
                 return One::Bad {
                     reason: "field_count",
                     column: "position".into(),
-                    raw: format!("{} names, {} positions", js.name.len(), js.position.len()),
+                    raw: format!("{} names, {} positions", spans.len(), position.len()),
                 };
             }
+            let name = |k: usize| &m.data[spans[k].0..spans[k].1];
+            let all = || {
+                (0..spans.len())
+                    .map(|k| String::from_utf8_lossy(name(k)).into_owned())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
             let cached = joint_at.len() == names.len()
                 && joint_at
                     .iter()
                     .zip(names)
-                    .all(|(&k, n)| js.name.get(k).is_some_and(|x| x == n));
+                    .all(|(&k, n)| k < spans.len() && name(k) == n.as_bytes());
             if !cached {
                 joint_at.clear();
                 for n in names {
-                    match js.name.iter().position(|x| x == n) {
+                    match (0..spans.len()).find(|&k| name(k) == n.as_bytes()) {
                         Some(k) => joint_at.push(k),
                         None if index == 1 => {
                             return One::Fatal(format!(
                                 "the JointState has no joint '{n}' (its names: {}); map each of the model's joints to one of them in [joints] columns",
-                                js.name.join(", ")
+                                all()
                             ));
                         }
                         None => {
@@ -415,7 +489,7 @@ fn one(
                             return One::Bad {
                                 reason: "missing_value",
                                 column: n.clone(),
-                                raw: format!("JointState names: {}", js.name.join(", ")),
+                                raw: format!("JointState names: {}", all()),
                             };
                         }
                     }
@@ -423,7 +497,7 @@ fn one(
             }
             out.clear();
             out.push(time as f64);
-            out.extend(joint_at.iter().map(|&k| js.position[k]));
+            out.extend(joint_at.iter().map(|&k| position[k]));
             One::Row(time)
         }
         (MsgType::PoseStamped, _) => {
