@@ -57,6 +57,9 @@ pub enum Command {
     Plan(PlanArgs),
     /// Benchmarks (wall time, throughput, quality) printed as tables.
     Bench(BenchArgs),
+    /// ROS 2 bags: `poecal bag info BAG` lists a bag's topics with their message types and
+    /// counts (what a session file's [joints] / [tracker] topic can name).
+    Bag(BagArgs),
     /// Print the schema of a table (all tables when none is named).
     Schema {
         /// Table name, e.g. selection_history.
@@ -164,6 +167,27 @@ pub struct SimulateArgs {
     /// Override the config's number of dwell poses.
     #[arg(long)]
     pub poses: Option<usize>,
+    /// How to write the logs: `csv` (joints.csv, tracker.csv) or `mcap` (a ROS 2 bag,
+    /// session.mcap: JointState with two extra gripper joints, PoseStamped or PointStamped;
+    /// and its session.toml). tmac and smr1 trackers only for mcap.
+    #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
+    pub format: String,
+}
+
+#[derive(Args, Debug)]
+pub struct BagArgs {
+    #[command(subcommand)]
+    pub what: BagCommand,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum BagCommand {
+    /// A bag's files, topics (message type, schema and message encoding, message count) and
+    /// time span; damage (a truncated file, a bad chunk) is reported with what was read.
+    Info {
+        /// An .mcap file or a rosbag2 folder (metadata.yaml and its split files).
+        bag: PathBuf,
+    },
 }
 
 #[derive(Args, Debug)]
@@ -430,6 +454,10 @@ pub struct BenchIngestArgs {
     /// Keep the generated files.
     #[arg(long)]
     pub keep: bool,
+    /// `mcap`: also write the session as a ROS 2 bag (JointState + PoseStamped, zstd chunks)
+    /// and ingest both in the same run: rows per second and peak memory of each path.
+    #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
+    pub format: String,
 }
 
 #[derive(Args, Debug)]

@@ -2,8 +2,10 @@
 //! [`stage`] (the single-stage commands, which run the stage kinds), [`sim`] (simulate,
 //! roundtrip), [`bench`], [`bench_kinds`] and [`bench_accuracy`] (benchmarks) and [`inspect`] (stages, tables, schema).
 
+mod bag;
 mod bench;
 mod bench_accuracy;
+mod bench_bag;
 mod bench_copy;
 mod bench_defaults;
 mod bench_kinds;
@@ -39,6 +41,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ingest(a) => stage::ingest(a),
         Command::Poses(a) => stage::poses(a),
         Command::Model(a) => model::run(a),
+        Command::Bag(a) => bag::run(a),
         Command::Plan(a) => plan::run(a, cli.quiet),
         Command::Bench(b) => match b.what {
             BenchWhat::Fleet(a) => bench::fleet(a),

@@ -11,6 +11,7 @@
 //! motion-capture markers (k points, each possibly missing in a sample). This module
 //! computes; the command layer writes the tables.
 
+pub mod bag;
 mod cells;
 mod check;
 mod config;
@@ -23,7 +24,7 @@ mod tracker;
 mod units;
 
 pub use check::{MAX_SPAN_NS, check_logs, load_model};
-pub use config::{JointLogConfig, Sensor, SessionFile, SessionSource, TrackerLogConfig};
+pub use config::{JointLogConfig, Sensor, SessionFile, SessionSource, Stamp, TrackerLogConfig};
 pub use joints::ingest_joints;
 pub use session::{OpenError, Session};
 pub use source::MAX_LINE_BYTES;
@@ -120,14 +121,24 @@ pub fn ingest_session(
     tracker_cfg: &TrackerLogConfig,
     limits: &[(f64, f64)],
 ) -> Result<(Joints, Tracker, Vec<QuarantineRow>), IngestError> {
+    // Both sections on one bag: one pass over it feeds both readers.
+    let (mut jf, mut tf) = (None, None);
+    if let (Some(js), Some(ts)) = (bag::joint_spec(joints_cfg), bag::tracker_spec(tracker_cfg))
+        && joints_cfg.path == tracker_cfg.path
+        && js.topic != ts.topic
+        && let Some(mut feeds) = bag::rows::shared_feeds(&dir.join(&joints_cfg.path), &[js.topic, ts.topic])
+    {
+        tf = feeds.pop();
+        jf = feeds.pop();
+    }
     let (jr, tr) = std::thread::scope(|s| {
         let j = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_joints(dir, joints_cfg, limits, &mut q).map(|j| (j, q))
+            joints::ingest_joints_fed(dir, joints_cfg, limits, &mut q, jf).map(|j| (j, q))
         });
         let t = s.spawn(|| {
             let mut q = Vec::new();
-            ingest_tracker(dir, tracker_cfg, &mut q).map(|t| (t, q))
+            tracker::ingest_tracker_fed(dir, tracker_cfg, &mut q, tf).map(|t| (t, q))
         });
         (j.join(), t.join())
     });
@@ -176,6 +187,9 @@ mod tests {
             time_unit: TimeUnit::Ns,
             columns: vec!["a".into(), "b".into()],
             angle_unit: AngleUnit::Deg,
+            topic: None,
+            msg_type: None,
+            stamp: None,
         }
     }
 
@@ -252,6 +266,11 @@ mod tests {
             status_column: Some("s".into()),
             ok_status: vec![0],
             nest_tolerance_m: 5e-4,
+            topic: None,
+            msg_type: None,
+            frame_id: None,
+            child_frame_id: None,
+            stamp: None,
         };
         let mut q = Vec::new();
         let t = ingest_tracker(&d, &cfg, &mut q).unwrap();
@@ -320,6 +339,11 @@ mod tests {
             status_column: None,
             ok_status: vec![],
             nest_tolerance_m: 5e-4,
+            topic: None,
+            msg_type: None,
+            frame_id: None,
+            child_frame_id: None,
+            stamp: None,
         };
         let mut q = Vec::new();
         let t = ingest_tracker(&d, &cfg, &mut q).unwrap();

@@ -96,9 +96,10 @@ fn read_rows(
     cfg: &TrackerLogConfig,
     value_cols: &[String],
     quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
 ) -> Result<Accepted, IngestError> {
-    let src = cfg.path.clone();
-    let mut rows = RowSource::open(path, &src)?;
+    let src = cfg.source_name();
+    let mut rows = RowSource::open_log(path, &src, super::bag::tracker_spec(cfg), feed)?;
     let ti = rows.column_index(&cfg.time_column, path)?;
     let vi: Vec<usize> = value_cols
         .iter()
@@ -120,7 +121,9 @@ fn read_rows(
         if !parse_cells_into(cells, &[ti], &names_t, &src, row, quarantine, &mut t) {
             continue;
         }
-        let t_ns = cfg.time_unit.to_ns(t[0]).round() as i64;
+        let t_ns = cells
+            .time_ns()
+            .unwrap_or_else(|| cfg.time_unit.to_ns(t[0]).round() as i64);
         if let Some(si) = si {
             let ok = cells[si]
                 .parse::<i64>()
@@ -193,7 +196,7 @@ fn tmac(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &
         let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
         if (norm - 1.0).abs() > 1e-3 {
             quarantine.push(QuarantineRow {
-                source: cfg.path.clone(),
+                source: cfg.source_name(),
                 row,
                 column: cfg.quaternion.join("/"),
                 reason: "quaternion_norm",
@@ -250,7 +253,7 @@ fn smr3(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &
                 }
             }
             _ => quarantine.push(QuarantineRow {
-                source: cfg.path.clone(),
+                source: cfg.source_name(),
                 row,
                 column: "P1/P2/P3".into(),
                 reason: "nest_shape",
@@ -274,7 +277,7 @@ fn markers(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine
             .collect();
         if seen.iter().all(|x| x.is_none()) {
             quarantine.push(QuarantineRow {
-                source: cfg.path.clone(),
+                source: cfg.source_name(),
                 row,
                 column: "markers".into(),
                 reason: "markers_missing",
@@ -310,13 +313,13 @@ fn check_usable(
             "tracker",
             out.t_ns.len(),
             quarantine,
-            &cfg.path,
+            &cfg.source_name(),
             "",
         ));
     }
     let rejected_nest = quarantine
         .iter()
-        .filter(|q| q.reason == "nest_shape" && q.source == cfg.path)
+        .filter(|q| q.reason == "nest_shape" && q.source == cfg.source_name())
         .count();
     if cfg.format == Sensor::Smr3 && rejected_nest * 2 > out.t_ns.len() + rejected_nest {
         return Err(IngestError::Unusable {
@@ -336,9 +339,20 @@ pub fn ingest_tracker(
     cfg: &TrackerLogConfig,
     quarantine: &mut Vec<QuarantineRow>,
 ) -> Result<Tracker, IngestError> {
+    ingest_tracker_fed(dir, cfg, quarantine, None)
+}
+
+/// [`ingest_tracker`], a bag topic's messages coming from a shared reader (`feed`).
+pub(super) fn ingest_tracker_fed(
+    dir: &Path,
+    cfg: &TrackerLogConfig,
+    quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
+) -> Result<Tracker, IngestError> {
+    let cfg = &*super::bag::tracker_view(cfg);
     let path = dir.join(&cfg.path);
     let value_cols = value_columns(cfg)?;
-    let mut acc = read_rows(&path, cfg, &value_cols, quarantine)?;
+    let mut acc = read_rows(&path, cfg, &value_cols, quarantine, feed)?;
     let mut out = Tracker {
         invalid_t_ns: std::mem::take(&mut acc.invalid_t_ns),
         invalid_source_row: std::mem::take(&mut acc.invalid_source_row),

@@ -1,0 +1,577 @@
+//! One topic of a bag as the rows of a log: the seam between a bag and the ingest code
+//! (`super::super::source::RowSource` wraps a [`BagRows`]), so that a bag's samples go
+//! through the very checks a CSV row does (non-finite values, time order, joint limits,
+//! quaternion norm, …), with the message index (1-based, per topic) as the row number.
+//!
+//! Each row is numbers: the time (ns, exact as i64) and the values of the synthetic header
+//! ([`joint_header`], [`tracker_header`]). What cannot become a row is an error naming the
+//! bag, the topic and the message index (a topic not in the bag — listing those that are —,
+//! a wrong type, a schema that is not ROS 2, a `JointState` without one of the model's joints,
+//! no messages), or a quarantine row (`cdr_decode`, `frame_id`, `field_count`,
+//! `missing_value`, and `bag_damaged` for what a damaged file lost).
+
+use super::msgs::{self, MsgType};
+use super::read::{ChannelInfo, Damage, Event, Msg, spawn_reader, topic_lines};
+use crate::ingest::config::Stamp;
+use crate::ingest::{IngestError, QuarantineRow};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// What the topic holds.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Want {
+    /// Joint positions, by `JointState.name` entry, in chain order.
+    Joints(Vec<String>),
+    /// A 6D pose (PoseStamped, TransformStamped, TFMessage).
+    Pose,
+    /// A position (PointStamped).
+    Point,
+}
+
+/// The topic and how to read it (from the session file's `[joints]` or `[tracker]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct BagSpec {
+    pub topic: String,
+    pub msg_type: Option<String>,
+    pub stamp: Stamp,
+    pub frame_id: Option<String>,
+    pub child_frame_id: Option<String>,
+    pub want: Want,
+}
+
+/// The value names of a 6D pose row (after the time), in the tracker's w, x, y, z order.
+pub const POSE_COLUMNS: [&str; 7] = [
+    "position.x",
+    "position.y",
+    "position.z",
+    "orientation.w",
+    "orientation.x",
+    "orientation.y",
+    "orientation.z",
+];
+
+/// The value names of a point row.
+pub const POINT_COLUMNS: [&str; 3] = ["point.x", "point.y", "point.z"];
+
+/// The synthetic header of a joint topic: time, then the joint names.
+pub fn joint_header(stamp: Stamp, names: &[String]) -> Vec<String> {
+    std::iter::once(stamp.column().to_string())
+        .chain(names.iter().cloned())
+        .collect()
+}
+
+/// The synthetic header of a tracker topic.
+pub fn tracker_header(stamp: Stamp, want: &Want) -> Vec<String> {
+    let cols: &[&str] = match want {
+        Want::Point => &POINT_COLUMNS,
+        _ => &POSE_COLUMNS,
+    };
+    std::iter::once(stamp.column())
+        .chain(cols.iter().copied())
+        .map(String::from)
+        .collect()
+}
+
+/// What one message gave.
+enum One {
+    Row(i64),
+    /// Not a sample of this topic's frames (a TF message about other frames).
+    Skip,
+    Bad {
+        reason: &'static str,
+        column: String,
+        raw: String,
+    },
+    Fatal(String),
+}
+
+/// A topic's messages from a reader thread ([`spawn_reader`]), with `metadata.yaml`'s counts.
+pub struct Feed {
+    pub rx: std::sync::mpsc::Receiver<Event>,
+    pub meta_counts: Vec<(String, u64)>,
+}
+
+/// Feeds for several topics of one bag read once (both sections of a session on one bag).
+pub fn shared_feeds(path: &Path, topics: &[String]) -> Option<Vec<Feed>> {
+    let files = super::files::resolve(path).ok()?;
+    let rxs = spawn_reader(files.files, topics.to_vec());
+    Some(
+        rxs.into_iter()
+            .map(|rx| Feed {
+                rx,
+                meta_counts: files.counts.clone(),
+            })
+            .collect(),
+    )
+}
+
+/// The rows of one topic, streamed.
+pub struct BagRows {
+    path: String,
+    src: String,
+    spec: BagSpec,
+    feed: Feed,
+    /// The batch being read and the next item in it.
+    channel: ChannelInfo,
+    data: Vec<u8>,
+    items: Vec<(u64, usize, usize)>,
+    at: usize,
+    /// The bag's end: messages read, per-topic counts.
+    end: Option<(u64, BTreeMap<String, (ChannelInfo, u64)>)>,
+    /// Messages of the topic seen (the last one's index).
+    index: i64,
+    /// Rows given.
+    rows: u64,
+    /// The topic's type, checked on its first message.
+    ty: Option<MsgType>,
+    /// Where each wanted joint was in the last JointState's names.
+    joint_at: Vec<usize>,
+    /// A JointState's name ranges and positions (reused).
+    js: (Vec<(usize, usize)>, Vec<f64>),
+    pub header: Vec<String>,
+}
+
+impl BagRows {
+    /// Opens the bag at `path` (named `src` in quarantine rows), read on a thread of its own
+    /// unless `feed` brings the messages of a shared reader.
+    pub fn open(path: &Path, src: &str, spec: BagSpec, feed: Option<Feed>) -> Result<BagRows, IngestError> {
+        let p = path.display().to_string();
+        let feed = match feed {
+            Some(f) => f,
+            None => {
+                let files = super::files::resolve(path).map_err(|message| IngestError::Unusable {
+                    path: p.clone(),
+                    message: format!("{message} (reading topic {})", spec.topic),
+                })?;
+                let rx = spawn_reader(files.files, vec![spec.topic.clone()]).remove(0);
+                Feed {
+                    rx,
+                    meta_counts: files.counts,
+                }
+            }
+        };
+        let header = match &spec.want {
+            Want::Joints(names) => joint_header(spec.stamp, names),
+            w => tracker_header(spec.stamp, w),
+        };
+        Ok(BagRows {
+            path: p,
+            src: src.to_string(),
+            feed,
+            channel: ChannelInfo::default(),
+            data: Vec::new(),
+            items: Vec::new(),
+            at: 0,
+            end: None,
+            index: 0,
+            rows: 0,
+            ty: None,
+            joint_at: Vec::new(),
+            js: (Vec::new(), Vec::new()),
+            header,
+            spec,
+        })
+    }
+
+    fn fail(&self, message: String) -> IngestError {
+        IngestError::Unusable {
+            path: self.path.clone(),
+            message: format!("topic {}: {message}", self.spec.topic),
+        }
+    }
+
+    /// The next row: its message index, with the time (ns) and the values in `out`.
+    pub fn next(
+        &mut self,
+        quarantine: &mut Vec<QuarantineRow>,
+        out: &mut Vec<f64>,
+    ) -> Result<Option<(i64, i64)>, IngestError> {
+        loop {
+            if self.at >= self.items.len() {
+                if self.end.is_some() {
+                    return Ok(None);
+                }
+                let ev = self.feed.rx.recv().map_err(|_| IngestError::Unusable {
+                    path: self.path.clone(),
+                    message: format!("topic {}: the bag reader stopped", self.spec.topic),
+                })?;
+                match ev {
+                    Event::Msgs { channel, data, items } => {
+                        self.channel = channel;
+                        self.data = data;
+                        self.items = items;
+                        self.at = 0;
+                    }
+                    Event::Damage(d) => self.note_damage(&d, quarantine),
+                    Event::End { messages, counts } => {
+                        self.end = Some((messages, counts));
+                        self.finish()?;
+                        return Ok(None);
+                    }
+                    Event::Error(file, message) => {
+                        return Err(IngestError::Unusable {
+                            path: file.display().to_string(),
+                            message: format!("{message} (reading topic {})", self.spec.topic),
+                        });
+                    }
+                }
+                continue;
+            }
+            let (log_time_ns, a, b) = self.items[self.at];
+            self.at += 1;
+            self.index += 1;
+            let m = Msg {
+                channel: &self.channel,
+                key: (0, 0),
+                log_time_ns,
+                data: &self.data[a..b],
+            };
+            match one(
+                &self.spec,
+                &mut self.ty,
+                &mut self.joint_at,
+                &mut self.js,
+                &m,
+                self.index,
+                out,
+            ) {
+                One::Row(t) => {
+                    self.rows += 1;
+                    return Ok(Some((self.index, t)));
+                }
+                One::Skip => {}
+                One::Bad { reason, column, raw } => quarantine.push(QuarantineRow {
+                    source: self.src.clone(),
+                    row: self.index,
+                    column,
+                    reason,
+                    raw,
+                }),
+                One::Fatal(m) => return Err(self.fail(format!("message {}: {m}", self.index))),
+            }
+        }
+    }
+
+    /// Damage: a quarantine row (`bag_damaged`), with what was lost.
+    fn note_damage(&mut self, d: &Damage, quarantine: &mut Vec<QuarantineRow>) {
+        let expected = self
+            .feed
+            .meta_counts
+            .iter()
+            .find(|c| c.0 == self.spec.topic)
+            .map(|c| c.1);
+        let lost = match expected {
+            Some(n) => format!(
+                "metadata.yaml counts {n} messages of the topic; the messages after index {} in this file are lost",
+                self.index
+            ),
+            None => format!(
+                "the rest of the file is lost (the file has no intact summary: how many messages is unknown); {} messages of the topic read so far",
+                self.index
+            ),
+        };
+        let raw = format!(
+            "{}: {} after {} messages; {lost}",
+            d.file.display(),
+            d.error,
+            d.messages_before
+        );
+        tracing::warn!("{}: topic {}: {raw}", self.path, self.spec.topic);
+        quarantine.push(QuarantineRow {
+            source: self.src.clone(),
+            row: self.index + 1,
+            column: String::new(),
+            reason: "bag_damaged",
+            raw,
+        });
+    }
+
+    /// At the end: a topic that was never there or had no messages is an error.
+    fn finish(&mut self) -> Result<(), IngestError> {
+        let (messages, counts) = self.end.clone().unwrap_or_default();
+        if messages == 0 && counts.is_empty() {
+            return Err(IngestError::Unusable {
+                path: self.path.clone(),
+                message: format!(
+                    "the bag is empty (no channels, no messages): nothing recorded on topic {}",
+                    self.spec.topic
+                ),
+            });
+        }
+        if !counts.contains_key(&self.spec.topic) {
+            return Err(self.fail(format!(
+                "not in the bag; its topics (type [schema/message encoding], count):\n  {}\nfix the topic in the session file",
+                topic_lines(&counts).join("\n  ")
+            )));
+        }
+        if self.index == 0 {
+            return Err(self.fail("has no messages in the bag".into()));
+        }
+        if self.rows == 0 && self.spec.want != Want::Point && matches!(self.ty, Some(MsgType::TfMessage)) {
+            return Err(self.fail(format!(
+                "none of its {} TF messages holds the transform {} -> {} (frame_id, child_frame_id in the session file)",
+                self.index,
+                self.spec.frame_id.as_deref().unwrap_or("?"),
+                self.spec.child_frame_id.as_deref().unwrap_or("?")
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Checks the topic's channel on its first message: CDR, a ROS 2 schema, the right type.
+fn check_channel(spec: &BagSpec, m: &Msg<'_>) -> Result<MsgType, String> {
+    let c = m.channel;
+    match c.schema_encoding.as_str() {
+        "ros2msg" | "ros2idl" => {}
+        "" => {
+            return Err(
+                "the channel has no schema: poecal reads ROS 2 messages (schema encoding ros2msg or ros2idl)"
+                    .into(),
+            );
+        }
+        "protobuf" | "flatbuffer" | "jsonschema" => {
+            return Err(format!(
+                "schema encoding {} ({}): not a ROS 2 message; poecal reads ROS 2 bags (ros2msg / ros2idl schemas, CDR messages) — record the topic with ros2 bag record",
+                c.schema_encoding, c.schema_name
+            ));
+        }
+        other => {
+            return Err(format!(
+                "schema encoding {other}: poecal reads ROS 2 messages (ros2msg or ros2idl)"
+            ));
+        }
+    }
+    if c.message_encoding != "cdr" {
+        return Err(format!(
+            "message encoding {}: poecal decodes CDR (ROS 2) messages",
+            c.message_encoding
+        ));
+    }
+    let found = MsgType::parse(&c.schema_name);
+    let allowed: &[MsgType] = match spec.want {
+        Want::Joints(_) => &[MsgType::JointState],
+        Want::Pose => &[
+            MsgType::PoseStamped,
+            MsgType::TransformStamped,
+            MsgType::TfMessage,
+        ],
+        Want::Point => &[MsgType::PointStamped],
+    };
+    let names = || allowed.iter().map(|t| t.name()).collect::<Vec<_>>().join(" or ");
+    if let Some(want) = &spec.msg_type {
+        if MsgType::parse(want) != found || found.is_none() {
+            return Err(format!(
+                "the topic's type is {}, the session file says type = \"{want}\"",
+                c.schema_name
+            ));
+        }
+    }
+    match found {
+        Some(t) if allowed.contains(&t) => {
+            if t == MsgType::TfMessage && (spec.frame_id.is_none() || spec.child_frame_id.is_none()) {
+                return Err(
+                    "a TF topic needs frame_id (the parent frame) and child_frame_id in [tracker]".into(),
+                );
+            }
+            Ok(t)
+        }
+        _ => Err(format!(
+            "the topic's type is {}; this section reads {}",
+            c.schema_name,
+            names()
+        )),
+    }
+}
+
+fn time_of(stamp: Stamp, header: msgs::Time, m: &Msg<'_>) -> Result<i64, String> {
+    match stamp {
+        Stamp::Header => Ok(header.ns()),
+        Stamp::Log => {
+            i64::try_from(m.log_time_ns).map_err(|_| format!("log time {} ns overflows", m.log_time_ns))
+        }
+    }
+}
+
+fn frame_ok(want: &Option<String>, got: &str) -> bool {
+    want.as_deref().is_none_or(|w| w == got)
+}
+
+fn bad_frame(what: &str, want: &Option<String>, got: &str) -> One {
+    One::Bad {
+        reason: "frame_id",
+        column: what.to_string(),
+        raw: format!(
+            "{what} = \"{got}\", the session file says \"{}\"",
+            want.as_deref().unwrap_or("")
+        ),
+    }
+}
+
+fn push_pose(out: &mut Vec<f64>, t: i64, p: &msgs::Pose) {
+    out.clear();
+    let (x, q) = (p.position, p.orientation);
+    out.extend_from_slice(&[t as f64, x.x, x.y, x.z, q.w, q.x, q.y, q.z]);
+}
+
+/// One message of the topic → a row in `out` (time first), or why not.
+fn one(
+    spec: &BagSpec,
+    ty: &mut Option<MsgType>,
+    joint_at: &mut Vec<usize>,
+    js: &mut (Vec<(usize, usize)>, Vec<f64>),
+    m: &Msg<'_>,
+    index: i64,
+    out: &mut Vec<f64>,
+) -> One {
+    let t = match ty {
+        Some(t) => *t,
+        None => match check_channel(spec, m) {
+            Ok(t) => *ty.insert(t),
+            Err(e) => return One::Fatal(e),
+        },
+    };
+    let undecodable = |e: String| One::Bad {
+        reason: "cdr_decode",
+        column: String::new(),
+        raw: format!("{} ({} bytes) does not decode: {e}", t.name(), m.data.len()),
+    };
+    let timed = |r: Result<i64, String>| {
+        r.map_err(|e| One::Bad {
+            reason: "unparsable",
+            column: spec.stamp.column().into(),
+            raw: e,
+        })
+    };
+    match (t, &spec.want) {
+        (MsgType::JointState, Want::Joints(names)) => {
+            let (spans, position) = (&mut js.0, &mut js.1);
+            let stamp = match msgs::decode_joint_state(m.data, spans, position) {
+                Ok(v) => v,
+                Err(e) => return undecodable(e),
+            };
+            let time = match timed(time_of(spec.stamp, stamp, m)) {
+                Ok(t) => t,
+                Err(b) => return b,
+            };
+            if position.len() != spans.len() {
+                return One::Bad {
+                    reason: "field_count",
+                    column: "position".into(),
+                    raw: format!("{} names, {} positions", spans.len(), position.len()),
+                };
+            }
+            let name = |k: usize| &m.data[spans[k].0..spans[k].1];
+            let all = || {
+                (0..spans.len())
+                    .map(|k| String::from_utf8_lossy(name(k)).into_owned())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            let cached = joint_at.len() == names.len()
+                && joint_at
+                    .iter()
+                    .zip(names)
+                    .all(|(&k, n)| k < spans.len() && name(k) == n.as_bytes());
+            if !cached {
+                joint_at.clear();
+                for n in names {
+                    match (0..spans.len()).find(|&k| name(k) == n.as_bytes()) {
+                        Some(k) => joint_at.push(k),
+                        None if index == 1 => {
+                            return One::Fatal(format!(
+                                "the JointState has no joint '{n}' (its names: {}); map each of the model's joints to one of them in [joints] columns",
+                                all()
+                            ));
+                        }
+                        None => {
+                            joint_at.clear();
+                            return One::Bad {
+                                reason: "missing_value",
+                                column: n.clone(),
+                                raw: format!("JointState names: {}", all()),
+                            };
+                        }
+                    }
+                }
+            }
+            out.clear();
+            out.push(time as f64);
+            out.extend(joint_at.iter().map(|&k| position[k]));
+            One::Row(time)
+        }
+        (MsgType::PoseStamped, _) => {
+            let ps: msgs::PoseStamped = match msgs::decode(m.data) {
+                Ok(v) => v,
+                Err(e) => return undecodable(e),
+            };
+            if !frame_ok(&spec.frame_id, ps.header.frame_id) {
+                return bad_frame("header.frame_id", &spec.frame_id, ps.header.frame_id);
+            }
+            match timed(time_of(spec.stamp, ps.header.stamp, m)) {
+                Ok(time) => {
+                    push_pose(out, time, &ps.pose);
+                    One::Row(time)
+                }
+                Err(b) => b,
+            }
+        }
+        (MsgType::TransformStamped, _) => {
+            let ts: msgs::TransformStamped = match msgs::decode(m.data) {
+                Ok(v) => v,
+                Err(e) => return undecodable(e),
+            };
+            if !frame_ok(&spec.frame_id, ts.header.frame_id) {
+                return bad_frame("header.frame_id", &spec.frame_id, ts.header.frame_id);
+            }
+            if !frame_ok(&spec.child_frame_id, ts.child_frame_id) {
+                return bad_frame("child_frame_id", &spec.child_frame_id, ts.child_frame_id);
+            }
+            match timed(time_of(spec.stamp, ts.header.stamp, m)) {
+                Ok(time) => {
+                    push_pose(out, time, &ts.transform);
+                    One::Row(time)
+                }
+                Err(b) => b,
+            }
+        }
+        (MsgType::TfMessage, _) => {
+            let tf: msgs::TfMessage = match msgs::decode(m.data) {
+                Ok(v) => v,
+                Err(e) => return undecodable(e),
+            };
+            let hit = tf.transforms.iter().find(|x| {
+                frame_ok(&spec.frame_id, x.header.frame_id)
+                    && frame_ok(&spec.child_frame_id, x.child_frame_id)
+            });
+            match hit {
+                None => One::Skip,
+                Some(x) => match timed(time_of(spec.stamp, x.header.stamp, m)) {
+                    Ok(time) => {
+                        push_pose(out, time, &x.transform);
+                        One::Row(time)
+                    }
+                    Err(b) => b,
+                },
+            }
+        }
+        (MsgType::PointStamped, _) => {
+            let ps: msgs::PointStamped = match msgs::decode(m.data) {
+                Ok(v) => v,
+                Err(e) => return undecodable(e),
+            };
+            if !frame_ok(&spec.frame_id, ps.header.frame_id) {
+                return bad_frame("header.frame_id", &spec.frame_id, ps.header.frame_id);
+            }
+            match timed(time_of(spec.stamp, ps.header.stamp, m)) {
+                Ok(time) => {
+                    out.clear();
+                    out.extend_from_slice(&[time as f64, ps.point.x, ps.point.y, ps.point.z]);
+                    One::Row(time)
+                }
+                Err(b) => b,
+            }
+        }
+        (t, _) => One::Fatal(format!("type {} cannot be read here", t.name())),
+    }
+}
