@@ -2,9 +2,9 @@
 //! the repository's bundled model, session and pipelines (run them from the repository root,
 //! or pass `--model`).
 
-use super::load_model;
+use super::{load_model, timed_child};
 use crate::cli::{BenchFleetArgs, BenchIngestArgs, BenchPlanArgs};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use poecal::catalog;
 use poecal::ingest::SessionFile;
 use poecal::measurement::{Estimate, Measure, MeasurementKind, Shape};
@@ -29,27 +29,6 @@ pub(super) fn session_file(model: &Path, robot: &str, date: &str) -> Result<Stri
     sf.robot = robot.to_string();
     sf.recorded_at = date.to_string();
     Ok(toml::to_string(&sf)?)
-}
-
-/// Runs this binary as a child; returns (wall s, stdout, peak RSS kB).
-pub(super) fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
-    let exe = std::env::current_exe().context("locating the poecal binary")?;
-    let t0 = Instant::now();
-    let out = std::process::Command::new(exe)
-        .args(args)
-        .arg("--report-peak-memory")
-        .output()
-        .context("running a child poecal")?;
-    let dt = t0.elapsed().as_secs_f64();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() {
-        bail!("child poecal {:?} failed: {stderr}", args);
-    }
-    let kb = stderr
-        .lines()
-        .find_map(|l| l.strip_prefix("peak_rss_kb="))
-        .and_then(|v| v.parse().ok());
-    Ok((dt, String::from_utf8_lossy(&out.stdout).into_owned(), kb))
 }
 
 /// The estimate and measure of a kind for the benchmark: an SMR 80 mm off the flange axis

@@ -3,7 +3,7 @@
 //! child process (wall time, rows per second, peak RSS); best of two runs of each, taken
 //! alternately.
 
-use super::bench::timed_child;
+use super::timed_child;
 use anyhow::{Context, Result, anyhow};
 use poecal::catalog;
 use poecal::ingest::SessionFile;
@@ -26,9 +26,8 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
     let limits: Vec<(f64, f64)> = nominal.joints.iter().map(|j| (j.lower, j.upper)).collect();
     let layout = super::sim::bag_layout(nominal, false);
     let t0 = Instant::now();
-    let counts =
-        poecal::ingest::bag::write::logs_to_bag(dir, jc, tc, &limits, &layout, &dir.join("session.mcap"))
-            .map_err(|e| anyhow!(e))?;
+    let counts = super::sim::logs_to_bag(dir, jc, tc, &limits, &layout, &dir.join("session.mcap"))
+        .map_err(|e| anyhow!(e))?;
     let text = poecal::ingest::bag::write::session_toml(
         &sf.robot,
         &sf.model,

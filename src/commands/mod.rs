@@ -76,6 +76,27 @@ fn parquet_in_child(path: &Path) -> std::result::Result<(), String> {
     poecal::table::guard::check_in_child(&exe, path)
 }
 
+/// Runs this binary as a child; returns (wall s, stdout, peak RSS kB).
+pub(crate) fn timed_child(args: &[&str]) -> Result<(f64, String, Option<u64>)> {
+    let exe = std::env::current_exe().context("locating the poecal binary")?;
+    let t0 = std::time::Instant::now();
+    let out = std::process::Command::new(exe)
+        .args(args)
+        .arg("--report-peak-memory")
+        .output()
+        .context("running a child poecal")?;
+    let dt = t0.elapsed().as_secs_f64();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        bail!("child poecal {:?} failed: {stderr}", args);
+    }
+    let kb = stderr
+        .lines()
+        .find_map(|l| l.strip_prefix("peak_rss_kb="))
+        .and_then(|v| v.parse().ok());
+    Ok((dt, String::from_utf8_lossy(&out.stdout).into_owned(), kb))
+}
+
 /// Runs `poecal ARGS` as a child; its stdout.
 pub(crate) fn child(args: &[&str]) -> Result<String> {
     let exe = std::env::current_exe().context("locating the poecal binary")?;

@@ -292,14 +292,7 @@ fn write_bag(
     let limits: Vec<(f64, f64)> = nominal.joints.iter().map(|j| (j.lower, j.upper)).collect();
     let point = tc.format == poecal::measurement::Sensor::Smr1;
     let layout = bag_layout(nominal, point);
-    let r = poecal::ingest::bag::write::logs_to_bag(
-        &scratch,
-        &jc,
-        &tc,
-        &limits,
-        &layout,
-        &out.join("session.mcap"),
-    );
+    let r = logs_to_bag(&scratch, &jc, &tc, &limits, &layout, &out.join("session.mcap"));
     let _ = std::fs::remove_dir_all(&scratch);
     let counts = r.map_err(|e| anyhow::anyhow!(e))?;
     println!(
@@ -373,4 +366,30 @@ pub fn simulate(a: SimulateArgs) -> Result<()> {
     }
     truth_check(&nominal, &s);
     Ok(())
+}
+
+/// Converts a session's CSV / Parquet logs (`[joints]`, `[tracker]` of a session file, relative
+/// to `dir`) into a bag: each log is ingested (so the bag holds exactly the SI samples ingest
+/// keeps, bit for bit, and the tracker's invalid samples as NaN messages), then written.
+pub(crate) fn logs_to_bag(
+    dir: &std::path::Path,
+    joints_cfg: &poecal::ingest::JointLogConfig,
+    tracker_cfg: &poecal::ingest::TrackerLogConfig,
+    limits: &[(f64, f64)],
+    layout: &poecal::ingest::bag::write::BagLayout,
+    out: &std::path::Path,
+) -> Result<poecal::ingest::bag::write::BagCounts, String> {
+    if !matches!(
+        tracker_cfg.format,
+        poecal::ingest::Sensor::Tmac | poecal::ingest::Sensor::Smr1
+    ) {
+        return Err(format!(
+            "tracker format {:?}: a bag carries a 6D pose (tmac) or one point (smr1)",
+            tracker_cfg.format
+        ));
+    }
+    let mut q = Vec::new();
+    let j = poecal::ingest::ingest_joints(dir, joints_cfg, limits, &mut q).map_err(|e| e.to_string())?;
+    let t = poecal::ingest::ingest_tracker(dir, tracker_cfg, &mut q).map_err(|e| e.to_string())?;
+    poecal::ingest::bag::write::write_session_bag(out, layout, &j, &t).map_err(|e| e.to_string())
 }

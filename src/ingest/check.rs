@@ -86,7 +86,7 @@ impl SessionFile {
 /// The `[joints]` and `[tracker]` sections of a raw-log session.
 fn check_log_sections(j: &JointLogConfig, t: &TrackerLogConfig) -> Result<(), String> {
     // A bag section's time and value columns are the message's (see ingest::bag).
-    super::bag::check_tracker_section(t)?;
+    super::bag_section::check_tracker_section(t)?;
     for (section, path, topic) in [("joints", &j.path, &j.topic), ("tracker", &t.path, &t.topic)] {
         if topic.is_none() && super::bag::files::is_bag_path(Path::new(path)) {
             return Err(format!(
@@ -94,8 +94,8 @@ fn check_log_sections(j: &JointLogConfig, t: &TrackerLogConfig) -> Result<(), St
             ));
         }
     }
-    let j = &*super::bag::joint_view(j);
-    let t = &*super::bag::tracker_view(t);
+    let j = &*super::bag_section::joint_view(j);
+    let t = &*super::bag_section::tracker_view(t);
     for (key, v) in [
         ("[joints] path", &j.path),
         ("[tracker] path", &t.path),
@@ -231,7 +231,10 @@ pub(super) fn after_ingest(
     j: &Joints,
     t: &Tracker,
 ) -> Result<Vec<String>, IngestError> {
-    let (jc, tc) = (&*super::bag::joint_view(jc), &*super::bag::tracker_view(tc));
+    let (jc, tc) = (
+        &*super::bag_section::joint_view(jc),
+        &*super::bag_section::tracker_view(tc),
+    );
     let jp = dir.join(&jc.path);
     let tp = dir.join(&tc.path);
     check_span(&jp, &j.t_ns, &j.source_row, &jc.time_column)?;

@@ -2,33 +2,13 @@
 //! which columns, which units.
 
 use super::IngestError;
+pub use super::bag::rows::Stamp;
 use super::units::{AngleUnit, LengthUnit, QuatOrder, TimeUnit};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Tracker export format: the one sensor enum ([`crate::measurement::Sensor`]).
 pub use crate::measurement::Sensor;
-
-/// Which time of a bag message is the sample's time.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Stamp {
-    /// The message's `header.stamp` (when the device measured: the default).
-    #[default]
-    Header,
-    /// The bag's log time (when the recorder received the message).
-    Log,
-}
-
-impl Stamp {
-    /// The name of the time "column" in messages about a bag's rows.
-    pub fn column(self) -> &'static str {
-        match self {
-            Stamp::Header => "header.stamp",
-            Stamp::Log => "log_time",
-        }
-    }
-}
 
 fn default_time_unit() -> TimeUnit {
     TimeUnit::Ns

@@ -21,8 +21,8 @@ pub(super) fn ingest_joints_fed(
     quarantine: &mut Vec<QuarantineRow>,
     feed: Option<super::bag::rows::Feed>,
 ) -> Result<Joints, IngestError> {
-    let spec = super::bag::joint_spec(cfg);
-    let cfg = &*super::bag::joint_view(cfg);
+    let spec = super::bag_section::joint_spec(cfg);
+    let cfg = &*super::bag_section::joint_view(cfg);
     let path = dir.join(&cfg.path);
     let src = cfg.source_name();
     if cfg.columns.len() != limits.len() {

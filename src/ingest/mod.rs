@@ -12,6 +12,7 @@
 //! computes; the command layer writes the tables.
 
 pub mod bag;
+mod bag_section;
 mod cells;
 mod check;
 mod config;
@@ -123,8 +124,10 @@ pub fn ingest_session(
 ) -> Result<(Joints, Tracker, Vec<QuarantineRow>), IngestError> {
     // Both sections on one bag: one pass over it feeds both readers.
     let (mut jf, mut tf) = (None, None);
-    if let (Some(js), Some(ts)) = (bag::joint_spec(joints_cfg), bag::tracker_spec(tracker_cfg))
-        && joints_cfg.path == tracker_cfg.path
+    if let (Some(js), Some(ts)) = (
+        bag_section::joint_spec(joints_cfg),
+        bag_section::tracker_spec(tracker_cfg),
+    ) && joints_cfg.path == tracker_cfg.path
         && js.topic != ts.topic
         && let Some(mut feeds) = bag::rows::shared_feeds(&dir.join(&joints_cfg.path), &[js.topic, ts.topic])
     {

@@ -99,7 +99,7 @@ fn read_rows(
     feed: Option<super::bag::rows::Feed>,
 ) -> Result<Accepted, IngestError> {
     let src = cfg.source_name();
-    let mut rows = RowSource::open_log(path, &src, super::bag::tracker_spec(cfg), feed)?;
+    let mut rows = RowSource::open_log(path, &src, super::bag_section::tracker_spec(cfg), feed)?;
     let ti = rows.column_index(&cfg.time_column, path)?;
     let vi: Vec<usize> = value_cols
         .iter()
@@ -349,7 +349,7 @@ pub(super) fn ingest_tracker_fed(
     quarantine: &mut Vec<QuarantineRow>,
     feed: Option<super::bag::rows::Feed>,
 ) -> Result<Tracker, IngestError> {
-    let cfg = &*super::bag::tracker_view(cfg);
+    let cfg = &*super::bag_section::tracker_view(cfg);
     let path = dir.join(&cfg.path);
     let value_cols = value_columns(cfg)?;
     let mut acc = read_rows(&path, cfg, &value_cols, quarantine, feed)?;

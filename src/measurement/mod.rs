@@ -19,6 +19,7 @@
 //! solves J δ = r (eq. 7). Math only: no files, no tables.
 
 pub mod cv;
+pub mod identifiable;
 pub mod kinds;
 pub mod markers;
 pub mod prior;

@@ -56,7 +56,7 @@ impl Candidate {
     /// The unknowns of this candidate for `kind` (for `full`: [`Unknowns::for_kind`]; the
     /// others keep the kind's restrictions on the tool frame and its marker offsets, and
     /// only the columns the kind can identify on this robot together:
-    /// [`super::unknowns::identifiable_subset`]).
+    /// [`super::identifiable::identifiable_subset`]).
     pub fn unknowns(&self, model: &Model, kind: MeasurementKind, n_markers: usize) -> Unknowns {
         let mut unk = Unknowns::for_kind(model, kind, n_markers);
         if *self == Candidate::Full {
@@ -72,7 +72,7 @@ impl Candidate {
         cols.extend((0..6).filter(|c| tool_ok(*c)).map(|c| (n, c)));
         // Base and tool first: a joint offset that duplicates one of theirs is the one dropped.
         cols.sort_by_key(|&(f, c)| (f != 0 && f != n, f, c));
-        unk.frames.columns = super::unknowns::identifiable_subset(model, kind, n_markers, &cols);
+        unk.frames.columns = super::identifiable::identifiable_subset(model, kind, n_markers, &cols);
         unk
     }
 }

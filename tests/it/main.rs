@@ -9,6 +9,7 @@ mod common;
 mod screen;
 
 mod accuracy;
+mod bag;
 mod cli;
 mod conditions;
 mod docs;

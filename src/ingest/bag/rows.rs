@@ -12,10 +12,30 @@
 
 use super::msgs::{self, MsgType};
 use super::read::{ChannelInfo, Damage, Event, Msg, spawn_reader, topic_lines};
-use crate::ingest::config::Stamp;
 use crate::ingest::{IngestError, QuarantineRow};
 use std::collections::BTreeMap;
 use std::path::Path;
+
+/// Which time of a bag message is the sample's time.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stamp {
+    /// The message's `header.stamp` (when the device measured: the default).
+    #[default]
+    Header,
+    /// The bag's log time (when the recorder received the message).
+    Log,
+}
+
+impl Stamp {
+    /// The name of the time "column" in messages about a bag's rows.
+    pub fn column(self) -> &'static str {
+        match self {
+            Stamp::Header => "header.stamp",
+            Stamp::Log => "log_time",
+        }
+    }
+}
 
 /// What the topic holds.
 #[derive(Clone, Debug, PartialEq)]

@@ -186,32 +186,6 @@ pub fn write_session_bag(
     Ok(counts)
 }
 
-/// Converts a session's CSV / Parquet logs (`[joints]`, `[tracker]` of a session file, relative
-/// to `dir`) into a bag: each log is ingested (so the bag holds exactly the SI samples ingest
-/// keeps, bit for bit, and the tracker's invalid samples as NaN messages), then written.
-pub fn logs_to_bag(
-    dir: &Path,
-    joints_cfg: &crate::ingest::JointLogConfig,
-    tracker_cfg: &crate::ingest::TrackerLogConfig,
-    limits: &[(f64, f64)],
-    layout: &BagLayout,
-    out: &Path,
-) -> Result<BagCounts, String> {
-    if !matches!(
-        tracker_cfg.format,
-        crate::ingest::Sensor::Tmac | crate::ingest::Sensor::Smr1
-    ) {
-        return Err(format!(
-            "tracker format {:?}: a bag carries a 6D pose (tmac) or one point (smr1)",
-            tracker_cfg.format
-        ));
-    }
-    let mut q = Vec::new();
-    let j = crate::ingest::ingest_joints(dir, joints_cfg, limits, &mut q).map_err(|e| e.to_string())?;
-    let t = crate::ingest::ingest_tracker(dir, tracker_cfg, &mut q).map_err(|e| e.to_string())?;
-    write_session_bag(out, layout, &j, &t).map_err(|e| e.to_string())
-}
-
 /// The session file of a bag written by [`write_session_bag`] (`bag` relative to the
 /// session file's folder).
 pub fn session_toml(

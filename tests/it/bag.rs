@@ -4,8 +4,7 @@
 //! message index, and bags written by the `rosbags` package (tests/fixtures/make_ros2_bags.py;
 //! `.ci/run` writes them and sets POECAL_ROS2_BAGS).
 
-mod common;
-use common::{poecal, root, s, tmp};
+use crate::common::{poecal, root, s, tmp};
 use poecal::ingest::bag::msgs::{self, Header, JointState, Pose, PoseStamped, Quaternion, Time, Xyz};
 use polars::prelude::*;
 use std::collections::BTreeMap;
