@@ -294,12 +294,9 @@ pub fn identifiability(model: &Model, qs: &[Vec<f64>], params: &ParameterSet, re
 pub(crate) mod tests {
     use super::*;
     use crate::sim;
+    use crate::testkit::pa10;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-
-    pub(crate) fn pa10() -> Model {
-        Model::from_toml_str(include_str!("../datasets/models/pa10.toml"), "pa10").unwrap()
-    }
 
     #[test]
     fn jacobian_matches_finite_differences_of_fk() {

@@ -66,6 +66,8 @@ pub mod select;
 pub mod sim;
 pub mod stages;
 pub mod table;
+#[cfg(test)]
+mod testkit;
 pub mod text;
 pub mod textfile;
 #[cfg(feature = "viewer")]

@@ -525,14 +525,7 @@ fn frame_transform(f: &FrameEntry) -> Result<Se3, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    pub(crate) fn pa10() -> Model {
-        Model::from_toml_str(
-            include_str!("../datasets/models/pa10.toml"),
-            "datasets/models/pa10.toml",
-        )
-        .unwrap()
-    }
+    use crate::testkit::pa10;
 
     /// Mass properties survive the model file, and a file giving some joints a body and not
     /// others, a negative mass or gravity without masses is refused, naming the joint.

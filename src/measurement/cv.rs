@@ -508,9 +508,9 @@ impl Ord for OrdF64 {
 mod tests {
     use super::*;
     use crate::identification::Measurement;
-    use crate::identification::tests::pa10;
     use crate::model::Model;
     use crate::sim;
+    use crate::testkit::pa10;
 
     fn noisy_poses(actual: &Model, n: usize, seed: u64, pos_std_m: f64) -> Data {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);

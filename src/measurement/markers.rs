@@ -50,7 +50,7 @@ pub fn tie_tool_to_markers(est: &mut Estimate) -> Result<(), LayoutError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::identification::tests::pa10;
+    use crate::testkit::pa10;
     use nalgebra::Vector3;
 
     #[test]

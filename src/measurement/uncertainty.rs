@@ -126,9 +126,9 @@ impl NamedCovariance {
 mod tests {
     use super::*;
     use crate::identification::Measurement;
-    use crate::identification::tests::pa10;
     use crate::measurement::{CalibOptions, Data, solve};
     use crate::sim;
+    use crate::testkit::pa10;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

@@ -410,54 +410,19 @@ pub fn index_of_info(info: &[f64], m: usize, l: usize, index: Index, ws: &mut Wo
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::identification::tests::pa10;
-    use crate::measurement::{MeasurementKind, kinds};
+    use crate::measurement::kinds;
     use crate::sim;
+    use crate::testkit::{kind_pool, pa10, pa10_poses};
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
     pub(crate) fn pool(n: usize, seed: u64, scaling: ColumnScaling) -> InfoPool {
-        let model = pa10();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let home = sim::paper_home_pose();
-        let qs: Vec<Vec<f64>> = (0..n)
-            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
-            .collect();
         let ids: Vec<i64> = (0..n as i64).collect();
-        InfoPool::new(&model, &ids, &qs, scaling).unwrap()
+        InfoPool::new(&pa10(), &ids, &pa10_poses(n, seed), scaling).unwrap()
     }
 
     /// A pool of `kind` at an estimate of the PA-10: `point` 60 mm off the flange axis,
     /// `markers` three markers, each unseen in about a quarter of the poses.
-    pub(crate) fn kind_pool(kind: MeasurementKind, n: usize, seed: u64, scaling: ColumnScaling) -> InfoPool {
-        let model = pa10();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let home = sim::paper_home_pose();
-        let qs: Vec<Vec<f64>> = (0..n)
-            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
-            .collect();
-        let ids: Vec<i64> = (0..n as i64).collect();
-        let k = if kind.estimates_offsets() { 3 } else { 1 };
-        let mut est = Estimate::of(&model);
-        est.model.frames[7] =
-            est.model.frames[7] * crate::lie::Se3::from_translation(Vector3::new(0.06, 0.0, 0.0));
-        if kind.estimates_offsets() {
-            est.offsets = vec![
-                Vector3::new(0.05, 0.0, 0.0),
-                Vector3::new(0.0, 0.05, 0.0),
-                Vector3::new(0.0, 0.0, 0.05),
-            ];
-        }
-        let seen: Vec<Vec<Option<Vector3<f64>>>> = (0..n)
-            .map(|p| {
-                (0..k)
-                    .map(|j| (!kind.estimates_offsets() || (p + j) % 4 != 0).then(Vector3::zeros))
-                    .collect()
-            })
-            .collect();
-        InfoPool::for_kind(&est, &Measure::new(kind, k), &ids, &qs, Some(&seen), scaling).unwrap()
-    }
-
     #[test]
     fn indices_match_direct_svd_of_the_stack_for_every_kind() {
         for kind in kinds::BUILTIN {

@@ -217,7 +217,7 @@ max_m = [0.9, 0.4, 0.0]
 
     #[test]
     fn pools_are_seeded_reasoned_and_thread_independent() {
-        let model = crate::identification::tests::pa10();
+        let model = crate::testkit::pa10();
         let c = cell(&model, cell_text()).unwrap();
         let spec = PoolSpec {
             accepted: 300,
@@ -250,7 +250,7 @@ max_m = [0.9, 0.4, 0.0]
 
     #[test]
     fn bad_cells_are_clear_errors() {
-        let model = crate::identification::tests::pa10();
+        let model = crate::testkit::pa10();
         let inside = cell_text().replace("position_m = [2.6, 0.3, 0.4]", "position_m = [0.0, 0.0, 0.5]");
         let e = cell(&model, &inside).unwrap_err().to_string();
         assert!(e.contains("inside the robot"), "{e}");

@@ -97,7 +97,7 @@ mod tests {
 
     #[test]
     fn more_poses_and_less_noise_shrink_the_uncertainty() {
-        let model = crate::identification::tests::pa10();
+        let model = crate::testkit::pa10();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let home = sim::paper_home_pose();
         let qs: Vec<Vec<f64>> = (0..60)

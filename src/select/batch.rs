@@ -235,8 +235,8 @@ fn trace_inv_times(rf: &[f64], r: usize, bq: impl Fn(usize, usize) -> f64) -> f6
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::select::tests::pool;
     use crate::select::update::Cholesky;
+    use crate::testkit::pool;
 
     #[test]
     fn batched_scores_match_the_per_candidate_updates() {

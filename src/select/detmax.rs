@@ -255,7 +255,7 @@ impl Selector for Detmax {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::select::tests::pool;
+    use crate::testkit::pool;
 
     #[test]
     fn rank6_scores_match_recomputation() {
@@ -291,7 +291,8 @@ mod tests {
     #[test]
     fn rank_r_scores_match_recomputation_for_every_kind() {
         use crate::measurement::kinds;
-        use crate::observability::{ColumnScaling, tests::kind_pool};
+        use crate::observability::ColumnScaling;
+        use crate::testkit::kind_pool;
         for kind in [kinds::POINT, kinds::MARKERS, kinds::POSE] {
             let p = kind_pool(kind, 50, 9, ColumnScaling::None);
             let set: Vec<usize> = (0..20).collect();

@@ -244,7 +244,7 @@ mod tests {
     use super::*;
     use crate::observability::Workspace;
     use crate::select::greedy::greedy_set;
-    use crate::select::tests::pool;
+    use crate::testkit::pool;
 
     #[test]
     fn lazy_greedy_is_the_greedy_set_with_fewer_evaluations() {

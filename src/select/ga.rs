@@ -288,7 +288,7 @@ impl Selector for Ga {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::select::tests::pool;
+    use crate::testkit::pool;
 
     fn small() -> Ga {
         Ga {

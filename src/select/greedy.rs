@@ -96,7 +96,7 @@ impl Selector for Greedy {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::select::tests::pool;
+    use crate::testkit::pool;
 
     #[test]
     fn greedy_beats_random_sets() {

@@ -94,7 +94,7 @@ impl Selector for Hybrid {
 mod tests {
     use super::*;
     use crate::observability::Workspace;
-    use crate::select::tests::pool;
+    use crate::testkit::pool;
 
     #[test]
     fn hybrid_is_a_local_optimum_at_least_as_good_as_the_ga() {

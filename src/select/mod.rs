@@ -245,22 +245,8 @@ impl Stamp {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::identification::tests::pa10;
     use crate::observability::ColumnScaling;
-    use crate::sim;
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-
-    pub(crate) fn pool(n: usize, seed: u64) -> InfoPool {
-        let model = pa10();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let home = sim::paper_home_pose();
-        let qs: Vec<Vec<f64>> = (0..n)
-            .map(|_| sim::random_joints_near(&mut rng, &model, &home, 15f64.to_radians()))
-            .collect();
-        let ids: Vec<i64> = (0..n as i64).map(|i| 1000 + i).collect();
-        InfoPool::new(&model, &ids, &qs, ColumnScaling::None).unwrap()
-    }
+    use crate::testkit::pool;
 
     #[test]
     fn bad_requests_are_rejected() {
@@ -289,7 +275,7 @@ pub(crate) mod tests {
     #[test]
     fn every_strategy_selects_on_every_kind() {
         use crate::measurement::kinds;
-        use crate::observability::tests::kind_pool;
+        use crate::testkit::kind_pool;
         let small_ga = ga::Ga {
             population: 30,
             generations: 15,

@@ -411,7 +411,7 @@ mod tests {
     #[test]
     fn a_kind_runs_through_its_declaration_alone() {
         // `head` is the smallest kind: its module and one line in KINDS are all it took.
-        let model = crate::identification::tests::pa10();
+        let model = crate::testkit::pa10();
         let ids = vec![1i64, 2, 3];
         let qs = vec![vec![0.0; 7]; 3];
         let poses = vec![crate::lie::Se3::identity(); 3];

@@ -71,14 +71,10 @@ const BIN_LAYERS: &[(&str, &[&str])] = &[
     ("commands", &["commands"]),
 ];
 
-/// Cycles owned by other branches of issue 26, allowed until they merge (the integrator
-/// empties this list). Each entry is one strongly connected set of sibling modules.
-const ALLOWED_CYCLES: &[&[&str]] = &[
-    // kinds: measurement/solve ↔ measurement/uncertainty (the measurement-kind trait).
-    &["measurement::solve", "measurement::uncertainty"],
-    // tables: report/paper ↔ report/run (typed tables in the report).
-    &["report::paper", "report::run"],
-];
+/// Cycles allowed for now, each one strongly connected set of sibling modules with the
+/// reason it is tolerated. Empty: none is. (An entry whose cycle no longer exists fails the
+/// test, so the list cannot go stale.)
+const ALLOWED_CYCLES: &[&[&str]] = &[];
 
 type ModPath = Vec<String>;
 

@@ -8,10 +8,10 @@
 use super::{
     Kind, MeasurementKind, Observed, POINT, Registration, Shape, marker_position, point_block, register,
 };
-use crate::identification::tests::pa10;
 use crate::measurement::{CalibOptions, Data, Estimate, Measure, PointPose, PointSet, Unknowns, solve};
 use crate::model::FkResult;
 use crate::sim;
+use crate::testkit::pa10;
 use nalgebra::Vector3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

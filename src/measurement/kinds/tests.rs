@@ -2,8 +2,8 @@
 //! residual, names, and the point deviation.
 
 use super::*;
-use crate::identification::tests::pa10;
 use crate::sim;
+use crate::testkit::pa10;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

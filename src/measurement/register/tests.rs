@@ -1,8 +1,8 @@
 use super::*;
-use crate::identification::tests::pa10;
 use crate::lie::{Twist, rotation_distance, so3_exp};
 use crate::measurement::PointPose;
 use crate::sim;
+use crate::testkit::pa10;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -171,7 +171,7 @@ fn candidates_are_identifiable_on_a_prismatic_torso() {
         assert_eq!(cal.rank, cal.n_params, "{candidate}");
     }
     // The PA-10's candidates are full rank as built: nothing is dropped there.
-    let pa10 = crate::identification::tests::pa10();
+    let pa10 = crate::testkit::pa10();
     assert_eq!(
         Candidate::OffsetsBaseTool
             .unknowns(&pa10, crate::measurement::kinds::POSE, 0)

@@ -1,9 +1,9 @@
 //! Candidate models and the MAP prior in the solver.
 
 use super::*;
-use crate::identification::tests::pa10;
 use crate::measurement::robust::Loss;
 use crate::sim;
+use crate::testkit::pa10;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -2,9 +2,9 @@
 //! through registration and damping for every kind.
 
 use super::*;
-use crate::identification::tests::pa10;
 use crate::measurement::MeasurementKind;
 use crate::sim;
+use crate::testkit::pa10;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -3,10 +3,10 @@
 //! the rank the set claims, and the set itself has full column rank.
 
 use super::*;
-use crate::identification::tests::pa10;
 use crate::measurement::{Estimate, Measure};
 use crate::model::JointKind;
 use crate::sim;
+use crate::testkit::pa10;
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -66,7 +66,7 @@ fn pose_codecs_match_schemas_and_round_trip() {
         "frames",
         2,
     );
-    let model = crate::identification::tests::pa10();
+    let model = crate::testkit::pa10();
     let df = encode_calibrated_frames(&model).unwrap();
     exact(&df, "calibrated_frames", 7);
     let m = decode_calibrated_frames(&model, &df, Path::new("f")).unwrap();
