@@ -1,4 +1,4 @@
-"""Makes the three "lab" sample sets — datasets/arm6-lab, mobile-lab and humanoid-lab — shaped
+"""Makes the "lab" sample sets — datasets/arm6-lab, mobile-lab, humanoid-lab and humanoid-compliant — shaped
 like data sets another lab hands over: a URDF exported by xacro and one CSV of joint angles
 and measurements, one row per pose. For each set, from its committed robot.urdf and
 simulate.toml:
@@ -17,7 +17,7 @@ simulate.toml:
      orientation as a quaternion (x, y, z, w).
 
     cargo build --release
-    python3 datasets/make_lab_tables.py [arm6-lab|mobile-lab|humanoid-lab …]   # PyPI polars
+    python3 datasets/make_lab_tables.py [arm6-lab|mobile-lab|humanoid-lab|humanoid-compliant …]   # PyPI polars
 
 POECAL (default: target/release/poecal, or $CARGO_TARGET_DIR/release/poecal) names the
 binary, RAW_ROOT (default /tmp/poecal-lab-raw) the scratch folder of the raw logs. Run from
@@ -99,6 +99,30 @@ SETS = {
             # (what makes the set ill-conditioned)
             "box": [(2.0, 8.0), (8.0, 12.0), (-65.0, -25.0), (-35.0, -5.0), (-5.0, 35.0),
                     (-90.0, -50.0), (16.0, 24.0), (7.0, 13.0), (-8.0, -2.0)],
+        },
+    },
+    # The humanoid-lab robot with joint compliance under the URDF's inertias (simulate.toml's
+    # joint_compliance_rad_per_nm) and ~0.5 mm per pose: the set issue 29's compliance term is
+    # for. Its URDF is humanoid-lab's.
+    "humanoid-compliant": {
+        "base": "pelvis",
+        "tip": "r_hand_link",
+        "tool": None,
+        "chain": ["torso_yaw_joint", "torso_pitch_joint", "r_shoulder_pitch_joint",
+                  "r_shoulder_roll_joint", "r_shoulder_yaw_joint", "r_elbow_joint",
+                  "r_wrist_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint"],
+        "csv_order": ["r_elbow_joint", "r_shoulder_pitch_joint", "r_shoulder_roll_joint",
+                      "r_shoulder_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint",
+                      "r_wrist_yaw_joint", "torso_pitch_joint", "torso_yaw_joint"],
+        "rows": 60,
+        "kind": "point",
+        "plan": {
+            "seed": 6201,
+            "dwell_s": (1.5, 2.5),
+            # per chain joint (deg): the torso and the arm over a wide range (the gravity
+            # torques vary from pose to pose), the wrist within ±25° (the marker seen)
+            "box": [(-10.0, 10.0), (0.0, 20.0), (-90.0, -10.0), (-40.0, 0.0), (-20.0, 40.0),
+                    (-100.0, -30.0), (-25.0, 25.0), (-15.0, 30.0), (-25.0, 20.0)],
         },
     },
 }

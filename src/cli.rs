@@ -338,6 +338,10 @@ pub struct BenchDefaultsArgs {
     /// Also score a variant of the default: folds.
     #[arg(long)]
     pub variant_folds: Option<usize>,
+    /// Also score a variant of the default: with (true) or without (false) joint compliance
+    /// among the cross-validated settings (default procedure: with, for a model with inertias).
+    #[arg(long)]
+    pub variant_compliance: Option<bool>,
 }
 
 #[derive(Args, Debug)]
@@ -566,6 +570,11 @@ pub enum ModelWhat {
         /// OUT_STEM_changes.parquet next to --out). Needs --template.
         #[arg(long)]
         changes: Option<PathBuf>,
+        /// The calibration's joint compliances (a joint_compliance table), when CALIBRATED is
+        /// a calibrated_frames table (default: compliance.parquet beside it, if it exists).
+        /// A URDF cannot hold them: they go to OUT_STEM_compliance.toml next to --out.
+        #[arg(long)]
+        compliance: Option<PathBuf>,
         /// Output URDF.
         #[arg(long)]
         out: PathBuf,

@@ -50,6 +50,10 @@ pub enum CalibError {
     KindMismatch(String),
     #[error("cross-validation: {0}")]
     CrossValidation(String),
+    #[error(
+        "joint compliance needs the bodies' masses, and model {model} has none: import the robot with `poecal model from-urdf` from a URDF with <inertial>s, give a DH table mass_kg and com_* columns, or add body_mass_kg / body_com_m to the model file's joints"
+    )]
+    NoInertias { model: String },
 }
 
 /// Names of the six twist components in (v, ω) order.

@@ -6,6 +6,7 @@
 //! is specified in `schemas/model.toml`. A model imported from a URDF or a DH table also
 //! records where it came from ([`source::ModelSource`]), so that an export can refer back.
 
+pub mod compliance;
 pub mod inertia;
 pub mod source;
 
@@ -88,6 +89,9 @@ pub struct Model {
     pub capsule_radius_m: Vec<Option<f64>>,
     /// The bodies' mass properties and gravity (from a URDF's `<inertial>`s), if known.
     pub mass: Option<inertia::MassProperties>,
+    /// Joint compliances c_i (rad/(N·m) revolute, m/N prismatic; [`compliance`]), if
+    /// identified: the kinematics are then T(q − c ⊙ τ).
+    pub compliance: Option<Vec<f64>>,
 }
 
 /// Result of forward kinematics: the end pose and every intermediate frame.
@@ -184,6 +188,16 @@ impl Model {
                         let i = &m.bodies[i].inertia_kgm2;
                         [i[(0, 0)], i[(1, 1)], i[(2, 2)], i[(0, 1)], i[(0, 2)], i[(1, 2)]]
                     }),
+                    compliance_rad_per_nm: self
+                        .compliance
+                        .as_ref()
+                        .filter(|_| j.kind == JointKind::Revolute)
+                        .map(|c| c[i]),
+                    compliance_m_per_n: self
+                        .compliance
+                        .as_ref()
+                        .filter(|_| j.kind == JointKind::Prismatic)
+                        .map(|c| c[i]),
                 })
                 .collect(),
             frame: self
@@ -279,6 +293,13 @@ struct JointEntry {
     /// Its inertia about the centre of mass: ixx, iyy, izz, ixy, ixz, iyz (kg m²).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     body_inertia_kgm2: Option<[f64; 6]>,
+    /// Compliance of a revolute joint under the torque it holds (rad/(N·m); see
+    /// `model::compliance`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    compliance_rad_per_nm: Option<f64>,
+    /// Compliance of a prismatic joint (m/N).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    compliance_m_per_n: Option<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -339,6 +360,7 @@ impl ModelFile {
             )));
         }
         let mass = mass_properties(&self.joint, self.gravity_m_s2).map_err(invalid)?;
+        let compliance = compliances(&self.joint, mass.is_some()).map_err(invalid)?;
         let mut joints = Vec::with_capacity(self.joint.len());
         for (i, j) in self.joint.into_iter().enumerate() {
             let (lower, upper) =
@@ -380,8 +402,55 @@ impl ModelFile {
             source: self.source,
             capsule_radius_m,
             mass,
+            compliance,
         })
     }
+}
+
+/// The joints' compliances: on every joint or none, the key of the joint's kind
+/// (compliance_rad_per_nm, compliance_m_per_n), finite, and with the bodies' masses (the
+/// torques they act under come from them).
+fn compliances(joints: &[JointEntry], has_mass: bool) -> Result<Option<Vec<f64>>, String> {
+    let of = |j: &JointEntry| j.compliance_rad_per_nm.or(j.compliance_m_per_n);
+    if !joints.iter().any(|j| of(j).is_some()) {
+        return Ok(None);
+    }
+    if !has_mass {
+        return Err("the joints have compliances but no body_mass_kg: a compliance acts under the gravity torques of the bodies' masses, so give them (poecal model from-urdf keeps a URDF's <inertial>s)".into());
+    }
+    let mut out = Vec::with_capacity(joints.len());
+    for (i, j) in joints.iter().enumerate() {
+        let at = || format!("joint {} ('{}')", i + 1, j.name);
+        let (right, wrong) = match j.kind {
+            JointKind::Revolute => (
+                j.compliance_rad_per_nm,
+                j.compliance_m_per_n.map(|_| "compliance_m_per_n"),
+            ),
+            JointKind::Prismatic => (
+                j.compliance_m_per_n,
+                j.compliance_rad_per_nm.map(|_| "compliance_rad_per_nm"),
+            ),
+        };
+        if let Some(key) = wrong {
+            let want = if j.kind == JointKind::Revolute {
+                "compliance_rad_per_nm"
+            } else {
+                "compliance_m_per_n"
+            };
+            return Err(format!("{}: {key} is for the other joint kind: use {want}", at()));
+        }
+        let Some(c) = right else {
+            return Err(format!(
+                "{}: no compliance, but other joints have one: give every joint's (0.0 for a stiff one) or none",
+                at()
+            ));
+        };
+        if !c.is_finite() {
+            return Err(format!("{}: compliance must be finite (found {c})", at()));
+        }
+        out.push(c);
+    }
+    Ok(Some(out))
 }
 
 /// The mass properties of the `[[joint]]` entries' body_* keys: on every joint or none;

@@ -165,6 +165,10 @@ const SOURCES: &[(&str, &str)] = &[
     ("fk_poses", include_str!("../schemas/fk_poses.toml")),
     ("frames", include_str!("../schemas/frames.toml")),
     ("gross_errors", include_str!("../schemas/gross_errors.toml")),
+    (
+        "joint_compliance",
+        include_str!("../schemas/joint_compliance.toml"),
+    ),
     ("joint_poses", include_str!("../schemas/joint_poses.toml")),
     ("joints", include_str!("../schemas/joints.toml")),
     ("marker_offsets", include_str!("../schemas/marker_offsets.toml")),

@@ -15,6 +15,16 @@ pub(crate) fn pa10() -> Model {
     Model::from_toml_str(include_str!("../datasets/models/pa10.toml"), "pa10").unwrap()
 }
 
+/// The PA-10 with the simulator's default point masses (`link_masses_kg`) as its bodies.
+pub(crate) fn pa10_with_mass() -> Model {
+    let mut m = pa10();
+    let masses = crate::sim::session::SessionConfig::default().link_masses_kg;
+    m.mass = Some(crate::model::inertia::MassProperties::point_masses_at_frames(
+        &m, &masses,
+    ));
+    m
+}
+
 /// `n` random PA-10 joint vectors within ±15° of the paper's home pose (seeded).
 pub(crate) fn pa10_poses(n: usize, seed: u64) -> Vec<Vec<f64>> {
     let model = pa10();

@@ -16,6 +16,12 @@
 //!   ([`poecal::measurement::cv::choose`] with its default choice: the three candidates at
 //!   λ = 2σ̂² from the data, 10 folds), refitted on all training poses;
 //!
+//! - `full+c`: the full set plus one joint compliance per loaded joint (plain least squares),
+//!   from the nominal model with the simulator's point masses as its bodies
+//!   ([`poecal::model::inertia::MassProperties::point_masses_at_frames`]);
+//! - `dflt+c`: the default choice from that model: cross-validation over every candidate
+//!   with and without compliance, so compliance is kept only where it predicts better;
+//!
 //! and the held-out RMS position error printed (mm, mean over sessions and training sets),
 //! with the fraction of held-out errors inside 2σ_P for the full fit and the CV choice.
 
@@ -33,7 +39,16 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
 
-const METHODS: [&str; 6] = ["full", "offsets_base_tool", "base_tool", "map", "cv", "default"];
+const METHODS: [&str; 8] = [
+    "full",
+    "offsets_base_tool",
+    "base_tool",
+    "map",
+    "cv",
+    "default",
+    "full+compliance",
+    "default+compliance",
+];
 
 /// Simulates one session (level, seed) in `dir` and returns its registered poses.
 fn session_poses(
@@ -108,7 +123,7 @@ struct Fit {
 fn rms(cal: &poecal::measurement::Calibration, poses: &[Measurement]) -> f64 {
     let devs: Vec<_> = poses
         .iter()
-        .map(|m| poecal::identification::deviation(&m.t_meas, &cal.model.fk_unchecked(&m.q).end))
+        .map(|m| poecal::identification::deviation(&m.t_meas, &cal.model.fk_loaded(&m.q, None).end))
         .collect();
     DeviationSummary::from_deviations(&devs).rms_pos_m
 }
@@ -124,7 +139,7 @@ fn assess(
     let inside = test
         .iter()
         .filter(|m| {
-            let e = (cal.model.fk_unchecked(&m.q).end.trans - m.t_meas.trans).norm();
+            let e = (cal.model.fk_loaded(&m.q, None).end.trans - m.t_meas.trans).norm();
             e <= 2.0 * predicted_pos_std(cal, meas, cand, &m.q)
         })
         .count();
@@ -135,14 +150,16 @@ fn assess(
     }
 }
 
-/// The methods of [`METHODS`] on one training set, and the setting CV chose.
+/// The methods of [`METHODS`] on one training set, the setting CV chose, and whether the
+/// default from the model with masses kept compliance.
 fn methods(
     nominal: &Model,
     train: &[Measurement],
     test: &[Measurement],
     seed: u64,
     a: &BenchAccuracyArgs,
-) -> Result<(Vec<Fit>, Setting)> {
+    masses_kg: &[f64],
+) -> Result<(Vec<Fit>, Setting, bool)> {
     let meas = Measure::new(kinds::POSE, 0);
     let start = Estimate::of(nominal);
     let data = Data::Poses(train.to_vec());
@@ -163,7 +180,7 @@ fn methods(
         .flat_map(|&candidate| {
             a.cv_lambdas
                 .iter()
-                .map(move |&lambda| Setting { candidate, lambda })
+                .map(move |&lambda| Setting::new(candidate, lambda))
         })
         .collect();
     let cfg = CvConfig {
@@ -184,6 +201,38 @@ fn methods(
         let cal = solve(&start, &data, &meas, &chosen.options)?;
         assess(&cal, chosen.options.candidate, train, test, &meas)
     };
+    // The same from the model with the simulator's point masses as its bodies.
+    let mut loaded = nominal.clone();
+    loaded.mass = Some(poecal::model::inertia::MassProperties::point_masses_at_frames(
+        nominal, masses_kg,
+    ));
+    let start_c = Estimate::of(&loaded);
+    let full_c = {
+        let o = CalibOptions {
+            compliance: true,
+            ..base.clone()
+        };
+        assess(
+            &solve(&start_c, &data, &meas, &o)?,
+            Candidate::Full,
+            train,
+            test,
+            &meas,
+        )
+    };
+    let chosen_c = choose(
+        Start::Fixed(&start_c),
+        &data,
+        &start_c,
+        &data,
+        &meas,
+        &base,
+        &choice,
+    )?;
+    let default_c = {
+        let cal = solve(&start_c, &data, &meas, &chosen_c.options)?;
+        assess(&cal, chosen_c.options.candidate, train, test, &meas)
+    };
     Ok((
         vec![
             fit(Candidate::Full, 0.0)?,
@@ -192,8 +241,11 @@ fn methods(
             fit(Candidate::Full, a.map_lambda)?,
             fit(c.candidate, c.lambda)?,
             default,
+            full_c,
+            default_c,
         ],
         c,
+        chosen_c.options.compliance,
     ))
 }
 
@@ -232,8 +284,8 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
         a.seeds, a.sets, a.poses, a.cv_folds, a.cv_repeats, a.cv_rule, a.cv_lambdas
     );
     println!(
-        "  level       train  held-out | {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | cv/best cv/full dflt/best | 2σ: full     cv | CV chose",
-        "full:trn", "full", "off+b+t", "base+t", "map", "cv", "default"
+        "  level       train  held-out | {:>8} | {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>6} | cv/best cv/full dflt/best | 2σ: full     cv | CV chose",
+        "full:trn", "full", "off+b+t", "base+t", "map", "cv", "default", "full+c", "dflt+c", "kept"
     );
     let mut verdict = Verdict::default();
     for level in ["low", "paper-like"] {
@@ -248,6 +300,7 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
             let mut train_sum_m = 0.0;
             let mut chose: std::collections::BTreeMap<String, usize> = Default::default();
             let mut n_test = 0;
+            let mut kept_c = 0;
             for (si, poses) in sessions.iter().enumerate() {
                 if poses.len() < n + 10 {
                     bail!(
@@ -258,7 +311,9 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
                 for set in 0..a.sets {
                     let (train, test) = draw(poses, n, si, set);
                     n_test = test.len();
-                    let (fits, c) = methods(&nominal, &train, &test, set as u64 + 1, &a)?;
+                    let (fits, c, kept) =
+                        methods(&nominal, &train, &test, set as u64 + 1, &a, &base.link_masses_kg)?;
+                    kept_c += kept as usize;
                     *chose
                         .entry(format!("{} {}", short(c.candidate), lambda(c.lambda)))
                         .or_default() += 1;
@@ -286,7 +341,7 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
             let runs = acc[0].runs as f64;
             let chose: Vec<String> = chose.iter().map(|(k, v)| format!("{k} ×{v}")).collect();
             println!(
-                "  {level:<11} {n:>5} {n_test:>9} | {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>+6.1}% {:>+6.1}% {:>+8.1}% | {:>7.1} % {:>5.1} % | {}",
+                "  {level:<11} {n:>5} {n_test:>9} | {:>8.3} | {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} {:>8.3} | {:>8.3} {:>8.3} {:>6} | {:>+6.1}% {:>+6.1}% {:>+8.1}% | {:>7.1} % {:>5.1} % | {}",
                 train_sum_m / runs * 1e3,
                 mm(0),
                 mm(1),
@@ -294,6 +349,9 @@ pub fn accuracy(a: BenchAccuracyArgs) -> Result<()> {
                 mm(3),
                 mm(4),
                 mm(5),
+                mm(6),
+                mm(7),
+                format!("{kept_c}/{}", acc[0].runs),
                 100.0 * vs_best,
                 100.0 * vs_full,
                 100.0 * (mm(5) / (0..4).map(mm).fold(f64::INFINITY, f64::min) - 1.0),

@@ -133,6 +133,7 @@ fn score(folds: &[Outer], fit: impl Fn(&Outer) -> Result<Calibration>) -> Result
         let cal = fit(f)?;
         let est = poecal::measurement::Estimate {
             model: cal.model.clone(),
+            torques: None,
             offsets: cal.offsets.clone(),
         };
         devs.extend(poecal::measurement::evaluate(&est, &f.test));
@@ -186,8 +187,10 @@ fn cross_validated(
             choice,
         )?;
         chosen.borrow_mut().push(format!(
-            "{} λ={:.2e}",
-            c.options.candidate, c.options.prior.lambda
+            "{}{} λ={:.2e}",
+            c.options.candidate,
+            if c.options.compliance { "+compliance" } else { "" },
+            c.options.prior.lambda
         ));
         Ok(solve(&f.start, &f.train, meas, &c.options)?)
     })?;
@@ -220,8 +223,21 @@ fn bench_session(path: &Path, a: &BenchDefaultsArgs) -> Result<f64> {
         "setting", "held-out", "iterations per fold", "wall s"
     );
     let mut best: Option<(f64, String)> = None;
-    for candidate in Candidate::ALL {
-        for lambda in TUNED_LAMBDAS {
+    // With inertias the grid has the full candidate with compliance too (what the default
+    // cross-validates): its best is then a tuned setting like any other.
+    let compliance: &[bool] = if model.mass.is_some() {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    let grid = compliance.iter().flat_map(|&c| {
+        Candidate::ALL
+            .into_iter()
+            .filter(move |k| !c || *k == Candidate::Full)
+            .flat_map(move |k| TUNED_LAMBDAS.into_iter().map(move |l| (k, l, c)))
+    });
+    for (candidate, lambda, compliance) in grid {
+        {
             let opts = CalibOptions {
                 candidate,
                 max_iterations: 300,
@@ -229,9 +245,11 @@ fn bench_session(path: &Path, a: &BenchDefaultsArgs) -> Result<f64> {
                     lambda,
                     ..Default::default()
                 },
+                compliance,
                 ..CalibOptions::default()
             };
-            let name = format!("{candidate} λ={lambda:e}");
+            let plus = if compliance { "+compliance" } else { "" };
+            let name = format!("{candidate}{plus} λ={lambda:e}");
             match score(&folds, |f| Ok(solve(&f.start, &f.train, &meas, &opts)?)) {
                 Ok(s) => {
                     println!(
@@ -265,10 +283,16 @@ fn bench_session(path: &Path, a: &BenchDefaultsArgs) -> Result<f64> {
     if let Some(k) = a.variant_folds {
         variant.folds = k;
     }
+    if let Some(c) = a.variant_compliance {
+        variant.compliance = c;
+    }
     if variant != Choice::default() {
         let name = format!(
-            "variant ({}×{} folds, σ̂² × {:?})",
-            variant.repeats, variant.folds, variant.lambda_factors
+            "variant ({}×{} folds, σ̂² × {:?}{})",
+            variant.repeats,
+            variant.folds,
+            variant.lambda_factors,
+            if variant.compliance { "" } else { ", no compliance" }
         );
         cross_validated(&model, &folds, &meas, &variant, &name)?;
     }

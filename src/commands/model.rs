@@ -32,6 +32,7 @@ pub fn run(a: ModelArgs) -> Result<()> {
             template,
             keep_tip,
             changes,
+            compliance,
             out,
         } => to_urdf(
             &calibrated,
@@ -39,6 +40,7 @@ pub fn run(a: ModelArgs) -> Result<()> {
             template.as_deref(),
             keep_tip,
             changes,
+            compliance.as_deref(),
             &out,
         ),
     }
@@ -214,8 +216,10 @@ fn from_dh(
     Ok(())
 }
 
-/// A calibrated model: a model file, or the nominal with a calibrated_frames table's frames.
-fn load_calibrated(path: &Path, nominal: Option<&Path>) -> Result<Model> {
+/// A calibrated model: a model file, or the nominal with a calibrated_frames table's frames
+/// and the compliances of a joint_compliance table (`compliance`, or compliance.parquet
+/// beside the frames when it exists).
+fn load_calibrated(path: &Path, nominal: Option<&Path>, compliance: Option<&Path>) -> Result<Model> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     if ext == "toml" {
         return Ok(Model::from_toml_file(path)?);
@@ -227,11 +231,51 @@ fn load_calibrated(path: &Path, nominal: Option<&Path>) -> Result<Model> {
         );
     };
     let m = Model::from_toml_file(nominal)?;
-    Ok(poecal::table::codec::decode_calibrated_frames(
-        &m,
-        &table::read_user_table(path)?,
-        path,
-    )?)
+    let m = poecal::table::codec::decode_calibrated_frames(&m, &table::read_user_table(path)?, path)?;
+    let beside = path.with_file_name("compliance.parquet");
+    let compliance = match compliance {
+        Some(c) => Some(c.to_path_buf()),
+        None => beside.exists().then_some(beside),
+    };
+    let Some(c) = compliance else {
+        return Ok(m);
+    };
+    use poecal::table::codec::{Table, columns::JointCompliance, compliance::with_joint_compliance};
+    let n = m.n_joints();
+    let t = JointCompliance::decode(&table::read_user_table(&c)?, n, &c)?;
+    Ok(with_joint_compliance(m, &t, &c)?)
+}
+
+/// The side file of a URDF for what URDF cannot hold: the joints' compliances (TOML, next to
+/// `out` as OUT_STEM_compliance.toml); None for a rigid model.
+fn write_compliance_side_file(model: &Model, out: &Path) -> Result<Option<PathBuf>> {
+    let Some(c) = &model.compliance else {
+        return Ok(None);
+    };
+    let stem = out
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let side = out.with_file_name(format!("{stem}_compliance.toml"));
+    let mut s = format!(
+        "# Joint compliances of {} (poecal): a URDF cannot hold them. The joints deflect under the\n\
+         # torques they hold, q_link = q - c * tau, tau the gravity torques of the URDF's inertias\n\
+         # (or measured joint torques). Units: rad/(N*m) for a revolute joint, m/N for a prismatic one.\n\
+         urdf = \"{}\"\n",
+        model.name,
+        out.file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    );
+    for (j, c) in model.joints.iter().zip(c) {
+        s.push_str(&format!(
+            "\n[[joint]]\nname = \"{}\"\ncompliance = {c:e}   # {}\n",
+            j.name,
+            poecal::model::compliance::unit(j.kind)
+        ));
+    }
+    poecal::catalog::atomic::write_text(&side, &s)?;
+    Ok(Some(side))
 }
 
 fn to_urdf(
@@ -240,9 +284,17 @@ fn to_urdf(
     template: Option<&Path>,
     keep_tip: bool,
     changes: Option<PathBuf>,
+    compliance: Option<&Path>,
     out: &Path,
 ) -> Result<()> {
-    let model = load_calibrated(cal, nominal)?;
+    let model = load_calibrated(cal, nominal, compliance)?;
+    if let Some(side) = write_compliance_side_file(&model, out)? {
+        println!(
+            "{}: joint compliances (a URDF cannot hold them) -> {}",
+            cal.display(),
+            side.display()
+        );
+    }
     let Some(template) = template else {
         if changes.is_some() || keep_tip {
             bail!("--changes and --keep-tip need --template ORIGINAL.urdf (the changes are relative to it)");

@@ -179,8 +179,14 @@ fn print_run_summary(s: &RunSummary) {
         );
     }
     if let (Some(n), Some(v)) = (s.n_selected, s.index_value) {
+        // Six decimals, or three significant digits below 1e-3 (an index of many columns).
+        let v = if v.abs() >= 1e-3 || v == 0.0 {
+            format!("{v:.6}")
+        } else {
+            format!("{v:.3e}")
+        };
         println!(
-            "  selection: {n} poses, {} = {v:.6}",
+            "  selection: {n} poses, {} = {v}",
             s.index.as_deref().unwrap_or("")
         );
     }
@@ -252,8 +258,40 @@ fn print_cv_choice(df: &polars::prelude::DataFrame, path: &std::path::Path) -> R
             cand[i],
             mean * 1e3
         );
+        print_compliance_choice(&cv, cand[i].ends_with("+compliance"));
     }
     Ok(())
+}
+
+/// Whether cross-validation kept joint compliance, with the lowest pooled held-out ΔP of
+/// the settings with and without it (nothing when no setting had compliance).
+fn print_compliance_choice(cv: &poecal::table::codec::columns::CrossValidation, kept: bool) {
+    let mut pooled: std::collections::BTreeMap<(String, u64), (f64, i64)> = Default::default();
+    for k in 0..cv.candidate.len() {
+        let e = pooled
+            .entry((cv.candidate[k].clone(), cv.lambda[k].to_bits()))
+            .or_default();
+        e.0 += cv.test_mean_pos_err_m[k] * cv.n_test[k] as f64;
+        e.1 += cv.n_test[k];
+    }
+    let best = |with: bool| {
+        pooled
+            .iter()
+            .filter(|((c, _), _)| c.ends_with("+compliance") == with)
+            .map(|(_, (sum, n))| sum / (*n).max(1) as f64)
+            .filter(|x| x.is_finite())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let with = best(true);
+    if with.is_infinite() {
+        return;
+    }
+    println!(
+        "  joint compliance: {} (held-out ΔP {:.4} mm with it, {:.4} mm without)",
+        if kept { "kept" } else { "not kept" },
+        with * 1e3,
+        best(false) * 1e3
+    );
 }
 
 fn print_table1(rows: &[codec::Table1Row]) {

@@ -215,6 +215,7 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
         Ok(c) => {
             let est = poecal::measurement::Estimate {
                 model: c.model,
+                torques: None,
                 offsets: c.offsets,
             };
             let after = DeviationSummary::from_deviations(&measurement::evaluate(&est, &ver));

@@ -127,7 +127,12 @@ pub fn calibrate(a: CalibrateArgs) -> Result<()> {
         Path::new("calibration_iterations"),
     )?);
     let frames = out.take("calibrated_frames").context("no calibrated_frames")?;
-    let calibrated = codec::decode_calibrated_frames(&model, &frames, Path::new("calibrated_frames"))?;
+    let mut calibrated = codec::decode_calibrated_frames(&model, &frames, Path::new("calibrated_frames"))?;
+    if let Some(c) = out.take("compliance") {
+        use codec::Table;
+        let t = codec::columns::JointCompliance::decode(&c, n, Path::new("compliance"))?;
+        calibrated = codec::compliance::with_joint_compliance(calibrated, &t, Path::new("compliance"))?;
+    }
     catalog::atomic::write_text(&a.out_model, &calibrated.to_toml_string()?)?;
     let mut out = out.table("calibration_iterations", its);
     if let Some(p) = &a.iterations {

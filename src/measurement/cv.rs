@@ -34,6 +34,28 @@ use std::collections::BTreeSet;
 pub struct Setting {
     pub candidate: Candidate,
     pub lambda: f64,
+    /// Whether joint compliances are estimated too ([`CalibOptions::compliance`]).
+    pub compliance: bool,
+}
+
+impl Setting {
+    /// A geometric setting (no compliance).
+    pub fn new(candidate: Candidate, lambda: f64) -> Self {
+        Setting {
+            candidate,
+            lambda,
+            compliance: false,
+        }
+    }
+
+    /// The candidate's name, `+compliance` when compliances are estimated (`full+compliance`).
+    pub fn name(&self) -> String {
+        if self.compliance {
+            format!("{}+compliance", self.candidate)
+        } else {
+            self.candidate.to_string()
+        }
+    }
 }
 
 /// How cross-validation chooses among the settings' scores.
@@ -211,6 +233,7 @@ fn score_setting(
     let mut opts = base.clone();
     opts.candidate = setting.candidate;
     opts.prior.lambda = setting.lambda;
+    opts.compliance = setting.compliance;
     let (mut rows, mut devs, mut fold_means, mut failure) = (Vec::new(), Vec::new(), Vec::new(), None);
     let (mut fits, mut unconverged) = (0, 0);
     for (r, f, parts) in folds {
@@ -228,6 +251,7 @@ fn score_setting(
                 let status = cal.status;
                 let est = Estimate {
                     model: cal.model,
+                    torques: None,
                     offsets: cal.offsets,
                 };
                 let d = evaluate(&est, test);
@@ -335,7 +359,7 @@ pub fn cross_validate(
             let simpler = |i: usize| {
                 let s = scores[i].setting;
                 let c = Candidate::ALL.iter().position(|x| *x == s.candidate).unwrap_or(0);
-                (c, std::cmp::Reverse(OrdF64(s.lambda)), i)
+                (c, s.compliance, std::cmp::Reverse(OrdF64(s.lambda)), i)
             };
             (0..scores.len())
                 .filter(|&i| scores[i].test_pos_m <= bound)
@@ -343,6 +367,7 @@ pub fn cross_validate(
                 .unwrap_or(lowest)
         }
     };
+    let chosen = earned_compliance(&scores, &rows, chosen);
     Ok(CvResult {
         folds: k,
         repeats,
@@ -352,6 +377,66 @@ pub fn cross_validate(
         lowest,
         rule,
     })
+}
+
+/// How many standard errors of its own score a setting with compliance must beat the best
+/// geometric one by ([`earned_compliance`]).
+pub const COMPLIANCE_SE_MARGIN: f64 = 2.0;
+
+/// Compliance must earn its place: when the choice `chosen` estimates joint compliances, it
+/// stays only if it beats the best geometric setting by more than one standard error of
+/// their paired per-fold differences (mean of d_f = ΔP_f(with) − ΔP_f(without) over the
+/// same folds, + its standard error < 0) and its score is below the geometric one by more
+/// than [`COMPLIANCE_SE_MARGIN`] standard errors of its own; else the best geometric
+/// setting is chosen. A family of extra parameters chosen by the lowest of many scores
+/// wins by chance (the selection's bias, as [`Rule::OneSe`] says), and k-fold standard
+/// errors understate the spread (the folds share their training poses). Measured with
+/// `poecal bench defaults` (outer 3-fold split): on the mobile manipulator (22 training
+/// points, errors that are mostly not compliance) the plain minimum kept compliance on one
+/// outer fold, whose inner folds scored it 1.952 ± 0.156 mm against 2.166 mm without, and it
+/// lost 14 % on the held-out rows (2.331 against 2.047 mm); with the margin it is dropped
+/// there and kept on the compliant humanoid (0.648 ± 0.030 against 0.888 mm).
+fn earned_compliance(scores: &[Score], rows: &[FoldRow], chosen: usize) -> usize {
+    if !scores[chosen].setting.compliance {
+        return chosen;
+    }
+    let Some(rigid) = (0..scores.len())
+        .filter(|&i| !scores[i].setting.compliance && scores[i].test_pos_m.is_finite())
+        .min_by(|&a, &b| {
+            scores[a]
+                .test_pos_m
+                .total_cmp(&scores[b].test_pos_m)
+                .then(a.cmp(&b))
+        })
+    else {
+        return chosen;
+    };
+    let fold_means = |s: Setting| -> std::collections::BTreeMap<(usize, usize), f64> {
+        rows.iter()
+            .filter(|r| r.setting == s)
+            .map(|r| ((r.repeat, r.fold), r.test.mean_pos_m))
+            .collect()
+    };
+    let (with, without) = (
+        fold_means(scores[chosen].setting),
+        fold_means(scores[rigid].setting),
+    );
+    let d: Vec<f64> = with
+        .iter()
+        .filter_map(|(k, a)| without.get(k).map(|b| a - b))
+        .collect();
+    if d.len() < 2 {
+        return rigid;
+    }
+    let n = d.len() as f64;
+    let mean = d.iter().sum::<f64>() / n;
+    let se = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+    let (c, r) = (&scores[chosen], &scores[rigid]);
+    if mean + se < 0.0 && c.test_pos_m + COMPLIANCE_SE_MARGIN * c.test_pos_se_m < r.test_pos_m {
+        chosen
+    } else {
+        rigid
+    }
 }
 
 /// Multiples of σ̂² in the default λ grid ([`lambda_grid`]): one, 2σ̂², so that by default
@@ -417,6 +502,10 @@ pub struct Choice {
     pub repeats: usize,
     pub seed: u64,
     pub rule: Rule,
+    /// Also every candidate `+compliance` when the model has inertias (see
+    /// [`CalibOptions::compliance`]): cross-validation keeps compliance only when it predicts
+    /// the held-out poses better.
+    pub compliance: bool,
 }
 
 impl Default for Choice {
@@ -429,6 +518,7 @@ impl Default for Choice {
             repeats: 1,
             seed: 1,
             rule: Rule::Min,
+            compliance: true,
         }
     }
 }
@@ -473,11 +563,23 @@ pub fn choose(
     } else {
         (choice.lambdas.clone(), None)
     };
-    let settings: Vec<Setting> = choice
-        .candidates
-        .iter()
-        .flat_map(|&candidate| lambdas.iter().map(move |&lambda| Setting { candidate, lambda }))
-        .collect();
+    let with_compliance: &[bool] = if choice.compliance && start.model.mass.is_some() {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    let mut settings = Vec::new();
+    for &compliance in with_compliance {
+        for &candidate in &choice.candidates {
+            for &lambda in &lambdas {
+                settings.push(Setting {
+                    candidate,
+                    lambda,
+                    compliance,
+                });
+            }
+        }
+    }
     let cfg = CvConfig {
         folds,
         repeats: choice.repeats,
@@ -486,7 +588,8 @@ pub fn choose(
     };
     let cv = cross_validate(cv_start, cv_data, meas, base, &settings, cfg)?;
     let mut options = base.clone();
-    (options.candidate, options.prior.lambda) = (cv.chosen().setting.candidate, cv.chosen().setting.lambda);
+    let s = cv.chosen().setting;
+    (options.candidate, options.prior.lambda, options.compliance) = (s.candidate, s.lambda, s.compliance);
     Ok(Chosen {
         options,
         grid,
@@ -561,7 +664,7 @@ mod tests {
         let meas = Measure::new(crate::measurement::kinds::POSE, 0);
         let settings: Vec<Setting> = Candidate::ALL
             .iter()
-            .flat_map(|&candidate| [0.0, 1e-6].map(|lambda| Setting { candidate, lambda }))
+            .flat_map(|&candidate| [0.0, 1e-6].map(|lambda| Setting::new(candidate, lambda)))
             .collect();
         let start = Estimate::of(&nominal);
         let cv = cross_validate(

@@ -19,7 +19,11 @@ impl Unknowns {
             .columns
             .retain(|&(f, c)| f != tool || k.identifies_tool_component(c));
         let n_markers = if kind.estimates_offsets() { n_markers } else { 0 };
-        Unknowns { frames, n_markers }
+        Unknowns {
+            frames,
+            compliance: Vec::new(),
+            n_markers,
+        }
     }
 }
 

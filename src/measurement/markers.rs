@@ -64,6 +64,7 @@ mod tests {
         ];
         let mut est = Estimate {
             model: model.clone(),
+            torques: None,
             offsets: offsets.clone(),
         };
         tie_tool_to_markers(&mut est).unwrap();
@@ -77,11 +78,13 @@ mod tests {
         );
         let mut two = Estimate {
             model: model.clone(),
+            torques: None,
             offsets: offsets[..2].to_vec(),
         };
         assert_eq!(tie_tool_to_markers(&mut two), Err(LayoutError::TooFew(2)));
         let mut line = Estimate {
             model,
+            torques: None,
             offsets: vec![Vector3::zeros(), Vector3::x() * 0.05, Vector3::x() * 0.1],
         };
         let e = tie_tool_to_markers(&mut line).unwrap_err();

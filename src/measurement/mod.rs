@@ -39,8 +39,9 @@ pub use unknowns::Unknowns;
 
 use crate::identification::Measurement;
 use crate::lie::Se3;
-use crate::model::Model;
+use crate::model::{FkResult, Model};
 use nalgebra::Vector3;
+use std::sync::Arc;
 
 /// Errors of measurement setup.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -59,6 +60,9 @@ pub struct Measure {
     pub weight_orientation: f64,
     /// Points per pose: 1 for `point`, k for `markers`, 0 for the 6D kinds.
     pub n_markers: usize,
+    /// Whether the unknowns include the joints' compliances (a model with inertias; see
+    /// [`Unknowns::compliance`]): the observability of a selection that excites gravity.
+    pub compliance: bool,
 }
 
 impl Measure {
@@ -70,7 +74,14 @@ impl Measure {
             weight_position: 1.0,
             weight_orientation: 1.0,
             n_markers: kind.points_per_pose(n_markers),
+            compliance: false,
         }
+    }
+
+    /// With the joints' compliances among the unknowns (when the model has inertias).
+    pub fn with_compliance(mut self, on: bool) -> Self {
+        self.compliance = on;
+        self
     }
 
     /// With row weights.
@@ -85,7 +96,18 @@ impl Measure {
         self.kind.get().rows(self.n_markers)
     }
 
-    /// The estimated quantities of this kind for `model` (the identifiable set).
+    /// The estimated quantities of this kind for `model` (the identifiable set; with
+    /// [`Measure::compliance`], one compliance per joint loaded in some pose of `qs`).
+    pub fn unknowns_at(&self, model: &Model, qs: &[Vec<f64>]) -> Unknowns {
+        let mut unk = Unknowns::for_kind(model, self.kind, self.n_markers);
+        if self.compliance {
+            let qs: Vec<&[f64]> = qs.iter().map(|q| q.as_slice()).collect();
+            unk.compliance = model.loaded_joints_of(&qs);
+        }
+        unk
+    }
+
+    /// The geometric unknowns of this kind for `model` (the identifiable set).
     pub fn unknowns(&self, model: &Model) -> Unknowns {
         Unknowns::for_kind(model, self.kind, self.n_markers)
     }
@@ -212,7 +234,7 @@ impl Data {
 /// orientation, points: the mean distance over the points seen).
 pub fn evaluate(est: &Estimate, data: &Data) -> Vec<crate::identification::PoseDeviation> {
     (0..data.len())
-        .map(|i| deviation_of(est, &est.model.fk_unchecked(data.q(i)), data.observed(i)))
+        .map(|i| deviation_of(est, &est.fk(data.q(i)), data.observed(i)))
         .collect()
 }
 
@@ -221,14 +243,62 @@ pub fn evaluate(est: &Estimate, data: &Data) -> Vec<crate::identification::PoseD
 pub struct Estimate {
     pub model: Model,
     pub offsets: Vec<Vector3<f64>>,
+    /// The model whose gravity torques τ_g(q) load a compliant model's joints
+    /// ([`crate::model::compliance`]): the start of a fit, held fixed through it so that τ
+    /// does not move with the geometry being fitted. None: `model`'s own.
+    pub torques: Option<Arc<Model>>,
 }
 
 impl Estimate {
     /// A model without marker offsets.
     pub fn of(model: &Model) -> Self {
+        Estimate::new(model.clone(), Vec::new())
+    }
+
+    /// A model and its marker offsets, loaded by its own gravity torques.
+    pub fn new(model: Model, offsets: Vec<Vector3<f64>>) -> Self {
         Estimate {
-            model: model.clone(),
-            offsets: Vec::new(),
+            model,
+            offsets,
+            torques: None,
+        }
+    }
+
+    /// The torques loading the joints at `q`: None for a rigid model (or one without
+    /// inertias), else τ_g(q) of [`Estimate::torques`] or of the model.
+    pub fn torques_at(&self, q: &[f64]) -> Option<Vec<f64>> {
+        self.model.compliance.as_ref()?;
+        self.torques.as_deref().unwrap_or(&self.model).gravity_torques(q)
+    }
+
+    /// Forward kinematics of pose `q` under load: T(q − c ⊙ τ) (the rigid T(q) without
+    /// compliance), and the torques used.
+    pub fn fk_loaded(&self, q: &[f64]) -> (FkResult, Option<Vec<f64>>) {
+        match self.torques_at(q) {
+            None => (self.model.fk_unchecked(q), None),
+            Some(tau) => (self.model.fk_loaded(q, Some(&tau)), Some(tau)),
+        }
+    }
+
+    /// [`Estimate::fk_loaded`] without the torques.
+    pub fn fk(&self, q: &[f64]) -> FkResult {
+        self.fk_loaded(q).0
+    }
+
+    /// With the torques held at those of the current model, for a compliant model;
+    /// unchanged otherwise.
+    pub fn with_frozen_torques(mut self) -> Self {
+        self.freeze_torques();
+        self
+    }
+
+    /// Holds the torques at those of the current model (a compliant model only). A fit does
+    /// this at each iteration: within one, residual, Jacobian and the cost of every trial
+    /// step share the torques, so the Jacobian is exact; over the iterations they follow the
+    /// geometry, so the fit ends where the model's own τ_g(q) explains the data.
+    pub fn freeze_torques(&mut self) {
+        if self.model.compliance.is_some() {
+            self.torques = Some(Arc::new(self.model.clone()));
         }
     }
 }

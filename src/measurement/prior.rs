@@ -23,6 +23,11 @@
 //!   2 mm / 2 mrad prior made every MAP fit worse than plain least squares, 10 mm / 10 mrad at
 //!   λ = 1e-6 better on 15, 20 and 30 poses.
 //! - **marker offsets** (markers kind) are loose, 0.1 m: placed by hand.
+//! - **joint compliances** (with inertias, [`crate::model::compliance`]) 1e-3 rad/(N·m): the
+//!   top of what geared arms show (1e-4 … 1e-3 on a humanoid's harmonic drives), so the prior
+//!   keeps a compliance the data do not support near zero without holding back one they do;
+//!   a prismatic joint's 1e-5 m/N (a lift under tens of kilograms gives by tenths of a
+//!   millimetre, not by metres).
 
 use super::{MeasurementKind, Unknowns};
 use crate::model::Model;
@@ -109,6 +114,10 @@ pub struct Prior {
     pub link_rad: f64,
     /// 1σ of each marker offset coordinate (m).
     pub marker_m: f64,
+    /// 1σ of each revolute joint's compliance (rad/(N·m)).
+    pub compliance: f64,
+    /// 1σ of each prismatic joint's compliance (m/N).
+    pub compliance_m_per_n: f64,
 }
 
 impl Default for Prior {
@@ -123,6 +132,8 @@ impl Default for Prior {
             link_m: 0.01,
             link_rad: 0.01,
             marker_m: 0.1,
+            compliance: 1e-3,
+            compliance_m_per_n: 1e-5,
         }
     }
 }
@@ -151,6 +162,10 @@ impl Prior {
                 if c < 3 { m } else { r }
             })
             .collect();
+        s.extend(unk.compliance.iter().map(|&i| match model.joints[i].kind {
+            crate::model::JointKind::Revolute => self.compliance,
+            crate::model::JointKind::Prismatic => self.compliance_m_per_n,
+        }));
         s.extend(std::iter::repeat_n(self.marker_m, 3 * unk.n_markers));
         s
     }

@@ -49,6 +49,9 @@ pub struct CalibOptions {
     pub prior: Prior,
     /// Loss: l2 (the paper's), or Huber / Cauchy by IRLS ([`super::robust`]).
     pub loss: Loss,
+    /// Estimate joint compliances under gravity too ([`crate::model::compliance`]; needs the
+    /// model's inertias): one c_i for every joint whose torque acts in some pose.
+    pub compliance: bool,
 }
 
 impl Default for CalibOptions {
@@ -61,6 +64,7 @@ impl Default for CalibOptions {
             candidate: Candidate::Full,
             prior: Prior::default(),
             loss: Loss::L2,
+            compliance: false,
         }
     }
 }
@@ -109,9 +113,11 @@ impl IterationRecord {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParameterEstimate {
     pub name: String,
-    /// Frame index (0-based) of the component; for a marker offset, the tool frame.
+    /// Frame index (0-based) of the component; for a marker offset, the tool frame; for a
+    /// compliance, the joint (0-based: the joint after this frame).
     pub frame: usize,
-    /// 0–5: twist component (v, ω); 6–8: marker offset x, y, z ([`super::unknowns::component_name`]).
+    /// 0–5: twist component (v, ω); 6–8: marker offset x, y, z; 9: a joint's compliance
+    /// ([`super::unknowns::component_name`]).
     pub component: usize,
     /// log(T_start⁻¹ T_calibrated) of the frame (m or rad), or the offset's change (m).
     pub value: f64,
@@ -295,6 +301,32 @@ fn take_step(
     Ok(None)
 }
 
+/// The unknowns of `opts` for `data`, and the start they are estimated from: with
+/// compliance, one c_i per joint whose gravity torque acts in some pose (starting from the
+/// model's compliance, or zero), the torques held at the start model's
+/// ([`Estimate::with_frozen_torques`]); a compliant start is loaded by its frozen torques.
+fn unknowns(
+    start: &Estimate,
+    data: &Data,
+    meas: &Measure,
+    opts: &CalibOptions,
+) -> Result<(Estimate, Unknowns), CalibError> {
+    let mut unk = opts.candidate.unknowns(&start.model, meas.kind, meas.n_markers);
+    let mut start = start.clone();
+    if opts.compliance {
+        if start.model.mass.is_none() {
+            return Err(CalibError::NoInertias {
+                model: start.model.name.clone(),
+            });
+        }
+        let qs: Vec<&[f64]> = (0..data.len()).map(|i| data.q(i)).collect();
+        unk.compliance = start.model.loaded_joints_of(&qs);
+        let n = start.model.n_joints();
+        start.model.compliance.get_or_insert_with(|| vec![0.0; n]);
+    }
+    Ok((start.with_frozen_torques(), unk))
+}
+
 /// At least as many measured rows as identifiable parameters (else `TooFewPoses`).
 pub fn check_rows(model: &Model, data: &Data, meas: &Measure) -> Result<(), CalibError> {
     check_rows_for(data, meas, meas.unknowns(model).len())
@@ -323,7 +355,7 @@ pub fn solve(
     opts: &CalibOptions,
 ) -> Result<Calibration, CalibError> {
     validate(start, data, meas)?;
-    let unk = opts.candidate.unknowns(&start.model, meas.kind, meas.n_markers);
+    let (start, unk) = &unknowns(start, data, meas, opts)?;
     let m = unk.len();
     let weights = opts.prior.weights(&start.model, &unk);
     if weights.is_none() {
@@ -343,6 +375,7 @@ pub fn solve(
     let mut damping = Damping::new(opts.damping);
     for it in 1..=opts.max_iterations {
         crate::progress::report("iteration", it as u64, opts.max_iterations as u64);
+        est.freeze_torques();
         let w = opts.loss.weights(&residual_norms(&est, data, meas));
         let prior = weights.as_ref().map(|w| PriorRows { w, acc: &acc });
         let lin = Linearised::at(&est, data, meas, &unk, w.as_deref(), prior.as_ref());
@@ -379,6 +412,7 @@ pub fn solve(
             damped_steps += 1;
         }
         est = next;
+        est.freeze_torques();
         acc += &step;
         let summary = DeviationSummary::from_deviations(&evaluate(&est, data));
         if !(summary.mean_pos_m.is_finite() && (summary.mean_rot_rad.is_finite() || !meas.kind.is_6d())) {
@@ -576,6 +610,9 @@ mod tests;
 
 #[cfg(test)]
 mod map_tests;
+
+#[cfg(test)]
+mod compliance_tests;
 
 #[cfg(test)]
 pub(crate) mod convergence_tests;

@@ -16,9 +16,17 @@ use nalgebra::DMatrix;
 pub fn predicted_pos_std(cal: &Calibration, meas: &Measure, candidate: Candidate, q: &[f64]) -> f64 {
     let est = Estimate {
         model: cal.model.clone(),
+        torques: None,
         offsets: cal.offsets.clone(),
     };
-    let unk = candidate.unknowns(&est.model, meas.kind, meas.n_markers);
+    let mut unk = candidate.unknowns(&est.model, meas.kind, meas.n_markers);
+    // The compliances the fit estimated (in its parameters' order).
+    unk.compliance = cal
+        .parameters
+        .iter()
+        .filter(|p| p.component == super::unknowns::COMPLIANCE_COMPONENT)
+        .map(|p| p.frame)
+        .collect();
     let jp = position_jacobian(&est, meas, &unk, q);
     sigma_p(&jp, &cal.covariance, cal.position_variance)
 }
@@ -34,9 +42,9 @@ pub fn sigma_p(jp: &DMatrix<f64>, cov: &DMatrix<f64>, pos_var: f64) -> f64 {
 /// origin, point kinds the first point).
 pub fn position_jacobian(est: &Estimate, meas: &Measure, unk: &super::Unknowns, q: &[f64]) -> DMatrix<f64> {
     let m = unk.len();
-    let fk = est.model.fk_unchecked(q);
+    let (fk, tau) = est.fk_loaded(q);
     let (mut kb, mut jb) = (Vec::new(), vec![0.0; 3 * m]);
-    meas.position_jacobian_into(est, &fk, unk, &mut kb, &mut jb);
+    meas.position_jacobian_into(est, &fk, tau.as_deref(), unk, &mut kb, &mut jb);
     DMatrix::from_row_slice(3, m, &jb)
 }
 
@@ -98,7 +106,10 @@ impl NamedCovariance {
             kinds::Shape::Poses
         };
         let n_markers = if markers { est.offsets.len() } else { 0 };
-        let unk = super::Unknowns::full(&est.model, n_markers);
+        let mut unk = super::Unknowns::full(&est.model, n_markers);
+        if est.model.compliance.is_some() {
+            unk.compliance = (0..est.model.n_joints()).collect();
+        }
         let all: Vec<String> = (0..unk.len())
             .map(|k| unk.column_name(&est.model, marker_ids, k))
             .collect();
@@ -108,7 +119,7 @@ impl NamedCovariance {
             .map(|n| {
                 all.iter().position(|a| a == n).ok_or_else(|| {
                     format!(
-                        "parameter '{n}' is not a frame component or marker offset of model {}",
+                        "parameter '{n}' is not a frame component, joint compliance or marker offset of model {}",
                         est.model.name
                     )
                 })
@@ -174,6 +185,7 @@ mod tests {
         let named = NamedCovariance::of(&cal);
         let est = Estimate {
             model: cal.model.clone(),
+            torques: None,
             offsets: Vec::new(),
         };
         for p in test.iter().take(20) {

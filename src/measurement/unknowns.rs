@@ -27,11 +27,16 @@ use crate::identification::{COMPONENT_NAMES, ParameterSet};
 use crate::model::Model;
 use nalgebra::Vector3;
 
-/// The estimated quantities of a kind: frame components and `n_markers` 3D offsets (after
-/// the frame columns, marker j at columns frames.len() + 3j .. + 3).
+/// The estimated quantities of a kind: frame components, joint compliances and `n_markers`
+/// 3D offsets, in that column order. The frame and compliance columns are the columns of K
+/// (both move the tool by a spatial twist: [`Unknowns::k_cols`]); marker j's offset is at
+/// columns k_cols + 3j .. + 3.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Unknowns {
     pub frames: ParameterSet,
+    /// Joints (0-based, sorted) whose compliance c_i is estimated
+    /// ([`crate::model::compliance`]); empty for a geometric fit.
+    pub compliance: Vec<usize>,
     pub n_markers: usize,
 }
 
@@ -40,12 +45,18 @@ impl Unknowns {
     pub fn full(model: &Model, n_markers: usize) -> Self {
         Unknowns {
             frames: ParameterSet::full(model),
+            compliance: Vec::new(),
             n_markers,
         }
     }
 
     pub fn len(&self) -> usize {
-        self.frames.len() + 3 * self.n_markers
+        self.k_cols() + 3 * self.n_markers
+    }
+
+    /// Columns of K: the frame components, then the compliances.
+    pub fn k_cols(&self) -> usize {
+        self.frames.len() + self.compliance.len()
     }
 
     pub fn is_empty(&self) -> bool {
@@ -54,15 +65,20 @@ impl Unknowns {
 
     /// Column of offset component `axis` of marker `j`.
     pub fn offset_column(&self, j: usize, axis: usize) -> usize {
-        self.frames.len() + 3 * j + axis
+        self.k_cols() + 3 * j + axis
     }
 
-    /// Name of column k: `T_1_2.wx`, or `marker_<id>.mx` for an offset.
+    /// Name of column k: `T_1_2.wx`, `<joint>.c` for a compliance, or `marker_<id>.mx` for
+    /// an offset.
     pub fn column_name(&self, model: &Model, marker_ids: &[i64], k: usize) -> String {
         if k < self.frames.len() {
             return self.frames.column_name(model, k);
         }
-        let (j, axis) = ((k - self.frames.len()) / 3, (k - self.frames.len()) % 3);
+        if k < self.k_cols() {
+            let i = self.compliance[k - self.frames.len()];
+            return format!("{}.{}", model.joints[i].name, COMPLIANCE_NAME);
+        }
+        let (j, axis) = ((k - self.k_cols()) / 3, (k - self.k_cols()) % 3);
         let id = marker_ids.get(j).copied().unwrap_or(j as i64 + 1);
         format!("marker_{id}.{}", OFFSET_NAMES[axis])
     }
@@ -78,13 +94,20 @@ impl Unknowns {
             .collect()
     }
 
-    /// Applies a step: frames by eq. (8), offsets additively.
+    /// Applies a step: frames by eq. (8), compliances and offsets additively.
     pub fn apply(&self, est: &mut super::Estimate, delta: &[f64]) {
-        let nf = self.frames.len();
+        let (nf, nk) = (self.frames.len(), self.k_cols());
         crate::identification::apply_update(&mut est.model, &self.frames, &delta[..nf]);
+        if !self.compliance.is_empty() {
+            let n = est.model.n_joints();
+            let c = est.model.compliance.get_or_insert_with(|| vec![0.0; n]);
+            for (k, &i) in self.compliance.iter().enumerate() {
+                c[i] += delta[nf + k];
+            }
+        }
         for (j, m) in est.offsets.iter_mut().enumerate().take(self.n_markers) {
             for a in 0..3 {
-                m[a] += delta[nf + 3 * j + a];
+                m[a] += delta[nk + 3 * j + a];
             }
         }
     }
@@ -111,12 +134,19 @@ pub fn on_last_axis(model: &Model, offsets: &[Vector3<f64>], tol_m: f64) -> bool
 /// Names of the offset components (m).
 pub const OFFSET_NAMES: [&str; 3] = ["mx", "my", "mz"];
 
-/// Component names by index: 0–5 the twist components, 6–8 the offset components.
+/// Name of a joint's compliance component (rad/(N·m) or m/N).
+pub const COMPLIANCE_NAME: &str = "c";
+
+/// The component index of a compliance (after the twist's 0–5 and the offset's 6–8).
+pub const COMPLIANCE_COMPONENT: usize = 9;
+
+/// Component names by index: 0–5 the twist components, 6–8 the offset components, 9 a
+/// joint's compliance.
 pub fn component_name(c: usize) -> &'static str {
-    if c < 6 {
-        COMPONENT_NAMES[c]
-    } else {
-        OFFSET_NAMES[(c - 6) % 3]
+    match c {
+        0..6 => COMPONENT_NAMES[c],
+        COMPLIANCE_COMPONENT => COMPLIANCE_NAME,
+        _ => OFFSET_NAMES[(c - 6) % 3],
     }
 }
 

@@ -97,6 +97,20 @@ pub struct MassProperties {
 }
 
 impl MassProperties {
+    /// Point masses at the origins of the frames after each joint: `masses_kg[j]` at the origin
+    /// of T_{j-1,j}(0)'s child frame (j = 1..n; index 0, the base's, is not moved by any joint
+    /// and ignored), carried by joint j — the loads of the simulator's `link_masses_kg`.
+    pub fn point_masses_at_frames(model: &Model, masses_kg: &[f64]) -> Self {
+        let bodies = (0..model.n_joints())
+            .map(|i| Body {
+                mass_kg: masses_kg.get(i + 1).copied().unwrap_or(0.0),
+                com_m: model.frames[i + 1].trans,
+                inertia_kgm2: Matrix3::zeros(),
+            })
+            .collect();
+        MassProperties::new(bodies)
+    }
+
     /// Bodies with the default gravity.
     pub fn new(bodies: Vec<Body>) -> Self {
         MassProperties {
@@ -176,6 +190,7 @@ mod tests {
             source: None,
             capsule_radius_m: vec![None; kinds.len() + 1],
             mass: None,
+            compliance: None,
         }
     }
 

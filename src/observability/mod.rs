@@ -327,15 +327,15 @@ impl InfoPool {
         scaling: ColumnScaling,
     ) -> Result<InfoPool, ObservabilityError> {
         check_joints(&est.model, pose_ids, qs)?;
-        let unk = meas.unknowns(&est.model);
+        let unk = meas.unknowns_at(&est.model, qs);
         let (rows, m) = (meas.rows(), unk.len());
         let mut k = vec![0.0; rows * m * qs.len()];
         k.par_chunks_mut((rows * m).max(1))
             .zip(qs.par_iter().enumerate())
             .for_each_init(Vec::new, |kb, (out, (p, q))| {
-                let fk = est.model.fk_unchecked(q);
+                let (fk, tau) = est.fk_loaded(q);
                 let s = seen.map(|s| s[p].as_slice());
-                meas.jacobian_into(est, &fk, s, &unk, kb, out);
+                meas.jacobian_into(est, &fk, tau.as_deref(), s, &unk, kb, out);
             });
         Ok(InfoPool::from_blocks(rows, m, pose_ids, k, scaling))
     }

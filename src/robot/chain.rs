@@ -318,6 +318,7 @@ mod tests {
             source: None,
             capsule_radius_m: vec![None; n],
             mass: None,
+            compliance: None,
         }
     }
 

@@ -593,6 +593,7 @@ pub fn model_of(
         frame_names: super::frame_names(frames.len()),
         capsule_radius_m: vec![None; frames.len()],
         mass: None,
+        compliance: None,
         frames,
         source: None,
     }

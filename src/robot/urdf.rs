@@ -577,6 +577,7 @@ pub fn import(text: &str, path: &str, spec: &ImportSpec) -> Result<Model, RobotE
         ),
         capsule_radius_m: vec![None; frames.len()],
         mass,
+        compliance: None,
         joints,
         frames,
         frame_names,

@@ -13,7 +13,7 @@ use crate::measurement::register::Apply;
 use crate::measurement::robust::Loss;
 use crate::measurement::uncertainty::NamedCovariance;
 use crate::measurement::{self, CalibOptions, Calibration, Data, Estimate, Measure, MeasurementKind, kinds};
-use crate::table::codec;
+use crate::table::codec::{self, Table};
 
 crate::stage_params! {
     /// Parameters of stage `calibrate`.
@@ -35,6 +35,10 @@ crate::stage_params! {
         prior_link_m: f64 = 0.01 => "prior 1σ of the link frames' translation (m): tighter than base and tool, loose enough for what the links absorb of deflection and gear errors",
         prior_link_rad: f64 = 0.01 => "prior 1σ of the link frames' rotation (rad)",
         prior_marker_m: f64 = 0.1 => "prior 1σ of each marker offset coordinate (m; markers)",
+        compliance: bool = false => "estimate joint compliances under gravity too (q_eff = q − c ⊙ τ_g(q); needs the model's inertias), without cross-validation (with it, cv_compliance decides)",
+        prior_compliance: f64 = 1e-3 => "prior 1σ of each revolute joint's compliance (rad/(N·m))",
+        prior_compliance_m_per_n: f64 = 1e-5 => "prior 1σ of each prismatic joint's compliance (m/N)",
+        cv_compliance: bool = true => "cross-validate every candidate also with joint compliances (candidate+compliance) when the model has inertias: compliance is kept only when it predicts the held-out poses better",
         loss: Loss = Loss::L2 => "l2 (plain least squares, the paper's), huber or cauchy (IRLS: each pose weighted by its residual against the median; see poses weighted down in the summary)",
         cv_folds: usize = 10 => "k-fold cross-validation over cv_candidates × cv_lambdas, choosing the setting with the lowest held-out position error, then refitting on every pose; with fewer poses than k, one pose per fold (leave-one-out); 0 = off (candidate and prior_lambda are used)",
         cv_repeats: usize = 1 => "repeats of the k-fold split, each with its own shuffle (seeds cv_seed, cv_seed + 1, …): more repeats, a steadier choice",
@@ -70,6 +74,8 @@ impl Check for CalibrateParams {
             ("prior_link_m", p.link_m),
             ("prior_link_rad", p.link_rad),
             ("prior_marker_m", p.marker_m),
+            ("prior_compliance", p.compliance),
+            ("prior_compliance_m_per_n", p.compliance_m_per_n),
         ])?;
         if self.cv_folds == 1 {
             return Err(ParamError::new("cv_folds", "must be 0 (off) or at least 2"));
@@ -97,6 +103,7 @@ impl CalibrateParams {
             candidate: self.candidate,
             prior: self.prior(),
             loss: self.loss,
+            compliance: self.compliance,
             ..CalibOptions::default()
         }
     }
@@ -111,6 +118,7 @@ impl CalibrateParams {
             repeats: self.cv_repeats,
             seed: self.cv_seed,
             rule: self.cv_rule,
+            compliance: self.cv_compliance,
         })
     }
 
@@ -125,6 +133,8 @@ impl CalibrateParams {
             link_m: self.prior_link_m,
             link_rad: self.prior_link_rad,
             marker_m: self.prior_marker_m,
+            compliance: self.prior_compliance,
+            compliance_m_per_n: self.prior_compliance_m_per_n,
         }
     }
 
@@ -179,10 +189,11 @@ fn notes(
         String::new()
     };
     let mut lines = Vec::new();
-    if opts.candidate != Candidate::Full || opts.prior.is_on() {
+    if opts.candidate != Candidate::Full || opts.prior.is_on() || opts.compliance {
         lines.push(format!(
-            "calibrate: candidate model {} ({} parameters), MAP prior λ = {} (σ base {} m / {} rad, tool {} m / {} rad, links {} m / {} rad)",
+            "calibrate: candidate model {}{} ({} parameters), MAP prior λ = {} (σ base {} m / {} rad, tool {} m / {} rad, links {} m / {} rad)",
             opts.candidate,
+            if opts.compliance { "+compliance" } else { "" },
             cal.n_params,
             cv::lambda(opts.prior.lambda),
             p.prior_base_m,
@@ -191,6 +202,27 @@ fn notes(
             p.prior_tool_rad,
             p.prior_link_m,
             p.prior_link_rad
+        ));
+    }
+    if opts.compliance {
+        let list: Vec<String> = cal
+            .parameters
+            .iter()
+            .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
+            .map(|p| {
+                format!(
+                    "{} {:.3e} ± {:.1e}",
+                    ctx.model.joints[p.frame].name, p.value, p.std
+                )
+            })
+            .collect();
+        lines.push(format!(
+            "calibrate: joint compliances (rad/(N·m); m/N for a prismatic joint; table compliance): {}",
+            if list.is_empty() {
+                "none acts in these poses".to_string()
+            } else {
+                list.join(", ")
+            }
         ));
     }
     if !cal.pose_weights.is_empty() {
@@ -260,6 +292,7 @@ impl StageKind for Calibrate {
         Port::optional("cross_validation", "cross_validation"),
         Port::optional("parameter_covariance", "parameter_covariance"),
         Port::optional("pose_weights", "pose_weights"),
+        Port::optional("compliance", "joint_compliance"),
     ];
 
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
@@ -315,6 +348,7 @@ impl StageKind for Calibrate {
         if p.measurement.estimates_offsets() && p.marker_frame {
             let mut est = Estimate {
                 model: cal.model.clone(),
+                torques: None,
                 offsets: cal.offsets.clone(),
             };
             let n = est.model.n_joints();
@@ -328,6 +362,7 @@ impl StageKind for Calibrate {
         if !cal.pose_weights.is_empty() {
             let est = Estimate {
                 model: cal.model.clone(),
+                torques: None,
                 offsets: cal.offsets.clone(),
             };
             let err: Vec<f64> = measurement::evaluate(&est, &data)
@@ -348,7 +383,11 @@ impl StageKind for Calibrate {
                 codec::encode_iterations(&cal.iterations)?,
             )
             .table("calibrated_frames", codec::encode_calibrated_frames(&cal.model)?)
-            .table("parameters", codec::encode_parameters(&cal.parameters)?);
+            .table("parameters", codec::encode_parameters(&cal.parameters)?)
+            .table(
+                "compliance",
+                codec::compliance::joint_compliance(&cal.model, &cal.parameters).encode()?,
+            );
         if let Data::Points(set) = &data
             && p.measurement.estimates_offsets()
         {

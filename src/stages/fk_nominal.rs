@@ -1,4 +1,5 @@
-//! Stage `fk_nominal`: nominal end pose and every link frame per pose (eq. 1).
+//! Stage `fk_nominal`: nominal end pose and every link frame per pose (eq. 1); for a model
+//! with joint compliances, at q − c ⊙ τ_g(q) ([`crate::model::compliance`]).
 
 use super::params::Check;
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
@@ -24,7 +25,8 @@ impl StageKind for FkNominal {
     fn run(ctx: &StageCtx, _p: &FkNominalParams) -> Result<Outputs, StageError> {
         let input = ctx.input("poses")?;
         let JointPoses { ids, qs } = JointPoses::decode(&input.df, ctx.model.n_joints(), input.path())?;
-        let fks: Vec<_> = qs.iter().map(|q| ctx.model.fk_unchecked(q)).collect();
+        // A compliant model (a calibrated one given as the model) is loaded by its gravity torques.
+        let fks: Vec<_> = qs.iter().map(|q| ctx.model.fk_loaded(q, None)).collect();
         let ends: Vec<_> = fks.iter().map(|f| f.end).collect();
         let frames: Vec<Vec<_>> = fks.into_iter().map(|f| f.frames).collect();
         Ok(Outputs::new()

@@ -36,6 +36,7 @@ crate::stage_params! {
         offspring: f64 = Ga::paper().offspring_fraction => "fraction of the GA population replaced by offspring per generation",
         mutation: f64 = Ga::paper().mutation_rate => "probability that a GA offspring is mutated",
         elapsed: bool = false => "record wall time per generation in selection_history.elapsed_s (not deterministic)",
+        compliance: bool = true => "when the model has inertias, include the joints' compliances under gravity in the Jacobian (as calibrate cross-validates them), so the set excites the gravity torques",
     }
 }
 
@@ -104,7 +105,9 @@ fn pool_of(
             });
         }
         let JointPoses { ids, qs } = JointPoses::decode(&input.df, n, input.path())?;
-        let meas = Measure::new(p.measurement, 1).weighted(p.weight_position, p.weight_orientation);
+        let meas = Measure::new(p.measurement, 1)
+            .weighted(p.weight_position, p.weight_orientation)
+            .with_compliance(p.compliance && ctx.model.mass.is_some());
         let pool = InfoPool::for_kind(&Estimate::of(ctx.model), &meas, &ids, &qs, None, p.scaling)?;
         return Ok((ids, pool, None));
     }
@@ -112,8 +115,9 @@ fn pool_of(
     if let Data::Points(set) = &data {
         check_markers(set, input, false)?;
     }
-    let meas =
-        Measure::new(p.measurement, data.n_markers()).weighted(p.weight_position, p.weight_orientation);
+    let meas = Measure::new(p.measurement, data.n_markers())
+        .weighted(p.weight_position, p.weight_orientation)
+        .with_compliance(p.compliance && ctx.model.mass.is_some());
     let (est, data, reg) = start(ctx, input, data, frame, &meas, p.register)?;
     let ids: Vec<i64> = (0..data.len()).map(|i| data.pose_id(i)).collect();
     let seen: Option<Vec<Vec<Option<Vector3<f64>>>>> = match &data {

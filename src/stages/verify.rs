@@ -6,7 +6,8 @@
 //! nominal model; for a single point the registered offset moves the nominal tool point.
 //! With calibrate's `parameter_covariance` bound, every calibrated row gets its predicted
 //! 1σ position uncertainty σ_P ([`crate::measurement::uncertainty`]) and the summary the
-//! fraction of poses within 2σ_P.
+//! fraction of poses within 2σ_P. With calibrate's `compliance` bound, the calibrated model
+//! is loaded by its gravity torques ([`crate::model::compliance`]).
 
 use super::measured::{decode_for, selected};
 use super::params::Check;
@@ -16,7 +17,7 @@ use crate::lie::Se3;
 use crate::measurement::uncertainty::NamedCovariance;
 use crate::measurement::{self, Data, Estimate, Shape, kinds};
 use crate::model::Model;
-use crate::table::codec::{self, ErrorBar, PointFrame, VerificationRow, VerificationSummary};
+use crate::table::codec::{self, ErrorBar, PointFrame, Table, VerificationRow, VerificationSummary};
 use nalgebra::Vector3;
 
 crate::stage_params! {
@@ -104,6 +105,7 @@ fn frames_only(nominal: &Estimate, calset: &Data) -> Option<Estimate> {
     let cal = measurement::solve(nominal, calset, &meas, &opts).ok()?;
     Some(Estimate {
         model: cal.model,
+        torques: None,
         offsets: cal.offsets,
     })
 }
@@ -113,6 +115,7 @@ fn frames_only(nominal: &Estimate, calset: &Data) -> Option<Estimate> {
 fn with_offsets(fit: &Estimate, like: &Estimate) -> Estimate {
     Estimate {
         model: fit.model.clone(),
+        torques: None,
         offsets: if fit.offsets.len() == like.offsets.len() {
             fit.offsets.clone()
         } else {
@@ -183,6 +186,7 @@ impl StageKind for Verify {
         Port::optional("calibrated_markers", "marker_offsets"),
         Port::optional("marker_offsets", "marker_offsets"),
         Port::optional("parameter_covariance", "parameter_covariance"),
+        Port::optional("compliance", "joint_compliance"),
     ];
     const OUTPUTS: &'static [Port] = &[
         Port::one("verification", "verification"),
@@ -191,7 +195,11 @@ impl StageKind for Verify {
 
     fn run(ctx: &StageCtx, _p: &VerifyParams) -> Result<Outputs, StageError> {
         let f = ctx.input("calibrated_frames")?;
-        let cal = codec::decode_calibrated_frames(ctx.model, &f.df, f.path())?;
+        let mut cal = codec::decode_calibrated_frames(ctx.model, &f.df, f.path())?;
+        if let Some(t) = ctx.optional("compliance") {
+            let c = codec::columns::JointCompliance::decode(&t.df, ctx.model.n_joints(), t.path())?;
+            cal = codec::compliance::with_joint_compliance(cal, &c, t.path())?;
+        }
         let ver = load(ctx, "verification")?;
         let calset = selected(ctx, load(ctx, "pool")?, "selection")?;
         let cov = ctx

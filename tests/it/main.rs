@@ -11,6 +11,7 @@ mod screen;
 mod accuracy;
 mod bag;
 mod cli;
+mod compliance;
 mod conditions;
 mod docs;
 mod fleet;

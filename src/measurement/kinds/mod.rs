@@ -92,7 +92,8 @@ pub trait Kind: Send + Sync + 'static {
     fn residual_into(&self, meas: &Measure, est: &Estimate, fk: &FkResult, obs: Observed, out: &mut [f64]);
 
     /// Weighted Jacobian of one pose into `out` (`rows` × `unk.len()`, row-major; zero
-    /// rows for unseen points), from K (`k`: 6 × `unk.frames.len()`, row-major).
+    /// rows for unseen points), from K (`k`: 6 × [`Unknowns::k_cols`], row-major: the frame
+    /// columns, then the compliance columns; see [`kinematic_jacobian`]).
     #[allow(clippy::too_many_arguments)]
     fn jacobian_into(
         &self,
@@ -301,18 +302,20 @@ impl Measure {
     }
 
     /// Weighted Jacobian of one pose into `out` (`rows()` × `unk.len()`, row-major; zero
-    /// rows for unseen markers). `seen`: the points seen (None: every row).
+    /// rows for unseen markers). `seen`: the points seen (None: every row); `tau`: the
+    /// joints' torques at this pose (for the compliance columns; None: zero).
+    #[allow(clippy::too_many_arguments)]
     pub fn jacobian_into(
         &self,
         est: &Estimate,
         fk: &FkResult,
+        tau: Option<&[f64]>,
         seen: Option<&[Option<Vector3<f64>>]>,
         unk: &Unknowns,
         k_buf: &mut Vec<f64>,
         out: &mut [f64],
     ) {
-        k_buf.resize(6 * unk.frames.len(), 0.0);
-        jacobian_from_fk(fk, &unk.frames, k_buf);
+        kinematic_jacobian(fk, est, tau, unk, k_buf);
         self.kind
             .get()
             .jacobian_into(self, est, fk, k_buf, seen, unk, out)
@@ -324,13 +327,46 @@ impl Measure {
         &self,
         est: &Estimate,
         fk: &FkResult,
+        tau: Option<&[f64]>,
         unk: &Unknowns,
         k_buf: &mut Vec<f64>,
         out: &mut [f64],
     ) {
-        k_buf.resize(6 * unk.frames.len(), 0.0);
-        jacobian_from_fk(fk, &unk.frames, k_buf);
+        kinematic_jacobian(fk, est, tau, unk, k_buf);
         self.kind.get().position_jacobian_into(est, fk, k_buf, unk, out)
+    }
+}
+
+/// K of one pose into `k_buf` (6 × [`Unknowns::k_cols`], row-major): the frame columns of
+/// eqs. (6)/(12) ([`jacobian_from_fk`]), then for each estimated compliance c_i the column
+/// ∂ξ/∂c_i = −τ_i Ad_{B_i} s_i ([`crate::model::compliance`]), B_i = `fk.frames[i]` the frame
+/// joint i turns in (at q − c ⊙ τ), s_i its local twist; zero without torques.
+pub fn kinematic_jacobian(
+    fk: &FkResult,
+    est: &Estimate,
+    tau: Option<&[f64]>,
+    unk: &Unknowns,
+    k_buf: &mut Vec<f64>,
+) {
+    let (nf, nk) = (unk.frames.len(), unk.k_cols());
+    k_buf.clear();
+    k_buf.resize(6 * nk, 0.0);
+    if nk == nf {
+        jacobian_from_fk(fk, &unk.frames, k_buf);
+        return;
+    }
+    let mut frames = vec![0.0; 6 * nf];
+    jacobian_from_fk(fk, &unk.frames, &mut frames);
+    for r in 0..6 {
+        k_buf[r * nk..r * nk + nf].copy_from_slice(&frames[r * nf..(r + 1) * nf]);
+    }
+    let Some(tau) = tau else { return };
+    for (k, &i) in unk.compliance.iter().enumerate() {
+        let col = est.model.joints[i].kind.twist();
+        let xi = fk.frames[i].adjoint() * col * (-tau[i]);
+        for r in 0..6 {
+            k_buf[r * nk + nf + k] = xi[r];
+        }
     }
 }
 
@@ -359,7 +395,7 @@ pub fn point_block(
     w: f64,
     block: &mut [f64],
 ) {
-    let (m, nf) = (unk.len(), unk.frames.len());
+    let (m, nf) = (unk.len(), unk.k_cols());
     let p = marker_position(est, &fk.end, j);
     point_rows(k, nf, &p, w, block, m);
     if j < unk.n_markers {

@@ -31,7 +31,7 @@ fn orientation_rows(k: &[f64], nf: usize, w: f64, out: &mut [f64], m: usize) {
 /// their uncertainty for.
 fn tool_origin_rows(fk: &FkResult, k: &[f64], unk: &Unknowns, out: &mut [f64]) {
     out.fill(0.0);
-    point_rows(k, unk.frames.len(), &fk.end.trans, 1.0, out, unk.len());
+    point_rows(k, unk.k_cols(), &fk.end.trans, 1.0, out, unk.len());
 }
 
 impl Kind for Pose {
@@ -82,7 +82,7 @@ impl Kind for Pose {
         unk: &Unknowns,
         out: &mut [f64],
     ) {
-        let (m, nf) = (unk.len(), unk.frames.len());
+        let (m, nf) = (unk.len(), unk.k_cols());
         out.fill(0.0);
         point_rows(k, nf, &fk.end.trans, meas.weight_position, &mut out[..3 * m], m);
         orientation_rows(k, nf, meas.weight_orientation, out, m);
@@ -149,7 +149,7 @@ impl Kind for PoseTwist {
         unk: &Unknowns,
         out: &mut [f64],
     ) {
-        let (m, nf) = (unk.len(), unk.frames.len());
+        let (m, nf) = (unk.len(), unk.k_cols());
         out.fill(0.0);
         for r in 0..3 {
             for c in 0..nf {

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 
 /// The prediction of one pose as a measurement (what a perfect sensor reads).
 fn predict(est: &Estimate, q: &[f64], n: usize) -> (Se3, Vec<Option<Vector3<f64>>>) {
-    let end = est.model.fk_unchecked(q).end;
+    let end = est.fk(q).end;
     let pts = (0..n).map(|j| Some(marker_position(est, &end, j))).collect();
     (end, pts)
 }
@@ -18,7 +18,20 @@ fn predict(est: &Estimate, q: &[f64], n: usize) -> (Se3, Vec<Option<Vector3<f64>
 /// estimate's own prediction (zero residual) and, with several points, one unseen; for
 /// three markers when the kind reads points.
 pub(super) fn check_finite_differences(kind: MeasurementKind) {
-    let model = pa10();
+    check_finite_differences_of(kind, false);
+    check_finite_differences_of(kind, true);
+}
+
+/// [`check_finite_differences`] of a rigid PA-10, or of one with point masses and joint
+/// compliances (then with a compliance column per loaded joint, the torques held).
+fn check_finite_differences_of(kind: MeasurementKind, compliant: bool) {
+    let model = if compliant {
+        let mut m = crate::testkit::pa10_with_mass();
+        m.compliance = Some((0..7).map(|i| 2e-4 * (i + 1) as f64).collect());
+        m
+    } else {
+        pa10()
+    };
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let home = sim::paper_home_pose();
     let offsets = [
@@ -32,8 +45,11 @@ pub(super) fn check_finite_differences(kind: MeasurementKind) {
     } else {
         0
     };
-    let unk = Unknowns::full(&model, n_off);
-    let mut est = Estimate::of(&model);
+    let mut unk = Unknowns::full(&model, n_off);
+    if compliant {
+        unk.compliance = vec![1, 2, 3, 4, 5, 6];
+    }
+    let mut est = Estimate::of(&model).with_frozen_torques();
     if kind.estimates_offsets() {
         est.offsets = offsets[..n_off].to_vec();
     }
@@ -49,8 +65,16 @@ pub(super) fn check_finite_differences(kind: MeasurementKind) {
         };
         let (rows, m) = (meas.rows(), unk.len());
         let mut j = vec![0.0; rows * m];
-        let fk = est.model.fk_unchecked(&q);
-        meas.jacobian_into(&est, &fk, Some(&pts), &unk, &mut Vec::new(), &mut j);
+        let (fk, tau) = est.fk_loaded(&q);
+        meas.jacobian_into(
+            &est,
+            &fk,
+            tau.as_deref(),
+            Some(&pts),
+            &unk,
+            &mut Vec::new(),
+            &mut j,
+        );
         let h = 1e-6;
         for col in 0..m {
             let mut rs = [vec![0.0; rows], vec![0.0; rows]];
@@ -59,14 +83,14 @@ pub(super) fn check_finite_differences(kind: MeasurementKind) {
                 d[col] = *s;
                 let mut e = est.clone();
                 unk.apply(&mut e, &d);
-                meas.residual_into(&e, &e.model.fk_unchecked(&q), obs, r);
+                meas.residual_into(&e, &e.fk(&q), obs, r);
             }
             for r in 0..rows {
                 let fd = (rs[1][r] - rs[0][r]) / (2.0 * h);
                 let jr = j[r * m + col];
                 assert!(
                     (fd - jr).abs() < 1e-7 * (1.0 + jr.abs()),
-                    "{kind}: J[{r},{col}] = {jr} but finite difference {fd}"
+                    "{kind} (compliant: {compliant}): J[{r},{col}] = {jr} but finite difference {fd}"
                 );
             }
         }
@@ -100,6 +124,7 @@ fn point_deviation_is_the_mean_distance_over_seen_markers() {
     let q = sim::paper_home_pose();
     let est = Estimate {
         model: model.clone(),
+        torques: None,
         offsets: vec![Vector3::zeros(), Vector3::new(0.1, 0.0, 0.0)],
     };
     let fk = model.fk_unchecked(&q);

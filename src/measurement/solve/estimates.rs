@@ -7,6 +7,7 @@
 use super::ParameterEstimate;
 use super::system::{PriorRows, orientation_rows, stacked_system};
 use crate::lie::Twist;
+use crate::measurement::unknowns::COMPLIANCE_COMPONENT;
 use crate::measurement::{Data, Estimate, Measure, Unknowns};
 use nalgebra::{DMatrix, DVector};
 
@@ -76,11 +77,16 @@ pub(super) fn parameter_estimates(
     let tool = start.model.n_joints();
     let parameters = (0..m)
         .map(|k| {
-            let (frame, component, value) = if k < unk.frames.len() {
+            let nf = unk.frames.len();
+            let (frame, component, value) = if k < nf {
                 let (f, c) = unk.frames.columns[k];
                 (f, c, totals[f][c])
+            } else if k < unk.k_cols() {
+                let i = unk.compliance[k - nf];
+                let c = |e: &Estimate| e.model.compliance.as_ref().map_or(0.0, |c| c[i]);
+                (i, COMPLIANCE_COMPONENT, c(cal) - c(start))
             } else {
-                let (j, axis) = ((k - unk.frames.len()) / 3, (k - unk.frames.len()) % 3);
+                let (j, axis) = ((k - unk.k_cols()) / 3, (k - unk.k_cols()) % 3);
                 (tool, 6 + axis, cal.offsets[j][axis] - start.offsets[j][axis])
             };
             ParameterEstimate {

@@ -32,11 +32,11 @@ fn stacked(
     let mut buf = vec![0.0; r * m];
     let mut k = Vec::new();
     for (p, q) in qs.iter().enumerate() {
-        let fk = est.model.fk_unchecked(q);
+        let (fk, tau) = est.fk_loaded(q);
         let pts: Vec<Option<Vector3<f64>>> = (0..meas.n_markers.max(1))
             .map(|j| seen.is_none_or(|s| s[p][j]).then(Vector3::zeros))
             .collect();
-        meas.jacobian_into(est, &fk, Some(&pts), unk, &mut k, &mut buf);
+        meas.jacobian_into(est, &fk, tau.as_deref(), Some(&pts), unk, &mut k, &mut buf);
         data.extend_from_slice(&buf);
     }
     DMatrix::from_row_slice(r * qs.len(), m, &data)
@@ -59,6 +59,7 @@ fn rank(a: &DMatrix<f64>) -> usize {
 fn markers_est(model: &Model, offsets_mm: &[[f64; 3]]) -> Estimate {
     Estimate {
         model: model.clone(),
+        torques: None,
         offsets: offsets_mm
             .iter()
             .map(|m| Vector3::new(m[0], m[1], m[2]) * 1e-3)
@@ -206,7 +207,11 @@ fn the_layout_decides_the_tool_frame() {
         let mut frames = ParameterSet::identifiable(&model);
         frames.columns.retain(|&(f, _)| f != 7);
         frames.columns.extend((0..6).map(|c| (7, c)));
-        let unk = Unknowns { frames, n_markers: 0 };
+        let unk = Unknowns {
+            frames,
+            compliance: Vec::new(),
+            n_markers: 0,
+        };
         assert_eq!(rank(&stacked(&est, &meas, &unk, &qs, None)), 28 + tool, "{name}");
         assert_eq!(tool_components_identified(&est.offsets, 1e-6), tool, "{name}");
     }

@@ -84,6 +84,11 @@ pub struct SessionConfig {
     pub compliance_rad_per_nm: f64,
     /// Point masses (kg) at the origins of frames 1..n+1 (gravity load for compliance).
     pub link_masses_kg: Vec<f64>,
+    /// Per-joint compliances (rad/(N·m); m/N for a prismatic joint) acting under the gravity
+    /// torques of the model's own inertias, q_link = q − c ⊙ τ_g(q) — the model poecal
+    /// identifies ([`crate::model::compliance`]); needs a model with inertias. Empty: none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub joint_compliance_rad_per_nm: Vec<f64>,
     /// Encoder noise, 1σ per sample (deg).
     pub encoder_noise_deg: f64,
     /// Tracker export format.
@@ -180,6 +185,7 @@ impl Default for SessionConfig {
             tool_rot_std_rad: 0.055,
             compliance_rad_per_nm: 2e-5,
             link_masses_kg: vec![5.0, 5.0, 4.0, 4.0, 2.5, 2.5, 1.0, 1.5],
+            joint_compliance_rad_per_nm: Vec::new(),
             encoder_noise_deg: 0.001,
             tracker_format: Sensor::Tmac,
             tracker_distance_m: 3.0,
@@ -321,6 +327,23 @@ impl Session {
 /// Gravity (m/s²) along −z of the robot base.
 const G: f64 = 9.81;
 
+/// Link-side joint angles under gravity: the point masses' compliance ([`compliant_joints`]),
+/// then the per-joint compliances under the model's own gravity torques, q − c ⊙ τ_g(q)
+/// (`joint_compliance_rad_per_nm`; τ_g at the commanded q, as [`crate::model::compliance`]).
+pub fn link_side(actual: &Model, q: &[f64], cfg: &SessionConfig) -> Vec<f64> {
+    let q_link = compliant_joints(actual, q, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
+    let c = &cfg.joint_compliance_rad_per_nm;
+    match actual.gravity_torques(q) {
+        Some(tau) if !c.is_empty() => q_link
+            .iter()
+            .zip(c)
+            .zip(&tau)
+            .map(|((q, c), t)| q - c * t)
+            .collect(),
+        _ => q_link,
+    }
+}
+
 /// Link-side joint angles: encoder angles plus compliance · gravity torque about each axis,
 /// τ_i = Σ_{j ≥ i} ((p_j − o_i) × m_j g) · z_i, masses at the frame origins after joint i.
 pub fn compliant_joints(model: &Model, q: &[f64], masses: &[f64], c: f64) -> Vec<f64> {
@@ -365,6 +388,12 @@ impl SessionConfig {
         }
         if !(self.max_joint_speed_deg_s > 0.0 && self.min_move_s > 0.0) {
             return bad("max_joint_speed_deg_s and min_move_s must be positive".into());
+        }
+        if !self.joint_compliance_rad_per_nm.is_empty() && self.joint_compliance_rad_per_nm.len() != n {
+            return bad(format!(
+                "joint_compliance_rad_per_nm has {} values, the model has {n} joints",
+                self.joint_compliance_rad_per_nm.len()
+            ));
         }
         if self.link_masses_kg.len() != n + 1 {
             return bad(format!("link_masses_kg needs {} values (frames 1..n+1)", n + 1));
@@ -419,6 +448,10 @@ fn actual_robot(nominal: &Model, cfg: &SessionConfig, rng: &mut ChaCha8Rng) -> M
         *f = perturb_frame(f, robot_rng.as_mut().unwrap_or(&mut *rng), ts, rs);
     }
     actual.name = format!("{}-actual", nominal.name);
+    // The truth model carries its compliances: T(q − c ⊙ τ_g(q)) is the robot ([`link_side`]).
+    if !cfg.joint_compliance_rad_per_nm.is_empty() {
+        actual.compliance = Some(cfg.joint_compliance_rad_per_nm.clone());
+    }
     actual
 }
 
@@ -446,7 +479,7 @@ fn true_dwells(
             let (q_link, t_base_tool) = match effects {
                 Some(e) => e.tool_pose(actual, cfg, s, &s.to, s.t_arrive),
                 None => {
-                    let q = compliant_joints(actual, &s.to, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
+                    let q = link_side(actual, &s.to, cfg);
                     let t = actual.fk_unchecked(&q).end;
                     (q, t)
                 }
@@ -469,6 +502,12 @@ fn true_dwells(
 /// log, the beam breaks, (markers) the occlusions, the tracker log.
 pub fn simulate(nominal: &Model, cfg: &SessionConfig) -> Result<Session, SimError> {
     cfg.validate(nominal.n_joints())?;
+    if !cfg.joint_compliance_rad_per_nm.is_empty() && nominal.mass.is_none() {
+        return Err(SimError::Config(format!(
+            "joint_compliance_rad_per_nm acts under the gravity torques of the model's inertias, and model {} has none (poecal model from-urdf keeps a URDF's <inertial>s)",
+            nominal.name
+        )));
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let actual = actual_robot(nominal, cfg, &mut rng);
     let t_tracker_base = tracker_placement(cfg, &mut rng).inverse();

@@ -7,7 +7,7 @@
 //! markers draw their own noise after these.
 
 use super::motion::{Segment, q_cmd_at};
-use super::{Sensor, SessionConfig, TrackerSample, compliant_joints};
+use super::{Sensor, SessionConfig, TrackerSample, link_side};
 use crate::lie::{Se3, so3_exp};
 use crate::model::Model;
 use crate::sim::std_normal;
@@ -182,8 +182,7 @@ pub(super) fn log(sc: &Scene, rng: &mut ChaCha8Rng) -> (Vec<TrackerSample>, Vec<
         let t_base_tool = match sc.effects {
             Some(e) => e.tool_pose(sc.actual, cfg, &sc.segments[seg_i], &q_cmd, t).1,
             None => {
-                let q_link =
-                    compliant_joints(sc.actual, &q_cmd, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
+                let q_link = link_side(sc.actual, &q_cmd, cfg);
                 sc.actual.fk_unchecked(&q_link).end
             }
         };

@@ -25,7 +25,7 @@
 //! config without `[unmodelled]` draws exactly what it drew before.
 
 use super::motion::Segment;
-use super::{G, SessionConfig, compliant_joints};
+use super::{G, SessionConfig};
 use crate::lie::{Se3, so3_exp};
 use crate::model::Model;
 use crate::sim::std_normal;
@@ -129,7 +129,7 @@ impl Effects {
 
     /// Link-side joint angles: compliance, then backlash and transmission error.
     fn link_joints(&self, actual: &Model, cfg: &SessionConfig, seg: &Segment, q_cmd: &[f64]) -> Vec<f64> {
-        let mut q = compliant_joints(actual, q_cmd, &cfg.link_masses_kg, cfg.compliance_rad_per_nm);
+        let mut q = super::link_side(actual, q_cmd, cfg);
         let (tau, axes) = gravity_torques(actual, q_cmd, &cfg.link_masses_kg);
         let b = self.cfg.backlash_deg.to_radians();
         for (i, qi) in q.iter_mut().enumerate() {
@@ -187,7 +187,7 @@ impl Effects {
 
 /// Gravity moment vectors M_i = Σ_{j > i} (p_j − o_i) × m_j g about each joint's origin
 /// and the joint axes z_i (base frame), masses at the frame origins after joint i as in
-/// [`compliant_joints`].
+/// [`super::compliant_joints`].
 fn gravity_torques(model: &Model, q: &[f64], masses: &[f64]) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
     let fk = model.fk_unchecked(q);
     let n = model.n_joints();

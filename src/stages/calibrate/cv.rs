@@ -49,7 +49,7 @@ pub(super) fn settings(p: &CalibrateParams, lambdas: &[f64]) -> Result<Vec<Setti
     let mut out = Vec::new();
     for candidate in candidates(p)? {
         for &lambda in lambdas {
-            out.push(Setting { candidate, lambda });
+            out.push(Setting::new(candidate, lambda));
         }
     }
     Ok(out)
@@ -80,7 +80,7 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
             let l = &cv.scores[cv.lowest];
             format!(
                 "the simplest within one standard error of the lowest, {} λ = {} at {:.4} ± {:.4} mm",
-                l.setting.candidate,
+                l.setting.name(),
                 lambda(l.setting.lambda),
                 mm(l.test_pos_m),
                 mm(l.test_pos_se_m)
@@ -100,7 +100,7 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
         } else {
             ""
         },
-        c.setting.candidate,
+        c.setting.name(),
         lambda(c.setting.lambda),
         mm(c.test_pos_m),
         mm(c.test_pos_se_m),
@@ -112,7 +112,7 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
         .map(|s| {
             format!(
                 "{} λ {}: {:.4}",
-                s.setting.candidate,
+                s.setting.name(),
                 lambda(s.setting.lambda),
                 mm(s.test_pos_m)
             )
@@ -122,6 +122,9 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
         "calibrate: cross-validation held-out ΔP (mm): {}",
         others.join(", ")
     ));
+    if let Some(line) = compliance_note(cv) {
+        lines.push(line);
+    }
     let unconverged: Vec<String> = cv
         .scores
         .iter()
@@ -129,7 +132,7 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
         .map(|s| {
             format!(
                 "{} λ {} ({} of {})",
-                s.setting.candidate,
+                s.setting.name(),
                 lambda(s.setting.lambda),
                 s.unconverged,
                 s.fits
@@ -145,10 +148,37 @@ pub(super) fn notes(cv: &CvResult, n: usize, seed: u64, registered_per_fold: boo
     for s in cv.scores.iter().filter(|s| s.failure.is_some()) {
         lines.push(format!(
             "calibrate: cross-validation: {} λ {} not fitted ({})",
-            s.setting.candidate,
+            s.setting.name(),
             lambda(s.setting.lambda),
             s.failure.as_deref().unwrap_or("")
         ));
     }
     lines
+}
+
+/// Whether cross-validation kept joint compliance, with the best held-out ΔP with and
+/// without it (None when no `+compliance` setting was scored).
+fn compliance_note(cv: &CvResult) -> Option<String> {
+    let best = |with: bool| {
+        cv.scores
+            .iter()
+            .filter(|s| s.setting.compliance == with && s.test_pos_m.is_finite())
+            .min_by(|a, b| a.test_pos_m.total_cmp(&b.test_pos_m))
+    };
+    let (rigid, compliant) = (best(false), best(true));
+    if !cv.scores.iter().any(|s| s.setting.compliance) {
+        return None;
+    }
+    let kept = cv.chosen().setting.compliance;
+    let score = |s: Option<&crate::measurement::cv::Score>| {
+        s.map_or("not fitted".to_string(), |s| {
+            format!("{} {:.4} mm", s.setting.name(), s.test_pos_m * 1e3)
+        })
+    };
+    Some(format!(
+        "calibrate: joint compliance {}: held-out ΔP with it {}, without {}",
+        if kept { "kept" } else { "not kept" },
+        score(compliant),
+        score(rigid)
+    ))
 }

@@ -91,6 +91,15 @@ columns! {
         q: JointColumns,
         source_row: Vec<i64>,
     }
+    /// The `joint_compliance` table, column by column (`schemas/joint_compliance.toml`; built
+    /// and applied by [`super::compliance`]).
+    JointCompliance = "joint_compliance" {
+        joint: Vec<i64>,
+        name: Vec<String>,
+        compliance: Vec<f64>,
+        std: Vec<f64>,
+        estimated: Vec<bool>,
+    }
     /// The `marker_offsets` table, column by column (`schemas/marker_offsets.toml`).
     MarkerOffsets = "marker_offsets" {
         marker: Vec<i64>,

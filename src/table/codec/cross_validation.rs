@@ -15,9 +15,7 @@ pub fn encode_cross_validation(cv: &CvResult) -> Result<DataFrame, TableError> {
     frame_from(vec![
         Column::new(
             "candidate".into(),
-            rows.iter()
-                .map(|r| r.setting.candidate.name().to_string())
-                .collect::<Vec<_>>(),
+            rows.iter().map(|r| r.setting.name()).collect::<Vec<_>>(),
         ),
         Column::new("lambda".into(), f(&|r| r.setting.lambda)),
         Column::new("repeat".into(), i(&|r| r.repeat + 1)),
@@ -59,10 +57,7 @@ mod tests {
             mean_pos_m: x,
             ..DeviationSummary::default()
         };
-        let settings = [Candidate::BaseTool, Candidate::Full].map(|candidate| Setting {
-            candidate,
-            lambda: 1e-6,
-        });
+        let settings = [Candidate::BaseTool, Candidate::Full].map(|candidate| Setting::new(candidate, 1e-6));
         let cv = CvResult {
             folds: 2,
             repeats: 1,

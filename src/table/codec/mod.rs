@@ -4,6 +4,7 @@
 //! before reading it, so errors name the file, the row and the column.
 
 pub mod columns;
+pub mod compliance;
 mod covariance;
 mod cross_validation;
 mod logs;
