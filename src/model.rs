@@ -163,6 +163,8 @@ impl Model {
             name: self.name.clone(),
             description: self.description.clone(),
             gravity_m_s2: self.mass.as_ref().map(|m| m.gravity_m_s2.into()),
+            payload_mass_kg: self.mass.as_ref().and_then(|m| m.payload).map(|p| p.mass_kg),
+            payload_com_m: self.mass.as_ref().and_then(|m| m.payload).map(|p| p.com_m.into()),
             joint: self
                 .joints
                 .iter()
@@ -264,6 +266,12 @@ struct ModelFile {
     /// Gravity in the base frame (m/s²), with the joints' body_* keys.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     gravity_m_s2: Option<[f64; 3]>,
+    /// A payload at the tool (kg), with the joints' body_* keys.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    payload_mass_kg: Option<f64>,
+    /// Its centre of mass in the tool frame (m; default the tool origin).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    payload_com_m: Option<[f64; 3]>,
     joint: Vec<JointEntry>,
     frame: Vec<FrameEntry>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -359,7 +367,29 @@ impl ModelFile {
                 self.frame.len()
             )));
         }
-        let mass = mass_properties(&self.joint, self.gravity_m_s2).map_err(invalid)?;
+        let mut mass = mass_properties(&self.joint, self.gravity_m_s2).map_err(invalid)?;
+        match (&mut mass, self.payload_mass_kg, self.payload_com_m) {
+            (_, None, None) => {}
+            (Some(m), Some(kg), com)
+                if kg >= 0.0 && kg.is_finite() && com.is_none_or(|c| c.iter().all(|x| x.is_finite())) =>
+            {
+                m.payload = Some(inertia::Body {
+                    mass_kg: kg,
+                    com_m: Vector3::from(com.unwrap_or([0.0; 3])),
+                    inertia_kgm2: Matrix3::zeros(),
+                });
+            }
+            (None, _, _) => {
+                return Err(invalid(
+                    "payload_mass_kg needs the bodies' masses (body_mass_kg on every joint): the payload adds to their gravity torques".into(),
+                ));
+            }
+            _ => {
+                return Err(invalid(
+                    "payload_mass_kg must be zero or positive, payload_com_m finite, and payload_com_m needs payload_mass_kg".into(),
+                ));
+            }
+        }
         let compliance = compliances(&self.joint, mass.is_some()).map_err(invalid)?;
         let mut joints = Vec::with_capacity(self.joint.len());
         for (i, j) in self.joint.into_iter().enumerate() {

@@ -94,6 +94,9 @@ pub struct MassProperties {
     pub bodies: Vec<Body>,
     /// Gravity in the base frame (m/s²).
     pub gravity_m_s2: Vector3<f64>,
+    /// A payload held at the tool: its mass and centre of mass in the tool frame T_{0,n+1}
+    /// (None: no payload). It loads the last joint's body.
+    pub payload: Option<Body>,
 }
 
 impl MassProperties {
@@ -114,6 +117,7 @@ impl MassProperties {
     /// Bodies with the default gravity.
     pub fn new(bodies: Vec<Body>) -> Self {
         MassProperties {
+            payload: None,
             bodies,
             gravity_m_s2: Vector3::from(DEFAULT_GRAVITY_M_S2),
         }
@@ -141,6 +145,12 @@ pub fn gravity_torques(model: &Model, mass: &MassProperties, q: &[f64]) -> Vec<f
         let b = &mass.bodies[i];
         m_sum += b.mass_kg;
         s_sum += carried.transform_point(&b.com_m) * b.mass_kg;
+        if let (Some(p), true) = (&mass.payload, i + 1 == n) {
+            // The payload's centre of mass in the base frame: T_{0,n+1} c_p.
+            let tool = carried * model.frames[n];
+            m_sum += p.mass_kg;
+            s_sum += tool.transform_point(&p.com_m) * p.mass_kg;
+        }
         let z = before[i].rot.column(2).into_owned();
         tau[i] = match model.joints[i].kind {
             JointKind::Revolute => -z.cross(&(s_sum - before[i].trans * m_sum)).dot(&g),
@@ -252,6 +262,32 @@ mod tests {
 
     /// Combining is associative with the body split anywhere, and moving a body then
     /// combining equals combining then moving (the same rigid mass distribution).
+    /// A payload at the tool loads the chain as the same mass folded into the last body.
+    #[test]
+    fn a_payload_is_the_last_body_made_heavier() {
+        use JointKind::*;
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let model = model_of(&[Revolute, Revolute, Prismatic, Revolute], &mut rng);
+        let mut mass = MassProperties::new(vec![Body::massless(); 4]);
+        let payload = Body {
+            mass_kg: 2.5,
+            com_m: Vector3::new(0.01, -0.02, 0.08),
+            inertia_kgm2: Matrix3::zeros(),
+        };
+        let mut folded = mass.clone();
+        folded.bodies[3] = payload.transformed(&model.frames[4]);
+        mass.payload = Some(payload);
+        let q = [0.3, -0.7, 0.05, 1.1];
+        let (a, b) = (
+            gravity_torques(&model, &mass, &q),
+            gravity_torques(&model, &folded, &q),
+        );
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12 * (1.0 + y.abs()), "{a:?} vs {b:?}");
+        }
+        assert!(a.iter().any(|t| t.abs() > 1.0), "{a:?}");
+    }
+
     #[test]
     fn combined_bodies_keep_mass_centre_and_inertia() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);

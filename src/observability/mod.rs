@@ -25,6 +25,10 @@ pub use packed::{
 };
 use rayon::prelude::*;
 
+/// The unit of a compliance column in an information pool: the prior's default 1σ
+/// ([`crate::measurement::prior::Prior`], rad/(N·m)).
+const COMPLIANCE_UNIT: f64 = 1e-3;
+
 /// Errors of index and pool construction.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ObservabilityError {
@@ -336,6 +340,13 @@ impl InfoPool {
                 let (fk, tau) = est.fk_loaded(q);
                 let s = seen.map(|s| s[p].as_slice());
                 meas.jacobian_into(est, &fk, tau.as_deref(), s, &unk, kb, out);
+                // Compliance columns in units of the prior's 1σ, so that they weigh like the
+                // geometry's (m, rad): in rad/(N·m) they are τ-sized and swamp the spectrum.
+                for r in 0..rows {
+                    for k in unk.frames.len()..unk.k_cols() {
+                        out[r * m + k] *= COMPLIANCE_UNIT;
+                    }
+                }
             });
         Ok(InfoPool::from_blocks(rows, m, pose_ids, k, scaling))
     }
