@@ -31,19 +31,19 @@ fn info(bag: &std::path::Path) -> Result<()> {
         .map_err(|(f, m)| anyhow!("{}: {m}", f.display()))?
         .is_some()
     {}
-    if s.messages == 0 {
+    if s.messages() == 0 {
         println!("  no messages (an empty bag)");
     } else {
         println!(
             "  {} messages, log time {:.3} s (from {} ns to {} ns)",
-            s.messages,
+            s.messages(),
             (last - first) as f64 * 1e-9,
             first,
             last
         );
     }
     println!("topics (type [schema encoding/message encoding] count):");
-    for l in read::topic_lines(&s.counts) {
+    for l in read::topic_lines(s.counts()) {
         println!("  {l}");
     }
     for d in &s.damage {
@@ -55,7 +55,7 @@ fn info(bag: &std::path::Path) -> Result<()> {
         );
     }
     for (topic, n) in &b.counts {
-        let read = s.counts.get(topic).map(|c| c.1).unwrap_or(0);
+        let read = s.counts().get(topic).map(|c| c.1).unwrap_or(0);
         if read != *n {
             println!("metadata.yaml counts {n} messages on {topic}; {read} were read");
         }

@@ -210,48 +210,84 @@ pub fn decode<'a, T: Deserialize<'a>>(data: &'a [u8]) -> Result<T, String> {
     r.map(|(v, _)| v).map_err(|e| e.to_string())
 }
 
+/// What [`decode_joint_state`] keeps of the JointState before: its encapsulation header, its
+/// bytes from the frame id through the last name, where the positions start and the names'
+/// byte ranges. A controller publishes the same names every time, so the next message's
+/// bytes up to its positions are most often the same: one comparison, and the names need
+/// not be read (nor checked as UTF-8) again.
+#[derive(Clone, Debug, Default)]
+pub struct JointLayout {
+    valid: bool,
+    encapsulation: [u8; 4],
+    /// `data[12..12 + prefix.len()]`: after the encapsulation header (4 bytes) and the stamp
+    /// (8), through the last name.
+    prefix: Vec<u8>,
+    /// The names' byte ranges in the message.
+    pub names: Vec<(usize, usize)>,
+}
+
 /// Decodes a `JointState`'s stamp, names and positions into reused buffers — the hot path of
 /// a bag's joint topic (1 kHz; what [`decode`] allocates per message, four vectors, is half
-/// the time of reading a bag). Names come back as byte ranges of `data`; velocity and effort
-/// are skipped. The same wire layout as [`JointState`], read with `re_cdr`'s reader.
+/// the time of reading a bag). Names come back as byte ranges of `data` (`layout.names`);
+/// velocity and effort are skipped. The same wire layout as [`JointState`], read with
+/// `re_cdr`'s reader; returns the stamp and whether the names are the message before's (the
+/// same bytes through the last name, which were then not read again).
 pub fn decode_joint_state(
     data: &[u8],
-    names: &mut Vec<(usize, usize)>,
+    layout: &mut JointLayout,
     position: &mut Vec<f64>,
-) -> Result<Time, String> {
+) -> Result<(Time, bool), String> {
     if data.len() < 4 {
+        layout.valid = false;
         return Err(format!(
             "{} bytes: shorter than the 4-byte CDR encapsulation header",
             data.len()
         ));
     }
+    let same = layout.valid
+        && data[..4] == layout.encapsulation
+        && data
+            .get(12..12 + layout.prefix.len())
+            .is_some_and(|p| p == layout.prefix.as_slice());
     let r = match (data[0], data[1]) {
-        (0, 1) | (0, 3) => joint_state_body::<re_cdr::LittleEndian>(data, names, position),
-        (0, 0) | (0, 2) => joint_state_body::<re_cdr::BigEndian>(data, names, position),
+        (0, 1) | (0, 3) => joint_state_body::<re_cdr::LittleEndian>(data, layout, same, position),
+        (0, 0) | (0, 2) => joint_state_body::<re_cdr::BigEndian>(data, layout, same, position),
         (a, b) => {
+            layout.valid = false;
             return Err(format!(
                 "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
             ));
         }
     };
-    r.map_err(|e| e.to_string())
+    r.map(|t| (t, same)).map_err(|e| e.to_string())
 }
 
 fn joint_state_body<BO: re_cdr::ByteOrder>(
     data: &[u8],
-    names: &mut Vec<(usize, usize)>,
+    layout: &mut JointLayout,
+    same: bool,
     position: &mut Vec<f64>,
 ) -> re_cdr::Result<Time> {
     let mut r = re_cdr::CdrReader::<BO>::new(&data[4..]);
     let sec = r.read_i32()?;
     let nanosec = r.read_u32()?;
-    let _frame_id = r.read_str()?;
-    let n = r.read_sequence_length()?;
-    names.clear();
-    for _ in 0..n {
-        let s = r.read_str()?;
-        let a = s.as_ptr() as usize - data.as_ptr() as usize;
-        names.push((a, a + s.len()));
+    if same {
+        r.read_bytes(layout.prefix.len())?;
+    } else {
+        layout.valid = false;
+        let _frame_id = r.read_str()?;
+        let n = r.read_sequence_length()?;
+        layout.names.clear();
+        for _ in 0..n {
+            let s = r.read_str()?;
+            let a = s.as_ptr() as usize - data.as_ptr() as usize;
+            layout.names.push((a, a + s.len()));
+        }
+        // The stamp is 8 bytes at the body's start: the prefix starts at data[12].
+        layout.prefix.clear();
+        layout.prefix.extend_from_slice(&data[12..4 + r.position()]);
+        layout.encapsulation.copy_from_slice(&data[..4]);
+        layout.valid = true;
     }
     let m = r.read_sequence_length()?;
     position.clear();
@@ -298,10 +334,11 @@ mod tests {
         assert_eq!(back, m);
         assert_eq!(back.header.stamp.ns(), -1_500_000_001);
         // The allocation-free decoder reads the same.
-        let (mut names, mut pos) = (Vec::new(), Vec::new());
-        let t = decode_joint_state(&bytes, &mut names, &mut pos).unwrap();
-        assert_eq!(t, m.header.stamp);
-        let got: Vec<&str> = names
+        let (mut layout, mut pos) = (JointLayout::default(), Vec::new());
+        let (t, same) = decode_joint_state(&bytes, &mut layout, &mut pos).unwrap();
+        assert_eq!((t, same), (m.header.stamp, false));
+        let got: Vec<&str> = layout
+            .names
             .iter()
             .map(|&(a, b)| std::str::from_utf8(&bytes[a..b]).unwrap())
             .collect();
@@ -309,8 +346,62 @@ mod tests {
         assert_eq!(pos, m.position);
         // A body cut short does not decode.
         assert!(decode::<JointState>(&bytes[..bytes.len() - 3]).is_err());
-        assert!(decode_joint_state(&bytes[..bytes.len() - 3], &mut names, &mut pos).is_err());
+        assert!(decode_joint_state(&bytes[..bytes.len() - 3], &mut layout, &mut pos).is_err());
         assert!(decode::<JointState>(&bytes[..3]).is_err());
+    }
+
+    /// The layout cache against the library decoder: messages whose names change, or not,
+    /// from one to the next, in either byte order, cut short or not.
+    #[test]
+    fn the_joint_state_fast_path_reads_what_serde_reads() {
+        let names: [&[&str]; 4] = [
+            &["a", "bb", "ccc"],
+            &["a", "bb", "ccc"],
+            &["a", "bb", "cc"],
+            &["é", "bb"],
+        ];
+        let mut layout = JointLayout::default();
+        let mut pos = Vec::new();
+        for k in 0..200usize {
+            let name = names[(k / 3) % names.len()].to_vec();
+            let m = JointState {
+                header: Header {
+                    stamp: Time::from_ns(k as i64 * 1_000_001 - 7),
+                    frame_id: if k % 17 == 0 { "base" } else { "" },
+                },
+                position: (0..name.len() + k % 2)
+                    .map(|i| i as f64 * 0.5 - k as f64)
+                    .collect(),
+                velocity: vec![0.25; k % 3],
+                effort: vec![],
+                name,
+            };
+            let mut bytes = encode(&m).unwrap();
+            if k % 5 == 0 {
+                // Big-endian: the same body written by re_cdr in that order.
+                let body = re_cdr::to_vec::<_, re_cdr::BigEndian>(&m).unwrap();
+                bytes = [vec![0, 0, 0, 0], body].concat();
+            }
+            if k % 7 == 3 {
+                bytes.truncate(bytes.len() - 1 - k % 11);
+            }
+            let lib = decode::<JointState>(&bytes);
+            let fast = decode_joint_state(&bytes, &mut layout, &mut pos);
+            match (lib, fast) {
+                (Ok(v), Ok((t, _))) => {
+                    assert_eq!(t, v.header.stamp, "message {k}");
+                    let got: Vec<&str> = layout
+                        .names
+                        .iter()
+                        .map(|&(a, b)| std::str::from_utf8(&bytes[a..b]).unwrap())
+                        .collect();
+                    assert_eq!(got, v.name, "message {k}");
+                    assert_eq!(pos, v.position, "message {k}");
+                }
+                (Err(_), Err(_)) => {}
+                (l, f) => panic!("message {k}: serde {l:?}, fast path {f:?}"),
+            }
+        }
     }
 
     #[test]

@@ -41,21 +41,51 @@ pub struct Msg<'a> {
 }
 
 /// A reader of one MCAP file after another.
+///
+/// Two ways of reading a file, with the same messages in the same order:
+/// - whole chunks (the fast path, used first): the `mcap` crate's linear reader yields each
+///   chunk record whole; the chunk is decompressed in one call into a reused buffer, its CRC
+///   checked before any of its messages is handed out, and its records walked in place.
+/// - record by record (the `mcap` crate decompressing a chunk as its records are read): used
+///   for a file from where the fast path meets anything it does not expect (a file cut short,
+///   a bad CRC, a compression it does not know, a record that does not parse). The file is
+///   then read again from its start this way, the messages already handed out skipped, so
+///   that what is read of a damaged file, and the damage recorded, are exactly this reader's.
 pub struct BagStream {
     files: Vec<PathBuf>,
+    /// Whether files are read whole chunks at a time first (false: record by record only,
+    /// the reference the fast path is tested against).
+    prefer_fast: bool,
     next_file: usize,
     file: Option<std::fs::File>,
     reader: LinearReader,
-    schemas: BTreeMap<u16, (String, String)>,
-    /// Channels by id, of the current file (ids are per file).
-    channels: BTreeMap<u16, ChannelInfo>,
-    /// Messages read in the whole bag.
-    pub messages: u64,
-    /// Messages read per topic.
-    pub counts: BTreeMap<String, (ChannelInfo, u64)>,
+    /// Whether the current file is read whole chunks at a time.
+    fast: bool,
+    /// The current decompressed chunk (fast path) and where its next record starts.
+    chunk: Vec<u8>,
+    chunk_at: usize,
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
+    meta: Meta,
     pub damage: Vec<Damage>,
+}
+
+/// What the reader knows of the bag beyond the bytes: schemas, channels, counts.
+struct Meta {
+    schemas: BTreeMap<u16, (String, String)>,
+    /// Channels by id, of the current file (ids are per file), with the messages read on
+    /// each and not yet added to `counts`.
+    channels: BTreeMap<u16, (ChannelInfo, u64)>,
+    /// Messages read in the whole bag.
+    messages: u64,
+    /// Messages of the current file handed out.
+    file_messages: u64,
+    /// Messages of the current file to pass over (read again after the fast path stopped).
+    skip: u64,
+    counts: BTreeMap<String, (ChannelInfo, u64)>,
     /// Whether the current file's data section ended (a DataEnd or Footer record).
     ended: bool,
+    /// The file number (1-based) for [`Msg::key`].
+    file_no: usize,
 }
 
 /// The file being read (`next_file` is one past it).
@@ -66,29 +96,235 @@ fn current_path(files: &[PathBuf], next_file: usize) -> PathBuf {
         .unwrap_or_default()
 }
 
+/// The largest chunk the fast path reads (compressed or not; a larger one is read record by
+/// record, never whole into memory), and the largest record read (a longer one, most likely a
+/// damaged length, is damage: `RecordTooLarge`).
+const FAST_CHUNK_BYTES: usize = 256 << 20;
+
+/// The record-by-record reader (the `mcap` crate decompressing chunks as it goes).
 fn new_reader() -> LinearReader {
     // No end magic needed: a file cut short is read up to its last whole record.
     LinearReader::new_with_options(
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
-            .with_validate_chunk_crcs(true),
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(FAST_CHUNK_BYTES),
     )
+}
+
+/// The whole-chunk reader: chunk records are yielded whole.
+fn new_chunk_reader() -> LinearReader {
+    LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_emit_chunks(true)
+            .with_record_length_limit(FAST_CHUNK_BYTES),
+    )
+}
+
+/// The bytes asked of a file at once: at least 64 KiB, at most 16 MiB (a record's claimed
+/// length is not trusted with an allocation).
+fn read_size(n: usize) -> usize {
+    n.clamp(1 << 16, 16 << 20)
+}
+
+/// A message record's fields: channel id, log time and data.
+fn message_record(body: &[u8]) -> Option<(u16, u64, &[u8])> {
+    // channel_id u16, sequence u32, log_time u64, publish_time u64, then the data.
+    let id = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
+    let log = u64::from_le_bytes(body.get(6..14)?.try_into().ok()?);
+    Some((id, log, body.get(22..)?))
+}
+
+/// The next record of a decompressed chunk at `*at`: (opcode, body); None when it does not
+/// fit in the chunk.
+fn chunk_record<'a>(chunk: &'a [u8], at: &mut usize) -> Option<(u8, &'a [u8])> {
+    let rest = chunk.get(*at..)?;
+    let op = *rest.first()?;
+    let len = u64::from_le_bytes(rest.get(1..9)?.try_into().ok()?);
+    let len = usize::try_from(len).ok()?;
+    let body = rest.get(9..9usize.checked_add(len)?)?;
+    *at += 9 + len;
+    Some((op, body))
+}
+
+/// Decompresses a chunk record (its body: header and records) into `chunk`; false if the
+/// fast path does not read it (unknown compression, a size or CRC that does not match, a
+/// chunk too large).
+fn load_chunk(
+    record: &[u8],
+    chunk: &mut Vec<u8>,
+    zstd: &mut Option<zstd::bulk::Decompressor<'static>>,
+) -> bool {
+    let Ok(Record::Chunk { header, data }) = mcap::parse_record(mcap::records::op::CHUNK, record) else {
+        return false;
+    };
+    let Ok(size) = usize::try_from(header.uncompressed_size) else {
+        return false;
+    };
+    if size > FAST_CHUNK_BYTES {
+        return false;
+    }
+    chunk.clear();
+    match header.compression.as_str() {
+        "" => {
+            if data.len() != size {
+                return false;
+            }
+            chunk.extend_from_slice(&data);
+        }
+        "zstd" => {
+            if zstd.is_none() {
+                *zstd = zstd::bulk::Decompressor::new().ok();
+            }
+            let Some(z) = zstd.as_mut() else {
+                return false;
+            };
+            chunk.reserve(size);
+            match z.decompress_to_buffer(&data[..], chunk) {
+                Ok(n) if n == size => {}
+                _ => return false,
+            }
+        }
+        "lz4" => {
+            let Ok(d) = lz4::Decoder::new(&data[..]) else {
+                return false;
+            };
+            chunk.reserve(size);
+            match d.take(size as u64 + 1).read_to_end(chunk) {
+                Ok(n) if n == size => {}
+                _ => return false,
+            }
+        }
+        _ => return false,
+    }
+    header.uncompressed_crc == 0 || crc32fast::hash(chunk) == header.uncompressed_crc
+}
+
+/// What a record did: a message handed to the caller (and what it returned), or nothing.
+enum Did<R> {
+    Msg(Option<R>),
+    Nothing,
+}
+
+impl Meta {
+    fn flush_counts(&mut self) {
+        for (info, n) in self.channels.values_mut() {
+            if *n > 0 {
+                if let Some(c) = self.counts.get_mut(&info.topic) {
+                    c.1 += *n;
+                }
+                *n = 0;
+            }
+        }
+    }
+
+    fn schema(&mut self, id: u16, name: String, encoding: String) {
+        self.schemas.insert(id, (name, encoding));
+    }
+
+    fn channel(&mut self, id: u16, schema_id: u16, topic: String, message_encoding: String) {
+        let (schema_name, schema_encoding) = self.schemas.get(&schema_id).cloned().unwrap_or_default();
+        let info = ChannelInfo {
+            topic,
+            message_encoding,
+            schema_name,
+            schema_encoding,
+        };
+        self.counts
+            .entry(info.topic.clone())
+            .or_insert_with(|| (info.clone(), 0));
+        if let Some((old, n)) = self.channels.insert(id, (info, 0))
+            && let Some(c) = self.counts.get_mut(&old.topic)
+        {
+            c.1 += n;
+        }
+    }
+
+    /// A message on channel `id`: counted and handed to `f`, unless its channel is unknown or
+    /// it is one to pass over.
+    fn message<R>(
+        &mut self,
+        id: u16,
+        log_time_ns: u64,
+        data: &[u8],
+        f: &mut impl FnMut(Msg<'_>) -> Option<R>,
+    ) -> Did<R> {
+        let Some((ch, n)) = self.channels.get_mut(&id) else {
+            return Did::Nothing;
+        };
+        if self.skip > 0 {
+            self.skip -= 1;
+            return Did::Nothing;
+        }
+        self.messages += 1;
+        self.file_messages += 1;
+        *n += 1;
+        Did::Msg(f(Msg {
+            channel: ch,
+            key: (self.file_no, id),
+            log_time_ns,
+            data,
+        }))
+    }
+
+    /// A parsed record (either path).
+    fn record<R>(&mut self, rec: Record<'_>, f: &mut impl FnMut(Msg<'_>) -> Option<R>) -> Did<R> {
+        match rec {
+            Record::Schema { header, .. } => self.schema(header.id, header.name, header.encoding),
+            Record::Channel(c) => self.channel(c.id, c.schema_id, c.topic, c.message_encoding),
+            Record::Message { header, data } => {
+                return self.message(header.channel_id, header.log_time, &data, f);
+            }
+            Record::DataEnd(_) | Record::Footer(_) => self.ended = true,
+            _ => {}
+        }
+        Did::Nothing
+    }
 }
 
 impl BagStream {
     pub fn new(files: Vec<PathBuf>) -> BagStream {
         BagStream {
             files,
+            prefer_fast: true,
             next_file: 0,
             file: None,
-            reader: new_reader(),
-            schemas: BTreeMap::new(),
-            channels: BTreeMap::new(),
-            messages: 0,
-            counts: BTreeMap::new(),
+            reader: new_chunk_reader(),
+            fast: true,
+            chunk: Vec::new(),
+            chunk_at: 0,
+            zstd: None,
+            meta: Meta {
+                schemas: BTreeMap::new(),
+                channels: BTreeMap::new(),
+                messages: 0,
+                file_messages: 0,
+                skip: 0,
+                counts: BTreeMap::new(),
+                ended: false,
+                file_no: 0,
+            },
             damage: Vec::new(),
-            ended: false,
         }
+    }
+
+    /// A reader of record by record only (what the fast path must match).
+    pub fn record_by_record(files: Vec<PathBuf>) -> BagStream {
+        BagStream {
+            prefer_fast: false,
+            ..BagStream::new(files)
+        }
+    }
+
+    /// Messages read in the whole bag.
+    pub fn messages(&self) -> u64 {
+        self.meta.messages
+    }
+
+    /// Messages read per topic (complete once [`Self::next`] has returned `None`).
+    pub fn counts(&self) -> &BTreeMap<String, (ChannelInfo, u64)> {
+        &self.meta.counts
     }
 
     /// Opens the next file; false when there is none.
@@ -114,12 +350,35 @@ impl BagStream {
             return Err((p, what));
         }
         let f = std::fs::File::open(&p).map_err(|e| (p.clone(), e.to_string()))?;
-        self.file = Some(f);
-        self.reader = new_reader();
-        self.channels.clear();
-        self.schemas.clear();
-        self.ended = false;
+        self.meta.file_messages = 0;
+        self.start_file(f, self.prefer_fast);
         Ok(true)
+    }
+
+    /// Starts reading `f` from its beginning, whole chunks at a time or record by record,
+    /// passing over the first `meta.file_messages` messages (those handed out already when
+    /// the file is read again).
+    fn start_file(&mut self, f: std::fs::File, fast: bool) {
+        self.file = Some(f);
+        self.fast = fast;
+        self.reader = if fast { new_chunk_reader() } else { new_reader() };
+        self.chunk.clear();
+        self.chunk_at = 0;
+        let m = &mut self.meta;
+        m.flush_counts();
+        m.channels.clear();
+        m.schemas.clear();
+        m.ended = false;
+        m.file_no = self.next_file;
+        m.skip = m.file_messages;
+    }
+
+    /// The fast path met what it does not read: the file again, record by record.
+    fn slow_down(&mut self) -> Result<(), (PathBuf, String)> {
+        let p = current_path(&self.files, self.next_file);
+        let f = std::fs::File::open(&p).map_err(|e| (p.clone(), e.to_string()))?;
+        self.start_file(f, false);
+        Ok(())
     }
 
     /// The next message; `f` sees it and returns what the caller keeps. Errors are about
@@ -129,26 +388,58 @@ impl BagStream {
         mut f: impl FnMut(Msg<'_>) -> Option<R>,
     ) -> Result<Option<R>, (PathBuf, String)> {
         loop {
+            // The records of the chunk being read (fast path).
+            while self.chunk_at < self.chunk.len() {
+                let Some((op, body)) = chunk_record(&self.chunk, &mut self.chunk_at) else {
+                    self.slow_down()?;
+                    break;
+                };
+                let did = if op == mcap::records::op::MESSAGE {
+                    match message_record(body) {
+                        Some((id, log, data)) => self.meta.message(id, log, data, &mut f),
+                        None => {
+                            self.slow_down()?;
+                            break;
+                        }
+                    }
+                } else {
+                    match mcap::parse_record(op, body) {
+                        Ok(rec) => self.meta.record(rec, &mut f),
+                        Err(_) => {
+                            self.slow_down()?;
+                            break;
+                        }
+                    }
+                };
+                if let Did::Msg(Some(r)) = did {
+                    return Ok(Some(r));
+                }
+            }
             if self.file.is_none() && !self.open_next()? {
+                self.meta.flush_counts();
                 return Ok(None);
             }
             let event = match self.reader.next_event() {
                 None => {
                     // A file cut at a record boundary reads without an error: no end records.
-                    if !self.ended {
+                    if !self.meta.ended {
                         self.damage.push(Damage {
                             file: current_path(&self.files, self.next_file),
-                            messages_before: self.messages,
+                            messages_before: self.meta.messages,
                             error: "the file ends without its DataEnd / Footer records (cut short)".into(),
                         });
                     }
                     self.file = None;
                     continue;
                 }
+                Some(Err(_)) if self.fast => {
+                    self.slow_down()?;
+                    continue;
+                }
                 Some(Err(e)) => {
                     self.damage.push(Damage {
                         file: current_path(&self.files, self.next_file),
-                        messages_before: self.messages,
+                        messages_before: self.meta.messages,
                         error: e.to_string(),
                     });
                     self.file = None;
@@ -159,7 +450,7 @@ impl BagStream {
             match event {
                 LinearReadEvent::ReadRequest(n) => {
                     let Some(file) = self.file.as_mut() else { continue };
-                    let buf = self.reader.insert(n.max(1 << 16));
+                    let buf = self.reader.insert(read_size(n));
                     let read = loop {
                         match file.read(buf) {
                             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
@@ -174,58 +465,49 @@ impl BagStream {
                         }
                     }
                 }
+                LinearReadEvent::Record { opcode, data }
+                    if self.fast && opcode == mcap::records::op::CHUNK =>
+                {
+                    self.chunk_at = 0;
+                    if !load_chunk(data, &mut self.chunk, &mut self.zstd) {
+                        self.chunk.clear();
+                        self.slow_down()?;
+                    }
+                }
+                LinearReadEvent::Record { opcode, data }
+                    if self.fast && opcode == mcap::records::op::MESSAGE =>
+                {
+                    let did = match message_record(data) {
+                        Some((id, log, data)) => self.meta.message(id, log, data, &mut f),
+                        None => {
+                            self.slow_down()?;
+                            continue;
+                        }
+                    };
+                    if let Did::Msg(Some(r)) = did {
+                        return Ok(Some(r));
+                    }
+                }
                 LinearReadEvent::Record { opcode, data } => {
                     let rec = match mcap::parse_record(opcode, data) {
                         Ok(r) => r,
+                        Err(_) if self.fast => {
+                            self.slow_down()?;
+                            continue;
+                        }
                         Err(e) => {
                             let p = current_path(&self.files, self.next_file);
                             self.damage.push(Damage {
                                 file: p,
-                                messages_before: self.messages,
+                                messages_before: self.meta.messages,
                                 error: format!("a record does not parse: {e}"),
                             });
                             self.file = None;
                             continue;
                         }
                     };
-                    match rec {
-                        Record::Schema { header, .. } => {
-                            self.schemas.insert(header.id, (header.name, header.encoding));
-                        }
-                        Record::Channel(c) => {
-                            let (schema_name, schema_encoding) =
-                                self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
-                            let info = ChannelInfo {
-                                topic: c.topic,
-                                message_encoding: c.message_encoding,
-                                schema_name,
-                                schema_encoding,
-                            };
-                            self.counts
-                                .entry(info.topic.clone())
-                                .or_insert_with(|| (info.clone(), 0));
-                            self.channels.insert(c.id, info);
-                        }
-                        Record::Message { header, data } => {
-                            let Some(ch) = self.channels.get(&header.channel_id) else {
-                                continue;
-                            };
-                            self.messages += 1;
-                            if let Some(c) = self.counts.get_mut(&ch.topic) {
-                                c.1 += 1;
-                            }
-                            let msg = Msg {
-                                channel: ch,
-                                key: (self.next_file, header.channel_id),
-                                log_time_ns: header.log_time,
-                                data: &data,
-                            };
-                            if let Some(r) = f(msg) {
-                                return Ok(Some(r));
-                            }
-                        }
-                        Record::DataEnd(_) | Record::Footer(_) => self.ended = true,
-                        _ => {}
+                    if let Did::Msg(Some(r)) = self.meta.record(rec, &mut f) {
+                        return Ok(Some(r));
                     }
                 }
             }
@@ -313,9 +595,18 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
             }
         };
         let mut damage_seen = 0;
+        let mut route: Vec<((usize, u16), Option<usize>)> = Vec::new();
         loop {
             let r = stream.next(|m| {
-                let k = topics.iter().position(|t| *t == m.channel.topic)?;
+                // Which topic a channel is (one string comparison per channel, not per message).
+                let k = match route.iter().find(|r| r.0 == m.key) {
+                    Some(r) => r.1,
+                    None => {
+                        let k = topics.iter().position(|t| *t == m.channel.topic);
+                        route.push((m.key, k));
+                        k
+                    }
+                }?;
                 let p = &mut pending[k];
                 let new_channel = p.key != Some(m.key);
                 if new_channel && !p.items.is_empty() {
@@ -356,8 +647,8 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
                     for k in 0..topics.len() {
                         flush(&mut alive, &mut pending, k);
                         let e = Event::End {
-                            messages: stream.messages,
-                            counts: stream.counts.clone(),
+                            messages: stream.messages(),
+                            counts: stream.counts().clone(),
                         };
                         send(&mut alive, k, e);
                     }
@@ -385,4 +676,140 @@ struct Pending {
     channel: ChannelInfo,
     data: Vec<u8>,
     items: Vec<(u64, usize, usize)>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// A bag of two topics: `n` messages of growing sizes, alternating.
+    fn bag(compression: Option<mcap::Compression>, chunked: bool, chunk_size: u64, n: usize) -> Vec<u8> {
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .use_chunks(chunked)
+            .chunk_size(Some(chunk_size))
+            .profile("ros2")
+            .create(&mut out)
+            .unwrap();
+        let s = w
+            .add_schema("sensor_msgs/msg/JointState", "ros2msg", b"")
+            .unwrap();
+        let a = w.add_channel(s, "/a", "cdr", &BTreeMap::new()).unwrap();
+        let s2 = w
+            .add_schema("geometry_msgs/msg/PoseStamped", "ros2msg", b"")
+            .unwrap();
+        let b = w.add_channel(s2, "/b", "cdr", &BTreeMap::new()).unwrap();
+        for k in 0..n {
+            let h = mcap::records::MessageHeader {
+                channel_id: if k % 3 == 0 { b } else { a },
+                sequence: k as u32,
+                log_time: 1000 + k as u64,
+                publish_time: 1000 + k as u64,
+            };
+            let data: Vec<u8> = (0..(k % 50) + 4).map(|i| (i * 7 + k) as u8).collect();
+            w.write_to_known_channel(&h, &data).unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        out.into_inner()
+    }
+
+    /// Everything a reader gives: each message (key, topic, log time, bytes), the damage
+    /// and the counts, or the error.
+    fn read_all(mut s: BagStream) -> String {
+        let mut out = String::new();
+        let r = loop {
+            match s.next(|m| {
+                Some(format!(
+                    "{:?} {} {} {:?}\n",
+                    m.key, m.channel.topic, m.log_time_ns, m.data
+                ))
+            }) {
+                Ok(Some(line)) => out.push_str(&line),
+                Ok(None) => break Ok(()),
+                Err(e) => break Err(e),
+            }
+        };
+        format!("{out}{r:?}\n{:?}\n{} {:?}", s.damage, s.messages(), s.counts())
+    }
+
+    fn both(files: &[PathBuf]) -> (String, String) {
+        (
+            read_all(BagStream::new(files.to_vec())),
+            read_all(BagStream::record_by_record(files.to_vec())),
+        )
+    }
+
+    /// The first line where the two readings differ, and the line count.
+    fn first_difference(a: &str, b: &str) -> String {
+        let (la, lb): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+        match (0..la.len().max(lb.len())).find(|&k| la.get(k) != lb.get(k)) {
+            Some(k) => format!(
+                "line {k}: {:?} vs {:?} ({} vs {} lines)",
+                la.get(k),
+                lb.get(k),
+                la.len(),
+                lb.len()
+            ),
+            None => "the same".into(),
+        }
+    }
+
+    #[test]
+    fn whole_chunks_read_what_record_by_record_reads_whatever_the_bytes() {
+        let d = std::env::temp_dir().join(format!("poecal-bagread-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let layouts = [
+            (Some(mcap::Compression::Zstd), true, 4096),
+            (Some(mcap::Compression::Lz4), true, 4096),
+            (None, true, 2048),
+            (None, false, 4096),
+            (Some(mcap::Compression::Zstd), true, 1 << 20),
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(28);
+        for (li, (c, chunked, size)) in layouts.into_iter().enumerate() {
+            let b = bag(c, chunked, size, 400);
+            let p = d.join(format!("l{li}.mcap"));
+            std::fs::write(&p, &b).unwrap();
+            let (fast, slow) = both(std::slice::from_ref(&p));
+            assert!(fast == slow, "layout {li}: {}", first_difference(&fast, &slow));
+            assert!(
+                fast.contains("Ok(())\n[]\n400 "),
+                "layout {li}: {}",
+                &fast[fast.len() - 300..]
+            );
+            // Two split files: the same messages twice, keys per file.
+            let q = d.join(format!("l{li}b.mcap"));
+            std::fs::write(&q, &b).unwrap();
+            let (fast, slow) = both(&[p.clone(), q]);
+            assert!(
+                fast == slow,
+                "layout {li}, split: {}",
+                first_difference(&fast, &slow)
+            );
+            // Cut short anywhere, and bytes changed anywhere (inside compressed chunks, CRCs,
+            // lengths, opcodes): the same messages, damage and counts.
+            for k in 0..150 {
+                let mut m = b.clone();
+                if k % 2 == 0 {
+                    m.truncate(rng.random_range(8..b.len()));
+                } else {
+                    for _ in 0..rng.random_range(1..4) {
+                        let at = rng.random_range(8..m.len());
+                        m[at] ^= 1 << rng.random_range(0..8);
+                    }
+                }
+                std::fs::write(&p, &m).unwrap();
+                let (fast, slow) = both(std::slice::from_ref(&p));
+                assert!(
+                    fast == slow,
+                    "layout {li}, edit {k}: {}",
+                    first_difference(&fast, &slow)
+                );
+            }
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

@@ -146,8 +146,9 @@ pub struct BagRows {
     ty: Option<MsgType>,
     /// Where each wanted joint was in the last JointState's names.
     joint_at: Vec<usize>,
-    /// A JointState's name ranges and positions (reused).
-    js: (Vec<(usize, usize)>, Vec<f64>),
+    /// A JointState's layout (names) and positions (reused), and whether `joint_at` holds for
+    /// that layout (checked or found on it).
+    js: (msgs::JointLayout, Vec<f64>, bool),
     pub header: Vec<String>,
 }
 
@@ -187,7 +188,7 @@ impl BagRows {
             rows: 0,
             ty: None,
             joint_at: Vec::new(),
-            js: (Vec::new(), Vec::new()),
+            js: (msgs::JointLayout::default(), Vec::new(), false),
             header,
             spec,
         })
@@ -439,7 +440,7 @@ fn one(
     spec: &BagSpec,
     ty: &mut Option<MsgType>,
     joint_at: &mut Vec<usize>,
-    js: &mut (Vec<(usize, usize)>, Vec<f64>),
+    js: &mut (msgs::JointLayout, Vec<f64>, bool),
     m: &Msg<'_>,
     index: i64,
     out: &mut Vec<f64>,
@@ -465,11 +466,19 @@ fn one(
     };
     match (t, &spec.want) {
         (MsgType::JointState, Want::Joints(names)) => {
-            let (spans, position) = (&mut js.0, &mut js.1);
-            let stamp = match msgs::decode_joint_state(m.data, spans, position) {
-                Ok(v) => v,
-                Err(e) => return undecodable(e),
+            let (layout, position, mapped) = (&mut js.0, &mut js.1, &mut js.2);
+            let stamp = match msgs::decode_joint_state(m.data, layout, position) {
+                Ok((t, same_names)) => {
+                    // New names: `joint_at` is checked against them below.
+                    *mapped &= same_names;
+                    t
+                }
+                Err(e) => {
+                    *mapped = false;
+                    return undecodable(e);
+                }
             };
+            let spans = &layout.names;
             let time = match timed(time_of(spec.stamp, stamp, m)) {
                 Ok(t) => t,
                 Err(b) => return b,
@@ -488,11 +497,13 @@ fn one(
                     .collect::<Vec<_>>()
                     .join(", ")
             };
+            // Names the same bytes as those `joint_at` was checked on: the same places.
             let cached = joint_at.len() == names.len()
-                && joint_at
-                    .iter()
-                    .zip(names)
-                    .all(|(&k, n)| k < spans.len() && name(k) == n.as_bytes());
+                && (*mapped
+                    || joint_at
+                        .iter()
+                        .zip(names)
+                        .all(|(&k, n)| k < spans.len() && name(k) == n.as_bytes()));
             if !cached {
                 joint_at.clear();
                 for n in names {
@@ -515,6 +526,7 @@ fn one(
                     }
                 }
             }
+            *mapped = true;
             out.clear();
             out.push(time as f64);
             out.extend(joint_at.iter().map(|&k| position[k]));
