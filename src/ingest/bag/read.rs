@@ -10,6 +10,7 @@ use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOp
 use std::collections::BTreeMap;
 use std::io::Read;
 use std::path::PathBuf;
+use std::sync::Arc;
 
 /// A channel of the bag: its topic, message encoding and schema.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -38,6 +39,10 @@ pub struct Msg<'a> {
     pub key: (usize, u16),
     pub log_time_ns: u64,
     pub data: &'a [u8],
+    /// The decompressed chunk `data` lies in, and where in it: a reader keeping messages
+    /// may keep the chunk (shared) instead of copying them. None for a message read record by
+    /// record.
+    pub chunk: Option<(&'a Arc<Vec<u8>>, usize)>,
 }
 
 /// A reader of one MCAP file after another.
@@ -61,8 +66,11 @@ pub struct BagStream {
     reader: LinearReader,
     /// Whether the current file is read whole chunks at a time.
     fast: bool,
-    /// The current decompressed chunk (fast path) and where its next record starts.
-    chunk: Vec<u8>,
+    /// The current decompressed chunk (fast path) and where its next record starts. Readers
+    /// of its messages may hold it ([`Msg::chunk`]); the next chunk then goes into a buffer of
+    /// `spare` they no longer hold, or a new one.
+    chunk: Arc<Vec<u8>>,
+    spare: Vec<Arc<Vec<u8>>>,
     chunk_at: usize,
     zstd: Option<zstd::bulk::Decompressor<'static>>,
     meta: Meta,
@@ -146,6 +154,21 @@ fn chunk_record<'a>(chunk: &'a [u8], at: &mut usize) -> Option<(u8, &'a [u8])> {
     let body = rest.get(9..9usize.checked_add(len)?)?;
     *at += 9 + len;
     Some((op, body))
+}
+
+/// The buffer of `chunk` to decompress the next chunk into: its own if no reader holds it
+/// any more, else one of `spare` that none holds (the held one kept as a spare), else a new one.
+fn unshared<'a>(chunk: &'a mut Arc<Vec<u8>>, spare: &mut Vec<Arc<Vec<u8>>>) -> &'a mut Vec<u8> {
+    if Arc::get_mut(chunk).is_none() {
+        let free = spare.iter_mut().position(|b| Arc::get_mut(b).is_some());
+        let next = free.map(|k| spare.swap_remove(k)).unwrap_or_default();
+        let held = std::mem::replace(chunk, next);
+        // As many as the readers can hold (their channels' batches), not more.
+        if spare.len() < 48 {
+            spare.push(held);
+        }
+    }
+    Arc::make_mut(chunk)
 }
 
 /// Decompresses a chunk record (its body: header and records) into `chunk`; false if the
@@ -248,6 +271,7 @@ impl Meta {
         id: u16,
         log_time_ns: u64,
         data: &[u8],
+        chunk: Option<(&Arc<Vec<u8>>, usize)>,
         f: &mut impl FnMut(Msg<'_>) -> Option<R>,
     ) -> Did<R> {
         let Some((ch, n)) = self.channels.get_mut(&id) else {
@@ -265,6 +289,7 @@ impl Meta {
             key: (self.file_no, id),
             log_time_ns,
             data,
+            chunk,
         }))
     }
 
@@ -274,7 +299,7 @@ impl Meta {
             Record::Schema { header, .. } => self.schema(header.id, header.name, header.encoding),
             Record::Channel(c) => self.channel(c.id, c.schema_id, c.topic, c.message_encoding),
             Record::Message { header, data } => {
-                return self.message(header.channel_id, header.log_time, &data, f);
+                return self.message(header.channel_id, header.log_time, &data, None, f);
             }
             Record::DataEnd(_) | Record::Footer(_) => self.ended = true,
             _ => {}
@@ -292,7 +317,8 @@ impl BagStream {
             file: None,
             reader: new_chunk_reader(),
             fast: true,
-            chunk: Vec::new(),
+            chunk: Arc::default(),
+            spare: Vec::new(),
             chunk_at: 0,
             zstd: None,
             meta: Meta {
@@ -362,7 +388,7 @@ impl BagStream {
         self.file = Some(f);
         self.fast = fast;
         self.reader = if fast { new_chunk_reader() } else { new_reader() };
-        self.chunk.clear();
+        self.chunk = Arc::default();
         self.chunk_at = 0;
         let m = &mut self.meta;
         m.flush_counts();
@@ -396,7 +422,10 @@ impl BagStream {
                 };
                 let did = if op == mcap::records::op::MESSAGE {
                     match message_record(body) {
-                        Some((id, log, data)) => self.meta.message(id, log, data, &mut f),
+                        Some((id, log, data)) => {
+                            let at = data.as_ptr() as usize - self.chunk.as_ptr() as usize;
+                            self.meta.message(id, log, data, Some((&self.chunk, at)), &mut f)
+                        }
                         None => {
                             self.slow_down()?;
                             break;
@@ -469,8 +498,9 @@ impl BagStream {
                     if self.fast && opcode == mcap::records::op::CHUNK =>
                 {
                     self.chunk_at = 0;
-                    if !load_chunk(data, &mut self.chunk, &mut self.zstd) {
-                        self.chunk.clear();
+                    let buf = unshared(&mut self.chunk, &mut self.spare);
+                    if !load_chunk(data, buf, &mut self.zstd) {
+                        buf.clear();
                         self.slow_down()?;
                     }
                 }
@@ -478,7 +508,7 @@ impl BagStream {
                     if self.fast && opcode == mcap::records::op::MESSAGE =>
                 {
                     let did = match message_record(data) {
-                        Some((id, log, data)) => self.meta.message(id, log, data, &mut f),
+                        Some((id, log, data)) => self.meta.message(id, log, data, None, &mut f),
                         None => {
                             self.slow_down()?;
                             continue;
@@ -545,8 +575,9 @@ pub enum Event {
     /// Messages of the topic: the channel they are on, then (log time, serialized message).
     Msgs {
         channel: ChannelInfo,
-        /// The messages' bytes, one after the other.
-        data: Vec<u8>,
+        /// The messages' bytes: the decompressed chunk they are in (shared with the reader
+        /// and the other topics, not copied), or copies one after the other.
+        data: Arc<Vec<u8>>,
         /// (log time, start, end in `data`) of each message.
         items: Vec<(u64, usize, usize)>,
     },
@@ -583,16 +614,21 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
                 alive[k] = false;
             }
         };
-        let flush = |alive: &mut Vec<bool>, pending: &mut Vec<Pending>, k: usize| {
-            let p = &mut pending[k];
+        let flush_one = |alive: &mut Vec<bool>, p: &mut Pending, k: usize| {
             if !p.items.is_empty() {
                 let e = Event::Msgs {
                     channel: p.channel.clone(),
-                    data: std::mem::take(&mut p.data),
+                    data: p
+                        .shared
+                        .take()
+                        .unwrap_or_else(|| Arc::new(std::mem::take(&mut p.own))),
                     items: std::mem::take(&mut p.items),
                 };
                 send(alive, k, e);
             }
+        };
+        let flush = |alive: &mut Vec<bool>, pending: &mut Vec<Pending>, k: usize| {
+            flush_one(alive, &mut pending[k], k)
         };
         let mut damage_seen = 0;
         let mut route: Vec<((usize, u16), Option<usize>)> = Vec::new();
@@ -612,16 +648,22 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
                 if new_channel && !p.items.is_empty() {
                     // A batch holds one channel's messages: this one goes into the next.
                     p.key = Some(m.key);
-                    return Some((k, Some(m.channel.clone()), m.log_time_ns, m.data.to_vec()));
+                    let held = match m.chunk {
+                        Some((c, at)) => (Some(c.clone()), at, Vec::new()),
+                        None => (None, 0, m.data.to_vec()),
+                    };
+                    return Some((k, Some(m.channel.clone()), m.log_time_ns, m.data.len(), held));
                 }
                 if new_channel {
                     p.channel = m.channel.clone();
                 }
                 p.key = Some(m.key);
-                let a = p.data.len();
-                p.data.extend_from_slice(m.data);
-                p.items.push((m.log_time_ns, a, p.data.len()));
-                Some((k, None, 0, Vec::new()))
+                // A batch's bytes are one chunk's, or copies: another chunk starts another.
+                if !p.fits(m.chunk.map(|c| c.0)) {
+                    flush_one(&mut alive, p, k);
+                }
+                p.push(m.log_time_ns, m.data, m.chunk);
+                Some((k, None, 0, 0, (None, 0, Vec::new())))
             });
             while damage_seen < stream.damage.len() {
                 for k in 0..topics.len() {
@@ -631,13 +673,21 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
                 damage_seen += 1;
             }
             match r {
-                Ok(Some((k, new_channel, t, data))) => {
+                Ok(Some((k, new_channel, t, len, (shared, at, own)))) => {
                     if let Some(info) = new_channel {
                         flush(&mut alive, &mut pending, k);
                         let p = &mut pending[k];
                         p.channel = info;
-                        p.data = data;
-                        p.items.push((t, 0, p.data.len()));
+                        match shared {
+                            Some(c) => {
+                                p.shared = Some(c);
+                                p.items.push((t, at, at + len));
+                            }
+                            None => {
+                                p.own = own;
+                                p.items.push((t, 0, p.own.len()));
+                            }
+                        }
                     }
                     if pending[k].items.len() >= BATCH {
                         flush(&mut alive, &mut pending, k);
@@ -669,13 +719,44 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
     rxs
 }
 
-/// A topic's batch being filled by the reader thread.
+/// A topic's batch being filled by the reader thread: its messages lie in one shared chunk,
+/// or are copies in `own`.
 #[derive(Default)]
 struct Pending {
     key: Option<(usize, u16)>,
     channel: ChannelInfo,
-    data: Vec<u8>,
+    shared: Option<Arc<Vec<u8>>>,
+    own: Vec<u8>,
     items: Vec<(u64, usize, usize)>,
+}
+
+impl Pending {
+    /// Whether a message in `chunk` (None: not in a chunk) can join the batch.
+    fn fits(&self, chunk: Option<&Arc<Vec<u8>>>) -> bool {
+        self.items.is_empty()
+            || match (&self.shared, chunk) {
+                (Some(s), Some(c)) => Arc::ptr_eq(s, c),
+                (None, None) => true,
+                _ => false,
+            }
+    }
+
+    /// Adds a message that [`Self::fits`].
+    fn push(&mut self, t: u64, data: &[u8], chunk: Option<(&Arc<Vec<u8>>, usize)>) {
+        match chunk {
+            Some((c, at)) => {
+                if self.shared.is_none() {
+                    self.shared = Some(c.clone());
+                }
+                self.items.push((t, at, at + data.len()));
+            }
+            None => {
+                let a = self.own.len();
+                self.own.extend_from_slice(data);
+                self.items.push((t, a, self.own.len()));
+            }
+        }
+    }
 }
 
 #[cfg(test)]

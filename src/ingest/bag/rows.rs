@@ -133,7 +133,7 @@ pub struct BagRows {
     feed: Feed,
     /// The batch being read and the next item in it.
     channel: ChannelInfo,
-    data: Vec<u8>,
+    data: std::sync::Arc<Vec<u8>>,
     items: Vec<(u64, usize, usize)>,
     at: usize,
     /// The bag's end: messages read, per-topic counts.
@@ -180,7 +180,7 @@ impl BagRows {
             src: src.to_string(),
             feed,
             channel: ChannelInfo::default(),
-            data: Vec::new(),
+            data: Default::default(),
             items: Vec::new(),
             at: 0,
             end: None,
@@ -246,6 +246,7 @@ impl BagRows {
                 key: (0, 0),
                 log_time_ns,
                 data: &self.data[a..b],
+                chunk: None,
             };
             match one(
                 &self.spec,
