@@ -25,6 +25,44 @@ pub use packed::{
 };
 use rayon::prelude::*;
 
+/// The stacked pool `k` (`n_rows` × `m`, row-major) without the compliance columns
+/// (`first..end`) that add no rank to the columns before them (a compliance the pool cannot
+/// tell from the geometry, e.g. of a joint whose torque barely varies): kept when the
+/// smallest singular value with it is above 1e-9 of the largest. Selection then maximises
+/// what the fit can estimate. Returns the pool and its column count.
+fn without_dependent_compliance(
+    k: Vec<f64>,
+    n_rows: usize,
+    m: usize,
+    first: usize,
+    end: usize,
+) -> (Vec<f64>, usize) {
+    if first == end || n_rows == 0 {
+        return (k, m);
+    }
+    let all = nalgebra::DMatrix::from_row_slice(n_rows, m, &k);
+    let mut keep: Vec<usize> = (0..first).collect();
+    for c in first..end {
+        let mut cols = keep.clone();
+        cols.push(c);
+        let sv = all.select_columns(cols.iter()).singular_values();
+        let (lo, hi) = (sv.min(), sv.max());
+        if hi > 0.0 && lo > 1e-9 * hi {
+            keep.push(c);
+        }
+    }
+    keep.extend(end..m);
+    if keep.len() == m {
+        return (k, m);
+    }
+    let kept = all.select_columns(keep.iter());
+    let mut out = Vec::with_capacity(n_rows * keep.len());
+    for r in 0..n_rows {
+        out.extend(kept.row(r).iter());
+    }
+    (out, keep.len())
+}
+
 /// The unit of a compliance column in an information pool: the prior's default 1σ
 /// ([`crate::measurement::prior::Prior`], rad/(N·m)).
 const COMPLIANCE_UNIT: f64 = 1e-3;
@@ -338,6 +376,12 @@ impl InfoPool {
             .zip(qs.par_iter().enumerate())
             .for_each_init(Vec::new, |kb, (out, (p, q))| {
                 let (fk, tau) = est.fk_loaded(q);
+                // The compliance columns need the torques even when the model has no
+                // compliances yet (c = 0: a nominal model, what selection starts from).
+                let tau = match tau {
+                    None if !unk.compliance.is_empty() => est.model.gravity_torques(q),
+                    t => t,
+                };
                 let s = seen.map(|s| s[p].as_slice());
                 meas.jacobian_into(est, &fk, tau.as_deref(), s, &unk, kb, out);
                 // Compliance columns in units of the prior's 1σ, so that they weigh like the
@@ -348,6 +392,7 @@ impl InfoPool {
                     }
                 }
             });
+        let (k, m) = without_dependent_compliance(k, rows * qs.len(), m, unk.frames.len(), unk.k_cols());
         Ok(InfoPool::from_blocks(rows, m, pose_ids, k, scaling))
     }
 

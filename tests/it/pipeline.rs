@@ -70,7 +70,7 @@ fn skips_unchanged_and_reruns_only_affected_stages() {
     assert_eq!(ran(&o), 10, "{o}");
     assert!(o.contains("verification  calibrated"), "{o}");
     let first = hashes(&out);
-    assert_eq!(first.len(), 22, "{first:?}");
+    assert_eq!(first.len(), 23, "{first:?}");
     let (ok, o, e) = poecal_env(&["run", "--out", s(&out)], &[]);
     assert!(ok, "{e}");
     assert_eq!(ran(&o), 0, "an unchanged rerun runs nothing: {o}");
