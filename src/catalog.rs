@@ -56,6 +56,11 @@ impl RunFolder {
         table::read_table(&self.table_path(name))
     }
 
+    /// Table `name` with the schema its file records ([`table::read_table_with_schema`]).
+    pub fn read_with_schema(&self, name: &str) -> Result<(DataFrame, Option<String>), TableError> {
+        table::read_table_with_schema(&self.table_path(name))
+    }
+
     /// The table if it exists and reads.
     pub fn read_opt(&self, name: &str) -> Option<DataFrame> {
         let p = self.table_path(name);

@@ -235,9 +235,15 @@ pub struct CalibrateArgs {
     /// Measurements (.parquet or .csv): for --measurement pose / pose_twist a measured_poses
     /// table (pose_id, q_1..q_n, x_m, y_m, z_m, qw, qx, qy, qz); for point / markers a
     /// measured_points table (pose_id, marker, q_1..q_n, x_m, y_m, z_m, frame; marker may be
-    /// omitted for a single point, frame for points in the base frame).
+    /// omitted for a single point, frame for points in the base frame). What the table holds
+    /// is its schema's to say: the one a Parquet file records (poecal writes it in the
+    /// metadata), else --schema, else the one the measurement kind reads.
     #[arg(long)]
     pub poses: PathBuf,
+    /// The schema of --poses when the file records none (a CSV, another tool's Parquet):
+    /// measured_poses or measured_points (`poecal schema` lists them).
+    #[arg(long)]
+    pub schema: Option<String>,
     /// Output calibrated model (TOML).
     #[arg(long)]
     pub out_model: PathBuf,
@@ -270,9 +276,15 @@ pub struct SelectArgs {
     #[arg(long)]
     pub model: PathBuf,
     /// Candidate pool: any table with pose_id, q_1..q_n (joint_poses, measured_poses,
-    /// measured_points for --measurement point|markers, ...).
+    /// measured_points for --measurement point|markers, ...). Its measurements are used (the
+    /// frame registered first) when its schema has them: the schema a Parquet file records,
+    /// else --schema, else joint_poses (joint values only).
     #[arg(long)]
     pub poses: PathBuf,
+    /// The schema of --poses when the file records none (a CSV, another tool's Parquet):
+    /// e.g. measured_poses or measured_points (`poecal schema` lists them).
+    #[arg(long)]
+    pub schema: Option<String>,
     /// Output selection table (.parquet or .csv).
     #[arg(long)]
     pub out_selection: PathBuf,

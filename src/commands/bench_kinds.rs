@@ -56,23 +56,22 @@ fn held_out(dir: &Path, s: &Session, n_joints: usize, nominal: &poecal::model::M
     let points = offsets.is_empty().then_some("poses").unwrap_or("points");
     let df = read(dir, points)?;
     let p = Path::new(points);
-    let (ids, t0, t1) = (
-        table::i64_column(&df, "pose_id", p)?,
-        table::i64_column(&df, "t_start_ns", p)?,
-        table::i64_column(&df, "t_end_ns", p)?,
-    );
-    let q_cols: Vec<Vec<f64>> = (1..=n_joints)
-        .map(|i| table::f64_column(&df, &format!("q_{i}"), p))
-        .collect::<Result<_, _>>()?;
+    use codec::{Table, columns};
+    let (ids, t0, t1, q_cols) = if offsets.is_empty() {
+        let t = columns::Poses::decode(&df, n_joints, p)?;
+        (t.pose_id, t.t_start_ns, t.t_end_ns, t.q)
+    } else {
+        let t = columns::Points::decode(&df, n_joints, p)?;
+        (t.pose_id, t.t_start_ns, t.t_end_ns, t.q)
+    };
     let mut window: BTreeMap<i64, (i64, i64, Vec<f64>)> = BTreeMap::new();
     for k in 0..ids.len() {
-        window.insert(ids[k], (t0[k], t1[k], q_cols.iter().map(|c| c[k]).collect()));
+        window.insert(ids[k], (t0[k], t1[k], q_cols.row(k)));
     }
     let v = read(dir, "verification")?;
-    let (vid, set) = (
-        table::i64_column(&v, "pose_id", Path::new("verification"))?,
-        table::str_column(&v, "set", Path::new("verification"))?,
-    );
+    let columns::Verification {
+        pose_id: vid, set, ..
+    } = columns::Verification::decode(&v, n_joints, Path::new("verification"))?;
     let mut devs: Vec<PoseDeviation> = Vec::new();
     for (id, set) in vid.iter().zip(&set) {
         let Some((a, b, q)) = window.get(id).filter(|_| set == "verification") else {

@@ -70,9 +70,23 @@ fn port_role<K: StageKind>(role: &str) -> Result<&'static str> {
         .with_context(|| format!("stage kind {} has no output {role}", K::NAME))
 }
 
-/// An input table read from a file, for the stage context.
-fn read(path: &Path) -> Result<polars::prelude::DataFrame> {
-    Ok(table::read_user_table(path)?)
+/// An input table read from a file, for the stage context, with its schema: the one the file
+/// records (its Parquet metadata), else `named` (a `--schema` flag), else None (the port's is
+/// taken when it is bound).
+fn read(path: &Path, named: Option<&str>) -> Result<(polars::prelude::DataFrame, Option<String>)> {
+    let (df, recorded) = table::read_user_table_with_schema(path)?;
+    match (recorded, named) {
+        (Some(r), Some(n)) if r != n => anyhow::bail!(
+            "{}: --schema {n}, but the file records table schema '{r}' (its Parquet metadata); drop --schema",
+            path.display()
+        ),
+        (Some(r), _) => Ok((df, Some(r))),
+        (None, Some(n)) => {
+            schema::get(n).with_context(|| format!("--schema {n}"))?;
+            Ok((df, Some(n.to_string())))
+        }
+        (None, None) => Ok((df, None)),
+    }
 }
 
 fn session_dir(session: &Path) -> &Path {
@@ -84,11 +98,13 @@ fn session_dir(session: &Path) -> &Path {
 
 pub fn fk(a: FkArgs) -> Result<()> {
     let model = load_model(&a.model)?;
-    let ctx = StageCtx::new(FkNominal::NAME, &model, None).with_input(
+    let (df, schema) = read(&a.joints, None)?;
+    let ctx = StageCtx::new(FkNominal::NAME, &model, None).bind(
         "poses",
         a.joints.display().to_string(),
-        read(&a.joints)?,
-    );
+        df,
+        schema,
+    )?;
     let mut out = run_kind::<FkNominal>(&ctx, &FkNominalParams::default())?;
     write_output::<FkNominal>(&mut out, "fk", &a.out, model.n_joints())?;
     tracing::info!(
@@ -99,20 +115,27 @@ pub fn fk(a: FkArgs) -> Result<()> {
     Ok(())
 }
 
-/// The calibrate port a table goes to: `points` for a point table read by a point kind,
-/// `pool` otherwise (the kind then says whether the table fits).
-fn pool_role(df: &polars::prelude::DataFrame, kind: poecal::measurement::MeasurementKind) -> &'static str {
-    let six = df.column("qw").is_ok() && df.column("marker").is_err();
-    if kind.is_6d() || six { "pool" } else { "points" }
+/// The calibrate port a table goes to, by its schema: `points` for a table of points, `pool`
+/// for one of poses (the kind then says whether the table fits); a file without a schema
+/// goes to the port the kind reads (6D kinds: `pool`, a measured_poses table; point kinds:
+/// `points`, a measured_points table).
+fn pool_role(schema: Option<&str>, kind: poecal::measurement::MeasurementKind) -> &'static str {
+    let points = |s: &str| matches!((schema::get(s), schema::get("measured_points")), (Ok(have), Ok(need)) if have.provides(need));
+    match schema {
+        Some(s) if points(s) => "points",
+        Some(_) => "pool",
+        None if kind.is_6d() => "pool",
+        None => "points",
+    }
 }
 
 pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let model = load_model(&a.model)?;
     let params = a.params.into_params()?;
-    let df = read(&a.poses)?;
-    let role = pool_role(&df, params.measurement);
+    let (df, schema) = read(&a.poses, a.schema.as_deref())?;
+    let role = pool_role(schema.as_deref(), params.measurement);
     let ctx =
-        StageCtx::new(Calibrate::NAME, &model, None).with_input(role, a.poses.display().to_string(), df);
+        StageCtx::new(Calibrate::NAME, &model, None).bind(role, a.poses.display().to_string(), df, schema)?;
     let mut out = run_kind::<Calibrate>(&ctx, &params)
         .with_context(|| format!("calibrating {} from {}", a.model.display(), a.poses.display()))?;
     for line in &out.notes {
@@ -176,11 +199,9 @@ pub fn select(a: SelectArgs) -> Result<()> {
     // The command reports wall times (pipeline tables leave them null: they are not
     // deterministic).
     params.elapsed = true;
-    let ctx = StageCtx::new(Select::NAME, &model, None).with_input(
-        "pool",
-        a.poses.display().to_string(),
-        read(&a.poses)?,
-    );
+    let (df, schema) = read(&a.poses, a.schema.as_deref())?;
+    let ctx =
+        StageCtx::new(Select::NAME, &model, None).bind("pool", a.poses.display().to_string(), df, schema)?;
     let mut out =
         run_kind::<Select>(&ctx, &params).with_context(|| format!("selecting from {}", a.poses.display()))?;
     for line in &out.notes {
@@ -229,7 +250,8 @@ pub fn poses(a: PosesArgs) -> Result<()> {
     });
     for (role, (p, checked)) in ["joints", "tracker"].into_iter().zip(paths.iter().zip(checks)) {
         checked?;
-        ctx = ctx.with_input(role, p.display().to_string(), table::read_table(p)?);
+        let (df, schema) = table::read_table_with_schema(p)?;
+        ctx = ctx.bind(role, p.display().to_string(), df, schema)?;
     }
     let mut out = run_kind_owned::<Poses>(ctx, &params)?;
     for role in ["poses", "poses_quarantine"] {

@@ -18,7 +18,7 @@ use crate::runner::{Runner, now_unix_ns, utc_iso};
 use crate::schema;
 use crate::table::codec::SessionStatus;
 use crate::table::{TableError, frame_from, read_table};
-use polars::prelude::{Column, DataFrame, DataType};
+use polars::prelude::{Column, DataFrame};
 use std::sync::OnceLock;
 
 /// The start of a session row's reason when its tables could not be published.
@@ -142,7 +142,7 @@ pub fn append(dataset: &Dataset, o: &SessionOutcome, t: &TablesState) -> Result<
     let row = history_row(o, t)?;
     let mut df = match path.is_file().then(|| read_table(&path)) {
         None => row,
-        Some(Ok(old)) => match old.vstack(&conform(&row, &old)) {
+        Some(Ok(old)) => match old.vstack(&crate::table::conform(&row, &old)) {
             Ok(df) => df,
             Err(e) => return Err(crate::table::io_err(&path, e)),
         },
@@ -158,19 +158,4 @@ pub fn append(dataset: &Dataset, o: &SessionOutcome, t: &TablesState) -> Result<
     };
     let sch = schema::get(HISTORY_TABLE)?;
     dataset.write(HISTORY_TABLE, &part, &mut df, sch)
-}
-
-/// `row` with the column order and types of `like` (a history written before keeps its
-/// layout; nulls in a new row must not change a column's type).
-fn conform(row: &DataFrame, like: &DataFrame) -> DataFrame {
-    let cols: Vec<Column> = like
-        .columns()
-        .iter()
-        .filter_map(|c| {
-            let mine = row.column(c.name()).ok()?;
-            let dt: &DataType = c.dtype();
-            mine.cast(dt).ok()
-        })
-        .collect();
-    DataFrame::new(row.height(), cols).unwrap_or_else(|_| row.clone())
 }

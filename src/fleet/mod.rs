@@ -310,7 +310,7 @@ pub fn read_dataset(out: &Path, table_name: &str) -> Result<DataFrame, FleetErro
         }
         acc = Some(match acc {
             None => df,
-            Some(a) => stack_by_name(a, df)?,
+            Some(a) => crate::table::stack_by_name(a, df, &f)?,
         });
     }
     acc.ok_or_else(|| FleetError::NoParts(out.join(table_name)))
@@ -337,29 +337,6 @@ pub fn read_parts<T: crate::table::codec::Table>(
         return Err(FleetError::NoParts(out.join(table_name)));
     }
     Ok(parts)
-}
-
-/// `a` over `b`, columns matched by name: a column one of them lacks (robots with different
-/// joint counts have different `q_i` columns) is null there, as `union_by_name` does.
-fn stack_by_name(mut a: DataFrame, mut b: DataFrame) -> Result<DataFrame, FleetError> {
-    use polars::prelude::{Column, Series};
-    let missing = |from: &DataFrame, to: &DataFrame| -> Vec<(String, polars::prelude::DataType)> {
-        from.columns()
-            .iter()
-            .filter(|c| to.column(c.name()).is_err())
-            .map(|c| (c.name().to_string(), c.dtype().clone()))
-            .collect()
-    };
-    for (name, dtype) in missing(&a, &b) {
-        let nulls = Series::full_null(name.as_str().into(), b.height(), &dtype);
-        b.with_column(Column::from(nulls))?;
-    }
-    for (name, dtype) in missing(&b, &a) {
-        let nulls = Series::full_null(name.as_str().into(), a.height(), &dtype);
-        a.with_column(Column::from(nulls))?;
-    }
-    let order: Vec<String> = a.get_column_names().iter().map(|s| s.to_string()).collect();
-    Ok(a.vstack(&b.select(order)?)?)
 }
 
 #[cfg(test)]

@@ -420,17 +420,21 @@ impl<'o> Run<'o> {
             dir: &self.session_dir,
             file: &self.session,
         };
-        let mut ctx = StageCtx::new(kind.name(), &self.model, Some(session));
-        for b in &inst.inputs {
-            for t in &b.tables {
-                let path = self.folder.table_path(t);
-                ctx = ctx.with_input(b.role, path.display().to_string(), self.folder.read(t)?);
-            }
-        }
         let stage_err = |source| PipelineError::Stage {
             stage: inst.name.clone(),
             source: Box::new(source),
         };
+        let mut ctx = StageCtx::new(kind.name(), &self.model, Some(session));
+        for b in &inst.inputs {
+            for t in &b.tables {
+                // Each input carries the schema its file records (its producer's).
+                let path = self.folder.table_path(t);
+                let (df, schema) = self.folder.read_with_schema(t)?;
+                ctx = ctx
+                    .bind(b.role, path.display().to_string(), df, schema)
+                    .map_err(stage_err)?;
+            }
+        }
         // The kind owns the context: it may free each input once decoded (run_owned).
         let mut produced = kind.run_owned(ctx, &inst.params).map_err(stage_err)?;
         for note in &produced.notes {

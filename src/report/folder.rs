@@ -36,16 +36,9 @@ pub struct Folder {
     lock: Lock,
 }
 
-/// The `poecal.table` key of a Parquet file's metadata, if any.
+/// The `poecal.table` key of a Parquet file's metadata, if any ([`table::recorded_schema`]).
 pub fn schema_key(path: &Path) -> Result<Option<String>, ReportError> {
-    let f = std::fs::File::open(path).map_err(|e| read_err(path, e))?;
-    let mut r = ParquetReader::new(f);
-    let md = r.get_metadata().map_err(|e| read_err(path, e))?;
-    Ok(md.key_value_metadata().as_ref().and_then(|kv| {
-        kv.iter()
-            .find(|k| k.key == "poecal.table")
-            .and_then(|k| k.value.clone())
-    }))
+    Ok(table::recorded_schema(path)?)
 }
 
 pub fn read_err(path: &Path, e: impl std::fmt::Display) -> ReportError {

@@ -34,69 +34,115 @@ pub fn points_of_poses(poses: &[Measurement]) -> PointSet {
     }
 }
 
-const QUAT: [&str; 4] = ["qw", "qx", "qy", "qz"];
-
-/// Whether a table holds 6D poses: the orientation columns are there and hold values. A
-/// `poses` table of a point session (kind `point`: a measurement table of positions, or a
-/// point tracker) has the columns but every value null: it holds points.
-fn has_orientation(input: &Input) -> bool {
-    QUAT.iter().all(|c| input.df.column(c).is_ok()) && !orientation_is_empty(input)
+/// What a measurement table holds, decided by its schema ([`Input::schema`]: the one its
+/// file records, or the port's), never by its column names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Holds {
+    /// Points, one row per point seen (`measured_points`, `points`).
+    Points,
+    /// Poses, one row per pose (`measured_poses`, `poses`, `fk_poses`): 6D, unless the
+    /// orientation holds no value in any row ([`codec::orientation_is_empty`]: the `poses`
+    /// table of a point session holds positions).
+    Poses,
+    /// Joint vectors only (`joint_poses`, `plan`, …).
+    Joints,
 }
 
-/// Whether a table has orientation columns with no value in any row (and at least one row).
-fn orientation_is_empty(input: &Input) -> bool {
-    let h = input.df.height();
-    h > 0
-        && QUAT
-            .iter()
-            .all(|c| input.df.column(c).is_ok_and(|col| col.null_count() == h))
-}
-
-/// Whether a table is a point table (a `marker` or `frame` column, no orientation).
-fn is_point_table(input: &Input) -> bool {
-    !has_orientation(input) && (input.df.column("marker").is_ok() || input.df.column("frame").is_ok())
+/// What `input` holds, by its schema.
+pub fn holds(input: &Input) -> Result<Holds, StageError> {
+    Ok(if input.provides("measured_points")? {
+        Holds::Points
+    } else if input.provides("measured_poses")? {
+        Holds::Poses
+    } else {
+        Holds::Joints
+    })
 }
 
 /// The measurements of one table for `kind`, with the frame they are in. A 6D kind needs a
-/// `measured_poses` table; `point` takes one point per pose (or a `measured_poses` table's
-/// positions); `markers` a point table.
+/// table of poses (`measured_poses`); `point` takes one point per pose (or the positions of
+/// a table of poses); `markers` a table of points.
 pub fn decode_for(
     kind: MeasurementKind,
     input: &Input,
     n_joints: usize,
 ) -> Result<(Data, PointFrame), StageError> {
     let path = input.path();
-    if kind.is_6d() {
-        if orientation_is_empty(input) {
-            return Err(data_err(
+    match holds(input)? {
+        Holds::Joints => Err(data_err(
+            input,
+            format!(
+                "a {} table holds joint values only, and measurement = {kind} needs measurements: bind a measured_poses or measured_points table",
+                input.schema
+            ),
+        )),
+        Holds::Points if kind.is_6d() => Err(data_err(
+            input,
+            format!(
+                "this is a point table (schema {}: column 'marker'/'frame', no orientation), and measurement = {kind} needs 6D poses (a measured_poses table); use measurement = point or markers",
+                input.schema
+            ),
+        )),
+        Holds::Points => {
+            let (set, frame) = codec::decode_measured_points(&input.df, n_joints, path)?;
+            checked_points(kind, input, set, frame)
+        }
+        Holds::Poses => {
+            let empty = codec::orientation_is_empty(&input.df);
+            if kind.is_6d() {
+                if empty {
+                    return Err(data_err(
+                        input,
+                        format!(
+                            "columns 'qw', 'qx', 'qy', 'qz' hold no value in any row: these poses are positions only (a point session, e.g. [measurements] kind = \"point\"), and measurement = {kind} needs 6D poses; use measurement = point"
+                        ),
+                    ));
+                }
+                let poses = codec::decode_measurements(&input.df, n_joints, path)
+                    .map_err(|e| unrecorded_6d(input, kind, e))?;
+                return Ok((Data::Poses(poses), PointFrame::Base));
+            }
+            if !empty {
+                let poses = codec::decode_measurements(&input.df, n_joints, path)?;
+                return Ok((Data::Points(points_of_poses(&poses)), PointFrame::Base));
+            }
+            let (set, mut frame) = codec::decode_measured_points(&input.df, n_joints, path)?;
+            if !input.schema()?.column.iter().any(|c| c.name == "frame") {
+                // A `poses` table of a point session: its positions are in the tracker frame.
+                frame = PointFrame::Tracker;
+            }
+            checked_points(kind, input, set, frame)
+        }
+    }
+}
+
+/// A 6D kind's decoding error on a file that records no schema (a CSV, read as the port's
+/// `measured_poses`): without orientation columns it is most likely a point table, and the
+/// error says which kinds read one.
+fn unrecorded_6d(input: &Input, kind: MeasurementKind, e: crate::table::TableError) -> StageError {
+    match e {
+        crate::table::TableError::MissingColumn { column, .. }
+            if !input.recorded && ["qw", "qx", "qy", "qz"].contains(&column.as_str()) =>
+        {
+            data_err(
                 input,
                 format!(
-                    "columns 'qw', 'qx', 'qy', 'qz' hold no value in any row: these poses are positions only (a point session, e.g. [measurements] kind = \"point\"), and measurement = {kind} needs 6D poses; use measurement = point"
+                    "column '{column}' is missing: the file records no table schema (a CSV, or another tool's Parquet), so it was read as the port's {} table, and measurement = {kind} needs 6D poses (columns qw, qx, qy, qz); for a point table (column 'marker'/'frame') use measurement = point or markers",
+                    input.schema
                 ),
-            ));
+            )
         }
-        if is_point_table(input) {
-            return Err(data_err(
-                input,
-                format!(
-                    "column 'qw' is missing: this is a point table (column 'marker'/'frame'), and measurement = {kind} needs 6D poses (a measured_poses table); use measurement = point or markers"
-                ),
-            ));
-        }
-        return Ok((
-            Data::Poses(codec::decode_measurements(&input.df, n_joints, path)?),
-            PointFrame::Base,
-        ));
+        e => e.into(),
     }
-    if has_orientation(input) && input.df.column("marker").is_err() {
-        let poses = codec::decode_measurements(&input.df, n_joints, path)?;
-        return Ok((Data::Points(points_of_poses(&poses)), PointFrame::Base));
-    }
-    let (set, mut frame) = codec::decode_measured_points(&input.df, n_joints, path)?;
-    if orientation_is_empty(input) && input.df.column("frame").is_err() {
-        // A `poses` table of a point session: its positions are in the tracker frame.
-        frame = PointFrame::Tracker;
-    }
+}
+
+/// The point set of `input` if `kind` takes its number of markers.
+fn checked_points(
+    kind: MeasurementKind,
+    input: &Input,
+    set: PointSet,
+    frame: PointFrame,
+) -> Result<(Data, PointFrame), StageError> {
     let want = kind.points_per_pose(set.markers.len());
     if want != set.markers.len() {
         let what = if want == 1 {
@@ -271,13 +317,16 @@ mod tests {
         Input {
             name: "poses.parquet".into(),
             df: codec::encode_dwell_poses(&poses, poses.first().map_or(0, |p| p.q.len())).unwrap(),
+            schema: "poses".into(),
+            recorded: true,
         }
     }
 
     #[test]
     fn a_poses_table_with_null_orientation_holds_points() {
         let pts = poses_table(None);
-        assert!(!has_orientation(&pts));
+        assert_eq!(holds(&pts).unwrap(), Holds::Poses);
+        assert!(codec::orientation_is_empty(&pts.df));
         let (data, frame) = decode_for(kinds::POINT, &pts, 2).unwrap();
         let Data::Points(set) = data else {
             panic!("points expected");
@@ -294,7 +343,7 @@ mod tests {
         );
         // 6D poses still read as poses (their positions for kind point).
         let six = poses_table(Some([1.0, 0.0, 0.0, 0.0]));
-        assert!(has_orientation(&six));
+        assert!(!codec::orientation_is_empty(&six.df));
         assert!(matches!(
             decode_for(kinds::POSE, &six, 2).unwrap().0,
             Data::Poses(_)

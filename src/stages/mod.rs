@@ -66,6 +66,19 @@ pub enum StageError {
     Data { table: String, message: String },
     #[error(transparent)]
     Plan(#[from] crate::plan::PlanError),
+    #[error(
+        "{path}: port '{role}' needs a '{expected}' table, but the file records a '{actual}' table (its Parquet metadata, key poecal.table); bind a '{expected}' table (or one of a schema with its columns) to '{role}'"
+    )]
+    WrongSchema {
+        path: String,
+        role: String,
+        expected: String,
+        actual: String,
+    },
+    #[error(
+        "{path}: the file records table schema '{schema}' (its Parquet metadata, key poecal.table), which this poecal does not know (`poecal schema` lists them); write the table with this poecal, or as CSV"
+    )]
+    UnknownSchema { path: String, schema: String },
 }
 
 /// How many tables a port takes.
@@ -256,17 +269,38 @@ fn check_outputs<K: StageKind>(out: Outputs) -> Result<Outputs, StageError> {
     Ok(out)
 }
 
-/// One input table: its name for messages (the file it came from) and its content.
+/// One input table: its name for messages (the file it came from), its content and its
+/// schema.
 #[derive(Clone, Debug)]
 pub struct Input {
     pub name: String,
     pub df: DataFrame,
+    /// The table's schema (`schemas/<schema>.toml`): the producer's, as the file records it
+    /// in its Parquet metadata, or — for a file that records none (a CSV, another tool's
+    /// Parquet, a table built in memory) — the schema of the port it is bound to. Stages
+    /// decide what a table holds from it, never from its column names.
+    pub schema: String,
+    /// Whether [`schema`](Self::schema) is the one the file records (false: the port's,
+    /// assumed).
+    pub recorded: bool,
 }
 
 impl Input {
     /// The table's name as a path, for errors that name the file.
     pub fn path(&self) -> &Path {
         Path::new(&self.name)
+    }
+
+    /// The schema of the table ([`Input::schema`]).
+    pub fn schema(&self) -> Result<&'static crate::schema::Schema, StageError> {
+        Ok(crate::schema::get(&self.schema).map_err(crate::table::TableError::from)?)
+    }
+
+    /// Whether the table's schema has every column of schema `other` (e.g. a `points`
+    /// table provides `measured_points`, a `poses` table `measured_poses`).
+    pub fn provides(&self, other: &str) -> Result<bool, StageError> {
+        let need = crate::schema::get(other).map_err(crate::table::TableError::from)?;
+        Ok(self.schema()?.provides(need))
     }
 }
 
@@ -296,13 +330,75 @@ impl<'a> StageCtx<'a> {
         }
     }
 
-    /// Adds a table to the input `role`.
+    /// The input port `role` of this context's kind.
+    fn port(&self, role: &str) -> Option<&'static Port> {
+        kind(self.kind)?.inputs().iter().find(|p| p.role == role)
+    }
+
+    /// Adds a table built in memory to the input `role`: its schema is the port's.
     pub fn with_input(mut self, role: &str, name: impl Into<String>, df: DataFrame) -> Self {
+        let schema = self.port(role).map(|p| p.schema).unwrap_or_default().to_string();
         self.inputs.entry(role.to_string()).or_default().push(Input {
             name: name.into(),
             df,
+            schema,
+            recorded: false,
         });
         self
+    }
+
+    /// Binds a table read from file `name` to the input port `role`, with the schema the
+    /// file records (`recorded`, from its Parquet metadata: [`crate::table::read_table_with_schema`]).
+    /// A recorded schema must have the port's columns ([`crate::schema::Schema::provides`]),
+    /// else the error names the file, the port and both schemas; a file that records none
+    /// takes the port's schema.
+    pub fn bind(
+        mut self,
+        role: &str,
+        name: impl Into<String>,
+        df: DataFrame,
+        recorded: Option<String>,
+    ) -> Result<Self, StageError> {
+        let name = name.into();
+        let Some(port) = self.port(role) else {
+            let ports: Vec<&str> = kind(self.kind)
+                .map(|k| k.inputs().iter().map(|p| p.role).collect())
+                .unwrap_or_default();
+            return Err(StageError::Input {
+                role: role.into(),
+                message: format!(
+                    "not an input port of stage kind '{}' (its ports: {})",
+                    self.kind,
+                    ports.join(", ")
+                ),
+            });
+        };
+        let (schema, is_recorded) = match recorded {
+            None => (port.schema.to_string(), false),
+            Some(actual) => {
+                let have = crate::schema::get(&actual).map_err(|_| StageError::UnknownSchema {
+                    path: name.clone(),
+                    schema: actual.clone(),
+                })?;
+                let need = crate::schema::get(port.schema).map_err(crate::table::TableError::from)?;
+                if !have.provides(need) {
+                    return Err(StageError::WrongSchema {
+                        path: name,
+                        role: role.into(),
+                        expected: port.schema.into(),
+                        actual,
+                    });
+                }
+                (actual, true)
+            }
+        };
+        self.inputs.entry(role.to_string()).or_default().push(Input {
+            name,
+            df,
+            schema,
+            recorded: is_recorded,
+        });
+        Ok(self)
     }
 
     /// The session, or an error for kinds that cannot run without one.
@@ -406,6 +502,56 @@ mod tests {
             // Every kind's defaults are valid parameters.
             k.resolve(&toml::Table::new()).unwrap();
         }
+    }
+
+    #[test]
+    fn an_input_carries_the_schema_its_file_records() {
+        let d = std::env::temp_dir().join(format!("poecal-stage-schema-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let model = crate::testkit::pa10();
+        let jp = crate::table::codec::JointPoses {
+            ids: vec![1, 2],
+            qs: vec![vec![0.0; 7]; 2],
+        };
+        // A joint_poses table, as poecal writes it (the schema in the Parquet metadata).
+        let path = d.join("pool.parquet");
+        let sch = crate::schema::get("joint_poses").unwrap();
+        crate::table::write_table(&mut jp.encode().unwrap(), &path, sch, 7).unwrap();
+        let (df, recorded) = crate::table::read_table_with_schema(&path).unwrap();
+        assert_eq!(recorded.as_deref(), Some("joint_poses"));
+        let name = path.display().to_string();
+        // Bound where a joint_poses table serves, the input knows its schema …
+        let ctx = StageCtx::new("select", &model, None)
+            .bind("pool", &name, df.clone(), recorded.clone())
+            .unwrap();
+        let input = ctx.input("pool").unwrap();
+        assert_eq!((input.schema.as_str(), input.recorded), ("joint_poses", true));
+        // … and bound to a port of another schema it is an error naming the file and both.
+        let Err(e) = StageCtx::new("calibrate", &model, None).bind("pool", &name, df.clone(), recorded)
+        else {
+            panic!("a joint_poses table bound to calibrate's pool must fail");
+        };
+        assert!(matches!(e, StageError::WrongSchema { .. }), "{e:?}");
+        let e = e.to_string();
+        assert!(
+            e.contains(&name)
+                && e.contains("needs a 'measured_poses' table")
+                && e.contains("records a 'joint_poses' table"),
+            "{e}"
+        );
+        // A schema this poecal does not know, and a file that records none (the port's).
+        let e = StageCtx::new("select", &model, None)
+            .bind("pool", &name, df.clone(), Some("no_such_table".into()))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains(&name) && e.contains("'no_such_table'"), "{e}");
+        let ctx = StageCtx::new("calibrate", &model, None)
+            .bind("pool", "x.csv", df, None)
+            .unwrap();
+        let input = ctx.input("pool").unwrap();
+        assert_eq!((input.schema.as_str(), input.recorded), ("measured_poses", false));
+        std::fs::remove_dir_all(&d).ok();
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! deterministic.
 
 use super::Input;
-use super::measured::{check_markers, decode_for, registration_note, start};
+use super::measured::{Holds, check_markers, decode_for, holds, registration_note, start};
 use super::params::{Check, ParamError};
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::measurement::{Data, Estimate, Measure, MeasurementKind, kinds};
@@ -81,11 +81,6 @@ impl Check for SelectParams {
 /// Stage kind `select`.
 pub struct Select;
 
-/// Whether a pool table holds measurements (not just joint vectors).
-fn has_measurements(input: &Input) -> bool {
-    ["x_m", "y_m", "z_m"].iter().all(|c| input.df.column(c).is_ok())
-}
-
 /// The candidate pool of the kind: Jacobian blocks at the nominal model, or at the
 /// registered start when the table has measurements and `register` is on.
 fn pool_of(
@@ -94,13 +89,22 @@ fn pool_of(
     p: &SelectParams,
 ) -> Result<(Vec<i64>, InfoPool, Option<String>), StageError> {
     let n = ctx.model.n_joints();
-    if !has_measurements(input) {
+    // Whether the pool holds measurements (not just joint vectors) is its schema's to say.
+    if holds(input)? == Holds::Joints {
         if p.measurement.estimates_offsets() {
+            let unrecorded = if input.recorded {
+                String::new()
+            } else {
+                format!(
+                    " (the file records no table schema — a CSV, or another tool's Parquet — so it was read as the port's {}; give a measured_points table written by poecal, or name its schema: `poecal select --schema measured_points`)",
+                    input.schema
+                )
+            };
             return Err(StageError::Data {
                 table: input.name.clone(),
                 message: format!(
-                    "measurement = {} needs a measured_points table (which markers each pose saw); this table has joint values only",
-                    p.measurement
+                    "measurement = {} needs a measured_points table (which markers each pose saw); this {} table has joint values only{unrecorded}",
+                    p.measurement, input.schema
                 ),
             });
         }

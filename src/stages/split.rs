@@ -96,7 +96,7 @@ fn capped_note(out: Outputs, n: usize, p: &SplitParams) -> Outputs {
 /// Points: the distinct poses (in table order) are shuffled and split; every row of a pose
 /// goes with it.
 fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
-    let ids = crate::table::i64_column(&input.df, "pose_id", input.path())?;
+    let ids = crate::table::codec::decode_pose_ids(&input.df, input.path())?;
     let mut distinct: Vec<i64> = Vec::new();
     let mut seen = BTreeSet::new();
     for id in &ids {

@@ -6,8 +6,11 @@
 
 use super::params::Check;
 use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
-use crate::table::codec::{BeforeAfter, Registration, RunSummary, SelectedSet, VerificationSummary};
-use crate::table::{self, TableError};
+use crate::table::TableError;
+use crate::table::codec::columns::Quarantine;
+use crate::table::codec::{
+    self, BeforeAfter, Registration, RunSummary, SelectedSet, Table, VerificationSummary,
+};
 use std::collections::BTreeSet;
 
 crate::stage_params! {
@@ -34,11 +37,14 @@ fn before_after(s: &VerificationSummary, set: &str) -> Option<BeforeAfter> {
 /// stage; with a points table, the distinct dwells among them that gave no point (a dwell
 /// whose 6D pose was rejected may still give points, e.g. with a marker hidden).
 fn dwell_rows(q: &Input, points: Option<&BTreeSet<i64>>) -> Result<i64, TableError> {
-    let sources = table::str_column(&q.df, "source", q.path())?;
+    let Quarantine {
+        source: sources,
+        row: rows,
+        ..
+    } = Quarantine::decode(&q.df, 0, q.path())?;
     let Some(points) = points else {
         return Ok(sources.iter().filter(|s| *s == "poses").count() as i64);
     };
-    let rows = table::i64_column(&q.df, "row", q.path())?;
     let lost: BTreeSet<i64> = sources
         .iter()
         .zip(&rows)
@@ -67,7 +73,7 @@ impl StageKind for Summary {
     fn run(ctx: &StageCtx, _p: &SummaryParams) -> Result<Outputs, StageError> {
         let points: Option<BTreeSet<i64>> = ctx
             .optional("points")
-            .map(|p| table::i64_column(&p.df, "pose_id", p.path()).map(|v| v.into_iter().collect()))
+            .map(|p| codec::decode_pose_ids(&p.df, p.path()).map(|v| v.into_iter().collect()))
             .transpose()?;
         let mut s = RunSummary {
             n_poses: match &points {

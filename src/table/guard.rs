@@ -69,6 +69,12 @@ pub fn read_user_table(path: &Path) -> Result<DataFrame, TableError> {
     super::read_table(path)
 }
 
+/// [`read_user_table`], with the schema the file records ([`super::read_table_with_schema`]).
+pub fn read_user_table_with_schema(path: &Path) -> Result<(DataFrame, Option<String>), TableError> {
+    check_user_table(path)?;
+    super::read_table_with_schema(path)
+}
+
 /// The guard's check of a table a user named, without reading it ([`read_user_table`] is
 /// this, then [`super::read_table`]): lets a command check several files at once.
 pub fn check_user_table(path: &Path) -> Result<(), TableError> {

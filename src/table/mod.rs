@@ -6,7 +6,7 @@
 pub mod codec;
 pub mod guard;
 pub mod stamp;
-pub use guard::read_user_table;
+pub use guard::{read_user_table, read_user_table_with_schema};
 
 use crate::schema::{self, ColumnType, Schema};
 use polars::prelude::*;
@@ -78,14 +78,46 @@ fn format_of(path: &Path) -> Result<Format, TableError> {
 /// Reads a Parquet or CSV file (a reader's panic on a damaged file is an error; for files
 /// a user names see [`read_user_table`]).
 pub fn read_table(path: &Path) -> Result<DataFrame, TableError> {
+    read_table_with_schema(path).map(|(df, _)| df)
+}
+
+/// [`read_table`], with the schema the file records: the `poecal.table` key of a Parquet
+/// file's metadata (written by [`write_table`]); None for a CSV file and for a Parquet file
+/// without the key (another tool's).
+pub fn read_table_with_schema(path: &Path) -> Result<(DataFrame, Option<String>), TableError> {
     guard::catch(path, || read_table_unguarded(path))
 }
 
-fn read_table_unguarded(path: &Path) -> Result<DataFrame, TableError> {
+/// The `poecal.table` key of Parquet key-value metadata.
+const SCHEMA_KEY: &str = "poecal.table";
+
+/// The schema a Parquet file records in its metadata (None without the key); reads the
+/// footer only.
+pub fn recorded_schema(path: &Path) -> Result<Option<String>, TableError> {
+    guard::catch(path, || {
+        let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
+        let mut r = ParquetReader::new(f);
+        Ok(schema_of(&mut r, path)?)
+    })
+}
+
+fn schema_of(r: &mut ParquetReader<std::fs::File>, path: &Path) -> Result<Option<String>, TableError> {
+    let md = r.get_metadata().map_err(|e| io_err(path, e))?;
+    Ok(md.key_value_metadata().as_ref().and_then(|kv| {
+        kv.iter()
+            .find(|k| k.key == SCHEMA_KEY)
+            .and_then(|k| k.value.clone())
+    }))
+}
+
+fn read_table_unguarded(path: &Path) -> Result<(DataFrame, Option<String>), TableError> {
     match format_of(path)? {
         Format::Parquet => {
             let f = std::fs::File::open(path).map_err(|e| io_err(path, e))?;
-            ParquetReader::new(f).finish().map_err(|e| io_err(path, e))
+            let mut r = ParquetReader::new(f);
+            // The footer is read once: the reader keeps the metadata it fetched.
+            let schema = schema_of(&mut r, path)?;
+            Ok((r.finish().map_err(|e| io_err(path, e))?, schema))
         }
         Format::Csv => {
             let df = CsvReadOptions::default()
@@ -95,7 +127,7 @@ fn read_table_unguarded(path: &Path) -> Result<DataFrame, TableError> {
                 .and_then(|r| r.finish())
                 .map_err(|e| csv_error(path, e))?;
             check_delimiter(&df, path)?;
-            Ok(df)
+            Ok((df, None))
         }
     }
 }
@@ -464,4 +496,44 @@ pub fn bool_column(df: &DataFrame, name: &str, path: &Path) -> Result<Vec<bool>,
 pub fn frame_from(columns: Vec<Column>) -> Result<DataFrame, TableError> {
     let h = columns.first().map(|c| c.len()).unwrap_or(0);
     DataFrame::new(h, columns).map_err(|e| io_err(Path::new("<table>"), e))
+}
+
+/// `row` with the column order and types of `like`, columns matched by name (a table written
+/// before keeps its layout; nulls in a new row must not change a column's type); a column
+/// `like` has and `row` lacks, or one that does not cast, is left out.
+pub fn conform(row: &DataFrame, like: &DataFrame) -> DataFrame {
+    let cols: Vec<Column> = like
+        .columns()
+        .iter()
+        .filter_map(|c| {
+            let mine = row.column(c.name()).ok()?;
+            let dt: &DataType = c.dtype();
+            mine.cast(dt).ok()
+        })
+        .collect();
+    DataFrame::new(row.height(), cols).unwrap_or_else(|_| row.clone())
+}
+
+/// `a` over `b` (read from `path`), columns matched by name: a column one of them lacks
+/// (robots with different joint counts have different `q_i` columns) is null there, as
+/// `union_by_name` does.
+pub fn stack_by_name(mut a: DataFrame, mut b: DataFrame, path: &Path) -> Result<DataFrame, TableError> {
+    let missing = |from: &DataFrame, to: &DataFrame| -> Vec<(String, DataType)> {
+        from.columns()
+            .iter()
+            .filter(|c| to.column(c.name()).is_err())
+            .map(|c| (c.name().to_string(), c.dtype().clone()))
+            .collect()
+    };
+    for (name, dtype) in missing(&a, &b) {
+        let nulls = Series::full_null(name.as_str().into(), b.height(), &dtype);
+        b.with_column(Column::from(nulls)).map_err(|e| io_err(path, e))?;
+    }
+    for (name, dtype) in missing(&b, &a) {
+        let nulls = Series::full_null(name.as_str().into(), a.height(), &dtype);
+        a.with_column(Column::from(nulls)).map_err(|e| io_err(path, e))?;
+    }
+    let order: Vec<String> = a.get_column_names().iter().map(|s| s.to_string()).collect();
+    let b = b.select(order).map_err(|e| io_err(path, e))?;
+    a.vstack(&b).map_err(|e| io_err(path, e))
 }

@@ -282,6 +282,86 @@ fn select_writes_selection_and_history() {
     assert!(a.equals(&b));
 }
 
+/// A table records its schema in its Parquet metadata; bound where another schema is needed
+/// it is an error naming the file and both schemas, and `--schema` names the schema of a
+/// file that records none.
+#[test]
+fn an_input_of_another_schema_is_an_error_naming_the_file_and_both_schemas() {
+    let d = tmp("wrong-schema");
+    write_joints(&d.join("pool.parquet"), 30, 8, 0);
+    let (pool, sel) = (d.join("pool.parquet"), d.join("sel.parquet"));
+    let (ok, _, err) = poecal(&[
+        "select",
+        "--model",
+        PA10,
+        "--poses",
+        s(&pool),
+        "--poses-per-set",
+        "10",
+        "--out-selection",
+        s(&sel),
+    ]);
+    assert!(ok, "{err}");
+    // A selection table handed to select as its pool.
+    let (ok, _, err) = poecal(&[
+        "select",
+        "--model",
+        PA10,
+        "--poses",
+        s(&sel),
+        "--out-selection",
+        s(&d.join("x.parquet")),
+    ]);
+    assert!(
+        !ok && err.contains(s(&sel))
+            && err.contains("port 'pool' needs a 'joint_poses' table")
+            && err.contains("records a 'selection' table"),
+        "{err}"
+    );
+    // Joint values only, handed to calibrate (which needs measurements).
+    let (ok, _, err) = poecal(&[
+        "calibrate",
+        "--model",
+        PA10,
+        "--poses",
+        s(&pool),
+        "--out-model",
+        s(&d.join("c.toml")),
+    ]);
+    assert!(
+        !ok && err.contains(s(&pool))
+            && err.contains("needs a 'measured_poses' table")
+            && err.contains("records a 'joint_poses' table"),
+        "{err}"
+    );
+    // --schema contradicting the file's own, and an unknown --schema for a CSV.
+    let (ok, _, err) = poecal(&[
+        "calibrate",
+        "--model",
+        PA10,
+        "--poses",
+        s(&pool),
+        "--schema",
+        "measured_poses",
+        "--out-model",
+        s(&d.join("c.toml")),
+    ]);
+    assert!(!ok && err.contains("records table schema 'joint_poses'"), "{err}");
+    write_joints(&d.join("pool.csv"), 30, 8, 0);
+    let (ok, _, err) = poecal(&[
+        "select",
+        "--model",
+        PA10,
+        "--poses",
+        s(&d.join("pool.csv")),
+        "--schema",
+        "measured_pose",
+        "--out-selection",
+        s(&d.join("x.parquet")),
+    ]);
+    assert!(!ok && err.contains("--schema measured_pose"), "{err}");
+}
+
 #[test]
 fn schema_command_describes_tables() {
     let (ok, out, _) = poecal(&["schema", "selection_history"]);

@@ -109,6 +109,25 @@ impl JointPoses {
     }
 }
 
+/// Whether the orientation columns (`qw, qx, qy, qz`) of a poses-family table hold no value
+/// in any row, and the table has rows: the `poses` table of a point session (kind `point`:
+/// a measurement table of positions, or a point tracker) has the columns, every value null.
+pub fn orientation_is_empty(df: &DataFrame) -> bool {
+    let h = df.height();
+    h > 0
+        && POSE[3..]
+            .iter()
+            .all(|c| df.column(c).is_ok_and(|col| col.null_count() == h))
+}
+
+/// The `pose_id` column of any table of the `joint_poses` family, row by row (repeats kept:
+/// a points table has one row per point of a pose).
+pub fn decode_pose_ids(df: &DataFrame, path: &Path) -> Result<Vec<i64>, TableError> {
+    // With no joints the family's schema is `pose_id` alone.
+    validate(df, schema::get("joint_poses")?, 0, path)?;
+    i64_column(df, "pose_id", path)
+}
+
 /// Measurements from a `measured_poses`-shaped table (validated, unique ids).
 pub fn decode_measurements(
     df: &DataFrame,
