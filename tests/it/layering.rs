@@ -12,7 +12,9 @@
 //!   other (a module's facade re-exports its children, which use its shared items);
 //! - any **import against the layer order** [`LIB_LAYERS`] / [`BIN_LAYERS`]: a top-level
 //!   module may use its own layer and the layers below it, never one above;
-//! - **clap outside `src/cli.rs`** (and `main.rs`, which parses).
+//! - **clap outside `src/cli.rs`** (and `main.rs`, which parses);
+//! - a **table column read by name** outside the table layer and the input parsers
+//!   ([`COLUMN_READERS`]).
 //!
 //! The report names each offending import by file and line.
 
@@ -857,4 +859,79 @@ fn a_cycle_and_a_layer_violation_are_found() {
     );
     let layers: &[(&str, &[&str])] = &[("low", &["low"]), ("high", &["high"])];
     assert_eq!(layer_of(layers, "high"), Some(1));
+}
+
+/// Where a table's columns may be read by name: the table layer (schemas, codecs, the
+/// [`Table`](poecal::table::codec::Table) types) and the input parsers (log ingest, URDF/DH).
+/// Everything else decodes through a `Table` type (issue 26), so that what a table holds is
+/// its schema's to say, never a guess from its column names.
+const COLUMN_READERS: &[&str] = &["src/table/", "src/ingest/", "src/robot/"];
+
+/// Table column reads by name in `code` (comments and literals already blanked): the
+/// column helpers, `df.column(…)`, `.column(` of a literal (blanked to spaces), a reference
+/// or another column's name. A matrix's `.column(2)` / `.column(k)` is not one.
+fn column_reads(code: &str) -> Vec<usize> {
+    let helpers = [
+        "f64_column(",
+        "i64_column(",
+        "str_column(",
+        "bool_column(",
+        "f64_column_nan(",
+    ];
+    let b = code.as_bytes();
+    let mut at = Vec::new();
+    for (i, _) in code.match_indices(".column(") {
+        let arg = code[i + ".column(".len()..].trim_start_matches(' ');
+        let by_name = code[..i].ends_with("df")
+            || arg.starts_with('&')
+            || arg.starts_with(')')
+            || arg.starts_with("c.name(");
+        if by_name {
+            at.push(line_of(code, i));
+        }
+    }
+    for h in helpers {
+        for (i, _) in code.match_indices(h) {
+            if i == 0 || !is_ident(b[i - 1]) {
+                at.push(line_of(code, i));
+            }
+        }
+    }
+    at
+}
+
+#[test]
+fn no_table_column_is_read_by_name_outside_the_table_layer() {
+    let mut found = Vec::new();
+    let mut stack = vec![PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/src"))];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+                continue;
+            }
+            let r = rel(&p);
+            if p.extension().is_none_or(|x| x != "rs") || COLUMN_READERS.iter().any(|a| r.starts_with(a)) {
+                continue;
+            }
+            // Test modules in their own files (`tests.rs`, `*_tests.rs`) are test code.
+            let stem = p.file_stem().unwrap().to_string_lossy();
+            if stem == "tests" || stem.ends_with("_tests") {
+                continue;
+            }
+            let code = clean(&strip_test_items(&std::fs::read_to_string(&p).unwrap()));
+            found.extend(column_reads(&code).into_iter().map(|l| format!("{r}:{l}")));
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "{} table column read(s) by name outside {COLUMN_READERS:?}; decode through a Table type (src/table/codec/columns.rs) instead:\n{}",
+        found.len(),
+        found.join("\n")
+    );
+    // The check sees what it looks for.
+    let sample =
+        clean("let a = df.column(\"qw\"); let b = rot.column(2); let c = t::i64_column(&df, \"x\", p);");
+    assert_eq!(column_reads(&sample).len(), 2);
 }
