@@ -117,22 +117,22 @@ pub fn decode_for(
 }
 
 /// A 6D kind's decoding error on a file that records no schema (a CSV, read as the port's
-/// `measured_poses`): without orientation columns it is most likely a point table, and the
+/// `measured_poses`): when an orientation column is missing it may be a point table, and the
 /// error says which kinds read one.
 fn unrecorded_6d(input: &Input, kind: MeasurementKind, e: crate::table::TableError) -> StageError {
-    match e {
+    match &e {
         crate::table::TableError::MissingColumn { column, .. }
             if !input.recorded && ["qw", "qx", "qy", "qz"].contains(&column.as_str()) =>
         {
-            data_err(
-                input,
-                format!(
-                    "column '{column}' is missing: the file records no table schema (a CSV, or another tool's Parquet), so it was read as the port's {} table, and measurement = {kind} needs 6D poses (columns qw, qx, qy, qz); for a point table (column 'marker'/'frame') use measurement = point or markers",
+            StageError::Unrecorded {
+                hint: format!(
+                    "the file records no table schema (a CSV, or another tool's Parquet), so it was read as the port's {} table, and measurement = {kind} needs 6D poses (columns qw, qx, qy, qz): if this is a point table (column 'marker'/'frame'), use measurement = point or markers",
                     input.schema
                 ),
-            )
+                error: e,
+            }
         }
-        e => e.into(),
+        _ => e.into(),
     }
 }
 

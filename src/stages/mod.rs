@@ -79,6 +79,13 @@ pub enum StageError {
         "{path}: the file records table schema '{schema}' (its Parquet metadata, key poecal.table), which this poecal does not know (`poecal schema` lists them); write the table with this poecal, or as CSV"
     )]
     UnknownSchema { path: String, schema: String },
+    /// A table error of a file that records no schema, read as its port's, with a hint on
+    /// what the file may be instead.
+    #[error("{error}; {hint}")]
+    Unrecorded {
+        error: crate::table::TableError,
+        hint: String,
+    },
 }
 
 /// How many tables a port takes.
@@ -280,8 +287,8 @@ pub struct Input {
     /// Parquet, a table built in memory) — the schema of the port it is bound to. Stages
     /// decide what a table holds from it, never from its column names.
     pub schema: String,
-    /// Whether [`schema`](Self::schema) is the one the file records (false: the port's,
-    /// assumed).
+    /// Whether [`schema`](Self::schema) is known — the one the file records, or one the user
+    /// named (`--schema`) — rather than the port's, assumed.
     pub recorded: bool,
 }
 

@@ -210,7 +210,7 @@ fn bad_point_tables_are_clear_errors() {
         write_points(p, &q, &layout, true, None, |_, _| false)
     });
     assert!(
-        e.contains("column 'qw' is missing") && e.contains("point table"),
+        e.contains("missing column 'qw'") && e.contains("point table"),
         "{e}"
     );
     let e = run("three.csv", "point", &[], &|p| {
