@@ -25,11 +25,17 @@ pub use packed::{
 };
 use rayon::prelude::*;
 
+/// How much a compliance column may worsen the pool's σ_min/σ_max against the geometry's
+/// alone and still be kept ([`without_dependent_compliance`]).
+const COMPLIANCE_CONDITION: f64 = 1e-3;
+
 /// The stacked pool `k` (`n_rows` × `m`, row-major) without the compliance columns
-/// (`first..end`) that add no rank to the columns before them (a compliance the pool cannot
-/// tell from the geometry, e.g. of a joint whose torque barely varies): kept when the
-/// smallest singular value with it is above 1e-9 of the largest. Selection then maximises
-/// what the fit can estimate. Returns the pool and its column count.
+/// (`first..end`) the pool can hardly tell from the geometry (a joint whose torque barely
+/// varies, or varies like another's): a column is kept when σ_min/σ_max with it stays above
+/// [`COMPLIANCE_CONDITION`] times the geometry's. Otherwise that one weak direction would
+/// be all that G- and E-optimality see (the 23-pose 6R set's O2 fell from 0.034 to 3.5e-6),
+/// where the fit's prior holds such a compliance anyway. Returns the pool and its column
+/// count.
 fn without_dependent_compliance(
     k: Vec<f64>,
     n_rows: usize,
@@ -41,13 +47,16 @@ fn without_dependent_compliance(
         return (k, m);
     }
     let all = nalgebra::DMatrix::from_row_slice(n_rows, m, &k);
+    let ratio = |cols: &[usize]| {
+        let sv = all.select_columns(cols.iter()).singular_values();
+        if sv.max() > 0.0 { sv.min() / sv.max() } else { 0.0 }
+    };
     let mut keep: Vec<usize> = (0..first).collect();
+    let geometry = ratio(&keep);
     for c in first..end {
         let mut cols = keep.clone();
         cols.push(c);
-        let sv = all.select_columns(cols.iter()).singular_values();
-        let (lo, hi) = (sv.min(), sv.max());
-        if hi > 0.0 && lo > 1e-9 * hi {
+        if ratio(&cols) >= COMPLIANCE_CONDITION * geometry {
             keep.push(c);
         }
     }
