@@ -43,6 +43,11 @@ def poecal_bin():
     return str(target / "release" / "poecal")
 
 
+# The humanoid's chain (humanoid-lab, humanoid-compliant): a 2-joint torso, a 7-joint right arm.
+HUMANOID_CHAIN = ["torso_yaw_joint", "torso_pitch_joint", "r_shoulder_pitch_joint",
+                  "r_shoulder_roll_joint", "r_shoulder_yaw_joint", "r_elbow_joint",
+                  "r_wrist_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint"]
+
 SETS = {
     "arm6-lab": {
         "base": "base_link",
@@ -82,13 +87,9 @@ SETS = {
         "base": "pelvis",
         "tip": "r_hand_link",
         "tool": None,
-        "chain": ["torso_yaw_joint", "torso_pitch_joint", "r_shoulder_pitch_joint",
-                  "r_shoulder_roll_joint", "r_shoulder_yaw_joint", "r_elbow_joint",
-                  "r_wrist_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint"],
+        "chain": HUMANOID_CHAIN,
         # alphabetical, as the lab's logger writes them
-        "csv_order": ["r_elbow_joint", "r_shoulder_pitch_joint", "r_shoulder_roll_joint",
-                      "r_shoulder_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint",
-                      "r_wrist_yaw_joint", "torso_pitch_joint", "torso_yaw_joint"],
+        "csv_order": sorted(HUMANOID_CHAIN),
         "rows": 61,
         "kind": "point",
         "plan": {
@@ -108,12 +109,8 @@ SETS = {
         "base": "pelvis",
         "tip": "r_hand_link",
         "tool": None,
-        "chain": ["torso_yaw_joint", "torso_pitch_joint", "r_shoulder_pitch_joint",
-                  "r_shoulder_roll_joint", "r_shoulder_yaw_joint", "r_elbow_joint",
-                  "r_wrist_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint"],
-        "csv_order": ["r_elbow_joint", "r_shoulder_pitch_joint", "r_shoulder_roll_joint",
-                      "r_shoulder_yaw_joint", "r_wrist_pitch_joint", "r_wrist_roll_joint",
-                      "r_wrist_yaw_joint", "torso_pitch_joint", "torso_yaw_joint"],
+        "chain": HUMANOID_CHAIN,
+        "csv_order": sorted(HUMANOID_CHAIN),
         "rows": 60,
         "kind": "point",
         "plan": {

@@ -167,6 +167,29 @@ pub(crate) fn pool_data(
     Ok((data, frame, input.clone()))
 }
 
+/// The compliances a fit estimated, with their standard deviations.
+fn compliance_note(ctx: &StageCtx, cal: &Calibration) -> String {
+    let list: Vec<String> = cal
+        .parameters
+        .iter()
+        .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
+        .map(|p| {
+            format!(
+                "{} {:.3e} ± {:.1e}",
+                ctx.model.joints[p.frame].name, p.value, p.std
+            )
+        })
+        .collect();
+    format!(
+        "calibrate: joint compliances (rad/(N·m); m/N for a prismatic joint; table compliance): {}",
+        if list.is_empty() {
+            "none acts in these poses".to_string()
+        } else {
+            list.join(", ")
+        }
+    )
+}
+
 fn notes(
     ctx: &StageCtx,
     p: &CalibrateParams,
@@ -205,25 +228,7 @@ fn notes(
         ));
     }
     if opts.compliance {
-        let list: Vec<String> = cal
-            .parameters
-            .iter()
-            .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
-            .map(|p| {
-                format!(
-                    "{} {:.3e} ± {:.1e}",
-                    ctx.model.joints[p.frame].name, p.value, p.std
-                )
-            })
-            .collect();
-        lines.push(format!(
-            "calibrate: joint compliances (rad/(N·m); m/N for a prismatic joint; table compliance): {}",
-            if list.is_empty() {
-                "none acts in these poses".to_string()
-            } else {
-                list.join(", ")
-            }
-        ));
+        lines.push(compliance_note(ctx, cal));
     }
     if !cal.pose_weights.is_empty() {
         let mut low: Vec<&(i64, f64, f64)> = cal
