@@ -367,7 +367,7 @@ impl ModelFile {
                 self.frame.len()
             )));
         }
-        let mut mass = mass_properties(&self.joint, self.gravity_m_s2).map_err(invalid)?;
+        let mut mass = inertia::from_entries(&self.joint, self.gravity_m_s2).map_err(invalid)?;
         match (&mut mass, self.payload_mass_kg, self.payload_com_m) {
             (_, None, None) => {}
             (Some(m), Some(kg), com)
@@ -390,7 +390,7 @@ impl ModelFile {
                 ));
             }
         }
-        let compliance = compliances(&self.joint, mass.is_some()).map_err(invalid)?;
+        let compliance = compliance::from_entries(&self.joint, mass.is_some()).map_err(invalid)?;
         let mut joints = Vec::with_capacity(self.joint.len());
         for (i, j) in self.joint.into_iter().enumerate() {
             let (lower, upper) =
@@ -435,105 +435,6 @@ impl ModelFile {
             compliance,
         })
     }
-}
-
-/// The joints' compliances: on every joint or none, the key of the joint's kind
-/// (compliance_rad_per_nm, compliance_m_per_n), finite, and with the bodies' masses (the
-/// torques they act under come from them).
-fn compliances(joints: &[JointEntry], has_mass: bool) -> Result<Option<Vec<f64>>, String> {
-    let of = |j: &JointEntry| j.compliance_rad_per_nm.or(j.compliance_m_per_n);
-    if !joints.iter().any(|j| of(j).is_some()) {
-        return Ok(None);
-    }
-    if !has_mass {
-        return Err("the joints have compliances but no body_mass_kg: a compliance acts under the gravity torques of the bodies' masses, so give them (poecal model from-urdf keeps a URDF's <inertial>s)".into());
-    }
-    let mut out = Vec::with_capacity(joints.len());
-    for (i, j) in joints.iter().enumerate() {
-        let at = || format!("joint {} ('{}')", i + 1, j.name);
-        let (right, wrong) = match j.kind {
-            JointKind::Revolute => (
-                j.compliance_rad_per_nm,
-                j.compliance_m_per_n.map(|_| "compliance_m_per_n"),
-            ),
-            JointKind::Prismatic => (
-                j.compliance_m_per_n,
-                j.compliance_rad_per_nm.map(|_| "compliance_rad_per_nm"),
-            ),
-        };
-        if let Some(key) = wrong {
-            let want = if j.kind == JointKind::Revolute {
-                "compliance_rad_per_nm"
-            } else {
-                "compliance_m_per_n"
-            };
-            return Err(format!("{}: {key} is for the other joint kind: use {want}", at()));
-        }
-        let Some(c) = right else {
-            return Err(format!(
-                "{}: no compliance, but other joints have one: give every joint's (0.0 for a stiff one) or none",
-                at()
-            ));
-        };
-        if !c.is_finite() {
-            return Err(format!("{}: compliance must be finite (found {c})", at()));
-        }
-        out.push(c);
-    }
-    Ok(Some(out))
-}
-
-/// The mass properties of the `[[joint]]` entries' body_* keys: on every joint or none;
-/// masses zero or positive, everything finite; `gravity` defaults to 9.81 m/s² along −z.
-fn mass_properties(
-    joints: &[JointEntry],
-    gravity: Option<[f64; 3]>,
-) -> Result<Option<inertia::MassProperties>, String> {
-    let given =
-        |j: &JointEntry| j.body_mass_kg.is_some() || j.body_com_m.is_some() || j.body_inertia_kgm2.is_some();
-    if !joints.iter().any(given) {
-        return match gravity {
-            Some(_) => Err("gravity_m_s2 is given but no joint has body_mass_kg: give the bodies' masses too, or remove gravity_m_s2".into()),
-            None => Ok(None),
-        };
-    }
-    let mut bodies = Vec::with_capacity(joints.len());
-    for (i, j) in joints.iter().enumerate() {
-        let at = || format!("joint {} ('{}')", i + 1, j.name);
-        let Some(m) = j.body_mass_kg else {
-            return Err(format!(
-                "{}: no body_mass_kg, but other joints have one: give every joint's body (body_mass_kg = 0.0 for none) or none",
-                at()
-            ));
-        };
-        if !(m >= 0.0 && m.is_finite()) {
-            return Err(format!(
-                "{}: body_mass_kg must be zero or positive (found {m})",
-                at()
-            ));
-        }
-        let c = j.body_com_m.unwrap_or([0.0; 3]);
-        let k = j.body_inertia_kgm2.unwrap_or([0.0; 6]);
-        if !c.iter().chain(&k).all(|x| x.is_finite()) {
-            return Err(format!(
-                "{}: body_com_m and body_inertia_kgm2 must be finite",
-                at()
-            ));
-        }
-        bodies.push(inertia::Body {
-            mass_kg: m,
-            com_m: Vector3::from(c),
-            inertia_kgm2: Matrix3::new(k[0], k[3], k[4], k[3], k[1], k[5], k[4], k[5], k[2]),
-        });
-    }
-    let mut mass = inertia::MassProperties::new(bodies);
-    if let Some(g) = gravity {
-        if !g.iter().all(|x| x.is_finite()) {
-            return Err("gravity_m_s2 must be finite".into());
-        }
-        mass.gravity_m_s2 = Vector3::from(g);
-    }
-    Ok(Some(mass))
 }
 
 /// Limits (rad or m) of a joint entry: exactly one of limits_deg / limits_rad (revolute),

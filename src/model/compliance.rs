@@ -13,6 +13,7 @@
 //! twist; [`crate::identification`]), ∂ξ/∂c_i = −τ_i Ad_{B_i} s_i, evaluated at q_eff.
 //! Math only: no files.
 
+use super::JointEntry;
 use super::{FkResult, JointKind, Model, inertia};
 use std::borrow::Cow;
 
@@ -83,6 +84,52 @@ pub fn unit(kind: JointKind) -> &'static str {
         JointKind::Revolute => "rad/(N·m)",
         JointKind::Prismatic => "m/N",
     }
+}
+
+/// A model file's joint compliances (its `[[joint]]` entries' compliance_* keys): on every joint or none, the key of the joint's kind
+/// (compliance_rad_per_nm, compliance_m_per_n), finite, and with the bodies' masses (the
+/// torques they act under come from them).
+pub(super) fn from_entries(joints: &[JointEntry], has_mass: bool) -> Result<Option<Vec<f64>>, String> {
+    let of = |j: &JointEntry| j.compliance_rad_per_nm.or(j.compliance_m_per_n);
+    if !joints.iter().any(|j| of(j).is_some()) {
+        return Ok(None);
+    }
+    if !has_mass {
+        return Err("the joints have compliances but no body_mass_kg: a compliance acts under the gravity torques of the bodies' masses, so give them (poecal model from-urdf keeps a URDF's <inertial>s)".into());
+    }
+    let mut out = Vec::with_capacity(joints.len());
+    for (i, j) in joints.iter().enumerate() {
+        let at = || format!("joint {} ('{}')", i + 1, j.name);
+        let (right, wrong) = match j.kind {
+            JointKind::Revolute => (
+                j.compliance_rad_per_nm,
+                j.compliance_m_per_n.map(|_| "compliance_m_per_n"),
+            ),
+            JointKind::Prismatic => (
+                j.compliance_m_per_n,
+                j.compliance_rad_per_nm.map(|_| "compliance_rad_per_nm"),
+            ),
+        };
+        if let Some(key) = wrong {
+            let want = if j.kind == JointKind::Revolute {
+                "compliance_rad_per_nm"
+            } else {
+                "compliance_m_per_n"
+            };
+            return Err(format!("{}: {key} is for the other joint kind: use {want}", at()));
+        }
+        let Some(c) = right else {
+            return Err(format!(
+                "{}: no compliance, but other joints have one: give every joint's (0.0 for a stiff one) or none",
+                at()
+            ));
+        };
+        if !c.is_finite() {
+            return Err(format!("{}: compliance must be finite (found {c})", at()));
+        }
+        out.push(c);
+    }
+    Ok(Some(out))
 }
 
 #[cfg(test)]

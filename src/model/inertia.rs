@@ -16,6 +16,7 @@
 //! the sign of Pinocchio's `computeGeneralizedGravity`. The inertias do not enter a static
 //! torque; they are kept so that a model carries what the URDF gave. Math only: no files.
 
+use super::JointEntry;
 use super::{JointKind, Model, joint_motion};
 use crate::lie::Se3;
 use nalgebra::{Matrix3, Vector3};
@@ -158,6 +159,59 @@ pub fn gravity_torques(model: &Model, mass: &MassProperties, q: &[f64]) -> Vec<f
         };
     }
     tau
+}
+
+/// The mass properties of a model file's `[[joint]]` entries' body_* keys: on every joint or none;
+/// masses zero or positive, everything finite; `gravity` defaults to 9.81 m/s² along −z.
+pub(super) fn from_entries(
+    joints: &[JointEntry],
+    gravity: Option<[f64; 3]>,
+) -> Result<Option<MassProperties>, String> {
+    let given =
+        |j: &JointEntry| j.body_mass_kg.is_some() || j.body_com_m.is_some() || j.body_inertia_kgm2.is_some();
+    if !joints.iter().any(given) {
+        return match gravity {
+            Some(_) => Err("gravity_m_s2 is given but no joint has body_mass_kg: give the bodies' masses too, or remove gravity_m_s2".into()),
+            None => Ok(None),
+        };
+    }
+    let mut bodies = Vec::with_capacity(joints.len());
+    for (i, j) in joints.iter().enumerate() {
+        let at = || format!("joint {} ('{}')", i + 1, j.name);
+        let Some(m) = j.body_mass_kg else {
+            return Err(format!(
+                "{}: no body_mass_kg, but other joints have one: give every joint's body (body_mass_kg = 0.0 for none) or none",
+                at()
+            ));
+        };
+        if !(m >= 0.0 && m.is_finite()) {
+            return Err(format!(
+                "{}: body_mass_kg must be zero or positive (found {m})",
+                at()
+            ));
+        }
+        let c = j.body_com_m.unwrap_or([0.0; 3]);
+        let k = j.body_inertia_kgm2.unwrap_or([0.0; 6]);
+        if !c.iter().chain(&k).all(|x| x.is_finite()) {
+            return Err(format!(
+                "{}: body_com_m and body_inertia_kgm2 must be finite",
+                at()
+            ));
+        }
+        bodies.push(Body {
+            mass_kg: m,
+            com_m: Vector3::from(c),
+            inertia_kgm2: Matrix3::new(k[0], k[3], k[4], k[3], k[1], k[5], k[4], k[5], k[2]),
+        });
+    }
+    let mut mass = MassProperties::new(bodies);
+    if let Some(g) = gravity {
+        if !g.iter().all(|x| x.is_finite()) {
+            return Err("gravity_m_s2 must be finite".into());
+        }
+        mass.gravity_m_s2 = Vector3::from(g);
+    }
+    Ok(Some(mass))
 }
 
 #[cfg(test)]
