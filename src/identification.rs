@@ -51,7 +51,7 @@ pub enum CalibError {
     #[error("cross-validation: {0}")]
     CrossValidation(String),
     #[error(
-        "joint compliance needs the bodies' masses, and model {model} has none: import the robot with `poecal model from-urdf` from a URDF with <inertial>s, give a DH table mass_kg and com_* columns, or add body_mass_kg / body_com_m to the model file's joints"
+        "joint compliance needs the bodies' masses, and model {model} has none: import the robot with `poecal model from-urdf` from a URDF with <inertial>s, give a DH table mass_kg and com_* columns, or add body_mass_kg / body_com_m to the model file's joints; or give the joint torques measured at each pose (tau_1 … tau_n columns of the pose table)"
     )]
     NoInertias { model: String },
 }
@@ -175,12 +175,15 @@ pub fn apply_update(model: &mut Model, params: &ParameterSet, delta: &[f64]) {
     }
 }
 
-/// One measured pose: joint vector (rad / m) and the measured end pose T_0_tool.
+/// One measured pose: joint vector (rad / m), the measured end pose T_0_tool and, from a
+/// torque-sensing arm, the joint torques measured with it (N·m / N; `tau_{i}` columns).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Measurement {
     pub pose_id: i64,
     pub q: Vec<f64>,
     pub t_meas: Se3,
+    /// Measured joint torques, which load a compliant model instead of τ_g(q).
+    pub tau: Option<Vec<f64>>,
 }
 
 /// Position and orientation deviation between an actual and a model pose.

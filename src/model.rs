@@ -390,7 +390,7 @@ impl ModelFile {
                 ));
             }
         }
-        let compliance = compliance::from_entries(&self.joint, mass.is_some()).map_err(invalid)?;
+        let compliance = compliance::from_entries(&self.joint).map_err(invalid)?;
         let mut joints = Vec::with_capacity(self.joint.len());
         for (i, j) in self.joint.into_iter().enumerate() {
             let (lower, upper) =

@@ -41,6 +41,10 @@ pub struct ColumnSpec {
     /// For a string column: the only values it may hold (an enumeration), if any.
     #[serde(default)]
     pub values: Vec<String>,
+    /// The column (for a repeated one, the whole family) may be absent; when present, a
+    /// repeated family has every member (e.g. the measured joint torques `tau_{i}`).
+    #[serde(default)]
+    pub optional: bool,
 }
 
 /// A table schema.
@@ -82,10 +86,10 @@ impl Schema {
         out
     }
 
-    /// Whether a table of this schema serves where `other` is needed: it has every column of
-    /// `other` with the same type (it may have more).
+    /// Whether a table of this schema serves where `other` is needed: it has every required
+    /// column of `other` with the same type (it may have more; an optional one may lack).
     pub fn provides(&self, other: &Schema) -> bool {
-        other.column.iter().all(|c| {
+        other.column.iter().filter(|c| !c.optional).all(|c| {
             self.column
                 .iter()
                 .any(|d| d.name == c.name && d.dtype == c.dtype && d.repeat == c.repeat)
@@ -93,11 +97,13 @@ impl Schema {
     }
 
     /// Parquet key-value metadata: table, schema version, producing poecal version, and
-    /// the unit of every column (`col=unit;…`).
-    pub fn parquet_metadata(&self, n_joints: usize) -> Vec<(String, String)> {
+    /// the unit of every column (`col=unit;…`) the table has (`present`: whether it has
+    /// the named column; a required one is always listed).
+    pub fn parquet_metadata(&self, n_joints: usize, present: &dyn Fn(&str) -> bool) -> Vec<(String, String)> {
         let units: Vec<String> = self
             .columns(n_joints)
             .iter()
+            .filter(|c| !c.spec.optional || present(&c.name))
             .map(|c| {
                 format!(
                     "{}={}",
@@ -126,10 +132,11 @@ impl Schema {
             "column", "type", "unit", "nullable", "description"
         ));
         for c in &self.column {
-            let name = if c.repeat.is_some() {
-                format!("{} (i=1..n)", c.name)
-            } else {
-                c.name.clone()
+            let name = match (c.repeat.is_some(), c.optional) {
+                (true, false) => format!("{} (i=1..n)", c.name),
+                (true, true) => format!("{} (i=1..n, optional)", c.name),
+                (false, true) => format!("{} (optional)", c.name),
+                (false, false) => c.name.clone(),
             };
             let values = if c.values.is_empty() {
                 String::new()
@@ -281,7 +288,7 @@ mod tests {
         }
         let fk = get("fk_poses").unwrap();
         assert!(fk.columns(7).iter().any(|c| c.name == "q_7"));
-        let md = fk.parquet_metadata(7);
+        let md = fk.parquet_metadata(7, &|_| true);
         assert!(md.iter().any(|(k, v)| k == "poecal.units" && v.contains("x_m=m")));
         assert!(matches!(get("nope"), Err(SchemaError::UnknownTable(..))));
     }

@@ -58,6 +58,7 @@ fn load(path: &Path) -> Result<(Model, Data, MeasurementKind)> {
                     pose_id: r.pose_id,
                     q: r.q.clone(),
                     t_meas: Se3::new(q.to_rotation_matrix().into_inner(), r.pos_m),
+                    tau: None,
                 })
             })
             .collect();
@@ -69,6 +70,7 @@ fn load(path: &Path) -> Result<(Model, Data, MeasurementKind)> {
             pose_id: r.pose_id,
             q: r.q.clone(),
             points: vec![Some(r.pos_m)],
+            tau: None,
         })
         .collect();
     let set = PointSet {

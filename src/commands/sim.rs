@@ -38,6 +38,7 @@ fn draw_poses(
                 pose_id: first_id + i as i64,
                 q,
                 t_meas,
+                tau: None,
             }
         })
         .collect()

@@ -174,6 +174,7 @@ fn dwell_pose(
         n_tracker_samples: kept.len(),
         std_pos_m: std_pos,
         std_rot_rad: std_rot,
+        tau: None,
     })
 }
 
@@ -232,6 +233,7 @@ fn dwell_points(
             pos_m: mean,
             n_tracker_samples: kept.len(),
             std_pos_m: std,
+            tau: None,
         });
     }
     out

@@ -86,6 +86,8 @@ pub struct DwellPose {
     pub n_tracker_samples: usize,
     pub std_pos_m: f64,
     pub std_rot_rad: f64,
+    /// Joint torques measured at the pose (N·m / N), from a measurement table's `torques`.
+    pub tau: Option<Vec<f64>>,
 }
 
 /// One averaged point of one marker in one dwell (tracker frame).
@@ -99,6 +101,8 @@ pub struct DwellPoint {
     pub pos_m: Vector3<f64>,
     pub n_tracker_samples: usize,
     pub std_pos_m: f64,
+    /// Joint torques measured at the pose, as [`DwellPose::tau`].
+    pub tau: Option<Vec<f64>>,
 }
 
 /// Result of the stage.

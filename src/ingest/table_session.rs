@@ -84,6 +84,11 @@ pub struct MeasurementTable {
     /// The orientation (kind `pose` only).
     #[serde(default)]
     pub orientation: Option<Orientation>,
+    /// The joint torques measured with each pose (a torque-sensing arm), one column per
+    /// joint in chain order, in N·m (N for a prismatic joint); none by default. A compliant
+    /// model is loaded by these instead of the gravity torques of its inertias.
+    #[serde(default)]
+    pub torques: Vec<String>,
 }
 
 impl Orientation {
@@ -175,6 +180,14 @@ impl MeasurementTable {
                 model.n_joints()
             ));
         }
+        if !self.torques.is_empty() && self.torques.len() != model.n_joints() {
+            return Err(format!(
+                "[measurements] torques lists {} columns but the model {} has {} joints: give one torque column per joint, in chain order, or none",
+                self.torques.len(),
+                model.name,
+                model.n_joints()
+            ));
+        }
         Ok(())
     }
 }
@@ -207,6 +220,8 @@ pub fn read_measurement_table(
     if let Some(o) = &cfg.orientation {
         names.extend(o.columns().iter().cloned());
     }
+    let tau_at = names.len();
+    names.extend(cfg.torques.iter().cloned());
     let idx: Vec<usize> = names
         .iter()
         .map(|c| rows.column_index(c, &path))
@@ -273,6 +288,7 @@ pub fn read_measurement_table(
             n_tracker_samples: 1,
             std_pos_m: 0.0,
             std_rot_rad: 0.0,
+            tau: (!cfg.torques.is_empty()).then(|| v[tau_at..].to_vec()),
         });
     }
     if out.len() < 3 {
@@ -299,6 +315,7 @@ pub fn points_of_rows(poses: &[DwellPose]) -> Vec<DwellPoint> {
             pos_m: p.pos_m,
             n_tracker_samples: p.n_tracker_samples,
             std_pos_m: p.std_pos_m,
+            tau: p.tau.clone(),
         })
         .collect()
 }

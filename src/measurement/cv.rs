@@ -563,7 +563,8 @@ pub fn choose(
     } else {
         (choice.lambdas.clone(), None)
     };
-    let with_compliance: &[bool] = if choice.compliance && start.model.mass.is_some() {
+    let with_compliance: &[bool] = if choice.compliance && (start.model.mass.is_some() || data.has_torques())
+    {
         &[false, true]
     } else {
         &[false]
@@ -631,6 +632,7 @@ mod tests {
                         pose_id: 10 + i as i64,
                         q,
                         t_meas: t,
+                        tau: None,
                     }
                 })
                 .collect(),

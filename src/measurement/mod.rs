@@ -114,12 +114,14 @@ impl Measure {
 }
 
 /// One pose of a point measurement: joints and the positions of the points it saw (index =
-/// marker number in [`PointSet::markers`]; None = not seen).
+/// marker number in [`PointSet::markers`]; None = not seen), and the joint torques measured
+/// with it, if any (as [`Measurement::tau`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointPose {
     pub pose_id: i64,
     pub q: Vec<f64>,
     pub points: Vec<Option<Vector3<f64>>>,
+    pub tau: Option<Vec<f64>>,
 }
 
 /// Point measurements: the marker ids (sorted) and, per pose, the points seen.
@@ -201,6 +203,19 @@ impl Data {
         }
     }
 
+    /// The joint torques measured with pose `i` (a table's `tau_{i}` columns), if any.
+    pub fn tau(&self, i: usize) -> Option<&[f64]> {
+        match self {
+            Data::Poses(p) => p[i].tau.as_deref(),
+            Data::Points(p) => p.poses[i].tau.as_deref(),
+        }
+    }
+
+    /// Whether every pose carries measured joint torques (and there is at least one pose).
+    pub fn has_torques(&self) -> bool {
+        !self.is_empty() && (0..self.len()).all(|i| self.tau(i).is_some())
+    }
+
     pub fn observed(&self, i: usize) -> Observed<'_> {
         match self {
             Data::Poses(p) => Observed::Pose(&p[i].t_meas),
@@ -234,7 +249,7 @@ impl Data {
 /// orientation, points: the mean distance over the points seen).
 pub fn evaluate(est: &Estimate, data: &Data) -> Vec<crate::identification::PoseDeviation> {
     (0..data.len())
-        .map(|i| deviation_of(est, &est.fk(data.q(i)), data.observed(i)))
+        .map(|i| deviation_of(est, &est.fk_of(data, i), data.observed(i)))
         .collect()
 }
 
@@ -264,25 +279,34 @@ impl Estimate {
         }
     }
 
-    /// The torques loading the joints at `q`: None for a rigid model (or one without
-    /// inertias), else τ_g(q) of [`Estimate::torques`] or of the model.
-    pub fn torques_at(&self, q: &[f64]) -> Option<Vec<f64>> {
+    /// The torques loading the joints at `q`: None for a rigid model, else the `measured`
+    /// ones when given, else τ_g(q) of [`Estimate::torques`] or of the model (None without
+    /// inertias).
+    pub fn torques_at(&self, q: &[f64], measured: Option<&[f64]>) -> Option<Vec<f64>> {
         self.model.compliance.as_ref()?;
-        self.torques.as_deref().unwrap_or(&self.model).gravity_torques(q)
+        match measured {
+            Some(t) => Some(t.to_vec()),
+            None => self.torques.as_deref().unwrap_or(&self.model).gravity_torques(q),
+        }
     }
 
     /// Forward kinematics of pose `q` under load: T(q − c ⊙ τ) (the rigid T(q) without
-    /// compliance), and the torques used.
-    pub fn fk_loaded(&self, q: &[f64]) -> (FkResult, Option<Vec<f64>>) {
-        match self.torques_at(q) {
+    /// compliance), and the torques used (`measured`, or τ_g(q): [`Estimate::torques_at`]).
+    pub fn fk_loaded(&self, q: &[f64], measured: Option<&[f64]>) -> (FkResult, Option<Vec<f64>>) {
+        match self.torques_at(q, measured) {
             None => (self.model.fk_unchecked(q), None),
             Some(tau) => (self.model.fk_loaded(q, Some(&tau)), Some(tau)),
         }
     }
 
-    /// [`Estimate::fk_loaded`] without the torques.
+    /// [`Estimate::fk_loaded`] of a joint vector without measured torques.
     pub fn fk(&self, q: &[f64]) -> FkResult {
-        self.fk_loaded(q).0
+        self.fk_loaded(q, None).0
+    }
+
+    /// [`Estimate::fk_loaded`] of pose `i` of `data`, under its measured torques if any.
+    pub fn fk_of(&self, data: &Data, i: usize) -> FkResult {
+        self.fk_loaded(data.q(i), data.tau(i)).0
     }
 
     /// With the torques held at those of the current model, for a compliant model;

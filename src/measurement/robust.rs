@@ -83,7 +83,7 @@ pub fn residual_norms(est: &Estimate, data: &Data, meas: &Measure) -> Vec<f64> {
     let mut rb = vec![0.0; meas.rows()];
     (0..data.len())
         .map(|i| {
-            meas.residual_into(est, &est.fk(data.q(i)), data.observed(i), &mut rb);
+            meas.residual_into(est, &est.fk_of(data, i), data.observed(i), &mut rb);
             rb.iter().map(|x| x * x).sum::<f64>().sqrt()
         })
         .collect()

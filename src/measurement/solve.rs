@@ -314,13 +314,19 @@ fn unknowns(
     let mut unk = opts.candidate.unknowns(&start.model, meas.kind, meas.n_markers);
     let mut start = start.clone();
     if opts.compliance {
-        if start.model.mass.is_none() {
-            return Err(CalibError::NoInertias {
-                model: start.model.name.clone(),
-            });
-        }
-        let qs: Vec<&[f64]> = (0..data.len()).map(|i| data.q(i)).collect();
-        unk.compliance = start.model.loaded_joints_of(&qs);
+        unk.compliance = if data.has_torques() {
+            // Measured torques load the joints: no inertias needed.
+            let n = start.model.n_joints();
+            crate::model::compliance::varying_joints(n, (0..data.len()).filter_map(|i| data.tau(i)))
+        } else {
+            if start.model.mass.is_none() {
+                return Err(CalibError::NoInertias {
+                    model: start.model.name.clone(),
+                });
+            }
+            let qs: Vec<&[f64]> = (0..data.len()).map(|i| data.q(i)).collect();
+            start.model.loaded_joints_of(&qs)
+        };
         let n = start.model.n_joints();
         start.model.compliance.get_or_insert_with(|| vec![0.0; n]);
     }

@@ -42,7 +42,7 @@ pub fn sigma_p(jp: &DMatrix<f64>, cov: &DMatrix<f64>, pos_var: f64) -> f64 {
 /// origin, point kinds the first point).
 pub fn position_jacobian(est: &Estimate, meas: &Measure, unk: &super::Unknowns, q: &[f64]) -> DMatrix<f64> {
     let m = unk.len();
-    let (fk, tau) = est.fk_loaded(q);
+    let (fk, tau) = est.fk_loaded(q, None);
     let (mut kb, mut jb) = (Vec::new(), vec![0.0; 3 * m]);
     meas.position_jacobian_into(est, &fk, tau.as_deref(), unk, &mut kb, &mut jb);
     DMatrix::from_row_slice(3, m, &jb)
@@ -164,6 +164,7 @@ mod tests {
                         pose_id: i as i64,
                         q,
                         t_meas: t,
+                        tau: None,
                     }
                 })
                 .collect()

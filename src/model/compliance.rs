@@ -67,15 +67,23 @@ impl Model {
         let Some(mass) = &self.mass else {
             return Vec::new();
         };
-        let n = self.n_joints();
-        let (mut lo, mut hi) = (vec![f64::INFINITY; n], vec![f64::NEG_INFINITY; n]);
-        for q in qs {
-            for (i, t) in inertia::gravity_torques(self, mass, q).into_iter().enumerate() {
-                (lo[i], hi[i]) = (lo[i].min(t), hi[i].max(t));
-            }
-        }
-        (0..n).filter(|&i| hi[i] - lo[i] > TORQUE_FLOOR_NM).collect()
+        varying_joints(
+            self.n_joints(),
+            qs.iter().map(|q| inertia::gravity_torques(self, mass, q)),
+        )
     }
+}
+
+/// The joints (0-based, sorted) whose torque varies over `taus` (one torque vector per pose,
+/// e.g. measured) by more than [`TORQUE_FLOOR_NM`].
+pub fn varying_joints(n: usize, taus: impl IntoIterator<Item = impl AsRef<[f64]>>) -> Vec<usize> {
+    let (mut lo, mut hi) = (vec![f64::INFINITY; n], vec![f64::NEG_INFINITY; n]);
+    for tau in taus {
+        for (i, t) in tau.as_ref().iter().take(n).enumerate() {
+            (lo[i], hi[i]) = (lo[i].min(*t), hi[i].max(*t));
+        }
+    }
+    (0..n).filter(|&i| hi[i] - lo[i] > TORQUE_FLOOR_NM).collect()
 }
 
 /// The unit of a joint's compliance: "rad/(N·m)" or "m/N".
@@ -86,16 +94,14 @@ pub fn unit(kind: JointKind) -> &'static str {
     }
 }
 
-/// A model file's joint compliances (its `[[joint]]` entries' compliance_* keys): on every joint or none, the key of the joint's kind
-/// (compliance_rad_per_nm, compliance_m_per_n), finite, and with the bodies' masses (the
-/// torques they act under come from them).
-pub(super) fn from_entries(joints: &[JointEntry], has_mass: bool) -> Result<Option<Vec<f64>>, String> {
+/// A model file's joint compliances (its `[[joint]]` entries' compliance_* keys): on every
+/// joint or none, the key of the joint's kind (compliance_rad_per_nm, compliance_m_per_n),
+/// finite. A model with compliances but no masses (calibrated from measured joint torques)
+/// deflects only where torques are given with the pose ([`Model::loaded_joints`]).
+pub(super) fn from_entries(joints: &[JointEntry]) -> Result<Option<Vec<f64>>, String> {
     let of = |j: &JointEntry| j.compliance_rad_per_nm.or(j.compliance_m_per_n);
     if !joints.iter().any(|j| of(j).is_some()) {
         return Ok(None);
-    }
-    if !has_mass {
-        return Err("the joints have compliances but no body_mass_kg: a compliance acts under the gravity torques of the bodies' masses, so give them (poecal model from-urdf keeps a URDF's <inertial>s)".into());
     }
     let mut out = Vec::with_capacity(joints.len());
     for (i, j) in joints.iter().enumerate() {

@@ -334,7 +334,7 @@ impl InfoPool {
         k.par_chunks_mut((rows * m).max(1))
             .zip(qs.par_iter().enumerate())
             .for_each_init(Vec::new, |kb, (out, (p, q))| {
-                let (fk, tau) = est.fk_loaded(q);
+                let (fk, tau) = est.fk_loaded(q, None);
                 // The compliance columns need the torques even when the model has no
                 // compliances yet (c = 0: a nominal model, what selection starts from).
                 let tau = match tau {

@@ -45,7 +45,7 @@ pub fn covariance(
     let mut a = DMatrix::zeros(per * qs.len(), m);
     let (mut kb, mut jb) = (Vec::new(), vec![0.0; per * m]);
     for (k, q) in qs.iter().enumerate() {
-        let (fk, tau) = est.fk_loaded(q);
+        let (fk, tau) = est.fk_loaded(q, None);
         meas.jacobian_into(&est, &fk, tau.as_deref(), None, &unk, &mut kb, &mut jb);
         for row in 0..per {
             let sigma = if meas.is_position_row(row) {

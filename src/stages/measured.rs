@@ -29,6 +29,7 @@ pub fn points_of_poses(poses: &[Measurement]) -> PointSet {
                 pose_id: m.pose_id,
                 q: m.q.clone(),
                 points: vec![Some(m.t_meas.trans)],
+                tau: m.tau.clone(),
             })
             .collect(),
     }
@@ -312,6 +313,7 @@ mod tests {
                 n_tracker_samples: 1,
                 std_pos_m: 0.0,
                 std_rot_rad: 0.0,
+                tau: None,
             })
             .collect();
         Input {

@@ -83,6 +83,7 @@ fn register_6d(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError
         meas.push(Se3::from_quat_wxyz(q, d.pos_m));
     }
     let ids: Vec<i64> = poses.iter().map(|d| d.pose_id).collect();
+    let taus: Option<Vec<Vec<f64>>> = poses.iter().map(|d| d.tau.clone()).collect();
     let qs: Vec<Vec<f64>> = poses.into_iter().map(|d| d.q).collect();
     let reg = match p.measurement.registration() {
         Fit::PositionsUmeyama => register_pose_twist(ctx.model, &qs, &meas, p.tool_offset, p.iterations),
@@ -102,7 +103,10 @@ fn register_6d(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError
     let base: Vec<Se3> = meas.iter().map(|m| reg.t_base_meas * *m * off_inv).collect();
     Ok(Outputs::new()
         .table("registration", row(ids.len(), &reg).encode()?)
-        .table("measured_poses", codec::encode_poses(&ids, &qs, &base)?)
+        .table(
+            "measured_poses",
+            codec::encode_poses_with_torques(&ids, &qs, &base, taus.as_deref())?,
+        )
         .note(note(ids.len(), &reg)))
 }
 

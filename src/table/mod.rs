@@ -223,7 +223,8 @@ pub fn write_table(
         let mut w = stamp::HashingWriter::new(&mut *f);
         match format {
             Format::Parquet => {
-                let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints));
+                let present = |c: &str| df.column(c).is_ok();
+                let md = KeyValueMetadata::from_static(schema.parquet_metadata(n_joints, &present));
                 // Snappy: fast, and read by every Parquet reader (polars, pyarrow, DuckDB).
                 ParquetWriter::new(&mut w)
                     .with_compression(ParquetCompression::Snappy)
@@ -256,6 +257,13 @@ pub fn validate(df: &DataFrame, schema: &Schema, n_joints: usize, path: &Path) -
         .collect::<Vec<_>>()
         .join(", ");
     for c in &cols {
+        // An optional column may be absent; a repeated optional family all or none.
+        if c.spec.optional && df.column(&c.name).is_err() {
+            let mut family = cols.iter().filter(|o| std::ptr::eq(o.spec, c.spec));
+            if family.all(|o| df.column(&o.name).is_err()) {
+                continue;
+            }
+        }
         let col = df.column(&c.name).map_err(|_| TableError::MissingColumn {
             path: path.display().to_string(),
             table: schema.table.clone(),
@@ -451,6 +459,53 @@ pub(crate) fn joint_matrix(df: &DataFrame, n: usize, path: &Path) -> Result<Vec<
     Ok((0..df.height())
         .map(|r| cols.iter().map(|c| c[r]).collect())
         .collect())
+}
+
+/// The measured joint torques `tau_1 … tau_n` by row, None when the table has none of
+/// them; a table with some but not all is an error naming the first one missing, and a
+/// null or non-finite value one naming its row.
+pub(crate) fn torque_matrix(
+    df: &DataFrame,
+    n: usize,
+    path: &Path,
+) -> Result<Option<Vec<Vec<f64>>>, TableError> {
+    let names: Vec<String> = (1..=n).map(|i| format!("tau_{i}")).collect();
+    if names.iter().all(|c| df.column(c).is_err()) {
+        return Ok(None);
+    }
+    if let Some(missing) = names.iter().find(|c| df.column(c).is_err()) {
+        return Err(TableError::MissingColumn {
+            path: path.display().to_string(),
+            table: "measured joint torques".into(),
+            column: missing.clone(),
+            expected: format!("{} (every joint's torque, or none)", names.join(", ")),
+        });
+    }
+    let cols: Vec<Vec<f64>> = names
+        .iter()
+        .map(|c| f64_column(df, c, path))
+        .collect::<Result<_, _>>()?;
+    Ok(Some(
+        (0..df.height())
+            .map(|r| cols.iter().map(|c| c[r]).collect())
+            .collect(),
+    ))
+}
+
+/// The columns `tau_1 … tau_n` of `taus` (rows as in the table); none when `taus` is None.
+pub(crate) fn torque_columns(taus: Option<Vec<&[f64]>>) -> Vec<Column> {
+    let Some(taus) = taus else {
+        return Vec::new();
+    };
+    let n = taus.first().map(|t| t.len()).unwrap_or(0);
+    (0..n)
+        .map(|i| {
+            Column::new(
+                format!("tau_{}", i + 1).into(),
+                taus.iter().map(|t| t[i]).collect::<Vec<f64>>(),
+            )
+        })
+        .collect()
 }
 
 pub(crate) fn check_unique(ids: &[i64], path: &Path) -> Result<(), TableError> {

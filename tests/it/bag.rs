@@ -123,6 +123,95 @@ fn simulate_writes_the_bundled_bags_messages_again_byte_for_byte() {
     assert!(!d.join("joints.csv").exists());
 }
 
+/// The rate: a 1 kHz JointState with two gripper joints beside the chain's. The
+/// bundled bag keeps the CSV session's 50 Hz (a 300-pose session at 1 kHz is about 80 MB);
+/// here `simulate` writes a 40-pose session at 1 kHz both ways, and ingest + poses give the
+/// same poses from the bag as from the CSV logs.
+#[test]
+fn a_1khz_bag_gives_the_poses_of_the_same_csv_session() {
+    let d = tmp("bag-1khz");
+    let cfg = std::fs::read_to_string(root().join("datasets/pa10-sim-bag/simulate.toml"))
+        .unwrap()
+        .replace(
+            "\"../models/pa10.toml\"",
+            &format!("\"{}\"", root().join("datasets/models/pa10.toml").display()),
+        )
+        .replace("n_poses = 300", "n_poses = 40")
+        .replace("joint_rate_hz = 50.0", "joint_rate_hz = 1000.0");
+    assert!(
+        cfg.contains("joint_rate_hz = 1000.0") && cfg.contains("n_poses = 40"),
+        "{cfg}"
+    );
+    let session = std::fs::read_to_string(root().join("datasets/pa10-sim/session.toml"))
+        .unwrap()
+        .replace(
+            "\"../models/pa10.toml\"",
+            &format!("\"{}\"", root().join("datasets/models/pa10.toml").display()),
+        );
+    let mut poses = Vec::new();
+    for (sub, format) in [("csv", "csv"), ("bag", "mcap")] {
+        let dir = d.join(sub);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("simulate.toml"), &cfg).unwrap();
+        let (ok, so, se) = poecal(&[
+            "simulate",
+            "--config",
+            s(&dir.join("simulate.toml")),
+            "--format",
+            format,
+        ]);
+        assert!(ok, "{se}");
+        if format == "csv" {
+            std::fs::write(dir.join("session.toml"), &session).unwrap();
+        } else {
+            assert!(so.contains("JointState"), "{so}");
+        }
+        let out = dir.join("out");
+        let (ok, _, se) = poecal(&[
+            "ingest",
+            "--session",
+            s(&dir.join("session.toml")),
+            "--out",
+            s(&out),
+        ]);
+        assert!(ok, "{sub}: {se}");
+        let (ok, _, se) = poecal(&[
+            "poses",
+            "--session",
+            s(&dir.join("session.toml")),
+            "--dir",
+            s(&out),
+        ]);
+        assert!(ok, "{sub}: {se}");
+        poses.push(read(&out.join("poses.parquet")));
+    }
+    let joints = read(&d.join("bag/out/joints.parquet"));
+    let dt: Vec<i64> = i64s(&joints, "t_ns").windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(
+        dt.iter().all(|&x| x == 1_000_000),
+        "the bag's joint states are not at 1 kHz"
+    );
+    let (a, b) = (&poses[0], &poses[1]);
+    assert!(a.height() >= 35, "{} poses", a.height());
+    assert_eq!(a.height(), b.height());
+    for c in a.get_column_names() {
+        let c = c.as_str();
+        if matches!(a.column(c).unwrap().dtype(), DataType::Float64) {
+            let worst = f64s(a, c)
+                .iter()
+                .zip(f64s(b, c))
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(worst <= 1e-9, "poses.{c}: bag and CSV differ by {worst:e}");
+        } else {
+            assert!(
+                a.column(c).unwrap().equals(b.column(c).unwrap()),
+                "poses.{c} differs"
+            );
+        }
+    }
+}
+
 // ---- bags written here, with the mcap crate ----
 
 const JOINTS: [&str; 7] = ["j1", "j2", "j3", "j4", "j5", "j6", "j7"];

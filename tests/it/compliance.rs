@@ -187,3 +187,106 @@ fn fk_of_a_compliant_model_is_the_simulated_robot() {
         }
     }
 }
+
+/// A torque-sensing arm: the measurement table gives each pose's joint torques
+/// (`[measurements] torques`), and the model has no inertias. The torques load the joints
+/// instead of τ_g(q), CV keeps compliance, and it predicts the held-out poses ≥ 15 % better
+/// than the geometric fit, each compliance within 2σ of the truth.
+#[test]
+fn measured_torques_need_no_inertias() {
+    let src = Path::new("datasets/humanoid-compliant");
+    let dir = tmp("compliant-tau");
+    // The model without its bodies' masses.
+    let model: String = std::fs::read_to_string(src.join("model.toml"))
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with("body_") && !l.starts_with("gravity_m_s2"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("model.toml"), model).unwrap();
+    // The session's table with the torques the simulated robot held (its truth model's
+    // gravity torques at the encoder angles: what a joint torque sensor reads).
+    let session = std::fs::read_to_string(src.join("session.toml")).unwrap();
+    let cfg: toml::Value = toml::from_str(&session).unwrap();
+    let joints: Vec<String> = cfg["measurements"]["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap().to_string())
+        .collect();
+    let truth = poecal::model::Model::from_toml_file(&src.join("truth_model.toml")).unwrap();
+    let csv = std::fs::read_to_string(src.join("poses.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut out = format!(
+        "{},{}\n",
+        header.join(","),
+        joints
+            .iter()
+            .map(|j| format!("tau_{j}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    );
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let q: Vec<f64> = joints
+            .iter()
+            .map(|j| cells[col(j)].parse::<f64>().unwrap().to_radians())
+            .collect();
+        let tau = truth.gravity_torques(&q).unwrap();
+        let tau: Vec<String> = tau.iter().map(|t| format!("{t:.6}")).collect();
+        out.push_str(&format!("{line},{}\n", tau.join(",")));
+    }
+    std::fs::write(dir.join("poses.csv"), out).unwrap();
+    let torques = format!(
+        "torques = [{}]",
+        joints
+            .iter()
+            .map(|j| format!("\"tau_{j}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let session: String = session
+        .lines()
+        .map(|l| match l.starts_with("position = ") {
+            true => format!("{l}\n{torques}\n"),
+            false => format!("{l}\n"),
+        })
+        .collect();
+    let session_path = dir.join("session.toml");
+    std::fs::write(&session_path, session).unwrap();
+
+    let (with, without) = (dir.join("with"), dir.join("without"));
+    let o = run(s(&session_path), &with, &[]);
+    assert!(o.contains("joint compliance: kept"), "{o}");
+    run(s(&session_path), &without, &["calibrate.cv_compliance=false"]);
+    let (c, r) = (
+        summary_dp(&with, "verification", "calibrated"),
+        summary_dp(&without, "verification", "calibrated"),
+    );
+    assert!(
+        c <= 0.85 * r,
+        "held out: {:.4} mm with measured torques, {:.4} mm without compliance",
+        c * 1e3,
+        r * 1e3
+    );
+    let want = truth.compliance.clone().unwrap();
+    let t = JointCompliance::read(&with.join("compliance.parquet"), 9).unwrap();
+    for k in (0..9).filter(|&k| t.estimated[k]) {
+        let z = (t.compliance[k] - want[k]) / t.std[k];
+        assert!(
+            z.abs() <= 2.0,
+            "joint {}: {:.3e} ± {:.1e}, truth {:.1e}",
+            k + 1,
+            t.compliance[k],
+            t.std[k],
+            want[k]
+        );
+    }
+    eprintln!(
+        "measured torques: held out {:.4} mm, without compliance {:.4} mm",
+        c * 1e3,
+        r * 1e3
+    );
+}

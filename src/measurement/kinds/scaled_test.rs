@@ -100,6 +100,7 @@ fn the_solver_calibrates_with_a_kind_defined_in_a_test() {
                 pose_id: i,
                 q,
                 points: vec![Some(p)],
+                tau: None,
             }
         })
         .collect();

@@ -65,7 +65,7 @@ fn check_finite_differences_of(kind: MeasurementKind, compliant: bool) {
         };
         let (rows, m) = (meas.rows(), unk.len());
         let mut j = vec![0.0; rows * m];
-        let (fk, tau) = est.fk_loaded(&q);
+        let (fk, tau) = est.fk_loaded(&q, None);
         meas.jacobian_into(
             &est,
             &fk,

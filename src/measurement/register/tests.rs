@@ -41,6 +41,7 @@ fn points_of(model: &Model, qs: &[Vec<f64>], t_m_b: &Se3, offsets: &[Vector3<f64
                             (!(j == 1 && i % 3 == 0)).then(|| t_m_b.transform_point(&end.transform_point(m)))
                         })
                         .collect(),
+                    tau: None,
                 }
             })
             .collect(),

@@ -51,6 +51,7 @@ fn poses(actual: &Model, qs: &[Vec<f64>], noise: Option<(&mut ChaCha8Rng, f64)>)
                     pose_id: i as i64,
                     q: q.clone(),
                     t_meas: t,
+                    tau: None,
                 }
             })
             .collect(),
@@ -134,6 +135,7 @@ fn noisy_points_recover_compliance_within_two_sigma() {
                     pose_id: i as i64,
                     q: q.clone(),
                     points: vec![Some(p)],
+                    tau: None,
                 }
             })
             .collect(),
@@ -178,4 +180,64 @@ fn compliance_needs_the_models_inertias() {
     .unwrap_err();
     assert!(matches!(e, CalibError::NoInertias { .. }), "{e}");
     assert!(e.to_string().contains("from-urdf"), "{e}");
+}
+
+/// Measured joint torques (a torque-sensing arm: the `tau_{i}` columns) load the joints in
+/// place of τ_g(q): the model needs no inertias, and the torques do not move with the
+/// geometry, so the Jacobian is exact and the fit lands on the truth to rounding.
+#[test]
+fn measured_torques_need_no_inertias_and_give_an_exact_fit() {
+    let (nominal, actual) = compliant_actual(5);
+    let qs = wide_qs(&nominal, 40, 1);
+    let Data::Poses(mut ms) = poses(&actual, &qs, None) else {
+        unreachable!()
+    };
+    for m in &mut ms {
+        m.tau = actual.gravity_torques(&m.q);
+    }
+    let data = Data::Poses(ms);
+    assert!(data.has_torques());
+    let mut massless = nominal.clone();
+    massless.mass = None;
+    let meas = Measure::new(kinds::POSE, 0);
+    let cal = solve(&Estimate::of(&massless), &data, &meas, &with_compliance()).unwrap();
+    assert!(cal.converged, "{:?}", cal.status);
+    let (got, want) = (
+        cal.model.compliance.clone().unwrap(),
+        actual.compliance.clone().unwrap(),
+    );
+    // The loaded joints are those whose measured torque varies: joint 7 turns a tool whose
+    // mass is on its axis; joint 1's axis tilts by the actual's mrad errors, so it holds a
+    // small varying torque (not 0, as under the nominal's vertical axis).
+    let est: Vec<usize> = cal
+        .parameters
+        .iter()
+        .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
+        .map(|p| p.frame)
+        .collect();
+    assert_eq!(est, vec![0, 1, 2, 3, 4, 5]);
+    for i in 1..6 {
+        assert!(
+            (got[i] - want[i]).abs() < 1e-6 * want[i],
+            "joint {}: {} vs {}",
+            i + 1,
+            got[i],
+            want[i]
+        );
+    }
+    let e = DeviationSummary::from_deviations(&evaluate(&Estimate::of(&cal.model), &data));
+    assert!(e.max_pos_m < 1e-9, "{e:?}");
+    // Without the torques the massless model cannot load its joints.
+    let Data::Poses(mut bare) = data.clone() else {
+        unreachable!()
+    };
+    bare.iter_mut().for_each(|m| m.tau = None);
+    let e = solve(
+        &Estimate::of(&massless),
+        &Data::Poses(bare),
+        &meas,
+        &with_compliance(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("tau_1"), "{e}");
 }

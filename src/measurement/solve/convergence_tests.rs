@@ -106,6 +106,7 @@ pub(crate) fn simulated_points_within(
                 pose_id: i as i64,
                 q,
                 points: vec![Some(p)],
+                tau: None,
             }
         })
         .collect();

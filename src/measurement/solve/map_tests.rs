@@ -22,6 +22,7 @@ fn poses(actual: &Model, n: usize, seed: u64, noise: Option<&sim::MeasurementNoi
                 pose_id: i as i64,
                 q,
                 t_meas,
+                tau: None,
             }
         })
         .collect()

@@ -43,7 +43,7 @@ fn stacked(
     let (mut jb, mut rb, mut kb) = (vec![0.0; r * m], vec![0.0; r], Vec::new());
     let mut row = 0;
     for i in 0..data.len() {
-        let (fk, tau) = est.fk_loaded(data.q(i));
+        let (fk, tau) = est.fk_loaded(data.q(i), data.tau(i));
         let obs = data.observed(i);
         meas.residual_into(est, &fk, obs, &mut rb);
         let seen = match obs {
@@ -90,7 +90,7 @@ pub(super) fn cost(est: &Estimate, data: &Data, meas: &Measure, w: Option<&[f64]
     let mut rb = vec![0.0; meas.rows()];
     (0..data.len())
         .map(|i| {
-            meas.residual_into(est, &est.fk(data.q(i)), data.observed(i), &mut rb);
+            meas.residual_into(est, &est.fk_of(data, i), data.observed(i), &mut rb);
             w.map_or(1.0, |w| w[i]) * rb.iter().map(|x| x * x).sum::<f64>()
         })
         .sum()

@@ -30,6 +30,7 @@ fn measure(actual: &Model, qs: &[Vec<f64>]) -> Vec<Measurement> {
             pose_id: i as i64,
             q: q.clone(),
             t_meas: actual.fk_unchecked(q).end,
+            tau: None,
         })
         .collect()
 }
@@ -157,6 +158,7 @@ mod far_starts {
                         pose_id: i as i64,
                         q: q.clone(),
                         t_meas: sim::add_noise(&mut rng, &(t_m_b * actual.fk_unchecked(q).end * off), &noise),
+                        tau: None,
                     })
                     .collect(),
             )
@@ -178,6 +180,7 @@ mod far_starts {
                                 )
                             })
                             .collect(),
+                        tau: None,
                     }
                 })
                 .collect();

@@ -32,7 +32,7 @@ fn stacked(
     let mut buf = vec![0.0; r * m];
     let mut k = Vec::new();
     for (p, q) in qs.iter().enumerate() {
-        let (fk, tau) = est.fk_loaded(q);
+        let (fk, tau) = est.fk_loaded(q, None);
         let pts: Vec<Option<Vector3<f64>>> = (0..meas.n_markers.max(1))
             .map(|j| seen.is_none_or(|s| s[p][j]).then(Vector3::zeros))
             .collect();

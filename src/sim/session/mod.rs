@@ -293,6 +293,7 @@ impl Session {
                 pose_id: d.pose_id,
                 q: d.q_cmd.clone(),
                 t_meas: d.t_base_tool,
+                tau: None,
             })
             .collect()
     }
@@ -318,6 +319,7 @@ impl Session {
                         .iter()
                         .map(|m| Some(d.t_base_tool.transform_point(m)))
                         .collect(),
+                    tau: None,
                 })
                 .collect(),
         })

@@ -1,7 +1,8 @@
 //! Column-by-column table types for every schema without a domain codec (see
-//! [`super::Table`]): a field per column, in the schema's order; `q` is the `q_{i}` family.
+//! [`super::Table`]): a field per column, in the schema's order; `q` is the `q_{i}` family,
+//! `tau` the optional `tau_{i}` one.
 
-use super::table::{JointColumns, columns};
+use super::table::{JointColumns, TorqueColumns, columns};
 
 columns! {
     /// The `calibrated_frames` table, column by column (`schemas/calibrated_frames.toml`).
@@ -117,6 +118,7 @@ columns! {
         y_m: Vec<f64>,
         z_m: Vec<f64>,
         frame: Vec<String>,
+        tau: TorqueColumns,
     }
     /// The `measured_poses` table, column by column (`schemas/measured_poses.toml`).
     MeasuredPoses = "measured_poses" {
@@ -128,7 +130,7 @@ columns! {
         qw: Vec<f64>,
         qx: Vec<f64>,
         qy: Vec<f64>,
-        qz: Vec<f64>,
+        qz: Vec<f64>,    tau: TorqueColumns,
     }
     /// The `paper_table1` table, column by column (`schemas/paper_table1.toml`).
     PaperTable1 = "paper_table1" {
@@ -206,6 +208,7 @@ columns! {
         t_end_ns: Vec<i64>,
         n_tracker_samples: Vec<i64>,
         std_pos_m: Vec<f64>,
+        tau: TorqueColumns,
     }
     /// The `pose_weights` table, column by column (`schemas/pose_weights.toml`).
     PoseWeights = "pose_weights" {
@@ -232,6 +235,7 @@ columns! {
         n_tracker_samples: Vec<i64>,
         std_pos_m: Vec<f64>,
         std_rot_rad: Vec<f64>,
+        tau: TorqueColumns,
     }
     /// The `quarantine` table, column by column (`schemas/quarantine.toml`).
     Quarantine = "quarantine" {

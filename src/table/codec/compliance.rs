@@ -35,7 +35,8 @@ pub fn joint_compliance(model: &Model, parameters: &[ParameterEstimate]) -> Join
 }
 
 /// `model` with the compliances of table `t` (read from `path`); unchanged for a table
-/// without rows. The rows must be the model's joints, in order.
+/// without rows. The rows must be the model's joints, in order. Without inertias the
+/// compliances act only where the poses carry measured torques.
 pub fn with_joint_compliance(
     mut model: Model,
     t: &JointCompliance,
@@ -53,12 +54,6 @@ pub fn with_joint_compliance(
     if got != names {
         return Err(bad(format!(
             "column 'name': the joints {got:?} are not the model {}'s {names:?}: the table belongs to another model",
-            model.name
-        )));
-    }
-    if model.mass.is_none() {
-        return Err(bad(format!(
-            "the model {} has no inertias, so its joints' gravity torques (and the compliances acting under them) are unknown: use the model the calibration ran with",
             model.name
         )));
     }

@@ -256,7 +256,14 @@ pub fn encode_dwell_poses(p: &[DwellPose], n_joints: usize) -> Result<DataFrame,
     ));
     cols.push(col_f64("std_pos_m", p.iter().map(|x| x.std_pos_m).collect()));
     cols.push(col_f64("std_rot_rad", p.iter().map(|x| x.std_rot_rad).collect()));
+    cols.extend(crate::table::torque_columns(every_tau(p.iter().map(|x| &x.tau))));
     frame_from(cols)
+}
+
+/// The torques of every row when each has them (the optional `tau_{i}` columns), else None.
+pub(crate) fn every_tau<'a>(taus: impl Iterator<Item = &'a Option<Vec<f64>>>) -> Option<Vec<&'a [f64]>> {
+    let v: Option<Vec<&[f64]>> = taus.map(|t| t.as_deref()).collect();
+    v.filter(|v| !v.is_empty())
 }
 
 /// Dwell poses from a `poses` table (orientation None where the tracker measured none).
@@ -294,6 +301,7 @@ pub fn decode_dwell_poses(
         f64_column(df, "std_pos_m", path)?,
         f64_column(df, "std_rot_rad", path)?,
     );
+    let taus = crate::table::torque_matrix(df, n_joints, path)?;
     Ok((0..ids.len())
         .zip(qs)
         .map(|(k, q)| DwellPose {
@@ -310,6 +318,7 @@ pub fn decode_dwell_poses(
             n_tracker_samples: nt[k].max(0) as usize,
             std_pos_m: sp[k],
             std_rot_rad: sr[k],
+            tau: taus.as_ref().map(|t| t[k].clone()),
         })
         .collect())
 }

@@ -36,7 +36,8 @@ pub use points::{
 };
 pub use poses::{
     GrossErrorRow, JointPoses, Registration, decode_calibrated_frames, decode_measurements, decode_pose_ids,
-    encode_calibrated_frames, encode_gross_errors, encode_link_frames, encode_poses, orientation_is_empty,
+    encode_calibrated_frames, encode_gross_errors, encode_link_frames, encode_poses,
+    encode_poses_with_torques, orientation_is_empty,
 };
 pub use results::{
     ErrorBar, SelectedSet, Table1Row, VerificationRow, VerificationSummary, decode_iterations, decode_table1,

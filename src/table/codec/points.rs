@@ -5,7 +5,10 @@ use crate::ingest::TrackerPoints;
 use crate::ingest::poses::DwellPoint;
 use crate::measurement::{PointPose, PointSet};
 use crate::schema;
-use crate::table::{TableError, bad, f64_column, frame_from, i64_column, joint_matrix, str_column, validate};
+use crate::table::{
+    TableError, bad, f64_column, frame_from, i64_column, joint_matrix, str_column, torque_columns,
+    torque_matrix, validate,
+};
 use nalgebra::Vector3;
 use polars::prelude::*;
 use std::collections::BTreeMap;
@@ -92,6 +95,7 @@ pub fn encode_dwell_points(p: &[DwellPoint]) -> Result<DataFrame, TableError> {
         p.iter().map(|x| x.n_tracker_samples as i64).collect(),
     ));
     cols.push(col_f64("std_pos_m", p.iter().map(|x| x.std_pos_m).collect()));
+    cols.extend(torque_columns(super::logs::every_tau(p.iter().map(|x| &x.tau))));
     frame_from(cols)
 }
 
@@ -99,6 +103,7 @@ pub fn encode_dwell_points(p: &[DwellPoint]) -> Result<DataFrame, TableError> {
 pub fn encode_measured_points(set: &PointSet, frame: PointFrame) -> Result<DataFrame, TableError> {
     let n = set.poses.first().map(|p| p.q.len()).unwrap_or(0);
     let (mut ids, mut markers, mut qs, mut pos) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut taus: Option<Vec<&[f64]>> = set.poses.iter().all(|p| p.tau.is_some()).then(Vec::new);
     for p in &set.poses {
         for (j, x) in p.points.iter().enumerate() {
             if let Some(x) = x {
@@ -106,6 +111,9 @@ pub fn encode_measured_points(set: &PointSet, frame: PointFrame) -> Result<DataF
                 markers.push(set.markers[j]);
                 qs.push(&p.q);
                 pos.push(*x);
+                if let (Some(t), Some(tau)) = (&mut taus, &p.tau) {
+                    t.push(tau);
+                }
             }
         }
     }
@@ -121,6 +129,7 @@ pub fn encode_measured_points(set: &PointSet, frame: PointFrame) -> Result<DataF
         "frame".into(),
         vec![frame.name().to_string(); pos.len()],
     ));
+    cols.extend(torque_columns(taus.filter(|_| !set.poses.is_empty())));
     frame_from(cols)
 }
 
@@ -190,6 +199,7 @@ pub fn decode_measured_points(
         Err(_) => vec![1; ids.len()],
     };
     let qs = joint_matrix(df, n_joints, path)?;
+    let taus = torque_matrix(df, n_joints, path)?;
     let (x, y, z) = (
         f64_column(df, "x_m", path)?,
         f64_column(df, "y_m", path)?,
@@ -224,6 +234,7 @@ pub fn decode_measured_points(
                 pose_id: ids[row],
                 q: qs[row].clone(),
                 points: vec![None; marker_ids.len()],
+                tau: taus.as_ref().map(|t| t[row].clone()),
             });
             (poses.len() - 1, row)
         });
@@ -237,6 +248,22 @@ pub fn decode_measured_points(
                     ids[row],
                     qs[row][i],
                     poses[p].q[i],
+                    first_row + 1
+                ),
+            ));
+        }
+        if let (Some(t), Some(first)) = (&taus, &poses[p].tau)
+            && let Some(i) = (0..n_joints).find(|&i| t[row][i] != first[i])
+        {
+            return Err(bad(
+                path,
+                row,
+                &format!("tau_{}", i + 1),
+                format!(
+                    "pose_id {}: {} here but {} in row {}: the rows of one pose share its joint torques",
+                    ids[row],
+                    t[row][i],
+                    first[i],
                     first_row + 1
                 ),
             ));

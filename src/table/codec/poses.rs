@@ -6,7 +6,8 @@ use crate::lie::Se3;
 use crate::model::Model;
 use crate::schema;
 use crate::table::{
-    TableError, bad, check_unique, f64_column, frame_from, i64_column, joint_matrix, validate,
+    TableError, bad, check_unique, f64_column, frame_from, i64_column, joint_matrix, torque_columns,
+    torque_matrix, validate,
 };
 use nalgebra::Vector3;
 use polars::prelude::*;
@@ -137,19 +138,39 @@ pub fn decode_measurements(
     validate(df, schema::get("measured_poses")?, n_joints, path)?;
     let JointPoses { ids, qs } = JointPoses::decode(df, n_joints, path)?;
     let poses = read_poses(df, POSE, path)?;
+    let mut taus = torque_matrix(df, n_joints, path)?.map(Vec::into_iter);
     Ok(ids
         .into_iter()
         .zip(qs)
         .zip(poses)
-        .map(|((pose_id, q), t_meas)| Measurement { pose_id, q, t_meas })
+        .map(|((pose_id, q), t_meas)| Measurement {
+            pose_id,
+            q,
+            t_meas,
+            tau: taus.as_mut().and_then(|t| t.next()),
+        })
         .collect())
 }
 
 /// An `fk_poses` / `measured_poses` table from ids, joint vectors and end poses.
 pub fn encode_poses(ids: &[i64], qs: &[Vec<f64>], poses: &[Se3]) -> Result<DataFrame, TableError> {
+    encode_poses_with_torques(ids, qs, poses, None)
+}
+
+/// A `measured_poses` table as [`encode_poses`], with the measured joint torques of each
+/// pose (`tau_{i}`) when given.
+pub fn encode_poses_with_torques(
+    ids: &[i64],
+    qs: &[Vec<f64>],
+    poses: &[Se3],
+    taus: Option<&[Vec<f64>]>,
+) -> Result<DataFrame, TableError> {
     let mut cols = vec![Column::new("pose_id".into(), ids.to_vec())];
     cols.extend(joint_columns(qs));
     cols.extend(pose_columns(poses, POSE));
+    cols.extend(torque_columns(
+        taus.map(|t| t.iter().map(|v| v.as_slice()).collect()),
+    ));
     frame_from(cols)
 }
 

@@ -163,6 +163,27 @@ impl ColumnValues for JointColumns {
     }
 }
 
+/// The optional `tau_1 … tau_n` family (measured joint torques, N·m or N), one vector per
+/// joint; None when the table has none of them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TorqueColumns(pub Option<Vec<Vec<f64>>>);
+
+impl ColumnValues for TorqueColumns {
+    fn read(df: &DataFrame, _: &str, n_joints: usize, path: &Path) -> Result<Self, TableError> {
+        let rows = crate::table::torque_matrix(df, n_joints, path)?;
+        Ok(TorqueColumns(rows.map(|rows| {
+            (0..n_joints)
+                .map(|i| rows.iter().map(|t| t[i]).collect())
+                .collect()
+        })))
+    }
+    fn write(&self, _: &str, out: &mut Vec<Column>) {
+        for (i, t) in self.0.iter().flatten().enumerate() {
+            t.write(&format!("tau_{}", i + 1), out);
+        }
+    }
+}
+
 /// The number of joints of a table with a `q_{i}` family: its consecutive `q_1, q_2, …`
 /// columns (a reader that has no model, such as the report, decodes with it).
 pub fn joints_in(df: &DataFrame) -> usize {

@@ -18,7 +18,13 @@ fn tmpdir(tag: &str) -> PathBuf {
 /// The table has exactly the schema's columns, in the schema's order, and validates.
 fn exact(df: &DataFrame, table: &str, n_joints: usize) {
     let s = schema::get(table).unwrap();
-    let want: Vec<String> = s.columns(n_joints).iter().map(|c| c.name.clone()).collect();
+    // An optional column (the measured torques `tau_{i}`) when the table has it.
+    let want: Vec<String> = s
+        .columns(n_joints)
+        .iter()
+        .filter(|c| !c.spec.optional || df.column(&c.name).is_ok())
+        .map(|c| c.name.clone())
+        .collect();
     let got: Vec<String> = df.get_column_names().iter().map(|c| c.to_string()).collect();
     assert_eq!(got, want, "{table}: columns differ from schemas/{table}.toml");
     validate(df, s, n_joints, Path::new(table)).unwrap();
@@ -308,6 +314,7 @@ fn files_round_trip_parquet_and_csv_and_errors_name_file_row_column() {
             pose_id: i as i64,
             q: vec![0.1 * i as f64, 0.2],
             t_meas,
+            tau: None,
         })
         .collect();
     let ids: Vec<i64> = m.iter().map(|x| x.pose_id).collect();
@@ -373,12 +380,14 @@ fn point_codecs_match_schemas_and_round_trip() {
         pos_m: Vector3::new(0.5, 0.6, 0.7),
         n_tracker_samples: 9,
         std_pos_m: 1e-5,
+        tau: Some(vec![1.5, -2.0]),
     }];
     let df = encode_dwell_points(&dp).unwrap();
     exact(&df, "points", 2);
-    // A points table is read as measured points (tracker frame).
+    // A points table is read as measured points (tracker frame), with its torques.
     let (set, frame) = decode_measured_points(&df, 2, Path::new("p")).unwrap();
     assert_eq!((set.markers.clone(), frame), (vec![2], PointFrame::Tracker));
+    assert_eq!(set.poses[0].tau.as_deref(), Some(&[1.5, -2.0][..]));
     let set = PointSet {
         markers: vec![1, 5],
         poses: vec![
@@ -386,6 +395,7 @@ fn point_codecs_match_schemas_and_round_trip() {
                 pose_id: 7,
                 q: vec![0.1, 0.2],
                 points: vec![Some(Vector3::new(1.0, 0.0, 0.0)), None],
+                tau: None,
             },
             PointPose {
                 pose_id: 8,
@@ -394,6 +404,7 @@ fn point_codecs_match_schemas_and_round_trip() {
                     Some(Vector3::new(0.0, 1.0, 0.0)),
                     Some(Vector3::new(0.0, 0.0, 1.0)),
                 ],
+                tau: None,
             },
         ],
     };
@@ -450,6 +461,46 @@ fn point_tables_from_csv_and_their_errors() {
     assert!(e.contains("'frame'") && e.contains("one table, one frame"), "{e}");
     let e = err("pose_id,q_1,q_2,x_m,y_m,z_m,frame\n1,0.1,0.2,1,2,3,robot\n");
     assert!(e.contains("'robot' is not one of base, tracker"), "{e}");
+}
+
+/// Measured joint torques (`tau_{i}`): read with the pose, written back with it; all joints
+/// or none, one value per pose, each error naming the file, row and column.
+#[test]
+fn measured_torques_round_trip_and_their_errors() {
+    let dir = tmpdir("taucsv");
+    let p = dir.join("pts.csv");
+    let read = |text: &str| {
+        std::fs::write(&p, text).unwrap();
+        decode_measured_points(&read_table(&p).unwrap(), 2, &p)
+    };
+    let (set, frame) = read("pose_id,marker,q_1,q_2,x_m,y_m,z_m,tau_1,tau_2\n1,1,0.1,0.2,1,2,3,4.5,-2\n1,2,0.1,0.2,1,2,4,4.5,-2\n2,1,0.3,0.4,4,5,6,1,0.5\n").unwrap();
+    assert_eq!(set.poses[0].tau.as_deref(), Some(&[4.5, -2.0][..]));
+    assert_eq!(set.poses[1].tau.as_deref(), Some(&[1.0, 0.5][..]));
+    let df = encode_measured_points(&set, frame).unwrap();
+    exact(&df, "measured_points", 2);
+    assert_eq!(decode_measured_points(&df, 2, &p).unwrap().0, set);
+    let poses = dir.join("poses.csv");
+    std::fs::write(
+        &poses,
+        "pose_id,q_1,q_2,x_m,y_m,z_m,qw,qx,qy,qz,tau_1,tau_2\n7,0.1,0.2,1,2,3,1,0,0,0,3.25,-1\n",
+    )
+    .unwrap();
+    let m = decode_measurements(&read_table(&poses).unwrap(), 2, &poses).unwrap();
+    assert_eq!(m[0].tau.as_deref(), Some(&[3.25, -1.0][..]));
+    let err = |text: &str| read(text).unwrap_err().to_string();
+    let e = err("pose_id,q_1,q_2,x_m,y_m,z_m,tau_1\n1,0.1,0.2,1,2,3,4\n");
+    assert!(
+        e.contains("pts.csv") && e.contains("'tau_2'") && e.contains("or none"),
+        "{e}"
+    );
+    let e =
+        err("pose_id,marker,q_1,q_2,x_m,y_m,z_m,tau_1,tau_2\n1,1,0.1,0.2,1,2,3,4,5\n1,2,0.1,0.2,1,2,3,4,6\n");
+    assert!(
+        e.contains("row 2") && e.contains("'tau_2'") && e.contains("share its joint torques"),
+        "{e}"
+    );
+    let e = err("pose_id,q_1,q_2,x_m,y_m,z_m,tau_1,tau_2\n1,0.1,0.2,1,2,3,4,\n");
+    assert!(e.contains("row 1") && e.contains("'tau_2'"), "{e}");
 }
 
 #[test]
