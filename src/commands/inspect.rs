@@ -16,7 +16,12 @@ pub fn stages() -> Result<()> {
                 Arity::Optional => ", optional",
                 Arity::Many => ", one or more",
             };
-            format!("{} ({}{arity})", p.role, p.schema)
+            // A family port lists its members: poses or points on one port.
+            let schemas = match p.family {
+                Some(f) => format!("{}: {}", f.name, f.schemas.join(" | ")),
+                None => p.schema.to_string(),
+            };
+            format!("{} ({schemas}{arity})", p.role)
         };
         let mut uses: Vec<String> = k.inputs().iter().map(port).collect();
         uses.extend(k.external().iter().map(|e| match e {

@@ -22,10 +22,12 @@ fn write_output<K: StageKind>(out: &mut Outputs, role: &str, path: &Path, n_join
         .iter()
         .find(|p| p.role == role)
         .with_context(|| format!("stage kind {} has no output {role}", K::NAME))?;
+    // A family output is written as the member the kind named.
+    let name = out.schema_of(role).unwrap_or(port.schema);
     let mut df = out
         .take(role)
         .with_context(|| format!("stage kind {} did not produce {role}", K::NAME))?;
-    let sch = schema::get(port.schema)?;
+    let sch = schema::get(name)?;
     table::validate(&df, sch, n_joints, path)?;
     table::write_table(&mut df, path, sch, n_joints)?;
     Ok(())
@@ -37,8 +39,13 @@ fn write_outputs<K: StageKind>(out: &mut Outputs, roles: &[&str], dir: &Path, n_
     let mut jobs = Vec::new();
     for role in roles {
         let mut one = Outputs::new();
+        let named = out.schema_of(role);
         if let Some(df) = out.take(role) {
-            one = one.table(port_role::<K>(role)?, df);
+            let role = port_role::<K>(role)?;
+            one = match named {
+                Some(s) => one.table_as(role, s, df),
+                None => one.table(role, df),
+            };
         }
         jobs.push((role, one));
     }
@@ -115,27 +122,25 @@ pub fn fk(a: FkArgs) -> Result<()> {
     Ok(())
 }
 
-/// The calibrate port a table goes to, by its schema: `points` for a table of points, `pool`
-/// for one of poses (the kind then says whether the table fits); a file without a schema
-/// goes to the port the kind reads (6D kinds: `pool`, a measured_poses table; point kinds:
-/// `points`, a measured_points table).
-fn pool_role(schema: Option<&str>, kind: poecal::measurement::MeasurementKind) -> &'static str {
-    let points = |s: &str| matches!((schema::get(s), schema::get("measured_points")), (Ok(have), Ok(need)) if have.provides(need));
-    match schema {
-        Some(s) if points(s) => "points",
-        Some(_) => "pool",
-        None if kind.is_6d() => "pool",
-        None => "points",
-    }
-}
-
 pub fn calibrate(a: CalibrateArgs) -> Result<()> {
     let model = load_model(&a.model)?;
     let params = a.params.into_params()?;
     let (df, schema) = read(&a.poses, a.schema.as_deref())?;
-    let role = pool_role(schema.as_deref(), params.measurement);
-    let ctx =
-        StageCtx::new(Calibrate::NAME, &model, None).bind(role, a.poses.display().to_string(), df, schema)?;
+    // One port for poses or points: the table's recorded schema tells which; a file that
+    // records none is read as the table the kind reads (6D kinds: measured_poses; point
+    // kinds: measured_points).
+    let assume = if params.measurement.is_6d() {
+        "measured_poses"
+    } else {
+        "measured_points"
+    };
+    let ctx = StageCtx::new(Calibrate::NAME, &model, None).bind_assumed(
+        "pool",
+        a.poses.display().to_string(),
+        df,
+        schema,
+        Some(assume),
+    )?;
     let mut out = run_kind::<Calibrate>(&ctx, &params)
         .with_context(|| format!("calibrating {} from {}", a.model.display(), a.poses.display()))?;
     for line in &out.notes {

@@ -7,7 +7,7 @@
 use super::spec::{OneOrMany, Pipeline, SpecError, StageDef, Tables};
 use crate::catalog;
 use crate::schema;
-use crate::stages::{self, Arity, Kind, Port};
+use crate::stages::{self, Arity, Kind, Port, Renamed};
 use crate::text::did_you_mean;
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -15,7 +15,10 @@ use std::collections::{BTreeMap, BTreeSet};
 #[derive(Clone, Debug, PartialEq)]
 pub struct Binding {
     pub role: &'static str,
+    /// The port's schema (a family port's default member).
     pub schema: &'static str,
+    /// Every schema the port takes or writes ([`Port::schemas`]: its family's members).
+    pub schemas: &'static [&'static str],
     pub tables: Vec<String>,
 }
 
@@ -106,6 +109,7 @@ fn bind_list(ports: &'static [Port], list: &[String], what: &str) -> Result<Vec<
             out.push(Binding {
                 role: p.role,
                 schema: p.schema,
+                schemas: p.schemas(),
                 tables: rest[..take].to_vec(),
             });
         }
@@ -124,10 +128,18 @@ fn bind_list(ports: &'static [Port], list: &[String], what: &str) -> Result<Vec<
 /// Binds a table of role = table(s) to ports.
 fn bind_roles(
     ports: &'static [Port],
+    renamed: &[Renamed],
     roles: &BTreeMap<String, OneOrMany>,
     what: &str,
 ) -> Result<Vec<Binding>, String> {
     if let Some(r) = roles.keys().find(|r| !ports.iter().any(|p| p.role == r.as_str())) {
+        // A role the kind had before its ports became families says what took it over.
+        if let Some(moved) = stages::renamed_role(r, ports, renamed) {
+            return Err(format!(
+                "`{what}` names role '{r}': {moved}; the kind's ports are: {}",
+                port_list(ports)
+            ));
+        }
         let hint = did_you_mean(r, ports.iter().map(|p| p.role))
             .map(|s| format!(" (did you mean '{s}'?)"))
             .unwrap_or_default();
@@ -151,6 +163,7 @@ fn bind_roles(
             (Some(t), _) => out.push(Binding {
                 role: p.role,
                 schema: p.schema,
+                schemas: p.schemas(),
                 tables: t,
             }),
         }
@@ -158,10 +171,15 @@ fn bind_roles(
     Ok(out)
 }
 
-fn bind(ports: &'static [Port], tables: &Tables, what: &str) -> Result<Vec<Binding>, String> {
+fn bind(
+    ports: &'static [Port],
+    renamed: &[Renamed],
+    tables: &Tables,
+    what: &str,
+) -> Result<Vec<Binding>, String> {
     match tables {
         Tables::List(list) => bind_list(ports, list, what),
-        Tables::Roles(roles) => bind_roles(ports, roles, what),
+        Tables::Roles(roles) => bind_roles(ports, renamed, roles, what),
     }
 }
 
@@ -261,7 +279,13 @@ fn expand_stage(d: &StageDef, line: usize, origin: &str) -> Result<Vec<Instance>
                 .collect();
             format!("{}[{}]", d.name, tags.join(","))
         };
-        let outputs = bind(kind.outputs(), &subst_tables(&d.writes), "writes").map_err(at)?;
+        let outputs = bind(
+            kind.outputs(),
+            kind.renamed_outputs(),
+            &subst_tables(&d.writes),
+            "writes",
+        )
+        .map_err(at)?;
         let raw: Vec<String> = match &d.writes {
             Tables::List(l) => l.clone(),
             Tables::Roles(m) => m.values().flat_map(|v| v.names()).collect(),
@@ -272,7 +296,13 @@ fn expand_stage(d: &StageDef, line: usize, origin: &str) -> Result<Vec<Instance>
                 "a matrix stage must put its matrix keys, e.g. {index}, in every table it writes".into(),
             ));
         }
-        let inputs = bind(kind.inputs(), &subst_tables(&d.uses), "uses").map_err(at)?;
+        let inputs = bind(
+            kind.inputs(),
+            kind.renamed_inputs(),
+            &subst_tables(&d.uses),
+            "uses",
+        )
+        .map_err(at)?;
         let family = d
             .matrix
             .values()
@@ -336,11 +366,11 @@ fn check_tables(instances: &[Instance], origin: &str) -> Result<BTreeMap<String,
         stage: inst.name.clone(),
         message,
     };
-    let mut writer: BTreeMap<String, (usize, &'static str)> = BTreeMap::new();
+    let mut writer: BTreeMap<String, (usize, &'static [&'static str])> = BTreeMap::new();
     for (i, inst) in instances.iter().enumerate() {
         for b in &inst.outputs {
             for t in &b.tables {
-                if let Some((j, _)) = writer.insert(t.clone(), (i, b.schema)) {
+                if let Some((j, _)) = writer.insert(t.clone(), (i, b.schemas)) {
                     let other = &instances[j];
                     return Err(at(
                         inst,
@@ -368,15 +398,23 @@ fn check_tables(instances: &[Instance], origin: &str) -> Result<BTreeMap<String,
                         .unwrap_or_default();
                     return Err(at(inst, format!("uses table '{t}', which no stage writes{hint}")));
                 };
-                let (have, need) = (schema::get(written), schema::get(b.schema));
-                if let (Ok(have), Ok(need)) = (have, need)
-                    && !have.provides(need)
-                {
+                // A family output is of one of its members (which one, the kind says when it
+                // runs): the table fits when some member written provides some member read.
+                let fits = written.iter().any(|w| {
+                    b.schemas.iter().any(|n| match (schema::get(w), schema::get(n)) {
+                        (Ok(have), Ok(need)) => have.provides(need),
+                        _ => true,
+                    })
+                });
+                if !fits {
                     return Err(at(
                         inst,
                         format!(
                             "port '{}' needs a {} table, but '{t}' is a {} table (written by '{}')",
-                            b.role, b.schema, written, instances[w].name
+                            b.role,
+                            b.schemas.join(" or "),
+                            written.join(" or "),
+                            instances[w].name
                         ),
                     ));
                 }
@@ -568,7 +606,8 @@ writes = ["poses", "pq"]
         // A table of the wrong schema for the port that reads it.
         let e = check(&OK.replace("uses = [\"measured\"]", "uses = [\"registration\"]")).unwrap_err();
         assert!(
-            e.contains("port 'poses' needs a measured_poses table") && e.contains("registration table"),
+            e.contains("port 'measurements' needs a measured_poses or measured_points table")
+                && e.contains("registration table"),
             "{e}"
         );
         // Wrong number of tables, unknown role.
@@ -612,6 +651,46 @@ writes = ["poses", "pq"]
         assert!(
             e.contains("`writes` names role 'poses_quarantin'")
                 && e.contains("did you mean 'poses_quarantine'"),
+            "{e}"
+        );
+    }
+
+    /// A bundled pipeline that binds a role a family port took over fails with the file,
+    /// the stage's line and the new role.
+    #[test]
+    fn an_old_role_name_fails_with_the_file_line_and_new_role() {
+        let points = include_str!("../../pipelines/points.toml");
+        let origin = "pipelines/points.toml";
+        let ok = expand_and_check(&parse(points, origin).unwrap(), origin);
+        assert!(ok.is_ok(), "{:?}", ok.err());
+        let text = points.replacen(
+            "verification = \"verification_poses\", pool = \"pool\", selection = \"selection\", marker_offsets",
+            "verification_points = \"verification_poses\", pool = \"pool\", selection = \"selection\", marker_offsets",
+            1,
+        );
+        assert_ne!(text, points);
+        let e = expand_and_check(&parse(&text, origin).unwrap(), origin)
+            .unwrap_err()
+            .to_string();
+        let line = text
+            .lines()
+            .position(|l| l == "name = \"verify\"")
+            .expect("the verify stage");
+        assert!(e.starts_with(&format!("{origin}:{line}: stage 'verify'")), "{e}");
+        assert!(
+            e.contains(
+                "`uses` names role 'verification_points': 'verification_points' is now 'verification' (one port for poses or points)"
+            ),
+            "{e}"
+        );
+        // An old output role too (split's pool_points).
+        let text = points.replace("writes = { pool = \"pool\"", "writes = { pool_points = \"pool\"");
+        let e = expand_and_check(&parse(&text, origin).unwrap(), origin)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("stage 'split'")
+                && e.contains("'pool_points' is now 'pool' (one port for poses or points)"),
             "{e}"
         );
     }

@@ -22,7 +22,7 @@ use crate::ingest::SessionFile;
 use crate::model::Model;
 use crate::schema;
 use crate::stages::{self, External, SessionCtx, StageCtx, StageError};
-use crate::table::TableError;
+use crate::table::{self, TableError};
 pub use expand::{Binding, Instance};
 use lock::{Lock, LockEntry, LockError};
 use spec::{Pipeline, SpecError};
@@ -187,9 +187,12 @@ pub fn run_observed(
         tables: instances
             .iter()
             .flat_map(|i| {
-                i.outputs
-                    .iter()
-                    .flat_map(|b| b.tables.iter().map(|t| (t.clone(), b.schema)))
+                i.outputs.iter().flat_map(|b| {
+                    b.tables.iter().map(|t| {
+                        let s = run.family_schemas.get(t).copied().unwrap_or(b.schema);
+                        (t.clone(), s)
+                    })
+                })
             })
             .collect(),
     })
@@ -239,7 +242,21 @@ struct Run<'o> {
     /// Content hashes of the tables this run wrote (hashed as they were written), so that a
     /// later stage's inputs are not read again just to hash them.
     written: BTreeMap<String, String>,
+    /// The schema of each table a family port wrote (or, skipped, its file records): the
+    /// member the kind named, for the run report and the table observer.
+    family_schemas: BTreeMap<String, &'static str>,
 }
+
+/// The member schema `recorded` names, as `&'static str` (None when unknown).
+fn static_schema(recorded: Option<&str>) -> Option<&'static str> {
+    recorded
+        .and_then(|s| schema::get(s).ok())
+        .map(|s| s.table.as_str())
+}
+
+/// What [`Run::execute`] wrote: the output tables' hashes, and the member schema of each
+/// table of a family port.
+type Executed = (BTreeMap<String, String>, Vec<(String, &'static str)>);
 
 fn hash(path: &Path) -> Result<String, IoError> {
     catalog::hash_file(path).map_err(|e| IoError::new(path, e))
@@ -294,6 +311,7 @@ impl<'o> Run<'o> {
             lock_path,
             forced,
             written: BTreeMap::new(),
+            family_schemas: BTreeMap::new(),
         })
     }
 
@@ -363,11 +381,19 @@ impl<'o> Run<'o> {
                 "skip {:<40} unchanged (definition, params, inputs and outputs match the lock)",
                 inst.name
             ));
+            for b in inst.outputs.iter().filter(|b| b.schemas.len() > 1) {
+                for t in &b.tables {
+                    let recorded = table::recorded_schema(&self.folder.table_path(t))?;
+                    if let Some(s) = static_schema(recorded.as_deref()) {
+                        self.family_schemas.insert(t.clone(), s);
+                    }
+                }
+            }
             if let Some(obs) = observer.as_mut() {
                 for b in &inst.outputs {
                     for t in &b.tables {
                         obs(
-                            b.schema,
+                            self.family_schemas.get(t).copied().unwrap_or(b.schema),
                             b.role,
                             t,
                             inst.family.as_deref(),
@@ -386,7 +412,8 @@ impl<'o> Run<'o> {
         };
         self.log(&format!("run  {:<40} {reason}", inst.name));
         let t0 = Instant::now();
-        let outputs = self.execute(inst, kind, observer)?;
+        let (outputs, family) = self.execute(inst, kind, observer)?;
+        self.family_schemas.extend(family);
         self.written.extend(outputs.clone());
         self.lock.entries.insert(
             inst.name.clone(),
@@ -415,7 +442,7 @@ impl<'o> Run<'o> {
         inst: &Instance,
         kind: &dyn stages::Kind,
         observer: &mut Option<TableObserver>,
-    ) -> Result<BTreeMap<String, String>, PipelineError> {
+    ) -> Result<Executed, PipelineError> {
         let session = SessionCtx {
             dir: &self.session_dir,
             file: &self.session,
@@ -441,10 +468,13 @@ impl<'o> Run<'o> {
             self.log(note);
         }
         let mut hashes = BTreeMap::new();
+        let mut family = Vec::new();
         for b in &inst.outputs {
             let Some(t) = b.tables.first() else {
                 continue;
             };
+            // A family output is written as the member the kind named.
+            let out_schema = produced.schema_of(b.role).unwrap_or(b.schema);
             let Some(mut df) = produced.take(b.role) else {
                 return Err(stage_err(StageError::Data {
                     table: t.clone(),
@@ -455,16 +485,19 @@ impl<'o> Run<'o> {
                     ),
                 }));
             };
-            let sch = schema::get(b.schema).map_err(TableError::from)?;
+            let sch = schema::get(out_schema).map_err(TableError::from)?;
             hashes.insert(
                 t.clone(),
                 self.folder.write(t, &mut df, sch, self.model.n_joints())?,
             );
+            if b.schemas.len() > 1 {
+                family.push((t.clone(), sch.table.as_str()));
+            }
             if let Some(obs) = observer.as_mut() {
-                obs(b.schema, b.role, t, inst.family.as_deref(), &df, &self.model);
+                obs(out_schema, b.role, t, inst.family.as_deref(), &df, &self.model);
             }
         }
-        Ok(hashes)
+        Ok((hashes, family))
     }
 
     /// Entries of stages no longer in the pipeline are dropped from the lock.

@@ -3,9 +3,9 @@
 //! the measurement frame is registered in closed form first (unless `register = false`),
 //! then Gauss–Newton with Levenberg–Marquardt steps where a step does not reduce the cost.
 
-use super::measured::{self, decode_for, measurement_input, registration_note};
+use super::measured::{self, decode_for, registration_note};
 use super::params::{Check, ParamError};
-use super::{Outputs, Port, StageCtx, StageError, StageKind};
+use super::{Arity, MEASUREMENTS, Outputs, Port, Renamed, StageCtx, StageError, StageKind};
 use crate::measurement::cv::{Choice, Rule, Start, choose};
 use crate::measurement::markers::tie_tool_to_markers;
 use crate::measurement::prior::{Candidate, Prior};
@@ -149,16 +149,15 @@ mod cv;
 /// Stage kind `calibrate`.
 pub struct Calibrate;
 
-/// The measurements of the pool (`pool` for 6D, `points` for point kinds) restricted to the
-/// `selection`, checked for the kind.
+/// The measurements of the pool (port `pool`: poses or points, told apart by the table's
+/// schema) restricted to the `selection`, checked for the kind.
 pub(crate) fn pool_data(
     ctx: &StageCtx,
     kind: MeasurementKind,
     pool: &str,
-    points: &str,
     tie_frame: bool,
 ) -> Result<(Data, codec::PointFrame, super::Input), StageError> {
-    let input = measurement_input(ctx, kind, pool, points)?;
+    let input = ctx.input(pool)?;
     let (data, frame) = decode_for(kind, input, ctx.model.n_joints())?;
     let data = measured::selected(ctx, data, "selection")?;
     if let (true, Data::Points(set)) = (kind.estimates_offsets(), &data) {
@@ -285,10 +284,10 @@ impl StageKind for Calibrate {
     const NAME: &'static str = "calibrate";
     const SUMMARY: &'static str = "register in closed form, then iterative local POE calibration on the selected poses, per measurement kind";
     const INPUTS: &'static [Port] = &[
-        Port::optional("pool", "measured_poses"),
+        Port::of("pool", Arity::One, &MEASUREMENTS),
         Port::optional("selection", "selection"),
-        Port::optional("points", "measured_points"),
     ];
+    const RENAMED_INPUTS: &'static [Renamed] = &[("points", "pool")];
     const OUTPUTS: &'static [Port] = &[
         Port::one("calibration_iterations", "calibration_iterations"),
         Port::one("calibrated_frames", "calibrated_frames"),
@@ -301,7 +300,7 @@ impl StageKind for Calibrate {
     ];
 
     fn run(ctx: &StageCtx, p: &CalibrateParams) -> Result<Outputs, StageError> {
-        let (data, frame, input) = pool_data(ctx, p.measurement, "pool", "points", p.marker_frame)?;
+        let (data, frame, input) = pool_data(ctx, p.measurement, "pool", p.marker_frame)?;
         let meas = p.measure(data.n_markers());
         measurement::solve::check_rows(ctx.model, &data, &meas)?;
         // Cross-validation registers each fold on its own training poses: it needs them raw.

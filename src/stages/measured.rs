@@ -199,34 +199,6 @@ pub fn check_markers(set: &PointSet, input: &Input, tie_frame: bool) -> Result<(
     Ok(())
 }
 
-/// The table of input `pool` (6D) or `points` (point kinds), whichever the kind reads.
-pub fn measurement_input<'a>(
-    ctx: &'a StageCtx,
-    kind: MeasurementKind,
-    pool: &str,
-    points: &str,
-) -> Result<&'a Input, StageError> {
-    match (ctx.optional(pool), ctx.optional(points)) {
-        (Some(_), Some(_)) => Err(StageError::Input {
-            role: points.into(),
-            message: format!("both '{pool}' and '{points}' are given; bind one"),
-        }),
-        (None, Some(p)) if kind.is_6d() => Err(data_err(
-            p,
-            format!(
-                "measurement = {kind} needs 6D poses (port '{pool}', a measured_poses table), but a measured_points table is bound to '{points}'; use measurement = point or markers"
-            ),
-        )),
-        (Some(p), None) | (None, Some(p)) => Ok(p),
-        (None, None) => Err(StageError::Input {
-            role: pool.into(),
-            message: format!(
-                "no table given: bind a measured_poses table to '{pool}' or a measured_points table to '{points}'"
-            ),
-        }),
-    }
-}
-
 /// Keeps the poses of input `selection`, if given.
 pub fn selected(ctx: &StageCtx, data: Data, selection: &str) -> Result<Data, StageError> {
     let Some(sel) = ctx.optional(selection) else {

@@ -67,11 +67,12 @@ pub enum StageError {
     #[error(transparent)]
     Plan(#[from] crate::plan::PlanError),
     #[error(
-        "{path}: port '{role}' needs a '{expected}' table, but the file records a '{actual}' table (its Parquet metadata, key poecal.table); bind a '{expected}' table (or one of a schema with its columns) to '{role}'"
+        "{path}: port '{role}' needs {expected}, but the file records a '{actual}' table (its Parquet metadata, key poecal.table); bind {expected} (or one of a schema with its columns) to '{role}'"
     )]
     WrongSchema {
         path: String,
         role: String,
+        /// What the port takes, as [`Port::wanted`] says it.
         expected: String,
         actual: String,
     },
@@ -99,14 +100,57 @@ pub enum Arity {
     Many,
 }
 
+/// A family of table schemas that one port takes (or writes): the port accepts a table of
+/// any member (or of a schema with a member's columns), and the kind tells the tables apart
+/// by the schema each records ([`Input::schema`]), never by its columns. Poses and points
+/// are one family ([`MEASUREMENTS`]), so a stage has one port per role, not a pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Family {
+    pub name: &'static str,
+    /// The member schemas, the default first (a table that records no schema is read as it).
+    pub schemas: &'static [&'static str],
+    /// What the family holds, for messages ("one port for poses or points").
+    pub note: &'static str,
+}
+
+/// Measurements in the robot base frame: 6D poses or points.
+pub const MEASUREMENTS: Family = Family {
+    name: "measurements",
+    schemas: &["measured_poses", "measured_points"],
+    note: "one port for poses or points",
+};
+
+/// Measurements in the tracker frame, as the `poses` stage writes them: poses or points.
+pub const TRACKED: Family = Family {
+    name: "tracked",
+    schemas: &["poses", "points"],
+    note: "one port for poses or points",
+};
+
+/// The calibrated model as `calibrate` writes it: its frames (required by `verify`), and
+/// optionally its parameter covariance, joint compliances and marker offsets.
+pub const CALIBRATION: Family = Family {
+    name: "calibration",
+    schemas: &[
+        "calibrated_frames",
+        "parameter_covariance",
+        "joint_compliance",
+        "marker_offsets",
+    ],
+    note: "one port for calibrate's model tables (calibrated_frames, and parameter_covariance, compliance, calibrated_markers when bound), told apart by schema",
+};
+
 /// A named input or output of a stage kind, with the schema of its table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Port {
     pub role: &'static str,
     /// The table schema (`schemas/<schema>.toml`). An input port accepts any table whose
     /// schema has at least these columns (a `measured_poses` table serves as `joint_poses`).
+    /// For a family port, the family's first (default) member.
     pub schema: &'static str,
     pub arity: Arity,
+    /// The family of a port that takes (or writes) a table of any of several schemas.
+    pub family: Option<&'static Family>,
 }
 
 impl Port {
@@ -115,6 +159,7 @@ impl Port {
             role,
             schema,
             arity: Arity::One,
+            family: None,
         }
     }
     pub const fn optional(role: &'static str, schema: &'static str) -> Port {
@@ -122,6 +167,7 @@ impl Port {
             role,
             schema,
             arity: Arity::Optional,
+            family: None,
         }
     }
     pub const fn many(role: &'static str, schema: &'static str) -> Port {
@@ -129,8 +175,67 @@ impl Port {
             role,
             schema,
             arity: Arity::Many,
+            family: None,
         }
     }
+    /// A port of `arity` taking a table of any schema of `family`. A `Many` family port
+    /// takes at most one table per member (the kind tells them apart by schema).
+    pub const fn of(role: &'static str, arity: Arity, family: &'static Family) -> Port {
+        Port {
+            role,
+            schema: family.schemas[0],
+            arity,
+            family: Some(family),
+        }
+    }
+
+    /// The schemas the port takes or writes: its family's members, or its one schema.
+    pub fn schemas(&self) -> &[&'static str] {
+        match self.family {
+            Some(f) => f.schemas,
+            None => std::slice::from_ref(&self.schema),
+        }
+    }
+
+    /// The member of [`schemas`](Self::schemas) that a table of schema `have` provides
+    /// (the first, in family order).
+    pub fn member(&self, have: &crate::schema::Schema) -> Option<&'static str> {
+        let schemas: Vec<&'static str> = self.schemas().to_vec();
+        schemas
+            .into_iter()
+            .find(|s| crate::schema::get(s).is_ok_and(|need| have.provides(need)))
+    }
+
+    /// "a 'x' table", or "a 'x' or 'y' table (family 'f')", for messages.
+    pub fn wanted(&self) -> String {
+        let names: Vec<String> = self.schemas().iter().map(|s| format!("'{s}'")).collect();
+        match self.family {
+            None => format!("a {} table", names.join("")),
+            Some(f) => format!("a {} table (family '{}')", or_list(&names), f.name),
+        }
+    }
+}
+
+/// "a", "a or b", "a, b or c".
+fn or_list(items: &[String]) -> String {
+    match items {
+        [] => String::new(),
+        [one] => one.clone(),
+        [init @ .., last] => format!("{} or {last}", init.join(", ")),
+    }
+}
+
+/// A role a kind no longer has: `old` is now port `new` (a family port that took over a
+/// pair of poses/points ports, or several model tables). Pipelines and commands that bind
+/// `old` get an error saying so.
+pub type Renamed = (&'static str, &'static str);
+
+/// The message for `old`, a role of `ports` renamed to another by `renamed`, if it is one.
+pub fn renamed_role(old: &str, ports: &'static [Port], renamed: &[Renamed]) -> Option<String> {
+    let (_, new) = renamed.iter().find(|(o, _)| *o == old)?;
+    let port = ports.iter().find(|p| p.role == *new)?;
+    let note = port.family.map(|f| format!(" ({})", f.note)).unwrap_or_default();
+    Some(format!("'{old}' is now '{new}'{note}"))
 }
 
 /// Files outside the pipeline that a kind reads; the runner hashes them for the lock (the
@@ -149,6 +254,10 @@ pub trait StageKind: 'static {
     const INPUTS: &'static [Port];
     const OUTPUTS: &'static [Port];
     const EXTERNAL: &'static [External] = &[];
+    /// Input roles the kind no longer has, each with the port that took it over.
+    const RENAMED_INPUTS: &'static [Renamed] = &[];
+    /// Output roles the kind no longer has, each with the port that took it over.
+    const RENAMED_OUTPUTS: &'static [Renamed] = &[];
     fn run(ctx: &StageCtx, p: &Self::Params) -> Result<Outputs, StageError>;
     /// [`run`](Self::run) on a context the kind owns: a kind that decodes large inputs may
     /// move each out ([`StageCtx::take_input`]) and free it once decoded, instead of keeping
@@ -166,6 +275,8 @@ pub trait Kind: Sync {
     fn inputs(&self) -> &'static [Port];
     fn outputs(&self) -> &'static [Port];
     fn external(&self) -> &'static [External];
+    fn renamed_inputs(&self) -> &'static [Renamed];
+    fn renamed_outputs(&self) -> &'static [Renamed];
     fn param_docs(&self) -> Vec<ParamDoc>;
     /// Parses and checks `params`; returns them resolved (every parameter with its value).
     fn resolve(&self, params: &toml::Table) -> Result<toml::Table, ParamError>;
@@ -191,6 +302,12 @@ impl<K: StageKind> Kind for Registered<K> {
     }
     fn external(&self) -> &'static [External] {
         K::EXTERNAL
+    }
+    fn renamed_inputs(&self) -> &'static [Renamed] {
+        K::RENAMED_INPUTS
+    }
+    fn renamed_outputs(&self) -> &'static [Renamed] {
+        K::RENAMED_OUTPUTS
     }
     fn param_docs(&self) -> Vec<ParamDoc> {
         K::Params::docs()
@@ -266,6 +383,26 @@ fn check_outputs<K: StageKind>(out: Outputs) -> Result<Outputs, StageError> {
         });
     }
     for port in K::OUTPUTS {
+        // A family output names the member it wrote (Outputs::table_as); a plain one is
+        // its port's schema.
+        if let (Some(f), true) = (port.family, out.tables.contains_key(port.role)) {
+            match out.schemas.get(port.role) {
+                Some(s) if f.schemas.contains(s) => {}
+                other => {
+                    return Err(StageError::Data {
+                        table: port.role.into(),
+                        message: format!(
+                            "stage kind '{}' produced output '{}' as schema {:?}, not one of family '{}' ({})",
+                            K::NAME,
+                            port.role,
+                            other,
+                            f.name,
+                            f.schemas.join(", ")
+                        ),
+                    });
+                }
+            }
+        }
         if port.arity == Arity::One && !out.tables.contains_key(port.role) {
             return Err(StageError::Data {
                 table: port.role.into(),
@@ -342,9 +479,16 @@ impl<'a> StageCtx<'a> {
         kind(self.kind)?.inputs().iter().find(|p| p.role == role)
     }
 
-    /// Adds a table built in memory to the input `role`: its schema is the port's.
-    pub fn with_input(mut self, role: &str, name: impl Into<String>, df: DataFrame) -> Self {
-        let schema = self.port(role).map(|p| p.schema).unwrap_or_default().to_string();
+    /// Adds a table built in memory to the input `role`: its schema is the port's (a family
+    /// port's default member; [`with_input_as`](Self::with_input_as) names another).
+    pub fn with_input(self, role: &str, name: impl Into<String>, df: DataFrame) -> Self {
+        let schema = self.port(role).map(|p| p.schema).unwrap_or_default();
+        self.with_input_as(role, name, df, schema)
+    }
+
+    /// Adds a table built in memory, of schema `schema`, to the input `role`.
+    pub fn with_input_as(mut self, role: &str, name: impl Into<String>, df: DataFrame, schema: &str) -> Self {
+        let schema = schema.to_string();
         self.inputs.entry(role.to_string()).or_default().push(Input {
             name: name.into(),
             df,
@@ -356,50 +500,87 @@ impl<'a> StageCtx<'a> {
 
     /// Binds a table read from file `name` to the input port `role`, with the schema the
     /// file records (`recorded`, from its Parquet metadata: [`crate::table::read_table_with_schema`]).
-    /// A recorded schema must have the port's columns ([`crate::schema::Schema::provides`]),
-    /// else the error names the file, the port and both schemas; a file that records none
-    /// takes the port's schema.
+    /// A recorded schema must have the columns of the port's schema, or of one member of its
+    /// family ([`crate::schema::Schema::provides`]), else the error names the file, the port
+    /// and the schemas; a file that records none takes the port's (default) schema.
     pub fn bind(
-        mut self,
+        self,
         role: &str,
         name: impl Into<String>,
         df: DataFrame,
         recorded: Option<String>,
     ) -> Result<Self, StageError> {
+        self.bind_assumed(role, name, df, recorded, None)
+    }
+
+    /// [`bind`](Self::bind), with `assume` the member a file that records no schema is read
+    /// as (a single-stage command that knows from its parameters whether it reads points).
+    pub fn bind_assumed(
+        mut self,
+        role: &str,
+        name: impl Into<String>,
+        df: DataFrame,
+        recorded: Option<String>,
+        assume: Option<&'static str>,
+    ) -> Result<Self, StageError> {
         let name = name.into();
         let Some(port) = self.port(role) else {
-            let ports: Vec<&str> = kind(self.kind)
-                .map(|k| k.inputs().iter().map(|p| p.role).collect())
-                .unwrap_or_default();
+            let k = kind(self.kind);
+            let ports = k.map(|k| k.inputs()).unwrap_or_default();
+            let moved = k.and_then(|k| renamed_role(role, ports, k.renamed_inputs()));
+            let roles: Vec<&str> = ports.iter().map(|p| p.role).collect();
             return Err(StageError::Input {
                 role: role.into(),
                 message: format!(
-                    "not an input port of stage kind '{}' (its ports: {})",
+                    "not an input port of stage kind '{}'{} (its ports: {})",
                     self.kind,
-                    ports.join(", ")
+                    moved.map(|m| format!(": {m}")).unwrap_or_default(),
+                    roles.join(", ")
                 ),
             });
         };
         let (schema, is_recorded) = match recorded {
-            None => (port.schema.to_string(), false),
+            None => (assume.unwrap_or(port.schema).to_string(), false),
             Some(actual) => {
                 let have = crate::schema::get(&actual).map_err(|_| StageError::UnknownSchema {
                     path: name.clone(),
                     schema: actual.clone(),
                 })?;
-                let need = crate::schema::get(port.schema).map_err(crate::table::TableError::from)?;
-                if !have.provides(need) {
+                if port.member(have).is_none() {
                     return Err(StageError::WrongSchema {
                         path: name,
                         role: role.into(),
-                        expected: port.schema.into(),
+                        expected: port.wanted(),
                         actual,
                     });
                 }
                 (actual, true)
             }
         };
-        self.inputs.entry(role.to_string()).or_default().push(Input {
+        let bound = self.inputs.entry(role.to_string()).or_default();
+        if let (Some(f), Arity::Many) = (port.family, port.arity) {
+            // A many port of a family: at most one table per member, told apart by schema.
+            let member = |s: &str| crate::schema::get(s).ok().and_then(|h| port.member(h));
+            let mine = member(&schema);
+            if let Some(other) = bound.iter().find(|i| member(&i.schema) == mine) {
+                return Err(StageError::Input {
+                    role: role.into(),
+                    message: format!(
+                        "'{}' and '{name}' are both {} tables; port '{role}' (family '{}') takes one table of each schema ({}){}",
+                        other.name,
+                        mine.unwrap_or_default(),
+                        f.name,
+                        f.schemas.join(", "),
+                        if is_recorded {
+                            ""
+                        } else {
+                            " — a table that records no schema is read as the first; bind tables poecal wrote"
+                        }
+                    ),
+                });
+            }
+        }
+        bound.push(Input {
             name,
             df,
             schema,
@@ -451,6 +632,17 @@ impl<'a> StageCtx<'a> {
         self.inputs.get(role).and_then(|v| v.first())
     }
 
+    /// The table of input `role` whose schema provides `member` (a member of the port's
+    /// family), if one was given: how a kind tells the tables of a family port apart.
+    pub fn input_of(&self, role: &str, member: &str) -> Result<Option<&Input>, StageError> {
+        for i in self.inputs(role) {
+            if i.provides(member)? {
+                return Ok(Some(i));
+            }
+        }
+        Ok(None)
+    }
+
     /// Every table of input `role`, in binding order.
     pub fn inputs(&self, role: &str) -> &[Input] {
         self.inputs.get(role).map(|v| v.as_slice()).unwrap_or(&[])
@@ -461,6 +653,8 @@ impl<'a> StageCtx<'a> {
 #[derive(Debug, Default)]
 pub struct Outputs {
     tables: BTreeMap<&'static str, DataFrame>,
+    /// The member schema of each output of a family port ([`Outputs::table_as`]).
+    schemas: BTreeMap<&'static str, &'static str>,
     /// One-line summaries of what the stage did (logged by the runner, printed by commands).
     pub notes: Vec<String>,
 }
@@ -474,6 +668,16 @@ impl Outputs {
         self.tables.insert(role, df);
         self
     }
+    /// Sets the table of family output `role`, of member schema `schema`.
+    pub fn table_as(mut self, role: &'static str, schema: &'static str, df: DataFrame) -> Self {
+        self.tables.insert(role, df);
+        self.schemas.insert(role, schema);
+        self
+    }
+    /// The schema named for output `role` ([`Outputs::table_as`]), if one was.
+    pub fn schema_of(&self, role: &str) -> Option<&'static str> {
+        self.schemas.get(role).copied()
+    }
     /// Adds a summary line.
     pub fn note(mut self, line: String) -> Self {
         self.notes.push(line);
@@ -481,6 +685,7 @@ impl Outputs {
     }
     /// Takes the table of output `role`.
     pub fn take(&mut self, role: &str) -> Option<DataFrame> {
+        self.schemas.remove(role);
         self.tables.remove(role)
     }
 }
@@ -542,7 +747,7 @@ mod tests {
         let e = e.to_string();
         assert!(
             e.contains(&name)
-                && e.contains("needs a 'measured_poses' table")
+                && e.contains("needs a 'measured_poses' or 'measured_points' table (family 'measurements')")
                 && e.contains("records a 'joint_poses' table"),
             "{e}"
         );
@@ -559,6 +764,118 @@ mod tests {
         let input = ctx.input("pool").unwrap();
         assert_eq!((input.schema.as_str(), input.recorded), ("measured_poses", false));
         std::fs::remove_dir_all(&d).ok();
+    }
+
+    /// One port per role: a poses table and a points table bound to the same family port
+    /// (`split`'s `measurements`, `calibrate`'s `pool`) both bind, each with its schema, and
+    /// `split` writes both outputs as the input's member.
+    #[test]
+    fn a_poses_table_and_a_points_table_both_bind_to_one_family_port() {
+        use crate::measurement::{PointPose, PointSet};
+        let model = crate::testkit::pa10();
+        let n = 10usize;
+        let ids: Vec<i64> = (1..=n as i64).collect();
+        let qs = vec![vec![0.1; 7]; n];
+        let poses_df =
+            crate::table::codec::encode_poses(&ids, &qs, &vec![crate::lie::Se3::identity(); n]).unwrap();
+        let set = PointSet {
+            markers: vec![1],
+            poses: ids
+                .iter()
+                .map(|&pose_id| PointPose {
+                    pose_id,
+                    q: vec![0.1; 7],
+                    points: vec![Some(nalgebra::Vector3::new(0.1, 0.2, 0.3))],
+                })
+                .collect(),
+        };
+        let points_df =
+            crate::table::codec::encode_measured_points(&set, crate::table::codec::PointFrame::Base).unwrap();
+        let split = kind("split").unwrap();
+        let params = split.resolve(&"verify = 3".parse().unwrap()).unwrap();
+        for (df, schema) in [(poses_df, "measured_poses"), (points_df, "measured_points")] {
+            let ctx = StageCtx::new("split", &model, None)
+                .bind("measurements", "m.parquet", df.clone(), Some(schema.into()))
+                .unwrap();
+            assert_eq!(ctx.input("measurements").unwrap().schema, schema);
+            let mut out = split.run(&ctx, &params).unwrap();
+            for role in ["pool", "verification"] {
+                assert_eq!(out.schema_of(role), Some(schema), "{role}");
+            }
+            assert_eq!(out.take("verification").unwrap().height(), 3);
+            assert_eq!(out.take("pool").unwrap().height(), n - 3);
+            // The same table binds to calibrate's one pool port too.
+            let ctx = StageCtx::new("calibrate", &model, None)
+                .bind("pool", "m.parquet", df, Some(schema.into()))
+                .unwrap();
+            assert_eq!(ctx.input("pool").unwrap().schema, schema);
+        }
+        // A table of neither member is refused, naming the family.
+        let e = StageCtx::new("split", &model, None)
+            .bind(
+                "measurements",
+                "s.parquet",
+                DataFrame::empty(),
+                Some("selection".into()),
+            )
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("needs a 'measured_poses' or 'measured_points' table (family 'measurements')"),
+            "{e}"
+        );
+    }
+
+    /// `verify`'s `calibration` port takes calibrate's model tables, one per schema, and
+    /// tells them apart by schema; an old role says where it went.
+    #[test]
+    fn the_calibration_port_takes_one_table_per_schema() {
+        let model = crate::testkit::pa10();
+        let df = DataFrame::empty();
+        let ctx = StageCtx::new("verify", &model, None)
+            .bind(
+                "calibration",
+                "cf.parquet",
+                df.clone(),
+                Some("calibrated_frames".into()),
+            )
+            .unwrap()
+            .bind(
+                "calibration",
+                "cov.parquet",
+                df.clone(),
+                Some("parameter_covariance".into()),
+            )
+            .unwrap();
+        let cov = ctx
+            .input_of("calibration", "parameter_covariance")
+            .unwrap()
+            .unwrap();
+        assert_eq!(cov.name, "cov.parquet");
+        assert!(ctx.input_of("calibration", "joint_compliance").unwrap().is_none());
+        let e = ctx
+            .bind(
+                "calibration",
+                "cf2.parquet",
+                df.clone(),
+                Some("calibrated_frames".into()),
+            )
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            e.contains("'cf.parquet' and 'cf2.parquet' are both calibrated_frames tables"),
+            "{e}"
+        );
+        let e = StageCtx::new("verify", &model, None)
+            .bind("compliance", "c.parquet", df, Some("joint_compliance".into()))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("'compliance' is now 'calibration'"), "{e}");
+        // verify has at most five input ports.
+        assert!(kind("verify").unwrap().inputs().len() <= 5);
     }
 
     #[test]

@@ -12,12 +12,14 @@
 //!   on positions alternated with the offsets; the first estimates of the marker offsets
 //!   go to `marker_offsets`.
 //!
-//! The residual left is what calibration removes. Writes `registration` (one row) and the
-//! measurements in the base frame: `measured_poses` (6D) or `measured_points`.
+//! The residual left is what calibration removes. Reads the poses stage's `poses` or
+//! `points` table on one port (`tracked`, family [`TRACKED`](super::TRACKED)); writes
+//! `registration` (one row) and the measurements in the base frame on one port (`measured`,
+//! family [`MEASUREMENTS`](super::MEASUREMENTS)): `measured_poses` (6D) or `measured_points`.
 
 use super::measured::decode_for;
 use super::params::{Check, ParamError};
-use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use super::{Arity, Input, MEASUREMENTS, Outputs, Port, Renamed, StageCtx, StageError, StageKind, TRACKED};
 use crate::lie::Se3;
 use crate::measurement::kinds::{self, Registration as Fit};
 use crate::measurement::register::{Registered, register_points, register_pose, register_pose_twist};
@@ -64,7 +66,16 @@ fn too_few(input: &Input, n: usize) -> StageError {
 
 /// 6D poses: the `poses` table (tracker frame) into `measured_poses` (base frame).
 fn register_6d(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError> {
-    let input = ctx.input("poses")?;
+    let input = ctx.input("tracked")?;
+    if super::measured::holds(input)? == super::measured::Holds::Points {
+        return Err(StageError::Data {
+            table: input.name.clone(),
+            message: format!(
+                "this is a point table (schema {}), and measurement = {} registers 6D poses: bind the poses stage's poses table, or use measurement = point or markers",
+                input.schema, p.measurement
+            ),
+        });
+    }
     let poses = codec::decode_dwell_poses(&input.df, ctx.model.n_joints(), input.path())?;
     if poses.len() < 3 {
         return Err(too_few(input, poses.len()));
@@ -102,7 +113,11 @@ fn register_6d(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError
     let base: Vec<Se3> = meas.iter().map(|m| reg.t_base_meas * *m * off_inv).collect();
     Ok(Outputs::new()
         .table("registration", row(ids.len(), &reg).encode()?)
-        .table("measured_poses", codec::encode_poses(&ids, &qs, &base)?)
+        .table_as(
+            "measured",
+            "measured_poses",
+            codec::encode_poses(&ids, &qs, &base)?,
+        )
         .note(note(ids.len(), &reg)))
 }
 
@@ -117,8 +132,8 @@ fn note(n: usize, reg: &Registered) -> String {
 /// Points: the `points` table (tracker frame) into `measured_points` (base frame) and the
 /// first estimates of the offsets.
 fn register_pts(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError> {
-    let input = ctx.optional("points").ok_or_else(|| StageError::Input {
-        role: "points".into(),
+    let input = ctx.input("tracked").map_err(|_| StageError::Input {
+        role: "tracked".into(),
         message: format!(
             "measurement = {} registers points: bind the poses stage's points table (from a point tracker: smr1, smr3 or markers)",
             p.measurement
@@ -149,7 +164,8 @@ fn register_pts(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageErro
     }
     Ok(Outputs::new()
         .table("registration", r.encode()?)
-        .table(
+        .table_as(
+            "measured",
             "measured_points",
             codec::encode_measured_points(&base, PointFrame::Base)?,
         )
@@ -168,16 +184,15 @@ impl StageKind for Register {
     const NAME: &'static str = "register";
     const SUMMARY: &'static str =
         "tracker-to-base transform in closed form per measurement kind; measurements into the base frame";
-    const INPUTS: &'static [Port] = &[
-        Port::optional("poses", "poses"),
-        Port::optional("points", "points"),
-    ];
+    const INPUTS: &'static [Port] = &[Port::of("tracked", Arity::One, &TRACKED)];
     const OUTPUTS: &'static [Port] = &[
         Port::one("registration", "registration"),
-        Port::optional("measured_poses", "measured_poses"),
-        Port::optional("measured_points", "measured_points"),
+        Port::of("measured", Arity::One, &MEASUREMENTS),
         Port::optional("marker_offsets", "marker_offsets"),
     ];
+    const RENAMED_INPUTS: &'static [Renamed] = &[("poses", "tracked"), ("points", "tracked")];
+    const RENAMED_OUTPUTS: &'static [Renamed] =
+        &[("measured_poses", "measured"), ("measured_points", "measured")];
 
     fn run(ctx: &StageCtx, p: &RegisterParams) -> Result<Outputs, StageError> {
         if p.measurement.is_6d() {

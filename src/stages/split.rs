@@ -1,9 +1,11 @@
 //! Stage `split`: a seeded split of the measured poses into a candidate pool and held-out
 //! verification poses (the paper holds out 60), or the last poses held out (`last`); for points (`measured_points`), of the
-//! distinct poses, each with all its rows.
+//! distinct poses, each with all its rows. One port per role (family
+//! [`MEASUREMENTS`](super::MEASUREMENTS)): the input's schema says poses or points, and both
+//! outputs are of the input's member.
 
 use super::params::Check;
-use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use super::{Arity, Input, MEASUREMENTS, Outputs, Port, Renamed, StageCtx, StageError, StageKind};
 use polars::prelude::*;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -117,37 +119,31 @@ fn split_points(input: &Input, p: &SplitParams) -> Result<Outputs, StageError> {
     }
     let take = |rows| take_rows(input, rows);
     Ok(capped_note(Outputs::new(), n, p)
-        .table("pool_points", take(prows)?)
-        .table("verification_points", take(vrows)?))
+        .table_as("pool", "measured_points", take(prows)?)
+        .table_as("verification", "measured_points", take(vrows)?))
 }
 
 impl StageKind for Split {
     type Params = SplitParams;
     const NAME: &'static str = "split";
     const SUMMARY: &'static str = "seeded split into candidate pool and verification poses";
-    const INPUTS: &'static [Port] = &[
-        Port::optional("poses", "measured_poses"),
-        Port::optional("points", "measured_points"),
-    ];
+    const INPUTS: &'static [Port] = &[Port::of("measurements", Arity::One, &MEASUREMENTS)];
     const OUTPUTS: &'static [Port] = &[
-        Port::optional("pool", "measured_poses"),
-        Port::optional("verification_poses", "measured_poses"),
-        Port::optional("pool_points", "measured_points"),
-        Port::optional("verification_points", "measured_points"),
+        Port::of("pool", Arity::One, &MEASUREMENTS),
+        Port::of("verification", Arity::One, &MEASUREMENTS),
+    ];
+    const RENAMED_INPUTS: &'static [Renamed] = &[("poses", "measurements"), ("points", "measurements")];
+    const RENAMED_OUTPUTS: &'static [Renamed] = &[
+        ("verification_poses", "verification"),
+        ("pool_points", "pool"),
+        ("verification_points", "verification"),
     ];
 
     fn run(ctx: &StageCtx, p: &SplitParams) -> Result<Outputs, StageError> {
-        let input = match (ctx.optional("poses"), ctx.optional("points")) {
-            (Some(i), None) => i,
-            (None, Some(i)) => return split_points(i, p),
-            _ => {
-                return Err(StageError::Input {
-                    role: "poses".into(),
-                    message: "bind exactly one of 'poses' (measured_poses) and 'points' (measured_points)"
-                        .into(),
-                });
-            }
-        };
+        let input = ctx.input("measurements")?;
+        if super::measured::holds(input)? == super::measured::Holds::Points {
+            return split_points(input, p);
+        }
         let n = input.df.height();
         let order = held_out_first(n, p)?;
         let k = p.held_out(n);
@@ -157,7 +153,7 @@ impl StageKind for Split {
         pool.sort_unstable();
         let take = |rows| take_rows(input, rows);
         Ok(capped_note(Outputs::new(), n, p)
-            .table("pool", take(pool)?)
-            .table("verification_poses", take(ver)?))
+            .table_as("pool", "measured_poses", take(pool)?)
+            .table_as("verification", "measured_poses", take(ver)?))
     }
 }

@@ -1,17 +1,23 @@
 //! Stage `verify`: nominal vs calibrated model on the calibration and verification poses,
-//! per pose and summarised (eqs. 9–11). 6D poses (`measured_poses`) give position and
+//! per pose and summarised (eqs. 9–11). Five ports: `calibration` (calibrate's model
+//! tables, family [`CALIBRATION`], told apart by schema), `verification` and `pool` (each
+//! poses or points, family [`MEASUREMENTS`]), `selection` and the nominal `marker_offsets`.
+//! 6D poses (`measured_poses`) give position and
 //! orientation deviations; points (`measured_points`) the mean distance of the points seen
-//! and no orientation (NaN). For markers the calibrated offsets (`calibrated_markers`) place
+//! and no orientation (NaN). For markers the calibrated offsets (calibrate's
+//! `calibrated_markers`, a `marker_offsets` table bound to `calibration`) place
 //! the markers on the calibrated model and the registered ones (`marker_offsets`) on the
 //! nominal model; for a single point the registered offset moves the nominal tool point.
-//! With calibrate's `parameter_covariance` bound, every calibrated row gets its predicted
+//! With calibrate's `parameter_covariance` bound to `calibration`, every calibrated row gets its predicted
 //! 1σ position uncertainty σ_P ([`crate::measurement::uncertainty`]) and the summary the
-//! fraction of poses within 2σ_P. With calibrate's `compliance` bound, the calibrated model
+//! fraction of poses within 2σ_P. With calibrate's `compliance` (a `joint_compliance` table) bound, the calibrated model
 //! is loaded by its gravity torques ([`crate::model::compliance`]).
 
-use super::measured::{decode_for, selected};
+use super::measured::{Holds, decode_for, holds, selected};
 use super::params::Check;
-use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use super::{
+    Arity, CALIBRATION, Input, MEASUREMENTS, Outputs, Port, Renamed, StageCtx, StageError, StageKind,
+};
 use crate::identification::DeviationSummary;
 use crate::lie::Se3;
 use crate::measurement::uncertainty::NamedCovariance;
@@ -61,7 +67,7 @@ fn estimates(ctx: &StageCtx, cal: Model, data: &Data) -> Result<(Estimate, Estim
             .optional("marker_offsets")
             .map(|t| offsets_for(data, t))
             .transpose()?;
-        match ctx.optional("calibrated_markers") {
+        match ctx.input_of("calibration", "marker_offsets")? {
             Some(t) => {
                 calibrated.offsets = offsets_for(data, t)?;
                 nominal.offsets = start.unwrap_or_else(|| calibrated.offsets.clone());
@@ -74,9 +80,9 @@ fn estimates(ctx: &StageCtx, cal: Model, data: &Data) -> Result<(Estimate, Estim
             }
             None => {
                 return Err(StageError::Input {
-                    role: "calibrated_markers".into(),
+                    role: "calibration".into(),
                     message: format!(
-                        "the points table has {} markers: bind the calibrated offsets (calibrate's calibrated_markers)",
+                        "the points table has {} markers: bind the calibrated offsets (calibrate's calibrated_markers) to 'calibration'",
                         set.markers.len()
                     ),
                 });
@@ -124,23 +130,13 @@ fn with_offsets(fit: &Estimate, like: &Estimate) -> Estimate {
     }
 }
 
-/// The verification and pool tables (6D or points), decoded; points must be registered.
+/// The verification or pool table (6D or points, by its schema), decoded; points must be
+/// registered.
 fn load(ctx: &StageCtx, role: &str) -> Result<Data, StageError> {
-    let (six, pts) = match role {
-        "verification" => ("verification_poses", "verification_points"),
-        _ => ("pool", "points"),
-    };
-    let (kind, input) = match (ctx.optional(six), ctx.optional(pts)) {
-        (Some(i), None) => (kinds::for_data(Shape::Poses, false), i),
-        (None, Some(i)) => (kinds::for_data(Shape::Points, true), i),
-        _ => {
-            return Err(StageError::Input {
-                role: six.into(),
-                message: format!(
-                    "bind exactly one of '{six}' (measured_poses) and '{pts}' (measured_points)"
-                ),
-            });
-        }
+    let input = ctx.input(role)?;
+    let kind = match holds(input)? {
+        Holds::Points => kinds::for_data(Shape::Points, true),
+        Holds::Poses | Holds::Joints => kinds::for_data(Shape::Poses, false),
     };
     let (data, frame) = decode_for(kind, input, ctx.model.n_joints())?;
     if frame == PointFrame::Tracker {
@@ -177,16 +173,20 @@ impl StageKind for Verify {
     const NAME: &'static str = "verify";
     const SUMMARY: &'static str = "nominal vs calibrated model on calibration and verification poses";
     const INPUTS: &'static [Port] = &[
-        Port::one("calibrated_frames", "calibrated_frames"),
-        Port::optional("verification_poses", "measured_poses"),
-        Port::optional("pool", "measured_poses"),
+        Port::of("calibration", Arity::Many, &CALIBRATION),
+        Port::of("verification", Arity::One, &MEASUREMENTS),
+        Port::of("pool", Arity::One, &MEASUREMENTS),
         Port::optional("selection", "selection"),
-        Port::optional("verification_points", "measured_points"),
-        Port::optional("points", "measured_points"),
-        Port::optional("calibrated_markers", "marker_offsets"),
         Port::optional("marker_offsets", "marker_offsets"),
-        Port::optional("parameter_covariance", "parameter_covariance"),
-        Port::optional("compliance", "joint_compliance"),
+    ];
+    const RENAMED_INPUTS: &'static [Renamed] = &[
+        ("calibrated_frames", "calibration"),
+        ("calibrated_markers", "calibration"),
+        ("parameter_covariance", "calibration"),
+        ("compliance", "calibration"),
+        ("verification_poses", "verification"),
+        ("verification_points", "verification"),
+        ("points", "pool"),
     ];
     const OUTPUTS: &'static [Port] = &[
         Port::one("verification", "verification"),
@@ -194,16 +194,21 @@ impl StageKind for Verify {
     ];
 
     fn run(ctx: &StageCtx, _p: &VerifyParams) -> Result<Outputs, StageError> {
-        let f = ctx.input("calibrated_frames")?;
+        let f = ctx
+            .input_of("calibration", "calibrated_frames")?
+            .ok_or_else(|| StageError::Input {
+                role: "calibration".into(),
+                message: "no calibrated_frames table: bind calibrate's calibrated_frames (with its parameter_covariance, compliance and, for markers, calibrated_markers)".into(),
+            })?;
         let mut cal = codec::decode_calibrated_frames(ctx.model, &f.df, f.path())?;
-        if let Some(t) = ctx.optional("compliance") {
+        if let Some(t) = ctx.input_of("calibration", "joint_compliance")? {
             let c = codec::columns::JointCompliance::decode(&t.df, ctx.model.n_joints(), t.path())?;
             cal = codec::compliance::with_joint_compliance(cal, &c, t.path())?;
         }
         let ver = load(ctx, "verification")?;
         let calset = selected(ctx, load(ctx, "pool")?, "selection")?;
         let cov = ctx
-            .optional("parameter_covariance")
+            .input_of("calibration", "parameter_covariance")?
             .map(|t| codec::decode_parameter_covariance(&t.df, t.path()).map(|c| (c, t.name.clone())))
             .transpose()?;
         let mut rows = Vec::new();
