@@ -702,6 +702,27 @@ mod tests {
         assert_eq!(names, sorted);
         for k in KINDS {
             for p in k.inputs().iter().chain(k.outputs()) {
+                for s in p.schemas() {
+                    assert!(
+                        crate::schema::get(s).is_ok(),
+                        "{}: port {} names unknown schema {s}",
+                        k.name(),
+                        p.role
+                    );
+                }
+                // A renamed role is no port any more, and names the port that took it over.
+                for (old, new) in k.renamed_inputs() {
+                    assert!(
+                        k.inputs().iter().all(|p| p.role != *old)
+                            && k.inputs().iter().any(|p| p.role == *new)
+                    );
+                }
+                for (old, new) in k.renamed_outputs() {
+                    assert!(
+                        k.outputs().iter().all(|p| p.role != *old)
+                            && k.outputs().iter().any(|p| p.role == *new)
+                    );
+                }
                 assert!(
                     crate::schema::get(p.schema).is_ok(),
                     "{}: port {} names unknown schema {}",

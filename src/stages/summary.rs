@@ -1,11 +1,13 @@
 //! Stage `summary`: one `run_summary` row from whatever of the run's main tables the
-//! pipeline binds — poses found and quarantined (with a `points` table: the dwells that
-//! gave points), the registration residual, the selection, and the errors before and after
+//! pipeline binds — poses found and quarantined (from the poses stage's table on one port,
+//! `tracked`: its `poses`, or with a point tracker its `points` — the dwells that gave
+//! points), the registration residual, the selection, and the errors before and after
 //! calibration. The CLI's end-of-run summary and the fleet's
 //! `sessions` table read it, so neither knows a pipeline's table names.
 
+use super::measured::{Holds, holds};
 use super::params::Check;
-use super::{Input, Outputs, Port, StageCtx, StageError, StageKind};
+use super::{Arity, Input, Outputs, Port, Renamed, StageCtx, StageError, StageKind, TRACKED};
 use crate::table::TableError;
 use crate::table::codec::columns::Quarantine;
 use crate::table::codec::{
@@ -60,25 +62,29 @@ impl StageKind for Summary {
     const SUMMARY: &'static str =
         "one run_summary row: poses, quarantine counts, registration, selection, errors before/after";
     const INPUTS: &'static [Port] = &[
-        Port::optional("poses", "poses"),
+        Port::of("tracked", Arity::Optional, &TRACKED),
         Port::optional("quarantine", "quarantine"),
         Port::optional("poses_quarantine", "quarantine"),
         Port::optional("registration", "registration"),
         Port::optional("selection", "selection"),
         Port::optional("verification_summary", "verification_summary"),
-        Port::optional("points", "points"),
     ];
+    const RENAMED_INPUTS: &'static [Renamed] = &[("poses", "tracked"), ("points", "tracked")];
     const OUTPUTS: &'static [Port] = &[Port::one("run_summary", "run_summary")];
 
     fn run(ctx: &StageCtx, _p: &SummaryParams) -> Result<Outputs, StageError> {
-        let points: Option<BTreeSet<i64>> = ctx
-            .optional("points")
-            .map(|p| codec::decode_pose_ids(&p.df, p.path()).map(|v| v.into_iter().collect()))
-            .transpose()?;
+        // A points table counts the distinct poses that gave points; a poses table its rows.
+        let tracked = ctx.optional("tracked");
+        let points: Option<BTreeSet<i64>> = match tracked {
+            Some(p) if holds(p)? == Holds::Points => {
+                Some(codec::decode_pose_ids(&p.df, p.path())?.into_iter().collect())
+            }
+            _ => None,
+        };
         let mut s = RunSummary {
             n_poses: match &points {
                 Some(p) => Some(p.len() as i64),
-                None => ctx.optional("poses").map(|p| p.df.height() as i64),
+                None => tracked.map(|p| p.df.height() as i64),
             },
             ..Default::default()
         };
