@@ -200,9 +200,9 @@ impl Port {
     /// The member of [`schemas`](Self::schemas) that a table of schema `have` provides
     /// (the first, in family order).
     pub fn member(&self, have: &crate::schema::Schema) -> Option<&'static str> {
-        let schemas: Vec<&'static str> = self.schemas().to_vec();
-        schemas
-            .into_iter()
+        self.schemas()
+            .iter()
+            .copied()
             .find(|s| crate::schema::get(s).is_ok_and(|need| have.provides(need)))
     }
 

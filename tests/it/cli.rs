@@ -330,7 +330,7 @@ fn an_input_of_another_schema_is_an_error_naming_the_file_and_both_schemas() {
     ]);
     assert!(
         !ok && err.contains(s(&pool))
-            && err.contains("needs a 'measured_poses' table")
+            && err.contains("needs a 'measured_poses' or 'measured_points' table (family 'measurements')")
             && err.contains("records a 'joint_poses' table"),
         "{err}"
     );
