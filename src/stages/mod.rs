@@ -807,6 +807,7 @@ mod tests {
                     pose_id,
                     q: vec![0.1; 7],
                     points: vec![Some(nalgebra::Vector3::new(0.1, 0.2, 0.3))],
+                    tau: None,
                 })
                 .collect(),
         };
