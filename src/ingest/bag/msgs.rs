@@ -304,6 +304,58 @@ fn joint_state_body<BO: re_cdr::ByteOrder>(
     Ok(Time { sec, nanosec })
 }
 
+/// Decodes a `PoseStamped` without serde — the hot path of a tracker topic at up to 1 kHz:
+/// the same wire layout as [`PoseStamped`] (stamp, frame id, then after padding to 8 the
+/// position and the orientation x, y, z, w), read with `re_cdr`'s reader.
+pub fn decode_pose_stamped(data: &[u8]) -> Result<PoseStamped<'_>, String> {
+    if data.len() < 4 {
+        return Err(format!(
+            "{} bytes: shorter than the 4-byte CDR encapsulation header",
+            data.len()
+        ));
+    }
+    let r = match (data[0], data[1]) {
+        (0, 1) | (0, 3) => pose_stamped_body::<re_cdr::LittleEndian>(&data[4..]),
+        (0, 0) | (0, 2) => pose_stamped_body::<re_cdr::BigEndian>(&data[4..]),
+        (a, b) => {
+            return Err(format!(
+                "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
+            ));
+        }
+    };
+    r.map_err(|e| e.to_string())
+}
+
+fn pose_stamped_body<BO: re_cdr::ByteOrder>(body: &[u8]) -> re_cdr::Result<PoseStamped<'_>> {
+    let mut r = re_cdr::CdrReader::<BO>::new(body);
+    let sec = r.read_i32()?;
+    let nanosec = r.read_u32()?;
+    let frame_id = r.read_str()?;
+    let mut v = [0.0; 7];
+    for x in &mut v {
+        *x = r.read_f64()?;
+    }
+    Ok(PoseStamped {
+        header: Header {
+            stamp: Time { sec, nanosec },
+            frame_id,
+        },
+        pose: Pose {
+            position: Xyz {
+                x: v[0],
+                y: v[1],
+                z: v[2],
+            },
+            orientation: Quaternion {
+                x: v[3],
+                y: v[4],
+                z: v[5],
+                w: v[6],
+            },
+        },
+    })
+}
+
 /// Serializes a message: the little-endian CDR encapsulation header, then the body.
 pub fn encode<T: Serialize>(msg: &T) -> Result<Vec<u8>, String> {
     let body = re_cdr::to_vec::<_, re_cdr::LittleEndian>(msg).map_err(|e| e.to_string())?;
@@ -398,6 +450,47 @@ mod tests {
                     assert_eq!(got, v.name, "message {k}");
                     assert_eq!(pos, v.position, "message {k}");
                 }
+                (Err(_), Err(_)) => {}
+                (l, f) => panic!("message {k}: serde {l:?}, fast path {f:?}"),
+            }
+        }
+    }
+
+    /// The PoseStamped fast path against the library decoder, in either byte order, with
+    /// frame ids of every padding, cut short or not.
+    #[test]
+    fn the_pose_stamped_fast_path_reads_what_serde_reads() {
+        let frames = ["", "a", "ab", "abc", "abcd", "tracker", "motion_capture_world"];
+        for k in 0..120usize {
+            let m = PoseStamped {
+                header: Header {
+                    stamp: Time::from_ns(k as i64 * 999_983 - 11),
+                    frame_id: frames[k % frames.len()],
+                },
+                pose: Pose {
+                    position: Xyz {
+                        x: k as f64,
+                        y: -0.5,
+                        z: 1e-3 * k as f64,
+                    },
+                    orientation: Quaternion {
+                        x: 0.1,
+                        y: 0.2,
+                        z: -0.3,
+                        w: 0.9,
+                    },
+                },
+            };
+            let mut bytes = encode(&m).unwrap();
+            if k % 5 == 0 {
+                let body = re_cdr::to_vec::<_, re_cdr::BigEndian>(&m).unwrap();
+                bytes = [vec![0, 0, 0, 0], body].concat();
+            }
+            if k % 7 == 3 {
+                bytes.truncate(bytes.len() - 1 - k % 11);
+            }
+            match (decode::<PoseStamped>(&bytes), decode_pose_stamped(&bytes)) {
+                (Ok(a), Ok(b)) => assert_eq!(a, b, "message {k}"),
                 (Err(_), Err(_)) => {}
                 (l, f) => panic!("message {k}: serde {l:?}, fast path {f:?}"),
             }

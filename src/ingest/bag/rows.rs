@@ -534,7 +534,7 @@ fn one(
             One::Row(time)
         }
         (MsgType::PoseStamped, _) => {
-            let ps: msgs::PoseStamped = match msgs::decode(m.data) {
+            let ps = match msgs::decode_pose_stamped(m.data) {
                 Ok(v) => v,
                 Err(e) => return undecodable(e),
             };
