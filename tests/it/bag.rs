@@ -43,6 +43,27 @@ fn summary(stdout: &str) -> Vec<String> {
         .collect()
 }
 
+/// Two `poses` tables are the same: every float column within 1e-9, the rest equal.
+fn assert_same_poses(a: &DataFrame, b: &DataFrame) {
+    assert_eq!(a.height(), b.height());
+    for c in a.get_column_names() {
+        let c = c.as_str();
+        if matches!(a.column(c).unwrap().dtype(), DataType::Float64) {
+            let worst = f64s(a, c)
+                .iter()
+                .zip(f64s(b, c))
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(worst <= 1e-9, "poses.{c}: bag and CSV differ by {worst:e}");
+        } else {
+            assert!(
+                a.column(c).unwrap().equals(b.column(c).unwrap()),
+                "poses.{c} differs"
+            );
+        }
+    }
+}
+
 #[test]
 fn pa10_sim_bag_gives_the_csv_sessions_summary_and_poses() {
     let d = tmp("bag-pa10");
@@ -59,24 +80,8 @@ fn pa10_sim_bag_gives_the_csv_sessions_summary_and_poses() {
         read(&d.join("csv/poses.parquet")),
         read(&d.join("bag/poses.parquet")),
     );
-    assert_eq!(a.height(), b.height());
     assert!(a.height() > 200);
-    for c in a.get_column_names() {
-        let c = c.as_str();
-        if matches!(a.column(c).unwrap().dtype(), DataType::Float64) {
-            let worst = f64s(&a, c)
-                .iter()
-                .zip(f64s(&b, c))
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max);
-            assert!(worst <= 1e-9, "poses.{c}: bag and CSV differ by {worst:e}");
-        } else {
-            assert!(
-                a.column(c).unwrap().equals(b.column(c).unwrap()),
-                "poses.{c} differs"
-            );
-        }
-    }
+    assert_same_poses(&a, &b);
     // The bag's beam breaks (NaN poses) are quarantined as the CSV's status flags are.
     let q = read(&d.join("bag/quarantine.parquet"));
     let qc = read(&d.join("csv/quarantine.parquet"));
@@ -166,15 +171,7 @@ fn a_1khz_bag_gives_the_poses_of_the_same_csv_session() {
         } else {
             assert!(so.contains("JointState"), "{so}");
         }
-        let out = dir.join("out");
-        let (ok, _, se) = poecal(&[
-            "ingest",
-            "--session",
-            s(&dir.join("session.toml")),
-            "--out",
-            s(&out),
-        ]);
-        assert!(ok, "{sub}: {se}");
+        let out = ingest(&dir).unwrap_or_else(|e| panic!("{sub}: {e}"));
         let (ok, _, se) = poecal(&[
             "poses",
             "--session",
@@ -193,23 +190,7 @@ fn a_1khz_bag_gives_the_poses_of_the_same_csv_session() {
     );
     let (a, b) = (&poses[0], &poses[1]);
     assert!(a.height() >= 35, "{} poses", a.height());
-    assert_eq!(a.height(), b.height());
-    for c in a.get_column_names() {
-        let c = c.as_str();
-        if matches!(a.column(c).unwrap().dtype(), DataType::Float64) {
-            let worst = f64s(a, c)
-                .iter()
-                .zip(f64s(b, c))
-                .map(|(x, y)| (x - y).abs())
-                .fold(0.0, f64::max);
-            assert!(worst <= 1e-9, "poses.{c}: bag and CSV differ by {worst:e}");
-        } else {
-            assert!(
-                a.column(c).unwrap().equals(b.column(c).unwrap()),
-                "poses.{c} differs"
-            );
-        }
-    }
+    assert_same_poses(a, b);
 }
 
 // ---- bags written here, with the mcap crate ----

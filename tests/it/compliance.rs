@@ -31,6 +31,22 @@ fn run(session: &str, out: &Path, sets: &[&str]) -> String {
     o
 }
 
+/// The held-out mean ΔP (m) of the runs in `with` and `without` compliance, asserting the
+/// first at least 15 % below the second.
+fn held_out_better(with: &Path, without: &Path) -> (f64, f64) {
+    let (c, r) = (
+        summary_dp(with, "verification", "calibrated"),
+        summary_dp(without, "verification", "calibrated"),
+    );
+    assert!(
+        c <= 0.85 * r,
+        "held out: {:.4} mm with compliance, {:.4} mm without",
+        c * 1e3,
+        r * 1e3
+    );
+    (c, r)
+}
+
 /// The geometric run: no compliance in selection or calibration.
 const RIGID: [&str; 2] = ["calibrate.cv_compliance=false", "select.compliance=false"];
 
@@ -40,16 +56,7 @@ fn the_compliant_humanoid_keeps_compliance_and_predicts_better() {
     let o = run(SESSION, &with, &[]);
     assert!(o.contains("joint compliance: kept"), "{o}");
     run(SESSION, &without, &RIGID);
-    let (c, r) = (
-        summary_dp(&with, "verification", "calibrated"),
-        summary_dp(&without, "verification", "calibrated"),
-    );
-    assert!(
-        c <= 0.85 * r,
-        "held out: {:.4} mm with compliance, {:.4} mm without",
-        c * 1e3,
-        r * 1e3
-    );
+    held_out_better(&with, &without);
     // Every estimated compliance within 2σ of the simulator's.
     let truth: toml::Value =
         toml::from_str(&std::fs::read_to_string("datasets/humanoid-compliant/truth.toml").unwrap()).unwrap();
@@ -261,16 +268,7 @@ fn measured_torques_need_no_inertias() {
     let o = run(s(&session_path), &with, &[]);
     assert!(o.contains("joint compliance: kept"), "{o}");
     run(s(&session_path), &without, &["calibrate.cv_compliance=false"]);
-    let (c, r) = (
-        summary_dp(&with, "verification", "calibrated"),
-        summary_dp(&without, "verification", "calibrated"),
-    );
-    assert!(
-        c <= 0.85 * r,
-        "held out: {:.4} mm with measured torques, {:.4} mm without compliance",
-        c * 1e3,
-        r * 1e3
-    );
+    let (c, r) = held_out_better(&with, &without);
     let want = truth.compliance.clone().unwrap();
     let t = JointCompliance::read(&with.join("compliance.parquet"), 9).unwrap();
     for k in (0..9).filter(|&k| t.estimated[k]) {

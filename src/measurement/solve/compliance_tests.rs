@@ -58,6 +58,15 @@ fn poses(actual: &Model, qs: &[Vec<f64>], noise: Option<(&mut ChaCha8Rng, f64)>)
     )
 }
 
+/// The joints (0-based) whose compliance the fit estimated.
+fn estimated(cal: &Calibration) -> Vec<usize> {
+    cal.parameters
+        .iter()
+        .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
+        .map(|p| p.frame)
+        .collect()
+}
+
 fn with_compliance() -> CalibOptions {
     CalibOptions {
         compliance: true,
@@ -74,12 +83,7 @@ fn exact_poses_give_back_every_loaded_joints_compliance() {
     assert!(cal.converged, "{:?}", cal.status);
     // Joint 1's axis is vertical and joint 7 turns a tool whose mass is on its axis: no
     // gravity torque acts on either, so no compliance is estimated for them.
-    let est: Vec<usize> = cal
-        .parameters
-        .iter()
-        .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
-        .map(|p| p.frame)
-        .collect();
+    let est = estimated(&cal);
     assert_eq!(est, vec![1, 2, 3, 4, 5]);
     assert_eq!(cal.n_params, 34 + 5);
     let (got, want) = (
@@ -209,12 +213,7 @@ fn measured_torques_need_no_inertias_and_give_an_exact_fit() {
     // The loaded joints are those whose measured torque varies: joint 7 turns a tool whose
     // mass is on its axis; joint 1's axis tilts by the actual's mrad errors, so it holds a
     // small varying torque (not 0, as under the nominal's vertical axis).
-    let est: Vec<usize> = cal
-        .parameters
-        .iter()
-        .filter(|p| p.component == crate::measurement::unknowns::COMPLIANCE_COMPONENT)
-        .map(|p| p.frame)
-        .collect();
+    let est = estimated(&cal);
     assert_eq!(est, vec![0, 1, 2, 3, 4, 5]);
     for i in 1..6 {
         assert!(
