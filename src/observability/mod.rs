@@ -327,18 +327,39 @@ impl InfoPool {
         seen: Option<&[Vec<Option<Vector3<f64>>>]>,
         scaling: ColumnScaling,
     ) -> Result<InfoPool, ObservabilityError> {
+        Self::for_kind_loaded(est, meas, pose_ids, qs, seen, None, scaling)
+    }
+
+    /// [`InfoPool::for_kind`] of poses with the joint torques measured at each (`taus[p]`, a
+    /// torque-sensing arm's): those load the joints, and the compliance columns, for the
+    /// joints whose measured torque varies, need no inertias.
+    pub fn for_kind_loaded(
+        est: &Estimate,
+        meas: &Measure,
+        pose_ids: &[i64],
+        qs: &[Vec<f64>],
+        seen: Option<&[Vec<Option<Vector3<f64>>>]>,
+        taus: Option<&[Vec<f64>]>,
+        scaling: ColumnScaling,
+    ) -> Result<InfoPool, ObservabilityError> {
         check_joints(&est.model, pose_ids, qs)?;
-        let unk = meas.unknowns_at(&est.model, qs);
+        let mut unk = meas.unknowns_at(&est.model, qs);
+        if let (true, Some(t)) = (meas.compliance, taus) {
+            unk.compliance = crate::model::compliance::varying_joints(est.model.n_joints(), t);
+        }
         let (rows, m) = (meas.rows(), unk.len());
         let mut k = vec![0.0; rows * m * qs.len()];
         k.par_chunks_mut((rows * m).max(1))
             .zip(qs.par_iter().enumerate())
             .for_each_init(Vec::new, |kb, (out, (p, q))| {
-                let (fk, tau) = est.fk_loaded(q, None);
+                let measured = taus.map(|t| t[p].as_slice());
+                let (fk, tau) = est.fk_loaded(q, measured);
                 // The compliance columns need the torques even when the model has no
                 // compliances yet (c = 0: a nominal model, what selection starts from).
                 let tau = match tau {
-                    None if !unk.compliance.is_empty() => est.model.gravity_torques(q),
+                    None if !unk.compliance.is_empty() => measured
+                        .map(<[f64]>::to_vec)
+                        .or_else(|| est.model.gravity_torques(q)),
                     t => t,
                 };
                 let s = seen.map(|s| s[p].as_slice());
@@ -471,6 +492,56 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    /// Measured torques stand in for the inertias: a massless PA-10 given the torques τ_g of
+    /// the PA-10 with masses gets the same compliance columns, the same blocks, as that one.
+    #[test]
+    fn measured_torques_give_the_pool_the_inertias_would() {
+        let massive = crate::testkit::pa10_with_mass();
+        let mut massless = massive.clone();
+        massless.mass = None;
+        let qs = pa10_poses(40, 6);
+        let ids: Vec<i64> = (0..40).collect();
+        let taus: Vec<Vec<f64>> = qs.iter().map(|q| massive.gravity_torques(q).unwrap()).collect();
+        let meas = Measure::new(kinds::POSE, 0).with_compliance(true);
+        let want = InfoPool::for_kind(
+            &Estimate::of(&massive),
+            &meas,
+            &ids,
+            &qs,
+            None,
+            ColumnScaling::None,
+        )
+        .unwrap();
+        let got = InfoPool::for_kind_loaded(
+            &Estimate::of(&massless),
+            &meas,
+            &ids,
+            &qs,
+            None,
+            Some(&taus),
+            ColumnScaling::None,
+        )
+        .unwrap();
+        let rigid = InfoPool::for_kind(
+            &Estimate::of(&massless),
+            &meas,
+            &ids,
+            &qs,
+            None,
+            ColumnScaling::None,
+        )
+        .unwrap();
+        assert!(want.m > rigid.m, "{} compliance columns", want.m - rigid.m);
+        assert_eq!(got.m, want.m);
+        let worst = got
+            .k
+            .iter()
+            .zip(&want.k)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= 1e-12, "blocks differ by {worst:e}");
     }
 
     #[test]

@@ -36,7 +36,7 @@ crate::stage_params! {
         offspring: f64 = Ga::paper().offspring_fraction => "fraction of the GA population replaced by offspring per generation",
         mutation: f64 = Ga::paper().mutation_rate => "probability that a GA offspring is mutated",
         elapsed: bool = false => "record wall time per generation in selection_history.elapsed_s (not deterministic)",
-        compliance: bool = true => "when the model has inertias, include the joints' compliances under gravity in the Jacobian (as calibrate cross-validates them), so the set excites the gravity torques",
+        compliance: bool = true => "when the model has inertias (or the pool carries measured joint torques, tau_i), include the joints' compliances under gravity in the Jacobian (as calibrate cross-validates them), so the set excites the gravity torques",
     }
 }
 
@@ -121,14 +121,28 @@ fn pool_of(
     }
     let meas = Measure::new(p.measurement, data.n_markers())
         .weighted(p.weight_position, p.weight_orientation)
-        .with_compliance(p.compliance && ctx.model.mass.is_some());
+        .with_compliance(p.compliance && (ctx.model.mass.is_some() || data.has_torques()));
     let (est, data, reg) = start(ctx, input, data, frame, &meas, p.register)?;
     let ids: Vec<i64> = (0..data.len()).map(|i| data.pose_id(i)).collect();
     let seen: Option<Vec<Vec<Option<Vector3<f64>>>>> = match &data {
         Data::Points(s) => Some(s.poses.iter().map(|x| x.points.clone()).collect()),
         Data::Poses(_) => None,
     };
-    let pool = InfoPool::for_kind(&est, &meas, &ids, &data.qs(), seen.as_deref(), p.scaling)?;
+    // Measured joint torques (the table's tau_{i}) load the joints instead of τ_g.
+    let taus: Option<Vec<Vec<f64>>> = data.has_torques().then(|| {
+        (0..data.len())
+            .filter_map(|i| data.tau(i).map(<[f64]>::to_vec))
+            .collect()
+    });
+    let pool = InfoPool::for_kind_loaded(
+        &est,
+        &meas,
+        &ids,
+        &data.qs(),
+        seen.as_deref(),
+        taus.as_deref(),
+        p.scaling,
+    )?;
     Ok((ids, pool, reg.map(|r| registration_note("select", &r))))
 }
 
