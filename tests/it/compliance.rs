@@ -47,6 +47,19 @@ fn held_out_better(with: &Path, without: &Path) -> (f64, f64) {
     (c, r)
 }
 
+/// Joint `k`'s compliance in `t` is within 2σ of `want[k]`.
+fn within_two_sigma(t: &JointCompliance, want: &[f64], k: usize) {
+    let z = (t.compliance[k] - want[k]) / t.std[k];
+    assert!(
+        z.abs() <= 2.0,
+        "joint {}: {:.3e} ± {:.1e}, truth {:.1e}",
+        k + 1,
+        t.compliance[k],
+        t.std[k],
+        want[k]
+    );
+}
+
 /// The geometric run: no compliance in selection or calibration.
 const RIGID: [&str; 2] = ["calibrate.cv_compliance=false", "select.compliance=false"];
 
@@ -75,15 +88,7 @@ fn the_compliant_humanoid_keeps_compliance_and_predicts_better() {
             k + 1,
             t.std[k]
         );
-        let z = (t.compliance[k] - want[k]) / t.std[k];
-        assert!(
-            z.abs() <= 2.0,
-            "joint {}: {:.3e} ± {:.1e}, truth {:.1e}",
-            k + 1,
-            t.compliance[k],
-            t.std[k],
-            want[k]
-        );
+        within_two_sigma(&t, &want, k);
     }
     // The geometric run writes an empty compliance table.
     assert!(
@@ -272,15 +277,7 @@ fn measured_torques_need_no_inertias() {
     let want = truth.compliance.clone().unwrap();
     let t = JointCompliance::read(&with.join("compliance.parquet"), 9).unwrap();
     for k in (0..9).filter(|&k| t.estimated[k]) {
-        let z = (t.compliance[k] - want[k]) / t.std[k];
-        assert!(
-            z.abs() <= 2.0,
-            "joint {}: {:.3e} ± {:.1e}, truth {:.1e}",
-            k + 1,
-            t.compliance[k],
-            t.std[k],
-            want[k]
-        );
+        within_two_sigma(&t, &want, k);
     }
     eprintln!(
         "measured torques: held out {:.4} mm, without compliance {:.4} mm",
