@@ -61,34 +61,24 @@ fn measured_torques_give_the_pool_the_inertias_would() {
     let ids: Vec<i64> = (0..40).collect();
     let taus: Vec<Vec<f64>> = qs.iter().map(|q| massive.gravity_torques(q).unwrap()).collect();
     let meas = Measure::new(kinds::POSE, 0).with_compliance(true);
-    let want = InfoPool::for_kind(
-        &Estimate::of(&massive),
-        &meas,
-        &ids,
-        &qs,
-        None,
-        ColumnScaling::None,
-    )
-    .unwrap();
-    let got = InfoPool::for_kind_loaded(
-        &Estimate::of(&massless),
-        &meas,
-        &ids,
-        &qs,
-        None,
-        Some(&taus),
-        ColumnScaling::None,
-    )
-    .unwrap();
-    let rigid = InfoPool::for_kind(
-        &Estimate::of(&massless),
-        &meas,
-        &ids,
-        &qs,
-        None,
-        ColumnScaling::None,
-    )
-    .unwrap();
+    // for_kind is for_kind_loaded without torques.
+    let pool = |model: &crate::model::Model, taus: Option<&[Vec<f64>]>| {
+        InfoPool::for_kind_loaded(
+            &Estimate::of(model),
+            &meas,
+            &ids,
+            &qs,
+            None,
+            taus,
+            ColumnScaling::None,
+        )
+        .unwrap()
+    };
+    let (want, got, rigid) = (
+        pool(&massive, None),
+        pool(&massless, Some(&taus)),
+        pool(&massless, None),
+    );
     assert!(want.m > rigid.m, "{} compliance columns", want.m - rigid.m);
     assert_eq!(got.m, want.m);
     let worst = got

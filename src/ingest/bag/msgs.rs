@@ -189,23 +189,28 @@ impl MsgType {
     }
 }
 
-/// Decodes a serialized message (encapsulation header + CDR body).
-pub fn decode<'a, T: Deserialize<'a>>(data: &'a [u8]) -> Result<T, String> {
-    if data.len() < 4 {
-        return Err(format!(
+/// Whether a serialized message's CDR body is little-endian, from its 4-byte encapsulation
+/// header (plain CDR only; a message too short for the header, or XCDR2, is an error).
+fn little_endian(data: &[u8]) -> Result<bool, String> {
+    match data {
+        [0, 1 | 3, _, _, ..] => Ok(true),
+        [0, 0 | 2, _, _, ..] => Ok(false),
+        [a, b, _, _, ..] => Err(format!(
+            "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
+        )),
+        _ => Err(format!(
             "{} bytes: shorter than the 4-byte CDR encapsulation header",
             data.len()
-        ));
+        )),
     }
-    let body = &data[4..];
-    let r = match (data[0], data[1]) {
-        (0, 1) | (0, 3) => re_cdr::from_bytes::<T, re_cdr::LittleEndian>(body),
-        (0, 0) | (0, 2) => re_cdr::from_bytes::<T, re_cdr::BigEndian>(body),
-        (a, b) => {
-            return Err(format!(
-                "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
-            ));
-        }
+}
+
+/// Decodes a serialized message (encapsulation header + CDR body).
+pub fn decode<'a, T: Deserialize<'a>>(data: &'a [u8]) -> Result<T, String> {
+    let body = &data[4.min(data.len())..];
+    let r = match little_endian(data)? {
+        true => re_cdr::from_bytes::<T, re_cdr::LittleEndian>(body),
+        false => re_cdr::from_bytes::<T, re_cdr::BigEndian>(body),
     };
     r.map(|(v, _)| v).map_err(|e| e.to_string())
 }
@@ -237,27 +242,15 @@ pub fn decode_joint_state(
     layout: &mut JointLayout,
     position: &mut Vec<f64>,
 ) -> Result<(Time, bool), String> {
-    if data.len() < 4 {
-        layout.valid = false;
-        return Err(format!(
-            "{} bytes: shorter than the 4-byte CDR encapsulation header",
-            data.len()
-        ));
-    }
+    let little = little_endian(data).inspect_err(|_| layout.valid = false)?;
     let same = layout.valid
         && data[..4] == layout.encapsulation
         && data
             .get(12..12 + layout.prefix.len())
             .is_some_and(|p| p == layout.prefix.as_slice());
-    let r = match (data[0], data[1]) {
-        (0, 1) | (0, 3) => joint_state_body::<re_cdr::LittleEndian>(data, layout, same, position),
-        (0, 0) | (0, 2) => joint_state_body::<re_cdr::BigEndian>(data, layout, same, position),
-        (a, b) => {
-            layout.valid = false;
-            return Err(format!(
-                "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
-            ));
-        }
+    let r = match little {
+        true => joint_state_body::<re_cdr::LittleEndian>(data, layout, same, position),
+        false => joint_state_body::<re_cdr::BigEndian>(data, layout, same, position),
     };
     r.map(|t| (t, same)).map_err(|e| e.to_string())
 }
@@ -308,20 +301,9 @@ fn joint_state_body<BO: re_cdr::ByteOrder>(
 /// the same wire layout as [`PoseStamped`] (stamp, frame id, then after padding to 8 the
 /// position and the orientation x, y, z, w), read with `re_cdr`'s reader.
 pub fn decode_pose_stamped(data: &[u8]) -> Result<PoseStamped<'_>, String> {
-    if data.len() < 4 {
-        return Err(format!(
-            "{} bytes: shorter than the 4-byte CDR encapsulation header",
-            data.len()
-        ));
-    }
-    let r = match (data[0], data[1]) {
-        (0, 1) | (0, 3) => pose_stamped_body::<re_cdr::LittleEndian>(&data[4..]),
-        (0, 0) | (0, 2) => pose_stamped_body::<re_cdr::BigEndian>(&data[4..]),
-        (a, b) => {
-            return Err(format!(
-                "encapsulation {a:02x} {b:02x} is not plain CDR (00 00 / 00 01): XCDR2 or not CDR"
-            ));
-        }
+    let r = match little_endian(data)? {
+        true => pose_stamped_body::<re_cdr::LittleEndian>(&data[4..]),
+        false => pose_stamped_body::<re_cdr::BigEndian>(&data[4..]),
     };
     r.map_err(|e| e.to_string())
 }
@@ -402,6 +384,20 @@ mod tests {
         assert!(decode::<JointState>(&bytes[..3]).is_err());
     }
 
+    /// Message `k`'s bytes as a test varies them: little-endian, every fifth big-endian (the
+    /// same body written by re_cdr in that order), and some cut short.
+    fn wire_variant<T: Serialize>(m: &T, k: usize) -> Vec<u8> {
+        let mut bytes = encode(m).unwrap();
+        if k % 5 == 0 {
+            let body = re_cdr::to_vec::<_, re_cdr::BigEndian>(m).unwrap();
+            bytes = [vec![0, 0, 0, 0], body].concat();
+        }
+        if k % 7 == 3 {
+            bytes.truncate(bytes.len() - 1 - k % 11);
+        }
+        bytes
+    }
+
     /// The layout cache against the library decoder: messages whose names change, or not,
     /// from one to the next, in either byte order, cut short or not.
     #[test]
@@ -428,15 +424,7 @@ mod tests {
                 effort: vec![],
                 name,
             };
-            let mut bytes = encode(&m).unwrap();
-            if k % 5 == 0 {
-                // Big-endian: the same body written by re_cdr in that order.
-                let body = re_cdr::to_vec::<_, re_cdr::BigEndian>(&m).unwrap();
-                bytes = [vec![0, 0, 0, 0], body].concat();
-            }
-            if k % 7 == 3 {
-                bytes.truncate(bytes.len() - 1 - k % 11);
-            }
+            let bytes = wire_variant(&m, k);
             let lib = decode::<JointState>(&bytes);
             let fast = decode_joint_state(&bytes, &mut layout, &mut pos);
             match (lib, fast) {
@@ -481,14 +469,7 @@ mod tests {
                     },
                 },
             };
-            let mut bytes = encode(&m).unwrap();
-            if k % 5 == 0 {
-                let body = re_cdr::to_vec::<_, re_cdr::BigEndian>(&m).unwrap();
-                bytes = [vec![0, 0, 0, 0], body].concat();
-            }
-            if k % 7 == 3 {
-                bytes.truncate(bytes.len() - 1 - k % 11);
-            }
+            let bytes = wire_variant(&m, k);
             match (decode::<PoseStamped>(&bytes), decode_pose_stamped(&bytes)) {
                 (Ok(a), Ok(b)) => assert_eq!(a, b, "message {k}"),
                 (Err(_), Err(_)) => {}

@@ -238,35 +238,26 @@ pub fn decode_measured_points(
             });
             (poses.len() - 1, row)
         });
-        if let Some(i) = (0..n_joints).find(|&i| qs[row][i] != poses[p].q[i]) {
-            return Err(bad(
-                path,
-                row,
-                &format!("q_{}", i + 1),
-                format!(
-                    "pose_id {}: {} here but {} in row {}: the rows of one pose share its joint values",
-                    ids[row],
-                    qs[row][i],
-                    poses[p].q[i],
-                    first_row + 1
-                ),
-            ));
-        }
-        if let (Some(t), Some(first)) = (&taus, &poses[p].tau)
-            && let Some(i) = (0..n_joints).find(|&i| t[row][i] != first[i])
-        {
-            return Err(bad(
-                path,
-                row,
-                &format!("tau_{}", i + 1),
-                format!(
-                    "pose_id {}: {} here but {} in row {}: the rows of one pose share its joint torques",
-                    ids[row],
-                    t[row][i],
-                    first[i],
-                    first_row + 1
-                ),
-            ));
+        let shared = |here: &[f64], first: &[f64], family: &str, what: &str| -> Result<(), TableError> {
+            match (0..n_joints).find(|&i| here[i] != first[i]) {
+                Some(i) => Err(bad(
+                    path,
+                    row,
+                    &format!("{family}_{}", i + 1),
+                    format!(
+                        "pose_id {}: {} here but {} in row {}: the rows of one pose share its {what}",
+                        ids[row],
+                        here[i],
+                        first[i],
+                        first_row + 1
+                    ),
+                )),
+                None => Ok(()),
+            }
+        };
+        shared(&qs[row], &poses[p].q, "q", "joint values")?;
+        if let (Some(t), Some(first)) = (&taus, &poses[p].tau) {
+            shared(&t[row], first, "tau", "joint torques")?;
         }
         poses[p].points[index[&markers[row]]] = Some(Vector3::new(x[row], y[row], z[row]));
     }
