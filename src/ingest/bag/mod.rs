@@ -13,6 +13,7 @@
 //! `[tracker]` section into what these modules read.
 
 pub mod files;
+mod inflate;
 pub mod msgs;
 pub mod read;
 pub mod rows;

@@ -1,10 +1,10 @@
-//! Streaming the messages of a bag's MCAP files with the `mcap` crate's sans-I/O linear
-//! reader: chunked or not, zstd / lz4 / uncompressed chunks, with or without a summary
-//! section or message indexes (only the data section is read, from the start). The file is
-//! read in blocks, never whole into memory. A file that ends inside a record or a chunk, or
+//! Streaming the messages of a bag's MCAP files: chunked or not, zstd / lz4 / uncompressed
+//! chunks, with or without a summary section or message indexes (only the data section is
+//! read, from the start). The file is read a record at a time, never whole into memory. A file that ends inside a record or a chunk, or
 //! whose chunk fails its CRC, is read as far as it is valid: the reader stops there, records
 //! what went wrong ([`Damage`]) and goes on with the bag's next split file.
 
+use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater};
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::BTreeMap;
@@ -48,10 +48,13 @@ pub struct Msg<'a> {
 /// A reader of one MCAP file after another.
 ///
 /// Two ways of reading a file, with the same messages in the same order:
-/// - whole chunks (the fast path, used first): the `mcap` crate's linear reader yields each
-///   chunk record whole; the chunk is decompressed in one call into a reused buffer, its CRC
+/// - whole chunks (the fast path, used first): the records are framed here (opcode, length,
+///   body), each chunk record read whole and decompressed in one call into a reused buffer
+///   on a thread of its own while the chunk before is walked ([`super::inflate`]), its CRC
 ///   checked before any of its messages is handed out, and its records walked in place.
-/// - record by record (the `mcap` crate decompressing a chunk as its records are read): used
+///   Message indexes are checked, not parsed (the fast path does not use them).
+/// - record by record (the `mcap` crate's sans-I/O linear reader, decompressing a chunk as
+///   its records are read): used
 ///   for a file from where the fast path meets anything it does not expect (a file cut short,
 ///   a bad CRC, a compression it does not know, a record that does not parse). The file is
 ///   then read again from its start this way, the messages already handed out skipped, so
@@ -62,8 +65,14 @@ pub struct BagStream {
     /// the reference the fast path is tested against).
     prefer_fast: bool,
     next_file: usize,
-    file: Option<std::fs::File>,
+    file: Option<std::io::BufReader<std::fs::File>>,
+    /// The record-by-record reader (the fast path frames the records itself).
     reader: LinearReader,
+    /// Fast path: the body of the record just read, whether the file's magic was read and
+    /// whether its footer was.
+    rec: Vec<u8>,
+    magic_read: bool,
+    footer_read: bool,
     /// Whether the current file is read whole chunks at a time.
     fast: bool,
     /// The current decompressed chunk (fast path) and where its next record starts. Readers
@@ -72,7 +81,12 @@ pub struct BagStream {
     chunk: Arc<Vec<u8>>,
     spare: Vec<Arc<Vec<u8>>>,
     chunk_at: usize,
-    zstd: Option<zstd::bulk::Decompressor<'static>>,
+    /// The chunks decompressed ahead (fast path; from the first chunk on).
+    inflate: Option<Inflater>,
+    /// Buffers for the next chunks to decompress into.
+    free: Vec<Vec<u8>>,
+    /// A record met while chunks before it were in flight: read once they are.
+    stash: Option<Stashed>,
     meta: Meta,
     pub damage: Vec<Damage>,
 }
@@ -104,11 +118,6 @@ fn current_path(files: &[PathBuf], next_file: usize) -> PathBuf {
         .unwrap_or_default()
 }
 
-/// The largest chunk the fast path reads (compressed or not; a larger one is read record by
-/// record, never whole into memory), and the largest record read (a longer one, most likely a
-/// damaged length, is damage: `RecordTooLarge`).
-const FAST_CHUNK_BYTES: usize = 256 << 20;
-
 /// The record-by-record reader (the `mcap` crate decompressing chunks as it goes).
 fn new_reader() -> LinearReader {
     // No end magic needed: a file cut short is read up to its last whole record.
@@ -116,16 +125,6 @@ fn new_reader() -> LinearReader {
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
             .with_validate_chunk_crcs(true)
-            .with_record_length_limit(FAST_CHUNK_BYTES),
-    )
-}
-
-/// The whole-chunk reader: chunk records are yielded whole.
-fn new_chunk_reader() -> LinearReader {
-    LinearReader::new_with_options(
-        LinearReaderOptions::default()
-            .with_skip_end_magic(true)
-            .with_emit_chunks(true)
             .with_record_length_limit(FAST_CHUNK_BYTES),
     )
 }
@@ -171,57 +170,25 @@ fn unshared<'a>(chunk: &'a mut Arc<Vec<u8>>, spare: &mut Vec<Arc<Vec<u8>>>) -> &
     Arc::make_mut(chunk)
 }
 
-/// Decompresses a chunk record (its body: header and records) into `chunk`; false if the
-/// fast path does not read it (unknown compression, a size or CRC that does not match, a
-/// chunk too large).
-fn load_chunk(
-    record: &[u8],
-    chunk: &mut Vec<u8>,
-    zstd: &mut Option<zstd::bulk::Decompressor<'static>>,
-) -> bool {
-    let Ok(Record::Chunk { header, data }) = mcap::parse_record(mcap::records::op::CHUNK, record) else {
+/// What the fast path met after chunks still being decompressed.
+enum Stashed {
+    /// A record (its opcode and body).
+    Record(u8, Vec<u8>),
+    /// The end of the file.
+    End,
+}
+
+/// Whether `body` is a message index record the `mcap` crate parses — channel id (u16), a
+/// byte length (u32), then 16-byte entries read while fewer bytes than that were read — checked
+/// without building its entries (the fast path does not use them; a message index per channel
+/// per chunk, parsed, was a third of the reader thread's time). Trailing bytes are allowed, as
+/// the crate allows them.
+fn message_index_parses(body: &[u8]) -> bool {
+    let Some(len) = body.get(2..6) else {
         return false;
     };
-    let Ok(size) = usize::try_from(header.uncompressed_size) else {
-        return false;
-    };
-    if size > FAST_CHUNK_BYTES {
-        return false;
-    }
-    chunk.clear();
-    match header.compression.as_str() {
-        "" => {
-            if data.len() != size {
-                return false;
-            }
-            chunk.extend_from_slice(&data);
-        }
-        "zstd" => {
-            if zstd.is_none() {
-                *zstd = zstd::bulk::Decompressor::new().ok();
-            }
-            let Some(z) = zstd.as_mut() else {
-                return false;
-            };
-            chunk.reserve(size);
-            match z.decompress_to_buffer(&data[..], chunk) {
-                Ok(n) if n == size => {}
-                _ => return false,
-            }
-        }
-        "lz4" => {
-            let Ok(d) = lz4::Decoder::new(&data[..]) else {
-                return false;
-            };
-            chunk.reserve(size);
-            match d.take(size as u64 + 1).read_to_end(chunk) {
-                Ok(n) if n == size => {}
-                _ => return false,
-            }
-        }
-        _ => return false,
-    }
-    header.uncompressed_crc == 0 || crc32fast::hash(chunk) == header.uncompressed_crc
+    let byte_len = u32::from_le_bytes([len[0], len[1], len[2], len[3]]) as usize;
+    6 + byte_len.div_ceil(16) * 16 <= body.len()
 }
 
 /// What a record did: a message handed to the caller (and what it returned), or nothing.
@@ -315,12 +282,17 @@ impl BagStream {
             prefer_fast: true,
             next_file: 0,
             file: None,
-            reader: new_chunk_reader(),
+            reader: new_reader(),
+            rec: Vec::new(),
+            magic_read: false,
+            footer_read: false,
             fast: true,
             chunk: Arc::default(),
             spare: Vec::new(),
             chunk_at: 0,
-            zstd: None,
+            inflate: None,
+            free: Vec::new(),
+            stash: None,
             meta: Meta {
                 schemas: BTreeMap::new(),
                 channels: BTreeMap::new(),
@@ -385,11 +357,18 @@ impl BagStream {
     /// passing over the first `meta.file_messages` messages (those handed out already when
     /// the file is read again).
     fn start_file(&mut self, f: std::fs::File, fast: bool) {
-        self.file = Some(f);
+        // (Small: a record longer than the buffer is read straight into its own buffer.)
+        self.file = Some(std::io::BufReader::with_capacity(1 << 16, f));
         self.fast = fast;
-        self.reader = if fast { new_chunk_reader() } else { new_reader() };
+        self.reader = new_reader();
+        self.magic_read = false;
+        self.footer_read = false;
         self.chunk = Arc::default();
         self.chunk_at = 0;
+        if let Some(inf) = self.inflate.as_mut() {
+            self.free.extend(inf.cancel());
+        }
+        self.stash = None;
         let m = &mut self.meta;
         m.flush_counts();
         m.channels.clear();
@@ -397,6 +376,38 @@ impl BagStream {
         m.ended = false;
         m.file_no = self.next_file;
         m.skip = m.file_messages;
+    }
+
+    /// The fast path's next record (its body in `self.rec`): `Some(Some(opcode))`,
+    /// `Some(None)` past the footer, `None` for what the fast path does not read — a record
+    /// cut short or longer than [`FAST_CHUNK_BYTES`], an end without a footer, a read error —
+    /// which the record-by-record reader then reads.
+    fn fast_record(&mut self) -> Option<Option<u8>> {
+        if self.footer_read {
+            return Some(None);
+        }
+        let file = self.file.as_mut()?;
+        if !self.magic_read {
+            let mut magic = [0u8; 8];
+            file.read_exact(&mut magic).ok()?;
+            if magic != *mcap::MAGIC {
+                return None;
+            }
+            self.magic_read = true;
+        }
+        let mut head = [0u8; 9];
+        file.read_exact(&mut head).ok()?;
+        let len = usize::try_from(u64::from_le_bytes(head[1..].try_into().ok()?)).ok()?;
+        if len > FAST_CHUNK_BYTES {
+            return None;
+        }
+        self.rec.clear();
+        let n = file.by_ref().take(len as u64).read_to_end(&mut self.rec).ok()?;
+        if n != len {
+            return None;
+        }
+        self.footer_read = head[0] == mcap::records::op::FOOTER;
+        Some(Some(head[0]))
     }
 
     /// The fast path met what it does not read: the file again, record by record.
@@ -444,11 +455,49 @@ impl BagStream {
                     return Ok(Some(r));
                 }
             }
-            if self.file.is_none() && !self.open_next()? {
+            // The chunk is walked: the next one decompressed, once it is due (as many ahead
+            // as allowed, or a record after them waiting).
+            let in_flight = self.inflate.as_ref().map_or(0, Inflater::in_flight);
+            if in_flight > 0 && (in_flight >= AHEAD || self.stash.is_some()) {
+                match self.inflate.as_mut().and_then(Inflater::take) {
+                    Some(next) => {
+                        let buf = unshared(&mut self.chunk, &mut self.spare);
+                        self.free.push(std::mem::replace(buf, next));
+                        self.chunk_at = 0;
+                    }
+                    None => self.slow_down()?,
+                }
+                continue;
+            }
+            let stashed = self.stash.take();
+            if stashed.is_none() && self.file.is_none() && !self.open_next()? {
                 self.meta.flush_counts();
                 return Ok(None);
             }
-            let event = match self.reader.next_event() {
+            let event = match &stashed {
+                Some(Stashed::Record(opcode, data)) => Some(Ok(LinearReadEvent::Record {
+                    opcode: *opcode,
+                    data,
+                })),
+                Some(Stashed::End) => None,
+                None if self.fast => match self.fast_record() {
+                    Some(Some(opcode)) => Some(Ok(LinearReadEvent::Record {
+                        opcode,
+                        data: &self.rec,
+                    })),
+                    Some(None) => None,
+                    None => {
+                        self.slow_down()?;
+                        continue;
+                    }
+                },
+                None => self.reader.next_event(),
+            };
+            let event = match event {
+                None if in_flight > 0 => {
+                    self.stash = Some(Stashed::End);
+                    continue;
+                }
                 None => {
                     // A file cut at a record boundary reads without an error: no end records.
                     if !self.meta.ended {
@@ -494,15 +543,11 @@ impl BagStream {
                         }
                     }
                 }
-                LinearReadEvent::Record { opcode, data }
-                    if self.fast && opcode == mcap::records::op::CHUNK =>
-                {
-                    self.chunk_at = 0;
-                    let buf = unshared(&mut self.chunk, &mut self.spare);
-                    if !load_chunk(data, buf, &mut self.zstd) {
-                        buf.clear();
-                        self.slow_down()?;
-                    }
+                LinearReadEvent::Record { opcode, .. } if self.fast && opcode == mcap::records::op::CHUNK => {
+                    let out = self.free.pop().unwrap_or_default();
+                    let inflate = self.inflate.get_or_insert_with(Inflater::new);
+                    let record = std::mem::replace(&mut self.rec, inflate.spare_record());
+                    inflate.submit(record, out);
                 }
                 LinearReadEvent::Record { opcode, data }
                     if self.fast && opcode == mcap::records::op::MESSAGE =>
@@ -517,6 +562,14 @@ impl BagStream {
                     if let Did::Msg(Some(r)) = did {
                         return Ok(Some(r));
                     }
+                }
+                LinearReadEvent::Record { opcode, data }
+                    if self.fast
+                        && opcode == mcap::records::op::MESSAGE_INDEX
+                        && message_index_parses(data) => {}
+                // After chunks in flight: read once their messages are.
+                LinearReadEvent::Record { opcode, data } if in_flight > 0 => {
+                    self.stash = Some(Stashed::Record(opcode, data.to_vec()));
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let rec = match mcap::parse_record(opcode, data) {
@@ -835,6 +888,22 @@ mod tests {
                 lb.len()
             ),
             None => "the same".into(),
+        }
+    }
+
+    #[test]
+    fn the_message_index_check_is_the_crates_parse() {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        for _ in 0..20_000 {
+            let n = rng.random_range(0..72usize);
+            let mut body: Vec<u8> = (0..n).map(|_| rng.random()).collect();
+            if n >= 6 {
+                // A byte length near the body's, so that both outcomes occur.
+                let len = (n as i64 - 6 + rng.random_range(-20..20i64)).max(0) as u32;
+                body[2..6].copy_from_slice(&len.to_le_bytes());
+            }
+            let crate_parses = mcap::parse_record(mcap::records::op::MESSAGE_INDEX, &body).is_ok();
+            assert_eq!(message_index_parses(&body), crate_parses, "{body:?}");
         }
     }
 

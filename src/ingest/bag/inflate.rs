@@ -1,0 +1,275 @@
+//! Chunks decompressed ahead of the reader: the fast path of [`super::read::BagStream`] hands
+//! each chunk record it meets to a thread of its own and, while that thread decompresses the
+//! next chunks, walks the records of the one before. Decompression (zstd above all) was half
+//! of the reader thread's time and the reader the one thread every consumer of a bag waits
+//! for; on two cores this overlaps it with the walking and routing.
+//!
+//! Results come back in the order the records went in (one thread, FIFO channels), so the
+//! messages are the same and in the same order. A chunk that does not decompress (bad CRC,
+//! unknown compression, sizes that do not match) comes back as such, and the reader reads
+//! the file again record by record as before. Without a thread (spawning failed) each chunk
+//! is decompressed on submission, on the reader's thread.
+
+use mcap::records::Record;
+use std::collections::VecDeque;
+use std::io::Read;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+
+/// The largest chunk the fast path reads (compressed or not; a larger one is read record by
+/// record, never whole into memory), and the largest record read (a longer one, most likely a
+/// damaged length, is damage: `RecordTooLarge`).
+pub(super) const FAST_CHUNK_BYTES: usize = 256 << 20;
+
+/// Chunks decompressed ahead of the one being walked.
+pub(super) const AHEAD: usize = 4;
+
+/// A chunk record to decompress and the buffer to decompress it into.
+struct Job {
+    record: Vec<u8>,
+    out: Vec<u8>,
+}
+
+/// A decompressed chunk (or one that did not decompress: `ok` false) and the record's buffer,
+/// back for the next record.
+struct Done {
+    record: Vec<u8>,
+    chunk: Vec<u8>,
+    ok: bool,
+}
+
+/// The decompressing thread (or, without one, the reader's own) and what is in flight.
+pub(super) struct Inflater {
+    jobs: Option<SyncSender<Job>>,
+    done: Option<Receiver<Done>>,
+    /// Results of chunks decompressed inline (no thread).
+    inline: VecDeque<Done>,
+    zstd: Option<zstd::bulk::Decompressor<'static>>,
+    in_flight: usize,
+    /// Record buffers back from the thread, reused for the next records.
+    records: Vec<Vec<u8>>,
+}
+
+impl Inflater {
+    pub(super) fn new() -> Inflater {
+        let (jobs, job_rx) = sync_channel::<Job>(AHEAD);
+        let (done_tx, done) = sync_channel::<Done>(AHEAD + 1);
+        let spawned = std::thread::Builder::new()
+            .name("bag-inflate".into())
+            .spawn(move || {
+                let mut zstd = None;
+                for Job { record, mut out } in job_rx {
+                    let ok = load_chunk(&record, &mut out, &mut zstd);
+                    if done_tx
+                        .send(Done {
+                            record,
+                            chunk: out,
+                            ok,
+                        })
+                        .is_err()
+                    {
+                        return;
+                    }
+                }
+            })
+            .is_ok();
+        Inflater {
+            jobs: spawned.then_some(jobs),
+            done: spawned.then_some(done),
+            inline: VecDeque::new(),
+            zstd: None,
+            in_flight: 0,
+            records: Vec::new(),
+        }
+    }
+
+    /// Chunks submitted and not yet taken.
+    pub(super) fn in_flight(&self) -> usize {
+        self.in_flight
+    }
+
+    /// A buffer for the next record to be read into (one back from the thread, or new).
+    pub(super) fn spare_record(&mut self) -> Vec<u8> {
+        self.records.pop().unwrap_or_default()
+    }
+
+    /// Queues the chunk record `record` (its body), to be decompressed into `out`.
+    pub(super) fn submit(&mut self, record: Vec<u8>, out: Vec<u8>) {
+        self.in_flight += 1;
+        let job = Job { record, out };
+        let job = match &self.jobs {
+            Some(tx) => match tx.send(job) {
+                Ok(()) => return,
+                // The thread is gone (it only stops when this end is dropped): inline from here.
+                Err(e) => e.0,
+            },
+            None => job,
+        };
+        self.jobs = None;
+        let Job { record, mut out } = job;
+        let ok = load_chunk(&record, &mut out, &mut self.zstd);
+        self.inline.push_back(Done {
+            record,
+            chunk: out,
+            ok,
+        });
+    }
+
+    /// The oldest chunk in flight, decompressed (`Some(chunk)`), or `None` if it did not
+    /// decompress or nothing is in flight.
+    pub(super) fn take(&mut self) -> Option<Vec<u8>> {
+        if self.in_flight == 0 {
+            return None;
+        }
+        self.in_flight -= 1;
+        let done = match self.inline.pop_front() {
+            Some(d) => d,
+            None => self.done.as_ref()?.recv().ok()?,
+        };
+        self.records.push(done.record);
+        done.ok.then_some(done.chunk)
+    }
+
+    /// Drops what is in flight (the file is read again another way); their buffers are
+    /// returned for reuse.
+    pub(super) fn cancel(&mut self) -> Vec<Vec<u8>> {
+        let mut bufs = Vec::new();
+        while self.in_flight > 0 {
+            self.in_flight -= 1;
+            let done = match self.inline.pop_front() {
+                Some(d) => Some(d),
+                None => self.done.as_ref().and_then(|rx| rx.recv().ok()),
+            };
+            if let Some(d) = done {
+                self.records.push(d.record);
+                bufs.push(d.chunk);
+            }
+        }
+        bufs
+    }
+}
+
+/// Decompresses a chunk record (its body: header and records) into `chunk`; false if the
+/// fast path does not read it (unknown compression, a size or CRC that does not match, a
+/// chunk too large).
+pub(super) fn load_chunk(
+    record: &[u8],
+    chunk: &mut Vec<u8>,
+    zstd: &mut Option<zstd::bulk::Decompressor<'static>>,
+) -> bool {
+    let Ok(Record::Chunk { header, data }) = mcap::parse_record(mcap::records::op::CHUNK, record) else {
+        return false;
+    };
+    let Ok(size) = usize::try_from(header.uncompressed_size) else {
+        return false;
+    };
+    if size > FAST_CHUNK_BYTES {
+        return false;
+    }
+    chunk.clear();
+    match header.compression.as_str() {
+        "" => {
+            if data.len() != size {
+                return false;
+            }
+            chunk.extend_from_slice(&data);
+        }
+        "zstd" => {
+            if zstd.is_none() {
+                *zstd = zstd::bulk::Decompressor::new().ok();
+            }
+            let Some(z) = zstd.as_mut() else {
+                return false;
+            };
+            chunk.reserve(size);
+            match z.decompress_to_buffer(&data[..], chunk) {
+                Ok(n) if n == size => {}
+                _ => return false,
+            }
+        }
+        "lz4" => {
+            let Ok(d) = lz4::Decoder::new(&data[..]) else {
+                return false;
+            };
+            chunk.reserve(size);
+            match d.take(size as u64 + 1).read_to_end(chunk) {
+                Ok(n) if n == size => {}
+                _ => return false,
+            }
+        }
+        _ => return false,
+    }
+    header.uncompressed_crc == 0 || crc32fast::hash(chunk) == header.uncompressed_crc
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A chunk record's body as the `mcap` crate writes it, and the records it holds.
+    fn chunk_record(compression: Option<mcap::Compression>) -> (Vec<u8>, Vec<u8>) {
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .create(std::io::Cursor::new(Vec::new()))
+            .unwrap();
+        let s = w.add_schema("s", "ros2msg", b"int32 a").unwrap();
+        let c = w.add_channel(s, "/a", "cdr", &Default::default()).unwrap();
+        for k in 0..500u64 {
+            let h = mcap::records::MessageHeader {
+                channel_id: c,
+                sequence: k as u32,
+                log_time: k,
+                publish_time: k,
+            };
+            w.write_to_known_channel(&h, &k.to_le_bytes().repeat(9)).unwrap();
+        }
+        w.finish().unwrap();
+        let bytes = w.into_inner().into_inner();
+        let mut r = mcap::sans_io::linear_reader::LinearReader::new_with_options(
+            mcap::sans_io::linear_reader::LinearReaderOptions::default().with_emit_chunks(true),
+        );
+        r.insert(bytes.len()).copy_from_slice(&bytes);
+        r.notify_read(bytes.len());
+        while let Some(ev) = r.next_event() {
+            if let mcap::sans_io::linear_reader::LinearReadEvent::Record { opcode, data } = ev.unwrap()
+                && opcode == mcap::records::op::CHUNK
+            {
+                let mut plain = Vec::new();
+                assert!(load_chunk(data, &mut plain, &mut None));
+                return (data.to_vec(), plain);
+            }
+        }
+        panic!("no chunk record");
+    }
+
+    #[test]
+    fn chunks_come_back_in_order_and_a_bad_one_as_such() {
+        let (zstd, plain) = chunk_record(Some(mcap::Compression::Zstd));
+        let (lz4, plain_lz4) = chunk_record(Some(mcap::Compression::Lz4));
+        assert_eq!(plain, plain_lz4, "the same records whatever the compression");
+        let (none, plain_none) = chunk_record(None);
+        assert_eq!(plain, plain_none);
+        let mut bad = zstd.clone();
+        let last = bad.len() - 1;
+        bad[last] ^= 0xff; // the compressed bytes, damaged
+        let mut inf = Inflater::new();
+        assert!(inf.jobs.is_some(), "a thread of its own");
+        let mut got = Vec::new();
+        for rec in [&zstd, &lz4, &bad, &none, &zstd] {
+            inf.submit(rec.clone(), Vec::new());
+            if inf.in_flight() >= AHEAD {
+                got.push(inf.take());
+            }
+        }
+        while inf.in_flight() > 0 {
+            got.push(inf.take());
+        }
+        let want = [Some(&plain), Some(&plain), None, Some(&plain), Some(&plain)];
+        assert_eq!(got.iter().map(|c| c.as_ref()).collect::<Vec<_>>(), want);
+        // What is in flight when the file is read another way is handed back, not lost.
+        inf.submit(zstd.clone(), Vec::with_capacity(7));
+        inf.submit(zstd.clone(), Vec::new());
+        assert_eq!(inf.cancel().len(), 2);
+        assert_eq!(inf.in_flight(), 0);
+        assert_eq!(inf.take(), None);
+    }
+}
