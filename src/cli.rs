@@ -474,6 +474,11 @@ pub struct BenchIngestArgs {
     /// and ingest both in the same run: rows per second and peak memory of each path.
     #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
     pub format: String,
+    /// `mcap`: rounds of (CSV, bag) ingests, in alternating order; the verdict is the median
+    /// over rounds of each round's bag / CSV ratio (two runs minutes apart on a shared machine
+    /// differ by more than the two paths do).
+    #[arg(long, default_value_t = 5)]
+    pub rounds: usize,
 }
 
 #[derive(Args, Debug)]

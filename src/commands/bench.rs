@@ -95,7 +95,7 @@ pub fn ingest(a: BenchIngestArgs) -> Result<()> {
     );
     drop(s);
     if a.format == "mcap" {
-        return super::bench_bag::csv_vs_bag(dir, &nominal, a.keep);
+        return super::bench_bag::csv_vs_bag(dir, &nominal, a.keep, a.rounds);
     }
     let session = dir.join("session.toml").display().to_string();
     let out = dir.join("tables").display().to_string();

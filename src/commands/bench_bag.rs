@@ -17,14 +17,14 @@ fn data_lines(p: &Path) -> Result<u64> {
     Ok(memchr::memchr_iter(b'\n', &b).count().saturating_sub(1) as u64)
 }
 
-pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
+pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool, rounds: usize) -> Result<()> {
     let csv_session = dir.join("session.toml");
     let sf = SessionFile::load(&csv_session)?;
     let (Some(jc), Some(tc)) = (&sf.joints, &sf.tracker) else {
         return Err(anyhow!("the bench session has no [joints] / [tracker]"));
     };
     let limits: Vec<(f64, f64)> = nominal.joints.iter().map(|j| (j.lower, j.upper)).collect();
-    let layout = super::sim::bag_layout(nominal, false);
+    let layout = super::sim::bag_layout(nominal, false, None, true);
     let t0 = Instant::now();
     let counts = super::sim::logs_to_bag(dir, jc, tc, &limits, &layout, &dir.join("session.mcap"))
         .map_err(|e| anyhow!(e))?;
@@ -63,17 +63,24 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
         (f64::INFINITY, None, String::new()),
         (f64::INFINITY, None, String::new()),
     ];
-    for _ in 0..2 {
-        for (k, (s, o)) in [(&cs, &co), (&bs, &bo)].into_iter().enumerate() {
+    let rounds = rounds.max(1);
+    let mut ratios = Vec::with_capacity(rounds);
+    for r in 0..rounds {
+        let mut t_round = [0.0; 2];
+        // CSV first in even rounds, the bag first in odd ones.
+        for k in [r % 2, 1 - r % 2] {
+            let (s, o) = [(&cs, &co), (&bs, &bo)][k];
             let (t, out, kb) = timed_child(&["ingest", "--session", s, "--out", o])?;
+            t_round[k] = t;
             if t < best[k].0 {
                 best[k] = (t, kb, out);
             }
         }
+        ratios.push(t_round[1] / t_round[0]);
     }
     print!("{}{}", best[0].2, best[1].2);
     let mb = |kb: Option<u64>| kb.map_or("n/a".to_string(), |k| format!("{:.0} MB", k as f64 / 1024.0));
-    println!("  path   rows        wall s   rows/s         peak RSS   (ingest, best of 2)");
+    println!("  path   rows        wall s   rows/s         peak RSS   (ingest, best of {rounds})");
     for (name, rows, (t, kb, _)) in [("csv", csv_rows, &best[0]), ("mcap", bag_rows, &best[1])] {
         println!(
             "  {name:<5}  {rows:>10}  {t:>6.2}   {:>12.0}   {}",
@@ -81,9 +88,15 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool) -> Result<()> {
             mb(*kb)
         );
     }
-    let ratio = best[1].0 / best[0].0;
+    ratios.sort_by(f64::total_cmp);
+    let ratio = ratios[ratios.len() / 2];
     println!(
-        "  bag / CSV wall time: {ratio:.2} (target ≤ 1.0: the bag path {} the CSV path)",
+        "  bag / CSV wall time, per round: {} (best of each: {:.2})",
+        ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(" "),
+        best[1].0 / best[0].0
+    );
+    println!(
+        "  bag / CSV wall time, median of {rounds} rounds: {ratio:.2} (target ≤ 1.0: the bag path {} the CSV path)",
         if ratio <= 1.0 {
             "is no slower than"
         } else {
