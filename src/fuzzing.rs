@@ -67,6 +67,7 @@ pub fn joint_log(bytes: &[u8], scratch: &Path) -> Result<String, String> {
         topic: None,
         msg_type: None,
         stamp: None,
+        drop_repeats: false,
     };
     let limits = vec![(-std::f64::consts::PI, std::f64::consts::PI); JOINTS.len()];
     let mut q = Vec::new();

@@ -234,8 +234,14 @@ fn truth_check(nominal: &Model, s: &sim::session::Session) {
 
 /// The layout of the bags `simulate --format mcap` writes (the bundled
 /// datasets/pa10-sim-bag's): the model's joints and two gripper joints on /joint_states, the
-/// tracker on /tmac/pose (6D) or /smr/point in frame `tracker`, zstd chunks.
-pub(crate) fn bag_layout(nominal: &Model, point: bool) -> poecal::ingest::bag::write::BagLayout {
+/// tracker on /tmac/pose (6D) or /smr/point in frame `tracker`, zstd chunks; JointState
+/// every `joint_period_ns` when set (each reading republished until the next).
+pub(crate) fn bag_layout(
+    nominal: &Model,
+    point: bool,
+    joint_period_ns: Option<i64>,
+    message_indexes: bool,
+) -> poecal::ingest::bag::write::BagLayout {
     poecal::ingest::bag::write::BagLayout {
         joint_topic: "/joint_states".into(),
         joint_names: nominal.joints.iter().map(|j| j.name.clone()).collect(),
@@ -246,6 +252,8 @@ pub(crate) fn bag_layout(nominal: &Model, point: bool) -> poecal::ingest::bag::w
         tracker_topic: if point { "/smr/point" } else { "/tmac/pose" }.into(),
         tracker_frame: "tracker".into(),
         compression: "zstd".into(),
+        joint_period_ns,
+        message_indexes,
     }
 }
 
@@ -293,7 +301,15 @@ fn write_bag(
     }
     let limits: Vec<(f64, f64)> = nominal.joints.iter().map(|j| (j.lower, j.upper)).collect();
     let point = tc.format == poecal::measurement::Sensor::Smr1;
-    let layout = bag_layout(nominal, point);
+    let period_ns = match cfg.bag_joint_publish_hz {
+        Some(hz) if hz.is_finite() && hz > cfg.joint_rate_hz => Some((1e9 / hz).round() as i64),
+        Some(hz) => anyhow::bail!(
+            "bag_joint_publish_hz = {hz}: a republishing rate above joint_rate_hz ({} Hz), or leave it out",
+            cfg.joint_rate_hz
+        ),
+        None => None,
+    };
+    let layout = bag_layout(nominal, point, period_ns, cfg.bag_message_indexes);
     let r = logs_to_bag(&scratch, &jc, &tc, &limits, &layout, &out.join("session.mcap"));
     let _ = std::fs::remove_dir_all(&scratch);
     let counts = r.map_err(|e| anyhow::anyhow!(e))?;

@@ -40,6 +40,13 @@ pub struct JointLogConfig {
     /// A bag: which time is the sample's (`header` stamp or the bag's `log` time).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stamp: Option<Stamp>,
+    /// Whether a row whose joint values repeat the previous row's exactly (every joint, bit
+    /// for bit) is the same reading published again — a `joint_state_broadcaster` running
+    /// faster than the encoder feed it republishes — and is dropped: the reading counts once,
+    /// at the time of its first row. Off by default: an arm standing still with a noiseless
+    /// encoder repeats its counts too, and those are readings of their own.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub drop_repeats: bool,
 }
 
 /// The laser-tracker log.

@@ -47,6 +47,7 @@ pub(super) fn ingest_joints_fed(
     let first_of_mine = quarantine.len();
     let names_t = [cfg.time_column.clone()];
     let (mut t, mut q) = (Vec::with_capacity(1), Vec::with_capacity(n));
+    let mut repeats = 0usize;
     while let Some((row, cells)) = rows.next_row(quarantine)? {
         let row = &row;
         let cells = &cells;
@@ -68,6 +69,10 @@ pub(super) fn ingest_joints_fed(
                 reason,
                 raw: cells.join(","),
             });
+            continue;
+        }
+        if cfg.drop_repeats && repeats_last(&out, &q) {
+            repeats += 1;
             continue;
         }
         out.t_ns.push(t_ns);
@@ -94,10 +99,26 @@ pub(super) fn ingest_joints_fed(
         mask(&mut out.source_row, &keep);
         out.q.iter_mut().for_each(|c| mask(c, &keep));
     }
+    if repeats > 0 {
+        tracing::info!(
+            "{src}: {repeats} rows repeat the reading before them ([joints] drop_repeats): {} readings kept",
+            out.t_ns.len()
+        );
+    }
     if out.t_ns.len() < 2 {
         return Err(too_few_joint_samples(&path, &src, out.t_ns.len(), quarantine));
     }
     Ok(out)
+}
+
+/// Whether `q` is the last kept reading again, every joint bit for bit.
+fn repeats_last(out: &Joints, q: &[f64]) -> bool {
+    !out.t_ns.is_empty()
+        && out
+            .q
+            .iter()
+            .zip(q)
+            .all(|(c, v)| c.last().is_some_and(|l| l.to_bits() == v.to_bits()))
 }
 
 /// Converts a row's joint values to SI in place; the first value that is out of its limits

@@ -193,7 +193,40 @@ mod tests {
             topic: None,
             msg_type: None,
             stamp: None,
+            drop_repeats: false,
         }
+    }
+
+    #[test]
+    fn drop_repeats_keeps_each_reading_once_at_its_first_time() {
+        let d = tmp("joints-repeats");
+        // Readings republished at 10 ns (a bad row among them), and one the arm returns to.
+        std::fs::write(
+            d.join("j.csv"),
+            "t_ns,a,b\n0,1.0,2.0\n10,1.0,2.0\n20,1.0,2.0\n30,1.5,2.0\n40,x,2.0\n50,1.5,2.0\n60,1.0,2.0\n70,1.0,2.0\n",
+        )
+        .unwrap();
+        let lim = [(-3.0, 3.0), (-3.0, 3.0)];
+        let mut cfg = joint_cfg();
+        let mut q = Vec::new();
+        let every = ingest_joints(&d, &cfg, &lim, &mut q).unwrap();
+        assert_eq!(
+            every.t_ns,
+            vec![0, 10, 20, 30, 50, 60, 70],
+            "off by default: every row a sample"
+        );
+        cfg.drop_repeats = true;
+        let mut q2 = Vec::new();
+        let once = ingest_joints(&d, &cfg, &lim, &mut q2).unwrap();
+        assert_eq!(once.t_ns, vec![0, 30, 60]);
+        assert_eq!(once.source_row, vec![1, 4, 7]);
+        assert_eq!(once.q[0], [1.0, 1.5, 1.0].map(|x: f64| x.to_radians()));
+        // Bad rows are quarantined whatever the setting, and repeats are not bad rows.
+        assert_eq!(
+            q.iter().map(|r| (r.row, r.reason)).collect::<Vec<_>>(),
+            vec![(5, "unparsable")]
+        );
+        assert_eq!(q2.len(), 1);
     }
 
     #[test]

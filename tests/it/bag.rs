@@ -113,7 +113,9 @@ fn simulate_writes_the_bundled_bags_messages_again_byte_for_byte() {
         "mcap",
     ]);
     assert!(ok, "{se}");
-    assert!(so.contains("48961 JointState + 19585 tracker messages"), "{so}");
+    // 979 s of JointState at 1 kHz (the 48961 readings of the CSV session, each republished
+    // until the next), the tracker's 19585 samples.
+    assert!(so.contains("979201 JointState + 19585 tracker messages"), "{so}");
     let a = std::fs::read(d.join("session.mcap")).unwrap();
     let b = std::fs::read(root().join("datasets/pa10-sim-bag/session.mcap")).unwrap();
     // The data section byte for byte (the summary repeats the schema and channel records in
@@ -128,10 +130,11 @@ fn simulate_writes_the_bundled_bags_messages_again_byte_for_byte() {
     assert!(!d.join("joints.csv").exists());
 }
 
-/// The rate: a 1 kHz JointState with two gripper joints beside the chain's. The
-/// bundled bag keeps the CSV session's 50 Hz (a 300-pose session at 1 kHz is about 80 MB);
-/// here `simulate` writes a 40-pose session at 1 kHz both ways, and ingest + poses give the
-/// same poses from the bag as from the CSV logs.
+/// A 1 kHz JointState of 1 kHz readings (each with its own encoder noise, not republished),
+/// with two gripper joints beside the chain's: `simulate` writes a 40-pose session at 1 kHz
+/// both ways, and ingest + poses give the same poses from the bag as from the CSV logs. (The
+/// bundled bag's 1 kHz republishes the CSV session's 50 Hz readings; a 300-pose session of
+/// 1 kHz readings would be a bag of about 80 MB.)
 #[test]
 fn a_1khz_bag_gives_the_poses_of_the_same_csv_session() {
     let d = tmp("bag-1khz");
@@ -142,7 +145,8 @@ fn a_1khz_bag_gives_the_poses_of_the_same_csv_session() {
             &format!("\"{}\"", root().join("datasets/models/pa10.toml").display()),
         )
         .replace("n_poses = 300", "n_poses = 40")
-        .replace("joint_rate_hz = 50.0", "joint_rate_hz = 1000.0");
+        .replace("joint_rate_hz = 50.0", "joint_rate_hz = 1000.0")
+        .replace("bag_joint_publish_hz = 1000.0", "");
     assert!(
         cfg.contains("joint_rate_hz = 1000.0") && cfg.contains("n_poses = 40"),
         "{cfg}"
@@ -777,7 +781,7 @@ fn bag_info_lists_topics_types_and_counts() {
     let (ok, so, se) = poecal(&["bag", "info", "datasets/pa10-sim-bag/session.mcap"]);
     assert!(ok, "{se}");
     assert!(
-        so.contains("/joint_states  sensor_msgs/msg/JointState  [ros2msg/cdr]  48961 messages"),
+        so.contains("/joint_states  sensor_msgs/msg/JointState  [ros2msg/cdr]  979201 messages"),
         "{so}"
     );
     assert!(

@@ -26,6 +26,14 @@ pub struct BagLayout {
     pub tracker_frame: String,
     /// Chunk compression: "zstd", "lz4" or "" (chunked, uncompressed).
     pub compression: String,
+    /// The JointState topic's period (ns) when it is published faster than the joint log
+    /// holds readings: each reading is published at its time and again every period until
+    /// the next one (as a `joint_state_broadcaster` republishes a slower encoder feed); the
+    /// session file then says `drop_repeats = true`. None: one message per reading.
+    pub joint_period_ns: Option<i64>,
+    /// Whether each chunk is followed by its message indexes (16 bytes a message; readers
+    /// that go through a file from its start, as poecal's does, do not need them).
+    pub message_indexes: bool,
 }
 
 /// What was written.
@@ -63,6 +71,7 @@ pub fn write_session_bag(
         let opts = mcap::WriteOptions::new()
             .compression(compression)
             .profile("ros2")
+            .emit_message_indexes(layout.message_indexes)
             .library(concat!("poecal ", env!("CARGO_PKG_VERSION")));
         let mut w = opts
             .create(std::io::BufWriter::with_capacity(1 << 20, &mut *f))
@@ -100,11 +109,14 @@ pub fn write_session_bag(
         let (mut jk, mut tk) = (0usize, 0usize);
         let (mut jseq, mut tseq) = (0u32, 0u32);
         let mut position = Vec::with_capacity(names.len());
+        // The reading jk is published for the `rep`-th time at joint_t.
+        let mut rep = 0i64;
+        let joint_t = |jk: usize, rep: i64| joints.t_ns[jk] + rep * layout.joint_period_ns.unwrap_or(0);
         while jk < joints.t_ns.len() || tk < tsamples.len() {
             let joint_first =
-                tk >= tsamples.len() || (jk < joints.t_ns.len() && joints.t_ns[jk] <= tsamples[tk].0);
+                tk >= tsamples.len() || (jk < joints.t_ns.len() && joint_t(jk, rep) <= tsamples[tk].0);
             let (ch, seq, t, data) = if joint_first {
-                let t = joints.t_ns[jk];
+                let t = joint_t(jk, rep);
                 position.clear();
                 position.extend(joints.q.iter().map(|c| c[jk]));
                 position.extend(layout.extra_joints.iter().map(|e| e.1));
@@ -120,7 +132,17 @@ pub fn write_session_bag(
                 };
                 let data = msgs::encode(&m).map_err(|e| other(path, e))?;
                 position = m.position;
-                jk += 1;
+                rep += 1;
+                let again = layout.joint_period_ns.is_some_and(|_| {
+                    joints
+                        .t_ns
+                        .get(jk + 1)
+                        .is_some_and(|&next| joint_t(jk, rep) < next)
+                });
+                if !again {
+                    jk += 1;
+                    rep = 0;
+                }
                 jseq += 1;
                 (jc, jseq, t, data)
             } else {
@@ -212,10 +234,15 @@ pub fn session_toml(
          robot = \"{robot}\"\nmodel = \"{model}\"\nrecorded_at = \"{recorded_at}\"\n\n\
          [joints]\npath = \"{bag}\"\ntopic = \"{}\"\ntype = \"sensor_msgs/msg/JointState\"\nstamp = \"header\"\n\
          # The JointState.name entry of each of the model's joints, in chain order (the gripper's are not the chain's).\n\
-         columns = [{}]\nangle_unit = \"rad\"\n\n\
+         columns = [{}]\nangle_unit = \"rad\"\n{}\n\
          [tracker]\npath = \"{bag}\"\ntopic = \"{}\"\ntype = \"{ty}\"\nframe_id = \"{}\"\nstamp = \"header\"\nformat = \"{format}\"\nlength_unit = \"m\"\n",
         layout.joint_topic,
         list(&layout.joint_names),
+        if layout.joint_period_ns.is_some() {
+            "# The topic republishes each encoder reading until the next one: a repeated reading counts once.\ndrop_repeats = true\n"
+        } else {
+            ""
+        },
         layout.tracker_topic,
         layout.tracker_frame
     )

@@ -134,6 +134,20 @@ pub struct SessionConfig {
     /// thermal drift, tracker set-up error per dwell ([`unmodelled`]); none by default.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unmodelled: Option<unmodelled::UnmodelledConfig>,
+    /// `simulate --format mcap`: the JointState topic's rate (Hz) when above `joint_rate_hz`:
+    /// each encoder reading republished until the next, as a `joint_state_broadcaster` running
+    /// faster than its encoder feed publishes it (the session file gets `drop_repeats = true`).
+    /// None: one message per reading.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bag_joint_publish_hz: Option<f64>,
+    /// `simulate --format mcap`: whether the bag has message indexes (16 bytes a message;
+    /// true as rosbag2 writes them).
+    #[serde(skip_serializing_if = "is_true")]
+    pub bag_message_indexes: bool,
+}
+
+fn is_true(x: &bool) -> bool {
+    *x
 }
 
 fn is_zero(x: &f64) -> bool {
@@ -206,6 +220,8 @@ impl Default for SessionConfig {
             marker_occlusion_s: OCCLUSION_S,
             tracker_rot_dwell_noise_deg: 0.0,
             unmodelled: None,
+            bag_joint_publish_hz: None,
+            bag_message_indexes: true,
         }
     }
 }
