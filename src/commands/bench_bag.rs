@@ -92,7 +92,11 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool, rounds: usize) -> Res
     let ratio = ratios[ratios.len() / 2];
     println!(
         "  bag / CSV wall time, per round: {} (best of each: {:.2})",
-        ratios.iter().map(|r| format!("{r:.2}")).collect::<Vec<_>>().join(" "),
+        ratios
+            .iter()
+            .map(|r| format!("{r:.2}"))
+            .collect::<Vec<_>>()
+            .join(" "),
         best[1].0 / best[0].0
     );
     println!(

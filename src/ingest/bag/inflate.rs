@@ -1,14 +1,15 @@
 //! Chunks decompressed ahead of the reader: the fast path of [`super::read::BagStream`] hands
-//! each chunk record it meets to a thread of its own and, while that thread decompresses the
-//! next chunks, walks the records of the one before. Decompression (zstd above all) was half
-//! of the reader thread's time and the reader the one thread every consumer of a bag waits
-//! for; on two cores this overlaps it with the walking and routing.
+//! each chunk record it meets to one of two threads of their own (round robin) and, while they
+//! decompress the next chunks, walks the records of the one before. Decompression (zstd above
+//! all) was half of the reader thread's time, and the reader the one thread every consumer of
+//! a bag waits for; one decompressing thread was then the busiest thread of a 1-hour bag's
+//! ingest.
 //!
-//! Results come back in the order the records went in (one thread, FIFO channels), so the
-//! messages are the same and in the same order. A chunk that does not decompress (bad CRC,
-//! unknown compression, sizes that do not match) comes back as such, and the reader reads
-//! the file again record by record as before. Without a thread (spawning failed) each chunk
-//! is decompressed on submission, on the reader's thread.
+//! Results come back in the order the records went in (each thread's FIFO channel, read in the
+//! round robin's order), so the messages are the same and in the same order. A chunk that does
+//! not decompress (bad CRC, unknown compression, sizes that do not match) comes back as such,
+//! and the reader reads the file again record by record as before. Without threads (spawning
+//! failed) each chunk is decompressed on submission, on the reader's thread.
 
 use mcap::records::Record;
 use std::collections::VecDeque;
@@ -37,94 +38,124 @@ struct Done {
     ok: bool,
 }
 
-/// The decompressing thread (or, without one, the reader's own) and what is in flight.
+/// A decompressing thread: where its jobs go and its results come back, in order.
+struct Worker {
+    jobs: SyncSender<Job>,
+    done: Receiver<Done>,
+}
+
+/// Where a chunk in flight is: with a worker (its results come back in the order it got its
+/// jobs), or decompressed already, inline.
+enum Slot {
+    Worker(usize),
+    Inline(Done),
+}
+
+/// The decompressing threads (or, without them, the reader's own) and what is in flight, in
+/// the order submitted.
 pub(super) struct Inflater {
-    jobs: Option<SyncSender<Job>>,
-    done: Option<Receiver<Done>>,
-    /// Results of chunks decompressed inline (no thread).
-    inline: VecDeque<Done>,
+    workers: Vec<Option<Worker>>,
+    /// The worker the next chunk goes to (round robin).
+    next: usize,
+    in_flight: VecDeque<Slot>,
     zstd: Option<zstd::bulk::Decompressor<'static>>,
-    in_flight: usize,
-    /// Record buffers back from the thread, reused for the next records.
+    /// Record buffers back from the threads, reused for the next records.
     records: Vec<Vec<u8>>,
+}
+
+/// Decompressing threads: two where there are two cores or more (one thread decompressing
+/// the zstd chunks of a 1-hour 1 kHz bag was the busiest thread of its ingest), else one.
+fn n_workers() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().clamp(1, 2))
+}
+
+fn spawn_worker(k: usize) -> Option<Worker> {
+    let (jobs, job_rx) = sync_channel::<Job>(AHEAD);
+    let (done_tx, done) = sync_channel::<Done>(AHEAD + 1);
+    std::thread::Builder::new()
+        .name(format!("bag-inflate-{k}"))
+        .spawn(move || {
+            let mut zstd = None;
+            for Job { record, mut out } in job_rx {
+                let ok = load_chunk(&record, &mut out, &mut zstd);
+                if done_tx
+                    .send(Done {
+                        record,
+                        chunk: out,
+                        ok,
+                    })
+                    .is_err()
+                {
+                    return;
+                }
+            }
+        })
+        .ok()
+        .map(|_| Worker { jobs, done })
 }
 
 impl Inflater {
     pub(super) fn new() -> Inflater {
-        let (jobs, job_rx) = sync_channel::<Job>(AHEAD);
-        let (done_tx, done) = sync_channel::<Done>(AHEAD + 1);
-        let spawned = std::thread::Builder::new()
-            .name("bag-inflate".into())
-            .spawn(move || {
-                let mut zstd = None;
-                for Job { record, mut out } in job_rx {
-                    let ok = load_chunk(&record, &mut out, &mut zstd);
-                    if done_tx
-                        .send(Done {
-                            record,
-                            chunk: out,
-                            ok,
-                        })
-                        .is_err()
-                    {
-                        return;
-                    }
-                }
-            })
-            .is_ok();
         Inflater {
-            jobs: spawned.then_some(jobs),
-            done: spawned.then_some(done),
-            inline: VecDeque::new(),
+            workers: (0..n_workers()).map(spawn_worker).collect(),
+            next: 0,
+            in_flight: VecDeque::new(),
             zstd: None,
-            in_flight: 0,
             records: Vec::new(),
         }
     }
 
     /// Chunks submitted and not yet taken.
     pub(super) fn in_flight(&self) -> usize {
-        self.in_flight
+        self.in_flight.len()
     }
 
-    /// A buffer for the next record to be read into (one back from the thread, or new).
+    /// A buffer for the next record to be read into (one back from a thread, or new).
     pub(super) fn spare_record(&mut self) -> Vec<u8> {
         self.records.pop().unwrap_or_default()
     }
 
     /// Queues the chunk record `record` (its body), to be decompressed into `out`.
     pub(super) fn submit(&mut self, record: Vec<u8>, out: Vec<u8>) {
-        self.in_flight += 1;
-        let job = Job { record, out };
-        let job = match &self.jobs {
-            Some(tx) => match tx.send(job) {
-                Ok(()) => return,
-                // The thread is gone (it only stops when this end is dropped): inline from here.
-                Err(e) => e.0,
-            },
-            None => job,
-        };
-        self.jobs = None;
+        let mut job = Job { record, out };
+        let n = self.workers.len();
+        for _ in 0..n {
+            let k = self.next % n;
+            self.next = self.next.wrapping_add(1);
+            let Some(w) = &self.workers[k] else { continue };
+            match w.jobs.send(job) {
+                Ok(()) => {
+                    self.in_flight.push_back(Slot::Worker(k));
+                    return;
+                }
+                // The thread is gone (it only stops when this end is dropped): not again.
+                Err(e) => {
+                    job = e.0;
+                    self.workers[k] = None;
+                }
+            }
+        }
         let Job { record, mut out } = job;
         let ok = load_chunk(&record, &mut out, &mut self.zstd);
-        self.inline.push_back(Done {
+        self.in_flight.push_back(Slot::Inline(Done {
             record,
             chunk: out,
             ok,
-        });
+        }));
+    }
+
+    /// The oldest chunk in flight, waited for.
+    fn next_done(&mut self) -> Option<Option<Done>> {
+        Some(match self.in_flight.pop_front()? {
+            Slot::Inline(d) => Some(d),
+            Slot::Worker(k) => self.workers[k].as_ref().and_then(|w| w.done.recv().ok()),
+        })
     }
 
     /// The oldest chunk in flight, decompressed (`Some(chunk)`), or `None` if it did not
-    /// decompress or nothing is in flight.
+    /// decompress (or its thread is gone) or nothing is in flight.
     pub(super) fn take(&mut self) -> Option<Vec<u8>> {
-        if self.in_flight == 0 {
-            return None;
-        }
-        self.in_flight -= 1;
-        let done = match self.inline.pop_front() {
-            Some(d) => d,
-            None => self.done.as_ref()?.recv().ok()?,
-        };
+        let done = self.next_done()??;
         self.records.push(done.record);
         done.ok.then_some(done.chunk)
     }
@@ -133,12 +164,7 @@ impl Inflater {
     /// returned for reuse.
     pub(super) fn cancel(&mut self) -> Vec<Vec<u8>> {
         let mut bufs = Vec::new();
-        while self.in_flight > 0 {
-            self.in_flight -= 1;
-            let done = match self.inline.pop_front() {
-                Some(d) => Some(d),
-                None => self.done.as_ref().and_then(|rx| rx.recv().ok()),
-            };
+        while let Some(done) = self.next_done() {
             if let Some(d) = done {
                 self.records.push(d.record);
                 bufs.push(d.chunk);
@@ -252,7 +278,7 @@ mod tests {
         let last = bad.len() - 1;
         bad[last] ^= 0xff; // the compressed bytes, damaged
         let mut inf = Inflater::new();
-        assert!(inf.jobs.is_some(), "a thread of its own");
+        assert!(inf.workers.iter().all(Option::is_some), "threads of their own");
         let mut got = Vec::new();
         for rec in [&zstd, &lz4, &bad, &none, &zstd] {
             inf.submit(rec.clone(), Vec::new());
