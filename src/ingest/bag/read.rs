@@ -510,10 +510,8 @@ impl BagStream {
                     self.file = None;
                     continue;
                 }
-                Some(Err(_)) if self.fast => {
-                    self.slow_down()?;
-                    continue;
-                }
+                // (Only the record-by-record reader's events are errors: the fast path frames
+                // its records itself.)
                 Some(Err(e)) => {
                     self.damage.push(Damage {
                         file: current_path(&self.files, self.next_file),
