@@ -1,8 +1,9 @@
 //! Streaming the messages of a bag's MCAP files: chunked or not, zstd / lz4 / uncompressed
 //! chunks, with or without a summary section or message indexes (only the data section is
-//! read, from the start). The file is read a record at a time, never whole into memory. A file that ends inside a record or a chunk, or
-//! whose chunk fails its CRC, is read as far as it is valid: the reader stops there, records
-//! what went wrong ([`Damage`]) and goes on with the bag's next split file.
+//! read, from the start). The file is read a record at a time, never whole into memory. A
+//! file that ends inside a record or a chunk, or whose chunk fails its CRC, is read as far as
+//! it is valid: the reader stops there, records what went wrong ([`Damage`]) and goes on with
+//! the bag's next split file.
 
 use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater};
 use mcap::records::Record;
@@ -548,6 +549,15 @@ impl BagStream {
                     inflate.submit(record, out);
                 }
                 LinearReadEvent::Record { opcode, data }
+                    if self.fast
+                        && opcode == mcap::records::op::MESSAGE_INDEX
+                        && message_index_parses(data) => {}
+                // After chunks in flight (a message outside a chunk too): read once their
+                // messages are.
+                LinearReadEvent::Record { opcode, data } if in_flight > 0 => {
+                    self.stash = Some(Stashed::Record(opcode, data.to_vec()));
+                }
+                LinearReadEvent::Record { opcode, data }
                     if self.fast && opcode == mcap::records::op::MESSAGE =>
                 {
                     let did = match message_record(data) {
@@ -560,14 +570,6 @@ impl BagStream {
                     if let Did::Msg(Some(r)) = did {
                         return Ok(Some(r));
                     }
-                }
-                LinearReadEvent::Record { opcode, data }
-                    if self.fast
-                        && opcode == mcap::records::op::MESSAGE_INDEX
-                        && message_index_parses(data) => {}
-                // After chunks in flight: read once their messages are.
-                LinearReadEvent::Record { opcode, data } if in_flight > 0 => {
-                    self.stash = Some(Stashed::Record(opcode, data.to_vec()));
                 }
                 LinearReadEvent::Record { opcode, data } => {
                     let rec = match mcap::parse_record(opcode, data) {
@@ -887,6 +889,58 @@ mod tests {
             ),
             None => "the same".into(),
         }
+    }
+
+    /// The records of an MCAP file (chunks whole): (opcode, body).
+    fn records(bytes: &[u8]) -> Vec<(u8, Vec<u8>)> {
+        let mut r = LinearReader::new_with_options(LinearReaderOptions::default().with_emit_chunks(true));
+        r.insert(bytes.len()).copy_from_slice(bytes);
+        r.notify_read(bytes.len());
+        let mut out = Vec::new();
+        while let Some(ev) = r.next_event() {
+            if let LinearReadEvent::Record { opcode, data } = ev.unwrap() {
+                out.push((opcode, data.to_vec()));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_message_between_chunks_comes_after_the_chunks_before_it() {
+        // Chunks with messages outside any chunk between them (valid MCAP, if rare): the
+        // fast path decompresses chunks ahead, and must still hand the lone messages out
+        // after the messages of the chunks before them.
+        let chunked = records(&bag(Some(mcap::Compression::Zstd), true, 400, 90));
+        let lone: Vec<_> = records(&bag(None, false, 400, 4))
+            .into_iter()
+            .filter(|r| r.0 == mcap::records::op::MESSAGE)
+            .collect();
+        let mut file = mcap::MAGIC.to_vec();
+        let mut chunks = 0;
+        for (op, body) in &chunked {
+            let mut put = |op: u8, body: &[u8]| {
+                file.push(op);
+                file.extend_from_slice(&(body.len() as u64).to_le_bytes());
+                file.extend_from_slice(body);
+            };
+            put(*op, body);
+            if *op == mcap::records::op::CHUNK {
+                chunks += 1;
+                if chunks == 2 {
+                    lone.iter().for_each(|(op, body)| put(*op, body));
+                }
+            }
+        }
+        file.extend_from_slice(mcap::MAGIC);
+        assert!(chunks > AHEAD + 2, "{chunks} chunks");
+        let d = std::env::temp_dir().join(format!("poecal-bagmixed-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("mixed.mcap");
+        std::fs::write(&p, &file).unwrap();
+        let (fast, slow) = both(std::slice::from_ref(&p));
+        assert_eq!(fast, slow, "{}", first_difference(&fast, &slow));
+        assert!(slow.contains("[]\n94 "), "every message read, no damage: {slow}");
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
