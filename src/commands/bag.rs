@@ -23,9 +23,11 @@ fn info(bag: &std::path::Path) -> Result<()> {
     let mut s = read::BagStream::new(b.files.clone());
     let (mut first, mut last) = (u64::MAX, 0u64);
     while s
-        .next(|m| {
-            first = first.min(m.log_time_ns);
-            last = last.max(m.log_time_ns);
+        .next(|run| {
+            run.each(|m| {
+                first = first.min(m.log_time_ns);
+                last = last.max(m.log_time_ns);
+            });
             Some(())
         })
         .map_err(|(f, m)| anyhow!("{}: {m}", f.display()))?

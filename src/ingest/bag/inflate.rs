@@ -30,12 +30,29 @@ struct Job {
     out: Vec<u8>,
 }
 
-/// A decompressed chunk (or one that did not decompress: `ok` false) and the record's buffer,
-/// back for the next record.
+/// A decompressed chunk (or one that did not decompress: `ok` false), its records walked
+/// (None: not the plain case), and the record's buffer, back for the next record.
 struct Done {
     record: Vec<u8>,
     chunk: Vec<u8>,
     ok: bool,
+    walked: Option<Walked>,
+}
+
+/// Decompresses and walks a chunk record: what a decompressing thread does with a job.
+fn prepare(
+    Job { record, mut out }: Job,
+    zstd: &mut Option<zstd::bulk::Decompressor<'static>>,
+    sizes: &mut Vec<(u16, usize)>,
+) -> Done {
+    let ok = load_chunk(&record, &mut out, zstd);
+    let walked = if ok { walk(&out, sizes) } else { None };
+    Done {
+        record,
+        chunk: out,
+        ok,
+        walked,
+    }
 }
 
 /// A decompressing thread: where its jobs go and its results come back, in order.
@@ -59,6 +76,8 @@ pub(super) struct Inflater {
     next: usize,
     in_flight: VecDeque<Slot>,
     zstd: Option<zstd::bulk::Decompressor<'static>>,
+    /// The runs' lengths of the chunk before (inline only; see [`walk`]).
+    sizes: Vec<(u16, usize)>,
     /// Record buffers back from the threads, reused for the next records.
     records: Vec<Vec<u8>>,
 }
@@ -75,17 +94,9 @@ fn spawn_worker(k: usize) -> Option<Worker> {
     std::thread::Builder::new()
         .name(format!("bag-inflate-{k}"))
         .spawn(move || {
-            let mut zstd = None;
-            for Job { record, mut out } in job_rx {
-                let ok = load_chunk(&record, &mut out, &mut zstd);
-                if done_tx
-                    .send(Done {
-                        record,
-                        chunk: out,
-                        ok,
-                    })
-                    .is_err()
-                {
+            let (mut zstd, mut sizes) = (None, Vec::new());
+            for job in job_rx {
+                if done_tx.send(prepare(job, &mut zstd, &mut sizes)).is_err() {
                     return;
                 }
             }
@@ -101,6 +112,7 @@ impl Inflater {
             next: 0,
             in_flight: VecDeque::new(),
             zstd: None,
+            sizes: Vec::new(),
             records: Vec::new(),
         }
     }
@@ -135,13 +147,8 @@ impl Inflater {
                 }
             }
         }
-        let Job { record, mut out } = job;
-        let ok = load_chunk(&record, &mut out, &mut self.zstd);
-        self.in_flight.push_back(Slot::Inline(Done {
-            record,
-            chunk: out,
-            ok,
-        }));
+        let done = prepare(job, &mut self.zstd, &mut self.sizes);
+        self.in_flight.push_back(Slot::Inline(done));
     }
 
     /// The oldest chunk in flight, waited for.
@@ -152,12 +159,13 @@ impl Inflater {
         })
     }
 
-    /// The oldest chunk in flight, decompressed (`Some(chunk)`), or `None` if it did not
-    /// decompress (or its thread is gone) or nothing is in flight.
-    pub(super) fn take(&mut self) -> Option<Vec<u8>> {
+    /// The oldest chunk in flight, decompressed, with its records walked (`Some((chunk,
+    /// walked))`), or `None` if it did not decompress (or its thread is gone) or nothing is in
+    /// flight.
+    pub(super) fn take(&mut self) -> Option<(Vec<u8>, Option<Walked>)> {
         let done = self.next_done()??;
         self.records.push(done.record);
-        done.ok.then_some(done.chunk)
+        done.ok.then_some((done.chunk, done.walked))
     }
 
     /// Drops what is in flight (the file is read again another way); their buffers are
@@ -227,12 +235,86 @@ pub(super) fn load_chunk(
     header.uncompressed_crc == 0 || crc32fast::hash(chunk) == header.uncompressed_crc
 }
 
+/// A message record's fields: channel id, log time and data.
+pub(super) fn message_record(body: &[u8]) -> Option<(u16, u64, &[u8])> {
+    // channel_id u16, sequence u32, log_time u64, publish_time u64, then the data.
+    let id = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
+    let log = u64::from_le_bytes(body.get(6..14)?.try_into().ok()?);
+    Some((id, log, body.get(22..)?))
+}
+
+/// The next record of a decompressed chunk at `*at`: (opcode, body); None when it does not
+/// fit in the chunk.
+pub(super) fn chunk_record<'a>(chunk: &'a [u8], at: &mut usize) -> Option<(u8, &'a [u8])> {
+    let rest = chunk.get(*at..)?;
+    let op = *rest.first()?;
+    let len = u64::from_le_bytes(rest.get(1..9)?.try_into().ok()?);
+    let len = usize::try_from(len).ok()?;
+    let body = rest.get(9..9usize.checked_add(len)?)?;
+    *at += 9 + len;
+    Some((op, body))
+}
+
+/// A decompressed chunk's records, walked on the decompressing thread: its messages one run
+/// per channel, so that the reader hands each run on whole instead of message by message.
+#[derive(Debug, Default, PartialEq)]
+pub(super) struct Walked {
+    /// The Schema and Channel records before the chunk's first message: (opcode, body start,
+    /// body end).
+    pub lead: Vec<(u8, usize, usize)>,
+    /// One run per channel, in the order of their first messages: the channel id and each
+    /// message's (log time, data start, data end), in the chunk's order.
+    pub runs: Vec<(u16, Vec<(u64, usize, usize)>)>,
+}
+
+/// Walks a decompressed chunk into [`Walked`]; None when the chunk is not the plain case —
+/// a record that does not frame, a message record too short, a record other than a Schema
+/// or Channel record before the messages or any record but a message among them — which the
+/// reader then walks record by record. `sizes` are the runs' lengths in the chunk before (the
+/// room each run starts with), updated.
+pub(super) fn walk(chunk: &[u8], sizes: &mut Vec<(u16, usize)>) -> Option<Walked> {
+    use mcap::records::op;
+    let mut w = Walked::default();
+    let mut at = 0;
+    // The run of the message before (a chunk's messages come in stretches of one channel).
+    let mut last: Option<(u16, usize)> = None;
+    while at < chunk.len() {
+        let (opcode, body) = chunk_record(chunk, &mut at)?;
+        let start = body.as_ptr() as usize - chunk.as_ptr() as usize;
+        if opcode != op::MESSAGE {
+            if !w.runs.is_empty() || !matches!(opcode, op::SCHEMA | op::CHANNEL) {
+                return None;
+            }
+            w.lead.push((opcode, start, start + body.len()));
+            continue;
+        }
+        let (id, log, data) = message_record(body)?;
+        let a = data.as_ptr() as usize - chunk.as_ptr() as usize;
+        let k = match last {
+            Some((c, k)) if c == id => k,
+            _ => match w.runs.iter().position(|r| r.0 == id) {
+                Some(k) => k,
+                None => {
+                    let room = sizes.iter().find(|s| s.0 == id).map_or(0, |s| s.1);
+                    w.runs.push((id, Vec::with_capacity(room)));
+                    w.runs.len() - 1
+                }
+            },
+        };
+        last = Some((id, k));
+        w.runs[k].1.push((log, a, a + data.len()));
+    }
+    sizes.clear();
+    sizes.extend(w.runs.iter().map(|r| (r.0, r.1.len())));
+    Some(w)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     /// A chunk record's body as the `mcap` crate writes it, and the records it holds.
-    fn chunk_record(compression: Option<mcap::Compression>) -> (Vec<u8>, Vec<u8>) {
+    fn chunk_of(compression: Option<mcap::Compression>) -> (Vec<u8>, Vec<u8>) {
         let mut w = mcap::WriteOptions::new()
             .compression(compression)
             .create(std::io::Cursor::new(Vec::new()))
@@ -267,12 +349,94 @@ mod tests {
         panic!("no chunk record");
     }
 
+    /// A record as it lies in a chunk: opcode, length, body.
+    fn rec(op: u8, body: &[u8]) -> Vec<u8> {
+        let mut r = vec![op];
+        r.extend_from_slice(&(body.len() as u64).to_le_bytes());
+        r.extend_from_slice(body);
+        r
+    }
+
+    /// A message record's body: channel id, sequence, log time, publish time, data.
+    fn message(id: u16, log: u64, data: &[u8]) -> Vec<u8> {
+        let mut b = id.to_le_bytes().to_vec();
+        b.extend_from_slice(&0u32.to_le_bytes());
+        b.extend_from_slice(&log.to_le_bytes());
+        b.extend_from_slice(&log.to_le_bytes());
+        b.extend_from_slice(data);
+        b
+    }
+
+    #[test]
+    fn a_chunk_walks_into_one_run_per_channel_or_not_at_all() {
+        use mcap::records::op;
+        let lead = [
+            rec(op::SCHEMA, b"s"),
+            rec(op::CHANNEL, b"c1"),
+            rec(op::CHANNEL, b"c2"),
+        ];
+        let mut chunk: Vec<u8> = lead.concat();
+        let mut want: Vec<(u16, Vec<(u64, Vec<u8>)>)> = vec![(7, Vec::new()), (3, Vec::new())];
+        for k in 0..40u64 {
+            // Stretches of one channel, then the other: 7 7 3 7 7 3 …
+            let (id, w) = if k % 3 == 2 { (3, 1) } else { (7, 0) };
+            let data = vec![k as u8; (k % 5) as usize];
+            chunk.extend(rec(op::MESSAGE, &message(id, 100 + k, &data)));
+            want[w].1.push((100 + k, data));
+        }
+        let mut sizes = Vec::new();
+        let w = walk(&chunk, &mut sizes).expect("a plain chunk");
+        let ops: Vec<u8> = w.lead.iter().map(|l| l.0).collect();
+        assert_eq!(ops, [op::SCHEMA, op::CHANNEL, op::CHANNEL]);
+        assert_eq!(&chunk[w.lead[1].1..w.lead[1].2], b"c1");
+        let got: Vec<(u16, Vec<(u64, Vec<u8>)>)> = w
+            .runs
+            .iter()
+            .map(|(id, items)| {
+                (
+                    *id,
+                    items.iter().map(|&(t, a, b)| (t, chunk[a..b].to_vec())).collect(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            got, want,
+            "one run per channel, in the order of their first messages"
+        );
+        assert_eq!(
+            sizes,
+            [(7, 27), (3, 13)],
+            "each run's length, for the next chunk's room"
+        );
+        // Not the plain case: walked record by record by the reader instead.
+        let late_channel = [chunk.clone(), rec(op::CHANNEL, b"c3")].concat();
+        assert_eq!(
+            walk(&late_channel, &mut sizes),
+            None,
+            "a channel after the messages"
+        );
+        let other = [rec(op::METADATA, b"m"), chunk.clone()].concat();
+        assert_eq!(
+            walk(&other, &mut sizes),
+            None,
+            "a record that is not Schema / Channel / Message"
+        );
+        assert_eq!(
+            walk(&chunk[..chunk.len() - 1], &mut sizes),
+            None,
+            "a record cut short"
+        );
+        let short = [chunk.clone(), rec(op::MESSAGE, &[0; 21])].concat();
+        assert_eq!(walk(&short, &mut sizes), None, "a message record too short");
+        assert_eq!(walk(&[], &mut sizes), Some(Walked::default()), "an empty chunk");
+    }
+
     #[test]
     fn chunks_come_back_in_order_and_a_bad_one_as_such() {
-        let (zstd, plain) = chunk_record(Some(mcap::Compression::Zstd));
-        let (lz4, plain_lz4) = chunk_record(Some(mcap::Compression::Lz4));
+        let (zstd, plain) = chunk_of(Some(mcap::Compression::Zstd));
+        let (lz4, plain_lz4) = chunk_of(Some(mcap::Compression::Lz4));
         assert_eq!(plain, plain_lz4, "the same records whatever the compression");
-        let (none, plain_none) = chunk_record(None);
+        let (none, plain_none) = chunk_of(None);
         assert_eq!(plain, plain_none);
         let mut bad = zstd.clone();
         let last = bad.len() - 1;
@@ -283,11 +447,11 @@ mod tests {
         for rec in [&zstd, &lz4, &bad, &none, &zstd] {
             inf.submit(rec.clone(), Vec::new());
             if inf.in_flight() >= AHEAD {
-                got.push(inf.take());
+                got.push(inf.take().map(|c| c.0));
             }
         }
         while inf.in_flight() > 0 {
-            got.push(inf.take());
+            got.push(inf.take().map(|c| c.0));
         }
         let want = [Some(&plain), Some(&plain), None, Some(&plain), Some(&plain)];
         assert_eq!(got.iter().map(|c| c.as_ref()).collect::<Vec<_>>(), want);

@@ -5,7 +5,7 @@
 //! it is valid: the reader stops there, records what went wrong ([`Damage`]) and goes on with
 //! the bag's next split file.
 
-use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater};
+use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater, Walked, chunk_record, message_record};
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::BTreeMap;
@@ -34,6 +34,7 @@ pub struct Damage {
 }
 
 /// One message handed to the caller.
+#[derive(Clone, Copy)]
 pub struct Msg<'a> {
     pub channel: &'a ChannelInfo,
     /// Which channel: (file number, channel id); the same key, the same `channel`.
@@ -44,6 +45,56 @@ pub struct Msg<'a> {
     /// may keep the chunk (shared) instead of copying them. None for a message read record by
     /// record.
     pub chunk: Option<(&'a Arc<Vec<u8>>, usize)>,
+}
+
+/// What the reader hands out: one message, or a chunk's messages on one channel.
+pub enum Run<'a> {
+    One(Msg<'a>),
+    Chunk(ChunkRun<'a>),
+}
+
+/// The messages of one channel in one chunk, in their order (the fast path: a chunk's
+/// messages are handed out one run per channel, so that each topic's messages come in their
+/// order and no message is handed out on its own).
+pub struct ChunkRun<'a> {
+    pub channel: &'a ChannelInfo,
+    /// As [`Msg::key`].
+    pub key: (usize, u16),
+    /// The decompressed chunk.
+    pub chunk: &'a Arc<Vec<u8>>,
+    /// (log time, data start, data end in `chunk`) of each message.
+    pub items: Vec<(u64, usize, usize)>,
+}
+
+impl Run<'_> {
+    /// Each message of the run, in order.
+    pub fn each(&self, mut g: impl FnMut(Msg<'_>)) {
+        match self {
+            Run::One(m) => g(*m),
+            Run::Chunk(r) => {
+                for &(log_time_ns, a, b) in &r.items {
+                    g(Msg {
+                        channel: r.channel,
+                        key: r.key,
+                        log_time_ns,
+                        data: &r.chunk[a..b],
+                        chunk: Some((r.chunk, a)),
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// A chunk walked on a decompressing thread ([`Walked`]), being handed out.
+struct WalkedChunk {
+    lead: Vec<(u8, usize, usize)>,
+    /// The lead records handed on so far.
+    lead_at: usize,
+    /// The runs still to hand out, last first.
+    runs: Vec<(u16, Vec<(u64, usize, usize)>)>,
+    /// Whether the runs were checked to be on channels of different topics.
+    checked: bool,
 }
 
 /// A reader of one MCAP file after another.
@@ -82,6 +133,9 @@ pub struct BagStream {
     chunk: Arc<Vec<u8>>,
     spare: Vec<Arc<Vec<u8>>>,
     chunk_at: usize,
+    /// The current chunk as walked by its decompressing thread (fast path), while its runs
+    /// are handed out.
+    walked: Option<WalkedChunk>,
     /// The chunks decompressed ahead (fast path; from the first chunk on).
     inflate: Option<Inflater>,
     /// Buffers for the next chunks to decompress into.
@@ -136,26 +190,6 @@ fn read_size(n: usize) -> usize {
     n.clamp(1 << 16, 16 << 20)
 }
 
-/// A message record's fields: channel id, log time and data.
-fn message_record(body: &[u8]) -> Option<(u16, u64, &[u8])> {
-    // channel_id u16, sequence u32, log_time u64, publish_time u64, then the data.
-    let id = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
-    let log = u64::from_le_bytes(body.get(6..14)?.try_into().ok()?);
-    Some((id, log, body.get(22..)?))
-}
-
-/// The next record of a decompressed chunk at `*at`: (opcode, body); None when it does not
-/// fit in the chunk.
-fn chunk_record<'a>(chunk: &'a [u8], at: &mut usize) -> Option<(u8, &'a [u8])> {
-    let rest = chunk.get(*at..)?;
-    let op = *rest.first()?;
-    let len = u64::from_le_bytes(rest.get(1..9)?.try_into().ok()?);
-    let len = usize::try_from(len).ok()?;
-    let body = rest.get(9..9usize.checked_add(len)?)?;
-    *at += 9 + len;
-    Some((op, body))
-}
-
 /// The buffer of `chunk` to decompress the next chunk into: its own if no reader holds it
 /// any more, else one of `spare` that none holds (the held one kept as a spare), else a new one.
 fn unshared<'a>(chunk: &'a mut Arc<Vec<u8>>, spare: &mut Vec<Arc<Vec<u8>>>) -> &'a mut Vec<u8> {
@@ -179,17 +213,28 @@ enum Stashed {
     End,
 }
 
-/// Whether `body` is a message index record the `mcap` crate parses — channel id (u16), a
-/// byte length (u32), then 16-byte entries read while fewer bytes than that were read — checked
-/// without building its entries (the fast path does not use them; a message index per channel
-/// per chunk, parsed, was a third of the reader thread's time). Trailing bytes are allowed, as
-/// the crate allows them.
+/// [`message_index_fits`] on a whole body (what the tests compare with the crate's parse).
+#[cfg(test)]
 fn message_index_parses(body: &[u8]) -> bool {
-    let Some(len) = body.get(2..6) else {
+    body.get(..6)
+        .is_some_and(|head| message_index_fits(head, body.len()))
+}
+
+/// Whether a message index record whose body is `body_len` bytes and starts with `head` (its
+/// first 6 bytes) is one the `mcap` crate parses — channel id (u16), a byte length (u32), then
+/// 16-byte entries read while fewer bytes than that were read — checked without reading its
+/// entries: the fast path passes over them unread (it does not use them; they are 16 bytes a
+/// message: about a fifth of the bytes of the 1-hour bench bag). Trailing bytes are allowed, as the crate allows them.
+fn message_index_fits(head: &[u8], body_len: usize) -> bool {
+    let Some(len) = head.get(2..6) else {
         return false;
     };
     let byte_len = u32::from_le_bytes([len[0], len[1], len[2], len[3]]) as usize;
-    6 + byte_len.div_ceil(16) * 16 <= body.len()
+    byte_len
+        .div_ceil(16)
+        .checked_mul(16)
+        .and_then(|n| n.checked_add(6))
+        .is_some_and(|n| n <= body_len)
 }
 
 /// What a record did: a message handed to the caller (and what it returned), or nothing.
@@ -240,7 +285,7 @@ impl Meta {
         log_time_ns: u64,
         data: &[u8],
         chunk: Option<(&Arc<Vec<u8>>, usize)>,
-        f: &mut impl FnMut(Msg<'_>) -> Option<R>,
+        f: &mut impl FnMut(Run<'_>) -> Option<R>,
     ) -> Did<R> {
         let Some((ch, n)) = self.channels.get_mut(&id) else {
             return Did::Nothing;
@@ -252,17 +297,50 @@ impl Meta {
         self.messages += 1;
         self.file_messages += 1;
         *n += 1;
-        Did::Msg(f(Msg {
+        Did::Msg(f(Run::One(Msg {
             channel: ch,
             key: (self.file_no, id),
             log_time_ns,
             data,
             chunk,
-        }))
+        })))
+    }
+
+    /// A chunk's messages on channel `id` (the fast path, where no message is passed over):
+    /// counted and handed to `f` whole, unless the channel is unknown.
+    fn run<R>(
+        &mut self,
+        id: u16,
+        items: Vec<(u64, usize, usize)>,
+        chunk: &Arc<Vec<u8>>,
+        f: &mut impl FnMut(Run<'_>) -> Option<R>,
+    ) -> Did<R> {
+        let Some((ch, n)) = self.channels.get_mut(&id) else {
+            return Did::Nothing;
+        };
+        let k = items.len() as u64;
+        self.messages += k;
+        self.file_messages += k;
+        *n += k;
+        Did::Msg(f(Run::Chunk(ChunkRun {
+            channel: ch,
+            key: (self.file_no, id),
+            chunk,
+            items,
+        })))
+    }
+
+    /// Whether two of `ids` are channels of one topic (whose messages are then handed out in
+    /// the chunk's order, not a run per channel).
+    fn topic_shared(&self, ids: impl Iterator<Item = u16>) -> bool {
+        let topics: Vec<&str> = ids
+            .filter_map(|id| self.channels.get(&id).map(|c| c.0.topic.as_str()))
+            .collect();
+        topics.iter().enumerate().any(|(k, t)| topics[..k].contains(t))
     }
 
     /// A parsed record (either path).
-    fn record<R>(&mut self, rec: Record<'_>, f: &mut impl FnMut(Msg<'_>) -> Option<R>) -> Did<R> {
+    fn record<R>(&mut self, rec: Record<'_>, f: &mut impl FnMut(Run<'_>) -> Option<R>) -> Did<R> {
         match rec {
             Record::Schema { header, .. } => self.schema(header.id, header.name, header.encoding),
             Record::Channel(c) => self.channel(c.id, c.schema_id, c.topic, c.message_encoding),
@@ -291,6 +369,7 @@ impl BagStream {
             chunk: Arc::default(),
             spare: Vec::new(),
             chunk_at: 0,
+            walked: None,
             inflate: None,
             free: Vec::new(),
             stash: None,
@@ -366,6 +445,7 @@ impl BagStream {
         self.footer_read = false;
         self.chunk = Arc::default();
         self.chunk_at = 0;
+        self.walked = None;
         if let Some(inf) = self.inflate.as_mut() {
             self.free.extend(inf.cancel());
         }
@@ -397,11 +477,24 @@ impl BagStream {
             self.magic_read = true;
         }
         let mut head = [0u8; 9];
-        file.read_exact(&mut head).ok()?;
-        let len = usize::try_from(u64::from_le_bytes(head[1..].try_into().ok()?)).ok()?;
-        if len > FAST_CHUNK_BYTES {
-            return None;
-        }
+        let len = loop {
+            file.read_exact(&mut head).ok()?;
+            let len = usize::try_from(u64::from_le_bytes(head[1..].try_into().ok()?)).ok()?;
+            if len > FAST_CHUNK_BYTES {
+                return None;
+            }
+            if head[0] != mcap::records::op::MESSAGE_INDEX {
+                break len;
+            }
+            // A message index (16 bytes a message, up to half of a bag's bytes): checked
+            // from its first bytes and passed over unread. A file that ends inside it fails
+            // the next read, and the record-by-record reader then reads the file.
+            let mut index_head = [0u8; 6];
+            if len < 6 || file.read_exact(&mut index_head).is_err() || !message_index_fits(&index_head, len) {
+                return None;
+            }
+            file.seek_relative(i64::try_from(len - 6).ok()?).ok()?;
+        };
         self.rec.clear();
         let n = file.by_ref().take(len as u64).read_to_end(&mut self.rec).ok()?;
         if n != len {
@@ -423,9 +516,44 @@ impl BagStream {
     /// opening a file (not MCAP, unreadable); damage inside a file ends that file only.
     pub fn next<R>(
         &mut self,
-        mut f: impl FnMut(Msg<'_>) -> Option<R>,
+        mut f: impl FnMut(Run<'_>) -> Option<R>,
     ) -> Result<Option<R>, (PathBuf, String)> {
         loop {
+            // A chunk walked on its decompressing thread: its Schema / Channel records, then
+            // its runs (fast path).
+            while let Some(w) = self.walked.as_mut() {
+                if let Some(&(op, a, b)) = w.lead.get(w.lead_at) {
+                    w.lead_at += 1;
+                    match mcap::parse_record(op, &self.chunk[a..b]) {
+                        Ok(rec) => {
+                            // (Schema and Channel records: no message.)
+                            self.meta.record(rec, &mut f);
+                        }
+                        Err(_) => {
+                            self.slow_down()?;
+                            break;
+                        }
+                    }
+                    continue;
+                }
+                if !w.checked {
+                    w.checked = true;
+                    let ids = w.runs.iter().map(|r| r.0);
+                    if self.meta.skip > 0 || self.meta.topic_shared(ids) {
+                        // Handed out in the chunk's order instead: from its first message.
+                        self.chunk_at = w.lead.last().map_or(0, |l| l.2);
+                        self.walked = None;
+                        break;
+                    }
+                }
+                let Some((id, items)) = w.runs.pop() else {
+                    self.walked = None;
+                    break;
+                };
+                if let Did::Msg(Some(r)) = self.meta.run(id, items, &self.chunk, &mut f) {
+                    return Ok(Some(r));
+                }
+            }
             // The records of the chunk being read (fast path).
             while self.chunk_at < self.chunk.len() {
                 let Some((op, body)) = chunk_record(&self.chunk, &mut self.chunk_at) else {
@@ -461,10 +589,20 @@ impl BagStream {
             let in_flight = self.inflate.as_ref().map_or(0, Inflater::in_flight);
             if in_flight > 0 && (in_flight >= AHEAD || self.stash.is_some()) {
                 match self.inflate.as_mut().and_then(Inflater::take) {
-                    Some(next) => {
+                    Some((next, walked)) => {
                         let buf = unshared(&mut self.chunk, &mut self.spare);
                         self.free.push(std::mem::replace(buf, next));
                         self.chunk_at = 0;
+                        if let Some(Walked { lead, mut runs }) = walked {
+                            runs.reverse();
+                            self.walked = Some(WalkedChunk {
+                                lead,
+                                lead_at: 0,
+                                runs,
+                                checked: false,
+                            });
+                            self.chunk_at = self.chunk.len();
+                        }
                     }
                     None => self.slow_down()?,
                 }
@@ -548,10 +686,6 @@ impl BagStream {
                     let record = std::mem::replace(&mut self.rec, inflate.spare_record());
                     inflate.submit(record, out);
                 }
-                LinearReadEvent::Record { opcode, data }
-                    if self.fast
-                        && opcode == mcap::records::op::MESSAGE_INDEX
-                        && message_index_parses(data) => {}
                 // After chunks in flight (a message outside a chunk too): read once their
                 // messages are.
                 LinearReadEvent::Record { opcode, data } if in_flight > 0 => {
@@ -645,7 +779,7 @@ pub enum Event {
     Error(PathBuf, String),
 }
 
-/// Messages per [`Event::Msgs`].
+/// Messages per [`Event::Msgs`] of messages handed out one by one.
 const BATCH: usize = 2048;
 
 /// Reads the bag once on a thread of its own and hands each of `topics` its messages (one
@@ -659,117 +793,138 @@ pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::
         .unzip();
     std::thread::spawn(move || {
         let mut stream = BagStream::new(files);
-        // Per topic: the batch, its channel key and info.
-        let mut pending: Vec<Pending> = topics.iter().map(|_| Pending::default()).collect();
-        let mut alive = vec![true; topics.len()];
-        let send = |alive: &mut Vec<bool>, k: usize, e: Event| {
-            if alive[k] && txs[k].send(e).is_err() {
-                alive[k] = false;
-            }
-        };
-        let flush_one = |alive: &mut Vec<bool>, p: &mut Pending, k: usize| {
-            if !p.items.is_empty() {
-                let e = Event::Msgs {
-                    channel: p.channel.clone(),
-                    data: p
-                        .shared
-                        .take()
-                        .unwrap_or_else(|| Arc::new(std::mem::take(&mut p.own))),
-                    items: std::mem::take(&mut p.items),
-                };
-                send(alive, k, e);
-            }
-        };
-        let flush = |alive: &mut Vec<bool>, pending: &mut Vec<Pending>, k: usize| {
-            flush_one(alive, &mut pending[k], k)
+        let mut router = Router {
+            pending: topics.iter().map(|_| Pending::default()).collect(),
+            alive: vec![true; topics.len()],
+            topics,
+            txs,
+            route: Vec::new(),
         };
         let mut damage_seen = 0;
-        let mut route: Vec<((usize, u16), Option<usize>)> = Vec::new();
         loop {
-            let r = stream.next(|m| {
-                // Which topic a channel is (one string comparison per channel, not per message).
-                let k = match route.iter().find(|r| r.0 == m.key) {
-                    Some(r) => r.1,
-                    None => {
-                        let k = topics.iter().position(|t| *t == m.channel.topic);
-                        route.push((m.key, k));
-                        k
-                    }
-                }?;
-                let p = &mut pending[k];
-                let new_channel = p.key != Some(m.key);
-                if new_channel && !p.items.is_empty() {
-                    // A batch holds one channel's messages: this one goes into the next.
-                    p.key = Some(m.key);
-                    let held = match m.chunk {
-                        Some((c, at)) => (Some(c.clone()), at, Vec::new()),
-                        None => (None, 0, m.data.to_vec()),
-                    };
-                    return Some((k, Some(m.channel.clone()), m.log_time_ns, m.data.len(), held));
-                }
-                if new_channel {
-                    p.channel = m.channel.clone();
-                }
-                p.key = Some(m.key);
-                // A batch's bytes are one chunk's, or copies: another chunk starts another.
-                if !p.fits(m.chunk.map(|c| c.0)) {
-                    flush_one(&mut alive, p, k);
-                }
-                p.push(m.log_time_ns, m.data, m.chunk);
-                Some((k, None, 0, 0, (None, 0, Vec::new())))
+            let r = stream.next(|run| {
+                router.run(run);
+                Some(())
             });
             while damage_seen < stream.damage.len() {
-                for k in 0..topics.len() {
-                    flush(&mut alive, &mut pending, k);
-                    send(&mut alive, k, Event::Damage(stream.damage[damage_seen].clone()));
+                for k in 0..router.topics.len() {
+                    router.flush(k);
+                    router.send(k, Event::Damage(stream.damage[damage_seen].clone()));
                 }
                 damage_seen += 1;
             }
             match r {
-                Ok(Some((k, new_channel, t, len, (shared, at, own)))) => {
-                    if let Some(info) = new_channel {
-                        flush(&mut alive, &mut pending, k);
-                        let p = &mut pending[k];
-                        p.channel = info;
-                        match shared {
-                            Some(c) => {
-                                p.shared = Some(c);
-                                p.items.push((t, at, at + len));
-                            }
-                            None => {
-                                p.own = own;
-                                p.items.push((t, 0, p.own.len()));
-                            }
-                        }
-                    }
-                    if pending[k].items.len() >= BATCH {
-                        flush(&mut alive, &mut pending, k);
-                    }
-                }
+                Ok(Some(())) => {}
                 Ok(None) => {
-                    for k in 0..topics.len() {
-                        flush(&mut alive, &mut pending, k);
+                    for k in 0..router.topics.len() {
+                        router.flush(k);
                         let e = Event::End {
                             messages: stream.messages(),
                             counts: stream.counts().clone(),
                         };
-                        send(&mut alive, k, e);
+                        router.send(k, e);
                     }
                     return;
                 }
                 Err((p, m)) => {
-                    for k in 0..topics.len() {
-                        send(&mut alive, k, Event::Error(p.clone(), m.clone()));
+                    for k in 0..router.topics.len() {
+                        router.send(k, Event::Error(p.clone(), m.clone()));
                     }
                     return;
                 }
             }
-            if alive.iter().all(|a| !a) {
+            if router.alive.iter().all(|a| !a) {
                 return;
             }
         }
     });
     rxs
+}
+
+/// The reader thread's hand-out: which topic a channel is, each topic's batch being
+/// filled, and where it goes.
+struct Router {
+    topics: Vec<String>,
+    txs: Vec<std::sync::mpsc::SyncSender<Event>>,
+    /// Whether the topic's receiver is still there.
+    alive: Vec<bool>,
+    pending: Vec<Pending>,
+    /// Channel key → topic (one string comparison per channel, not per message).
+    route: Vec<((usize, u16), Option<usize>)>,
+}
+
+impl Router {
+    fn send(&mut self, k: usize, e: Event) {
+        if self.alive[k] && self.txs[k].send(e).is_err() {
+            self.alive[k] = false;
+        }
+    }
+
+    /// Sends topic `k`'s batch, if it holds messages.
+    fn flush(&mut self, k: usize) {
+        let p = &mut self.pending[k];
+        if p.items.is_empty() {
+            return;
+        }
+        let e = Event::Msgs {
+            channel: p.channel.clone(),
+            data: p
+                .shared
+                .take()
+                .unwrap_or_else(|| Arc::new(std::mem::take(&mut p.own))),
+            // (A full batch's room at once: no regrowing, copy after copy.)
+            items: std::mem::replace(&mut p.items, Vec::with_capacity(BATCH)),
+        };
+        self.send(k, e);
+    }
+
+    fn topic(&mut self, key: (usize, u16), channel: &ChannelInfo) -> Option<usize> {
+        match self.route.iter().find(|r| r.0 == key) {
+            Some(r) => r.1,
+            None => {
+                let k = self.topics.iter().position(|t| *t == channel.topic);
+                self.route.push((key, k));
+                k
+            }
+        }
+    }
+
+    fn run(&mut self, run: Run<'_>) {
+        match run {
+            Run::One(m) => {
+                let Some(k) = self.topic(m.key, m.channel) else {
+                    return;
+                };
+                // A batch holds one channel's messages, all in one chunk or all copies.
+                let p = &self.pending[k];
+                if p.key != Some(m.key) || !p.fits(m.chunk.map(|c| c.0)) {
+                    self.flush(k);
+                }
+                let p = &mut self.pending[k];
+                if p.key != Some(m.key) {
+                    p.key = Some(m.key);
+                    p.channel = m.channel.clone();
+                }
+                p.push(m.log_time_ns, m.data, m.chunk);
+                if p.items.len() >= BATCH {
+                    self.flush(k);
+                }
+            }
+            Run::Chunk(r) => {
+                let Some(k) = self.topic(r.key, r.channel) else {
+                    return;
+                };
+                // A run is a batch of its own, after what the topic holds.
+                self.flush(k);
+                let e = Event::Msgs {
+                    channel: r.channel.clone(),
+                    data: r.chunk.clone(),
+                    items: r.items,
+                };
+                self.send(k, e);
+            }
+        }
+    }
 }
 
 /// A topic's batch being filled by the reader thread: its messages lie in one shared chunk,
@@ -850,22 +1005,26 @@ mod tests {
         out.into_inner()
     }
 
-    /// Everything a reader gives: each message (key, topic, log time, bytes), the damage
-    /// and the counts, or the error.
+    /// Everything a reader gives: each topic's messages in their order (key, log time,
+    /// bytes; the order across topics is not the reader's promise: a chunk's messages come a
+    /// run per channel), the damage and the counts, or the error.
     fn read_all(mut s: BagStream) -> String {
-        let mut out = String::new();
+        let mut topics: BTreeMap<String, String> = BTreeMap::new();
         let r = loop {
-            match s.next(|m| {
-                Some(format!(
-                    "{:?} {} {} {:?}\n",
-                    m.key, m.channel.topic, m.log_time_ns, m.data
-                ))
-            }) {
-                Ok(Some(line)) => out.push_str(&line),
+            let got = s.next(|run| {
+                run.each(|m| {
+                    let line = format!("{:?} {} {:?}\n", m.key, m.log_time_ns, m.data);
+                    topics.entry(m.channel.topic.clone()).or_default().push_str(&line);
+                });
+                Some(())
+            });
+            match got {
+                Ok(Some(())) => {}
                 Ok(None) => break Ok(()),
                 Err(e) => break Err(e),
             }
         };
+        let out: String = topics.iter().map(|(t, m)| format!("{t}:\n{m}")).collect();
         format!("{out}{r:?}\n{:?}\n{} {:?}", s.damage, s.messages(), s.counts())
     }
 
@@ -903,6 +1062,49 @@ mod tests {
             }
         }
         out
+    }
+
+    #[test]
+    fn two_channels_of_one_topic_keep_the_chunks_order() {
+        // Two channels on one topic (the same topic with other metadata is another channel):
+        // a chunk handed out a run per channel would reorder the topic's messages, so such a
+        // chunk is handed out in its records' order.
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(600))
+            .profile("ros2")
+            .create(&mut out)
+            .unwrap();
+        let s = w
+            .add_schema("geometry_msgs/msg/PoseStamped", "ros2msg", b"")
+            .unwrap();
+        let other = BTreeMap::from([("publisher".to_string(), "2".to_string())]);
+        let ids = [
+            w.add_channel(s, "/a", "cdr", &BTreeMap::new()).unwrap(),
+            w.add_channel(s, "/a", "cdr", &other).unwrap(),
+            w.add_channel(s, "/b", "cdr", &BTreeMap::new()).unwrap(),
+        ];
+        assert_ne!(ids[0], ids[1]);
+        for k in 0..150u64 {
+            let h = mcap::records::MessageHeader {
+                channel_id: ids[k as usize % 3],
+                sequence: k as u32,
+                log_time: 1000 + k,
+                publish_time: 1000 + k,
+            };
+            w.write_to_known_channel(&h, &k.to_le_bytes()).unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        let d = std::env::temp_dir().join(format!("poecal-bagtwo-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("two.mcap");
+        std::fs::write(&p, out.into_inner()).unwrap();
+        let (fast, slow) = both(std::slice::from_ref(&p));
+        assert_eq!(fast, slow, "{}", first_difference(&fast, &slow));
+        assert!(slow.contains("[]\n150 "), "every message read, no damage: {slow}");
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
