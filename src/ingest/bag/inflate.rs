@@ -1,15 +1,19 @@
 //! Chunks decompressed ahead of the reader: the fast path of [`super::read::BagStream`] hands
 //! each chunk record it meets to one of two threads of their own (round robin) and, while they
-//! decompress the next chunks, walks the records of the one before. Decompression (zstd above
-//! all) was half of the reader thread's time, and the reader the one thread every consumer of
-//! a bag waits for; one decompressing thread was then the busiest thread of a 1-hour bag's
-//! ingest.
+//! decompress the next chunks, hands out the one before. Decompression (zstd above all) was
+//! half of the reader thread's time, and the reader the one thread every consumer of a bag
+//! waits for; one decompressing thread was then the busiest thread of a 1-hour bag's ingest.
+//!
+//! The threads also walk each chunk they decompress ([`walk`]): its messages become one run
+//! per channel, which the reader hands on whole, so that the reader thread no longer visits
+//! each message (it did, and was again the thread the others waited for).
 //!
 //! Results come back in the order the records went in (each thread's FIFO channel, read in the
-//! round robin's order), so the messages are the same and in the same order. A chunk that does
-//! not decompress (bad CRC, unknown compression, sizes that do not match) comes back as such,
-//! and the reader reads the file again record by record as before. Without threads (spawning
-//! failed) each chunk is decompressed on submission, on the reader's thread.
+//! round robin's order), so each topic's messages are the same and in the same order. A chunk
+//! that does not decompress (bad CRC, unknown compression, sizes that do not match) comes back
+//! as such, and the reader reads the file again record by record as before; one that does not
+//! walk plainly is walked by the reader, record by record. Without threads (spawning failed)
+//! each chunk is decompressed on submission, on the reader's thread.
 
 use mcap::records::Record;
 use std::collections::VecDeque;

@@ -5,7 +5,8 @@
 //!
 //! - [`files`]: what a bag path is (file, folder with `metadata.yaml` and split files; `.db3`
 //!   and ROS 1 `.bag` refused with how to convert);
-//! - [`read`]: streaming the MCAP records (the `mcap` crate), damage counted;
+//! - [`read`]: streaming the MCAP records (the `mcap` crate), damage counted; [`route`]: the
+//!   reader thread handing each topic its messages;
 //! - [`msgs`]: the message types, CDR through the `re_cdr` crate;
 //! - [`rows`]: a topic as rows; [`write`]: writing a session as a bag (`poecal simulate`).
 //!
@@ -16,6 +17,7 @@ pub mod files;
 mod inflate;
 pub mod msgs;
 pub mod read;
+pub mod route;
 pub mod rows;
 pub mod write;
 

@@ -11,7 +11,8 @@
 //! `missing_value`, and `bag_damaged` for what a damaged file lost).
 
 use super::msgs::{self, MsgType};
-use super::read::{ChannelInfo, Damage, Event, Msg, spawn_reader, topic_lines};
+use super::read::{ChannelInfo, Damage, Msg, topic_lines};
+use super::route::{Event, spawn_reader};
 use crate::ingest::{IngestError, QuarantineRow};
 use std::collections::BTreeMap;
 use std::path::Path;
