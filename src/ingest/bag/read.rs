@@ -230,7 +230,8 @@ fn message_index_parses(body: &[u8]) -> bool {
 /// first 6 bytes) is one the `mcap` crate parses — channel id (u16), a byte length (u32), then
 /// 16-byte entries read while fewer bytes than that were read — checked without reading its
 /// entries: the fast path passes over them unread (it does not use them; they are 16 bytes a
-/// message: about a fifth of the bytes of the 1-hour bench bag). Trailing bytes are allowed, as the crate allows them.
+/// message: about a fifth of the bytes of the 1-hour bench bag). Trailing bytes are allowed,
+/// as the crate allows them.
 fn message_index_fits(head: &[u8], body_len: usize) -> bool {
     let Some(len) = head.get(2..6) else {
         return false;
