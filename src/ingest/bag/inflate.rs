@@ -15,9 +15,11 @@
 //! walk plainly is walked by the reader, record by record. Without threads (spawning failed)
 //! each chunk is decompressed on submission, on the reader's thread.
 
+use super::msgs;
 use mcap::records::Record;
 use std::collections::VecDeque;
 use std::io::Read;
+use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
 /// The largest chunk the fast path reads (compressed or not; a larger one is read record by
@@ -32,6 +34,8 @@ pub(super) const AHEAD: usize = 4;
 struct Job {
     record: Vec<u8>,
     out: Vec<u8>,
+    /// The channels whose runs are decoded here as `PoseStamped` ([`Poses`]).
+    pose_channels: Arc<Vec<u16>>,
 }
 
 /// A decompressed chunk (or one that did not decompress: `ok` false), its records walked
@@ -45,12 +49,23 @@ struct Done {
 
 /// Decompresses and walks a chunk record: what a decompressing thread does with a job.
 fn prepare(
-    Job { record, mut out }: Job,
+    Job {
+        record,
+        mut out,
+        pose_channels,
+    }: Job,
     zstd: &mut Option<zstd::bulk::Decompressor<'static>>,
     sizes: &mut Vec<(u16, usize)>,
 ) -> Done {
     let ok = load_chunk(&record, &mut out, zstd);
-    let walked = if ok { walk(&out, sizes) } else { None };
+    let mut walked = if ok { walk(&out, sizes) } else { None };
+    if let Some(w) = walked.as_mut() {
+        w.poses = w
+            .runs
+            .iter()
+            .map(|(id, items)| pose_channels.contains(id).then(|| decode_poses(&out, items)))
+            .collect();
+    }
     Done {
         record,
         chunk: out,
@@ -132,8 +147,12 @@ impl Inflater {
     }
 
     /// Queues the chunk record `record` (its body), to be decompressed into `out`.
-    pub(super) fn submit(&mut self, record: Vec<u8>, out: Vec<u8>) {
-        let mut job = Job { record, out };
+    pub(super) fn submit(&mut self, record: Vec<u8>, out: Vec<u8>, pose_channels: Arc<Vec<u16>>) {
+        let mut job = Job {
+            record,
+            out,
+            pose_channels,
+        };
         let n = self.workers.len();
         for _ in 0..n {
             let k = self.next % n;
@@ -269,6 +288,61 @@ pub(super) struct Walked {
     /// One run per channel, in the order of their first messages: the channel id and each
     /// message's (log time, data start, data end), in the chunk's order.
     pub runs: Vec<(u16, Vec<(u64, usize, usize)>)>,
+    /// Per run, its messages decoded as `PoseStamped` where its channel is one (filled by
+    /// the decompressing thread; empty: none).
+    pub poses: Vec<Option<Poses>>,
+}
+
+/// A run of `PoseStamped` messages decoded on the decompressing thread, while the chunk is in
+/// its cache: the topic's reader then reads these instead of the messages' bytes (decoding
+/// them there, on another core, was the largest part of the tracker topic's reading). The
+/// same decoder ([`msgs::decode_pose_stamped`]) on the same bytes: the same values.
+#[derive(Debug, Default, PartialEq)]
+pub struct Poses {
+    /// The frame ids met, each once.
+    pub frames: Vec<String>,
+    /// Per message of the run: its stamp, frame id (index into `frames`) and pose; None for
+    /// one that does not decode (decoded again by the topic's reader, which says why).
+    pub rows: Vec<Option<(msgs::Time, u32, msgs::Pose)>>,
+}
+
+impl Poses {
+    /// Message `k` of the run, decoded (None: to be decoded from its bytes).
+    pub fn get(&self, k: usize) -> Option<msgs::PoseStamped<'_>> {
+        let (stamp, frame, pose) = (*self.rows.get(k)?)?;
+        Some(msgs::PoseStamped {
+            header: msgs::Header {
+                stamp,
+                frame_id: self.frames.get(frame as usize)?,
+            },
+            pose,
+        })
+    }
+}
+
+/// Decodes a run's messages as `PoseStamped` ([`Poses`]).
+fn decode_poses(chunk: &[u8], items: &[(u64, usize, usize)]) -> Poses {
+    let mut p = Poses {
+        frames: Vec::new(),
+        rows: Vec::with_capacity(items.len()),
+    };
+    for &(_, a, b) in items {
+        let row = chunk
+            .get(a..b)
+            .and_then(|data| msgs::decode_pose_stamped(data).ok());
+        p.rows.push(row.map(|ps| {
+            let f = ps.header.frame_id;
+            let k = match p.frames.iter().position(|x| x == f) {
+                Some(k) => k,
+                None => {
+                    p.frames.push(f.to_string());
+                    p.frames.len() - 1
+                }
+            };
+            (ps.header.stamp, k as u32, ps.pose)
+        }));
+    }
+    p
 }
 
 /// Walks a decompressed chunk into [`Walked`]; None when the chunk is not the plain case —
@@ -435,6 +509,67 @@ mod tests {
         assert_eq!(walk(&[], &mut sizes), Some(Walked::default()), "an empty chunk");
     }
 
+    /// A chunk record's body holding `records` uncompressed (no CRC).
+    fn plain_chunk_record(records: &[u8]) -> Vec<u8> {
+        let mut b = Vec::new();
+        for v in [0u64, 0, records.len() as u64] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&0u32.to_le_bytes()); // CRC 0: not checked
+        b.extend_from_slice(&0u32.to_le_bytes()); // compression "" (none)
+        b.extend_from_slice(&(records.len() as u64).to_le_bytes());
+        b.extend_from_slice(records);
+        b
+    }
+
+    #[test]
+    fn pose_runs_are_decoded_on_the_thread_as_their_reader_decodes_them() {
+        use mcap::records::op;
+        let pose = |k: u64, frame: &str| {
+            let mut p = msgs::PoseStamped::default();
+            p.header.stamp = msgs::Time::from_ns(1_000_000 + k as i64);
+            p.header.frame_id = frame;
+            p.pose.position.x = k as f64 * 0.25;
+            p.pose.orientation.w = 1.0;
+            msgs::encode(&p).unwrap()
+        };
+        let mut records = Vec::new();
+        let mut data = Vec::new();
+        for k in 0..12u64 {
+            let d = match k {
+                5 => pose(k, "tracker")[..20].to_vec(), // cut short: does not decode
+                7 => pose(k, "other"),
+                _ => pose(k, "tracker"),
+            };
+            records.extend(rec(op::MESSAGE, &message(4, k, &d)));
+            records.extend(rec(op::MESSAGE, &message(9, k, &d)));
+            data.push(d);
+        }
+        let job = |ids: Vec<u16>| Job {
+            record: plain_chunk_record(&records),
+            out: Vec::new(),
+            pose_channels: Arc::new(ids),
+        };
+        let done = prepare(job(vec![4]), &mut None, &mut Vec::new());
+        assert!(done.ok);
+        let w = done.walked.expect("walked");
+        assert_eq!(w.runs.iter().map(|r| r.0).collect::<Vec<_>>(), [4, 9]);
+        assert!(
+            w.poses[1].is_none(),
+            "channel 9 is not a pose channel: not decoded"
+        );
+        let p = w.poses[0].as_ref().expect("channel 4 decoded");
+        assert_eq!(p.frames, ["tracker", "other"], "each frame id once");
+        for (k, d) in data.iter().enumerate() {
+            let want = msgs::decode_pose_stamped(d).ok();
+            assert_eq!(p.get(k), want, "message {k}: what its reader would decode");
+            assert_eq!(p.get(k).is_none(), k == 5);
+        }
+        assert_eq!(p.get(12), None, "past the run");
+        let none = prepare(job(Vec::new()), &mut None, &mut Vec::new());
+        assert!(none.walked.expect("walked").poses.iter().all(Option::is_none));
+    }
+
     #[test]
     fn chunks_come_back_in_order_and_a_bad_one_as_such() {
         let (zstd, plain) = chunk_of(Some(mcap::Compression::Zstd));
@@ -449,7 +584,7 @@ mod tests {
         assert!(inf.workers.iter().all(Option::is_some), "threads of their own");
         let mut got = Vec::new();
         for rec in [&zstd, &lz4, &bad, &none, &zstd] {
-            inf.submit(rec.clone(), Vec::new());
+            inf.submit(rec.clone(), Vec::new(), Arc::default());
             if inf.in_flight() >= AHEAD {
                 got.push(inf.take().map(|c| c.0));
             }
@@ -460,8 +595,8 @@ mod tests {
         let want = [Some(&plain), Some(&plain), None, Some(&plain), Some(&plain)];
         assert_eq!(got.iter().map(|c| c.as_ref()).collect::<Vec<_>>(), want);
         // What is in flight when the file is read another way is handed back, not lost.
-        inf.submit(zstd.clone(), Vec::with_capacity(7));
-        inf.submit(zstd.clone(), Vec::new());
+        inf.submit(zstd.clone(), Vec::with_capacity(7), Arc::default());
+        inf.submit(zstd.clone(), Vec::new(), Arc::default());
         assert_eq!(inf.cancel().len(), 2);
         assert_eq!(inf.in_flight(), 0);
         assert_eq!(inf.take(), None);

@@ -5,7 +5,8 @@
 //! it is valid: the reader stops there, records what went wrong ([`Damage`]) and goes on with
 //! the bag's next split file.
 
-use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater, Walked, chunk_record, message_record};
+use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater, Poses, Walked, chunk_record, message_record};
+use super::msgs::MsgType;
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use std::collections::BTreeMap;
@@ -64,6 +65,8 @@ pub struct ChunkRun<'a> {
     pub chunk: &'a Arc<Vec<u8>>,
     /// (log time, data start, data end in `chunk`) of each message.
     pub items: Vec<(u64, usize, usize)>,
+    /// The messages decoded already, if they are `PoseStamped` (one per item).
+    pub poses: Option<Poses>,
 }
 
 impl Run<'_> {
@@ -91,8 +94,8 @@ struct WalkedChunk {
     lead: Vec<(u8, usize, usize)>,
     /// The lead records handed on so far.
     lead_at: usize,
-    /// The runs still to hand out, last first.
-    runs: Vec<(u16, Vec<(u64, usize, usize)>)>,
+    /// The runs still to hand out, last first, with their decoded poses.
+    runs: Vec<(u16, Vec<(u64, usize, usize)>, Option<Poses>)>,
     /// Whether the runs were checked to be on channels of different topics.
     checked: bool,
 }
@@ -169,6 +172,9 @@ struct Meta {
     ended: bool,
     /// The file number (1-based) for [`Msg::key`].
     file_no: usize,
+    /// The channels whose schema is `PoseStamped`: their runs are decoded on the
+    /// decompressing threads ([`Poses`]).
+    pose_channels: Arc<Vec<u16>>,
 }
 
 /// The file being read (`next_file` is one past it).
@@ -282,6 +288,13 @@ impl Meta {
         {
             c.1 += n;
         }
+        self.pose_channels = Arc::new(
+            self.channels
+                .iter()
+                .filter(|(_, (c, _))| MsgType::parse(&c.schema_name) == Some(MsgType::PoseStamped))
+                .map(|(&id, _)| id)
+                .collect(),
+        );
     }
 
     /// A message on channel `id`: counted and handed to `f`, unless its channel is unknown or
@@ -319,6 +332,7 @@ impl Meta {
         &mut self,
         id: u16,
         items: Vec<(u64, usize, usize)>,
+        poses: Option<Poses>,
         chunk: &Arc<Vec<u8>>,
         f: &mut impl FnMut(Run<'_>) -> Option<R>,
     ) -> Did<R> {
@@ -334,6 +348,7 @@ impl Meta {
             key: (self.file_no, id),
             chunk,
             items,
+            poses,
         })))
     }
 
@@ -389,6 +404,7 @@ impl BagStream {
                 counts: BTreeMap::new(),
                 ended: false,
                 file_no: 0,
+                pose_channels: Arc::default(),
             },
             damage: Vec::new(),
         }
@@ -461,6 +477,7 @@ impl BagStream {
         m.flush_counts();
         m.channels.clear();
         m.schemas.clear();
+        m.pose_channels = Arc::default();
         m.ended = false;
         m.file_no = self.next_file;
         m.skip = m.file_messages;
@@ -553,11 +570,11 @@ impl BagStream {
                         break;
                     }
                 }
-                let Some((id, items)) = w.runs.pop() else {
+                let Some((id, items, poses)) = w.runs.pop() else {
                     self.walked = None;
                     break;
                 };
-                if let Did::Msg(Some(r)) = self.meta.run(id, items, &self.chunk, &mut f) {
+                if let Did::Msg(Some(r)) = self.meta.run(id, items, poses, &self.chunk, &mut f) {
                     return Ok(Some(r));
                 }
             }
@@ -600,7 +617,12 @@ impl BagStream {
                         let buf = unshared(&mut self.chunk, &mut self.spare);
                         self.free.push(std::mem::replace(buf, next));
                         self.chunk_at = 0;
-                        if let Some(Walked { lead, mut runs }) = walked {
+                        if let Some(Walked { lead, runs, poses }) = walked {
+                            let mut poses = poses.into_iter();
+                            let mut runs: Vec<_> = runs
+                                .into_iter()
+                                .map(|(id, items)| (id, items, poses.next().flatten()))
+                                .collect();
                             runs.reverse();
                             self.walked = Some(WalkedChunk {
                                 lead,
@@ -691,7 +713,7 @@ impl BagStream {
                     let out = self.free.pop().unwrap_or_default();
                     let inflate = self.inflate.get_or_insert_with(Inflater::new);
                     let record = std::mem::replace(&mut self.rec, inflate.spare_record());
-                    inflate.submit(record, out);
+                    inflate.submit(record, out, self.meta.pose_channels.clone());
                 }
                 // After chunks in flight (a message outside a chunk too): read once their
                 // messages are.

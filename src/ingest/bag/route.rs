@@ -3,6 +3,7 @@
 //! decompressed chunks instead of copying them: a chunk's run of one channel is a batch as it
 //! is, messages handed out one by one are gathered into batches.
 
+use super::inflate::Poses;
 use super::read::{BagStream, ChannelInfo, Damage, Run};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -18,6 +19,8 @@ pub enum Event {
         data: Arc<Vec<u8>>,
         /// (log time, start, end in `data`) of each message.
         items: Vec<(u64, usize, usize)>,
+        /// The messages decoded already, if they are `PoseStamped` (one per item).
+        poses: Option<Poses>,
     },
     /// A file stopped being readable here.
     Damage(Damage),
@@ -125,6 +128,7 @@ impl Router {
                 .unwrap_or_else(|| Arc::new(std::mem::take(&mut p.own))),
             // (A full batch's room at once: no regrowing, copy after copy.)
             items: std::mem::replace(&mut p.items, Vec::with_capacity(BATCH)),
+            poses: None,
         };
         self.send(k, e);
     }
@@ -171,6 +175,7 @@ impl Router {
                     channel: r.channel.clone(),
                     data: r.chunk.clone(),
                     items: r.items,
+                    poses: r.poses,
                 };
                 self.send(k, e);
             }

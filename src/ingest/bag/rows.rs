@@ -136,6 +136,8 @@ pub struct BagRows {
     channel: ChannelInfo,
     data: std::sync::Arc<Vec<u8>>,
     items: Vec<(u64, usize, usize)>,
+    /// The batch's messages decoded already (`PoseStamped` runs of a chunk).
+    poses: Option<super::inflate::Poses>,
     at: usize,
     /// The bag's end: messages read, per-topic counts.
     end: Option<(u64, BTreeMap<String, (ChannelInfo, u64)>)>,
@@ -183,6 +185,7 @@ impl BagRows {
             channel: ChannelInfo::default(),
             data: Default::default(),
             items: Vec::new(),
+            poses: None,
             at: 0,
             end: None,
             index: 0,
@@ -218,10 +221,16 @@ impl BagRows {
                     message: format!("topic {}: the bag reader stopped", self.spec.topic),
                 })?;
                 match ev {
-                    Event::Msgs { channel, data, items } => {
+                    Event::Msgs {
+                        channel,
+                        data,
+                        items,
+                        poses,
+                    } => {
                         self.channel = channel;
                         self.data = data;
                         self.items = items;
+                        self.poses = poses;
                         self.at = 0;
                     }
                     Event::Damage(d) => self.note_damage(&d, quarantine),
@@ -240,6 +249,7 @@ impl BagRows {
                 continue;
             }
             let (log_time_ns, a, b) = self.items[self.at];
+            let decoded = self.poses.as_ref().and_then(|p| p.get(self.at));
             self.at += 1;
             self.index += 1;
             let m = Msg {
@@ -255,6 +265,7 @@ impl BagRows {
                 &mut self.joint_at,
                 &mut self.js,
                 &m,
+                decoded,
                 self.index,
                 out,
             ) {
@@ -444,6 +455,7 @@ fn one(
     joint_at: &mut Vec<usize>,
     js: &mut (msgs::JointLayout, Vec<f64>, bool),
     m: &Msg<'_>,
+    decoded: Option<msgs::PoseStamped<'_>>,
     index: i64,
     out: &mut Vec<f64>,
 ) -> One {
@@ -535,7 +547,11 @@ fn one(
             One::Row(time)
         }
         (MsgType::PoseStamped, _) => {
-            let ps = match msgs::decode_pose_stamped(m.data) {
+            // Decoded on the decompressing thread already (the same decoder), or here.
+            let ps = match decoded
+                .map(Ok)
+                .unwrap_or_else(|| msgs::decode_pose_stamped(m.data))
+            {
                 Ok(v) => v,
                 Err(e) => return undecodable(e),
             };
