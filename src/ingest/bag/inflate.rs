@@ -34,8 +34,8 @@ pub(super) const AHEAD: usize = 4;
 struct Job {
     record: Vec<u8>,
     out: Vec<u8>,
-    /// The channels whose runs are decoded here as `PoseStamped` ([`Poses`]).
-    pose_channels: Arc<Vec<u16>>,
+    /// The channels whose runs are decoded here, and as what ([`Decoded`]).
+    decode: Arc<Vec<(u16, msgs::MsgType)>>,
 }
 
 /// A decompressed chunk (or one that did not decompress: `ok` false), its records walked
@@ -52,7 +52,7 @@ fn prepare(
     Job {
         record,
         mut out,
-        pose_channels,
+        decode,
     }: Job,
     zstd: &mut Option<zstd::bulk::Decompressor<'static>>,
     sizes: &mut Vec<(u16, usize)>,
@@ -60,10 +60,13 @@ fn prepare(
     let ok = load_chunk(&record, &mut out, zstd);
     let mut walked = if ok { walk(&out, sizes) } else { None };
     if let Some(w) = walked.as_mut() {
-        w.poses = w
+        w.decoded = w
             .runs
             .iter()
-            .map(|(id, items)| pose_channels.contains(id).then(|| decode_poses(&out, items)))
+            .map(|(id, items)| {
+                let ty = decode.iter().find(|d| d.0 == *id)?.1;
+                Decoded::of(ty, &out, items)
+            })
             .collect();
     }
     Done {
@@ -147,12 +150,8 @@ impl Inflater {
     }
 
     /// Queues the chunk record `record` (its body), to be decompressed into `out`.
-    pub(super) fn submit(&mut self, record: Vec<u8>, out: Vec<u8>, pose_channels: Arc<Vec<u16>>) {
-        let mut job = Job {
-            record,
-            out,
-            pose_channels,
-        };
+    pub(super) fn submit(&mut self, record: Vec<u8>, out: Vec<u8>, decode: Arc<Vec<(u16, msgs::MsgType)>>) {
+        let mut job = Job { record, out, decode };
         let n = self.workers.len();
         for _ in 0..n {
             let k = self.next % n;
@@ -288,9 +287,117 @@ pub(super) struct Walked {
     /// One run per channel, in the order of their first messages: the channel id and each
     /// message's (log time, data start, data end), in the chunk's order.
     pub runs: Vec<(u16, Vec<(u64, usize, usize)>)>,
-    /// Per run, its messages decoded as `PoseStamped` where its channel is one (filled by
-    /// the decompressing thread; empty: none).
-    pub poses: Vec<Option<Poses>>,
+    /// Per run, its messages decoded where its channel is a `PoseStamped` or `JointState`
+    /// one (filled by the decompressing thread; empty: none).
+    pub decoded: Vec<Option<Decoded>>,
+}
+
+/// A run's messages decoded on the decompressing thread, while the chunk is in its cache:
+/// the topic's reader then reads these instead of the messages' bytes (decoding them there,
+/// on another core, was the largest part of reading a topic). The same decoders
+/// ([`msgs::decode_pose_stamped`], [`msgs::decode_joint_state`]) on the same bytes: the same
+/// values; a message that does not decode is left to the topic's reader, which says why.
+#[derive(Debug, PartialEq)]
+pub enum Decoded {
+    Poses(Poses),
+    Joints(JointRows),
+}
+
+/// Message `k` of a [`Decoded`] run.
+#[derive(Debug, PartialEq)]
+pub enum Pre<'a> {
+    Pose(msgs::PoseStamped<'a>),
+    Joint {
+        stamp: msgs::Time,
+        /// Which of the run's name lists (the same number, the same names).
+        names_id: u32,
+        names: &'a [String],
+        position: &'a [f64],
+    },
+}
+
+impl Decoded {
+    /// A run of `ty` messages decoded; None for a type not decoded here.
+    fn of(ty: msgs::MsgType, chunk: &[u8], items: &[(u64, usize, usize)]) -> Option<Decoded> {
+        match ty {
+            msgs::MsgType::PoseStamped => Some(Decoded::Poses(decode_poses(chunk, items))),
+            msgs::MsgType::JointState => Some(Decoded::Joints(decode_joints(chunk, items))),
+            _ => None,
+        }
+    }
+
+    /// Message `k` of the run, decoded (None: to be decoded from its bytes).
+    pub fn get(&self, k: usize) -> Option<Pre<'_>> {
+        match self {
+            Decoded::Poses(p) => p.get(k).map(Pre::Pose),
+            Decoded::Joints(j) => {
+                let (stamp, names_id, a, b) = (*j.rows.get(k)?)?;
+                Some(Pre::Joint {
+                    stamp,
+                    names_id,
+                    names: j.names.get(names_id as usize)?,
+                    position: j.positions.get(a..b)?,
+                })
+            }
+        }
+    }
+}
+
+/// A run of `JointState` messages decoded ([`Decoded`]).
+#[derive(Debug, Default, PartialEq)]
+pub struct JointRows {
+    /// The name lists met, each once.
+    pub names: Vec<Vec<String>>,
+    /// The messages' positions, one message's after the other's.
+    pub positions: Vec<f64>,
+    /// Per message: its stamp, its names (index into `names`) and where its positions are
+    /// in `positions`; None for one that does not decode.
+    pub rows: Vec<Option<(msgs::Time, u32, usize, usize)>>,
+}
+
+/// Decodes a run's messages as `JointState` ([`JointRows`]).
+fn decode_joints(chunk: &[u8], items: &[(u64, usize, usize)]) -> JointRows {
+    let mut j = JointRows {
+        rows: Vec::with_capacity(items.len()),
+        ..JointRows::default()
+    };
+    let (mut layout, mut position) = (msgs::JointLayout::default(), Vec::new());
+    // The names of the message before, when it decoded.
+    let mut last: Option<u32> = None;
+    for &(_, a, b) in items {
+        let Some(data) = chunk.get(a..b) else {
+            j.rows.push(None);
+            last = None;
+            continue;
+        };
+        let Ok((stamp, same)) = msgs::decode_joint_state(data, &mut layout, &mut position) else {
+            j.rows.push(None);
+            last = None;
+            continue;
+        };
+        let names_id = match last {
+            Some(k) if same => k,
+            _ => {
+                let names: Vec<String> = layout
+                    .names
+                    .iter()
+                    .map(|&(s, e)| String::from_utf8_lossy(data.get(s..e).unwrap_or_default()).into_owned())
+                    .collect();
+                match j.names.iter().position(|n| *n == names) {
+                    Some(k) => k as u32,
+                    None => {
+                        j.names.push(names);
+                        (j.names.len() - 1) as u32
+                    }
+                }
+            }
+        };
+        last = Some(names_id);
+        let at = j.positions.len();
+        j.positions.extend_from_slice(&position);
+        j.rows.push(Some((stamp, names_id, at, j.positions.len())));
+    }
+    j
 }
 
 /// A run of `PoseStamped` messages decoded on the decompressing thread, while the chunk is in
@@ -548,17 +655,23 @@ mod tests {
         let job = |ids: Vec<u16>| Job {
             record: plain_chunk_record(&records),
             out: Vec::new(),
-            pose_channels: Arc::new(ids),
+            decode: Arc::new(
+                ids.into_iter()
+                    .map(|id| (id, msgs::MsgType::PoseStamped))
+                    .collect(),
+            ),
         };
         let done = prepare(job(vec![4]), &mut None, &mut Vec::new());
         assert!(done.ok);
         let w = done.walked.expect("walked");
         assert_eq!(w.runs.iter().map(|r| r.0).collect::<Vec<_>>(), [4, 9]);
         assert!(
-            w.poses[1].is_none(),
+            w.decoded[1].is_none(),
             "channel 9 is not a pose channel: not decoded"
         );
-        let p = w.poses[0].as_ref().expect("channel 4 decoded");
+        let Some(Decoded::Poses(p)) = &w.decoded[0] else {
+            panic!("channel 4 decoded as poses")
+        };
         assert_eq!(p.frames, ["tracker", "other"], "each frame id once");
         for (k, d) in data.iter().enumerate() {
             let want = msgs::decode_pose_stamped(d).ok();
@@ -567,7 +680,7 @@ mod tests {
         }
         assert_eq!(p.get(12), None, "past the run");
         let none = prepare(job(Vec::new()), &mut None, &mut Vec::new());
-        assert!(none.walked.expect("walked").poses.iter().all(Option::is_none));
+        assert!(none.walked.expect("walked").decoded.iter().all(Option::is_none));
     }
 
     #[test]

@@ -5,7 +5,7 @@
 //! it is valid: the reader stops there, records what went wrong ([`Damage`]) and goes on with
 //! the bag's next split file.
 
-use super::inflate::{AHEAD, FAST_CHUNK_BYTES, Inflater, Poses, Walked, chunk_record, message_record};
+use super::inflate::{AHEAD, Decoded, FAST_CHUNK_BYTES, Inflater, Walked, chunk_record, message_record};
 use super::msgs::MsgType;
 use mcap::records::Record;
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
@@ -65,8 +65,8 @@ pub struct ChunkRun<'a> {
     pub chunk: &'a Arc<Vec<u8>>,
     /// (log time, data start, data end in `chunk`) of each message.
     pub items: Vec<(u64, usize, usize)>,
-    /// The messages decoded already, if they are `PoseStamped` (one per item).
-    pub poses: Option<Poses>,
+    /// The messages decoded already (`PoseStamped`, `JointState`), one per item.
+    pub decoded: Option<Decoded>,
 }
 
 impl Run<'_> {
@@ -94,8 +94,8 @@ struct WalkedChunk {
     lead: Vec<(u8, usize, usize)>,
     /// The lead records handed on so far.
     lead_at: usize,
-    /// The runs still to hand out, last first, with their decoded poses.
-    runs: Vec<(u16, Vec<(u64, usize, usize)>, Option<Poses>)>,
+    /// The runs still to hand out, last first, with their messages decoded.
+    runs: Vec<(u16, Vec<(u64, usize, usize)>, Option<Decoded>)>,
     /// Whether the runs were checked to be on channels of different topics.
     checked: bool,
 }
@@ -172,9 +172,9 @@ struct Meta {
     ended: bool,
     /// The file number (1-based) for [`Msg::key`].
     file_no: usize,
-    /// The channels whose schema is `PoseStamped`: their runs are decoded on the
-    /// decompressing threads ([`Poses`]).
-    pose_channels: Arc<Vec<u16>>,
+    /// The channels whose schema is `PoseStamped` or `JointState`, and which: their runs are
+    /// decoded on the decompressing threads ([`Decoded`]).
+    decode: Arc<Vec<(u16, MsgType)>>,
 }
 
 /// The file being read (`next_file` is one past it).
@@ -288,11 +288,13 @@ impl Meta {
         {
             c.1 += n;
         }
-        self.pose_channels = Arc::new(
+        self.decode = Arc::new(
             self.channels
                 .iter()
-                .filter(|(_, (c, _))| MsgType::parse(&c.schema_name) == Some(MsgType::PoseStamped))
-                .map(|(&id, _)| id)
+                .filter_map(|(&id, (c, _))| match MsgType::parse(&c.schema_name) {
+                    Some(t @ (MsgType::PoseStamped | MsgType::JointState)) => Some((id, t)),
+                    _ => None,
+                })
                 .collect(),
         );
     }
@@ -332,7 +334,7 @@ impl Meta {
         &mut self,
         id: u16,
         items: Vec<(u64, usize, usize)>,
-        poses: Option<Poses>,
+        decoded: Option<Decoded>,
         chunk: &Arc<Vec<u8>>,
         f: &mut impl FnMut(Run<'_>) -> Option<R>,
     ) -> Did<R> {
@@ -348,7 +350,7 @@ impl Meta {
             key: (self.file_no, id),
             chunk,
             items,
-            poses,
+            decoded,
         })))
     }
 
@@ -404,7 +406,7 @@ impl BagStream {
                 counts: BTreeMap::new(),
                 ended: false,
                 file_no: 0,
-                pose_channels: Arc::default(),
+                decode: Arc::default(),
             },
             damage: Vec::new(),
         }
@@ -477,7 +479,7 @@ impl BagStream {
         m.flush_counts();
         m.channels.clear();
         m.schemas.clear();
-        m.pose_channels = Arc::default();
+        m.decode = Arc::default();
         m.ended = false;
         m.file_no = self.next_file;
         m.skip = m.file_messages;
@@ -570,11 +572,11 @@ impl BagStream {
                         break;
                     }
                 }
-                let Some((id, items, poses)) = w.runs.pop() else {
+                let Some((id, items, decoded)) = w.runs.pop() else {
                     self.walked = None;
                     break;
                 };
-                if let Did::Msg(Some(r)) = self.meta.run(id, items, poses, &self.chunk, &mut f) {
+                if let Did::Msg(Some(r)) = self.meta.run(id, items, decoded, &self.chunk, &mut f) {
                     return Ok(Some(r));
                 }
             }
@@ -617,11 +619,11 @@ impl BagStream {
                         let buf = unshared(&mut self.chunk, &mut self.spare);
                         self.free.push(std::mem::replace(buf, next));
                         self.chunk_at = 0;
-                        if let Some(Walked { lead, runs, poses }) = walked {
-                            let mut poses = poses.into_iter();
+                        if let Some(Walked { lead, runs, decoded }) = walked {
+                            let mut decoded = decoded.into_iter();
                             let mut runs: Vec<_> = runs
                                 .into_iter()
-                                .map(|(id, items)| (id, items, poses.next().flatten()))
+                                .map(|(id, items)| (id, items, decoded.next().flatten()))
                                 .collect();
                             runs.reverse();
                             self.walked = Some(WalkedChunk {
@@ -713,7 +715,7 @@ impl BagStream {
                     let out = self.free.pop().unwrap_or_default();
                     let inflate = self.inflate.get_or_insert_with(Inflater::new);
                     let record = std::mem::replace(&mut self.rec, inflate.spare_record());
-                    inflate.submit(record, out, self.meta.pose_channels.clone());
+                    inflate.submit(record, out, self.meta.decode.clone());
                 }
                 // After chunks in flight (a message outside a chunk too): read once their
                 // messages are.

@@ -3,7 +3,7 @@
 //! decompressed chunks instead of copying them: a chunk's run of one channel is a batch as it
 //! is, messages handed out one by one are gathered into batches.
 
-use super::inflate::Poses;
+use super::inflate::Decoded;
 use super::read::{BagStream, ChannelInfo, Damage, Run};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -19,8 +19,8 @@ pub enum Event {
         data: Arc<Vec<u8>>,
         /// (log time, start, end in `data`) of each message.
         items: Vec<(u64, usize, usize)>,
-        /// The messages decoded already, if they are `PoseStamped` (one per item).
-        poses: Option<Poses>,
+        /// The messages decoded already (`PoseStamped`, `JointState`), one per item.
+        decoded: Option<Decoded>,
     },
     /// A file stopped being readable here.
     Damage(Damage),
@@ -41,12 +41,19 @@ const BATCH: usize = 2048;
 /// share one pass over it (one decompression of every chunk), while each is parsed on its
 /// own thread. The thread stops when every receiver is gone.
 pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::mpsc::Receiver<Event>> {
+    spawn_stream(BagStream::new(files), topics)
+}
+
+/// [`spawn_reader`] over a given stream (the tests' record-by-record reference).
+pub(super) fn spawn_stream(
+    mut stream: BagStream,
+    topics: Vec<String>,
+) -> Vec<std::sync::mpsc::Receiver<Event>> {
     let (txs, rxs): (Vec<_>, Vec<_>) = topics
         .iter()
         .map(|_| std::sync::mpsc::sync_channel::<Event>(8))
         .unzip();
     std::thread::spawn(move || {
-        let mut stream = BagStream::new(files);
         let mut router = Router {
             pending: topics.iter().map(|_| Pending::default()).collect(),
             alive: vec![true; topics.len()],
@@ -128,7 +135,7 @@ impl Router {
                 .unwrap_or_else(|| Arc::new(std::mem::take(&mut p.own))),
             // (A full batch's room at once: no regrowing, copy after copy.)
             items: std::mem::replace(&mut p.items, Vec::with_capacity(BATCH)),
-            poses: None,
+            decoded: None,
         };
         self.send(k, e);
     }
@@ -175,7 +182,7 @@ impl Router {
                     channel: r.channel.clone(),
                     data: r.chunk.clone(),
                     items: r.items,
-                    poses: r.poses,
+                    decoded: r.decoded,
                 };
                 self.send(k, e);
             }

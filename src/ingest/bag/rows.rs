@@ -10,6 +10,7 @@
 //! no messages), or a quarantine row (`cdr_decode`, `frame_id`, `field_count`,
 //! `missing_value`, and `bag_damaged` for what a damaged file lost).
 
+use super::inflate::{Decoded, Pre};
 use super::msgs::{self, MsgType};
 use super::read::{ChannelInfo, Damage, Msg, topic_lines};
 use super::route::{Event, spawn_reader};
@@ -126,6 +127,42 @@ pub fn shared_feeds(path: &Path, topics: &[String]) -> Option<Vec<Feed>> {
     )
 }
 
+/// What a joint topic's reader keeps from one JointState to the next.
+#[derive(Default)]
+struct JointCache {
+    /// The last JointState decoded here (not on a decompressing thread): its layout (names)
+    /// and positions (reused).
+    layout: msgs::JointLayout,
+    position: Vec<f64>,
+    /// Whether `joint_at` holds for `layout` (checked or found on it).
+    mapped: bool,
+    /// The name list of the batch (decoded on a decompressing thread) `joint_at` holds for.
+    pre_names: Option<u32>,
+}
+
+/// A JointState's names: byte ranges of the message, or decoded already.
+enum Names<'a> {
+    Spans(&'a [u8], &'a [(usize, usize)]),
+    Strings(&'a [String]),
+}
+
+impl Names<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Names::Spans(_, s) => s.len(),
+            Names::Strings(s) => s.len(),
+        }
+    }
+
+    /// Name `k`'s bytes (`k` < [`Self::len`]).
+    fn get(&self, k: usize) -> &[u8] {
+        match self {
+            Names::Spans(data, s) => s.get(k).and_then(|&(a, b)| data.get(a..b)).unwrap_or_default(),
+            Names::Strings(s) => s.get(k).map_or(&[][..], |n| n.as_bytes()),
+        }
+    }
+}
+
 /// The rows of one topic, streamed.
 pub struct BagRows {
     path: String,
@@ -136,8 +173,8 @@ pub struct BagRows {
     channel: ChannelInfo,
     data: std::sync::Arc<Vec<u8>>,
     items: Vec<(u64, usize, usize)>,
-    /// The batch's messages decoded already (`PoseStamped` runs of a chunk).
-    poses: Option<super::inflate::Poses>,
+    /// The batch's messages decoded already (a chunk's `PoseStamped` or `JointState` run).
+    decoded: Option<Decoded>,
     at: usize,
     /// The bag's end: messages read, per-topic counts.
     end: Option<(u64, BTreeMap<String, (ChannelInfo, u64)>)>,
@@ -149,9 +186,7 @@ pub struct BagRows {
     ty: Option<MsgType>,
     /// Where each wanted joint was in the last JointState's names.
     joint_at: Vec<usize>,
-    /// A JointState's layout (names) and positions (reused), and whether `joint_at` holds for
-    /// that layout (checked or found on it).
-    js: (msgs::JointLayout, Vec<f64>, bool),
+    js: JointCache,
     pub header: Vec<String>,
 }
 
@@ -185,14 +220,14 @@ impl BagRows {
             channel: ChannelInfo::default(),
             data: Default::default(),
             items: Vec::new(),
-            poses: None,
+            decoded: None,
             at: 0,
             end: None,
             index: 0,
             rows: 0,
             ty: None,
             joint_at: Vec::new(),
-            js: (msgs::JointLayout::default(), Vec::new(), false),
+            js: JointCache::default(),
             header,
             spec,
         })
@@ -225,12 +260,14 @@ impl BagRows {
                         channel,
                         data,
                         items,
-                        poses,
+                        decoded,
                     } => {
                         self.channel = channel;
                         self.data = data;
                         self.items = items;
-                        self.poses = poses;
+                        self.decoded = decoded;
+                        // (Name lists are numbered per batch.)
+                        self.js.pre_names = None;
                         self.at = 0;
                     }
                     Event::Damage(d) => self.note_damage(&d, quarantine),
@@ -249,7 +286,7 @@ impl BagRows {
                 continue;
             }
             let (log_time_ns, a, b) = self.items[self.at];
-            let decoded = self.poses.as_ref().and_then(|p| p.get(self.at));
+            let decoded = self.decoded.as_ref().and_then(|d| d.get(self.at));
             self.at += 1;
             self.index += 1;
             let m = Msg {
@@ -453,9 +490,9 @@ fn one(
     spec: &BagSpec,
     ty: &mut Option<MsgType>,
     joint_at: &mut Vec<usize>,
-    js: &mut (msgs::JointLayout, Vec<f64>, bool),
+    js: &mut JointCache,
     m: &Msg<'_>,
-    decoded: Option<msgs::PoseStamped<'_>>,
+    decoded: Option<Pre<'_>>,
     index: i64,
     out: &mut Vec<f64>,
 ) -> One {
@@ -480,48 +517,67 @@ fn one(
     };
     match (t, &spec.want) {
         (MsgType::JointState, Want::Joints(names)) => {
-            let (layout, position, mapped) = (&mut js.0, &mut js.1, &mut js.2);
-            let stamp = match msgs::decode_joint_state(m.data, layout, position) {
-                Ok((t, same_names)) => {
-                    // New names: `joint_at` is checked against them below.
-                    *mapped &= same_names;
-                    t
+            // The stamp, the names, the positions, and whether the names are those `joint_at`
+            // was checked on: decoded on the decompressing thread already, or here.
+            let (stamp, list, position, known) = match decoded {
+                Some(Pre::Joint {
+                    stamp,
+                    names_id,
+                    names,
+                    position,
+                }) => {
+                    let known = js.pre_names == Some(names_id);
+                    js.pre_names = Some(names_id);
+                    // (`layout` was not this message's: its mapping is checked again.)
+                    js.mapped = false;
+                    (stamp, Names::Strings(names), position, known)
                 }
-                Err(e) => {
-                    *mapped = false;
-                    return undecodable(e);
+                _ => {
+                    js.pre_names = None;
+                    match msgs::decode_joint_state(m.data, &mut js.layout, &mut js.position) {
+                        Ok((t, same_names)) => {
+                            // New names: `joint_at` is checked against them below.
+                            js.mapped &= same_names;
+                            let spans = Names::Spans(m.data, &js.layout.names);
+                            (t, spans, &js.position[..], js.mapped)
+                        }
+                        Err(e) => {
+                            js.mapped = false;
+                            return undecodable(e);
+                        }
+                    }
                 }
             };
-            let spans = &layout.names;
             let time = match timed(time_of(spec.stamp, stamp, m)) {
                 Ok(t) => t,
                 Err(b) => return b,
             };
-            if position.len() != spans.len() {
+            let n_names = list.len();
+            if position.len() != n_names {
                 return One::Bad {
                     reason: "field_count",
                     column: "position".into(),
-                    raw: format!("{} names, {} positions", spans.len(), position.len()),
+                    raw: format!("{} names, {} positions", n_names, position.len()),
                 };
             }
-            let name = |k: usize| &m.data[spans[k].0..spans[k].1];
+            let name = |k: usize| list.get(k);
             let all = || {
-                (0..spans.len())
+                (0..n_names)
                     .map(|k| String::from_utf8_lossy(name(k)).into_owned())
                     .collect::<Vec<_>>()
                     .join(", ")
             };
             // Names the same bytes as those `joint_at` was checked on: the same places.
             let cached = joint_at.len() == names.len()
-                && (*mapped
+                && (known
                     || joint_at
                         .iter()
                         .zip(names)
-                        .all(|(&k, n)| k < spans.len() && name(k) == n.as_bytes()));
+                        .all(|(&k, n)| k < n_names && name(k) == n.as_bytes()));
             if !cached {
                 joint_at.clear();
                 for n in names {
-                    match (0..spans.len()).find(|&k| name(k) == n.as_bytes()) {
+                    match (0..n_names).find(|&k| name(k) == n.as_bytes()) {
                         Some(k) => joint_at.push(k),
                         None if index == 1 => {
                             return One::Fatal(format!(
@@ -540,7 +596,9 @@ fn one(
                     }
                 }
             }
-            *mapped = true;
+            if matches!(list, Names::Spans(..)) {
+                js.mapped = true;
+            }
             out.clear();
             out.push(time as f64);
             out.extend(joint_at.iter().map(|&k| position[k]));
@@ -548,10 +606,11 @@ fn one(
         }
         (MsgType::PoseStamped, _) => {
             // Decoded on the decompressing thread already (the same decoder), or here.
-            let ps = match decoded
-                .map(Ok)
-                .unwrap_or_else(|| msgs::decode_pose_stamped(m.data))
-            {
+            let pre = match decoded {
+                Some(Pre::Pose(ps)) => Some(ps),
+                _ => None,
+            };
+            let ps = match pre.map(Ok).unwrap_or_else(|| msgs::decode_pose_stamped(m.data)) {
                 Ok(v) => v,
                 Err(e) => return undecodable(e),
             };
@@ -623,5 +682,120 @@ fn one(
             }
         }
         (t, _) => One::Fatal(format!("type {} cannot be read here", t.name())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ingest::bag::read::BagStream;
+    use crate::ingest::bag::route::spawn_stream;
+
+    /// A bag of many small chunks: JointState on `/js` (names reordered for a while, a joint
+    /// missing, messages cut short, a NaN) and PoseStamped on `/p` (another frame, messages
+    /// cut short), interleaved.
+    fn awkward_bag(path: &Path) {
+        let mut f = std::fs::File::create(path).unwrap();
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(3000))
+            .profile("ros2")
+            .create(&mut f)
+            .unwrap();
+        let js = w.add_schema(MsgType::JointState.name(), "ros2msg", b"").unwrap();
+        let ps = w.add_schema(MsgType::PoseStamped.name(), "ros2msg", b"").unwrap();
+        let cj = w.add_channel(js, "/js", "cdr", &BTreeMap::new()).unwrap();
+        let cp = w.add_channel(ps, "/p", "cdr", &BTreeMap::new()).unwrap();
+        for k in 0..600u64 {
+            let stamp = msgs::Time::from_ns(1_000_000_000 + k as i64 * 1_000_000);
+            let x = k as f64 * 1e-3;
+            let names: &[&str] = match k {
+                100..=140 => &["c", "a", "b", "grip"],
+                300 | 301 => &["a", "c"],
+                _ => &["a", "b", "c", "grip"],
+            };
+            let mut j = msgs::JointState::default();
+            j.header.stamp = stamp;
+            j.header.frame_id = "base";
+            j.name = names.to_vec();
+            j.position = names.iter().enumerate().map(|(i, _)| x + i as f64).collect();
+            if k == 450 {
+                j.position[1] = f64::NAN;
+            }
+            let mut bytes = msgs::encode(&j).unwrap();
+            if k == 200 || k == 520 {
+                bytes.truncate(bytes.len() - 9);
+            }
+            let h = |c: u16| mcap::records::MessageHeader {
+                channel_id: c,
+                sequence: k as u32,
+                log_time: k,
+                publish_time: k,
+            };
+            w.write_to_known_channel(&h(cj), &bytes).unwrap();
+            let mut p = msgs::PoseStamped::default();
+            p.header.stamp = stamp;
+            p.header.frame_id = if k == 333 { "other" } else { "tracker" };
+            p.pose.position.x = x;
+            p.pose.orientation.w = 1.0;
+            let mut bytes = msgs::encode(&p).unwrap();
+            if k == 210 {
+                bytes.truncate(30);
+            }
+            w.write_to_known_channel(&h(cp), &bytes).unwrap();
+        }
+        w.finish().unwrap();
+    }
+
+    /// Every row (index, time, values) and quarantine row of a topic, read through `stream`.
+    fn read_topic(path: &Path, stream: BagStream, spec: BagSpec) -> String {
+        let rx = spawn_stream(stream, vec![spec.topic.clone()]).remove(0);
+        let feed = Feed {
+            rx,
+            meta_counts: Vec::new(),
+        };
+        let mut rows = BagRows::open(path, "bag", spec, Some(feed)).unwrap();
+        let (mut q, mut out, mut s) = (Vec::new(), Vec::new(), String::new());
+        while let Some((index, t)) = rows.next(&mut q, &mut out).unwrap() {
+            s.push_str(&format!("{index} {t} {out:?}\n"));
+        }
+        format!("{s}{q:#?}")
+    }
+
+    #[test]
+    fn rows_decoded_on_the_decompressing_threads_are_those_decoded_here() {
+        let d = std::env::temp_dir().join(format!("poecal-bagrows-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("awkward.mcap");
+        awkward_bag(&p);
+        let joints = BagSpec {
+            topic: "/js".into(),
+            msg_type: None,
+            stamp: Stamp::Header,
+            frame_id: None,
+            child_frame_id: None,
+            want: Want::Joints(vec!["a".into(), "b".into(), "c".into()]),
+        };
+        let poses = BagSpec {
+            topic: "/p".into(),
+            frame_id: Some("tracker".into()),
+            want: Want::Pose,
+            ..joints.clone()
+        };
+        for spec in [joints, poses] {
+            let files = vec![p.clone()];
+            let fast = read_topic(&p, BagStream::new(files.clone()), spec.clone());
+            let reference = read_topic(&p, BagStream::record_by_record(files), spec.clone());
+            assert_eq!(fast, reference, "topic {}", spec.topic);
+            for reason in ["cdr_decode", "missing_value", "frame_id"] {
+                let here = reason != "frame_id" || spec.topic == "/p";
+                let there = reason == "missing_value" && spec.topic == "/p";
+                if here && !there {
+                    assert!(fast.contains(reason), "{}: {reason}", spec.topic);
+                }
+            }
+            assert!(fast.lines().count() > 500, "{}", spec.topic);
+        }
+        let _ = std::fs::remove_dir_all(&d);
     }
 }
