@@ -172,9 +172,12 @@ struct Meta {
     ended: bool,
     /// The file number (1-based) for [`Msg::key`].
     file_no: usize,
-    /// The channels whose schema is `PoseStamped` or `JointState`, and which: their runs are
-    /// decoded on the decompressing threads ([`Decoded`]).
+    /// The channels of `decode_topics` whose schema is `PoseStamped` or `JointState`, and
+    /// which: their runs are decoded on the decompressing threads ([`Decoded`]).
     decode: Arc<Vec<(u16, MsgType)>>,
+    /// The topics whose messages are decoded ahead (the ones being read: none for a reader
+    /// that only counts, as `bag info`).
+    decode_topics: Vec<String>,
 }
 
 /// The file being read (`next_file` is one past it).
@@ -291,6 +294,7 @@ impl Meta {
         self.decode = Arc::new(
             self.channels
                 .iter()
+                .filter(|(_, (c, _))| self.decode_topics.contains(&c.topic))
                 .filter_map(|(&id, (c, _))| match MsgType::parse(&c.schema_name) {
                     Some(t @ (MsgType::PoseStamped | MsgType::JointState)) => Some((id, t)),
                     _ => None,
@@ -407,9 +411,17 @@ impl BagStream {
                 ended: false,
                 file_no: 0,
                 decode: Arc::default(),
+                decode_topics: Vec::new(),
             },
             damage: Vec::new(),
         }
+    }
+
+    /// Decodes the messages of `topics` ahead, on the decompressing threads (where they are
+    /// `PoseStamped` or `JointState`): for the reader that hands them to their topics.
+    pub fn decoding(mut self, topics: &[String]) -> BagStream {
+        self.meta.decode_topics = topics.to_vec();
+        self
     }
 
     /// A reader of record by record only (what the fast path must match).

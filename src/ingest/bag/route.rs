@@ -41,7 +41,8 @@ const BATCH: usize = 2048;
 /// share one pass over it (one decompression of every chunk), while each is parsed on its
 /// own thread. The thread stops when every receiver is gone.
 pub fn spawn_reader(files: Vec<PathBuf>, topics: Vec<String>) -> Vec<std::sync::mpsc::Receiver<Event>> {
-    spawn_stream(BagStream::new(files), topics)
+    let stream = BagStream::new(files).decoding(&topics);
+    spawn_stream(stream, topics)
 }
 
 /// [`spawn_reader`] over a given stream (the tests' record-by-record reference).

@@ -784,7 +784,8 @@ mod tests {
         };
         for spec in [joints, poses] {
             let files = vec![p.clone()];
-            let fast = read_topic(&p, BagStream::new(files.clone()), spec.clone());
+            let topics = [spec.topic.clone()];
+            let fast = read_topic(&p, BagStream::new(files.clone()).decoding(&topics), spec.clone());
             let reference = read_topic(&p, BagStream::record_by_record(files), spec.clone());
             assert_eq!(fast, reference, "topic {}", spec.topic);
             for reason in ["cdr_decode", "missing_value", "frame_id"] {
