@@ -1,5 +1,6 @@
 //! Logs and their products ↔ tables: `joints`, `tracker`, `quarantine`, `poses`.
 
+use super::{col_f64, col_i64};
 use crate::ingest::poses::DwellPose;
 use crate::ingest::{Joints, QuarantineRow, Tracker};
 use crate::schema;
@@ -10,14 +11,6 @@ use crate::table::{
 use nalgebra::Vector3;
 use polars::prelude::*;
 use std::path::Path;
-
-fn col_f64(name: &str, v: Vec<f64>) -> Column {
-    Column::new(name.into(), v)
-}
-
-fn col_i64(name: &str, v: Vec<i64>) -> Column {
-    Column::new(name.into(), v)
-}
 
 fn opt_f64(name: &str, v: Vec<Option<f64>>) -> Column {
     Column::new(name.into(), v)

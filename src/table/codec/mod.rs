@@ -16,7 +16,18 @@ mod summary;
 pub mod table;
 
 use crate::table::TableError;
-use polars::prelude::DataFrame;
+use polars::prelude::{Column, DataFrame, Float64Chunked, Int64Chunked, IntoColumn};
+
+/// A column that takes over `v`'s buffer (`Column::new` copies it: for the `joints` table of
+/// an hour at 1 kHz, a second table's worth of fresh memory).
+fn col_f64(name: &str, v: Vec<f64>) -> Column {
+    Float64Chunked::from_vec(name.into(), v).into_column()
+}
+
+/// [`col_f64`] for i64.
+fn col_i64(name: &str, v: Vec<i64>) -> Column {
+    Int64Chunked::from_vec(name.into(), v).into_column()
+}
 
 pub use covariance::{
     LOW_WEIGHT, decode_parameter_covariance, encode_parameter_covariance, encode_pose_weights,

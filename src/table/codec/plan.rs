@@ -1,14 +1,11 @@
 //! Planning tables: `plan_candidates`, `plan`, `plan_parameters`, `plan_grid`.
 
+use super::col_f64;
 use crate::plan::constraints::{Reason, Sight};
 use crate::schema;
 use crate::table::{TableError, bool_column, f64_column, frame_from, i64_column, joint_matrix, validate};
 use polars::prelude::*;
 use std::path::Path;
-
-fn col_f64(name: &str, v: Vec<f64>) -> Column {
-    Column::new(name.into(), v)
-}
 
 fn joint_columns(qs: &[&Vec<f64>], n: usize) -> Vec<Column> {
     (0..n)

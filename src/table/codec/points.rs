@@ -1,6 +1,7 @@
 //! Point measurements ↔ tables: `tracker_points` (ingest), `points` (dwell means, tracker
 //! frame), `measured_points` (the input of the point kinds), `marker_offsets`.
 
+use super::{col_f64, col_i64};
 use crate::ingest::TrackerPoints;
 use crate::ingest::poses::DwellPoint;
 use crate::measurement::{PointPose, PointSet};
@@ -13,14 +14,6 @@ use nalgebra::Vector3;
 use polars::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-fn col_f64(name: &str, v: Vec<f64>) -> Column {
-    Column::new(name.into(), v)
-}
-
-fn col_i64(name: &str, v: Vec<i64>) -> Column {
-    Column::new(name.into(), v)
-}
 
 fn xyz(cols: &mut Vec<Column>, p: &[Vector3<f64>]) {
     for (ax, name) in ["x_m", "y_m", "z_m"].iter().enumerate() {

@@ -2,6 +2,7 @@
 //! `selection_history`, `verification`, `verification_summary`, `paper_table1`,
 //! `run_summary`, `sessions`.
 
+use super::col_f64;
 use crate::identification::{DeviationSummary, PoseDeviation};
 use crate::measurement::solve::lm::Status;
 use crate::measurement::unknowns::component_name;
@@ -13,10 +14,6 @@ use crate::table::{
 };
 use polars::prelude::*;
 use std::path::Path;
-
-fn col_f64(name: &str, v: Vec<f64>) -> Column {
-    Column::new(name.into(), v)
-}
 
 fn col_str(name: &str, v: Vec<String>) -> Column {
     Column::new(name.into(), v)
