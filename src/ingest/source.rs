@@ -28,8 +28,6 @@ pub(super) struct RowSource {
     line: String,
     /// Byte ranges of the current row's cells in `line` (reused: no allocation per row).
     spans: Vec<(usize, usize)>,
-    /// A bag's current row (time first), reused.
-    nums: Vec<f64>,
 }
 
 pub(super) enum SourceKind {
@@ -42,7 +40,14 @@ pub(super) enum SourceKind {
         next: usize,
     },
     /// A topic of a ROS 2 bag (see [`super::bag`]).
-    Bag(Box<super::bag::rows::BagRows>),
+    Bag(Box<BagSource>),
+}
+
+/// A bag topic's rows, a run at a time: the run read and the next row in it.
+pub(super) struct BagSource {
+    rows: super::bag::rows::BagRows,
+    batch: super::bag::rows::Batch,
+    at: usize,
 }
 
 /// Reads one line (through its `\n`) into `buf`, keeping at most `cap` bytes of it; returns
@@ -116,7 +121,6 @@ impl RowSource {
                 kind: SourceKind::Parquet { cols, next: 0 },
                 line: String::new(),
                 spans: Vec::new(),
-                nums: Vec::new(),
             });
         }
         if path.is_dir() {
@@ -166,7 +170,6 @@ impl RowSource {
             kind: SourceKind::Csv { reader, row: 0 },
             line: String::new(),
             spans: Vec::new(),
-            nums: Vec::new(),
         })
     }
 
@@ -190,10 +193,13 @@ impl RowSource {
         Ok(RowSource {
             header: rows.header.clone(),
             src: src.to_string(),
-            kind: SourceKind::Bag(Box::new(rows)),
+            kind: SourceKind::Bag(Box::new(BagSource {
+                rows,
+                batch: Default::default(),
+                at: 0,
+            })),
             line: String::new(),
             spans: Vec::new(),
-            nums: Vec::new(),
         })
     }
 
@@ -202,6 +208,12 @@ impl RowSource {
         &mut self,
         quarantine: &mut Vec<QuarantineRow>,
     ) -> Result<Option<(i64, Cells<'_>)>, IngestError> {
+        if matches!(self.kind, SourceKind::Bag(_)) {
+            return match &mut self.kind {
+                SourceKind::Bag(b) => b.next_row(quarantine),
+                _ => Ok(None),
+            };
+        }
         let width = self.header.len();
         let mut bytes = std::mem::take(&mut self.line).into_bytes();
         self.spans.clear();
@@ -279,20 +291,8 @@ impl RowSource {
                 let cells = Cells::text(&self.line, &self.spans);
                 Ok(Some((k as i64 + 1, cells)))
             }
-            SourceKind::Bag(rows) => {
-                self.line = String::from_utf8(bytes).unwrap_or_default();
-                match rows.next(quarantine, &mut self.nums)? {
-                    None => Ok(None),
-                    Some((index, t_ns)) => Ok(Some((
-                        index,
-                        Cells {
-                            text: "",
-                            spans: &[],
-                            nums: Some((&self.nums, t_ns)),
-                        },
-                    ))),
-                }
-            }
+            // (Read above.)
+            SourceKind::Bag(_) => Ok(None),
         }
     }
 
@@ -318,6 +318,34 @@ impl RowSource {
                 column: name.to_string(),
                 found: self.header.join(", "),
             }),
+        }
+    }
+}
+
+impl BagSource {
+    /// The next row of the run read (the rows quarantined before it first), or of the next.
+    fn next_row(
+        &mut self,
+        quarantine: &mut Vec<QuarantineRow>,
+    ) -> Result<Option<(i64, Cells<'_>)>, IngestError> {
+        loop {
+            while let Some((_, q)) = self.batch.quarantine.pop_front_if(|(k, _)| *k <= self.at) {
+                quarantine.push(q);
+            }
+            let k = self.at;
+            if k < self.batch.index.len() {
+                self.at += 1;
+                let cells = Cells {
+                    text: "",
+                    spans: &[],
+                    nums: Some((self.batch.values(k), self.batch.t_ns[k])),
+                };
+                return Ok(Some((self.batch.index[k], cells)));
+            }
+            self.at = 0;
+            if !self.rows.fill(&mut self.batch)? {
+                return Ok(None);
+            }
         }
     }
 }

@@ -163,19 +163,53 @@ impl Names<'_> {
     }
 }
 
+/// Rows of a topic, a run at a time ([`BagRows::fill`]): per row its message index, time
+/// (ns) and values (`width` each: the time as f64 first, then the header's columns), and the
+/// rows quarantined among them, each with the number of rows before it.
+#[derive(Debug, Default)]
+pub struct Batch {
+    pub index: Vec<i64>,
+    pub t_ns: Vec<i64>,
+    pub v: Vec<f64>,
+    pub width: usize,
+    pub quarantine: std::collections::VecDeque<(usize, QuarantineRow)>,
+}
+
+impl Batch {
+    fn clear(&mut self, width: usize) {
+        self.index.clear();
+        self.t_ns.clear();
+        self.v.clear();
+        self.width = width;
+        self.quarantine.clear();
+    }
+
+    fn is_empty(&self) -> bool {
+        self.index.is_empty() && self.quarantine.is_empty()
+    }
+
+    /// Row `k`'s values (the time first).
+    pub fn values(&self, k: usize) -> &[f64] {
+        self.v
+            .get(k * self.width..(k + 1) * self.width)
+            .unwrap_or_default()
+    }
+}
+
 /// The rows of one topic, streamed.
 pub struct BagRows {
     path: String,
     src: String,
     spec: BagSpec,
     feed: Feed,
-    /// The batch being read and the next item in it.
+    /// The run being read.
     channel: ChannelInfo,
     data: std::sync::Arc<Vec<u8>>,
     items: Vec<(u64, usize, usize)>,
     /// The batch's messages decoded already (a chunk's `PoseStamped` or `JointState` run).
     decoded: Option<Decoded>,
-    at: usize,
+    /// A message's row (reused).
+    row: Vec<f64>,
     /// The bag's end: messages read, per-topic counts.
     end: Option<(u64, BTreeMap<String, (ChannelInfo, u64)>)>,
     /// Messages of the topic seen (the last one's index).
@@ -221,7 +255,7 @@ impl BagRows {
             data: Default::default(),
             items: Vec::new(),
             decoded: None,
-            at: 0,
+            row: Vec::new(),
             end: None,
             index: 0,
             rows: 0,
@@ -240,60 +274,66 @@ impl BagRows {
         }
     }
 
-    /// The next row: its message index, with the time (ns) and the values in `out`.
-    pub fn next(
-        &mut self,
-        quarantine: &mut Vec<QuarantineRow>,
-        out: &mut Vec<f64>,
-    ) -> Result<Option<(i64, i64)>, IngestError> {
+    /// The rows of the next run of the topic's messages (a chunk's, or one message), in
+    /// `batch` (cleared first), with what was quarantined among them; false at the end.
+    /// A run at a time, so that reading a topic costs a loop over its messages, not a call
+    /// through the row source for each.
+    pub fn fill(&mut self, batch: &mut Batch) -> Result<bool, IngestError> {
+        batch.clear(self.header.len());
         loop {
-            if self.at >= self.items.len() {
-                if self.end.is_some() {
-                    return Ok(None);
-                }
-                let ev = self.feed.rx.recv().map_err(|_| IngestError::Unusable {
-                    path: self.path.clone(),
-                    message: format!("topic {}: the bag reader stopped", self.spec.topic),
-                })?;
-                match ev {
-                    Event::Msgs {
-                        channel,
-                        data,
-                        items,
-                        decoded,
-                    } => {
-                        self.channel = channel;
-                        self.data = data;
-                        self.items = items;
-                        self.decoded = decoded;
-                        // (Name lists are numbered per batch.)
-                        self.js.pre_names = None;
-                        self.at = 0;
-                    }
-                    Event::Damage(d) => self.note_damage(&d, quarantine),
-                    Event::End { messages, counts } => {
-                        self.end = Some((messages, counts));
-                        self.finish()?;
-                        return Ok(None);
-                    }
-                    Event::Error(file, message) => {
-                        return Err(IngestError::Unusable {
-                            path: file.display().to_string(),
-                            message: format!("{message} (reading topic {})", self.spec.topic),
-                        });
-                    }
-                }
-                continue;
+            if self.end.is_some() {
+                return Ok(!batch.is_empty());
             }
-            let (log_time_ns, a, b) = self.items[self.at];
-            let decoded = self.decoded.as_ref().and_then(|d| d.get(self.at));
-            self.at += 1;
+            let ev = self.feed.rx.recv().map_err(|_| IngestError::Unusable {
+                path: self.path.clone(),
+                message: format!("topic {}: the bag reader stopped", self.spec.topic),
+            })?;
+            match ev {
+                Event::Msgs {
+                    channel,
+                    data,
+                    items,
+                    decoded,
+                } => {
+                    self.channel = channel;
+                    self.data = data;
+                    self.items = items;
+                    self.decoded = decoded;
+                    // (Name lists are numbered per batch.)
+                    self.js.pre_names = None;
+                    self.read_run(batch)?;
+                    return Ok(true);
+                }
+                Event::Damage(d) => {
+                    let q = self.note_damage(&d);
+                    batch.quarantine.push_back((batch.index.len(), q));
+                }
+                Event::End { messages, counts } => {
+                    self.end = Some((messages, counts));
+                    self.finish()?;
+                }
+                Event::Error(file, message) => {
+                    return Err(IngestError::Unusable {
+                        path: file.display().to_string(),
+                        message: format!("{message} (reading topic {})", self.spec.topic),
+                    });
+                }
+            }
+        }
+    }
+
+    /// The run's messages into `batch`.
+    fn read_run(&mut self, batch: &mut Batch) -> Result<(), IngestError> {
+        let mut row = std::mem::take(&mut self.row);
+        for at in 0..self.items.len() {
+            let (log_time_ns, a, b) = self.items[at];
+            let decoded = self.decoded.as_ref().and_then(|d| d.get(at));
             self.index += 1;
             let m = Msg {
                 channel: &self.channel,
                 key: (0, 0),
                 log_time_ns,
-                data: &self.data[a..b],
+                data: self.data.get(a..b).unwrap_or_default(),
                 chunk: None,
             };
             match one(
@@ -304,27 +344,34 @@ impl BagRows {
                 &m,
                 decoded,
                 self.index,
-                out,
+                &mut row,
             ) {
                 One::Row(t) => {
                     self.rows += 1;
-                    return Ok(Some((self.index, t)));
+                    batch.index.push(self.index);
+                    batch.t_ns.push(t);
+                    batch.v.extend_from_slice(&row);
                 }
                 One::Skip => {}
-                One::Bad { reason, column, raw } => quarantine.push(QuarantineRow {
-                    source: self.src.clone(),
-                    row: self.index,
-                    column,
-                    reason,
-                    raw,
-                }),
+                One::Bad { reason, column, raw } => batch.quarantine.push_back((
+                    batch.index.len(),
+                    QuarantineRow {
+                        source: self.src.clone(),
+                        row: self.index,
+                        column,
+                        reason,
+                        raw,
+                    },
+                )),
                 One::Fatal(m) => return Err(self.fail(format!("message {}: {m}", self.index))),
             }
         }
+        self.row = row;
+        Ok(())
     }
 
     /// Damage: a quarantine row (`bag_damaged`), with what was lost.
-    fn note_damage(&mut self, d: &Damage, quarantine: &mut Vec<QuarantineRow>) {
+    fn note_damage(&self, d: &Damage) -> QuarantineRow {
         let expected = self
             .feed
             .meta_counts
@@ -348,13 +395,13 @@ impl BagRows {
             d.messages_before
         );
         tracing::warn!("{}: topic {}: {raw}", self.path, self.spec.topic);
-        quarantine.push(QuarantineRow {
+        QuarantineRow {
             source: self.src.clone(),
             row: self.index + 1,
             column: String::new(),
             reason: "bag_damaged",
             raw,
-        });
+        }
     }
 
     /// At the end: a topic that was never there or had no messages is an error.
@@ -755,11 +802,50 @@ mod tests {
             meta_counts: Vec::new(),
         };
         let mut rows = BagRows::open(path, "bag", spec, Some(feed)).unwrap();
-        let (mut q, mut out, mut s) = (Vec::new(), Vec::new(), String::new());
-        while let Some((index, t)) = rows.next(&mut q, &mut out).unwrap() {
-            s.push_str(&format!("{index} {t} {out:?}\n"));
+        let (mut batch, mut s) = (Batch::default(), String::new());
+        while rows.fill(&mut batch).unwrap() {
+            let mut q = batch.quarantine.iter().peekable();
+            for k in 0..=batch.index.len() {
+                while let Some((_, r)) = q.next_if(|(at, _)| *at <= k) {
+                    s.push_str(&format!("{r:?}\n"));
+                }
+                if k < batch.index.len() {
+                    let (index, t) = (batch.index[k], batch.t_ns[k]);
+                    s.push_str(&format!("{index} {t} {:?}\n", batch.values(k)));
+                }
+            }
         }
-        format!("{s}{q:#?}")
+        s
+    }
+
+    #[test]
+    fn a_topics_rows_and_quarantine_rows_come_in_message_order_through_the_row_source() {
+        // A run's quarantine rows are found before its rows are read: the row source hands
+        // them out in between, where their messages are.
+        let d = std::env::temp_dir().join(format!("poecal-bagorder-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("awkward.mcap");
+        awkward_bag(&p);
+        let spec = BagSpec {
+            topic: "/js".into(),
+            msg_type: None,
+            stamp: Stamp::Header,
+            frame_id: None,
+            child_frame_id: None,
+            want: Want::Joints(vec!["a".into(), "b".into(), "c".into()]),
+        };
+        let mut src = crate::ingest::source::RowSource::open_log(&p, "bag", Some(spec), None).unwrap();
+        let (mut q, mut seen) = (Vec::new(), Vec::new());
+        while let Some((row, _)) = src.next_row(&mut q).unwrap() {
+            seen.extend(q.drain(..).map(|r| (r.row, r.reason)));
+            seen.push((row, "row"));
+        }
+        seen.extend(q.drain(..).map(|r| (r.row, r.reason)));
+        let bad: Vec<_> = seen.iter().filter(|r| r.1 != "row").collect();
+        assert!(bad.len() >= 3, "{bad:?}");
+        assert!(seen.windows(2).all(|w| w[0].0 < w[1].0), "{seen:?}");
+        assert_eq!(seen.len(), 600);
+        let _ = std::fs::remove_dir_all(&d);
     }
 
     #[test]
