@@ -22,6 +22,15 @@ impl<'a> Cells<'a> {
         }
     }
 
+    /// A bag's row: `values` (the time as f64 first), the time exact in ns.
+    pub(super) fn nums(values: &'a [f64], t_ns: i64) -> Cells<'a> {
+        Cells {
+            text: "",
+            spans: &[],
+            nums: Some((values, t_ns)),
+        }
+    }
+
     /// The exact time (ns) of a bag's row.
     pub(super) fn time_ns(&self) -> Option<i64> {
         self.nums.map(|n| n.1)

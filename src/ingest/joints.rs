@@ -1,7 +1,54 @@
 //! Import of the controller joint log.
 
-use super::source::{RowSource, check_time_order, join_values, parse_cells_into};
+use super::cells::Cells;
+use super::source::{
+    RowSource, Rows, check_time_order, first_non_finite, join_values, parse_cells_into, push,
+};
 use super::*;
+
+/// The joint log's samples as its rows pass the checks after parsing.
+struct Accept<'a> {
+    cfg: &'a JointLogConfig,
+    limits: &'a [(f64, f64)],
+    src: &'a str,
+    out: Joints,
+    /// Rows that repeated the reading before them (`drop_repeats`).
+    repeats: usize,
+}
+
+impl Accept<'_> {
+    /// A parsed row (time `t_ns`, joint values `q` in the log's unit; `raw`: its text for the
+    /// quarantine): converted to SI and checked against the limits; kept unless it repeats
+    /// the last reading and repeats are dropped.
+    fn row(
+        &mut self,
+        row: i64,
+        t_ns: i64,
+        q: &mut [f64],
+        raw: impl FnOnce() -> String,
+        quarantine: &mut Vec<QuarantineRow>,
+    ) {
+        if let Some((j, reason)) = to_radians_checked(self.cfg.angle_unit, self.limits, q) {
+            quarantine.push(QuarantineRow {
+                source: self.src.to_string(),
+                row,
+                column: self.cfg.columns[j].clone(),
+                reason,
+                raw: raw(),
+            });
+            return;
+        }
+        if self.cfg.drop_repeats && repeats_last(&self.out, q) {
+            self.repeats += 1;
+            return;
+        }
+        self.out.t_ns.push(t_ns);
+        self.out.source_row.push(row);
+        for (c, &v) in self.out.q.iter_mut().zip(q.iter()) {
+            c.push(v);
+        }
+    }
+}
 
 /// Imports the joint log. Joint limits (rad / m) come from the model.
 pub fn ingest_joints(
@@ -21,6 +68,19 @@ pub(super) fn ingest_joints_fed(
     quarantine: &mut Vec<QuarantineRow>,
     feed: Option<super::bag::rows::Feed>,
 ) -> Result<Joints, IngestError> {
+    read_joints(dir, cfg, limits, quarantine, feed, false)
+}
+
+/// [`ingest_joints_fed`], a bag topic's rows read one by one (`row_by_row`) or a run at a
+/// time.
+pub(super) fn read_joints(
+    dir: &Path,
+    cfg: &JointLogConfig,
+    limits: &[(f64, f64)],
+    quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
+    row_by_row: bool,
+) -> Result<Joints, IngestError> {
     let spec = super::bag_section::joint_spec(cfg);
     let cfg = &*super::bag_section::joint_view(cfg);
     let path = dir.join(&cfg.path);
@@ -32,7 +92,7 @@ pub(super) fn ingest_joints_fed(
             limits.len()
         )));
     }
-    let mut rows = RowSource::open_log(&path, &src, spec, feed)?;
+    let mut rows = RowSource::open_log(&path, &src, spec, feed)?.row_by_row(row_by_row);
     let ti = rows.column_index(&cfg.time_column, &path)?;
     let qi: Vec<usize> = cfg
         .columns
@@ -40,47 +100,63 @@ pub(super) fn ingest_joints_fed(
         .map(|c| rows.column_index(c, &path))
         .collect::<Result<_, _>>()?;
     let n = cfg.columns.len();
-    let mut out = Joints {
-        q: vec![Vec::new(); n],
-        ..Joints::default()
+    let mut acc = Accept {
+        cfg,
+        limits,
+        src: &src,
+        out: Joints {
+            q: vec![Vec::new(); n],
+            ..Joints::default()
+        },
+        repeats: 0,
     };
     let first_of_mine = quarantine.len();
     let names_t = [cfg.time_column.clone()];
     let (mut t, mut q) = (Vec::with_capacity(1), Vec::with_capacity(n));
-    let mut repeats = 0usize;
-    while let Some((row, cells)) = rows.next_row(quarantine)? {
-        let row = &row;
-        let cells = &cells;
-        if !parse_cells_into(cells, &[ti], &names_t, &src, *row, quarantine, &mut t) {
-            continue;
-        }
-        if !parse_cells_into(cells, &qi, &cfg.columns, &src, *row, quarantine, &mut q) {
-            continue;
-        }
-        let t_ns = cells
-            .time_ns()
-            .unwrap_or_else(|| cfg.time_unit.to_ns(t[0]).round() as i64);
-        let bad = to_radians_checked(cfg.angle_unit, limits, &mut q);
-        if let Some((j, reason)) = bad {
-            quarantine.push(QuarantineRow {
-                source: src.clone(),
-                row: *row,
-                column: cfg.columns[j].clone(),
-                reason,
-                raw: cells.join(","),
-            });
-            continue;
-        }
-        if cfg.drop_repeats && repeats_last(&out, &q) {
-            repeats += 1;
-            continue;
-        }
-        out.t_ns.push(t_ns);
-        out.source_row.push(*row);
-        for (j, &v) in q.iter().enumerate() {
-            out.q[j].push(v);
+    while let Some(rows) = rows.next_rows(quarantine)? {
+        match rows {
+            Rows::One(row, cells) => {
+                let cells = &cells;
+                if !parse_cells_into(cells, &[ti], &names_t, &src, row, quarantine, &mut t) {
+                    continue;
+                }
+                if !parse_cells_into(cells, &qi, &cfg.columns, &src, row, quarantine, &mut q) {
+                    continue;
+                }
+                let t_ns = cells
+                    .time_ns()
+                    .unwrap_or_else(|| cfg.time_unit.to_ns(t[0]).round() as i64);
+                acc.row(row, t_ns, &mut q, || cells.join(","), quarantine);
+            }
+            // A bag's run: the values are numbers, the time exact; what parse_cells_into
+            // checks of numbers (finite), checked here in one loop over the run.
+            Rows::Run(run) => {
+                for k in 0..run.len() {
+                    run.quarantine_before(k, quarantine);
+                    let (row, t_ns, v) = (run.index[k], run.t_ns[k], run.values(k));
+                    let cells = || Cells::nums(v, t_ns);
+                    let cols =
+                        std::iter::once((ti, &cfg.time_column)).chain(qi.iter().copied().zip(&cfg.columns));
+                    if let Some(name) = first_non_finite(v, cols) {
+                        push(
+                            quarantine,
+                            &src,
+                            row,
+                            name.clone(),
+                            "non_finite",
+                            cells().join(","),
+                        );
+                        continue;
+                    }
+                    q.clear();
+                    q.extend(qi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+                    acc.row(row, t_ns, &mut q, || cells().join(","), quarantine);
+                }
+                run.quarantine_before(run.len(), quarantine);
+            }
         }
     }
+    let Accept { mut out, repeats, .. } = acc;
     let keep = check_time_order(
         &out.t_ns,
         &out.source_row,

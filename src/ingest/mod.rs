@@ -392,4 +392,92 @@ mod tests {
         assert_eq!(q.len(), 1);
         assert_eq!((q[0].row, q[0].reason), (5, "nest_shape"));
     }
+
+    #[test]
+    fn a_bags_runs_pass_the_checks_its_rows_pass_one_by_one() {
+        // Every check after parsing, on a bag of several chunks: a NaN joint, degrees in
+        // a rad log, a joint limit, a repeat, a repeated and a backward time; a beam break
+        // (NaN pose), a quaternion off its norm, a repeated time.
+        let d = tmp("bag-runs");
+        let n = 12_000usize;
+        let times: Vec<i64> = (0..n as i64).map(|k| 1_000_000_000 + k * 1_000_000).collect();
+        let mut j = Joints {
+            t_ns: times.clone(),
+            source_row: Vec::new(),
+            q: vec![
+                (0..n).map(|k| k as f64 * 1e-4).collect(),
+                (0..n).map(|k| -(k as f64) * 1e-4).collect(),
+            ],
+        };
+        j.q[0][100] = f64::NAN;
+        j.q[1][1200] = 500.0;
+        j.q[1][2300] = -2.9;
+        j.q[0][2601] = j.q[0][2600];
+        j.q[1][2601] = j.q[1][2600];
+        j.t_ns[3400] = j.t_ns[3399];
+        j.t_ns[3700] = 0;
+        let mut t = Tracker {
+            t_ns: times.iter().map(|t| t + 300_000).collect(),
+            pos_m: (0..n).map(|k| Vector3::new(1.0, k as f64 * 1e-5, 0.5)).collect(),
+            quat_wxyz: Some(vec![[1.0, 0.0, 0.0, 0.0]; n]),
+            ..Tracker::default()
+        };
+        t.t_ns[3001] = t.t_ns[3000];
+        if let Some(q) = t.quat_wxyz.as_mut() {
+            q[1500] = [2.0, 0.0, 0.0, 0.0];
+        }
+        t.invalid_t_ns = vec![t.t_ns[800] + 100_000];
+        let layout = bag::write::BagLayout {
+            joint_topic: "/joint_states".into(),
+            joint_names: vec!["a".into(), "b".into()],
+            extra_joints: vec![("grip".into(), 0.01)],
+            tracker_topic: "/tmac/pose".into(),
+            tracker_frame: "tracker".into(),
+            compression: "zstd".into(),
+            joint_period_ns: None,
+            message_indexes: true,
+        };
+        bag::write::write_session_bag(&d.join("s.mcap"), &layout, &j, &t).unwrap();
+        let toml = bag::write::session_toml("r", "m.toml", "2026-12-21", "s.mcap", &layout, false);
+        let toml = toml.replace(
+            "angle_unit = \"rad\"",
+            "angle_unit = \"rad\"\ndrop_repeats = true",
+        );
+        let file: SessionFile = toml::from_str(&toml).unwrap();
+        let (jc, tc) = (file.joints.unwrap(), file.tracker.unwrap());
+        let lim = [(-2.5, 2.5), (-2.5, 2.5)];
+        let read = |row_by_row: bool| {
+            let mut q = Vec::new();
+            let jo = joints::read_joints(&d, &jc, &lim, &mut q, None, row_by_row).unwrap();
+            let tr = tracker::read_tracker(&d, &tc, &mut q, None, row_by_row).unwrap();
+            (jo, tr, q)
+        };
+        let (runs, one_by_one) = (read(false), read(true));
+        assert_eq!(runs.0, one_by_one.0);
+        assert_eq!(runs.1, one_by_one.1);
+        assert_eq!(runs.2, one_by_one.2);
+        let reasons: Vec<(&str, i64, &str)> = runs
+            .2
+            .iter()
+            .map(|r| (r.source.as_str(), r.row, r.reason))
+            .collect();
+        let (js, ts) = (jc.source_name(), tc.source_name());
+        assert_eq!(
+            reasons,
+            [
+                (js.as_str(), 101, "non_finite"),
+                (&js, 1201, "wrong_unit"),
+                (&js, 2301, "joint_limit"),
+                (&js, 3401, "time_duplicate"),
+                (&js, 3701, "time_not_monotonic"),
+                // (The beam break is message 802: those after it are one further on.)
+                (&ts, 802, "non_finite"),
+                (&ts, 3003, "time_duplicate"),
+                (&ts, 1502, "quaternion_norm"),
+            ]
+        );
+        assert_eq!(runs.0.t_ns.len(), n - 6, "the repeat dropped too");
+        assert_eq!(runs.1.invalid_t_ns, t.invalid_t_ns);
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }

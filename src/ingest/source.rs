@@ -7,6 +7,7 @@
 //! is dropped; UTF-16 and binary files, and headers separated by `;` or tabs, are refused
 //! with what they are. Cells may be quoted (`"1.5"`). Blank lines are skipped.
 
+use super::bag::rows::Batch;
 use super::cells::{Cells, cell, cell_span, parse_f64};
 use super::{IngestError, QuarantineRow};
 use std::io::BufRead;
@@ -23,6 +24,8 @@ const MAX_RAW_CHARS: usize = 512;
 /// numbers; lines with the wrong number of fields are quarantined as `field_count`.
 pub(super) struct RowSource {
     header: Vec<String>,
+    /// Whether [`Self::next_rows`] gives a bag topic's rows a run at a time.
+    runs: bool,
     src: String,
     kind: SourceKind,
     line: String,
@@ -43,10 +46,18 @@ pub(super) enum SourceKind {
     Bag(Box<BagSource>),
 }
 
+/// What [`RowSource::next_rows`] gives: one row, or a bag topic's run of rows.
+pub(super) enum Rows<'a> {
+    One(i64, Cells<'a>),
+    /// The rows of a run: the reader hands out the quarantine rows among them in their place
+    /// ([`Batch::quarantine_before`]), all of them by the end of the run.
+    Run(&'a mut Batch),
+}
+
 /// A bag topic's rows, a run at a time: the run read and the next row in it.
 pub(super) struct BagSource {
     rows: super::bag::rows::BagRows,
-    batch: super::bag::rows::Batch,
+    batch: Batch,
     at: usize,
 }
 
@@ -91,7 +102,15 @@ fn clip(bytes: &[u8]) -> String {
     }
 }
 
-fn push(q: &mut Vec<QuarantineRow>, src: &str, row: i64, column: String, reason: &'static str, raw: String) {
+/// A quarantine row to `q`.
+pub(super) fn push(
+    q: &mut Vec<QuarantineRow>,
+    src: &str,
+    row: i64,
+    column: String,
+    reason: &'static str,
+    raw: String,
+) {
     q.push(QuarantineRow {
         source: src.to_string(),
         row,
@@ -117,6 +136,7 @@ impl RowSource {
             let (header, cols) = read_parquet_text(path)?;
             return Ok(RowSource {
                 header,
+                runs: true,
                 src: src.to_string(),
                 kind: SourceKind::Parquet { cols, next: 0 },
                 line: String::new(),
@@ -166,6 +186,7 @@ impl RowSource {
         let header = text.split(',').map(|s| cell(s).to_string()).collect();
         Ok(RowSource {
             header,
+            runs: true,
             src: src.to_string(),
             kind: SourceKind::Csv { reader, row: 0 },
             line: String::new(),
@@ -192,6 +213,7 @@ impl RowSource {
         let rows = super::bag::rows::BagRows::open(path, src, spec, feed)?;
         Ok(RowSource {
             header: rows.header.clone(),
+            runs: true,
             src: src.to_string(),
             kind: SourceKind::Bag(Box::new(BagSource {
                 rows,
@@ -201,6 +223,31 @@ impl RowSource {
             line: String::new(),
             spans: Vec::new(),
         })
+    }
+
+    /// The source, its rows given one by one by [`Self::next_rows`] too (what a bag topic's
+    /// runs are checked against).
+    pub(super) fn row_by_row(mut self, yes: bool) -> RowSource {
+        self.runs &= !yes;
+        self
+    }
+
+    /// The next row as [`Self::next_row`], but a bag topic's rows a run at a time (reading
+    /// them costs a loop over the run, not a call for each row).
+    pub(super) fn next_rows(
+        &mut self,
+        quarantine: &mut Vec<QuarantineRow>,
+    ) -> Result<Option<Rows<'_>>, IngestError> {
+        let whole = self.runs && matches!(&self.kind, SourceKind::Bag(b) if b.at >= b.batch.len());
+        if whole {
+            return match &mut self.kind {
+                SourceKind::Bag(b) => b.next_run(quarantine),
+                _ => Ok(None),
+            };
+        }
+        Ok(self
+            .next_row(quarantine)?
+            .map(|(row, cells)| Rows::One(row, cells)))
     }
 
     /// The next well-formed row: (row number, cells).
@@ -323,23 +370,27 @@ impl RowSource {
 }
 
 impl BagSource {
+    /// The next run whole (what is left of the one before handed out first).
+    fn next_run(&mut self, quarantine: &mut Vec<QuarantineRow>) -> Result<Option<Rows<'_>>, IngestError> {
+        self.batch.quarantine_before(self.batch.len(), quarantine);
+        if !self.rows.fill(&mut self.batch)? {
+            return Ok(None);
+        }
+        self.at = self.batch.len();
+        Ok(Some(Rows::Run(&mut self.batch)))
+    }
+
     /// The next row of the run read (the rows quarantined before it first), or of the next.
     fn next_row(
         &mut self,
         quarantine: &mut Vec<QuarantineRow>,
     ) -> Result<Option<(i64, Cells<'_>)>, IngestError> {
         loop {
-            while let Some((_, q)) = self.batch.quarantine.pop_front_if(|(k, _)| *k <= self.at) {
-                quarantine.push(q);
-            }
+            self.batch.quarantine_before(self.at, quarantine);
             let k = self.at;
             if k < self.batch.index.len() {
                 self.at += 1;
-                let cells = Cells {
-                    text: "",
-                    spans: &[],
-                    nums: Some((self.batch.values(k), self.batch.t_ns[k])),
-                };
+                let cells = Cells::nums(self.batch.values(k), self.batch.t_ns[k]);
                 return Ok(Some((self.batch.index[k], cells)));
             }
             self.at = 0;
@@ -416,20 +467,11 @@ pub(super) fn parse_cells_into(
 ) -> bool {
     out.clear();
     if let Some((v, _)) = cells.nums {
-        for (&i, name) in idx.iter().zip(names) {
-            let x = v.get(i).copied().unwrap_or(f64::NAN);
-            if !x.is_finite() {
-                quarantine.push(QuarantineRow {
-                    source: src.to_string(),
-                    row,
-                    column: name.clone(),
-                    reason: "non_finite",
-                    raw: cells.join(","),
-                });
-                return false;
-            }
-            out.push(x);
+        if let Some(name) = first_non_finite(v, idx.iter().copied().zip(names)) {
+            push(quarantine, src, row, name.clone(), "non_finite", cells.join(","));
+            return false;
         }
+        out.extend(idx.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
         return true;
     }
     for (&i, name) in idx.iter().zip(names) {
@@ -458,6 +500,17 @@ pub(super) fn parse_cells_into(
         }
     }
     true
+}
+
+/// The first of `cols` (index into a bag row's numbers `v`, name) whose value is missing or
+/// not finite: what [`parse_cells_into`] checks of numbers.
+pub(super) fn first_non_finite<'n>(
+    v: &[f64],
+    cols: impl IntoIterator<Item = (usize, &'n String)>,
+) -> Option<&'n String> {
+    cols.into_iter()
+        .find(|&(i, _)| !v.get(i).is_some_and(|x| x.is_finite()))
+        .map(|c| c.1)
 }
 
 /// Which rows to keep so that timestamps increase strictly: the longest strictly

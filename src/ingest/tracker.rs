@@ -4,7 +4,10 @@
 //! motion-capture markers (k points, each possibly missing).
 
 use super::cells::Cells;
-use super::source::{RowSource, check_time_order, join_values, median, parse_cells, parse_cells_into};
+use super::source::{
+    RowSource, Rows, check_time_order, first_non_finite, join_values, median, parse_cells, parse_cells_into,
+    push,
+};
 use super::*;
 
 /// The value columns of the format, in order (3 per point, +4 for a T-Mac quaternion).
@@ -97,9 +100,11 @@ fn read_rows(
     value_cols: &[String],
     quarantine: &mut Vec<QuarantineRow>,
     feed: Option<super::bag::rows::Feed>,
+    row_by_row: bool,
 ) -> Result<Accepted, IngestError> {
     let src = cfg.source_name();
-    let mut rows = RowSource::open_log(path, &src, super::bag_section::tracker_spec(cfg), feed)?;
+    let spec = super::bag_section::tracker_spec(cfg);
+    let mut rows = RowSource::open_log(path, &src, spec, feed)?.row_by_row(row_by_row);
     let ti = rows.column_index(&cfg.time_column, path)?;
     let vi: Vec<usize> = value_cols
         .iter()
@@ -116,10 +121,10 @@ fn read_rows(
         ..Accepted::default()
     };
     let (mut t, mut buf) = (Vec::with_capacity(1), Vec::with_capacity(vi.len()));
-    while let Some((row, cells)) = rows.next_row(quarantine)? {
-        let cells = &cells;
+    // A row's checks, from its cells on.
+    let mut one = |row: i64, cells: &Cells, quarantine: &mut Vec<QuarantineRow>, acc: &mut Accepted| {
         if !parse_cells_into(cells, &[ti], &names_t, &src, row, quarantine, &mut t) {
-            continue;
+            return;
         }
         let t_ns = cells
             .time_ns()
@@ -139,7 +144,7 @@ fn read_rows(
                 });
                 acc.invalid_t_ns.push(t_ns);
                 acc.invalid_source_row.push(row);
-                continue;
+                return;
             }
         }
         let parsed = match cfg.format {
@@ -151,11 +156,45 @@ fn read_rows(
         if !parsed {
             acc.invalid_t_ns.push(t_ns);
             acc.invalid_source_row.push(row);
-            continue;
+            return;
         }
         acc.rows.push(row);
         acc.t.push(t_ns);
         acc.v.extend_from_slice(&buf);
+    };
+    // A bag's runs of plain 6D poses or points (no status column): what the checks do to
+    // numbers (finite), checked in one loop over the run.
+    let plain = si.is_none() && cfg.format != Sensor::Markers;
+    while let Some(next) = rows.next_rows(quarantine)? {
+        match next {
+            Rows::One(row, cells) => one(row, &cells, quarantine, &mut acc),
+            Rows::Run(run) => {
+                for k in 0..run.len() {
+                    run.quarantine_before(k, quarantine);
+                    let (row, t_ns, v) = (run.index[k], run.t_ns[k], run.values(k));
+                    if !plain {
+                        one(row, &Cells::nums(v, t_ns), quarantine, &mut acc);
+                        continue;
+                    }
+                    let raw = || Cells::nums(v, t_ns).join(",");
+                    if let Some(name) = first_non_finite(v, [(ti, &cfg.time_column)]) {
+                        push(quarantine, &src, row, name.clone(), "non_finite", raw());
+                        continue;
+                    }
+                    if let Some(name) = first_non_finite(v, vi.iter().copied().zip(value_cols)) {
+                        push(quarantine, &src, row, name.clone(), "non_finite", raw());
+                        acc.invalid_t_ns.push(t_ns);
+                        acc.invalid_source_row.push(row);
+                        continue;
+                    }
+                    acc.rows.push(row);
+                    acc.t.push(t_ns);
+                    acc.v
+                        .extend(vi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+                }
+                run.quarantine_before(run.len(), quarantine);
+            }
+        }
     }
     // Times must increase strictly (rows out of order are quarantined, see check_time_order).
     let w = acc.width;
@@ -349,10 +388,22 @@ pub(super) fn ingest_tracker_fed(
     quarantine: &mut Vec<QuarantineRow>,
     feed: Option<super::bag::rows::Feed>,
 ) -> Result<Tracker, IngestError> {
+    read_tracker(dir, cfg, quarantine, feed, false)
+}
+
+/// [`ingest_tracker_fed`], a bag topic's rows read one by one (`row_by_row`) or a run at a
+/// time.
+pub(super) fn read_tracker(
+    dir: &Path,
+    cfg: &TrackerLogConfig,
+    quarantine: &mut Vec<QuarantineRow>,
+    feed: Option<super::bag::rows::Feed>,
+    row_by_row: bool,
+) -> Result<Tracker, IngestError> {
     let cfg = &*super::bag_section::tracker_view(cfg);
     let path = dir.join(&cfg.path);
     let value_cols = value_columns(cfg)?;
-    let mut acc = read_rows(&path, cfg, &value_cols, quarantine, feed)?;
+    let mut acc = read_rows(&path, cfg, &value_cols, quarantine, feed, row_by_row)?;
     let mut out = Tracker {
         invalid_t_ns: std::mem::take(&mut acc.invalid_t_ns),
         invalid_source_row: std::mem::take(&mut acc.invalid_source_row),

@@ -184,8 +184,14 @@ impl Batch {
         self.quarantine.clear();
     }
 
-    fn is_empty(&self) -> bool {
+    /// No rows and no quarantine rows.
+    pub fn is_empty(&self) -> bool {
         self.index.is_empty() && self.quarantine.is_empty()
+    }
+
+    /// The rows.
+    pub fn len(&self) -> usize {
+        self.index.len()
     }
 
     /// Row `k`'s values (the time first).
@@ -193,6 +199,14 @@ impl Batch {
         self.v
             .get(k * self.width..(k + 1) * self.width)
             .unwrap_or_default()
+    }
+
+    /// Moves the quarantine rows that come before row `k` (all that are left, for `k` =
+    /// [`Self::len`]) to `q`.
+    pub fn quarantine_before(&mut self, k: usize, q: &mut Vec<QuarantineRow>) {
+        while let Some((_, r)) = self.quarantine.pop_front_if(|(at, _)| *at <= k) {
+            q.push(r);
+        }
     }
 }
 
