@@ -58,9 +58,56 @@ struct Accepted {
     width: usize,
     invalid_t_ns: Vec<i64>,
     invalid_source_row: Vec<i64>,
+    /// A T-Mac's rows' poses, made as the rows are read (while a bag's other threads are
+    /// still reading, not after): see [`tmac`].
+    poses: Poses,
+}
+
+/// Each row's [`tmac_pose`]: the position and unit quaternion, or not (`norm_ok` false, zeros).
+#[derive(Default)]
+struct Poses {
+    pos: Vec<Vector3<f64>>,
+    quat: Vec<[f64; 4]>,
+    norm_ok: Vec<bool>,
+    /// Rows whose quaternion's norm is off.
+    norm_bad: usize,
 }
 
 impl Accepted {
+    /// A row that passed the checks (`v`: its `width` values in the log's units).
+    fn push(&mut self, cfg: &TrackerLogConfig, row: i64, t: i64, v: &[f64]) {
+        self.rows.push(row);
+        self.t.push(t);
+        self.v.extend_from_slice(v);
+        if cfg.format == Sensor::Tmac {
+            let p = &mut self.poses;
+            let pose = tmac_pose(cfg, v);
+            p.norm_ok.push(pose.is_some());
+            p.norm_bad += usize::from(pose.is_none());
+            let (pos, quat) = pose.unwrap_or((Vector3::zeros(), [0.0; 4]));
+            p.pos.push(pos);
+            p.quat.push(quat);
+        }
+    }
+
+    /// Keeps the rows of `kept` (indices, increasing) only.
+    fn keep(&mut self, kept: &[usize]) {
+        let w = self.width;
+        self.rows = kept.iter().map(|&k| self.rows[k]).collect();
+        self.v = kept
+            .iter()
+            .flat_map(|&k| self.v[k * w..(k + 1) * w].to_vec())
+            .collect();
+        self.t = kept.iter().map(|&k| self.t[k]).collect();
+        let p = &mut self.poses;
+        if !p.pos.is_empty() {
+            p.pos = kept.iter().map(|&k| p.pos[k]).collect();
+            p.quat = kept.iter().map(|&k| p.quat[k]).collect();
+            p.norm_ok = kept.iter().map(|&k| p.norm_ok[k]).collect();
+            p.norm_bad = p.norm_ok.iter().filter(|ok| !**ok).count();
+        }
+    }
+
     fn iter(&self) -> impl Iterator<Item = (i64, i64, &[f64])> {
         (0..self.rows.len()).map(|k| {
             (
@@ -158,13 +205,12 @@ fn read_rows(
             acc.invalid_source_row.push(row);
             return;
         }
-        acc.rows.push(row);
-        acc.t.push(t_ns);
-        acc.v.extend_from_slice(&buf);
+        acc.push(cfg, row, t_ns, &buf);
     };
     // A bag's runs of plain 6D poses or points (no status column): what the checks do to
     // numbers (finite), checked in one loop over the run.
     let plain = si.is_none() && cfg.format != Sensor::Markers;
+    let mut vals = Vec::with_capacity(vi.len());
     while let Some(next) = rows.next_rows(quarantine)? {
         match next {
             Rows::One(row, cells) => one(row, &cells, quarantine, &mut acc),
@@ -187,10 +233,9 @@ fn read_rows(
                         acc.invalid_source_row.push(row);
                         continue;
                     }
-                    acc.rows.push(row);
-                    acc.t.push(t_ns);
-                    acc.v
-                        .extend(vi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+                    vals.clear();
+                    vals.extend(vi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+                    acc.push(cfg, row, t_ns, &vals);
                 }
                 run.quarantine_before(run.len(), quarantine);
             }
@@ -209,12 +254,7 @@ fn read_rows(
     );
     if keep.iter().any(|k| !k) {
         let kept: Vec<usize> = (0..keep.len()).filter(|&k| keep[k]).collect();
-        acc.rows = kept.iter().map(|&k| acc.rows[k]).collect();
-        acc.v = kept
-            .iter()
-            .flat_map(|&k| acc.v[k * w..(k + 1) * w].to_vec())
-            .collect();
-        acc.t = kept.iter().map(|&k| acc.t[k]).collect();
+        acc.keep(&kept);
     }
     Ok(acc)
 }
@@ -224,16 +264,35 @@ fn point(cfg: &TrackerLogConfig, v: &[f64]) -> Vector3<f64> {
     Vector3::new(to_m(v[0]), to_m(v[1]), to_m(v[2]))
 }
 
-/// T-Mac: position and unit quaternion (a norm off by more than 1e-3 is quarantined).
-fn tmac(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &mut Vec<QuarantineRow>) {
+/// A T-Mac row's pose from its values (x, y, z, then the quaternion in the section's
+/// `quaternion_order`): the position (m) and the unit quaternion q/|q| (w, x, y, z); None
+/// when |q| is off 1 by more than 1e-3.
+fn tmac_pose(cfg: &TrackerLogConfig, v: &[f64]) -> Option<(Vector3<f64>, [f64; 4])> {
+    let q = match cfg.quaternion_order {
+        QuatOrder::Wxyz => [v[3], v[4], v[5], v[6]],
+        QuatOrder::Xyzw => [v[6], v[3], v[4], v[5]],
+    };
+    let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if (norm - 1.0).abs() > 1e-3 {
+        return None;
+    }
+    Some((point(cfg, v), q.map(|x| x / norm)))
+}
+
+/// T-Mac: position and unit quaternion (a norm off by more than 1e-3 is quarantined), from the
+/// poses made as the rows were read — moved, when every quaternion is fine.
+fn tmac(cfg: &TrackerLogConfig, acc: &mut Accepted, out: &mut Tracker, quarantine: &mut Vec<QuarantineRow>) {
+    let p = std::mem::take(&mut acc.poses);
+    if p.norm_bad == 0 {
+        out.t_ns = std::mem::take(&mut acc.t);
+        out.source_row = std::mem::take(&mut acc.rows);
+        out.pos_m = p.pos;
+        out.quat_wxyz = Some(p.quat);
+        return;
+    }
     let mut quats = Vec::new();
-    for (row, t, v) in acc.iter() {
-        let q = match cfg.quaternion_order {
-            QuatOrder::Wxyz => [v[3], v[4], v[5], v[6]],
-            QuatOrder::Xyzw => [v[6], v[3], v[4], v[5]],
-        };
-        let norm = q.iter().map(|x| x * x).sum::<f64>().sqrt();
-        if (norm - 1.0).abs() > 1e-3 {
+    for (k, (row, t, v)) in acc.iter().enumerate() {
+        if !p.norm_ok[k] {
             quarantine.push(QuarantineRow {
                 source: cfg.source_name(),
                 row,
@@ -243,10 +302,10 @@ fn tmac(cfg: &TrackerLogConfig, acc: &Accepted, out: &mut Tracker, quarantine: &
             });
             continue;
         }
-        quats.push(q.map(|x| x / norm));
+        quats.push(p.quat[k]);
         out.t_ns.push(t);
         out.source_row.push(row);
-        out.pos_m.push(point(cfg, v));
+        out.pos_m.push(p.pos[k]);
     }
     out.quat_wxyz = Some(quats);
 }
@@ -410,7 +469,7 @@ pub(super) fn read_tracker(
         ..Tracker::default()
     };
     match cfg.format {
-        Sensor::Tmac => tmac(cfg, &acc, &mut out, quarantine),
+        Sensor::Tmac => tmac(cfg, &mut acc, &mut out, quarantine),
         Sensor::Smr1 => smr1(cfg, &acc, &mut out),
         Sensor::Smr3 => smr3(cfg, &acc, &mut out, quarantine),
         Sensor::Markers => markers(cfg, &acc, &mut out, quarantine),
