@@ -88,10 +88,8 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool, rounds: usize) -> Res
             mb(*kb)
         );
     }
-    ratios.sort_by(f64::total_cmp);
-    let ratio = ratios[ratios.len() / 2];
     println!(
-        "  bag / CSV wall time, per round: {} (best of each: {:.2})",
+        "  bag / CSV wall time, per round in order (CSV first in rounds 1, 3, …): {} (best of each: {:.2})",
         ratios
             .iter()
             .map(|r| format!("{r:.2}"))
@@ -99,6 +97,8 @@ pub fn csv_vs_bag(dir: &Path, nominal: &Model, keep: bool, rounds: usize) -> Res
             .join(" "),
         best[1].0 / best[0].0
     );
+    ratios.sort_by(f64::total_cmp);
+    let ratio = ratios[ratios.len() / 2];
     println!(
         "  bag / CSV wall time, median of {rounds} rounds: {ratio:.2} (target ≤ 1.0: the bag path {} the CSV path)",
         if ratio <= 1.0 {

@@ -561,6 +561,9 @@ pub(super) fn check_time_order(
     first_of_mine: usize,
 ) -> Vec<bool> {
     let keep = increasing_rows(t);
+    if keep.iter().all(|&k| k) {
+        return keep;
+    }
     let kept: Vec<i64> = (0..t.len()).filter(|&k| keep[k]).map(|k| t[k]).collect();
     let before = q.len();
     for k in (0..t.len()).filter(|&k| !keep[k]) {
