@@ -1,6 +1,10 @@
 //! The cells of a log row: where each is in the line (blanks and quotes around it
 //! stripped), and the parsing of a decimal cell (a fast path bit-identical to the standard
-//! parser). Split from [`super::source`], which reads the rows.
+//! parser), and the parsing of a row's cells into numbers, quarantining a row on its first bad
+//! cell. Split from [`super::source`], which reads the rows.
+
+use super::QuarantineRow;
+use super::source::push;
 
 /// The cells of one row (blanks and double quotes around a cell already stripped):
 /// `cells[i]` is cell i; [`Cells::join`] the row as the quarantine's `raw` text.
@@ -129,6 +133,78 @@ pub(super) fn parse_f64(s: &str) -> Result<f64, std::num::ParseFloatError> {
     }
     let v = m as f64 / POW10[n_frac];
     Ok(if neg { -v } else { v })
+}
+
+/// Parses the named cells of a row; quarantines the row on the first bad cell.
+pub(super) fn parse_cells(
+    cells: &Cells,
+    idx: &[usize],
+    names: &[String],
+    src: &str,
+    row: i64,
+    quarantine: &mut Vec<QuarantineRow>,
+) -> Option<Vec<f64>> {
+    let mut out = Vec::with_capacity(idx.len());
+    parse_cells_into(cells, idx, names, src, row, quarantine, &mut out).then_some(out)
+}
+
+/// [`parse_cells`] into a reused buffer (cleared first; no allocation per row); false when
+/// the row was quarantined.
+pub(super) fn parse_cells_into(
+    cells: &Cells,
+    idx: &[usize],
+    names: &[String],
+    src: &str,
+    row: i64,
+    quarantine: &mut Vec<QuarantineRow>,
+    out: &mut Vec<f64>,
+) -> bool {
+    out.clear();
+    if let Some((v, _)) = cells.nums {
+        if let Some(name) = first_non_finite(v, idx.iter().copied().zip(names)) {
+            push(quarantine, src, row, name.clone(), "non_finite", cells.join(","));
+            return false;
+        }
+        out.extend(idx.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+        return true;
+    }
+    for (&i, name) in idx.iter().zip(names) {
+        let raw = &cells[i];
+        let reason = if raw.is_empty() {
+            Some("missing_value")
+        } else {
+            match parse_f64(raw) {
+                Ok(v) if v.is_finite() => {
+                    out.push(v);
+                    None
+                }
+                Ok(_) => Some("non_finite"),
+                Err(_) => Some("unparsable"),
+            }
+        };
+        if let Some(reason) = reason {
+            quarantine.push(QuarantineRow {
+                source: src.to_string(),
+                row,
+                column: name.clone(),
+                reason,
+                raw: cells.join(","),
+            });
+            return false;
+        }
+    }
+    true
+}
+
+/// The first of `cols` (index into a bag row's numbers `v`, name) whose value is missing or
+/// not finite: what [`parse_cells_into`] checks of numbers.
+pub(super) fn first_non_finite<'n>(
+    v: &[f64],
+    cols: impl IntoIterator<Item = (usize, &'n String)>,
+) -> Option<&'n String> {
+    cols.into_iter()
+        .find(|&(i, _)| !v.get(i).is_some_and(|x| x.is_finite()))
+        .map(|c| c.1)
 }
 
 #[cfg(test)]

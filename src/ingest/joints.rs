@@ -1,9 +1,7 @@
 //! Import of the controller joint log.
 
-use super::cells::Cells;
-use super::source::{
-    RowSource, Rows, check_time_order, first_non_finite, join_values, parse_cells_into, push,
-};
+use super::cells::{Cells, first_non_finite, parse_cells_into};
+use super::source::{RowSource, Rows, check_time_order, join_values, push};
 use super::*;
 
 /// The joint log's samples as its rows pass the checks after parsing.

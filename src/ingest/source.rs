@@ -1,5 +1,6 @@
 //! Reading log rows: CSV line by line (a malformed line is quarantined with its raw text
-//! instead of aborting the read) or Parquet through polars; parsing cells, checking time order.
+//! instead of aborting the read), Parquet through polars, a bag topic a run at a time;
+//! checking time order. The cells are parsed in [`super::cells`].
 //!
 //! CSV lines are read as bytes and decoded one at a time, so that a line that is not UTF-8
 //! (`not_utf8`) or longer than [`MAX_LINE_BYTES`] (`line_too_long`) is quarantined with its
@@ -8,7 +9,7 @@
 //! with what they are. Cells may be quoted (`"1.5"`). Blank lines are skipped.
 
 use super::bag::rows::Batch;
-use super::cells::{Cells, cell, cell_span, parse_f64};
+use super::cells::{Cells, cell, cell_span};
 use super::{IngestError, QuarantineRow};
 use std::io::BufRead;
 use std::path::Path;
@@ -439,78 +440,6 @@ fn read_parquet_cells(path: &Path) -> Result<(Vec<String>, Vec<Vec<String>>), In
         cols.push(ca.iter().map(|v| v.unwrap_or("").to_string()).collect());
     }
     Ok((header, cols))
-}
-
-/// Parses the named cells of a row; quarantines the row on the first bad cell.
-pub(super) fn parse_cells(
-    cells: &Cells,
-    idx: &[usize],
-    names: &[String],
-    src: &str,
-    row: i64,
-    quarantine: &mut Vec<QuarantineRow>,
-) -> Option<Vec<f64>> {
-    let mut out = Vec::with_capacity(idx.len());
-    parse_cells_into(cells, idx, names, src, row, quarantine, &mut out).then_some(out)
-}
-
-/// [`parse_cells`] into a reused buffer (cleared first; no allocation per row); false when
-/// the row was quarantined.
-pub(super) fn parse_cells_into(
-    cells: &Cells,
-    idx: &[usize],
-    names: &[String],
-    src: &str,
-    row: i64,
-    quarantine: &mut Vec<QuarantineRow>,
-    out: &mut Vec<f64>,
-) -> bool {
-    out.clear();
-    if let Some((v, _)) = cells.nums {
-        if let Some(name) = first_non_finite(v, idx.iter().copied().zip(names)) {
-            push(quarantine, src, row, name.clone(), "non_finite", cells.join(","));
-            return false;
-        }
-        out.extend(idx.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
-        return true;
-    }
-    for (&i, name) in idx.iter().zip(names) {
-        let raw = &cells[i];
-        let reason = if raw.is_empty() {
-            Some("missing_value")
-        } else {
-            match parse_f64(raw) {
-                Ok(v) if v.is_finite() => {
-                    out.push(v);
-                    None
-                }
-                Ok(_) => Some("non_finite"),
-                Err(_) => Some("unparsable"),
-            }
-        };
-        if let Some(reason) = reason {
-            quarantine.push(QuarantineRow {
-                source: src.to_string(),
-                row,
-                column: name.clone(),
-                reason,
-                raw: cells.join(","),
-            });
-            return false;
-        }
-    }
-    true
-}
-
-/// The first of `cols` (index into a bag row's numbers `v`, name) whose value is missing or
-/// not finite: what [`parse_cells_into`] checks of numbers.
-pub(super) fn first_non_finite<'n>(
-    v: &[f64],
-    cols: impl IntoIterator<Item = (usize, &'n String)>,
-) -> Option<&'n String> {
-    cols.into_iter()
-        .find(|&(i, _)| !v.get(i).is_some_and(|x| x.is_finite()))
-        .map(|c| c.1)
 }
 
 /// Which rows to keep so that timestamps increase strictly: the longest strictly

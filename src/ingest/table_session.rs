@@ -11,9 +11,9 @@
 //! streams; for kind `point` an empty `tracker_points` too), `poses` writes one pose per
 //! accepted row and, for kind `point`, one point per row (`points`, marker 1, tracker frame).
 
-use super::cells::Cells;
+use super::cells::{Cells, parse_cells};
 use super::poses::{DwellPoint, DwellPose};
-use super::source::{RowSource, parse_cells};
+use super::source::RowSource;
 use super::{AngleUnit, IngestError, LengthUnit, QuarantineRow, QuatOrder};
 use crate::lie::Se3;
 use crate::model::{JointKind, Model};

@@ -3,11 +3,8 @@
 //! of a T-Mac (6D), a single SMR, a three-SMR nest (nest frame and its three points) or
 //! motion-capture markers (k points, each possibly missing).
 
-use super::cells::Cells;
-use super::source::{
-    RowSource, Rows, check_time_order, first_non_finite, join_values, median, parse_cells, parse_cells_into,
-    push,
-};
+use super::cells::{Cells, first_non_finite, parse_cells, parse_cells_into};
+use super::source::{RowSource, Rows, check_time_order, join_values, median, push};
 use super::*;
 
 /// The value columns of the format, in order (3 per point, +4 for a T-Mac quaternion).

@@ -808,6 +808,23 @@ mod tests {
         w.finish().unwrap();
     }
 
+    /// [`awkward_bag`] in a folder of its own (`tag`), and the spec of its joint topic.
+    fn awkward(tag: &str) -> (std::path::PathBuf, std::path::PathBuf, BagSpec) {
+        let d = std::env::temp_dir().join(format!("poecal-bag{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        let p = d.join("awkward.mcap");
+        awkward_bag(&p);
+        let spec = BagSpec {
+            topic: "/js".into(),
+            msg_type: None,
+            stamp: Stamp::Header,
+            frame_id: None,
+            child_frame_id: None,
+            want: Want::Joints(vec!["a".into(), "b".into(), "c".into()]),
+        };
+        (d, p, spec)
+    }
+
     /// Every row (index, time, values) and quarantine row of a topic, read through `stream`.
     fn read_topic(path: &Path, stream: BagStream, spec: BagSpec) -> String {
         let rx = spawn_stream(stream, vec![spec.topic.clone()]).remove(0);
@@ -836,18 +853,7 @@ mod tests {
     fn a_topics_rows_and_quarantine_rows_come_in_message_order_through_the_row_source() {
         // A run's quarantine rows are found before its rows are read: the row source hands
         // them out in between, where their messages are.
-        let d = std::env::temp_dir().join(format!("poecal-bagorder-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        let p = d.join("awkward.mcap");
-        awkward_bag(&p);
-        let spec = BagSpec {
-            topic: "/js".into(),
-            msg_type: None,
-            stamp: Stamp::Header,
-            frame_id: None,
-            child_frame_id: None,
-            want: Want::Joints(vec!["a".into(), "b".into(), "c".into()]),
-        };
+        let (d, p, spec) = awkward("order");
         let mut src = crate::ingest::source::RowSource::open_log(&p, "bag", Some(spec), None).unwrap();
         let (mut q, mut seen) = (Vec::new(), Vec::new());
         while let Some((row, _)) = src.next_row(&mut q).unwrap() {
@@ -864,18 +870,7 @@ mod tests {
 
     #[test]
     fn rows_decoded_on_the_decompressing_threads_are_those_decoded_here() {
-        let d = std::env::temp_dir().join(format!("poecal-bagrows-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        let p = d.join("awkward.mcap");
-        awkward_bag(&p);
-        let joints = BagSpec {
-            topic: "/js".into(),
-            msg_type: None,
-            stamp: Stamp::Header,
-            frame_id: None,
-            child_frame_id: None,
-            want: Want::Joints(vec!["a".into(), "b".into(), "c".into()]),
-        };
+        let (d, p, joints) = awkward("rows");
         let poses = BagSpec {
             topic: "/p".into(),
             frame_id: Some("tracker".into()),
