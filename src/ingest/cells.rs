@@ -4,7 +4,6 @@
 //! cell. Split from [`super::source`], which reads the rows.
 
 use super::QuarantineRow;
-use super::source::push;
 
 /// The cells of one row (blanks and double quotes around a cell already stripped):
 /// `cells[i]` is cell i; [`Cells::join`] the row as the quarantine's `raw` text.
@@ -162,7 +161,13 @@ pub(super) fn parse_cells_into(
     out.clear();
     if let Some((v, _)) = cells.nums {
         if let Some(name) = first_non_finite(v, idx.iter().copied().zip(names)) {
-            push(quarantine, src, row, name.clone(), "non_finite", cells.join(","));
+            quarantine.push(QuarantineRow {
+                source: src.to_string(),
+                row,
+                column: name.clone(),
+                reason: "non_finite",
+                raw: cells.join(","),
+            });
             return false;
         }
         out.extend(idx.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
