@@ -128,51 +128,29 @@ pub(super) fn read_joints(
             }
             // A bag's run: the values are numbers, the time exact; what parse_cells_into
             // checks of numbers (finite), checked here in one loop over the run.
-            Rows::Run(run) => {
-                for k in 0..run.len() {
-                    run.quarantine_before(k, quarantine);
-                    let (row, t_ns, v) = (run.index[k], run.t_ns[k], run.values(k));
-                    let cells = || Cells::nums(v, t_ns);
-                    let cols =
-                        std::iter::once((ti, &cfg.time_column)).chain(qi.iter().copied().zip(&cfg.columns));
-                    if let Some(name) = first_non_finite(v, cols) {
-                        push(
-                            quarantine,
-                            &src,
-                            row,
-                            name.clone(),
-                            "non_finite",
-                            cells().join(","),
-                        );
-                        continue;
-                    }
-                    q.clear();
-                    q.extend(qi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
-                    acc.row(row, t_ns, &mut q, || cells().join(","), quarantine);
+            Rows::Run(run) => run.each(quarantine, |quarantine, row, t_ns, v| {
+                let cells = || Cells::nums(v, t_ns);
+                let cols =
+                    std::iter::once((ti, &cfg.time_column)).chain(qi.iter().copied().zip(&cfg.columns));
+                if let Some(name) = first_non_finite(v, cols) {
+                    push(
+                        quarantine,
+                        &src,
+                        row,
+                        name.clone(),
+                        "non_finite",
+                        cells().join(","),
+                    );
+                    return;
                 }
-                run.quarantine_before(run.len(), quarantine);
-            }
+                q.clear();
+                q.extend(qi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+                acc.row(row, t_ns, &mut q, || cells().join(","), quarantine);
+            }),
         }
     }
     let Accept { mut out, repeats, .. } = acc;
-    let keep = check_time_order(
-        &out.t_ns,
-        &out.source_row,
-        &src,
-        &cfg.time_column,
-        |k| join_values(out.t_ns[k], &out.q.iter().map(|c| c[k]).collect::<Vec<_>>()),
-        quarantine,
-        first_of_mine,
-    );
-    if keep.iter().any(|k| !k) {
-        fn mask<T>(v: &mut Vec<T>, keep: &[bool]) {
-            let mut it = keep.iter();
-            v.retain(|_| *it.next().unwrap_or(&false));
-        }
-        mask(&mut out.t_ns, &keep);
-        mask(&mut out.source_row, &keep);
-        out.q.iter_mut().for_each(|c| mask(c, &keep));
-    }
+    keep_increasing(&mut out, &src, &cfg.time_column, quarantine, first_of_mine);
     if repeats > 0 {
         tracing::info!(
             "{src}: {repeats} rows repeat the reading before them ([joints] drop_repeats): {} readings kept",
@@ -183,6 +161,36 @@ pub(super) fn read_joints(
         return Err(too_few_joint_samples(&path, &src, out.t_ns.len(), quarantine));
     }
     Ok(out)
+}
+
+/// Keeps the samples whose times increase strictly (the others quarantined, see
+/// [`check_time_order`]).
+fn keep_increasing(
+    out: &mut Joints,
+    src: &str,
+    time_column: &str,
+    quarantine: &mut Vec<QuarantineRow>,
+    first_of_mine: usize,
+) {
+    let keep = check_time_order(
+        &out.t_ns,
+        &out.source_row,
+        src,
+        time_column,
+        |k| join_values(out.t_ns[k], &out.q.iter().map(|c| c[k]).collect::<Vec<_>>()),
+        quarantine,
+        first_of_mine,
+    );
+    if keep.iter().all(|&k| k) {
+        return;
+    }
+    fn mask<T>(v: &mut Vec<T>, keep: &[bool]) {
+        let mut it = keep.iter();
+        v.retain(|_| *it.next().unwrap_or(&false));
+    }
+    mask(&mut out.t_ns, &keep);
+    mask(&mut out.source_row, &keep);
+    out.q.iter_mut().for_each(|c| mask(c, &keep));
 }
 
 /// Whether `q` is the last kept reading again, every joint bit for bit.

@@ -211,31 +211,24 @@ fn read_rows(
     while let Some(next) = rows.next_rows(quarantine)? {
         match next {
             Rows::One(row, cells) => one(row, &cells, quarantine, &mut acc),
-            Rows::Run(run) => {
-                for k in 0..run.len() {
-                    run.quarantine_before(k, quarantine);
-                    let (row, t_ns, v) = (run.index[k], run.t_ns[k], run.values(k));
-                    if !plain {
-                        one(row, &Cells::nums(v, t_ns), quarantine, &mut acc);
-                        continue;
-                    }
-                    let raw = || Cells::nums(v, t_ns).join(",");
-                    if let Some(name) = first_non_finite(v, [(ti, &cfg.time_column)]) {
-                        push(quarantine, &src, row, name.clone(), "non_finite", raw());
-                        continue;
-                    }
-                    if let Some(name) = first_non_finite(v, vi.iter().copied().zip(value_cols)) {
-                        push(quarantine, &src, row, name.clone(), "non_finite", raw());
-                        acc.invalid_t_ns.push(t_ns);
-                        acc.invalid_source_row.push(row);
-                        continue;
-                    }
-                    vals.clear();
-                    vals.extend(vi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
-                    acc.push(cfg, row, t_ns, &vals);
+            Rows::Run(run) => run.each(quarantine, |quarantine, row, t_ns, v| {
+                if !plain {
+                    return one(row, &Cells::nums(v, t_ns), quarantine, &mut acc);
                 }
-                run.quarantine_before(run.len(), quarantine);
-            }
+                let raw = || Cells::nums(v, t_ns).join(",");
+                if let Some(name) = first_non_finite(v, [(ti, &cfg.time_column)]) {
+                    return push(quarantine, &src, row, name.clone(), "non_finite", raw());
+                }
+                if let Some(name) = first_non_finite(v, vi.iter().copied().zip(value_cols)) {
+                    push(quarantine, &src, row, name.clone(), "non_finite", raw());
+                    acc.invalid_t_ns.push(t_ns);
+                    acc.invalid_source_row.push(row);
+                    return;
+                }
+                vals.clear();
+                vals.extend(vi.iter().map(|&i| v.get(i).copied().unwrap_or(f64::NAN)));
+                acc.push(cfg, row, t_ns, &vals);
+            }),
         }
     }
     // Times must increase strictly (rows out of order are quarantined, see check_time_order).

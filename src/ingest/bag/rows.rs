@@ -201,6 +201,20 @@ impl Batch {
             .unwrap_or_default()
     }
 
+    /// `f(q, index, t_ns, values)` for each row in order, the quarantine rows before each row
+    /// (and those after the last) moved to `q` in their place.
+    pub fn each(
+        &mut self,
+        q: &mut Vec<QuarantineRow>,
+        mut f: impl FnMut(&mut Vec<QuarantineRow>, i64, i64, &[f64]),
+    ) {
+        for k in 0..self.len() {
+            self.quarantine_before(k, q);
+            f(q, self.index[k], self.t_ns[k], self.values(k));
+        }
+        self.quarantine_before(self.len(), q);
+    }
+
     /// Moves the quarantine rows that come before row `k` (all that are left, for `k` =
     /// [`Self::len`]) to `q`.
     pub fn quarantine_before(&mut self, k: usize, q: &mut Vec<QuarantineRow>) {
@@ -835,16 +849,12 @@ mod tests {
         let mut rows = BagRows::open(path, "bag", spec, Some(feed)).unwrap();
         let (mut batch, mut s) = (Batch::default(), String::new());
         while rows.fill(&mut batch).unwrap() {
-            let mut q = batch.quarantine.iter().peekable();
-            for k in 0..=batch.index.len() {
-                while let Some((_, r)) = q.next_if(|(at, _)| *at <= k) {
-                    s.push_str(&format!("{r:?}\n"));
-                }
-                if k < batch.index.len() {
-                    let (index, t) = (batch.index[k], batch.t_ns[k]);
-                    s.push_str(&format!("{index} {t} {:?}\n", batch.values(k)));
-                }
-            }
+            let mut q = Vec::new();
+            batch.each(&mut q, |q, index, t, v| {
+                s.extend(q.drain(..).map(|r| format!("{r:?}\n")));
+                s.push_str(&format!("{index} {t} {v:?}\n"));
+            });
+            s.extend(q.drain(..).map(|r| format!("{r:?}\n")));
         }
         s
     }
@@ -854,17 +864,33 @@ mod tests {
         // A run's quarantine rows are found before its rows are read: the row source hands
         // them out in between, where their messages are.
         let (d, p, spec) = awkward("order");
-        let mut src = crate::ingest::source::RowSource::open_log(&p, "bag", Some(spec), None).unwrap();
-        let (mut q, mut seen) = (Vec::new(), Vec::new());
-        while let Some((row, _)) = src.next_row(&mut q).unwrap() {
+        use crate::ingest::source::{RowSource, Rows};
+        // Row by row (next_row), and a run at a time (next_rows, Batch::each).
+        for runs in [false, true] {
+            let mut src = RowSource::open_log(&p, "bag", Some(spec.clone()), None).unwrap();
+            let (mut q, mut seen) = (Vec::new(), Vec::new());
+            let mut note = |q: &mut Vec<QuarantineRow>, row: i64| {
+                seen.extend(q.drain(..).map(|r| (r.row, r.reason)));
+                seen.push((row, "row"));
+            };
+            if runs {
+                while let Some(next) = src.next_rows(&mut q).unwrap() {
+                    match next {
+                        Rows::Run(run) => run.each(&mut q, |q, row, _, _| note(q, row)),
+                        Rows::One(row, _) => note(&mut q, row),
+                    }
+                }
+            } else {
+                while let Some((row, _)) = src.next_row(&mut q).unwrap() {
+                    note(&mut q, row);
+                }
+            }
             seen.extend(q.drain(..).map(|r| (r.row, r.reason)));
-            seen.push((row, "row"));
+            let bad: Vec<_> = seen.iter().filter(|r| r.1 != "row").collect();
+            assert!(bad.len() >= 3, "runs {runs}: {bad:?}");
+            assert!(seen.windows(2).all(|w| w[0].0 < w[1].0), "runs {runs}: {seen:?}");
+            assert_eq!(seen.len(), 600);
         }
-        seen.extend(q.drain(..).map(|r| (r.row, r.reason)));
-        let bad: Vec<_> = seen.iter().filter(|r| r.1 != "row").collect();
-        assert!(bad.len() >= 3, "{bad:?}");
-        assert!(seen.windows(2).all(|w| w[0].0 < w[1].0), "{seen:?}");
-        assert_eq!(seen.len(), 600);
         let _ = std::fs::remove_dir_all(&d);
     }
 
