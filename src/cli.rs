@@ -44,6 +44,10 @@ pub enum Command {
     /// Simulate a recorded calibration session: raw joint and tracker logs (CSV) plus the
     /// hidden truth, from a session config (see datasets/pa10-sim/simulate.toml).
     Simulate(SimulateArgs),
+    /// Simulate a ball-in-socket session (no tracker): one header-less CSV per fixture and
+    /// socket (`{fixture}/{socket}.csv`, the MUKCa layout) plus the hidden truth, from a
+    /// config (see datasets/panda-sockets/simulate.toml).
+    SimulateSockets(SimulateSocketsArgs),
     /// Stage ingest alone: import a session's joint and tracker logs (as its session.toml
     /// declares them) into SI tables joints, tracker and quarantine.
     Ingest(IngestArgs),
@@ -172,6 +176,19 @@ pub struct SimulateArgs {
     /// and its session.toml). tmac and smr1 trackers only for mcap.
     #[arg(long, default_value = "csv", value_parser = ["csv", "mcap"])]
     pub format: String,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateSocketsArgs {
+    /// Simulation config (TOML; keys with their units: seed, urdf, base, tip,
+    /// frame_trans_std_m, frame_rot_std_rad, joint_compliance_rad_per_nm, play_mm,
+    /// encoder_noise_deg, cone_deg, distance_mm, distance_sigma_mm, [[fixture]] name,
+    /// first_socket_mm, yaw_deg, configs; mounts, mount_offset_mm).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Output folder (default: the config's folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -326,6 +343,28 @@ pub enum BenchWhat {
     /// The defaults of `poecal calibrate` against a grid of tuned settings on pose-table
     /// sessions, held out by a 3-fold split of the rows: held-out error, iterations, status.
     Defaults(BenchDefaultsArgs),
+    /// A ball-in-socket session held out by fixture position: nominal, the default, the
+    /// anchor's objective (every parameter, fixed regulariser) and a grid of fixed settings;
+    /// then 8 / 12 / 20 configurations per socket, at random and by the selector.
+    Sockets(BenchSocketsArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct BenchSocketsArgs {
+    /// The socket session (session.toml with a [sockets] section).
+    #[arg(long, default_value = "datasets/panda-sockets/session.toml")]
+    pub session: PathBuf,
+    /// Configurations per socket to compare.
+    #[arg(long, value_delimiter = ',', default_values_t = [8usize, 12, 20])]
+    pub sizes: Vec<usize>,
+    /// Random draws per size.
+    #[arg(long, default_value_t = 5)]
+    pub draws: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// The anchor's fixed regulariser λ (rows weighted by the play; every frame component).
+    #[arg(long, default_value_t = 1.0)]
+    pub anchor_lambda: f64,
 }
 
 #[derive(Args, Debug)]
@@ -546,6 +585,11 @@ pub enum ModelWhat {
         /// Model name (default: the URDF's robot name).
         #[arg(long)]
         name: Option<String>,
+        /// Take the mass properties from another description of the same arm (a vendor
+        /// URDF with `<inertial>`s), matched by joint name: what joint compliance under
+        /// gravity needs when the URDF itself has no masses.
+        #[arg(long, value_name = "URDF")]
+        inertias: Option<PathBuf>,
         /// Output model file (TOML, schemas/model.toml).
         #[arg(long)]
         out: PathBuf,

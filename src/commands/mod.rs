@@ -8,6 +8,7 @@ mod bench_accuracy;
 mod bench_bag;
 mod bench_copy;
 mod bench_defaults;
+mod bench_sockets;
 mod bench_kinds;
 mod bench_select;
 mod bench_select_scale;
@@ -35,6 +36,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::CheckParquet { file } => Ok(poecal::table::read_parquet_by_column(&file)?),
         Command::Roundtrip(a) => sim::roundtrip(a),
         Command::Simulate(a) => sim::simulate(a),
+        Command::SimulateSockets(a) => sim::simulate_sockets(a),
         Command::Fk(a) => stage::fk(a),
         Command::Calibrate(a) => stage::calibrate(a),
         Command::Select(a) => stage::select(a),
@@ -51,6 +53,7 @@ pub fn run(cli: Cli) -> Result<()> {
             BenchWhat::Kinds(a) => bench_kinds::kinds(a),
             BenchWhat::Accuracy(a) => bench_accuracy::accuracy(a),
             BenchWhat::Defaults(a) => bench_defaults::defaults(a),
+            BenchWhat::Sockets(a) => bench_sockets::sockets(a),
         },
     }
 }

@@ -17,8 +17,9 @@ pub fn run(a: ModelArgs) -> Result<()> {
             tip,
             tool,
             name,
+            inertias,
             out,
-        } => from_urdf(&urdf, &base, &tip, tool.as_deref(), name, &out),
+        } => from_urdf(&urdf, &base, &tip, tool.as_deref(), name, inertias.as_deref(), &out),
         ModelWhat::FromDh {
             table,
             convention,
@@ -136,6 +137,7 @@ fn from_urdf(
     tip: &str,
     tool: Option<&str>,
     name: Option<String>,
+    inertias: Option<&Path>,
     out: &Path,
 ) -> Result<()> {
     let tool = tool_arg(tool)?;
@@ -154,6 +156,23 @@ fn from_urdf(
     let mut m = urdf::import(&text, &p, &spec)?;
     if let Some(n) = name {
         m.name = n;
+    }
+    if let Some(v) = inertias {
+        let vp = v.display().to_string();
+        let vendor = urdf::import(&read_text(v)?, &vp, &spec)?;
+        let names = |m: &poecal::model::Model| m.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>();
+        if names(&vendor) != names(&m) {
+            bail!(
+                "{vp}: its chain from {base} to {tip} has the joints {:?}, {p} has {:?}: --inertias takes a description of the same arm",
+                names(&vendor),
+                names(&m)
+            );
+        }
+        if vendor.mass.is_none() {
+            bail!("{vp}: no <inertial> on the chain from {base} to {tip}: nothing to take the mass properties from");
+        }
+        m.mass = vendor.mass;
+        println!("  mass properties from {vp} (matched by joint name)");
     }
     write_model(&m, out)?;
     let src = m.source.as_ref();

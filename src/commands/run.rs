@@ -12,7 +12,8 @@ use std::time::Instant;
 
 /// The bundled pipeline for what a session measured, when the default pipeline was asked
 /// for: one point per pose (an SMR, one marker: `smr1` logs or a `[measurements]` table of
-/// kind `point`) → `points`, motion-capture markers → `markers`; 6D sessions keep
+/// kind `point`) → `points`, motion-capture markers → `markers`, a `[sockets]` recording →
+/// `sockets`; 6D sessions keep
 /// `default`. A session that cannot be read is left to the run to report.
 fn pipeline_for_session(pipeline: &Path, session: Option<&Path>) -> Option<(&'static str, &'static str)> {
     use poecal::ingest::table_session::TableKind;
@@ -23,6 +24,7 @@ fn pipeline_for_session(pipeline: &Path, session: Option<&Path>) -> Option<(&'st
     let file = SessionFile::load(session?).ok()?;
     match file.source().ok()? {
         SessionSource::Table(t) if t.kind == TableKind::Point => Some(("points", "one point per pose")),
+        SessionSource::Sockets(_) => Some(("sockets", "a ball in the sockets of a fixture (no tracker)")),
         SessionSource::Logs { tracker, .. } => match tracker.format {
             Sensor::Smr1 => Some(("points", "one SMR per pose")),
             Sensor::Markers => Some(("markers", "motion-capture markers")),
@@ -149,6 +151,16 @@ fn print_summary(report: &RunReport) -> Result<()> {
             print_cv_choice(&df, &folder.table_path(name))?;
         }
     }
+    for name in report.tables_of("socket_verification") {
+        if let Some(df) = folder.read_opt(name) {
+            print_socket_verification(&df, &folder.table_path(name))?;
+        }
+    }
+    for name in report.tables_of("socket_cross_validation") {
+        if let Some(df) = folder.read_opt(name) {
+            print_socket_cv(&df, &folder.table_path(name))?;
+        }
+    }
     for name in report.tables_of("paper_table1") {
         if let Some(df) = folder.read_opt(name) {
             let mut rows = codec::decode_table1(&df, &folder.table_path(name))?;
@@ -161,6 +173,69 @@ fn print_summary(report: &RunReport) -> Result<()> {
             print_table1(&rows);
         }
     }
+    Ok(())
+}
+
+/// A socket run's verification: per set and fixture position, the pooled consistency of
+/// both models and the largest |distortion|.
+fn print_socket_verification(df: &polars::prelude::DataFrame, path: &std::path::Path) -> Result<()> {
+    use poecal::table::codec::{Table, columns::SocketVerification};
+    let t = SocketVerification::decode(df, 0, path)?;
+    let mut keys: Vec<(String, String)> = Vec::new();
+    for k in 0..t.model.len() {
+        let key = (t.set[k].clone(), t.fixture[k].clone());
+        if !keys.contains(&key) {
+            keys.push(key);
+        }
+    }
+    println!(
+        "  {:<12} {:<9} {:<10} {:>7} {:>18} {:>17}",
+        "set", "fixture", "model", "configs", "consistency (mm)", "|distortion| (mm)"
+    );
+    for (set, fixture) in &keys {
+        for model in ["nominal", "calibrated"] {
+            let rows: Vec<usize> = (0..t.model.len())
+                .filter(|&k| &t.set[k] == set && &t.fixture[k] == fixture && t.model[k] == model)
+                .collect();
+            let Some(&all) = rows.iter().find(|&&k| t.item[k] == "all") else {
+                continue;
+            };
+            let dist = rows
+                .iter()
+                .filter(|&&k| t.metric[k] == "distortion")
+                .map(|&k| t.value_m[k].abs())
+                .fold(f64::NAN, f64::max);
+            let dist = if dist.is_finite() { format!("{:.4}", dist * 1e3) } else { "-".into() };
+            println!(
+                "  {:<12} {:<9} {:<10} {:>7} {:>18.4} {:>17}",
+                set,
+                fixture,
+                model,
+                t.n[all],
+                t.value_m[all] * 1e3,
+                dist
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The setting a socket calibration's cross-validation chose.
+fn print_socket_cv(df: &polars::prelude::DataFrame, path: &std::path::Path) -> Result<()> {
+    use poecal::table::codec::{Table, columns::SocketCrossValidation};
+    let cv = SocketCrossValidation::decode(df, 0, path)?;
+    let Some(k) = cv.chosen.iter().position(|c| *c) else {
+        return Ok(());
+    };
+    let folds = cv.chosen.iter().filter(|c| **c).count();
+    let settings = cv.fold.iter().filter(|f| **f == 1).count();
+    println!(
+        "  cross-validation: chose {} with λ = {:.3e}{} among {settings} settings ({folds} folds, held-out consistency {:.4} mm)",
+        cv.candidate[k],
+        cv.lambda[k],
+        if cv.compliance[k] { " and joint compliance" } else { "" },
+        cv.heldout_rms_m[k] * 1e3
+    );
     Ok(())
 }
 

@@ -411,3 +411,52 @@ pub(crate) fn logs_to_bag(
     let t = poecal::ingest::ingest_tracker(dir, tracker_cfg, &mut q).map_err(|e| e.to_string())?;
     poecal::ingest::bag::write::write_session_bag(out, layout, &j, &t).map_err(|e| e.to_string())
 }
+
+/// `poecal simulate-sockets`: a ball-in-socket recording with its hidden truth.
+pub fn simulate_sockets(a: crate::cli::SimulateSocketsArgs) -> Result<()> {
+    use poecal::sim::sockets::{SocketSimFile, render_folders, render_truth};
+    let text = poecal::textfile::read_text(&a.config, "simulation config")
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
+    let cfg: SocketSimFile =
+        toml::from_str(&text).with_context(|| format!("{}: invalid socket simulation config", a.config.display()))?;
+    let dir = a.config.parent().unwrap_or(Path::new("."));
+    let urdf_path = dir.join(&cfg.urdf);
+    let urdf = poecal::textfile::read_text(&urdf_path, "URDF")
+        .map_err(|e| anyhow::anyhow!("{}: {e}", urdf_path.display()))?;
+    let spec = poecal::robot::urdf::ImportSpec {
+        base: &cfg.base,
+        tip: &cfg.tip,
+        tool: None,
+        source_path: cfg.urdf.clone(),
+    };
+    let arm = poecal::robot::urdf::import(&urdf, &urdf_path.display().to_string(), &spec)?;
+    let t0 = Instant::now();
+    let s = cfg.simulate(&arm).map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
+    let out = a.out.clone().unwrap_or_else(|| dir.to_path_buf());
+    let mut files = render_folders(&s.data);
+    files.push(("truth.toml".into(), render_truth(&s)));
+    files.push(("truth_model.toml".into(), s.truth.to_toml_string()?));
+    for (name, body) in &files {
+        let path = out.join(name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        }
+        catalog::atomic::write_text(&path, body)?;
+    }
+    let nominal = poecal::measurement::sockets::SocketState::start(&arm, &s.data);
+    let spread = poecal::measurement::sockets::pooled_consistency(&poecal::measurement::sockets::consistency(
+        &nominal, &s.data,
+    ));
+    println!(
+        "simulated {} configurations in {} sockets of {} fixture positions in {:.2} s; nominal consistency {:.3} mm (RMS)",
+        s.data.configs.len(),
+        s.data.sockets.len(),
+        s.data.fixtures.len(),
+        t0.elapsed().as_secs_f64(),
+        spread * 1e3
+    );
+    for (name, body) in &files {
+        println!("  {:<18} {:>9} bytes", name, body.len());
+    }
+    Ok(())
+}

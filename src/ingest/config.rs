@@ -150,6 +150,9 @@ pub struct SessionFile {
     /// A table of already-extracted measurements, instead of the raw logs.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measurements: Option<super::table_session::MeasurementTable>,
+    /// A ball-in-socket recording (no tracker): per-socket files or one table.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sockets: Option<super::sockets::SocketsConfig>,
     /// The cell file (tracker placement, floor, keep-out boxes), relative to the session
     /// folder: what the planner plans with. A planning session has a cell and nothing else.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -169,6 +172,8 @@ pub enum SessionSource<'a> {
     },
     /// A table of measurements, one row per pose.
     Table(&'a super::table_session::MeasurementTable),
+    /// A ball-in-socket recording: joint angles per fixture and socket, no tracker.
+    Sockets(&'a super::sockets::SocketsConfig),
     /// Nothing recorded yet: a cell to plan a session in.
     Plan(&'a str),
 }
@@ -194,6 +199,12 @@ impl SessionFile {
     /// The session's source: raw logs (`[joints]` and `[tracker]`) or a measurement table
     /// (`[measurements]`); exactly one of the two.
     pub fn source(&self) -> Result<SessionSource<'_>, String> {
+        if let Some(s) = &self.sockets {
+            if self.joints.is_some() || self.tracker.is_some() || self.measurements.is_some() {
+                return Err("a session gives raw logs ([joints] and [tracker]), a [measurements] table or a [sockets] recording, one of them".into());
+            }
+            return s.check().map(|_| SessionSource::Sockets(s));
+        }
         match (&self.joints, &self.tracker, &self.measurements) {
             (Some(joints), Some(tracker), None) => Ok(SessionSource::Logs { joints, tracker }),
             (None, None, Some(t)) => t.check().map(|_| SessionSource::Table(t)),
@@ -202,7 +213,7 @@ impl SessionFile {
             ),
             (None, None, None) if self.cell.is_some() => Ok(SessionSource::Plan(self.cell.as_deref().unwrap_or(""))),
             _ => Err(
-                "the session names no input: give [joints] and [tracker] (raw logs), [measurements] (a table of poses) or cell = \"cell.toml\" (a cell to plan in)"
+                "the session names no input: give [joints] and [tracker] (raw logs), [measurements] (a table of poses), [sockets] (a ball-in-socket recording) or cell = \"cell.toml\" (a cell to plan in)"
                     .into(),
             ),
         }
@@ -251,6 +262,7 @@ impl SessionFile {
                 f
             }
             Ok(SessionSource::Table(t)) => vec![t.path.clone()],
+            Ok(SessionSource::Sockets(s)) => s.input_files(dir),
             Ok(SessionSource::Plan(_)) | Err(_) => Vec::new(),
         };
         files.extend(self.cell.clone());
@@ -262,6 +274,7 @@ impl SessionFile {
         match self.source() {
             Ok(SessionSource::Logs { tracker, .. }) => &tracker.path,
             Ok(SessionSource::Table(t)) => &t.path,
+            Ok(SessionSource::Sockets(s)) => s.files.as_deref().or(s.table.as_deref()).unwrap_or(""),
             Ok(SessionSource::Plan(_)) | Err(_) => "",
         }
     }

@@ -19,6 +19,7 @@ mod config;
 mod joints;
 pub mod poses;
 mod session;
+pub mod sockets;
 mod source;
 pub mod table_session;
 mod tracker;

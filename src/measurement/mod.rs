@@ -25,6 +25,7 @@ pub mod markers;
 pub mod prior;
 pub mod register;
 pub mod robust;
+pub mod sockets;
 pub mod sensor;
 pub mod solve;
 pub mod uncertainty;

@@ -5,6 +5,7 @@
 pub mod files;
 pub mod plan_file;
 pub mod session;
+pub mod sockets;
 pub mod truth;
 
 use crate::lie::{Se3, Twist};

@@ -48,6 +48,12 @@ impl StageKind for Ingest {
                 );
                 (j, t, q, counts)
             }
+            SessionSource::Sockets(_) => {
+                return Err(IngestError::Config(
+                    "the session is a ball-in-socket recording ([sockets]): run the bundled sockets pipeline (poecal run --session … picks it), whose stage socket_ingest reads it".into(),
+                )
+                .into());
+            }
             SessionSource::Plan(cell) => {
                 return Err(IngestError::Config(format!(
                     "the session is a planning cell ({cell}) with nothing recorded: run a planning pipeline (pipelines/plan.toml), or give the session [joints] and [tracker] or [measurements]"

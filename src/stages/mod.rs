@@ -27,6 +27,10 @@ pub mod plan_uncertainty;
 pub mod poses;
 pub mod register;
 pub mod select;
+pub mod socket_calibrate;
+pub mod socket_ingest;
+pub mod socket_split;
+pub mod socket_verify;
 pub mod split;
 pub mod summarize;
 pub mod summary;
@@ -58,6 +62,8 @@ pub enum StageError {
     Param(#[from] ParamError),
     #[error(transparent)]
     Layout(#[from] crate::measurement::markers::LayoutError),
+    #[error(transparent)]
+    Socket(#[from] crate::measurement::sockets::fit::SocketError),
     #[error("input '{role}': {message}")]
     Input { role: String, message: String },
     #[error("stage kind '{kind}' needs a session (session.toml), and none was given")]
@@ -342,6 +348,10 @@ pub static KINDS: &[&dyn Kind] = &[
     &reg::<poses::Poses>(),
     &reg::<register::Register>(),
     &reg::<select::Select>(),
+    &reg::<socket_calibrate::SocketCalibrate>(),
+    &reg::<socket_ingest::SocketIngest>(),
+    &reg::<socket_split::SocketSplit>(),
+    &reg::<socket_verify::SocketVerify>(),
     &reg::<split::Split>(),
     &reg::<summarize::Summarize>(),
     &reg::<summary::Summary>(),

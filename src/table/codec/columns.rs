@@ -310,6 +310,59 @@ columns! {
         job_id: Vec<Option<String>>,
         task_id: Vec<Option<i64>>,
     }
+    /// The `socket_configs` table, column by column (`schemas/socket_configs.toml`).
+    SocketConfigs = "socket_configs" {
+        config_id: Vec<i64>,
+        fixture: Vec<String>,
+        socket: Vec<String>,
+        mount: Vec<String>,
+        q: JointColumns,
+        source: Vec<String>,
+        row: Vec<i64>,
+    }
+    /// The `socket_cross_validation` table, column by column (`schemas/socket_cross_validation.toml`).
+    SocketCrossValidation = "socket_cross_validation" {
+        candidate: Vec<String>,
+        lambda: Vec<f64>,
+        compliance: Vec<bool>,
+        fold: Vec<i64>,
+        held_out: Vec<String>,
+        n_test: Vec<i64>,
+        test_rms_m: Vec<f64>,
+        heldout_rms_m: Vec<f64>,
+        chosen: Vec<bool>,
+    }
+    /// The `socket_distances` table, column by column (`schemas/socket_distances.toml`).
+    SocketDistances = "socket_distances" {
+        fixture: Vec<String>,
+        socket_a: Vec<String>,
+        socket_b: Vec<String>,
+        distance_m: Vec<f64>,
+        sigma_m: Vec<f64>,
+    }
+    /// The `socket_mounts` table, column by column (`schemas/socket_mounts.toml`).
+    SocketMounts = "socket_mounts" {
+        mount: Vec<String>,
+        dx_m: Vec<f64>,
+        dy_m: Vec<f64>,
+        dz_m: Vec<f64>,
+    }
+    /// The `socket_parameters` table, column by column (`schemas/socket_parameters.toml`).
+    SocketParameters = "socket_parameters" {
+        name: Vec<String>,
+        value: Vec<f64>,
+        std: Vec<f64>,
+    }
+    /// The `socket_verification` table, column by column (`schemas/socket_verification.toml`).
+    SocketVerification = "socket_verification" {
+        model: Vec<String>,
+        set: Vec<String>,
+        fixture: Vec<String>,
+        item: Vec<String>,
+        metric: Vec<String>,
+        n: Vec<i64>,
+        value_m: Vec<f64>,
+    }
     /// The `tracker` table, column by column (`schemas/tracker.toml`).
     Tracker = "tracker" {
         t_ns: Vec<i64>,

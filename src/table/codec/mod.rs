@@ -12,6 +12,7 @@ mod plan;
 mod points;
 mod poses;
 mod results;
+pub mod sockets;
 mod summary;
 pub mod table;
 

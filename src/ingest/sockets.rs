@@ -1,0 +1,547 @@
+//! Socket-fixture sessions (issue 38): a `[sockets]` section in `session.toml` names the
+//! recording in one of two shapes —
+//!
+//! 1. `files = "{fixture}/{socket}.csv"`: one CSV per socket, the fixture position from the
+//!    folder and the socket from the file name (the layout the MUKCa recorder writes:
+//!    `front/hole_0.csv`, `left/hole_1.csv`, …), one row per configuration, the joint angles
+//!    in chain order, header-less unless `header = true`;
+//! 2. `table = "configs.csv"` (CSV or Parquet with a header): the `joints` columns plus
+//!    `fixture` and `socket` columns and optionally `mount`.
+//!
+//! — with the fixture's known distance between neighbouring sockets (`distance_mm`, one
+//! for every fixture, or `distances_mm` per fixture; ± `distance_sigma_mm`), the mounts
+//! (`mounts = { "left/hole_1" = "second", "right" = "second" }`: the ball or fixture
+//! re-attached; a key is a fixture or fixture/socket) and the fixtures held out for
+//! verification (`holdout`). Rows are converted to SI and checked (joint count, finite
+//! numbers, joint limits, the same configuration twice, sockets with fewer than three
+//! configurations); rejected rows go to the quarantine with a reason. A file that cannot be
+//! read as declared (a header where none is declared or none where one is, degrees in a
+//! radian file) is an error naming the file, the row and what to set.
+
+use super::cells::parse_cells;
+use super::source::RowSource;
+use super::{AngleUnit, IngestError, QuarantineRow};
+use crate::measurement::sockets::{Config, Distance, Socket, SocketSet};
+use crate::model::{JointKind, Model};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The `[sockets]` section of a session file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SocketsConfig {
+    /// Shape 1: a pattern of per-socket files under the session folder, with `{fixture}`
+    /// and `{socket}` in it (e.g. `"{fixture}/{socket}.csv"`, `"rec/{fixture}/hole_{socket}.csv"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub files: Option<String>,
+    /// Whether the per-socket files have a header row (shape 1; default false).
+    #[serde(default)]
+    pub header: bool,
+    /// Shape 2: one table (CSV or Parquet, with a header).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<String>,
+    /// The joint columns in chain order: needed for a table, and for files with a header;
+    /// header-less files have one column per joint, in chain order.
+    #[serde(default)]
+    pub joints: Vec<String>,
+    #[serde(default = "rad")]
+    pub angle_unit: AngleUnit,
+    #[serde(default = "fixture_col")]
+    pub fixture_column: String,
+    #[serde(default = "socket_col")]
+    pub socket_column: String,
+    /// A table's mount column (None: one mount, unless `mounts` says otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount_column: Option<String>,
+    /// The known distance between neighbouring sockets (in name order) of every fixture (mm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance_mm: Option<f64>,
+    /// Per fixture, overriding `distance_mm`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub distances_mm: BTreeMap<String, f64>,
+    /// 1σ of the known distances (mm).
+    #[serde(default = "sigma_mm")]
+    pub distance_sigma_mm: f64,
+    /// Mount of a fixture or fixture/socket (default mount: "1").
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub mounts: BTreeMap<String, String>,
+    /// Fixtures held out for verification (None: the last one, when there are two or more).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout: Option<Vec<String>>,
+}
+
+fn rad() -> AngleUnit {
+    AngleUnit::Rad
+}
+fn fixture_col() -> String {
+    "fixture".into()
+}
+fn socket_col() -> String {
+    "socket".into()
+}
+fn sigma_mm() -> f64 {
+    0.05
+}
+
+/// The first mount's name.
+pub const FIRST_MOUNT: &str = "1";
+
+/// A socket recording read from a session: the configurations and where each came from.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct SocketRecording {
+    pub set: SocketSet,
+    /// (file, 1-based data row) of every configuration.
+    pub origin: Vec<(String, i64)>,
+}
+
+/// One configuration as read, before the sockets are numbered.
+struct Row {
+    fixture: String,
+    socket: String,
+    mount: Option<String>,
+    q: Vec<f64>,
+    file: String,
+    row: i64,
+    raw: String,
+}
+
+impl SocketsConfig {
+    /// Checks what can be checked without the files.
+    pub fn check(&self) -> Result<(), String> {
+        match (&self.files, &self.table) {
+            (Some(_), Some(_)) => return Err("[sockets] gives either files (one CSV per socket) or table, not both".into()),
+            (None, None) => {
+                return Err("[sockets] names no recording: give files = \"{fixture}/{socket}.csv\" (one CSV per socket) or table = \"configs.csv\"".into());
+            }
+            (Some(p), None) if !(p.contains("{fixture}") && p.contains("{socket}")) => {
+                return Err(format!(
+                    "[sockets] files = \"{p}\" needs both {{fixture}} and {{socket}} in it (e.g. \"{{fixture}}/{{socket}}.csv\")"
+                ));
+            }
+            (None, Some(_)) if self.joints.is_empty() => {
+                return Err("[sockets] table needs joints = [...]: its joint columns, in chain order".into());
+            }
+            _ => {}
+        }
+        if self.distance_mm.is_none() && self.distances_mm.is_empty() {
+            return Err("[sockets] needs the fixture's known distance between its sockets: distance_mm = 50.0 (or distances_mm = { front = 50.0, … }); without it socket data cannot fix the scale".into());
+        }
+        let bad = |x: f64| !(x.is_finite() && x > 0.0);
+        if self.distance_mm.is_some_and(bad) || self.distances_mm.values().any(|&x| bad(x)) || bad(self.distance_sigma_mm) {
+            return Err("[sockets] distance_mm, distances_mm and distance_sigma_mm must be positive".into());
+        }
+        Ok(())
+    }
+
+    /// The files the recording reads (relative to the session folder), sorted.
+    pub fn input_files(&self, dir: &Path) -> Vec<String> {
+        match (&self.files, &self.table) {
+            (Some(p), _) => matching_files(dir, p).into_iter().map(|m| m.rel).collect(),
+            (_, Some(t)) => vec![t.clone()],
+            _ => Vec::new(),
+        }
+    }
+
+    fn mount_of(&self, fixture: &str, socket: &str) -> Option<String> {
+        self.mounts
+            .get(&format!("{fixture}/{socket}"))
+            .or_else(|| self.mounts.get(fixture))
+            .cloned()
+    }
+}
+
+/// A file matching the pattern, with the fixture and socket it names.
+struct Matched {
+    rel: String,
+    fixture: String,
+    socket: String,
+}
+
+/// The value of `{name}` in `text` for a component pattern `pat` with at most one
+/// placeholder, or None when `text` does not match.
+fn match_component(pat: &str, text: &str) -> Option<Option<(String, String)>> {
+    let Some(open) = pat.find('{') else {
+        return (pat == text).then_some(None);
+    };
+    let close = open + pat[open..].find('}')?;
+    let (prefix, name, suffix) = (&pat[..open], &pat[open + 1..close], &pat[close + 1..]);
+    let value = text.strip_prefix(prefix)?.strip_suffix(suffix)?;
+    (!value.is_empty()).then(|| Some((name.to_string(), value.to_string())))
+}
+
+/// Every file under `dir` matching `pattern` (components separated by `/`), sorted by path.
+fn matching_files(dir: &Path, pattern: &str) -> Vec<Matched> {
+    fn walk(dir: &Path, rel: &str, comps: &[&str], vars: Vec<(String, String)>, out: &mut Vec<Matched>) {
+        let Some((first, rest)) = comps.split_first() else {
+            return;
+        };
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return;
+        };
+        let mut names: Vec<(String, PathBuf)> = entries
+            .flatten()
+            .map(|e| (e.file_name().to_string_lossy().into_owned(), e.path()))
+            .collect();
+        names.sort();
+        for (name, path) in names {
+            let Some(var) = match_component(first, &name) else {
+                continue;
+            };
+            let mut vars = vars.clone();
+            vars.extend(var);
+            let rel = if rel.is_empty() { name.clone() } else { format!("{rel}/{name}") };
+            if rest.is_empty() {
+                if path.is_file() {
+                    let get = |k: &str| vars.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
+                    if let (Some(fixture), Some(socket)) = (get("fixture"), get("socket")) {
+                        out.push(Matched { rel, fixture, socket });
+                    }
+                }
+            } else if path.is_dir() {
+                walk(&path, &rel, rest, vars, out);
+            }
+        }
+    }
+    let comps: Vec<&str> = pattern.split('/').filter(|c| !c.is_empty()).collect();
+    let mut out = Vec::new();
+    walk(dir, "", &comps, Vec::new(), &mut out);
+    out
+}
+
+fn quarantine(file: &str, row: i64, column: &str, reason: &'static str, raw: &str) -> QuarantineRow {
+    QuarantineRow {
+        source: file.to_string(),
+        row,
+        column: column.to_string(),
+        reason,
+        raw: raw.to_string(),
+    }
+}
+
+/// Reads one per-socket file (shape 1): every row one configuration.
+fn read_socket_file(
+    dir: &Path,
+    m: &Matched,
+    cfg: &SocketsConfig,
+    n: usize,
+    q: &mut Vec<QuarantineRow>,
+) -> Result<Vec<Row>, IngestError> {
+    let path = dir.join(&m.rel);
+    let text = crate::textfile::read_text(&path, "socket recording").map_err(|e| IngestError::Io {
+        path: m.rel.clone(),
+        message: e.to_string(),
+    })?;
+    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).peekable();
+    let split = |l: &str| -> Vec<String> {
+        l.split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(str::to_string)
+            .collect()
+    };
+    let numeric = |cells: &[String]| cells.iter().all(|c| c.parse::<f64>().is_ok());
+    let mut columns: Option<Vec<usize>> = None;
+    if let Some((_, first)) = lines.peek() {
+        let cells = split(first);
+        match (cfg.header, numeric(&cells)) {
+            (false, false) => {
+                return Err(IngestError::Unusable {
+                    path: m.rel.clone(),
+                    message: format!(
+                        "row 1 is not numbers ({first}): it looks like a header, and [sockets] declares the files header-less; set header = true (and joints = [...] to name the joint columns)"
+                    ),
+                });
+            }
+            (true, true) => {
+                return Err(IngestError::Unusable {
+                    path: m.rel.clone(),
+                    message: format!(
+                        "row 1 is numbers ({first}) but [sockets] declares a header row; set header = false"
+                    ),
+                });
+            }
+            (true, false) => {
+                if cfg.joints.len() != n {
+                    return Err(IngestError::Config(format!(
+                        "[sockets] header = true needs joints = [...] with the model's {n} joint columns in chain order"
+                    )));
+                }
+                let idx = cfg
+                    .joints
+                    .iter()
+                    .map(|j| {
+                        cells.iter().position(|c| c == j).ok_or_else(|| IngestError::MissingColumn {
+                            path: m.rel.clone(),
+                            column: j.clone(),
+                            found: cells.join(", "),
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                columns = Some(idx);
+                lines.next();
+            }
+            (false, true) => {}
+        }
+    }
+    let header_rows = usize::from(columns.is_some());
+    let mut out = Vec::new();
+    for (line_no, line) in lines {
+        let row = (line_no + 1 - header_rows) as i64;
+        let cells = split(line);
+        let values: Vec<&String> = match &columns {
+            Some(idx) => idx.iter().filter_map(|&i| cells.get(i)).collect(),
+            None => cells.iter().collect(),
+        };
+        if values.len() != n || (columns.is_none() && cells.len() != n) {
+            q.push(quarantine(
+                &m.rel,
+                row,
+                "",
+                "joint_count",
+                &format!("{line} ({} values, the model has {n} joints)", cells.len()),
+            ));
+            continue;
+        }
+        let Some(v) = values.iter().map(|c| c.parse::<f64>().ok().filter(|x| x.is_finite())).collect::<Option<Vec<f64>>>()
+        else {
+            q.push(quarantine(&m.rel, row, "", "unparsable", line));
+            continue;
+        };
+        out.push(Row {
+            fixture: m.fixture.clone(),
+            socket: m.socket.clone(),
+            mount: cfg.mount_of(&m.fixture, &m.socket),
+            q: v,
+            file: m.rel.clone(),
+            row,
+            raw: line.to_string(),
+        });
+    }
+    Ok(out)
+}
+
+/// Reads the one table (shape 2).
+fn read_socket_table(
+    dir: &Path,
+    table: &str,
+    cfg: &SocketsConfig,
+    n: usize,
+    q: &mut Vec<QuarantineRow>,
+) -> Result<Vec<Row>, IngestError> {
+    if cfg.joints.len() != n {
+        return Err(IngestError::Config(format!(
+            "[sockets] joints lists {} columns but the model has {n} joints; list one column per joint, in chain order",
+            cfg.joints.len()
+        )));
+    }
+    let path = dir.join(table);
+    let mut rows = RowSource::open(&path, table)?;
+    let idx: Vec<usize> = cfg
+        .joints
+        .iter()
+        .map(|c| rows.column_index(c, &path))
+        .collect::<Result<_, _>>()?;
+    let fi = rows.column_index(&cfg.fixture_column, &path)?;
+    let si = rows.column_index(&cfg.socket_column, &path)?;
+    let mi = match &cfg.mount_column {
+        Some(c) => Some(rows.column_index(c, &path)?),
+        None => None,
+    };
+    let mut out = Vec::new();
+    while let Some((row, cells)) = rows.next_row(q)? {
+        let Some(v) = parse_cells(&cells, &idx, &cfg.joints, table, row, q) else {
+            continue;
+        };
+        let (fixture, socket) = (cells[fi].trim().to_string(), cells[si].trim().to_string());
+        let (fixture, socket) = (fixture.as_str(), socket.as_str());
+        if fixture.is_empty() || socket.is_empty() {
+            let col = if fixture.is_empty() { &cfg.fixture_column } else { &cfg.socket_column };
+            q.push(quarantine(table, row, col, "missing", &cells.join(",")));
+            continue;
+        }
+        out.push(Row {
+            fixture: fixture.to_string(),
+            socket: socket.to_string(),
+            mount: mi
+                .map(|i| cells[i].trim().to_string())
+                .filter(|m| !m.is_empty())
+                .or_else(|| cfg.mount_of(fixture, socket)),
+            q: v,
+            file: table.to_string(),
+            row,
+            raw: cells.join(","),
+        });
+    }
+    Ok(out)
+}
+
+/// Reads a socket session's recording (see the module docs): the configurations in file
+/// and row order, numbered 0, 1, …; rejected rows added to `q`.
+pub fn read_sockets(
+    dir: &Path,
+    cfg: &SocketsConfig,
+    model: &Model,
+    q: &mut Vec<QuarantineRow>,
+) -> Result<SocketRecording, IngestError> {
+    cfg.check().map_err(IngestError::Config)?;
+    let n = model.n_joints();
+    let mut rows = Vec::new();
+    match (&cfg.files, &cfg.table) {
+        (Some(pattern), _) => {
+            let found = matching_files(dir, pattern);
+            if found.is_empty() {
+                return Err(IngestError::Io {
+                    path: dir.join(pattern).display().to_string(),
+                    message: "no file matches [sockets] files; check the pattern ({fixture} is a folder or part of a name, {socket} part of a file name)".into(),
+                });
+            }
+            for m in &found {
+                rows.extend(read_socket_file(dir, m, cfg, n, q)?);
+            }
+        }
+        (None, Some(table)) => rows = read_socket_table(dir, table, cfg, n, q)?,
+        (None, None) => {}
+    }
+    // Units: degrees converted; a radian file with degree-sized values refused.
+    let revolute: Vec<bool> = model.joints.iter().map(|j| j.kind == JointKind::Revolute).collect();
+    if cfg.angle_unit == AngleUnit::Rad
+        && let Some(r) = rows
+            .iter()
+            .find(|r| r.q.iter().zip(&revolute).any(|(x, rev)| *rev && x.abs() > 2.0 * std::f64::consts::TAU))
+    {
+        let (k, x) = r
+            .q
+            .iter()
+            .enumerate()
+            .find(|(k, x)| revolute[*k] && x.abs() > 2.0 * std::f64::consts::TAU)
+            .map(|(k, x)| (k, *x))
+            .unwrap_or((0, 0.0));
+        return Err(IngestError::Unusable {
+            path: r.file.clone(),
+            message: format!(
+                "row {}, joint {} ({}): {x} is beyond two turns in radians, which looks like degrees; set angle_unit = \"deg\" in [sockets]",
+                r.row,
+                k + 1,
+                model.joints[k].name
+            ),
+        });
+    }
+    if cfg.angle_unit == AngleUnit::Deg {
+        for r in &mut rows {
+            for (x, rev) in r.q.iter_mut().zip(&revolute) {
+                if *rev {
+                    *x = x.to_radians();
+                }
+            }
+        }
+    }
+    // Joint limits and repeated configurations.
+    let mut kept: Vec<Row> = Vec::new();
+    for r in rows {
+        if let Some(k) = (0..n).find(|&k| r.q[k] < model.joints[k].lower || r.q[k] > model.joints[k].upper) {
+            q.push(quarantine(&r.file, r.row, &model.joints[k].name, "joint_limit", &r.raw));
+            continue;
+        }
+        if kept
+            .iter()
+            .any(|o| o.fixture == r.fixture && o.socket == r.socket && o.q.iter().zip(&r.q).all(|(a, b)| (a - b).abs() < 1e-9))
+        {
+            q.push(quarantine(&r.file, r.row, "", "configuration_repeated", &r.raw));
+            continue;
+        }
+        kept.push(r);
+    }
+    // Sockets with fewer than three configurations say nothing a fit can check.
+    let mut count: BTreeMap<(String, String), usize> = BTreeMap::new();
+    for r in &kept {
+        *count.entry((r.fixture.clone(), r.socket.clone())).or_default() += 1;
+    }
+    kept.retain(|r| {
+        let few = count[&(r.fixture.clone(), r.socket.clone())] < 3;
+        if few {
+            q.push(quarantine(&r.file, r.row, "", "socket_too_few", &r.raw));
+        }
+        !few
+    });
+    number(kept, cfg, dir)
+}
+
+/// Numbers fixtures (first appearance), sockets (name order within a fixture) and mounts
+/// (first appearance; [`FIRST_MOUNT`] first), and adds the known distances.
+fn number(rows: Vec<Row>, cfg: &SocketsConfig, dir: &Path) -> Result<SocketRecording, IngestError> {
+    let mut set = SocketSet {
+        mounts: vec![FIRST_MOUNT.to_string()],
+        ..SocketSet::default()
+    };
+    for r in &rows {
+        if !set.fixtures.contains(&r.fixture) {
+            set.fixtures.push(r.fixture.clone());
+        }
+    }
+    for (fi, f) in set.fixtures.iter().enumerate() {
+        let mut names: Vec<&str> = rows.iter().filter(|r| &r.fixture == f).map(|r| r.socket.as_str()).collect();
+        names.sort();
+        names.dedup();
+        let first = set.sockets.len();
+        for s in &names {
+            set.sockets.push(Socket {
+                fixture: fi,
+                name: s.to_string(),
+            });
+        }
+        let d = cfg.distances_mm.get(f).copied().or(cfg.distance_mm);
+        if let Some(d) = d {
+            for k in first + 1..set.sockets.len() {
+                set.distances.push(Distance {
+                    a: k - 1,
+                    b: k,
+                    d_m: d * 1e-3,
+                    sigma_m: cfg.distance_sigma_mm * 1e-3,
+                });
+            }
+        }
+    }
+    let mut origin = Vec::new();
+    for (i, r) in rows.iter().enumerate() {
+        let fixture = set.fixtures.iter().position(|f| f == &r.fixture).unwrap_or(0);
+        let socket = set
+            .sockets
+            .iter()
+            .position(|s| s.fixture == fixture && s.name == r.socket)
+            .unwrap_or(0);
+        let name = r.mount.clone().unwrap_or_else(|| FIRST_MOUNT.to_string());
+        let mount = match set.mounts.iter().position(|m| *m == name) {
+            Some(m) => m,
+            None => {
+                set.mounts.push(name);
+                set.mounts.len() - 1
+            }
+        };
+        set.configs.push(Config {
+            config_id: i as i64,
+            socket,
+            mount,
+            q: r.q.clone(),
+            tau: None,
+        });
+        origin.push((r.file.clone(), r.row));
+    }
+    if set.configs.is_empty() {
+        return Err(IngestError::Unusable {
+            path: dir.display().to_string(),
+            message: "no usable configuration in the socket recording; see the quarantine table".into(),
+        });
+    }
+    if let Some(h) = &cfg.holdout
+        && let Some(bad) = h.iter().find(|f| !set.fixtures.contains(f))
+    {
+        return Err(IngestError::Config(format!(
+            "[sockets] holdout names fixture '{bad}', which the recording does not have ({})",
+            set.fixtures.join(", ")
+        )));
+    }
+    Ok(SocketRecording { set, origin })
+}
+
+#[cfg(test)]
+mod tests;
