@@ -31,6 +31,7 @@ const FILES: &[(&str, &[u8])] = bundle![
     "pipelines/plan.toml",
     "pipelines/plan-ur10e.toml",
     "pipelines/real.toml",
+    "pipelines/sockets.toml",
     "datasets/models/pa10.toml",
     "datasets/models/ur10e.toml",
     "datasets/pa10-sim/session.toml",
@@ -48,6 +49,14 @@ const FILES: &[(&str, &[u8])] = bundle![
     "datasets/pa10-sim-real/session.toml",
     "datasets/pa10-sim-real/joints.csv",
     "datasets/pa10-sim-real/tracker.csv",
+    "datasets/panda-sockets/session.toml",
+    "datasets/panda-sockets/model.toml",
+    "datasets/panda-sockets/front/hole_0.csv",
+    "datasets/panda-sockets/front/hole_1.csv",
+    "datasets/panda-sockets/left/hole_0.csv",
+    "datasets/panda-sockets/left/hole_1.csv",
+    "datasets/panda-sockets/right/hole_0.csv",
+    "datasets/panda-sockets/right/hole_1.csv",
     "datasets/pa10-cell/session.toml",
     "datasets/pa10-cell/cell.toml",
     "datasets/ur10e-cell/session.toml",
@@ -73,7 +82,7 @@ const FILES: &[(&str, &[u8])] = bundle![
 ];
 
 /// The names of the bundled pipelines.
-pub const PIPELINES: [&str; 9] = [
+pub const PIPELINES: [&str; 10] = [
     "default",
     "paper",
     "ur10",
@@ -83,6 +92,7 @@ pub const PIPELINES: [&str; 9] = [
     "plan",
     "plan-ur10e",
     "real",
+    "sockets",
 ];
 
 /// Errors of finding a pipeline.

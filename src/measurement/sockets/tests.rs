@@ -198,3 +198,72 @@ fn one_fixture_folds_over_configurations() {
     assert_eq!(cv.scheme, cv::Scheme::KFold(5));
     assert!(cv.rows.iter().all(|r| r.fold_n.iter().sum::<usize>() == data.configs.len()));
 }
+
+/// The bundled session's simulation (datasets/panda-sockets/simulate.toml), noisy as
+/// recorded and exact (no play, no encoder noise: the same draws, so the same truth and the
+/// same configurations but for the noise).
+fn bundled_sessions() -> (Model, crate::sim::sockets::SocketSession, crate::sim::sockets::SocketSession) {
+    let cfg: crate::sim::sockets::SocketSimFile =
+        toml::from_str(include_str!("../../../datasets/panda-sockets/simulate.toml")).unwrap();
+    let arm = panda(true);
+    let noisy = cfg.simulate(&arm).unwrap();
+    let exact_cfg = crate::sim::sockets::SocketSimFile {
+        play_mm: 0.0,
+        encoder_noise_deg: 0.0,
+        ..cfg
+    };
+    let exact = exact_cfg.simulate(&arm).unwrap();
+    (arm, noisy, exact)
+}
+
+#[test]
+fn the_bundled_sessions_estimate_is_within_its_error_bars_of_the_truth() {
+    // The truth in the fit's own parameters (its gauge fixed the same way): the same fit on
+    // the exact configurations. The recorded (noisy) fit must lie within 2σ of it in every
+    // parameter (σ its own, from the residual variance).
+    let (nominal, noisy, exact) = bundled_sessions();
+    assert_eq!(noisy.data.counts(), exact.data.counts());
+    let opts = FitOptions {
+        compliance: true,
+        prior: crate::measurement::prior::Prior {
+            lambda: 1.0,
+            ..Default::default()
+        },
+        ..FitOptions::default()
+    };
+    let est = fit(&nominal, &noisy.data, &opts).unwrap();
+    let (unk, _) = identifiable_unknowns(&nominal, &noisy.data, &opts).unwrap();
+    let truth = super::fit::fit_with(&nominal, &exact.data, &unk, &opts);
+    assert_eq!(est.unknowns, truth.unknowns);
+    // The exact fit reproduces the truth to a few µm (what is left: the prior's pull at λ = 1
+    // and the gravity torques held at the nominal geometry's through the fit), against the
+    // 0.07 mm play of the recorded session.
+    let spread = pooled_consistency(&consistency(&truth.state, &exact.data));
+    assert!(spread < 5e-6, "exact fit's consistency {spread}");
+    let z: Vec<(f64, String)> = (0..unk.len())
+        .map(|k| {
+            let z = (est.values[k] - truth.values[k]).abs() / est.std[k];
+            (z, unk.column_name(&nominal, &noisy.data, k))
+        })
+        .collect();
+    let within = z.iter().filter(|x| x.0 < 2.0).count() as f64 / z.len() as f64;
+    let worst = z.iter().cloned().fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
+    eprintln!(
+        "{} unknowns: {:.1} % within 2σ of the truth, the farthest {} at {:.2}σ",
+        z.len(),
+        within * 100.0,
+        worst.1,
+        worst.0
+    );
+    // Error bars that mean what they say: ~95 % within 2σ (of 46, a few may not be), none
+    // beyond 3.5σ.
+    assert!(within >= 0.9, "{:.1} % within 2σ", within * 100.0);
+    assert!(worst.0 < 3.5, "{} is {:.2}σ from the truth", worst.1, worst.0);
+    // The true compliances (simulate.toml) recovered within 2σ where estimated.
+    let c = est.state.est.model.compliance.as_ref().unwrap();
+    let nf = unk.geo.frames.len();
+    for (k, &j) in unk.geo.compliance.iter().enumerate() {
+        let t = noisy.truth.compliance.as_ref().unwrap()[j];
+        assert!((c[j] - t).abs() < 2.0 * est.std[nf + k] + 2e-6, "joint {}: {} vs {t} ± {}", j + 1, c[j], est.std[nf + k]);
+    }
+}
