@@ -203,7 +203,14 @@ fn unlines(v: &[Vec<u8>]) -> Vec<u8> {
 fn apply(work: &Path, e: &Edit) {
     let path = |f: &str| work.join(f);
     let read = |f: &str| std::fs::read(path(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
-    let write = |f: &str, b: &[u8]| std::fs::write(path(f), b).unwrap();
+    let write = |f: &str, b: &[u8]| {
+        // A file in a folder the work folder does not have yet (a socket session's
+        // front/hole_0.csv) gets its folder.
+        if let Some(parent) = path(f).parent() {
+            std::fs::create_dir_all(parent).unwrap();
+        }
+        std::fs::write(path(f), b).unwrap()
+    };
     match e {
         Edit::Prepend { file, text } => {
             let mut b = bytes_of(text);
