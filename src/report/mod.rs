@@ -19,6 +19,7 @@ mod paper;
 mod plan;
 mod plot;
 mod run;
+mod sockets;
 
 use std::path::{Path, PathBuf};
 

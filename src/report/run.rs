@@ -35,13 +35,23 @@ pub fn page(f: &Folder) -> Result<String, ReportError> {
     let h = headline(f)?;
     let primary = primary(&h).unwrap_or_else(|| "main".into());
     p.h1(&format!("poecal run report — {}", f.dir.display()));
-    p.note(&format!(
-        "{} tables. Runs: {}; the primary run (smallest calibrated error on the verification poses) is {primary}. \
-         Self-contained page: inline SVG, no scripts.",
-        f.entries.len(),
-        if h.is_empty() { "none".to_string() } else { h.keys().cloned().collect::<Vec<_>>().join(", ") }
-    ));
-    summary(&mut p, f, &h, &primary)?;
+    if h.is_empty() && super::sockets::is_socket_run(f) {
+        p.note(&format!(
+            "{} tables of a ball-in-socket run (no tracker). Self-contained page: inline SVG, no scripts.",
+            f.entries.len()
+        ));
+    } else {
+        p.note(&format!(
+            "{} tables. Runs: {}; the primary run (smallest calibrated error on the verification poses) is {primary}. \
+             Self-contained page: inline SVG, no scripts.",
+            f.entries.len(),
+            if h.is_empty() { "none".to_string() } else { h.keys().cloned().collect::<Vec<_>>().join(", ") }
+        ));
+    }
+    if !(h.is_empty() && super::sockets::is_socket_run(f)) {
+        summary(&mut p, f, &h, &primary)?;
+    }
+    super::sockets::sections(&mut p, f)?;
     fig4(&mut p, f, &h)?;
     fig6(&mut p, f)?;
     selection(&mut p, f, &primary)?;

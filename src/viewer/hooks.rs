@@ -13,7 +13,7 @@ const MOTION_PERIOD_NS: i64 = 500_000_000;
 
 /// The nominal robot thick and grey, the calibrated one thin and blue on top of it (they
 /// differ by millimetres).
-const NOMINAL: (rerun::Color, f32) = (
+pub(super) const NOMINAL: (rerun::Color, f32) = (
     rerun::Color(rerun::datatypes::Rgba32::from_rgb(190, 190, 190)),
     6.0,
 );
@@ -109,7 +109,7 @@ impl Viewer {
     }
 
     /// A robot shape at every pose, on `pose`.
-    fn robot_poses(
+    pub(super) fn robot_poses(
         &self,
         path: &str,
         model: &Model,

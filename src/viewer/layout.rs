@@ -44,6 +44,7 @@ pub(super) fn send(
     app: &rerun::ApplicationId,
     runs: &BTreeMap<String, Run>,
     eye: Option<([f32; 3], [f32; 3])>,
+    sockets: bool,
 ) -> Result<(), ViewerError> {
     use rerun::external::re_log_types::{LogMsg, StoreKind};
     let (mem, storage) = rerun::RecordingStreamBuilder::new(app.clone())
@@ -53,7 +54,8 @@ pub(super) fn send(
         make_active: true,
         make_default: true,
     };
-    blueprint(runs).send(&mem, activation).map_err(rr)?;
+    let bp = if sockets { socket_blueprint() } else { blueprint(runs) };
+    bp.send(&mem, activation).map_err(rr)?;
     mem.flush_blocking().map_err(rr)?;
     let (mut body, mut command) = (Vec::new(), None);
     for m in storage.take() {
@@ -146,6 +148,31 @@ fn fig6_views(runs: &BTreeMap<String, Run>, head: &[(&String, &Run)]) -> Vec<Con
             .into()
         })
         .collect()
+}
+
+/// A socket run (no tracker, no iterations shown): the cell with the predicted ball centres
+/// and the robot at every configuration over the run log; beside it every socket's spread
+/// about its mean, magnified, nominal against calibrated. Both 3D views frame themselves.
+fn socket_blueprint() -> Blueprint {
+    let cell = Spatial3DView::new("cell: predicted ball centres per socket, nominal (large) and calibrated (small); robot at each configuration (timeline pose)")
+        .with_origin("cell")
+        .with_contents(["+ cell/base", "+ cell/sockets/**", "+ cell/robot/**"]);
+    let spread = Spatial3DView::new(format!(
+        "ball centres about their socket's mean, ×{}: nominal (light) vs calibrated (dark), one socket per place",
+        super::sockets::MAGNIFY
+    ))
+    .with_origin("spread");
+    let left = Vertical::new([cell.into(), TextLogView::new("run log").with_origin("log").into()])
+        .with_row_shares([3.0, 1.0]);
+    Blueprint::new(Horizontal::new([left.into(), spread.into()]).with_column_shares([1.0, 1.0]))
+        .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline("pose")
+                .with_play_state(PlayState::Paused)
+                .with_state(PanelState::Collapsed),
+        )
 }
 
 fn blueprint(runs: &BTreeMap<String, Run>) -> Blueprint {

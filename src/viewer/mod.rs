@@ -32,6 +32,8 @@
 //! | `selection/<run>/{best,mean}` | search history, best and mean per generation (GA) or step (Fig. 6), bar charts | static |
 //! | `calibration/<run>/{dP_mm,dR_rad}` | errors per iteration (Fig. 4), grouped bars | static |
 //! | `calibration/<run>/{correction,two_sigma}` | δp per identified parameter (mm, mrad) and 2σ | static |
+//! | `cell/sockets/{nominal,calibrated}` | a socket run's predicted ball centres, one colour per socket | static |
+//! | `spread/{nominal,calibrated}` | every socket's ball centres about their mean, magnified, one socket per place | static |
 //! | `log/…` | run summary, registration, selection and calibration per run, quarantine counts | static |
 //!
 //! `<run>` is the table name less its kind (`selection_history_ga_O2` → `ga_O2`; `main` for
@@ -42,6 +44,7 @@ mod figures;
 mod hooks;
 mod layout;
 mod sdk;
+mod sockets;
 
 use sdk as rerun;
 
@@ -140,6 +143,8 @@ struct State {
     runs: BTreeMap<String, Run>,
     /// Origin of the tracker frame in the base frame (m).
     tracker_origin: Option<[f32; 3]>,
+    /// A socket run's configurations and calibration.
+    sockets: sockets::SocketRun,
 }
 
 /// The 3D camera: looking at the middle of the base, the measured poses and the tracker,
@@ -213,7 +218,7 @@ impl Viewer {
         rec.set_log_time_enabled(false);
         rec.set_log_tick_enabled(false);
         if save.is_none() {
-            layout::send(&rec, &app_id, &BTreeMap::new(), None)?;
+            layout::send(&rec, &app_id, &BTreeMap::new(), None, false)?;
         }
         Ok(Some(Viewer {
             rec,
@@ -241,7 +246,9 @@ impl Viewer {
         {
             let st = self.state.lock().map_err(rr)?;
             self.iteration_bars(&st.runs)?;
-            layout::send(&self.rec, &self.app, &st.runs, eye(&st))?;
+            let sockets = st.sockets.is_socket_run();
+            let eye = if sockets { None } else { eye(&st) };
+            layout::send(&self.rec, &self.app, &st.runs, eye, sockets)?;
         }
         self.rec.flush_blocking().map_err(rr)?;
         let save = self.save;
@@ -299,7 +306,15 @@ impl Viewer {
                     .and_then(|r| r.last().and_then(|x| x.status));
                 self.iterations(&run, &t::CalibrationIterations::decode(df, n, p)?, status)
             }
-            "calibrated_frames" => self.calibrated(&run, &t::CalibratedFrames::decode(df, n, p)?, model),
+            "calibrated_frames" => {
+                let c = t::CalibratedFrames::decode(df, n, p)?;
+                self.socket_model(&c, model)?;
+                self.calibrated(&run, &c, model)
+            }
+            "socket_configs" if role == "configs" => self.socket_configs(&t::SocketConfigs::decode(df, n, p)?, model),
+            "socket_mounts" => self.socket_mounts(&t::SocketMounts::decode(df, n, p)?),
+            "joint_compliance" => self.socket_compliance(&t::JointCompliance::decode(df, n, p)?),
+            "socket_verification" => self.socket_verification(&t::SocketVerification::decode(df, n, p)?),
             "parameters" => self.parameters(&run, &t::Parameters::decode(df, n, p)?),
             "verification" => self.verification(&run, &t::Verification::decode(df, n, p)?),
             "plan_candidates" => self.plan_candidates(&t::PlanCandidates::decode(df, n, p)?),
