@@ -78,6 +78,27 @@ pub fn sockets(a: BenchSocketsArgs) -> Result<()> {
         if model.mass.is_some() { ", with inertias" } else { "" }
     );
     let default = Method::Default(CvOptions::default());
+    // One fit of every configuration with the setting the default chooses on them (median
+    // of 5 runs), and the cross-validated choice itself.
+    let t0 = std::time::Instant::now();
+    let (_, opts) = poecal::measurement::sockets::experiment::fit_method(&model, &data, &default)?;
+    let cv_s = t0.elapsed().as_secs_f64();
+    let opts = opts.unwrap_or_default();
+    let setting = poecal::measurement::sockets::experiment::describe(&opts);
+    let mut times: Vec<f64> = (0..5)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            let _ = poecal::measurement::sockets::fit::fit(&model, &data, &opts);
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    println!(
+        "  one fit of all {} configurations ({setting}): {:.3} s (median of 5); with the cross-validated choice: {:.3} s",
+        data.configs.len(),
+        times[2],
+        cv_s
+    );
     let anchor = Method::Anchor { lambda: a.anchor_lambda };
     let comply: Vec<bool> = if model.mass.is_some() { vec![false, true] } else { vec![false] };
     for (protocol, loo) in [("trained on one fixture position, scored on each other", false), ("trained on all positions but one, scored on it", true)] {

@@ -60,10 +60,15 @@ pub struct HeldOut {
     pub fit_s: f64,
 }
 
-/// The state a method fits on `train` (its setting described).
-pub fn fit_method(model: &Model, train: &SocketSet, method: &Method) -> Result<(SocketState, String), SocketError> {
+/// The state a method fits on `train`, and the options it fitted with (None: the nominal
+/// model).
+pub fn fit_method(
+    model: &Model,
+    train: &SocketSet,
+    method: &Method,
+) -> Result<(SocketState, Option<FitOptions>), SocketError> {
     let opts = match method {
-        Method::Nominal => return Ok((SocketState::start(model, train), "nominal".into())),
+        Method::Nominal => return Ok((SocketState::start(model, train), None)),
         Method::Default(cv) => {
             let mut cv = cv.clone();
             if model.mass.is_none() {
@@ -93,20 +98,25 @@ pub fn fit_method(model: &Model, train: &SocketSet, method: &Method) -> Result<(
         Method::Fixed(o) => *o,
     };
     let f = fit(model, train, &opts)?;
-    let setting = format!(
+    Ok((f.state, Some(opts)))
+}
+
+/// A setting in a few words: `full λ=1e0 +c` (+c: with compliance).
+pub fn describe(o: &FitOptions) -> String {
+    format!(
         "{} λ={:.0e}{}",
-        opts.candidate,
-        opts.prior.lambda,
-        if opts.compliance { " +c" } else { "" }
-    );
-    Ok((f.state, setting))
+        o.candidate,
+        o.prior.lambda,
+        if o.compliance { " +c" } else { "" }
+    )
 }
 
 /// `method` trained on the positions `train` of `data` and scored on every other position.
 pub fn held_out(model: &Model, data: &SocketSet, train: &[usize], method: &Method) -> Result<Vec<HeldOut>, SocketError> {
     let tr = data.with_fixtures(|f| train.contains(&f));
     let t0 = std::time::Instant::now();
-    let (mut st, setting) = fit_method(model, &tr, method)?;
+    let (mut st, opts) = fit_method(model, &tr, method)?;
+    let setting = opts.as_ref().map(describe).unwrap_or_else(|| "nominal".into());
     let fit_s = t0.elapsed().as_secs_f64();
     let names = |fs: &[usize]| fs.iter().map(|&f| data.fixtures[f].as_str()).collect::<Vec<_>>().join("+");
     st.mounts.resize(data.mounts.len(), nalgebra::Vector3::zeros());
