@@ -159,7 +159,7 @@ fn socket_blueprint() -> Blueprint {
         .with_contents(["+ cell/base", "+ cell/sockets/**", "+ cell/robot/**"]);
     let spread = Spatial3DView::new(format!(
         "ball centres about their socket's mean, ×{}: nominal (light) vs calibrated (dark), one socket per place",
-        super::sockets::MAGNIFY
+        super::MAGNIFY
     ))
     .with_origin("spread");
     let left = Vertical::new([cell.into(), TextLogView::new("run log").with_origin("log").into()])

@@ -194,6 +194,10 @@ pub(crate) fn run_of(schema: &str, name: &str) -> String {
     }
 }
 
+/// The magnification of a socket run's spread view: ball centres about their socket's mean
+/// ×100 (a millimetre shows as 10 cm).
+const MAGNIFY: f64 = 100.0;
+
 fn f32s(p: [f64; 3]) -> [f32; 3] {
     [p[0] as f32, p[1] as f32, p[2] as f32]
 }

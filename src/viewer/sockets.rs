@@ -3,15 +3,11 @@
 //! the socket) — and the robot at every configuration (timeline `pose` = config_id).
 
 use super::sdk as rerun;
-use super::{Viewer, ViewerError, f32s, rr};
+use super::{MAGNIFY, Viewer, ViewerError, f32s, rr};
 use crate::measurement::Estimate;
 use crate::model::Model;
 use crate::table::codec::columns as t;
 use nalgebra::Vector3;
-
-/// The magnification of the spread view: ball centres about their socket's mean ×100 (a
-/// millimetre shows as 10 cm).
-pub(super) const MAGNIFY: f64 = 100.0;
 
 /// Places of the spread view: socket k at x = k · this (m).
 const SPREAD_PITCH_M: f64 = 1.0;
