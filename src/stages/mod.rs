@@ -29,6 +29,7 @@ pub mod register;
 pub mod select;
 pub mod socket_calibrate;
 pub mod socket_ingest;
+pub mod socket_select;
 pub mod socket_split;
 pub mod socket_verify;
 pub mod split;
@@ -350,6 +351,7 @@ pub static KINDS: &[&dyn Kind] = &[
     &reg::<select::Select>(),
     &reg::<socket_calibrate::SocketCalibrate>(),
     &reg::<socket_ingest::SocketIngest>(),
+    &reg::<socket_select::SocketSelect>(),
     &reg::<socket_split::SocketSplit>(),
     &reg::<socket_verify::SocketVerify>(),
     &reg::<split::Split>(),

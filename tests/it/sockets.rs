@@ -141,3 +141,34 @@ fn a_socket_recording_without_a_known_distance_is_refused_with_the_fix() {
     assert!(stderr.contains("distance_mm"), "{stderr}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+#[test]
+fn twelve_configurations_per_socket_chosen_by_observability_predict_almost_as_well_as_all() {
+    let all = tmp("sockets-all");
+    let few = tmp("sockets-12");
+    let (ok, o, e) = poecal(&["run", "--session", SESSION, "--out", s(&all), "--rerun", "off"]);
+    assert!(ok, "{o}\n{e}");
+    let (ok, o, e) = poecal(&[
+        "run",
+        "--session",
+        SESSION,
+        "--out",
+        s(&few),
+        "--rerun",
+        "off",
+        "--set",
+        "socket_select.per_socket=12",
+    ]);
+    assert!(ok, "{o}\n{e}");
+    let p = few.join("socket_selected.parquet");
+    let sel = SocketConfigs::decode(&poecal::table::read_table(&p).unwrap(), 7, &p).unwrap();
+    assert_eq!(sel.config_id.len(), 4 * 12, "12 of each of the four calibration sockets");
+    let (a, f) = (all_of(&all), all_of(&few));
+    assert!(f < 1.1 * a, "12 per socket {f} vs all {a}");
+    let _ = std::fs::remove_dir_all(&all);
+    let _ = std::fs::remove_dir_all(&few);
+}
+
+fn all_of(out: &Path) -> f64 {
+    all(&verification(out), "calibrated", "right")
+}
