@@ -225,11 +225,23 @@ const SOURCES: &[(&str, &str)] = &[
         include_str!("../schemas/sessions_history.toml"),
     ),
     ("socket_configs", include_str!("../schemas/socket_configs.toml")),
-    ("socket_cross_validation", include_str!("../schemas/socket_cross_validation.toml")),
-    ("socket_distances", include_str!("../schemas/socket_distances.toml")),
+    (
+        "socket_cross_validation",
+        include_str!("../schemas/socket_cross_validation.toml"),
+    ),
+    (
+        "socket_distances",
+        include_str!("../schemas/socket_distances.toml"),
+    ),
     ("socket_mounts", include_str!("../schemas/socket_mounts.toml")),
-    ("socket_parameters", include_str!("../schemas/socket_parameters.toml")),
-    ("socket_verification", include_str!("../schemas/socket_verification.toml")),
+    (
+        "socket_parameters",
+        include_str!("../schemas/socket_parameters.toml"),
+    ),
+    (
+        "socket_verification",
+        include_str!("../schemas/socket_verification.toml"),
+    ),
     ("tracker", include_str!("../schemas/tracker.toml")),
     ("tracker_points", include_str!("../schemas/tracker_points.toml")),
     ("urdf_changes", include_str!("../schemas/urdf_changes.toml")),

@@ -16,11 +16,11 @@ use anyhow::{Context, Result, bail};
 use poecal::ingest::sockets::read_sockets;
 use poecal::ingest::{SessionFile, SessionSource, load_model};
 use poecal::measurement::prior::{Candidate, Prior};
+use poecal::measurement::sockets::SocketSet;
 use poecal::measurement::sockets::cv::{CvOptions, LAMBDAS};
 use poecal::measurement::sockets::experiment::{HeldOut, Method, held_out, pooled, training_sets};
 use poecal::measurement::sockets::fit::FitOptions;
 use poecal::measurement::sockets::select::select_per_socket;
-use poecal::measurement::sockets::SocketSet;
 use poecal::model::Model;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -47,7 +47,11 @@ fn run(model: &Model, data: &SocketSet, sets: &[Vec<usize>], m: &Method) -> Resu
 
 fn line(name: &str, rows: &[HeldOut]) {
     let (rms, worst) = pooled(rows);
-    let dist = rows.iter().map(|r| r.distortion_m).filter(|x| x.is_finite()).fold(f64::NAN, f64::max);
+    let dist = rows
+        .iter()
+        .map(|r| r.distortion_m)
+        .filter(|x| x.is_finite())
+        .fold(f64::NAN, f64::max);
     let secs: f64 = rows.iter().map(|r| r.fit_s).sum::<f64>() / rows.len().max(1) as f64;
     println!(
         "  {:<46} {:>10.4} {:>10.4} {:>13.4} {:>8.3}",
@@ -75,7 +79,11 @@ pub fn sockets(a: BenchSocketsArgs) -> Result<()> {
         data.sockets.len(),
         data.fixtures.join(", "),
         model.name,
-        if model.mass.is_some() { ", with inertias" } else { "" }
+        if model.mass.is_some() {
+            ", with inertias"
+        } else {
+            ""
+        }
     );
     let default = Method::Default(CvOptions::default());
     // One fit of every configuration with the setting the default chooses on them (median
@@ -99,9 +107,18 @@ pub fn sockets(a: BenchSocketsArgs) -> Result<()> {
         times[2],
         cv_s
     );
-    let anchor = Method::Anchor { lambda: a.anchor_lambda };
-    let comply: Vec<bool> = if model.mass.is_some() { vec![false, true] } else { vec![false] };
-    for (protocol, loo) in [("trained on one fixture position, scored on each other", false), ("trained on all positions but one, scored on it", true)] {
+    let anchor = Method::Anchor {
+        lambda: a.anchor_lambda,
+    };
+    let comply: Vec<bool> = if model.mass.is_some() {
+        vec![false, true]
+    } else {
+        vec![false]
+    };
+    for (protocol, loo) in [
+        ("trained on one fixture position, scored on each other", false),
+        ("trained on all positions but one, scored on it", true),
+    ] {
         let sets = training_sets(&data, loo);
         println!("\n  held-out consistency, {protocol}:");
         header();
@@ -141,8 +158,14 @@ pub fn sockets(a: BenchSocketsArgs) -> Result<()> {
         }
     }
     // Configurations per socket, leave one position out.
-    println!("\n  configurations per socket (default method, leave one fixture position out; random: mean of {} draws):", a.draws);
-    println!("  {:>6} {:>12} {:>14} {:>14}", "per", "random (mm)", "selector (mm)", "sel./random");
+    println!(
+        "\n  configurations per socket (default method, leave one fixture position out; random: mean of {} draws):",
+        a.draws
+    );
+    println!(
+        "  {:>6} {:>12} {:>14} {:>14}",
+        "per", "random (mm)", "selector (mm)", "sel./random"
+    );
     let sets = training_sets(&data, true);
     let all = pooled(&run(&model, &data, &sets, &default)?).0;
     for &k in &a.sizes {
@@ -161,7 +184,9 @@ pub fn sockets(a: BenchSocketsArgs) -> Result<()> {
                 let train = data.with_fixtures(|f| t.contains(&f));
                 let mut chosen = Vec::new();
                 for s in 0..train.sockets.len() {
-                    let mut idx: Vec<usize> = (0..train.configs.len()).filter(|&i| train.configs[i].socket == s).collect();
+                    let mut idx: Vec<usize> = (0..train.configs.len())
+                        .filter(|&i| train.configs[i].socket == s)
+                        .collect();
                     idx.shuffle(&mut rng);
                     chosen.extend(idx.into_iter().take(k));
                 }

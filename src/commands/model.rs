@@ -19,7 +19,15 @@ pub fn run(a: ModelArgs) -> Result<()> {
             name,
             inertias,
             out,
-        } => from_urdf(&urdf, &base, &tip, tool.as_deref(), name, inertias.as_deref(), &out),
+        } => from_urdf(
+            &urdf,
+            &base,
+            &tip,
+            tool.as_deref(),
+            name,
+            inertias.as_deref(),
+            &out,
+        ),
         ModelWhat::FromDh {
             table,
             convention,
@@ -169,7 +177,9 @@ fn from_urdf(
             );
         }
         if vendor.mass.is_none() {
-            bail!("{vp}: no <inertial> on the chain from {base} to {tip}: nothing to take the mass properties from");
+            bail!(
+                "{vp}: no <inertial> on the chain from {base} to {tip}: nothing to take the mass properties from"
+            );
         }
         m.mass = vendor.mass;
         println!("  mass properties from {vp} (matched by joint name)");

@@ -205,7 +205,11 @@ fn print_socket_verification(df: &polars::prelude::DataFrame, path: &std::path::
                 .filter(|&&k| t.metric[k] == "distortion")
                 .map(|&k| t.value_m[k].abs())
                 .fold(f64::NAN, f64::max);
-            let dist = if dist.is_finite() { format!("{:.4}", dist * 1e3) } else { "-".into() };
+            let dist = if dist.is_finite() {
+                format!("{:.4}", dist * 1e3)
+            } else {
+                "-".into()
+            };
             println!(
                 "  {:<12} {:<9} {:<10} {:>7} {:>18.4} {:>17}",
                 set,
@@ -233,7 +237,11 @@ fn print_socket_cv(df: &polars::prelude::DataFrame, path: &std::path::Path) -> R
         "  cross-validation: chose {} with λ = {:.3e}{} among {settings} settings ({folds} folds, held-out consistency {:.4} mm)",
         cv.candidate[k],
         cv.lambda[k],
-        if cv.compliance[k] { " and joint compliance" } else { "" },
+        if cv.compliance[k] {
+            " and joint compliance"
+        } else {
+            ""
+        },
         cv.heldout_rms_m[k] * 1e3
     );
     Ok(())

@@ -417,8 +417,8 @@ pub fn simulate_sockets(a: crate::cli::SimulateSocketsArgs) -> Result<()> {
     use poecal::sim::sockets::{SocketSimFile, render_folders, render_truth};
     let text = poecal::textfile::read_text(&a.config, "simulation config")
         .map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
-    let cfg: SocketSimFile =
-        toml::from_str(&text).with_context(|| format!("{}: invalid socket simulation config", a.config.display()))?;
+    let cfg: SocketSimFile = toml::from_str(&text)
+        .with_context(|| format!("{}: invalid socket simulation config", a.config.display()))?;
     let dir = a.config.parent().unwrap_or(Path::new("."));
     let urdf_path = dir.join(&cfg.urdf);
     let urdf = poecal::textfile::read_text(&urdf_path, "URDF")
@@ -431,7 +431,9 @@ pub fn simulate_sockets(a: crate::cli::SimulateSocketsArgs) -> Result<()> {
     };
     let arm = poecal::robot::urdf::import(&urdf, &urdf_path.display().to_string(), &spec)?;
     let t0 = Instant::now();
-    let s = cfg.simulate(&arm).map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
+    let s = cfg
+        .simulate(&arm)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
     let out = a.out.clone().unwrap_or_else(|| dir.to_path_buf());
     let mut files = render_folders(&s.data);
     files.push(("truth.toml".into(), render_truth(&s)));
@@ -444,9 +446,9 @@ pub fn simulate_sockets(a: crate::cli::SimulateSocketsArgs) -> Result<()> {
         catalog::atomic::write_text(&path, body)?;
     }
     let nominal = poecal::measurement::sockets::SocketState::start(&arm, &s.data);
-    let spread = poecal::measurement::sockets::pooled_consistency(&poecal::measurement::sockets::consistency(
-        &nominal, &s.data,
-    ));
+    let spread = poecal::measurement::sockets::pooled_consistency(
+        &poecal::measurement::sockets::consistency(&nominal, &s.data),
+    );
     println!(
         "simulated {} configurations in {} sockets of {} fixture positions in {:.2} s; nominal consistency {:.3} mm (RMS)",
         s.data.configs.len(),

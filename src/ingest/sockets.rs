@@ -110,7 +110,9 @@ impl SocketsConfig {
     /// Checks what can be checked without the files.
     pub fn check(&self) -> Result<(), String> {
         match (&self.files, &self.table) {
-            (Some(_), Some(_)) => return Err("[sockets] gives either files (one CSV per socket) or table, not both".into()),
+            (Some(_), Some(_)) => {
+                return Err("[sockets] gives either files (one CSV per socket) or table, not both".into());
+            }
             (None, None) => {
                 return Err("[sockets] names no recording: give files = \"{fixture}/{socket}.csv\" (one CSV per socket) or table = \"configs.csv\"".into());
             }
@@ -128,7 +130,10 @@ impl SocketsConfig {
             return Err("[sockets] needs the fixture's known distance between its sockets: distance_mm = 50.0 (or distances_mm = { front = 50.0, … }); without it socket data cannot fix the scale".into());
         }
         let bad = |x: f64| !(x.is_finite() && x > 0.0);
-        if self.distance_mm.is_some_and(bad) || self.distances_mm.values().any(|&x| bad(x)) || bad(self.distance_sigma_mm) {
+        if self.distance_mm.is_some_and(bad)
+            || self.distances_mm.values().any(|&x| bad(x))
+            || bad(self.distance_sigma_mm)
+        {
             return Err("[sockets] distance_mm, distances_mm and distance_sigma_mm must be positive".into());
         }
         Ok(())
@@ -190,7 +195,11 @@ fn matching_files(dir: &Path, pattern: &str) -> Vec<Matched> {
             };
             let mut vars = vars.clone();
             vars.extend(var);
-            let rel = if rel.is_empty() { name.clone() } else { format!("{rel}/{name}") };
+            let rel = if rel.is_empty() {
+                name.clone()
+            } else {
+                format!("{rel}/{name}")
+            };
             if rest.is_empty() {
                 if path.is_file() {
                     let get = |k: &str| vars.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone());
@@ -232,7 +241,11 @@ fn read_socket_file(
         path: m.rel.clone(),
         message: e.to_string(),
     })?;
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()).peekable();
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .peekable();
     let split = |l: &str| -> Vec<String> {
         l.split(|c: char| c == ',' || c == ';' || c.is_whitespace())
             .filter(|s| !s.is_empty())
@@ -270,11 +283,14 @@ fn read_socket_file(
                     .joints
                     .iter()
                     .map(|j| {
-                        cells.iter().position(|c| c == j).ok_or_else(|| IngestError::MissingColumn {
-                            path: m.rel.clone(),
-                            column: j.clone(),
-                            found: cells.join(", "),
-                        })
+                        cells
+                            .iter()
+                            .position(|c| c == j)
+                            .ok_or_else(|| IngestError::MissingColumn {
+                                path: m.rel.clone(),
+                                column: j.clone(),
+                                found: cells.join(", "),
+                            })
                     })
                     .collect::<Result<Vec<_>, _>>()?;
                 columns = Some(idx);
@@ -302,7 +318,10 @@ fn read_socket_file(
             ));
             continue;
         }
-        let Some(v) = values.iter().map(|c| c.parse::<f64>().ok().filter(|x| x.is_finite())).collect::<Option<Vec<f64>>>()
+        let Some(v) = values
+            .iter()
+            .map(|c| c.parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect::<Option<Vec<f64>>>()
         else {
             q.push(quarantine(&m.rel, row, "", "unparsable", line));
             continue;
@@ -355,7 +374,11 @@ fn read_socket_table(
         let (fixture, socket) = (cells[fi].trim().to_string(), cells[si].trim().to_string());
         let (fixture, socket) = (fixture.as_str(), socket.as_str());
         if fixture.is_empty() || socket.is_empty() {
-            let col = if fixture.is_empty() { &cfg.fixture_column } else { &cfg.socket_column };
+            let col = if fixture.is_empty() {
+                &cfg.fixture_column
+            } else {
+                &cfg.socket_column
+            };
             q.push(quarantine(table, row, col, "missing", &cells.join(",")));
             continue;
         }
@@ -403,19 +426,24 @@ pub fn read_sockets(
         (None, None) => {}
     }
     // Units: degrees converted; a radian file with degree-sized values refused.
-    let revolute: Vec<bool> = model.joints.iter().map(|j| j.kind == JointKind::Revolute).collect();
+    let revolute: Vec<bool> = model
+        .joints
+        .iter()
+        .map(|j| j.kind == JointKind::Revolute)
+        .collect();
     if cfg.angle_unit == AngleUnit::Rad
-        && let Some(r) = rows
-            .iter()
-            .find(|r| r.q.iter().zip(&revolute).any(|(x, rev)| *rev && x.abs() > 2.0 * std::f64::consts::TAU))
+        && let Some(r) = rows.iter().find(|r| {
+            r.q.iter()
+                .zip(&revolute)
+                .any(|(x, rev)| *rev && x.abs() > 2.0 * std::f64::consts::TAU)
+        })
     {
-        let (k, x) = r
-            .q
-            .iter()
-            .enumerate()
-            .find(|(k, x)| revolute[*k] && x.abs() > 2.0 * std::f64::consts::TAU)
-            .map(|(k, x)| (k, *x))
-            .unwrap_or((0, 0.0));
+        let (k, x) =
+            r.q.iter()
+                .enumerate()
+                .find(|(k, x)| revolute[*k] && x.abs() > 2.0 * std::f64::consts::TAU)
+                .map(|(k, x)| (k, *x))
+                .unwrap_or((0, 0.0));
         return Err(IngestError::Unusable {
             path: r.file.clone(),
             message: format!(
@@ -439,13 +467,20 @@ pub fn read_sockets(
     let mut kept: Vec<Row> = Vec::new();
     for r in rows {
         if let Some(k) = (0..n).find(|&k| r.q[k] < model.joints[k].lower || r.q[k] > model.joints[k].upper) {
-            q.push(quarantine(&r.file, r.row, &model.joints[k].name, "joint_limit", &r.raw));
+            q.push(quarantine(
+                &r.file,
+                r.row,
+                &model.joints[k].name,
+                "joint_limit",
+                &r.raw,
+            ));
             continue;
         }
-        if kept
-            .iter()
-            .any(|o| o.fixture == r.fixture && o.socket == r.socket && o.q.iter().zip(&r.q).all(|(a, b)| (a - b).abs() < 1e-9))
-        {
+        if kept.iter().any(|o| {
+            o.fixture == r.fixture
+                && o.socket == r.socket
+                && o.q.iter().zip(&r.q).all(|(a, b)| (a - b).abs() < 1e-9)
+        }) {
             q.push(quarantine(&r.file, r.row, "", "configuration_repeated", &r.raw));
             continue;
         }
@@ -479,7 +514,11 @@ fn number(rows: Vec<Row>, cfg: &SocketsConfig, dir: &Path) -> Result<SocketRecor
         }
     }
     for (fi, f) in set.fixtures.iter().enumerate() {
-        let mut names: Vec<&str> = rows.iter().filter(|r| &r.fixture == f).map(|r| r.socket.as_str()).collect();
+        let mut names: Vec<&str> = rows
+            .iter()
+            .filter(|r| &r.fixture == f)
+            .map(|r| r.socket.as_str())
+            .collect();
         names.sort();
         names.dedup();
         let first = set.sockets.len();

@@ -51,7 +51,11 @@ pub fn inverse_kinematics(model: &Model, target: &Se3, q0: &[f64]) -> Option<Vec
         let fk = model.fk_unchecked(&q);
         let e: Twist = (*target * fk.end.inverse()).log();
         if e.norm() < 1e-12 {
-            let inside = model.joints.iter().zip(&q).all(|(j, x)| *x >= j.lower && *x <= j.upper);
+            let inside = model
+                .joints
+                .iter()
+                .zip(&q)
+                .all(|(j, x)| *x >= j.lower && *x <= j.upper);
             return inside.then_some(q);
         }
         let mut j = DMatrix::zeros(6, n);
@@ -83,7 +87,12 @@ pub fn encoder_side(truth: &Model, q_eff: &[f64]) -> Vec<f64> {
         let Some(tau) = truth.gravity_torques(&q) else {
             return q;
         };
-        q = q_eff.iter().zip(c).zip(&tau).map(|((e, c), t)| e + c * t).collect();
+        q = q_eff
+            .iter()
+            .zip(c)
+            .zip(&tau)
+            .map(|((e, c), t)| e + c * t)
+            .collect();
     }
     q
 }
@@ -120,7 +129,9 @@ pub fn simulate(
 ) -> Result<(SocketSet, Vec<Vector3<f64>>), String> {
     let mut data = SocketSet {
         fixtures: cfg.fixtures.iter().map(|f| f.name.clone()).collect(),
-        mounts: (0..cfg.mount_offsets_m.len().max(1)).map(|m| m.to_string()).collect(),
+        mounts: (0..cfg.mount_offsets_m.len().max(1))
+            .map(|m| m.to_string())
+            .collect(),
         ..SocketSet::default()
     };
     let mut centres = Vec::new();
@@ -150,13 +161,20 @@ pub fn simulate(
                 .find(|(k, _)| *k == (fi, si))
                 .map(|(_, m)| *m)
                 .unwrap_or(0);
-            let offset = cfg.mount_offsets_m.get(mount).copied().unwrap_or_else(Vector3::zeros);
+            let offset = cfg
+                .mount_offsets_m
+                .get(mount)
+                .copied()
+                .unwrap_or_else(Vector3::zeros);
             let mut made = 0;
             let mut tries = 0;
             while made < count {
                 tries += 1;
                 if tries > 2000 {
-                    return Err(format!("socket {}/hole_{si} at {c:?} m: cannot be reached", f.name));
+                    return Err(format!(
+                        "socket {}/hole_{si} at {c:?} m: cannot be reached",
+                        f.name
+                    ));
                 }
                 let rot = stick_rotation(rng, cfg.cone_rad);
                 let play = Vector3::new(std_normal(rng), std_normal(rng), std_normal(rng)) * cfg.play_m;
@@ -176,7 +194,12 @@ pub fn simulate(
                 for x in &mut q {
                     *x += cfg.encoder_rad * std_normal(rng);
                 }
-                if !truth.joints.iter().zip(&q).all(|(j, x)| *x >= j.lower && *x <= j.upper) {
+                if !truth
+                    .joints
+                    .iter()
+                    .zip(&q)
+                    .all(|(j, x)| *x >= j.lower && *x <= j.upper)
+                {
                     continue;
                 }
                 data.configs.push(Config {
@@ -266,7 +289,10 @@ impl SocketSimFile {
                 ));
             }
             if arm.mass.is_none() {
-                return Err(format!("{}: no <inertial>s, so no gravity torques to deflect the joints", self.urdf));
+                return Err(format!(
+                    "{}: no <inertial>s, so no gravity torques to deflect the joints",
+                    self.urdf
+                ));
             }
             truth.compliance = Some(self.joint_compliance_rad_per_nm.clone());
         }
@@ -278,7 +304,12 @@ impl SocketSimFile {
         }
         let mount_offsets_m: Vec<Vector3<f64>> = mount_names
             .iter()
-            .map(|m| self.mount_offset_mm.get(m).map(|v| Vector3::from(*v) * 1e-3).unwrap_or_else(Vector3::zeros))
+            .map(|m| {
+                self.mount_offset_mm
+                    .get(m)
+                    .map(|v| Vector3::from(*v) * 1e-3)
+                    .unwrap_or_else(Vector3::zeros)
+            })
             .collect();
         let mut mount_of = Vec::new();
         for (fi, f) in self.fixture.iter().enumerate() {
@@ -356,7 +387,10 @@ pub fn render_truth(s: &SocketSession) -> String {
     }
     for (name, off) in s.data.mounts.iter().zip(&s.mount_offsets_m) {
         let o = off * 1e3;
-        t.push_str(&format!("\n[[mount]]\nname = \"{name}\"\nball_offset_mm = [{:.4}, {:.4}, {:.4}]\n", o.x, o.y, o.z));
+        t.push_str(&format!(
+            "\n[[mount]]\nname = \"{name}\"\nball_offset_mm = [{:.4}, {:.4}, {:.4}]\n",
+            o.x, o.y, o.z
+        ));
     }
     if let Some(c) = &s.truth.compliance {
         let v: Vec<String> = c.iter().map(|x| format!("{x:e}")).collect();

@@ -41,7 +41,10 @@ impl Check for SocketCalibrateParams {
             return Err(ParamError::new("cv_folds", "must be 0 (off) or at least 2"));
         }
         if self.cv_lambdas.iter().any(|l| !(*l >= 0.0 && l.is_finite())) || self.cv_lambdas.is_empty() {
-            return Err(ParamError::new("cv_lambdas", "must be zero or positive numbers, at least one"));
+            return Err(ParamError::new(
+                "cv_lambdas",
+                "must be zero or positive numbers, at least one",
+            ));
         }
         self.candidates()?;
         Ok(())
@@ -52,7 +55,10 @@ impl SocketCalibrateParams {
     fn candidates(&self) -> Result<Vec<Candidate>, ParamError> {
         self.cv_candidates
             .iter()
-            .map(|c| c.parse::<Candidate>().map_err(|e| ParamError::new("cv_candidates", e)))
+            .map(|c| {
+                c.parse::<Candidate>()
+                    .map_err(|e| ParamError::new("cv_candidates", e))
+            })
             .collect()
     }
 
@@ -64,6 +70,54 @@ impl SocketCalibrateParams {
             max_iterations: self.max_iterations,
             ..FitOptions::default()
         }
+    }
+
+    /// The options of the fit: what the user fixed, the rest chosen by cross-validation on
+    /// `data` (and its result), or without it (`cv_folds = 0`) the defaults for the rest.
+    fn choose(
+        &self,
+        model: &crate::model::Model,
+        data: &SocketSet,
+    ) -> Result<(FitOptions, Option<CvResult>), StageError> {
+        let base = self.base();
+        let with = |candidate, compliance, lambda| FitOptions {
+            candidate,
+            compliance,
+            prior: Prior {
+                lambda,
+                ..Prior::default()
+            },
+            ..base
+        };
+        if self.cv_folds == 0 {
+            let o = with(
+                self.candidate.unwrap_or(Candidate::Full),
+                self.compliance.unwrap_or(false),
+                self.prior_lambda.unwrap_or(0.0),
+            );
+            return Ok((o, None));
+        }
+        let cv_opts = CvOptions {
+            candidates: match self.candidate {
+                Some(c) => vec![c],
+                None => self.candidates()?,
+            },
+            lambdas: match self.prior_lambda {
+                Some(l) => vec![l],
+                None => self.cv_lambdas.clone(),
+            },
+            compliance: match self.compliance {
+                Some(c) => vec![c],
+                None if model.mass.is_some() => vec![false, true],
+                None => vec![false],
+            },
+            folds: self.cv_folds,
+            seed: self.cv_seed,
+            base,
+        };
+        let cv = cross_validate(model, data, &cv_opts)?;
+        let best = cv.chosen();
+        Ok((with(best.candidate, best.compliance, best.lambda), Some(cv)))
     }
 
     /// What the user fixed, for the summary.
@@ -87,17 +141,7 @@ pub struct SocketCalibrate;
 
 /// The cross-validation table.
 fn cv_table(cv: &CvResult, data: &SocketSet) -> SocketCrossValidation {
-    let mut t = SocketCrossValidation {
-        candidate: Vec::new(),
-        lambda: Vec::new(),
-        compliance: Vec::new(),
-        fold: Vec::new(),
-        held_out: Vec::new(),
-        n_test: Vec::new(),
-        test_rms_m: Vec::new(),
-        heldout_rms_m: Vec::new(),
-        chosen: Vec::new(),
-    };
+    let mut t = SocketCrossValidation::default();
     for (i, r) in cv.rows.iter().enumerate() {
         for (k, (rms, n)) in r.fold_rms_m.iter().zip(&r.fold_n).enumerate() {
             t.candidate.push(r.candidate.name().to_string());
@@ -118,7 +162,11 @@ fn cv_table(cv: &CvResult, data: &SocketSet) -> SocketCrossValidation {
 }
 
 /// The parameters, mounts and compliance tables of a fit.
-fn fit_tables(f: &SocketFit, model: &crate::model::Model, data: &SocketSet) -> (SocketParameters, SocketMounts, JointCompliance) {
+fn fit_tables(
+    f: &SocketFit,
+    model: &crate::model::Model,
+    data: &SocketSet,
+) -> (SocketParameters, SocketMounts, JointCompliance) {
     let u = &f.unknowns;
     let params = SocketParameters {
         name: (0..u.len()).map(|k| u.column_name(model, data, k)).collect(),
@@ -132,13 +180,7 @@ fn fit_tables(f: &SocketFit, model: &crate::model::Model, data: &SocketSet) -> (
         dy_m: used.iter().map(|&m| f.state.mounts[m].y).collect(),
         dz_m: used.iter().map(|&m| f.state.mounts[m].z).collect(),
     };
-    let mut comp = JointCompliance {
-        joint: Vec::new(),
-        name: Vec::new(),
-        compliance: Vec::new(),
-        std: Vec::new(),
-        estimated: Vec::new(),
-    };
+    let mut comp = JointCompliance::default();
     if let Some(c) = &f.state.est.model.compliance {
         let nf = u.geo.frames.len();
         for (i, j) in model.joints.iter().enumerate() {
@@ -176,67 +218,13 @@ impl StageKind for SocketCalibrate {
         let configs = SocketConfigs::decode(&ci.df, model.n_joints(), ci.path())?;
         let distances = SocketDistances::decode(&di.df, model.n_joints(), di.path())?;
         let data = socket_recording(&configs, &distances, ci.path())?.set;
-        let base = p.base();
-        let may_comply = model.mass.is_some();
         let t0 = std::time::Instant::now();
-        let (opts, cv) = if p.cv_folds == 0 {
-            let o = FitOptions {
-                candidate: p.candidate.unwrap_or(Candidate::Full),
-                compliance: p.compliance.unwrap_or(false),
-                prior: Prior {
-                    lambda: p.prior_lambda.unwrap_or(0.0),
-                    ..Prior::default()
-                },
-                ..base
-            };
-            (o, None)
-        } else {
-            let cv_opts = CvOptions {
-                candidates: match p.candidate {
-                    Some(c) => vec![c],
-                    None => p.candidates()?,
-                },
-                lambdas: match p.prior_lambda {
-                    Some(l) => vec![l],
-                    None => p.cv_lambdas.clone(),
-                },
-                compliance: match p.compliance {
-                    Some(c) => vec![c],
-                    None if may_comply => vec![false, true],
-                    None => vec![false],
-                },
-                folds: p.cv_folds,
-                seed: p.cv_seed,
-                base,
-            };
-            let cv = cross_validate(model, &data, &cv_opts)?;
-            let best = cv.chosen();
-            let o = FitOptions {
-                candidate: best.candidate,
-                compliance: best.compliance,
-                prior: Prior {
-                    lambda: best.lambda,
-                    ..Prior::default()
-                },
-                ..base
-            };
-            (o, Some(cv))
-        };
+        let (opts, cv) = p.choose(model, &data)?;
         let f = fit(model, &data, &opts)?;
         let mut calibrated = f.state.est.model.clone();
         calibrated.name = format!("{}-calibrated", model.name);
         let (params, mounts, comp) = fit_tables(&f, model, &data);
-        let cv_t = cv.as_ref().map(|cv| cv_table(cv, &data)).unwrap_or(SocketCrossValidation {
-            candidate: Vec::new(),
-            lambda: Vec::new(),
-            compliance: Vec::new(),
-            fold: Vec::new(),
-            held_out: Vec::new(),
-            n_test: Vec::new(),
-            test_rms_m: Vec::new(),
-            heldout_rms_m: Vec::new(),
-            chosen: Vec::new(),
-        });
+        let cv_t = cv.as_ref().map(|cv| cv_table(cv, &data)).unwrap_or_default();
         let fixed = p.fixed();
         let choice = match &cv {
             Some(cv) => format!(
@@ -244,15 +232,27 @@ impl StageKind for SocketCalibrate {
                 cv.scheme.describe(&data),
                 opts.candidate,
                 opts.prior.lambda,
-                if opts.compliance { " and joint compliance" } else { "" },
+                if opts.compliance {
+                    " and joint compliance"
+                } else {
+                    ""
+                },
                 cv.chosen().heldout_m * 1e3,
-                if fixed.is_empty() { String::new() } else { format!("; fixed by the user: {}", fixed.join(", ")) }
+                if fixed.is_empty() {
+                    String::new()
+                } else {
+                    format!("; fixed by the user: {}", fixed.join(", "))
+                }
             ),
             None => format!(
                 "no cross-validation (cv_folds = 0): {} with λ = {:.3e}{}",
                 opts.candidate,
                 opts.prior.lambda,
-                if opts.compliance { " and joint compliance" } else { "" }
+                if opts.compliance {
+                    " and joint compliance"
+                } else {
+                    ""
+                }
             ),
         };
         let note = format!(
@@ -263,7 +263,11 @@ impl StageKind for SocketCalibrate {
             f.iterations,
             if f.converged { "" } else { " (not converged)" },
             t0.elapsed().as_secs_f64(),
-            if f.dropped.is_empty() { "nothing".to_string() } else { f.dropped.join(", ") }
+            if f.dropped.is_empty() {
+                "nothing".to_string()
+            } else {
+                f.dropped.join(", ")
+            }
         );
         Ok(Outputs::new()
             .table("calibrated_frames", codec::encode_calibrated_frames(&calibrated)?)

@@ -20,8 +20,7 @@ pub struct SocketIngest;
 impl StageKind for SocketIngest {
     type Params = SocketIngestParams;
     const NAME: &'static str = "socket_ingest";
-    const SUMMARY: &'static str =
-        "validated import of a ball-in-socket recording (per-socket files or one table, from session.toml's [sockets])";
+    const SUMMARY: &'static str = "validated import of a ball-in-socket recording (per-socket files or one table, from session.toml's [sockets])";
     const INPUTS: &'static [Port] = &[];
     const OUTPUTS: &'static [Port] = &[
         Port::one("configs", "socket_configs"),
@@ -49,7 +48,11 @@ impl StageKind for SocketIngest {
             rec.set.used_fixtures().len(),
             {
                 let used: Vec<usize> = counts.iter().copied().filter(|&n| n > 0).collect();
-                format!("{}–{}", used.iter().min().unwrap_or(&0), used.iter().max().unwrap_or(&0))
+                format!(
+                    "{}–{}",
+                    used.iter().min().unwrap_or(&0),
+                    used.iter().max().unwrap_or(&0)
+                )
             },
             rec.set.used_mounts().len(),
             rec.set.distances.len(),

@@ -25,7 +25,8 @@ pub struct SocketSelect;
 impl StageKind for SocketSelect {
     type Params = SocketSelectParams;
     const NAME: &'static str = "socket_select";
-    const SUMMARY: &'static str = "configurations per socket chosen by observability (D-optimality, socket centres eliminated)";
+    const SUMMARY: &'static str =
+        "configurations per socket chosen by observability (D-optimality, socket centres eliminated)";
     const INPUTS: &'static [Port] = &[
         Port::one("calibration", "socket_configs"),
         Port::one("distances", "socket_distances"),
@@ -38,21 +39,32 @@ impl StageKind for SocketSelect {
         let di = ctx.input("distances")?;
         let t = SocketConfigs::decode(&ci.df, n, ci.path())?;
         if p.per_socket == 0 {
-            let note = format!("socket_select: every configuration ({}; per_socket = 0)", t.config_id.len());
+            let note = format!(
+                "socket_select: every configuration ({}; per_socket = 0)",
+                t.config_id.len()
+            );
             return Ok(Outputs::new().table("selected", ci.df.clone()).note(note));
         }
         let distances = SocketDistances::decode(&di.df, n, di.path())?;
         let data = socket_recording(&t, &distances, ci.path())?.set;
         let chosen = select_per_socket(ctx.model, &data, p.per_socket);
-        let ids: std::collections::BTreeSet<i64> = chosen.iter().map(|&i| data.configs[i].config_id).collect();
-        let idx: Vec<usize> = (0..t.config_id.len()).filter(|&k| ids.contains(&t.config_id[k])).collect();
+        let ids: std::collections::BTreeSet<i64> =
+            chosen.iter().map(|&i| data.configs[i].config_id).collect();
+        let idx: Vec<usize> = (0..t.config_id.len())
+            .filter(|&k| ids.contains(&t.config_id[k]))
+            .collect();
         let pick = |v: &Vec<String>| idx.iter().map(|&k| v[k].clone()).collect::<Vec<_>>();
         let out = SocketConfigs {
             config_id: idx.iter().map(|&k| t.config_id[k]).collect(),
             fixture: pick(&t.fixture),
             socket: pick(&t.socket),
             mount: pick(&t.mount),
-            q: JointColumns(t.q.0.iter().map(|c| idx.iter().map(|&k| c[k]).collect()).collect()),
+            q: JointColumns(
+                t.q.0
+                    .iter()
+                    .map(|c| idx.iter().map(|&k| c[k]).collect())
+                    .collect(),
+            ),
             source: pick(&t.source),
             row: idx.iter().map(|&k| t.row[k]).collect(),
         };

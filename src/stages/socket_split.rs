@@ -29,7 +29,11 @@ pub fn held_out(fixtures: &[String], asked: Option<&[String]>, session: Option<&
     let mut names = fixtures.to_vec();
     names.sort();
     names.dedup();
-    if names.len() >= 2 { names.last().cloned().into_iter().collect() } else { Vec::new() }
+    if names.len() >= 2 {
+        names.last().cloned().into_iter().collect()
+    } else {
+        Vec::new()
+    }
 }
 
 fn rows(t: &SocketConfigs, keep: impl Fn(&str) -> bool) -> SocketConfigs {
@@ -40,7 +44,12 @@ fn rows(t: &SocketConfigs, keep: impl Fn(&str) -> bool) -> SocketConfigs {
         fixture: pick_s(&t.fixture),
         socket: pick_s(&t.socket),
         mount: pick_s(&t.mount),
-        q: crate::table::codec::JointColumns(t.q.0.iter().map(|c| idx.iter().map(|&k| c[k]).collect()).collect()),
+        q: crate::table::codec::JointColumns(
+            t.q.0
+                .iter()
+                .map(|c| idx.iter().map(|&k| c[k]).collect())
+                .collect(),
+        ),
         source: pick_s(&t.source),
         row: idx.iter().map(|&k| t.row[k]).collect(),
     }
@@ -70,20 +79,31 @@ impl StageKind for SocketSplit {
             names.dedup();
             return Err(ParamError::new(
                 "holdout",
-                format!("fixture position '{bad}' is not in the recording ({})", names.join(", ")),
+                format!(
+                    "fixture position '{bad}' is not in the recording ({})",
+                    names.join(", ")
+                ),
             )
             .into());
         }
         let cal = rows(&t, |f| !hold.iter().any(|h| h == f));
         if cal.config_id.is_empty() {
-            return Err(ParamError::new("holdout", "holds out every fixture position: nothing is left to calibrate on").into());
+            return Err(ParamError::new(
+                "holdout",
+                "holds out every fixture position: nothing is left to calibrate on",
+            )
+            .into());
         }
         let ver = rows(&t, |f| hold.iter().any(|h| h == f));
         let note = format!(
             "socket_split: {} configurations to calibrate on, {} held out ({})",
             cal.config_id.len(),
             ver.config_id.len(),
-            if hold.is_empty() { "no fixture position held out".to_string() } else { hold.join(", ") }
+            if hold.is_empty() {
+                "no fixture position held out".to_string()
+            } else {
+                hold.join(", ")
+            }
         );
         Ok(Outputs::new()
             .table("calibration", cal.encode()?)

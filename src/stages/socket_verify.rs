@@ -6,7 +6,9 @@ use super::params::Check;
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::measurement::sockets::experiment::with_unseen_mounts;
 use crate::measurement::sockets::{SocketSet, SocketState, consistency, distortion, pooled_consistency};
-use crate::table::codec::columns::{JointCompliance, SocketConfigs, SocketDistances, SocketMounts, SocketVerification};
+use crate::table::codec::columns::{
+    JointCompliance, SocketConfigs, SocketDistances, SocketMounts, SocketVerification,
+};
 use crate::table::codec::compliance::with_joint_compliance;
 use crate::table::codec::{self, Table, sockets::socket_recording};
 use nalgebra::Vector3;
@@ -48,7 +50,12 @@ fn push_rows(t: &mut SocketVerification, model: &str, set: &str, st: &SocketStat
             t.value_m.push(v);
         };
         for s in &spreads {
-            push(data.sockets[s.socket].name.clone(), "consistency_rms", s.n, s.rms_m);
+            push(
+                data.sockets[s.socket].name.clone(),
+                "consistency_rms",
+                s.n,
+                s.rms_m,
+            );
         }
         push(
             "all".into(),
@@ -71,7 +78,8 @@ fn max_abs(v: impl Iterator<Item = f64>) -> f64 {
 impl StageKind for SocketVerify {
     type Params = SocketVerifyParams;
     const NAME: &'static str = "socket_verify";
-    const SUMMARY: &'static str = "consistency and distortion of the nominal and calibrated models per fixture position";
+    const SUMMARY: &'static str =
+        "consistency and distortion of the nominal and calibrated models per fixture position";
     const INPUTS: &'static [Port] = &[
         Port::one("calibrated_frames", "calibrated_frames"),
         Port::one("mounts", "socket_mounts"),

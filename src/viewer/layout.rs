@@ -54,7 +54,11 @@ pub(super) fn send(
         make_active: true,
         make_default: true,
     };
-    let bp = if sockets { socket_blueprint() } else { blueprint(runs) };
+    let bp = if sockets {
+        socket_blueprint()
+    } else {
+        blueprint(runs)
+    };
     bp.send(&mem, activation).map_err(rr)?;
     mem.flush_blocking().map_err(rr)?;
     let (mut body, mut command) = (Vec::new(), None);

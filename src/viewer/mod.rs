@@ -315,7 +315,9 @@ impl Viewer {
                 self.socket_model(&c, model)?;
                 self.calibrated(&run, &c, model)
             }
-            "socket_configs" if role == "configs" => self.socket_configs(&t::SocketConfigs::decode(df, n, p)?, model),
+            "socket_configs" if role == "configs" => {
+                self.socket_configs(&t::SocketConfigs::decode(df, n, p)?, model)
+            }
             "socket_mounts" => self.socket_mounts(&t::SocketMounts::decode(df, n, p)?),
             "joint_compliance" => self.socket_compliance(&t::JointCompliance::decode(df, n, p)?),
             "socket_verification" => self.socket_verification(&t::SocketVerification::decode(df, n, p)?),

@@ -9,7 +9,7 @@ use crate::model::Model;
 use crate::table::codec::columns as t;
 use nalgebra::Vector3;
 
-/// Places of the spread view: socket k at x = k · this (m).
+/// Pitch of the spread view's grid (m): fixture positions along x, sockets along −y.
 const SPREAD_PITCH_M: f64 = 1.0;
 
 /// One colour per socket (cycled).
@@ -63,7 +63,14 @@ impl Viewer {
         let mut st = self.state.lock().map_err(rr)?;
         let sr = &mut st.sockets;
         sr.configs = (0..c.config_id.len())
-            .map(|k| (c.config_id[k], format!("{}/{}", c.fixture[k], c.socket[k]), c.mount[k].clone(), c.q.row(k)))
+            .map(|k| {
+                (
+                    c.config_id[k],
+                    format!("{}/{}", c.fixture[k], c.socket[k]),
+                    c.mount[k].clone(),
+                    c.q.row(k),
+                )
+            })
             .collect();
         let est = Estimate::of(model);
         let pts: Vec<(i64, [f32; 3])> = sr
@@ -89,8 +96,15 @@ impl Viewer {
 
     /// The ball centres `pts` (one per configuration, socket `keys`) at `path`, and their
     /// spread about each socket's mean, magnified, at `spread/<which>` (socket k at its own
-    /// place), lightened by `lighten`; radii in UI points.
-    fn cloud(&self, which: &str, keys: &[String], pts: Vec<[f32; 3]>, radius_ui: f32, lighten: f64) -> Result<(), ViewerError> {
+    /// place of a grid), lightened by `lighten`; radii in UI points.
+    fn cloud(
+        &self,
+        which: &str,
+        keys: &[String],
+        pts: Vec<[f32; 3]>,
+        radius_ui: f32,
+        lighten: f64,
+    ) -> Result<(), ViewerError> {
         let mut seen = Vec::new();
         let colours: Vec<rerun::Color> = keys
             .iter()
@@ -105,13 +119,18 @@ impl Viewer {
         self.rec
             .log_static(
                 format!("cell/sockets/{which}"),
-                &rerun::Points3D::new(pts.clone()).with_colors(colours.clone()).with_radii(radii.clone()),
+                &rerun::Points3D::new(pts.clone())
+                    .with_colors(colours.clone())
+                    .with_radii(radii.clone()),
             )
             .map_err(rr)?;
         // The spread view: (p − mean_s) × MAGNIFY + the socket's place.
         let mut mean = vec![[0.0f64; 3]; seen.len()];
         let mut count = vec![0usize; seen.len()];
-        let idx: Vec<usize> = keys.iter().map(|k| seen.iter().position(|x| x == k).unwrap_or(0)).collect();
+        let idx: Vec<usize> = keys
+            .iter()
+            .map(|k| seen.iter().position(|x| x == k).unwrap_or(0))
+            .collect();
         for (p, &i) in pts.iter().zip(&idx) {
             for a in 0..3 {
                 mean[i][a] += p[a] as f64;
@@ -123,26 +142,49 @@ impl Viewer {
                 *x /= c.max(1) as f64;
             }
         }
+        // A grid: fixture positions along x, their sockets along y.
+        let mut fixtures: Vec<&str> = Vec::new();
+        let places: Vec<(f64, f64)> = seen
+            .iter()
+            .map(|k| {
+                let f = k.split('/').next().unwrap_or("");
+                if !fixtures.contains(&f) {
+                    fixtures.push(f);
+                }
+                let fi = fixtures.iter().position(|x| *x == f).unwrap_or(0);
+                let si = seen
+                    .iter()
+                    .take_while(|x| *x != k)
+                    .filter(|x| x.split('/').next() == Some(f))
+                    .count();
+                (SPREAD_PITCH_M * fi as f64, -SPREAD_PITCH_M * si as f64)
+            })
+            .collect();
         let spread: Vec<[f32; 3]> = pts
             .iter()
             .zip(&idx)
             .map(|(p, &i)| {
                 let d = |a: usize| (p[a] as f64 - mean[i][a]) * MAGNIFY;
-                f32s([d(0) + SPREAD_PITCH_M * i as f64, d(1), d(2)])
+                {
+                    let (x, y) = places[i];
+                    f32s([d(0) + x, d(1) + y, d(2)])
+                }
             })
             .collect();
         self.rec
             .log_static(
                 format!("spread/{which}"),
-                &rerun::Points3D::new(spread).with_colors(colours).with_radii(radii),
+                &rerun::Points3D::new(spread)
+                    .with_colors(colours)
+                    .with_radii(radii),
             )
             .map_err(rr)?;
         // Each place labelled with its socket, below the cloud.
-        let places: Vec<[f32; 3]> = (0..seen.len()).map(|i| f32s([SPREAD_PITCH_M * i as f64, 0.0, -0.6])).collect();
+        let labels: Vec<[f32; 3]> = places.iter().map(|(x, y)| f32s([*x, *y - 0.45, 0.0])).collect();
         self.rec
             .log_static(
                 "spread/labels",
-                &rerun::Points3D::new(places)
+                &rerun::Points3D::new(labels)
                     .with_radii(vec![rerun::Radius::new_ui_points(1.0); seen.len()])
                     .with_labels(seen.iter().map(|s| s.as_str()).collect::<Vec<_>>()),
             )
@@ -197,7 +239,12 @@ impl Viewer {
             .configs
             .iter()
             .map(|(_, _, mount, q)| {
-                let off = sr.mounts.iter().find(|m| &m.0 == mount).map(|m| m.1).unwrap_or_else(Vector3::zeros);
+                let off = sr
+                    .mounts
+                    .iter()
+                    .find(|m| &m.0 == mount)
+                    .map(|m| m.1)
+                    .unwrap_or_else(Vector3::zeros);
                 let p = est.fk(q).end.transform_point(&off);
                 f32s([p.x, p.y, p.z])
             })
@@ -212,7 +259,11 @@ impl Viewer {
                     v.set[k],
                     v.model[k],
                     v.fixture[k],
-                    if v.metric[k] == "distortion" { format!("dist {}", v.item[k]) } else { "consistency".into() },
+                    if v.metric[k] == "distortion" {
+                        format!("dist {}", v.item[k])
+                    } else {
+                        "consistency".into()
+                    },
                     v.value_m[k] * 1e3
                 ));
             }

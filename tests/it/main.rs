@@ -30,7 +30,7 @@ mod plan_loop;
 mod readme_queries;
 mod report;
 mod robot;
-mod sockets;
 mod slurm;
+mod sockets;
 mod table_session;
 mod viewer;

@@ -28,19 +28,36 @@ fn the_bundled_socket_session_runs_with_the_defaults_and_collapses_the_held_out_
     let out = tmp("sockets-run");
     let (ok, stdout, stderr) = poecal(&["run", "--session", SESSION, "--out", s(&out)]);
     assert!(ok, "{stdout}\n{stderr}");
-    assert!(stderr.contains("running the bundled pipeline 'sockets'"), "{stderr}");
-    assert!(stdout.contains("held_out") && stdout.contains("cross-validation: chose"), "{stdout}");
+    assert!(
+        stderr.contains("running the bundled pipeline 'sockets'"),
+        "{stderr}"
+    );
+    assert!(
+        stdout.contains("held_out") && stdout.contains("cross-validation: chose"),
+        "{stdout}"
+    );
     let v = verification(&out);
     // The default holds out the last fixture position (in name order): right.
-    let held: Vec<&String> = (0..v.set.len()).filter(|&k| v.set[k] == "held_out").map(|k| &v.fixture[k]).collect();
+    let held: Vec<&String> = (0..v.set.len())
+        .filter(|&k| v.set[k] == "held_out")
+        .map(|k| &v.fixture[k])
+        .collect();
     assert!(!held.is_empty() && held.iter().all(|f| *f == "right"));
     let (nom, cal) = (all(&v, "nominal", "right"), all(&v, "calibrated", "right"));
     assert!(nom > 1e-3, "nominal consistency {nom}");
-    assert!(cal < 0.25 * nom && cal < 3e-4, "held-out consistency {cal} (nominal {nom})");
+    assert!(
+        cal < 0.25 * nom && cal < 3e-4,
+        "held-out consistency {cal} (nominal {nom})"
+    );
     // Distortion of the held-out fixture within a few σ of the distance and the play.
     for k in 0..v.model.len() {
         if v.model[k] == "calibrated" && v.metric[k] == "distortion" {
-            assert!(v.value_m[k].abs() < 2e-4, "distortion {} at {}", v.value_m[k], v.fixture[k]);
+            assert!(
+                v.value_m[k].abs() < 2e-4,
+                "distortion {} at {}",
+                v.value_m[k],
+                v.fixture[k]
+            );
         }
     }
     // Cross-validation left whole fixtures out and flagged one setting.
@@ -74,8 +91,15 @@ fn a_table_session_gives_the_folder_sessions_configurations() {
     let mut text = String::from("fixture,socket,mount,q1,q2,q3,q4,q5,q6,q7\n");
     for f in ["front", "left", "right"] {
         for h in ["hole_0", "hole_1"] {
-            let mount = if f == "right" || (f, h) == ("left", "hole_1") { "2" } else { "1" };
-            for line in std::fs::read_to_string(dir.join(format!("{f}/{h}.csv"))).unwrap().lines() {
+            let mount = if f == "right" || (f, h) == ("left", "hole_1") {
+                "2"
+            } else {
+                "1"
+            };
+            for line in std::fs::read_to_string(dir.join(format!("{f}/{h}.csv")))
+                .unwrap()
+                .lines()
+            {
                 text.push_str(&format!("{f},{h},{mount},{line}\n"));
             }
         }
@@ -95,10 +119,16 @@ fn a_table_session_gives_the_folder_sessions_configurations() {
     };
     let a = read(&root().join(SESSION), &d.join("out-folders"));
     let b = read(&d.join("session.toml"), &d.join("out-table"));
-    assert_eq!((a.fixture.clone(), a.socket.clone(), a.mount.clone()), (b.fixture, b.socket, b.mount));
+    assert_eq!(
+        (a.fixture.clone(), a.socket.clone(), a.mount.clone()),
+        (b.fixture, b.socket, b.mount)
+    );
     assert_eq!(a.q, b.q);
     // ... and the same calibration.
-    let (va, vb) = (verification(&d.join("out-folders")), verification(&d.join("out-table")));
+    let (va, vb) = (
+        verification(&d.join("out-folders")),
+        verification(&d.join("out-table")),
+    );
     assert_eq!(va.value_m, vb.value_m);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -115,7 +145,10 @@ fn explicit_settings_are_used_and_said() {
         "socket_calibrate.candidate=base_tool",
     ]);
     assert!(ok, "{stdout}\n{stderr}");
-    assert!(stderr.contains("fixed by the user: candidate base_tool"), "{stderr}");
+    assert!(
+        stderr.contains("fixed by the user: candidate base_tool"),
+        "{stderr}"
+    );
     let p = out.join("socket_cross_validation.parquet");
     let cv = SocketCrossValidation::decode(&poecal::table::read_table(&p).unwrap(), 0, &p).unwrap();
     assert!(cv.candidate.iter().all(|c| c == "base_tool"));
@@ -136,7 +169,13 @@ fn a_socket_recording_without_a_known_distance_is_refused_with_the_fix() {
         "robot = \"x\"\nmodel = \"model.toml\"\nrecorded_at = \"2026-12-24\"\n\n[sockets]\nfiles = \"{fixture}/{socket}.csv\"\n",
     )
     .unwrap();
-    let (ok, _, stderr) = poecal(&["run", "--session", s(&d.join("session.toml")), "--out", s(&d.join("out"))]);
+    let (ok, _, stderr) = poecal(&[
+        "run",
+        "--session",
+        s(&d.join("session.toml")),
+        "--out",
+        s(&d.join("out")),
+    ]);
     assert!(!ok);
     assert!(stderr.contains("distance_mm"), "{stderr}");
     let _ = std::fs::remove_dir_all(&d);
@@ -162,7 +201,11 @@ fn twelve_configurations_per_socket_chosen_by_observability_predict_almost_as_we
     assert!(ok, "{o}\n{e}");
     let p = few.join("socket_selected.parquet");
     let sel = SocketConfigs::decode(&poecal::table::read_table(&p).unwrap(), 7, &p).unwrap();
-    assert_eq!(sel.config_id.len(), 4 * 12, "12 of each of the four calibration sockets");
+    assert_eq!(
+        sel.config_id.len(),
+        4 * 12,
+        "12 of each of the four calibration sockets"
+    );
     let (a, f) = (all_of(&all), all_of(&few));
     assert!(f < 1.1 * a, "12 per socket {f} vs all {a}");
     let _ = std::fs::remove_dir_all(&all);

@@ -52,7 +52,11 @@ fn the_folder_layout_names_fixtures_sockets_mounts_and_distances_by_pattern() {
     assert_eq!(s.counts(), [4, 5, 3, 3, 3]);
     assert_eq!(s.mounts, ["1", "2"]);
     let mounts: Vec<usize> = s.configs.iter().map(|c| c.mount).collect();
-    assert_eq!(mounts.iter().filter(|&&m| m == 1).count(), 6, "left/hole_1 and right on mount 2");
+    assert_eq!(
+        mounts.iter().filter(|&&m| m == 1).count(),
+        6,
+        "left/hole_1 and right on mount 2"
+    );
     // One distance per pair of neighbouring sockets: front and left; right has one socket.
     assert_eq!(s.distances.len(), 2);
     assert!((s.distances[0].d_m - 0.05).abs() < 1e-15 && (s.distances[0].sigma_m - 5e-5).abs() < 1e-15);
@@ -64,7 +68,11 @@ fn the_folder_layout_names_fixtures_sockets_mounts_and_distances_by_pattern() {
 fn one_table_with_fixture_socket_and_mount_columns_reads_the_same_configurations() {
     let d = scratch("table");
     let mut text = String::from("fixture,socket,mount,j1,j2,j3,j4,j5,j6,j7\n");
-    for (f, s, m, from) in [("front", "a", "x", 0), ("front", "b", "x", 10), ("left", "a", "y", 20)] {
+    for (f, s, m, from) in [
+        ("front", "a", "x", 0),
+        ("front", "b", "x", 10),
+        ("left", "a", "y", 20),
+    ] {
         for k in from..from + 3 {
             text.push_str(&format!("{f},{s},{m},{}\n", row(k)));
         }
@@ -119,23 +127,46 @@ fn bad_rows_are_quarantined_with_file_row_and_reason() {
 fn a_file_that_is_not_as_declared_is_an_error_naming_it_and_the_fix() {
     let n = panda(false);
     let d = scratch("declared");
-    write(&d, "front/hole_0.csv", &format!("j1,j2,j3,j4,j5,j6,j7\n{}", rows(3, 0)));
-    let e = read_sockets(&d, &folders_cfg(), &n, &mut Vec::new()).unwrap_err().to_string();
-    assert!(e.contains("front/hole_0.csv") && e.contains("header = true"), "{e}");
+    write(
+        &d,
+        "front/hole_0.csv",
+        &format!("j1,j2,j3,j4,j5,j6,j7\n{}", rows(3, 0)),
+    );
+    let e = read_sockets(&d, &folders_cfg(), &n, &mut Vec::new())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("front/hole_0.csv") && e.contains("header = true"),
+        "{e}"
+    );
     let with_header: SocketsConfig =
         toml::from_str("files = \"{fixture}/{socket}.csv\"\nheader = true\njoints = [\"j1\",\"j2\",\"j3\",\"j4\",\"j5\",\"j6\",\"j7\"]\ndistance_mm = 50.0")
             .unwrap();
     write(&d, "front/hole_0.csv", &rows(3, 0));
-    let e = read_sockets(&d, &with_header, &n, &mut Vec::new()).unwrap_err().to_string();
-    assert!(e.contains("front/hole_0.csv") && e.contains("header = false"), "{e}");
+    let e = read_sockets(&d, &with_header, &n, &mut Vec::new())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("front/hole_0.csv") && e.contains("header = false"),
+        "{e}"
+    );
     // Degrees in a radian file.
     write(&d, "front/hole_0.csv", "5.7,-17.2,2.9,-114.6,5.7,103.1,40.1\n");
-    let e = read_sockets(&d, &folders_cfg(), &n, &mut Vec::new()).unwrap_err().to_string();
-    assert!(e.contains("front/hole_0.csv") && e.contains("row 1") && e.contains("angle_unit = \"deg\""), "{e}");
+    let e = read_sockets(&d, &folders_cfg(), &n, &mut Vec::new())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("front/hole_0.csv") && e.contains("row 1") && e.contains("angle_unit = \"deg\""),
+        "{e}"
+    );
     // ... read as degrees when declared so.
     let mut deg = folders_cfg();
     deg.angle_unit = AngleUnit::Deg;
-    write(&d, "front/hole_0.csv", "5.7,-17.2,2.9,-114.6,5.7,103.1,40.1\n5.8,-17.2,2.9,-114.6,5.7,103.1,40.1\n5.9,-17.2,2.9,-114.6,5.7,103.1,40.1\n");
+    write(
+        &d,
+        "front/hole_0.csv",
+        "5.7,-17.2,2.9,-114.6,5.7,103.1,40.1\n5.8,-17.2,2.9,-114.6,5.7,103.1,40.1\n5.9,-17.2,2.9,-114.6,5.7,103.1,40.1\n",
+    );
     let rec = read_sockets(&d, &deg, &n, &mut Vec::new()).unwrap();
     assert!((rec.set.configs[0].q[3] - (-114.6f64).to_radians()).abs() < 1e-12);
     let _ = std::fs::remove_dir_all(&d);
@@ -147,7 +178,8 @@ fn the_section_refuses_what_it_cannot_use() {
     assert!(no_scale.check().unwrap_err().contains("distance_mm"));
     let no_socket: SocketsConfig = toml::from_str("files = \"{fixture}/x.csv\"\ndistance_mm = 50").unwrap();
     assert!(no_socket.check().unwrap_err().contains("{socket}"));
-    let both: SocketsConfig = toml::from_str("files = \"{fixture}/{socket}.csv\"\ntable = \"t.csv\"\ndistance_mm = 50").unwrap();
+    let both: SocketsConfig =
+        toml::from_str("files = \"{fixture}/{socket}.csv\"\ntable = \"t.csv\"\ndistance_mm = 50").unwrap();
     assert!(both.check().unwrap_err().contains("not both"));
     let d = scratch("holdout");
     for f in ["front", "left"] {
@@ -155,7 +187,9 @@ fn the_section_refuses_what_it_cannot_use() {
     }
     let mut cfg = folders_cfg();
     cfg.holdout = Some(vec!["back".into()]);
-    let e = read_sockets(&d, &cfg, &panda(false), &mut Vec::new()).unwrap_err().to_string();
+    let e = read_sockets(&d, &cfg, &panda(false), &mut Vec::new())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("'back'") && e.contains("front, left"), "{e}");
     let _ = std::fs::remove_dir_all(&d);
 }

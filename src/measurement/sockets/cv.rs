@@ -59,7 +59,10 @@ impl Scheme {
         match self {
             Scheme::LeaveFixtureOut(f) => format!(
                 "leave one fixture out ({})",
-                f.iter().map(|&i| data.fixtures[i].as_str()).collect::<Vec<_>>().join(", ")
+                f.iter()
+                    .map(|&i| data.fixtures[i].as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             Scheme::KFold(k) => format!("{k}-fold over configurations"),
         }
@@ -109,7 +112,9 @@ fn folds(data: &SocketSet, k: usize, seed: u64) -> (Scheme, Vec<(SocketSet, Sock
     let k = k.max(2);
     let mut next = 0;
     for s in 0..data.sockets.len() {
-        let mut idx: Vec<usize> = (0..data.configs.len()).filter(|&i| data.configs[i].socket == s).collect();
+        let mut idx: Vec<usize> = (0..data.configs.len())
+            .filter(|&i| data.configs[i].socket == s)
+            .collect();
         idx.shuffle(&mut rng);
         for i in idx {
             fold_of[i] = next % k;
@@ -117,7 +122,12 @@ fn folds(data: &SocketSet, k: usize, seed: u64) -> (Scheme, Vec<(SocketSet, Sock
         }
     }
     let sets = (0..k)
-        .map(|f| (data.with_configs(|i| fold_of[i] != f), data.with_configs(|i| fold_of[i] == f)))
+        .map(|f| {
+            (
+                data.with_configs(|i| fold_of[i] != f),
+                data.with_configs(|i| fold_of[i] == f),
+            )
+        })
         .collect();
     (Scheme::KFold(k), sets)
 }

@@ -22,7 +22,9 @@ pub enum Method {
     /// inertias).
     Default(CvOptions),
     /// Every frame component, fixed λ, no cross-validation.
-    Anchor { lambda: f64 },
+    Anchor {
+        lambda: f64,
+    },
     Fixed(FitOptions),
 }
 
@@ -112,13 +114,23 @@ pub fn describe(o: &FitOptions) -> String {
 }
 
 /// `method` trained on the positions `train` of `data` and scored on every other position.
-pub fn held_out(model: &Model, data: &SocketSet, train: &[usize], method: &Method) -> Result<Vec<HeldOut>, SocketError> {
+pub fn held_out(
+    model: &Model,
+    data: &SocketSet,
+    train: &[usize],
+    method: &Method,
+) -> Result<Vec<HeldOut>, SocketError> {
     let tr = data.with_fixtures(|f| train.contains(&f));
     let t0 = std::time::Instant::now();
     let (mut st, opts) = fit_method(model, &tr, method)?;
     let setting = opts.as_ref().map(describe).unwrap_or_else(|| "nominal".into());
     let fit_s = t0.elapsed().as_secs_f64();
-    let names = |fs: &[usize]| fs.iter().map(|&f| data.fixtures[f].as_str()).collect::<Vec<_>>().join("+");
+    let names = |fs: &[usize]| {
+        fs.iter()
+            .map(|&f| data.fixtures[f].as_str())
+            .collect::<Vec<_>>()
+            .join("+")
+    };
     st.mounts.resize(data.mounts.len(), nalgebra::Vector3::zeros());
     let seen = tr.used_mounts();
     let mut out = Vec::new();
@@ -132,7 +144,10 @@ pub fn held_out(model: &Model, data: &SocketSet, train: &[usize], method: &Metho
             test: data.fixtures[f].clone(),
             n_test: test.configs.len(),
             consistency_m: pooled_consistency(&consistency(&st, &test)),
-            distortion_m: distortion(&st, &test).iter().map(|x| x.1.abs()).fold(f64::NAN, f64::max),
+            distortion_m: distortion(&st, &test)
+                .iter()
+                .map(|x| x.1.abs())
+                .fold(f64::NAN, f64::max),
             setting: setting.clone(),
             fit_s,
         });
@@ -144,7 +159,11 @@ pub fn held_out(model: &Model, data: &SocketSet, train: &[usize], method: &Metho
 /// ball was re-attached: its new offset is not the geometry's to predict), the geometry
 /// held.
 pub fn with_unseen_mounts(st: &SocketState, test: &SocketSet, seen: &[usize]) -> SocketState {
-    let unseen: Vec<usize> = test.used_mounts().into_iter().filter(|m| !seen.contains(m)).collect();
+    let unseen: Vec<usize> = test
+        .used_mounts()
+        .into_iter()
+        .filter(|m| !seen.contains(m))
+        .collect();
     if unseen.is_empty() {
         return st.clone();
     }
@@ -170,7 +189,9 @@ pub fn with_unseen_mounts(st: &SocketState, test: &SocketSet, seen: &[usize]) ->
 pub fn training_sets(data: &SocketSet, leave_one_out: bool) -> Vec<Vec<usize>> {
     let used = data.used_fixtures();
     if leave_one_out {
-        used.iter().map(|&f| used.iter().copied().filter(|&x| x != f).collect()).collect()
+        used.iter()
+            .map(|&f| used.iter().copied().filter(|&x| x != f).collect())
+            .collect()
     } else {
         used.iter().map(|&f| vec![f]).collect()
     }
@@ -178,9 +199,9 @@ pub fn training_sets(data: &SocketSet, leave_one_out: bool) -> Vec<Vec<usize>> {
 
 /// The RMS over rows of their consistency, and the worst row.
 pub fn pooled(rows: &[HeldOut]) -> (f64, f64) {
-    let (ss, n) = rows
-        .iter()
-        .fold((0.0, 0usize), |(ss, n), r| (ss + r.consistency_m.powi(2) * r.n_test as f64, n + r.n_test));
+    let (ss, n) = rows.iter().fold((0.0, 0usize), |(ss, n), r| {
+        (ss + r.consistency_m.powi(2) * r.n_test as f64, n + r.n_test)
+    });
     let worst = rows.iter().map(|r| r.consistency_m).fold(f64::NAN, f64::max);
     (if n > 0 { (ss / n as f64).sqrt() } else { f64::NAN }, worst)
 }

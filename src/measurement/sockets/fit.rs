@@ -25,10 +25,16 @@ pub enum SocketError {
     )]
     NoScale,
     #[error("{what} has {got} joint values, the model has {expected} joints")]
-    JointCount { what: String, got: usize, expected: usize },
+    JointCount {
+        what: String,
+        got: usize,
+        expected: usize,
+    },
     #[error("no configurations to fit")]
     Empty,
-    #[error("compliance needs the joints' gravity torques: the model has no inertias and the configurations no torques; add inertias from another description of the arm (poecal model from-urdf --inertias VENDOR.urdf) or fit without compliance")]
+    #[error(
+        "compliance needs the joints' gravity torques: the model has no inertias and the configurations no torques; add inertias from another description of the arm (poecal model from-urdf --inertias VENDOR.urdf) or fit without compliance"
+    )]
     NoTorques,
 }
 
@@ -149,7 +155,11 @@ pub fn identifiable_unknowns(
     let rows = n_rows(data, &all);
     let m = all.len();
     let means = super::socket_means(&st, data);
-    let j = DMatrix::from_row_slice(rows, m, &super::jacobian_levered(&st, data, &all, opts.noise, Some(&means)));
+    let j = DMatrix::from_row_slice(
+        rows,
+        m,
+        &super::jacobian_levered(&st, data, &all, opts.noise, Some(&means)),
+    );
     let nk = all.geo.k_cols();
     // Mounts and centres first (always kept), then frames, then compliances.
     let order: Vec<usize> = (nk..m).chain(0..nk).collect();
@@ -182,7 +192,10 @@ pub fn identifiable_unknowns(
         .filter(|&k| !keep[k])
         .map(|k| all.geo.frames.column_name(model, k))
         .collect();
-    let compliance = (0..compliance.len()).filter(|&k| keep[nf + k]).map(|k| compliance[k]).collect();
+    let compliance = (0..compliance.len())
+        .filter(|&k| keep[nf + k])
+        .map(|k| compliance[k])
+        .collect();
     let mut frames_sorted = frames;
     frames_sorted.sort();
     Ok((
@@ -241,13 +254,18 @@ pub fn fit_from(mut st: SocketState, data: &SocketSet, unk: &SocketUnknowns, opt
     // Prior rows on the geometric columns: √λ / σ_k.
     let w_prior: Vec<f64> = if opts.prior.is_on() {
         let sl = opts.prior.lambda.sqrt();
-        opts.prior.sigmas(model, &unk.geo).into_iter().map(|s| sl / s).collect()
+        opts.prior
+            .sigmas(model, &unk.geo)
+            .into_iter()
+            .map(|s| sl / s)
+            .collect()
     } else {
         Vec::new()
     };
     let mut x = vec![0.0; nk];
     let cost_of = |e: &[f64], x: &[f64]| -> f64 {
-        e.iter().map(|v| v * v).sum::<f64>() + w_prior.iter().zip(x).map(|(w, v)| (w * v).powi(2)).sum::<f64>()
+        e.iter().map(|v| v * v).sum::<f64>()
+            + w_prior.iter().zip(x).map(|(w, v)| (w * v).powi(2)).sum::<f64>()
     };
     let mut e = residual(&st, data, unk, opts.noise);
     let mut cost = cost_of(&e, &x);
@@ -275,7 +293,12 @@ pub fn fit_from(mut st: SocketState, data: &SocketSet, unk: &SocketUnknowns, opt
             let c_trial = cost_of(&e_trial, &x_trial);
             if c_trial.is_finite() && c_trial <= cost {
                 let reduction = (cost - c_trial) / cost.max(f64::MIN_POSITIVE);
-                let step: f64 = delta.iter().zip(&scale).map(|(d, s)| (d * s).powi(2)).sum::<f64>().sqrt();
+                let step: f64 = delta
+                    .iter()
+                    .zip(&scale)
+                    .map(|(d, s)| (d * s).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
                 st = trial;
                 x = x_trial;
                 e = e_trial;
@@ -336,7 +359,14 @@ pub fn fit(model: &Model, data: &SocketSet, opts: &FitOptions) -> Result<SocketF
 }
 
 /// [J; diag(w_prior), 0] and −[e; w ⊙ x].
-fn augmented(j: &[f64], e: &[f64], x: &[f64], w: &[f64], rows: usize, m: usize) -> (DMatrix<f64>, DVector<f64>) {
+fn augmented(
+    j: &[f64],
+    e: &[f64],
+    x: &[f64],
+    w: &[f64],
+    rows: usize,
+    m: usize,
+) -> (DMatrix<f64>, DVector<f64>) {
     let np = w.len();
     let mut a = DMatrix::zeros(rows + np, m);
     for r in 0..rows {

@@ -99,7 +99,12 @@ impl SocketSet {
                 .filter(|d| socket_kept(d.a) && socket_kept(d.b))
                 .copied()
                 .collect(),
-            configs: self.configs.iter().filter(|c| socket_kept(c.socket)).cloned().collect(),
+            configs: self
+                .configs
+                .iter()
+                .filter(|c| socket_kept(c.socket))
+                .cloned()
+                .collect(),
         }
     }
 
@@ -235,7 +240,12 @@ impl SocketUnknowns {
         }
         let j = j - 3 * self.mounts.len();
         let s = &data.sockets[self.sockets[j / 3]];
-        format!("socket_{}/{}.{}", data.fixtures[s.fixture], s.name, ["x", "y", "z"][j % 3])
+        format!(
+            "socket_{}/{}.{}",
+            data.fixtures[s.fixture],
+            s.name,
+            ["x", "y", "z"][j % 3]
+        )
     }
 
     /// Applies a step: frames by eq. (8), compliances, offsets and centres additively.
@@ -385,9 +395,9 @@ pub fn consistency(st: &SocketState, data: &SocketSet) -> Vec<SocketSpread> {
 
 /// The RMS over every configuration of the distance from its socket's mean.
 pub fn pooled_consistency(spreads: &[SocketSpread]) -> f64 {
-    let (ss, n) = spreads
-        .iter()
-        .fold((0.0, 0usize), |(ss, n), s| (ss + s.rms_m * s.rms_m * s.n as f64, n + s.n));
+    let (ss, n) = spreads.iter().fold((0.0, 0usize), |(ss, n), s| {
+        (ss + s.rms_m * s.rms_m * s.n as f64, n + s.n)
+    });
     if n == 0 { f64::NAN } else { (ss / n as f64).sqrt() }
 }
 

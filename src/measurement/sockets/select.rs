@@ -42,7 +42,11 @@ fn rows_of(model: &Model, data: &SocketSet) -> Vec<DMatrix<f64>> {
         })
         .collect();
     for col in 0..nk {
-        let norm = rows.iter().map(|a| a.column(col).norm_squared()).sum::<f64>().sqrt();
+        let norm = rows
+            .iter()
+            .map(|a| a.column(col).norm_squared())
+            .sum::<f64>()
+            .sqrt();
         if norm > 0.0 {
             for a in &mut rows {
                 a.column_mut(col).scale_mut(1.0 / norm);
@@ -104,7 +108,11 @@ pub fn select_per_socket(model: &Model, data: &SocketSet, k: usize) -> Vec<usize
         return Vec::new();
     };
     let pool: Vec<Vec<usize>> = (0..n_s)
-        .map(|s| (0..data.configs.len()).filter(|&i| data.configs[i].socket == s).collect())
+        .map(|s| {
+            (0..data.configs.len())
+                .filter(|&i| data.configs[i].socket == s)
+                .collect()
+        })
         .collect();
     let mut chosen: Vec<Vec<usize>> = vec![Vec::new(); n_s];
     let mut per: Vec<DMatrix<f64>> = vec![DMatrix::zeros(m, m); n_s];
@@ -113,7 +121,11 @@ pub fn select_per_socket(model: &Model, data: &SocketSet, k: usize) -> Vec<usize
     // others' information.
     let best_for = |s: usize, slot: Option<usize>, chosen: &mut Vec<Vec<usize>>, others: &DMatrix<f64>| {
         let mut best: Option<(f64, usize)> = None;
-        let cands: Vec<usize> = pool[s].iter().copied().filter(|i| !chosen[s].contains(i)).collect();
+        let cands: Vec<usize> = pool[s]
+            .iter()
+            .copied()
+            .filter(|i| !chosen[s].contains(i))
+            .collect();
         for i in cands {
             match slot {
                 Some(k) => chosen[s][k] = i,

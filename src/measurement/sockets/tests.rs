@@ -11,9 +11,15 @@ use rand_chacha::ChaCha8Rng;
 /// file's inertias when `mass`.
 pub(crate) fn panda(mass: bool) -> Model {
     let (text, path) = if mass {
-        (include_str!("../../../datasets/panda-sockets/vendor_inertial.urdf"), "vendor_inertial.urdf")
+        (
+            include_str!("../../../datasets/panda-sockets/vendor_inertial.urdf"),
+            "vendor_inertial.urdf",
+        )
     } else {
-        (include_str!("../../../datasets/panda-sockets/robot.urdf"), "robot.urdf")
+        (
+            include_str!("../../../datasets/panda-sockets/robot.urdf"),
+            "robot.urdf",
+        )
     };
     let spec = crate::robot::urdf::ImportSpec {
         base: "panda_link0",
@@ -33,7 +39,11 @@ pub(crate) fn three_fixtures(per_socket: usize) -> SocketSimConfig {
         configs_per_socket: vec![per_socket, per_socket],
     };
     SocketSimConfig {
-        fixtures: vec![f("front", 0.5, 0.0, 1.57), f("left", 0.4, 0.3, 0.0), f("right", 0.4, -0.3, 0.5)],
+        fixtures: vec![
+            f("front", 0.5, 0.0, 1.57),
+            f("left", 0.4, 0.3, 0.0),
+            f("right", 0.4, -0.3, 0.5),
+        ],
         cone_rad: 35f64.to_radians(),
         play_m: 0.0,
         encoder_rad: 0.0,
@@ -79,7 +89,11 @@ fn the_jacobian_matches_finite_differences_with_mounts_centres_distances_and_com
     let rows = n_rows(&data, &unk);
     assert_eq!(rows, 3 * data.configs.len() + 3);
     for k in 0..m {
-        let h = if k >= unk.geo.frames.len() && k < unk.geo.k_cols() { 1e-7 } else { 1e-6 };
+        let h = if k >= unk.geo.frames.len() && k < unk.geo.k_cols() {
+            1e-7
+        } else {
+            1e-6
+        };
         let step = |s: f64| {
             let mut d = vec![0.0; m];
             d[k] = s;
@@ -115,14 +129,21 @@ fn exact_data_are_fitted_exactly_and_a_held_out_fixture_collapses() {
     // The base frame is a gauge (its vz and wz are never candidates: joint 1 turns about its
     // z), and so is the tool frame's rotation (never a candidate for a point).
     for c in ["vx", "vy", "wx", "wy"] {
-        assert!(f.dropped.contains(&format!("{}.{c}", nominal.frame_names[0])), "{:?}", f.dropped);
+        assert!(
+            f.dropped.contains(&format!("{}.{c}", nominal.frame_names[0])),
+            "{:?}",
+            f.dropped
+        );
     }
     let after_train = pooled_consistency(&consistency(&f.state, &train));
     let after_held = pooled_consistency(&consistency(&f.state, &held));
     assert!(before > 1e-3, "nominal consistency {before}");
     assert!(after_train < 1e-8, "training consistency {after_train}");
     // The held-out fixture's mount (1) was seen in training (left/hole_1).
-    assert!(after_held < 1e-7, "held-out consistency {after_held} (nominal {before})");
+    assert!(
+        after_held < 1e-7,
+        "held-out consistency {after_held} (nominal {before})"
+    );
     for (_, e) in distortion(&f.state, &data) {
         assert!(e.abs() < 1e-7, "distortion {e}");
     }
@@ -174,7 +195,11 @@ fn cross_validation_leaves_fixtures_out_and_prefers_the_full_model_on_link_error
         .filter(|r| r.candidate == Candidate::BaseTool)
         .map(|r| r.heldout_m)
         .fold(f64::INFINITY, f64::min);
-    assert!(best.heldout_m < 0.5 * ball_only, "{} vs {ball_only}", best.heldout_m);
+    assert!(
+        best.heldout_m < 0.5 * ball_only,
+        "{} vs {ball_only}",
+        best.heldout_m
+    );
     // Held out within a few times the play.
     assert!(best.heldout_m < 4.0 * cfg.play_m, "{}", best.heldout_m);
 }
@@ -196,13 +221,21 @@ fn one_fixture_folds_over_configurations() {
     };
     let cv = cross_validate(&nominal, &data, &opts).unwrap();
     assert_eq!(cv.scheme, cv::Scheme::KFold(5));
-    assert!(cv.rows.iter().all(|r| r.fold_n.iter().sum::<usize>() == data.configs.len()));
+    assert!(
+        cv.rows
+            .iter()
+            .all(|r| r.fold_n.iter().sum::<usize>() == data.configs.len())
+    );
 }
 
 /// The bundled session's simulation (datasets/panda-sockets/simulate.toml), noisy as
 /// recorded and exact (no play, no encoder noise: the same draws, so the same truth and the
 /// same configurations but for the noise).
-fn bundled_sessions() -> (Model, crate::sim::sockets::SocketSession, crate::sim::sockets::SocketSession) {
+fn bundled_sessions() -> (
+    Model,
+    crate::sim::sockets::SocketSession,
+    crate::sim::sockets::SocketSession,
+) {
     let cfg: crate::sim::sockets::SocketSimFile =
         toml::from_str(include_str!("../../../datasets/panda-sockets/simulate.toml")).unwrap();
     let arm = panda(true);
@@ -247,7 +280,10 @@ fn the_bundled_sessions_estimate_is_within_its_error_bars_of_the_truth() {
         })
         .collect();
     let within = z.iter().filter(|x| x.0 < 2.0).count() as f64 / z.len() as f64;
-    let worst = z.iter().cloned().fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
+    let worst = z
+        .iter()
+        .cloned()
+        .fold((0.0, String::new()), |a, b| if b.0 > a.0 { b } else { a });
     eprintln!(
         "{} unknowns: {:.1} % within 2σ of the truth, the farthest {} at {:.2}σ",
         z.len(),
@@ -264,6 +300,12 @@ fn the_bundled_sessions_estimate_is_within_its_error_bars_of_the_truth() {
     let nf = unk.geo.frames.len();
     for (k, &j) in unk.geo.compliance.iter().enumerate() {
         let t = noisy.truth.compliance.as_ref().unwrap()[j];
-        assert!((c[j] - t).abs() < 2.0 * est.std[nf + k] + 2e-6, "joint {}: {} vs {t} ± {}", j + 1, c[j], est.std[nf + k]);
+        assert!(
+            (c[j] - t).abs() < 2.0 * est.std[nf + k] + 2e-6,
+            "joint {}: {} vs {t} ± {}",
+            j + 1,
+            c[j],
+            est.std[nf + k]
+        );
     }
 }

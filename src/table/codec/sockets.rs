@@ -17,15 +17,27 @@ pub fn socket_tables(rec: &SocketRecording) -> (SocketConfigs, SocketDistances) 
     let socket = |k: usize| &s.sockets[k];
     let configs = SocketConfigs {
         config_id: s.configs.iter().map(|c| c.config_id).collect(),
-        fixture: s.configs.iter().map(|c| s.fixtures[socket(c.socket).fixture].clone()).collect(),
+        fixture: s
+            .configs
+            .iter()
+            .map(|c| s.fixtures[socket(c.socket).fixture].clone())
+            .collect(),
         socket: s.configs.iter().map(|c| socket(c.socket).name.clone()).collect(),
         mount: s.configs.iter().map(|c| s.mounts[c.mount].clone()).collect(),
-        q: JointColumns((0..n).map(|j| s.configs.iter().map(|c| c.q[j]).collect()).collect()),
+        q: JointColumns(
+            (0..n)
+                .map(|j| s.configs.iter().map(|c| c.q[j]).collect())
+                .collect(),
+        ),
         source: rec.origin.iter().map(|o| o.0.clone()).collect(),
         row: rec.origin.iter().map(|o| o.1).collect(),
     };
     let distances = SocketDistances {
-        fixture: s.distances.iter().map(|d| s.fixtures[socket(d.a).fixture].clone()).collect(),
+        fixture: s
+            .distances
+            .iter()
+            .map(|d| s.fixtures[socket(d.a).fixture].clone())
+            .collect(),
         socket_a: s.distances.iter().map(|d| socket(d.a).name.clone()).collect(),
         socket_b: s.distances.iter().map(|d| socket(d.b).name.clone()).collect(),
         distance_m: s.distances.iter().map(|d| d.d_m).collect(),
@@ -60,7 +72,13 @@ pub fn socket_recording(
             names.push((f.clone(), s.clone()));
         }
     }
-    for (f, a, b) in distances.fixture.iter().zip(&distances.socket_a).zip(&distances.socket_b).map(|((f, a), b)| (f, a, b)) {
+    for (f, a, b) in distances
+        .fixture
+        .iter()
+        .zip(&distances.socket_a)
+        .zip(&distances.socket_b)
+        .map(|((f, a), b)| (f, a, b))
+    {
         fixture_index(&mut set, f);
         for s in [a, b] {
             if !names.contains(&(f.clone(), s.clone())) {
@@ -84,7 +102,11 @@ pub fn socket_recording(
             .position(|x| set.fixtures[x.fixture] == f && x.name == s)
     };
     for k in 0..distances.fixture.len() {
-        let (f, a, b) = (&distances.fixture[k], &distances.socket_a[k], &distances.socket_b[k]);
+        let (f, a, b) = (
+            &distances.fixture[k],
+            &distances.socket_a[k],
+            &distances.socket_b[k],
+        );
         if let (Some(a), Some(b)) = (socket_of(&set, f, a), socket_of(&set, f, b)) {
             set.distances.push(Distance {
                 a,
@@ -96,9 +118,8 @@ pub fn socket_recording(
     }
     let mut origin = Vec::new();
     for k in 0..configs.config_id.len() {
-        let socket = socket_of(&set, &configs.fixture[k], &configs.socket[k]).ok_or_else(|| {
-            crate::table::bad(path, k, "socket", "socket not numbered".into())
-        })?;
+        let socket = socket_of(&set, &configs.fixture[k], &configs.socket[k])
+            .ok_or_else(|| crate::table::bad(path, k, "socket", "socket not numbered".into()))?;
         let mount = match set.mounts.iter().position(|m| *m == configs.mount[k]) {
             Some(m) => m,
             None => {
