@@ -6,7 +6,13 @@
 //!    `front/hole_0.csv`, `left/hole_1.csv`, …), one row per configuration, the joint angles
 //!    in chain order, header-less unless `header = true`;
 //! 2. `table = "configs.csv"` (CSV or Parquet with a header): the `joints` columns plus
-//!    `fixture` and `socket` columns and optionally `mount`.
+//!    `fixture` and `socket` columns and optionally `mount`;
+//! 3. `log = { … }` (a raw joint log — CSV, Parquet or a ROS 2 bag, as `[joints]` of a
+//!    tracker session declares it) and `events = "events.csv"`: time spans
+//!    (`t_start_s`, `t_end_s`, on the log's clock) with the `fixture` and `socket` (and
+//!    optionally the mount) the ball was in; every dwell of the arm (the poses stage's
+//!    windows: joints still for 0.5 s) inside a span is one configuration, its joints the
+//!    mean over the dwell.
 //!
 //! — with the fixture's known distance between neighbouring sockets (`distance_mm`, one
 //! for every fixture, or `distances_mm` per fixture; ± `distance_sigma_mm`), the mounts
@@ -41,6 +47,12 @@ pub struct SocketsConfig {
     /// Shape 2: one table (CSV or Parquet, with a header).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub table: Option<String>,
+    /// Shape 3: a raw joint log of the whole session (CSV, Parquet or a ROS 2 bag).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<super::JointLogConfig>,
+    /// Shape 3: the event table of the log (t_start_s, t_end_s, fixture, socket[, mount]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub events: Option<String>,
     /// The joint columns in chain order: needed for a table, and for files with a header;
     /// header-less files have one column per joint, in chain order.
     #[serde(default)]
@@ -104,18 +116,27 @@ struct Row {
     file: String,
     row: i64,
     raw: String,
+    /// Already in SI (a joint log converts its own units).
+    si: bool,
 }
 
 impl SocketsConfig {
     /// Checks what can be checked without the files.
     pub fn check(&self) -> Result<(), String> {
+        let shapes = [self.files.is_some(), self.table.is_some(), self.log.is_some()];
+        match (shapes.iter().filter(|x| **x).count(), &self.log, &self.events) {
+            (n, _, _) if n > 1 => {
+                return Err("[sockets] gives one recording: files (one CSV per socket), table, or log with events, not two of them".into());
+            }
+            (0, _, _) => {
+                return Err("[sockets] names no recording: give files = \"{fixture}/{socket}.csv\" (one CSV per socket), table = \"configs.csv\" or log = { … } with events = \"events.csv\"".into());
+            }
+            (_, Some(_), None) => {
+                return Err("[sockets] log needs events = \"events.csv\": the time spans (t_start_s, t_end_s) with the fixture and socket the ball was in".into());
+            }
+            _ => {}
+        }
         match (&self.files, &self.table) {
-            (Some(_), Some(_)) => {
-                return Err("[sockets] gives either files (one CSV per socket) or table, not both".into());
-            }
-            (None, None) => {
-                return Err("[sockets] names no recording: give files = \"{fixture}/{socket}.csv\" (one CSV per socket) or table = \"configs.csv\"".into());
-            }
             (Some(p), None) if !(p.contains("{fixture}") && p.contains("{socket}")) => {
                 return Err(format!(
                     "[sockets] files = \"{p}\" needs both {{fixture}} and {{socket}} in it (e.g. \"{{fixture}}/{{socket}}.csv\")"
@@ -144,7 +165,15 @@ impl SocketsConfig {
         match (&self.files, &self.table) {
             (Some(p), _) => matching_files(dir, p).into_iter().map(|m| m.rel).collect(),
             (_, Some(t)) => vec![t.clone()],
-            _ => Vec::new(),
+            _ => {
+                let mut f = self
+                    .log
+                    .as_ref()
+                    .map(|l| super::bag::input_files(dir, &l.path))
+                    .unwrap_or_default();
+                f.extend(self.events.clone());
+                f
+            }
         }
     }
 
@@ -334,6 +363,7 @@ fn read_socket_file(
             file: m.rel.clone(),
             row,
             raw: line.to_string(),
+            si: false,
         });
     }
     Ok(out)
@@ -393,7 +423,122 @@ fn read_socket_table(
             file: table.to_string(),
             row,
             raw: cells.join(","),
+            si: false,
         });
+    }
+    Ok(out)
+}
+
+/// One span of the event table: controller ns, where the ball was, and its row.
+struct Event {
+    a_ns: i64,
+    b_ns: i64,
+    fixture: String,
+    socket: String,
+    mount: Option<String>,
+    row: i64,
+    raw: String,
+}
+
+/// Reads the event table of shape 3.
+fn read_events(
+    dir: &Path,
+    events: &str,
+    cfg: &SocketsConfig,
+    q: &mut Vec<QuarantineRow>,
+) -> Result<Vec<Event>, IngestError> {
+    let path = dir.join(events);
+    let mut rows = RowSource::open(&path, events)?;
+    let names = ["t_start_s".to_string(), "t_end_s".to_string()];
+    let idx: Vec<usize> = names
+        .iter()
+        .map(|c| rows.column_index(c, &path))
+        .collect::<Result<_, _>>()?;
+    let fi = rows.column_index(&cfg.fixture_column, &path)?;
+    let si = rows.column_index(&cfg.socket_column, &path)?;
+    let mi = match &cfg.mount_column {
+        Some(c) => Some(rows.column_index(c, &path)?),
+        None => None,
+    };
+    let mut out = Vec::new();
+    while let Some((row, cells)) = rows.next_row(q)? {
+        let Some(t) = parse_cells(&cells, &idx, &names, events, row, q) else {
+            continue;
+        };
+        if t[1] <= t[0] {
+            q.push(quarantine(events, row, "t_end_s", "span_empty", &cells.join(",")));
+            continue;
+        }
+        let (fixture, socket) = (cells[fi].trim().to_string(), cells[si].trim().to_string());
+        out.push(Event {
+            a_ns: (t[0] * 1e9).round() as i64,
+            b_ns: (t[1] * 1e9).round() as i64,
+            mount: mi
+                .map(|i| cells[i].trim().to_string())
+                .filter(|m| !m.is_empty())
+                .or_else(|| cfg.mount_of(&fixture, &socket)),
+            fixture,
+            socket,
+            row,
+            raw: cells.join(","),
+        });
+    }
+    Ok(out)
+}
+
+/// Reads shape 3: the joint log's dwells inside the event spans, one configuration each
+/// (the mean joints over the dwell); a span without a dwell is quarantined
+/// (`event_without_dwell`).
+fn read_socket_log(
+    dir: &Path,
+    log: &super::JointLogConfig,
+    events: &str,
+    cfg: &SocketsConfig,
+    model: &Model,
+    q: &mut Vec<QuarantineRow>,
+) -> Result<Vec<Row>, IngestError> {
+    let limits: Vec<(f64, f64)> = model.joints.iter().map(|j| (j.lower, j.upper)).collect();
+    let j = super::ingest_joints(dir, log, &limits, q)?;
+    let spans = read_events(dir, events, cfg, q)?;
+    let windows = super::poses::dwell_windows(&j, &super::poses::PosesParams::default());
+    let n = model.n_joints();
+    let mut used = vec![false; spans.len()];
+    let mut out = Vec::new();
+    for (a, b) in windows {
+        let mid = a + (b - a) / 2;
+        let Some(e) = spans.iter().position(|e| e.a_ns <= mid && mid <= e.b_ns) else {
+            continue;
+        };
+        used[e] = true;
+        let lo = j.t_ns.partition_point(|&t| t < a);
+        let hi = j.t_ns.partition_point(|&t| t <= b);
+        if hi <= lo {
+            continue;
+        }
+        let qm: Vec<f64> = (0..n)
+            .map(|i| j.q[i][lo..hi].iter().sum::<f64>() / (hi - lo) as f64)
+            .collect();
+        let ev = &spans[e];
+        out.push(Row {
+            fixture: ev.fixture.clone(),
+            socket: ev.socket.clone(),
+            mount: ev.mount.clone(),
+            q: qm,
+            file: log.source_name(),
+            row: j.source_row.get(lo).copied().unwrap_or(0),
+            raw: format!(
+                "dwell {:.3}–{:.3} s ({} samples) in event row {}",
+                a as f64 * 1e-9,
+                b as f64 * 1e-9,
+                hi - lo,
+                ev.row
+            ),
+            si: true,
+        });
+    }
+    for (e, ev) in spans.iter().enumerate().filter(|(e, _)| !used[*e]) {
+        let _ = e;
+        q.push(quarantine(events, ev.row, "", "event_without_dwell", &ev.raw));
     }
     Ok(out)
 }
@@ -423,7 +568,11 @@ pub fn read_sockets(
             }
         }
         (None, Some(table)) => rows = read_socket_table(dir, table, cfg, n, q)?,
-        (None, None) => {}
+        (None, None) => {
+            if let (Some(log), Some(events)) = (&cfg.log, &cfg.events) {
+                rows = read_socket_log(dir, log, events, cfg, model, q)?;
+            }
+        }
     }
     // Units: degrees converted; a radian file with degree-sized values refused.
     let revolute: Vec<bool> = model
@@ -455,7 +604,7 @@ pub fn read_sockets(
         });
     }
     if cfg.angle_unit == AngleUnit::Deg {
-        for r in &mut rows {
+        for r in rows.iter_mut().filter(|r| !r.si) {
             for (x, rev) in r.q.iter_mut().zip(&revolute) {
                 if *rev {
                     *x = x.to_radians();

@@ -180,7 +180,7 @@ fn the_section_refuses_what_it_cannot_use() {
     assert!(no_socket.check().unwrap_err().contains("{socket}"));
     let both: SocketsConfig =
         toml::from_str("files = \"{fixture}/{socket}.csv\"\ntable = \"t.csv\"\ndistance_mm = 50").unwrap();
-    assert!(both.check().unwrap_err().contains("not both"));
+    assert!(both.check().unwrap_err().contains("not two of them"));
     let d = scratch("holdout");
     for f in ["front", "left"] {
         write(&d, &format!("{f}/hole_0.csv"), &rows(3, 0));
@@ -191,5 +191,71 @@ fn the_section_refuses_what_it_cannot_use() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("'back'") && e.contains("front, left"), "{e}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_joint_log_with_an_event_table_gives_one_configuration_per_dwell() {
+    // The configurations of the folder layout, recorded as a 50 Hz joint log: 1 s still at
+    // each, 0.6 s of motion between; one event span per socket.
+    let d = scratch("log");
+    // (Consecutive configurations must differ: row(k) and row(k + 7) are the same.)
+    let sockets = [
+        ("front", "hole_0", 0),
+        ("front", "hole_1", 4),
+        ("left", "hole_0", 8),
+    ];
+    let mut log = String::from("t_s,j1,j2,j3,j4,j5,j6,j7\n");
+    let mut events = String::from("t_start_s,t_end_s,fixture,socket\n");
+    let mut t = 0.0f64;
+    let mut prev: Option<Vec<f64>> = None;
+    for (f, s, from) in sockets {
+        write(&d, &format!("{f}/{s}.csv"), &rows(4, from));
+        let start = t;
+        for k in from..from + 4 {
+            let q: Vec<f64> = row(k).split(',').map(|x| x.parse().unwrap()).collect();
+            if let Some(p) = &prev {
+                for i in 1..30 {
+                    let a = i as f64 / 30.0;
+                    let m: Vec<String> = p
+                        .iter()
+                        .zip(&q)
+                        .map(|(x, y)| format!("{:.9}", x + a * (y - x)))
+                        .collect();
+                    log.push_str(&format!("{t:.3},{}\n", m.join(",")));
+                    t += 0.02;
+                }
+            }
+            for _ in 0..50 {
+                let c: Vec<String> = q.iter().map(|x| format!("{x:.9}")).collect();
+                log.push_str(&format!("{t:.3},{}\n", c.join(",")));
+                t += 0.02;
+            }
+            prev = Some(q);
+        }
+        events.push_str(&format!("{:.3},{:.3},{f},{s}\n", start - 0.01, t - 0.01));
+    }
+    // A span in which the arm never stood still.
+    events.push_str(&format!("{:.3},{:.3},left,hole_1\n", t + 5.0, t + 6.0));
+    write(&d, "joints.csv", &log);
+    write(&d, "events.csv", &events);
+    let cfg: SocketsConfig = toml::from_str(
+        "log = { path = \"joints.csv\", time_column = \"t_s\", time_unit = \"s\", columns = [\"j1\",\"j2\",\"j3\",\"j4\",\"j5\",\"j6\",\"j7\"], angle_unit = \"rad\" }\nevents = \"events.csv\"\ndistance_mm = 50.0",
+    )
+    .unwrap();
+    assert_eq!(cfg.input_files(&d), ["joints.csv", "events.csv"]);
+    let mut q = Vec::new();
+    let from_log = read_sockets(&d, &cfg, &panda(false), &mut q).unwrap();
+    let got: Vec<(&str, i64, &str)> = q.iter().map(|r| (r.source.as_str(), r.row, r.reason)).collect();
+    assert_eq!(got, [("events.csv", 4, "event_without_dwell")]);
+    let from_files = read_sockets(&d, &folders_cfg(), &panda(false), &mut Vec::new()).unwrap();
+    assert_eq!(from_log.set.counts(), from_files.set.counts());
+    for (a, b) in from_log.set.configs.iter().zip(&from_files.set.configs) {
+        assert_eq!(a.socket, b.socket);
+        for (x, y) in a.q.iter().zip(&b.q) {
+            assert!((x - y).abs() < 1e-9, "{x} vs {y}");
+        }
+    }
+    assert!(from_log.origin[0].0 == "joints.csv" && from_log.origin[0].1 > 1);
     let _ = std::fs::remove_dir_all(&d);
 }
