@@ -5,6 +5,7 @@ use super::IngestError;
 pub use super::bag::rows::Stamp;
 use super::units::{AngleUnit, LengthUnit, QuatOrder, TimeUnit};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Tracker export format: the one sensor enum ([`crate::measurement::Sensor`]).
@@ -152,7 +153,7 @@ pub struct SessionFile {
     pub measurements: Option<super::table_session::MeasurementTable>,
     /// A ball-in-socket recording (no tracker): per-socket files or one table.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sockets: Option<super::sockets::SocketsConfig>,
+    pub sockets: Option<SocketsConfig>,
     /// The cell file (tracker placement, floor, keep-out boxes), relative to the session
     /// folder: what the planner plans with. A planning session has a cell and nothing else.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -173,7 +174,7 @@ pub enum SessionSource<'a> {
     /// A table of measurements, one row per pose.
     Table(&'a super::table_session::MeasurementTable),
     /// A ball-in-socket recording: joint angles per fixture and socket, no tracker.
-    Sockets(&'a super::sockets::SocketsConfig),
+    Sockets(&'a SocketsConfig),
     /// Nothing recorded yet: a cell to plan a session in.
     Plan(&'a str),
 }
@@ -277,5 +278,136 @@ impl SessionFile {
             Ok(SessionSource::Sockets(s)) => s.files.as_deref().or(s.table.as_deref()).unwrap_or(""),
             Ok(SessionSource::Plan(_)) | Err(_) => "",
         }
+    }
+}
+
+/// The `[sockets]` section of a session file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SocketsConfig {
+    /// Shape 1: a pattern of per-socket files under the session folder, with `{fixture}`
+    /// and `{socket}` in it (e.g. `"{fixture}/{socket}.csv"`, `"rec/{fixture}/hole_{socket}.csv"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub files: Option<String>,
+    /// Whether the per-socket files have a header row (shape 1; default false).
+    #[serde(default)]
+    pub header: bool,
+    /// Shape 2: one table (CSV or Parquet, with a header).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<String>,
+    /// Shape 3: a raw joint log of the whole session (CSV, Parquet or a ROS 2 bag).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<JointLogConfig>,
+    /// Shape 3: the event table of the log (t_start_s, t_end_s, fixture, socket[, mount]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub events: Option<String>,
+    /// The joint columns in chain order: needed for a table, and for files with a header;
+    /// header-less files have one column per joint, in chain order.
+    #[serde(default)]
+    pub joints: Vec<String>,
+    #[serde(default = "rad")]
+    pub angle_unit: AngleUnit,
+    #[serde(default = "fixture_col")]
+    pub fixture_column: String,
+    #[serde(default = "socket_col")]
+    pub socket_column: String,
+    /// A table's mount column (None: one mount, unless `mounts` says otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount_column: Option<String>,
+    /// The known distance between neighbouring sockets (in name order) of every fixture (mm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub distance_mm: Option<f64>,
+    /// Per fixture, overriding `distance_mm`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub distances_mm: BTreeMap<String, f64>,
+    /// 1σ of the known distances (mm).
+    #[serde(default = "sigma_mm")]
+    pub distance_sigma_mm: f64,
+    /// Mount of a fixture or fixture/socket (default mount: "1").
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub mounts: BTreeMap<String, String>,
+    /// Fixtures held out for verification (None: the last one, when there are two or more).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub holdout: Option<Vec<String>>,
+}
+
+fn rad() -> AngleUnit {
+    AngleUnit::Rad
+}
+fn fixture_col() -> String {
+    "fixture".into()
+}
+fn socket_col() -> String {
+    "socket".into()
+}
+fn sigma_mm() -> f64 {
+    0.05
+}
+
+impl SocketsConfig {
+    /// Checks what can be checked without the files.
+    pub fn check(&self) -> Result<(), String> {
+        let shapes = [self.files.is_some(), self.table.is_some(), self.log.is_some()];
+        match (shapes.iter().filter(|x| **x).count(), &self.log, &self.events) {
+            (n, _, _) if n > 1 => {
+                return Err("[sockets] gives one recording: files (one CSV per socket), table, or log with events, not two of them".into());
+            }
+            (0, _, _) => {
+                return Err("[sockets] names no recording: give files = \"{fixture}/{socket}.csv\" (one CSV per socket), table = \"configs.csv\" or log = { … } with events = \"events.csv\"".into());
+            }
+            (_, Some(_), None) => {
+                return Err("[sockets] log needs events = \"events.csv\": the time spans (t_start_s, t_end_s) with the fixture and socket the ball was in".into());
+            }
+            _ => {}
+        }
+        match (&self.files, &self.table) {
+            (Some(p), None) if !(p.contains("{fixture}") && p.contains("{socket}")) => {
+                return Err(format!(
+                    "[sockets] files = \"{p}\" needs both {{fixture}} and {{socket}} in it (e.g. \"{{fixture}}/{{socket}}.csv\")"
+                ));
+            }
+            (None, Some(_)) if self.joints.is_empty() => {
+                return Err("[sockets] table needs joints = [...]: its joint columns, in chain order".into());
+            }
+            _ => {}
+        }
+        if self.distance_mm.is_none() && self.distances_mm.is_empty() {
+            return Err("[sockets] needs the fixture's known distance between its sockets: distance_mm = 50.0 (or distances_mm = { front = 50.0, … }); without it socket data cannot fix the scale".into());
+        }
+        let bad = |x: f64| !(x.is_finite() && x > 0.0);
+        if self.distance_mm.is_some_and(bad)
+            || self.distances_mm.values().any(|&x| bad(x))
+            || bad(self.distance_sigma_mm)
+        {
+            return Err("[sockets] distance_mm, distances_mm and distance_sigma_mm must be positive".into());
+        }
+        Ok(())
+    }
+
+    /// The files the recording reads (relative to the session folder), sorted.
+    pub fn input_files(&self, dir: &Path) -> Vec<String> {
+        match (&self.files, &self.table) {
+            (Some(p), _) => super::pattern::matching_files(dir, p)
+                .into_iter()
+                .map(|m| m.rel)
+                .collect(),
+            (_, Some(t)) => vec![t.clone()],
+            _ => {
+                let mut f = self
+                    .log
+                    .as_ref()
+                    .map(|l| super::bag::input_files(dir, &l.path))
+                    .unwrap_or_default();
+                f.extend(self.events.clone());
+                f
+            }
+        }
+    }
+
+    pub(super) fn mount_of(&self, fixture: &str, socket: &str) -> Option<String> {
+        self.mounts
+            .get(&format!("{fixture}/{socket}"))
+            .or_else(|| self.mounts.get(fixture))
+            .cloned()
     }
 }

@@ -17,6 +17,7 @@ mod cells;
 mod check;
 mod config;
 mod joints;
+mod pattern;
 pub mod poses;
 mod session;
 pub mod sockets;

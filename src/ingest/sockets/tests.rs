@@ -1,4 +1,5 @@
 use super::*;
+use std::path::PathBuf;
 use crate::measurement::sockets::tests::panda;
 
 fn scratch(name: &str) -> PathBuf {
