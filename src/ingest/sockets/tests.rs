@@ -1,6 +1,6 @@
 use super::*;
-use std::path::PathBuf;
 use crate::measurement::sockets::tests::panda;
+use std::path::PathBuf;
 
 fn scratch(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("poecal-sockets-{name}-{}", std::process::id()));
