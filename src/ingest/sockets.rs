@@ -180,6 +180,23 @@ fn read_socket_file(
     Ok(out)
 }
 
+/// The fixture, socket and (optional) mount columns of a table with a header.
+fn place_columns(
+    rows: &RowSource,
+    cfg: &SocketsConfig,
+    path: &Path,
+) -> Result<(usize, usize, Option<usize>), IngestError> {
+    let mount = match &cfg.mount_column {
+        Some(c) => Some(rows.column_index(c, path)?),
+        None => None,
+    };
+    Ok((
+        rows.column_index(&cfg.fixture_column, path)?,
+        rows.column_index(&cfg.socket_column, path)?,
+        mount,
+    ))
+}
+
 /// Reads the one table (shape 2).
 fn read_socket_table(
     dir: &Path,
@@ -201,12 +218,7 @@ fn read_socket_table(
         .iter()
         .map(|c| rows.column_index(c, &path))
         .collect::<Result<_, _>>()?;
-    let fi = rows.column_index(&cfg.fixture_column, &path)?;
-    let si = rows.column_index(&cfg.socket_column, &path)?;
-    let mi = match &cfg.mount_column {
-        Some(c) => Some(rows.column_index(c, &path)?),
-        None => None,
-    };
+    let (fi, si, mi) = place_columns(&rows, cfg, &path)?;
     let mut out = Vec::new();
     while let Some((row, cells)) = rows.next_row(q)? {
         let Some(v) = parse_cells(&cells, &idx, &cfg.joints, table, row, q) else {
@@ -265,12 +277,7 @@ fn read_events(
         .iter()
         .map(|c| rows.column_index(c, &path))
         .collect::<Result<_, _>>()?;
-    let fi = rows.column_index(&cfg.fixture_column, &path)?;
-    let si = rows.column_index(&cfg.socket_column, &path)?;
-    let mi = match &cfg.mount_column {
-        Some(c) => Some(rows.column_index(c, &path)?),
-        None => None,
-    };
+    let (fi, si, mi) = place_columns(&rows, cfg, &path)?;
     let mut out = Vec::new();
     while let Some((row, cells)) = rows.next_row(q)? {
         let Some(t) = parse_cells(&cells, &idx, &names, events, row, q) else {

@@ -7,8 +7,9 @@
 use super::params::Check;
 use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::measurement::sockets::select::{d_optimality, select_per_socket};
+use crate::table::codec::Table;
 use crate::table::codec::columns::{SocketConfigs, SocketDistances};
-use crate::table::codec::{JointColumns, Table, sockets::socket_recording};
+use crate::table::codec::sockets::{config_rows, socket_recording};
 
 crate::stage_params! {
     /// Parameters of stage `socket_select`.
@@ -53,21 +54,7 @@ impl StageKind for SocketSelect {
         let idx: Vec<usize> = (0..t.config_id.len())
             .filter(|&k| ids.contains(&t.config_id[k]))
             .collect();
-        let pick = |v: &Vec<String>| idx.iter().map(|&k| v[k].clone()).collect::<Vec<_>>();
-        let out = SocketConfigs {
-            config_id: idx.iter().map(|&k| t.config_id[k]).collect(),
-            fixture: pick(&t.fixture),
-            socket: pick(&t.socket),
-            mount: pick(&t.mount),
-            q: JointColumns(
-                t.q.0
-                    .iter()
-                    .map(|c| idx.iter().map(|&k| c[k]).collect())
-                    .collect(),
-            ),
-            source: pick(&t.source),
-            row: idx.iter().map(|&k| t.row[k]).collect(),
-        };
+        let out = config_rows(&t, &idx);
         let all: Vec<usize> = (0..data.configs.len()).collect();
         let note = format!(
             "socket_select: {} of {} configurations ({} per socket at most), D-optimality (log det) {:.2} against {:.2} for all",

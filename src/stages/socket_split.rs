@@ -7,6 +7,7 @@ use super::{Outputs, Port, StageCtx, StageError, StageKind};
 use crate::ingest::SessionSource;
 use crate::table::codec::Table;
 use crate::table::codec::columns::SocketConfigs;
+use crate::table::codec::sockets::config_rows;
 
 crate::stage_params! {
     /// Parameters of stage `socket_split`.
@@ -38,21 +39,7 @@ pub fn held_out(fixtures: &[String], asked: Option<&[String]>, session: Option<&
 
 fn rows(t: &SocketConfigs, keep: impl Fn(&str) -> bool) -> SocketConfigs {
     let idx: Vec<usize> = (0..t.config_id.len()).filter(|&k| keep(&t.fixture[k])).collect();
-    let pick_s = |v: &Vec<String>| idx.iter().map(|&k| v[k].clone()).collect::<Vec<_>>();
-    SocketConfigs {
-        config_id: idx.iter().map(|&k| t.config_id[k]).collect(),
-        fixture: pick_s(&t.fixture),
-        socket: pick_s(&t.socket),
-        mount: pick_s(&t.mount),
-        q: crate::table::codec::JointColumns(
-            t.q.0
-                .iter()
-                .map(|c| idx.iter().map(|&k| c[k]).collect())
-                .collect(),
-        ),
-        source: pick_s(&t.source),
-        row: idx.iter().map(|&k| t.row[k]).collect(),
-    }
+    config_rows(t, &idx)
 }
 
 impl StageKind for SocketSplit {

@@ -46,6 +46,25 @@ pub fn socket_tables(rec: &SocketRecording) -> (SocketConfigs, SocketDistances) 
     (configs, distances)
 }
 
+/// The rows `idx` of a `socket_configs` table, in that order.
+pub fn config_rows(t: &SocketConfigs, idx: &[usize]) -> SocketConfigs {
+    let pick = |v: &[String]| idx.iter().map(|&k| v[k].clone()).collect::<Vec<_>>();
+    SocketConfigs {
+        config_id: idx.iter().map(|&k| t.config_id[k]).collect(),
+        fixture: pick(&t.fixture),
+        socket: pick(&t.socket),
+        mount: pick(&t.mount),
+        q: JointColumns(
+            t.q.0
+                .iter()
+                .map(|c| idx.iter().map(|&k| c[k]).collect())
+                .collect(),
+        ),
+        source: pick(&t.source),
+        row: idx.iter().map(|&k| t.row[k]).collect(),
+    }
+}
+
 /// The recording of the two tables (`path`: the configurations' file, for errors). A
 /// distance naming a socket without configurations is kept with that socket (it has no
 /// configuration, so no fit uses it).
